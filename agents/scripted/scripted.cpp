@@ -1,0 +1,150 @@
+#include "scripted/scripted.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace isac::scripted {
+
+namespace {
+
+using sim::Model;
+
+class RandomPolicy : public ScriptedPolicy {
+ public:
+  explicit RandomPolicy(const Model& model) : num_powers_(model.num_powers) {}
+  void reset(int, uint64_t seed) override { rng_.reseed(seed); }
+  Decision act(const float*) override {
+    Decision d;
+    d.move = static_cast<int>(rng_.below(sim::kNumMoves));
+    d.power = static_cast<int>(rng_.below(num_powers_));
+    return d;
+  }
+
+ private:
+  int num_powers_;
+  sim::Rng rng_;
+};
+
+class GreedyPolicy : public ScriptedPolicy {
+ public:
+  explicit GreedyPolicy(const Model& model) : model_(model) {}
+  void reset(int, uint64_t seed) override {
+    rng_.reseed(seed);
+    visited_.clear();
+    heading_ = static_cast<int>(rng_.below(sim::kNumMoves));
+  }
+  Decision act(const float* o) override {
+    const double w = model_.config.area.width_m, h = model_.config.area.height_m;
+    const double x = o[0] * w, y = o[1] * h;
+    const double radius = model_.config.baselines.greedy_visit_radius_m;
+    Decision d;
+    d.power = model_.num_powers - 1;
+    for (int e = 0; e < model_.q_max; ++e) {
+      const float* entry = o + 2 + sim::kObsEntrySize * e;
+      if (entry[5] == 0.0f) break;
+      const double tx = entry[1] * w, ty = entry[2] * h;
+      if (is_visited(tx, ty)) continue;
+      if (std::hypot(tx - x, ty - y) <= radius) {
+        visited_.push_back({tx, ty});
+        continue;
+      }
+      d.move = move_toward(model_, tx - x, ty - y);
+      return d;
+    }
+    // Explore: keep the heading until the next move would leave the area.
+    const double step = model_.config.uav.speed_mps * model_.config.episode.step_s;
+    for (int tries = 0; tries < 32; ++tries) {
+      const double nx = x + model_.move_dx_m[heading_], ny = y + model_.move_dy_m[heading_];
+      if (nx >= 0 && nx <= w && ny >= 0 && ny <= h && step > 0) break;
+      heading_ = static_cast<int>(rng_.below(sim::kNumMoves));
+    }
+    d.move = heading_;
+    return d;
+  }
+
+ private:
+  bool is_visited(double tx, double ty) const {
+    for (const auto& v : visited_)
+      if (std::hypot(v[0] - tx, v[1] - ty) <= 1.0) return true;
+    return false;
+  }
+  const Model& model_;
+  sim::Rng rng_;
+  std::vector<std::array<double, 2>> visited_;
+  int heading_ = 0;
+};
+
+class LawnmowerPolicy : public ScriptedPolicy {
+ public:
+  explicit LawnmowerPolicy(const Model& model) : model_(model) {}
+  void reset(int uav_id, uint64_t) override {
+    const double w = model_.config.area.width_m, h = model_.config.area.height_m;
+    const double spacing = model_.config.baselines.lawnmower_lane_spacing_m;
+    const int M = model_.num_uavs;
+    const double lo = w * uav_id / M, hi = w * (uav_id + 1) / M;
+    const int lanes = std::max(1, static_cast<int>(std::ceil((hi - lo) / spacing)));
+    const double lane_w = (hi - lo) / lanes;
+    const double y_lo = std::min(spacing / 2, h / 2), y_hi = h - y_lo;
+    waypoints_.clear();
+    for (int l = 0; l < lanes; ++l) {
+      const double x = lo + lane_w * (l + 0.5);
+      const bool up = l % 2 == 0;
+      waypoints_.push_back({x, up ? y_lo : y_hi});
+      waypoints_.push_back({x, up ? y_hi : y_lo});
+    }
+    next_ = 0;
+    direction_ = 1;
+  }
+  Decision act(const float* o) override {
+    const double x = o[0] * model_.config.area.width_m, y = o[1] * model_.config.area.height_m;
+    const double step = model_.config.uav.speed_mps * model_.config.episode.step_s;
+    Decision d;
+    d.power = model_.num_powers - 1;
+    for (size_t guard = 0; guard < waypoints_.size() * 2; ++guard) {
+      const auto& wp = waypoints_[next_];
+      if (std::hypot(wp[0] - x, wp[1] - y) > step / 2) break;
+      // Reached: go on along the sweep, turning back at either end.
+      const int n = static_cast<int>(waypoints_.size());
+      if (next_ + direction_ < 0 || next_ + direction_ >= n) direction_ = -direction_;
+      next_ = std::clamp(next_ + direction_, 0, n - 1);
+    }
+    const auto& wp = waypoints_[next_];
+    d.move = move_toward(model_, wp[0] - x, wp[1] - y);
+    return d;
+  }
+
+ private:
+  const Model& model_;
+  std::vector<std::array<double, 2>> waypoints_;
+  int next_ = 0, direction_ = 1;
+};
+
+}  // namespace
+
+const std::vector<std::string>& scripted_policy_names() {
+  static const std::vector<std::string> names{"random", "greedy", "lawnmower"};
+  return names;
+}
+
+std::unique_ptr<ScriptedPolicy> make_scripted_policy(const std::string& name, const Model& model) {
+  if (name == "random") return std::make_unique<RandomPolicy>(model);
+  if (name == "greedy") return std::make_unique<GreedyPolicy>(model);
+  if (name == "lawnmower") return std::make_unique<LawnmowerPolicy>(model);
+  throw std::invalid_argument("unknown scripted policy \"" + name +
+                              "\" (expected random, greedy or lawnmower)");
+}
+
+int move_toward(const Model& model, double dx, double dy) {
+  int best = 0;
+  double best_score = -1e300;
+  for (int mv = 0; mv < sim::kNumMoves; ++mv) {
+    const double score = model.move_dx_m[mv] * dx + model.move_dy_m[mv] * dy;
+    if (score > best_score) {
+      best_score = score;
+      best = mv;
+    }
+  }
+  return best;
+}
+
+}  // namespace isac::scripted

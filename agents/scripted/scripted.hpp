@@ -1,0 +1,45 @@
+// Scripted swarms: the baselines the learned policy is measured against. Each controls one
+// UAV from its own observation only (as a decentralised agent must), with its own seeded
+// generator: "random" (uniform move and power), "greedy" (toward the strongest sensed
+// target not yet visited, else a straight-line exploration that turns at the border) and
+// "lawnmower" (a boustrophedon sweep of its own vertical strip of the area).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "sim/rng.hpp"
+#include "sim/world.hpp"
+
+namespace isac::scripted {
+
+// One UAV's decision.
+struct Decision {
+  // Move index in [0, 8).
+  int move = 0;
+  // Power index in [0, P).
+  int power = 0;
+};
+
+// Controller of one UAV.
+class ScriptedPolicy {
+ public:
+  virtual ~ScriptedPolicy() = default;
+  // Starts an episode for UAV `uav_id`, reseeding the controller's generator with `seed`.
+  virtual void reset(int uav_id, uint64_t seed) = 0;
+  // Decides from the UAV's observation (Model::obs_size floats).
+  virtual Decision act(const float* observation) = 0;
+};
+
+// Names accepted by make_scripted_policy.
+const std::vector<std::string>& scripted_policy_names();
+
+// Builds "random", "greedy" or "lawnmower"; throws std::invalid_argument otherwise.
+std::unique_ptr<ScriptedPolicy> make_scripted_policy(const std::string& name, const sim::Model& model);
+
+// The move among the 8 whose direction is closest to (dx, dy).
+int move_toward(const sim::Model& model, double dx, double dy);
+
+}  // namespace isac::scripted

@@ -1,0 +1,153 @@
+// Config: the validated, immutable parameters of a scenario (the paper's Table I plus the
+// choices it leaves open). Loaded from config/*.json; every field is range-checked and
+// unknown keys are rejected, so a Config that exists is a valid one.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+#include "sim/json_reader.hpp"
+
+namespace isac::sim {
+
+// A point in metres.
+struct Vec3 {
+  double x_m = 0, y_m = 0, z_m = 0;
+};
+
+// One drone-target family: RCS lognormal, i.e. Gaussian in dBsm.
+struct TargetModel {
+  // Short identifier, e.g. "3gpp_small_uav".
+  std::string name;
+  // Share of the scenario's targets drawn from this model (shares are normalised).
+  double share = 1;
+  // Mean RCS in dBsm.
+  double rcs_mean_dbsm = 0;
+  // Standard deviation of the RCS in dB.
+  double rcs_std_db = 0;
+  // Where the numbers come from.
+  std::string source;
+};
+
+// How the per-step reward is formed from the sensed links.
+enum class RewardMode {
+  // Eq. 1 literally: sum of sensing SNR in dB over sensed links.
+  kDbSum,
+  // Sum over sensed links of (SNR - threshold) in dB: every detection counts positively.
+  kDbAboveThreshold,
+  // Sum of linear SNR over sensed links.
+  kLinearSnr,
+  // Number of sensed links.
+  kSensedCount,
+};
+
+// How UAVs are placed at episode start.
+enum class StartMode { kRandom, kCenter };
+
+// How targets move.
+enum class TargetMotion { kStatic, kRandomWaypoint };
+
+struct AreaConfig {
+  double width_m = 1000, height_m = 1000;
+};
+
+struct EpisodeConfig {
+  int max_steps = 100;
+  double step_s = 1.0;
+};
+
+struct UavConfig {
+  int count = 5;
+  double altitude_m = 25;
+  double speed_mps = 20;
+  double gain_dbi = 11;
+  // Resolution limit: most links a UAV can sense per step.
+  int q_max = 10;
+  // The power levels a UAV may choose from, in dBm.
+  std::vector<double> power_levels_dbm{0, 10, 20, 30};
+  StartMode start = StartMode::kRandom;
+};
+
+struct SensingConfig {
+  double carrier_hz = 28e9;
+  double bs_tx_power_dbm = 46;
+  double bs_gain_dbi = 11;
+  double noise_dbm = -99;
+  double threshold_db = -10;
+  // Distances below this are floored to it (avoids infinite SNR at coincident points).
+  double min_distance_m = 1;
+};
+
+struct TargetsConfig {
+  int count = 100;
+  double altitude_min_m = 10, altitude_max_m = 60;
+  TargetMotion motion = TargetMotion::kStatic;
+  double speed_mps = 5;
+  std::vector<TargetModel> models;
+};
+
+struct CommConfig {
+  double carrier_hz = 60e9;
+  double bandwidth_hz = 2.16e9;
+  double noise_dbm = -99;
+  double path_loss_intercept_db = 68.08;
+  double path_loss_slope_db = 22.5;
+  double shadowing_std_db = 3.56;
+  // Gamma_1 < Gamma_2: lost at or below the first, decoded at or above the second.
+  double sinr_lost_db = -10, sinr_decoded_db = 0;
+  // Attenuation by spectral distance 0, 1, 2, ... (dB).
+  std::vector<double> attenuation_db{0, 20, 40, 50, 60};
+  // Attenuation beyond the table when |f_a - f_b| / f_a <= near_fraction, and otherwise.
+  double attenuation_near_db = 95, attenuation_far_db = 110, near_fraction = 0.05;
+  // Message dimension s.
+  int message_size = 24;
+};
+
+struct ObservationConfig {
+  // Sensed SNR is reported as (snr_db - threshold_db) / snr_scale_db.
+  double snr_scale_db = 20;
+};
+
+struct RewardConfig {
+  RewardMode mode = RewardMode::kDbAboveThreshold;
+  // Discount factor of the objective J (Eq. 3).
+  double discount = 0.9;
+};
+
+struct BaselinesConfig {
+  // Distance between the sweep lanes of the lawnmower (m).
+  double lawnmower_lane_spacing_m = 100;
+  // The greedy swarm counts a target as visited within this horizontal distance (m).
+  double greedy_visit_radius_m = 30;
+};
+
+// The whole scenario. Sections owned by other modules ("train", "policy") are kept raw and
+// validated by their owners.
+struct Config {
+  AreaConfig area;
+  EpisodeConfig episode;
+  UavConfig uav;
+  SensingConfig sensing;
+  std::vector<Vec3> base_stations;
+  TargetsConfig targets;
+  CommConfig comm;
+  ObservationConfig observation;
+  RewardConfig reward;
+  BaselinesConfig baselines;
+  // Raw sections for the learning modules; empty objects when absent.
+  nlohmann::json train = nlohmann::json::object();
+  nlohmann::json policy = nlohmann::json::object();
+  // The document this config was read from (for checkpoints and logs).
+  nlohmann::json source;
+};
+
+// Parses and validates a config document; throws ConfigError naming the key.
+Config parse_config(const nlohmann::json& document);
+// Reads and validates a config file; throws ConfigError (also for unreadable or malformed files).
+Config load_config(const std::string& path);
+// Name of a reward mode as written in config files.
+std::string reward_mode_name(RewardMode mode);
+
+}  // namespace isac::sim

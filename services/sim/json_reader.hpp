@@ -1,0 +1,63 @@
+// JsonReader: strict, path-aware reading of JSON objects for validated configs.
+// Every accessor names the full key path ("uav.speed_mps") and the allowed range in its
+// error, and finish() rejects keys that were never read, so typos cannot pass silently.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace isac::sim {
+
+// Thrown for any invalid configuration or input document; what() names the key.
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Reads one JSON object, remembering which keys were consumed.
+class JsonReader {
+ public:
+  // `path` is the dotted prefix used in error messages ("" for the document root).
+  JsonReader(const nlohmann::json& object, std::string path);
+
+  // Required number in [min, max].
+  double number(const std::string& key, double min, double max);
+  // Optional number in [min, max], `fallback` when absent.
+  double number_or(const std::string& key, double fallback, double min, double max);
+  // Required integer in [min, max].
+  int integer(const std::string& key, int min, int max);
+  // Optional integer in [min, max].
+  int integer_or(const std::string& key, int fallback, int min, int max);
+  // Required string, one of `allowed` (any string when `allowed` is empty).
+  std::string text(const std::string& key, const std::vector<std::string>& allowed = {});
+  // Optional string, one of `allowed`.
+  std::string text_or(const std::string& key, const std::string& fallback,
+                      const std::vector<std::string>& allowed = {});
+  // Required array of numbers, each in [min, max], length in [min_len, max_len].
+  std::vector<double> numbers(const std::string& key, double min, double max, size_t min_len,
+                              size_t max_len);
+  // Required nested object.
+  JsonReader object(const std::string& key);
+  // Required array of objects, length in [min_len, max_len].
+  std::vector<JsonReader> objects(const std::string& key, size_t min_len, size_t max_len);
+  // True when the key is present.
+  bool has(const std::string& key) const;
+  // Raw access to a present key (marks it consumed), for sections owned by other modules.
+  const nlohmann::json& raw(const std::string& key);
+  // Fails on every key that was present but never consumed.
+  void finish() const;
+  // Dotted path of `key` under this object.
+  std::string key_path(const std::string& key) const;
+
+ private:
+  const nlohmann::json& require(const std::string& key);
+  const nlohmann::json* object_;
+  std::string path_;
+  std::set<std::string> consumed_;
+};
+
+}  // namespace isac::sim

@@ -1,0 +1,40 @@
+#include "sim/rng.hpp"
+
+namespace isac::sim {
+
+namespace {
+constexpr double kZigR = 3.442619855899;
+constexpr double kZigV = 9.91256303526217e-3;
+}  // namespace
+
+ZigguratTables::ZigguratTables() {
+  const double f = std::exp(-0.5 * kZigR * kZigR);
+  x[0] = kZigV / f;
+  x[1] = kZigR;
+  x[128] = 0;
+  // Layer edges: x[i] = sqrt(-2 ln(V / x[i-1] + exp(-x[i-1]^2 / 2))).
+  for (int i = 2; i < 128; ++i) {
+    x[i] = std::sqrt(-2.0 * std::log(kZigV / x[i - 1] + std::exp(-0.5 * x[i - 1] * x[i - 1])));
+  }
+  for (int i = 0; i < 128; ++i) ratio[i] = x[i + 1] / x[i];
+}
+
+const ZigguratTables& ziggurat_tables() {
+  static const ZigguratTables tables;
+  return tables;
+}
+
+double Rng::tail(bool negative) {
+  double x, y;
+  do {
+    double u1 = uniform();
+    while (u1 <= 0) u1 = uniform();
+    double u2 = uniform();
+    while (u2 <= 0) u2 = uniform();
+    x = -std::log(u1) / kZigR;
+    y = -std::log(u2);
+  } while (y + y < x * x);
+  return negative ? -kZigR - x : kZigR + x;
+}
+
+}  // namespace isac::sim

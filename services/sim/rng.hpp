@@ -1,0 +1,104 @@
+// Rng: a small, fast, portable random generator (xoshiro256** seeded by splitmix64) with
+// uniform and Gaussian draws. Results are identical on every platform and library version,
+// unlike std::normal_distribution. Streams are derived from (seed, stream ids), never global.
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+
+namespace isac::sim {
+
+// splitmix64 step: used to derive seeds and stream keys.
+inline uint64_t splitmix64(uint64_t& x) {
+  uint64_t z = (x += 0x9E3779B97F4A7C15ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+// Mixes a base seed with up to three stream ids (e.g. seed, episode, UAV id) into one seed.
+inline uint64_t derive_seed(uint64_t seed, uint64_t a = 0, uint64_t b = 0, uint64_t c = 0) {
+  uint64_t x = seed;
+  uint64_t h = splitmix64(x);
+  x = h ^ (a + 0x632BE59BD9B4E019ull);
+  h = splitmix64(x);
+  x = h ^ (b + 0x8CB92BA72F3D8DD7ull);
+  h = splitmix64(x);
+  x = h ^ (c + 0xAEF17502108EF2D9ull);
+  return splitmix64(x);
+}
+
+// Tables of the 128-layer ziggurat for standard normal draws (Doornik's ZIGNOR).
+struct ZigguratTables {
+  double x[129];
+  double ratio[128];
+  ZigguratTables();
+};
+// The tables, built once (deterministically) on first use.
+const ZigguratTables& ziggurat_tables();
+
+// xoshiro256** generator with Gaussian draws by the ziggurat method.
+class Rng {
+ public:
+  // Seeds the four state words from `seed` through splitmix64.
+  explicit Rng(uint64_t seed = 0) { reseed(seed); }
+
+  // Restarts the stream from `seed`.
+  void reseed(uint64_t seed) {
+    uint64_t x = seed;
+    for (auto& w : s_) w = splitmix64(x);
+  }
+
+  // Next 64 random bits.
+  uint64_t next_u64() {
+    const uint64_t result = rotl(s_[1] * 5, 7) * 9;
+    const uint64_t t = s_[1] << 17;
+    s_[2] ^= s_[0];
+    s_[3] ^= s_[1];
+    s_[1] ^= s_[2];
+    s_[0] ^= s_[3];
+    s_[2] ^= t;
+    s_[3] = rotl(s_[3], 45);
+    return result;
+  }
+
+  // Uniform in [0, 1).
+  double uniform() { return static_cast<double>(next_u64() >> 11) * 0x1.0p-53; }
+  // Uniform in [lo, hi).
+  double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
+  // Uniform integer in [0, n).
+  uint32_t below(uint32_t n) {
+    return static_cast<uint32_t>((static_cast<uint64_t>(next_u64() >> 32) * n) >> 32);
+  }
+  // Standard normal draw (ziggurat; about 98.8 % of draws take the fast path).
+  double normal() {
+    static const ZigguratTables& z = ziggurat_tables();
+    for (;;) {
+      const uint64_t bits = next_u64();
+      const int layer = static_cast<int>(bits & 127);
+      const double u = static_cast<double>(bits >> 11) * 0x1.0p-52 - 1.0;  // [-1, 1)
+      if (std::abs(u) < z.ratio[layer]) return u * z.x[layer];
+      if (layer == 0) return tail(u < 0);
+      const double x = u * z.x[layer];
+      const double f0 = std::exp(-0.5 * (z.x[layer] * z.x[layer] - x * x));
+      const double f1 = std::exp(-0.5 * (z.x[layer + 1] * z.x[layer + 1] - x * x));
+      if (f1 + uniform() * (f0 - f1) < 1.0) return x;
+    }
+  }
+  // Normal with the given mean and standard deviation.
+  double normal(double mean, double std) { return mean + std * normal(); }
+
+  // Full state, for checkpoints.
+  std::array<uint64_t, 4> state() const { return s_; }
+  // Restores a state returned by state().
+  void set_state(const std::array<uint64_t, 4>& words) { s_ = words; }
+
+ private:
+  static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+  // Draw from the normal tail beyond the ziggurat's base layer.
+  double tail(bool negative);
+  std::array<uint64_t, 4> s_{};
+};
+
+}  // namespace isac::sim

@@ -1,0 +1,36 @@
+// Sensing: the bistatic radar link budget of a (base station k, target i, UAV m) triple and
+// the per-UAV resolution limit (which links a UAV can resolve in one step).
+// gamma = P_tx + G_tx + G_r - P_n + 10 log10(c^2 / ((4 pi)^3 f_c^2)) + sigma_i - 20 log10(d_ki d_im).
+#pragma once
+
+#include "sim/config.hpp"
+
+namespace isac::sim {
+
+// Speed of light in m/s.
+inline constexpr double kSpeedOfLightMps = 299792458.0;
+
+// 10 log10(c^2 / ((4 pi)^3 f_c^2)) in dB; -72.383 dB at 28 GHz.
+double sensing_constant_db(double carrier_hz);
+
+// Every distance-independent term of the budget except the RCS:
+// P_tx + G_tx + G_r - P_n + constant, in dB.
+double sensing_budget_db(const SensingConfig& sensing, double uav_gain_dbi);
+
+// Bistatic sensing SNR in dB for one triple (distances in metres, already floored).
+double sensing_snr_db(double budget_db, double rcs_dbsm, double bs_target_distance_m,
+                      double target_uav_distance_m);
+
+// Euclidean 3-D distance in metres.
+double distance_m(const Vec3& a, const Vec3& b);
+
+// Applies the resolution limit at one UAV. `snr` holds the SNR of its `num_links` links in
+// any domain monotone in dB (dB or linear), link index = bs * num_targets + target, so that
+// ascending index is the tie-break order (lower BS, then lower target). A link is sensed iff
+// snr >= threshold (same domain) and its 1-based rank by descending snr is <= q_max.
+// Writes the sensed link indices in rank order to `sensed_out` (capacity q_max) and returns
+// how many there are. One pass, no allocation.
+int select_sensed_links(const double* snr, int num_links, double threshold, int q_max,
+                        int* sensed_out);
+
+}  // namespace isac::sim

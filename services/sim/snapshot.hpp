@@ -1,0 +1,17 @@
+// Snapshot: evaluates one frozen geometry with no randomness (shadowing 0, RCS as given):
+// every sensing triple with its SNR and sensed flag, the Eq. 1 reward, coverage, and every
+// ordered inter-UAV link with its SINR and status. Backs `isac snapshot`.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include "sim/config.hpp"
+
+namespace isac::sim {
+
+// Evaluates a snapshot document (see docs/cli.md) with `defaults` for every parameter the
+// document's "params" does not override. Throws ConfigError naming the offending field for
+// missing fields, wrong types, empty arrays and coincident points.
+nlohmann::json evaluate_snapshot(const nlohmann::json& input, const Config& defaults);
+
+}  // namespace isac::sim

@@ -1,0 +1,26 @@
+// Throughput: measures env-steps per second of the batched world under random actions
+// (moves, powers and messages), resets included. Backs `isac bench sim` and bench/sim_bench.
+#pragma once
+
+#include <cstdint>
+
+#include "sim/world.hpp"
+
+namespace isac::sim {
+
+struct ThroughputResult {
+  // Environment steps taken (envs x steps).
+  long env_steps = 0;
+  // Wall-clock seconds spent stepping.
+  double seconds = 0;
+  // env_steps / seconds.
+  double env_steps_per_s = 0;
+};
+
+// Steps `num_envs` environments `steps` times on the calling thread.
+ThroughputResult measure_step_throughput(const Model& model, int num_envs, int steps, uint64_t seed);
+
+// Random actions for every UAV of a batch, drawn from `rng`.
+void randomize_actions(const Model& model, BatchActions& actions, Rng& rng);
+
+}  // namespace isac::sim

@@ -1,0 +1,402 @@
+#include "sim/world.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "sim/sensing.hpp"
+
+namespace isac::sim {
+
+namespace {
+
+constexpr double kLn10Over10 = 0.23025850929940458;
+
+double db_to_lin(double db) { return std::exp(db * kLn10Over10); }
+
+size_t idx(int a, int n, int b) { return static_cast<size_t>(a) * n + b; }
+
+// Recomputes the (BS, target) gains of one environment after its targets moved.
+void update_bs_target_gain(const Model& model, BatchState& s, int env) {
+  const int K = model.num_bs, q = model.num_targets;
+  const double min_d = model.config.sensing.min_distance_m;
+  const double* t = &s.target_xyz[idx(env, q, 0) * 3];
+  double* g = &s.bs_target_gain[idx(env, K * q, 0)];
+  for (int k = 0; k < K; ++k) {
+    const Vec3& bs = model.config.base_stations[k];
+    for (int i = 0; i < q; ++i) {
+      const double dx = bs.x_m - t[3 * i], dy = bs.y_m - t[3 * i + 1], dz = bs.z_m - t[3 * i + 2];
+      const double d2 = std::max(dx * dx + dy * dy + dz * dz, min_d * min_d);
+      // 10^((budget - 20 log10 d)/10) = 10^(budget/10) / d^2
+      g[k * q + i] = db_to_lin(model.sensing_budget_db) / d2;
+    }
+  }
+}
+
+// Moves targets one step along their random waypoints.
+void move_targets(const Model& model, BatchState& s, int env) {
+  const auto& tc = model.config.targets;
+  const int q = model.num_targets;
+  const double step_m = tc.speed_mps * model.config.episode.step_s;
+  Rng& rng = s.rng[env];
+  for (int i = 0; i < q; ++i) {
+    double* p = &s.target_xyz[idx(env, q, i) * 3];
+    double* w = &s.target_waypoint_xy[idx(env, q, i) * 2];
+    const double dx = w[0] - p[0], dy = w[1] - p[1];
+    const double d = std::sqrt(dx * dx + dy * dy);
+    if (d <= step_m) {
+      p[0] = w[0];
+      p[1] = w[1];
+      w[0] = rng.uniform(0, model.config.area.width_m);
+      w[1] = rng.uniform(0, model.config.area.height_m);
+    } else {
+      p[0] += dx / d * step_m;
+      p[1] += dy / d * step_m;
+    }
+  }
+  update_bs_target_gain(model, s, env);
+}
+
+// Draws RCS, evaluates every sensing link, applies the resolution limit, and accumulates
+// the sensing part of the metrics.
+void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
+  const int M = model.num_uavs, K = model.num_bs, q = model.num_targets, qm = model.q_max;
+  const double min_d2 = model.config.sensing.min_distance_m * model.config.sensing.min_distance_m;
+  Rng& rng = s.rng[env];
+  double* rcs = &s.target_rcs_dbsm[idx(env, q, 0)];
+  const int* tmodel = &s.target_model[idx(env, q, 0)];
+  const double* g = &s.bs_target_gain[idx(env, K * q, 0)];
+  // scratch layout: [K*q] gain x rcs, [K*q] link snr, [q] 1/d^2
+  double* gs = s.scratch_snr.data();
+  double* snr = gs + K * q;
+  double* inv_d2 = snr + K * q;
+  for (int i = 0; i < q; ++i) {
+    const TargetModel& tm = model.config.targets.models[tmodel[i]];
+    rcs[i] = tm.rcs_mean_dbsm + tm.rcs_std_db * rng.normal();
+    const double rcs_lin = db_to_lin(rcs[i]);
+    for (int k = 0; k < K; ++k) gs[k * q + i] = g[k * q + i] * rcs_lin;
+  }
+  uint8_t* now = &s.target_sensed_now[idx(env, q, 0)];
+  uint8_t* covered = &s.covered[idx(env, q, 0)];
+  std::fill(now, now + q, 0);
+  const double* t = &s.target_xyz[idx(env, q, 0) * 3];
+  const double threshold_db = model.config.sensing.threshold_db;
+  double reward = 0, reward_db_sum = 0;
+  int sensed_total = 0;
+  for (int m = 0; m < M; ++m) {
+    const double* u = &s.uav_xyz[idx(env, M, m) * 3];
+    for (int i = 0; i < q; ++i) {
+      const double dx = u[0] - t[3 * i], dy = u[1] - t[3 * i + 1], dz = u[2] - t[3 * i + 2];
+      inv_d2[i] = 1.0 / std::max(dx * dx + dy * dy + dz * dz, min_d2);
+    }
+    for (int k = 0; k < K; ++k) {
+      const double* gk = gs + k * q;
+      double* sk = snr + k * q;
+      for (int i = 0; i < q; ++i) sk[i] = gk[i] * inv_d2[i];
+    }
+    int* links = &s.sensed_link[idx(env, M, m) * qm];
+    double* links_db = &s.sensed_snr_db[idx(env, M, m) * qm];
+    const int n = select_sensed_links(snr, K * q, model.threshold_lin, qm, links);
+    for (int r = 0; r < n; ++r) {
+      links_db[r] = 10.0 * std::log10(snr[links[r]]);
+      const int target = links[r] % q;
+      now[target] = 1;
+      covered[target] = 1;
+    }
+    for (int r = n; r < qm; ++r) {
+      links[r] = -1;
+      links_db[r] = 0;
+    }
+    s.sensed_count[idx(env, M, m)] = n;
+    reward += reward_of(model.config.reward.mode, links_db, n, threshold_db);
+    reward_db_sum += reward_of(RewardMode::kDbSum, links_db, n, threshold_db);
+    sensed_total += n;
+  }
+  int now_count = 0, covered_count = 0;
+  for (int i = 0; i < q; ++i) {
+    now_count += now[i];
+    covered_count += covered[i];
+  }
+  metrics.reward = reward;
+  metrics.reward_db_sum = reward_db_sum;
+  metrics.sensed_links = sensed_total;
+  metrics.instant_coverage = static_cast<double>(now_count) / q;
+  metrics.episode_coverage = static_cast<double>(covered_count) / q;
+}
+
+// Writes the observation of every UAV of one environment.
+void build_observations(const Model& model, BatchState& s, int env) {
+  const int M = model.num_uavs, q = model.num_targets, qm = model.q_max;
+  const double inv_w = 1.0 / model.config.area.width_m, inv_h = 1.0 / model.config.area.height_m;
+  const double thr = model.config.sensing.threshold_db;
+  const double inv_scale = 1.0 / model.config.observation.snr_scale_db;
+  const double* t = &s.target_xyz[idx(env, q, 0) * 3];
+  for (int m = 0; m < M; ++m) {
+    float* o = &s.obs[idx(env, M, m) * model.obs_size];
+    std::fill(o, o + model.obs_size, 0.0f);
+    const double* u = &s.uav_xyz[idx(env, M, m) * 3];
+    o[0] = static_cast<float>(u[0] * inv_w);
+    o[1] = static_cast<float>(u[1] * inv_h);
+    const int* links = &s.sensed_link[idx(env, M, m) * qm];
+    const double* links_db = &s.sensed_snr_db[idx(env, M, m) * qm];
+    const int n = s.sensed_count[idx(env, M, m)];
+    int entries = 0;
+    for (int r = 0; r < n; ++r) {
+      const int target = links[r] % q, bs = links[r] / q;
+      // One entry per target, with its best BS: that link comes first in rank order.
+      bool listed = false;
+      for (int e = 0; e < r && !listed; ++e) listed = links[e] % q == target;
+      if (listed) continue;
+      float* entry = o + 2 + kObsEntrySize * entries++;
+      const Vec3& b = model.config.base_stations[bs];
+      entry[0] = static_cast<float>((links_db[r] - thr) * inv_scale);
+      entry[1] = static_cast<float>(t[3 * target] * inv_w);
+      entry[2] = static_cast<float>(t[3 * target + 1] * inv_h);
+      entry[3] = static_cast<float>(b.x_m * inv_w);
+      entry[4] = static_cast<float>(b.y_m * inv_h);
+      entry[5] = 1.0f;
+    }
+  }
+}
+
+// Builds the adapted messages every receiver sees from the messages of this step.
+void build_adapted_messages(const Model& model, BatchState& s, int env, const float* messages) {
+  const int M = model.num_uavs, sz = model.message_size, as = model.adapted_size;
+  Rng& rng = s.rng[env];
+  const LinkStatus* status = &s.link_status[idx(env, M * M, 0)];
+  for (int j = 0; j < M; ++j) {
+    int slot = 0;
+    for (int m = 0; m < M; ++m) {
+      if (m == j) continue;
+      float* a = &s.adapted[(idx(env, M, j) * (M - 1) + slot++) * as];
+      const LinkStatus st = status[m * M + j];
+      if (st == LinkStatus::kDecoded && messages != nullptr) {
+        std::copy(messages + idx(env, M, m) * sz, messages + idx(env, M, m) * sz + sz, a);
+      } else {
+        for (int c = 0; c < sz; ++c) a[c] = static_cast<float>(rng.normal());
+      }
+      a[sz] = static_cast<float>(static_cast<int>(st));
+      a[sz + 1] = static_cast<float>(m);
+    }
+  }
+}
+
+void check_actions(const Model& model, const BatchActions& a, int num_envs) {
+  const size_t n = static_cast<size_t>(num_envs) * model.num_uavs;
+  if (a.move.size() < n || a.power.size() < n || a.message.size() < n * model.message_size) {
+    throw std::invalid_argument("step: action buffers are smaller than envs x uavs");
+  }
+}
+
+}  // namespace
+
+double reward_of(RewardMode mode, const double* snr_db, int count, double threshold_db) {
+  double r = 0;
+  switch (mode) {
+    case RewardMode::kDbSum:
+      for (int i = 0; i < count; ++i) r += snr_db[i];
+      break;
+    case RewardMode::kDbAboveThreshold:
+      for (int i = 0; i < count; ++i) r += snr_db[i] - threshold_db;
+      break;
+    case RewardMode::kLinearSnr:
+      for (int i = 0; i < count; ++i) r += db_to_lin(snr_db[i]);
+      break;
+    case RewardMode::kSensedCount:
+      r = count;
+      break;
+  }
+  return r;
+}
+
+Model make_model(const Config& config) {
+  Model m;
+  m.config = config;
+  m.num_uavs = config.uav.count;
+  m.num_bs = static_cast<int>(config.base_stations.size());
+  m.num_targets = config.targets.count;
+  m.q_max = config.uav.q_max;
+  m.message_size = config.comm.message_size;
+  m.num_powers = static_cast<int>(config.uav.power_levels_dbm.size());
+  m.obs_size = 2 + kObsEntrySize * m.q_max;
+  m.adapted_size = m.message_size + 2;
+  m.sensing_budget_db = sensing_budget_db(config.sensing, config.uav.gain_dbi);
+  m.threshold_lin = db_to_lin(config.sensing.threshold_db);
+  const double step = config.uav.speed_mps * config.episode.step_s;
+  const double diag = step / std::sqrt(2.0);
+  const double dx[kNumMoves + 1] = {step, -step, 0, 0, diag, diag, -diag, -diag, 0};
+  const double dy[kNumMoves + 1] = {0, 0, step, -step, diag, -diag, diag, -diag, 0};
+  std::copy(dx, dx + kNumMoves + 1, m.move_dx_m);
+  std::copy(dy, dy + kNumMoves + 1, m.move_dy_m);
+  m.radio = make_radio_model(config.comm, m.num_uavs, config.sensing.min_distance_m);
+  double acc = 0;
+  for (const auto& t : config.targets.models) m.model_cumulative_share.push_back(acc += t.share);
+  m.model_cumulative_share.back() = 1.0;
+  return m;
+}
+
+BatchState make_batch_state(const Model& model, int num_envs) {
+  if (num_envs < 1) throw std::invalid_argument("make_batch_state: num_envs must be >= 1");
+  const size_t N = num_envs, M = model.num_uavs, K = model.num_bs, q = model.num_targets,
+               qm = model.q_max;
+  BatchState s;
+  s.num_envs = num_envs;
+  s.step.assign(N, 0);
+  s.done.assign(N, 0);
+  s.rng.resize(N);
+  s.uav_xyz.assign(N * M * 3, 0);
+  s.target_xyz.assign(N * q * 3, 0);
+  s.target_waypoint_xy.assign(N * q * 2, 0);
+  s.target_model.assign(N * q, 0);
+  s.target_rcs_dbsm.assign(N * q, 0);
+  s.bs_target_gain.assign(N * K * q, 0);
+  s.covered.assign(N * q, 0);
+  s.sensed_link.assign(N * M * qm, -1);
+  s.sensed_snr_db.assign(N * M * qm, 0);
+  s.sensed_count.assign(N * M, 0);
+  s.target_sensed_now.assign(N * q, 0);
+  s.tx_power_dbm.assign(N * M, 0);
+  s.transmits.assign(N * M, 0);
+  s.sinr_db.assign(N * M * M, -std::numeric_limits<double>::infinity());
+  s.shadowing_db.assign(N * M * M, 0);
+  s.link_status.assign(N * M * M, LinkStatus::kLost);
+  s.obs.assign(N * M * model.obs_size, 0.0f);
+  s.adapted.assign(N * M * (M > 0 ? M - 1 : 0) * model.adapted_size, 0.0f);
+  s.metrics.assign(N, StepMetrics{});
+  s.scratch_snr.assign(2 * K * q + q, 0);
+  s.scratch_rx_mw.assign(M * M, 0);
+  return s;
+}
+
+BatchActions make_batch_actions(const Model& model, int num_envs) {
+  BatchActions a;
+  const size_t n = static_cast<size_t>(num_envs) * model.num_uavs;
+  a.move.assign(n, kHoverMove);
+  a.power.assign(n, kSilentPower);
+  a.message.assign(n * model.message_size, 0.0f);
+  return a;
+}
+
+void reset_env(const Model& model, BatchState& s, int env, uint64_t episode_seed) {
+  const Config& c = model.config;
+  const int M = model.num_uavs, q = model.num_targets;
+  Rng& rng = s.rng[env];
+  rng.reseed(episode_seed);
+  s.step[env] = 0;
+  s.done[env] = 0;
+  for (int i = 0; i < q; ++i) {
+    double* p = &s.target_xyz[idx(env, q, i) * 3];
+    p[0] = rng.uniform(0, c.area.width_m);
+    p[1] = rng.uniform(0, c.area.height_m);
+    p[2] = rng.uniform(c.targets.altitude_min_m, c.targets.altitude_max_m);
+    const double u = rng.uniform();
+    int tm = 0;
+    while (u >= model.model_cumulative_share[tm]) ++tm;
+    s.target_model[idx(env, q, i)] = tm;
+    double* w = &s.target_waypoint_xy[idx(env, q, i) * 2];
+    w[0] = rng.uniform(0, c.area.width_m);
+    w[1] = rng.uniform(0, c.area.height_m);
+  }
+  for (int m = 0; m < M; ++m) {
+    double* u = &s.uav_xyz[idx(env, M, m) * 3];
+    if (c.uav.start == StartMode::kRandom) {
+      u[0] = rng.uniform(0, c.area.width_m);
+      u[1] = rng.uniform(0, c.area.height_m);
+    } else {
+      // Evenly on a small circle around the centre, so that no two UAVs coincide.
+      const double r = 0.02 * std::min(c.area.width_m, c.area.height_m);
+      const double a = 2 * M_PI * m / M;
+      u[0] = 0.5 * c.area.width_m + r * std::cos(a);
+      u[1] = 0.5 * c.area.height_m + r * std::sin(a);
+    }
+    u[2] = c.uav.altitude_m;
+  }
+  std::fill(&s.covered[idx(env, q, 0)], &s.covered[idx(env, q, 0)] + q, 0);
+  update_bs_target_gain(model, s, env);
+  StepMetrics metrics;
+  sense(model, s, env, metrics);
+  std::fill(&s.transmits[idx(env, M, 0)], &s.transmits[idx(env, M, 0)] + M, 0);
+  std::fill(&s.link_status[idx(env, M * M, 0)], &s.link_status[idx(env, M * M, 0)] + M * M,
+            LinkStatus::kLost);
+  std::fill(&s.sinr_db[idx(env, M * M, 0)], &s.sinr_db[idx(env, M * M, 0)] + M * M,
+            -std::numeric_limits<double>::infinity());
+  build_adapted_messages(model, s, env, nullptr);
+  build_observations(model, s, env);
+  metrics.reward = 0;
+  metrics.reward_db_sum = 0;
+  s.metrics[env] = metrics;
+}
+
+void reset_all(const Model& model, BatchState& state, uint64_t seed) {
+  for (int e = 0; e < state.num_envs; ++e) reset_env(model, state, e, episode_world_seed(seed, e));
+}
+
+void step_env(const Model& model, BatchState& s, const BatchActions& actions, int env) {
+  check_actions(model, actions, s.num_envs);
+  if (s.done[env]) return;
+  const Config& c = model.config;
+  const int M = model.num_uavs;
+  // Validate the whole action set first, so a bad one leaves the state untouched.
+  for (int m = 0; m < M; ++m) {
+    const int mv = actions.move[idx(env, M, m)], pw = actions.power[idx(env, M, m)];
+    if (mv < 0 || mv > kHoverMove) {
+      throw std::invalid_argument("step: env " + std::to_string(env) + " uav " + std::to_string(m) +
+                                  ": move " + std::to_string(mv) + " is out of range [0, 8]");
+    }
+    if (pw < kSilentPower || pw >= model.num_powers) {
+      throw std::invalid_argument("step: env " + std::to_string(env) + " uav " + std::to_string(m) +
+                                  ": power index " + std::to_string(pw) + " is out of range [-1, " +
+                                  std::to_string(model.num_powers - 1) + "]");
+    }
+  }
+  // 1. Move, clipped to the area.
+  for (int m = 0; m < M; ++m) {
+    double* u = &s.uav_xyz[idx(env, M, m) * 3];
+    const int mv = actions.move[idx(env, M, m)];
+    u[0] = std::clamp(u[0] + model.move_dx_m[mv], 0.0, c.area.width_m);
+    u[1] = std::clamp(u[1] + model.move_dy_m[mv], 0.0, c.area.height_m);
+  }
+  if (c.targets.motion == TargetMotion::kRandomWaypoint) move_targets(model, s, env);
+  // 2. Sense.
+  StepMetrics metrics;
+  sense(model, s, env, metrics);
+  // 3. Radio: every UAV that chose a power transmits its message.
+  double* shadow = &s.shadowing_db[idx(env, M * M, 0)];
+  for (int m = 0; m < M; ++m) {
+    const int pw = actions.power[idx(env, M, m)];
+    s.transmits[idx(env, M, m)] = pw != kSilentPower;
+    s.tx_power_dbm[idx(env, M, m)] = pw == kSilentPower ? -std::numeric_limits<double>::infinity()
+                                                         : c.uav.power_levels_dbm[pw];
+    for (int j = 0; j < M; ++j) {
+      shadow[m * M + j] = j == m ? 0.0 : c.comm.shadowing_std_db * s.rng[env].normal();
+    }
+  }
+  evaluate_radio(model.radio, &s.uav_xyz[idx(env, M, 0) * 3], &s.tx_power_dbm[idx(env, M, 0)],
+                 &s.transmits[idx(env, M, 0)], shadow, s.scratch_rx_mw.data(),
+                 &s.sinr_db[idx(env, M * M, 0)], &s.link_status[idx(env, M * M, 0)]);
+  for (int m = 0; m < M; ++m) {
+    if (!s.transmits[idx(env, M, m)]) continue;
+    for (int j = 0; j < M; ++j) {
+      if (j == m) continue;
+      ++metrics.transmitted;
+      switch (s.link_status[idx(env, M * M, m * M + j)]) {
+        case LinkStatus::kDecoded: ++metrics.decoded; break;
+        case LinkStatus::kDetected: ++metrics.detected; break;
+        case LinkStatus::kLost: ++metrics.lost; break;
+      }
+    }
+  }
+  // 4. What each UAV will see next.
+  build_adapted_messages(model, s, env, actions.message.data());
+  build_observations(model, s, env);
+  s.metrics[env] = metrics;
+  s.done[env] = ++s.step[env] >= c.episode.max_steps;
+}
+
+void step(const Model& model, BatchState& state, const BatchActions& actions) {
+  for (int e = 0; e < state.num_envs; ++e) step_env(model, state, actions, e);
+}
+
+}  // namespace isac::sim

@@ -1,0 +1,161 @@
+// World: the batched environment. A Model holds the immutable, derived parameters of a
+// scenario (MuJoCo's mjModel); a BatchState holds N independent environments in flat,
+// preallocated arrays (mjData, EnvPool-style). step(model, state, actions) moves every
+// UAV, senses, evaluates the radio channel, forms the reward and builds the next
+// observations and adapted messages, with no allocation. Each environment draws only from
+// its own generator, reseeded per episode, so an episode depends on (config, seed) alone.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "sim/config.hpp"
+#include "sim/radio.hpp"
+#include "sim/rng.hpp"
+
+namespace isac::sim {
+
+// Number of move actions the policy chooses from.
+inline constexpr int kNumMoves = 8;
+// Extra move index: stay in place (used when an agent misses its deadline).
+inline constexpr int kHoverMove = 8;
+// Power index meaning "transmit nothing this step".
+inline constexpr int kSilentPower = -1;
+// Values per sensed entry of an observation: snr, target x, target y, BS x, BS y, valid.
+inline constexpr int kObsEntrySize = 6;
+
+// Seed of the world generator for episode `episode` of a run seeded with `seed`; the same
+// in `isac eval`, training and the twin, so an episode never depends on how it was batched.
+inline uint64_t episode_world_seed(uint64_t seed, uint64_t episode) {
+  return derive_seed(seed, episode, 0, 0xE0);
+}
+// Seed of UAV `uav`'s own action-sampling generator in that episode.
+inline uint64_t agent_seed(uint64_t seed, uint64_t episode, uint64_t uav) {
+  return derive_seed(seed, episode, uav, 0xA0);
+}
+
+// Immutable, derived parameters of one scenario.
+struct Model {
+  // The validated config it was built from.
+  Config config;
+  // M UAVs, K base stations, q targets, q_max resolution limit, s message size, P powers.
+  int num_uavs = 0, num_bs = 0, num_targets = 0, q_max = 0, message_size = 0, num_powers = 0;
+  // Length of one observation: 2 + 6 q_max.
+  int obs_size = 0;
+  // Length of one adapted message: s + 2 (message, status, sender index).
+  int adapted_size = 0;
+  // Distance-independent sensing budget without RCS, dB.
+  double sensing_budget_db = 0;
+  // Sensing threshold, linear.
+  double threshold_lin = 0;
+  // Displacement per step of each move (m), and of kHoverMove (0).
+  double move_dx_m[kNumMoves + 1] = {}, move_dy_m[kNumMoves + 1] = {};
+  // Radio tables for M UAVs.
+  RadioModel radio;
+  // Cumulative shares of the target models, for drawing a model per target.
+  std::vector<double> model_cumulative_share;
+};
+
+// Builds the derived model of a config.
+Model make_model(const Config& config);
+
+// Per-step, per-environment results.
+struct StepMetrics {
+  // Team reward of this step under the configured reward mode.
+  double reward = 0;
+  // Eq. 1 literally: sum of SNR (dB) over sensed links.
+  double reward_db_sum = 0;
+  // Share of targets sensed by at least one UAV at this step.
+  double instant_coverage = 0;
+  // Share of targets sensed at least once since the episode began.
+  double episode_coverage = 0;
+  // Messages transmitted (ordered pairs with a transmitting sender) and their outcomes.
+  int transmitted = 0, decoded = 0, detected = 0, lost = 0;
+  // Number of sensed links, all UAVs together.
+  int sensed_links = 0;
+};
+
+// N environments' mutable state and outputs, all preallocated by make_batch_state.
+struct BatchState {
+  int num_envs = 0;
+  // Steps taken in the current episode, per environment.
+  std::vector<int> step;
+  // True when the environment's episode has reached max_steps.
+  std::vector<uint8_t> done;
+  // Generator of each environment.
+  std::vector<Rng> rng;
+
+  // UAV positions [env][uav][x, y, z] (m).
+  std::vector<double> uav_xyz;
+  // Target positions [env][target][x, y, z] (m) and random-waypoint goals [env][target][x, y].
+  std::vector<double> target_xyz, target_waypoint_xy;
+  // Target model index [env][target].
+  std::vector<int> target_model;
+  // Target RCS drawn this step [env][target] (dBsm).
+  std::vector<double> target_rcs_dbsm;
+  // Linear SNR factor of (BS k, target i) without the UAV leg: 10^((budget - 20 log10 d_ki)/10),
+  // [env][bs][target]; recomputed when targets move.
+  std::vector<double> bs_target_gain;
+  // Whether each target was sensed at least once this episode [env][target].
+  std::vector<uint8_t> covered;
+
+  // Sensed links of each UAV in rank order [env][uav][q_max] as bs * q + target (-1 = none),
+  // their SNR in dB, and their count [env][uav].
+  std::vector<int> sensed_link;
+  std::vector<double> sensed_snr_db;
+  std::vector<int> sensed_count;
+  // Whether each target is sensed by some UAV at this step [env][target].
+  std::vector<uint8_t> target_sensed_now;
+
+  // Transmit power this step [env][uav] (dBm), and whether each UAV transmitted.
+  std::vector<double> tx_power_dbm;
+  std::vector<uint8_t> transmits;
+  // Radio results [env][tx][rx]: SINR (dB), status, and the shadowing drawn (dB).
+  std::vector<double> sinr_db, shadowing_db;
+  std::vector<LinkStatus> link_status;
+
+  // Observation of each UAV [env][uav][obs_size].
+  std::vector<float> obs;
+  // Adapted messages at each receiver [env][rx][slot][s + 2], slots = senders j != rx in order.
+  std::vector<float> adapted;
+  // Metrics of the last step (or of the reset) per environment.
+  std::vector<StepMetrics> metrics;
+
+  // Scratch, per batch.
+  std::vector<double> scratch_snr;
+  std::vector<double> scratch_rx_mw;
+};
+
+// Allocates every buffer of a batch of `num_envs` environments.
+BatchState make_batch_state(const Model& model, int num_envs);
+
+// Actions of a batch, [env][uav]: move in [0, 8] (8 = hover), power index in [-1, P) (-1 =
+// silent), and the message each UAV sends [env][uav][s].
+struct BatchActions {
+  std::vector<int> move;
+  std::vector<int> power;
+  std::vector<float> message;
+};
+
+// Allocates actions for a batch (all hover, silent, zero messages).
+BatchActions make_batch_actions(const Model& model, int num_envs);
+
+// Starts a new episode in environment `env`, its generator reseeded with `episode_seed`:
+// places targets and UAVs, draws RCS, senses, and builds the first observations. Before the
+// first step no message has been sent, so every adapted message is [eps, -1, j].
+void reset_env(const Model& model, BatchState& state, int env, uint64_t episode_seed);
+
+// Resets every environment e with episode_world_seed(seed, e).
+void reset_all(const Model& model, BatchState& state, uint64_t seed);
+
+// Advances every environment by one step. Environments whose episode is done are skipped.
+// Out-of-range actions throw std::invalid_argument naming the env, UAV and allowed range.
+void step(const Model& model, BatchState& state, const BatchActions& actions);
+
+// Advances one environment by one step (what step() does for each environment).
+void step_env(const Model& model, BatchState& state, const BatchActions& actions, int env);
+
+// Reward of a set of sensed links' SNRs (dB) under `mode`, with the sensing threshold.
+double reward_of(RewardMode mode, const double* snr_db, int count, double threshold_db);
+
+}  // namespace isac::sim

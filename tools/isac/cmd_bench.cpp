@@ -1,0 +1,48 @@
+// isac bench sim: env-steps per second of the world model on one thread.
+#include <cstdio>
+#include <iostream>
+
+#include "args.hpp"
+#include "commands.hpp"
+#include "sim/config.hpp"
+#include "sim/throughput.hpp"
+
+namespace isac::cli {
+
+int run_bench(int argc, char** argv, int first) {
+  if (first >= argc || std::string(argv[first]) != "sim") {
+    throw UsageError("expected a benchmark name: sim");
+  }
+  Args args(argc, argv, first + 1, {"--json"});
+  const std::string config_path = args.text_or("--config", default_config_path());
+  sim::Config config = sim::load_config(config_path);
+  const int envs = static_cast<int>(args.integer_or("--envs", 1, 1, 100000));
+  config.uav.count = static_cast<int>(args.integer_or("--uavs", config.uav.count, 1, 1000));
+  config.targets.count = static_cast<int>(args.integer_or("--targets", config.targets.count, 1, 1000000));
+  const int steps = static_cast<int>(args.integer_or("--steps", 20000 / envs + 100, 1, 100000000));
+  const bool json = args.has("--json");
+  args.finish();
+  const sim::Model model = sim::make_model(config);
+  const auto r = sim::measure_step_throughput(model, envs, steps, 1);
+  const nlohmann::json out = {{"benchmark", "sim"},
+                              {"envs", envs},
+                              {"uavs", model.num_uavs},
+                              {"base_stations", model.num_bs},
+                              {"targets", model.num_targets},
+                              {"steps", steps},
+                              {"env_steps", r.env_steps},
+                              {"seconds", r.seconds},
+                              {"env_steps_per_s", r.env_steps_per_s},
+                              {"us_per_env_step", r.env_steps ? 1e6 * r.seconds / r.env_steps : 0},
+                              {"threads", 1}};
+  if (json) {
+    std::cout << out.dump() << "\n";
+  } else {
+    std::printf("sim: M=%d K=%d q=%d, %d envs x %d steps on 1 thread: %.0f env-steps/s (%.2f us each)\n",
+                model.num_uavs, model.num_bs, model.num_targets, envs, steps, r.env_steps_per_s,
+                out["us_per_env_step"].get<double>());
+  }
+  return 0;
+}
+
+}  // namespace isac::cli

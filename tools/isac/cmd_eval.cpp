@@ -1,0 +1,55 @@
+// isac eval: plays N episodes of a swarm and reports coverage, reward and message
+// efficiency per episode (a progress line each) and as a summary (--json: one object).
+#include <cstdio>
+#include <iostream>
+
+#include "args.hpp"
+#include "commands.hpp"
+#include "scripted/scripted.hpp"
+#include "scripted/swarm_runner.hpp"
+#include "sim/config.hpp"
+#include "sim/episode_stats.hpp"
+
+namespace isac::cli {
+
+int run_eval(int argc, char** argv, int first) {
+  Args args(argc, argv, first, {"--json"});
+  const std::string config_path = args.text_or("--config", default_config_path());
+  const std::string policy = args.text("--policy");
+  const long episodes = args.integer_or("--episodes", 5, 1, 1000000);
+  const long seed = args.integer_or("--seed", 1, 0, 9223372036854775807L);
+  const bool json = args.has("--json");
+  args.finish();
+  bool known = false;
+  for (const auto& n : scripted::scripted_policy_names()) known = known || n == policy;
+  if (!known) {
+    throw UsageError("--policy \"" + policy + "\": expected random, greedy or lawnmower");
+  }
+  const sim::Model model = sim::make_model(sim::load_config(config_path));
+  const auto results = scripted::run_scripted_episodes(
+      model, policy, static_cast<int>(episodes), static_cast<uint64_t>(seed), 16,
+      [&](int e, const sim::EpisodeResult& r) {
+        if (json) return;
+        std::printf("episode %3d  coverage %5.1f %%  instant %5.1f %%  discounted reward %9.2f  "
+                    "reward(dB sum) %9.1f  efficiency %5.1f %%\n",
+                    e, 100 * r.coverage, 100 * r.instant_coverage_mean, r.discounted_reward,
+                    r.total_reward_db_sum, 100 * r.efficiency);
+        std::fflush(stdout);
+      });
+  const auto summary = sim::summarize_episodes(policy, results);
+  if (json) {
+    std::cout << summary.dump() << "\n";
+  } else {
+    std::printf("%s over %ld episodes: coverage %.1f ± %.1f %%, discounted reward %.2f ± %.2f, "
+                "efficiency %.1f ± %.1f %%\n",
+                policy.c_str(), episodes, 100 * summary["coverage_mean"].get<double>(),
+                100 * summary["coverage_std"].get<double>(),
+                summary["discounted_reward_mean"].get<double>(),
+                summary["discounted_reward_std"].get<double>(),
+                100 * summary["efficiency_mean"].get<double>(),
+                100 * summary["efficiency_std"].get<double>());
+  }
+  return 0;
+}
+
+}  // namespace isac::cli

@@ -1,0 +1,44 @@
+// isac snapshot: one frozen geometry in, its sensing and radio links out (JSON).
+#include <fstream>
+#include <iostream>
+
+#include "args.hpp"
+#include "commands.hpp"
+#include "sim/config.hpp"
+#include "sim/snapshot.hpp"
+
+namespace isac::cli {
+
+std::string default_config_path() { return ISAC_DEFAULT_CONFIG; }
+
+int run_snapshot(int argc, char** argv, int first) {
+  Args args(argc, argv, first, {});
+  const std::string input_path = args.text("--input");
+  const std::string config_path = args.text_or("--config", default_config_path());
+  args.finish();
+  const sim::Config config = sim::load_config(config_path);
+  nlohmann::json input;
+  if (input_path == "-") {
+    try {
+      std::cin >> input;
+    } catch (const nlohmann::json::parse_error& e) {
+      throw sim::ConfigError("stdin: malformed JSON: " + std::string(e.what()));
+    }
+  } else {
+    std::ifstream in(input_path);
+    if (!in) throw sim::ConfigError(input_path + ": cannot open input file");
+    try {
+      in >> input;
+    } catch (const nlohmann::json::parse_error& e) {
+      throw sim::ConfigError(input_path + ": malformed JSON: " + e.what());
+    }
+  }
+  try {
+    std::cout << sim::evaluate_snapshot(input, config).dump(2) << "\n";
+  } catch (const sim::ConfigError& e) {
+    throw sim::ConfigError(input_path + ": " + e.what());
+  }
+  return 0;
+}
+
+}  // namespace isac::cli

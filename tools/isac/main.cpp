@@ -1,0 +1,58 @@
+// isac: the project's command line. `isac help` lists the subcommands; docs/cli.md has them all.
+#include <cstring>
+#include <iostream>
+#include <string>
+
+#include "args.hpp"
+#include "commands.hpp"
+#include "sim/json_reader.hpp"
+
+namespace {
+
+struct Subcommand {
+  const char* name;
+  const char* usage;
+  int (*run)(int, char**, int);
+};
+
+const Subcommand kSubcommands[] = {
+    {"snapshot", "isac snapshot --input FILE [--config FILE]", isac::cli::run_snapshot},
+    {"eval",
+     "isac eval --policy random|greedy|lawnmower [--config FILE] [--episodes N] [--seed S] [--json]",
+     isac::cli::run_eval},
+    {"bench",
+     "isac bench sim [--envs N] [--uavs M] [--targets q] [--steps S] [--json] [--config FILE]",
+     isac::cli::run_bench},
+};
+
+void print_help(std::ostream& out) {
+  out << "isac: UAV-swarm bistatic ISAC digital twin\n\nusage:\n";
+  for (const auto& c : kSubcommands) out << "  " << c.usage << "\n";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || !std::strcmp(argv[1], "help") || !std::strcmp(argv[1], "--help")) {
+    print_help(argc < 2 ? std::cerr : std::cout);
+    return argc < 2 ? 2 : 0;
+  }
+  for (const auto& c : kSubcommands) {
+    if (c.name != std::string(argv[1])) continue;
+    try {
+      return c.run(argc, argv, 2);
+    } catch (const isac::cli::UsageError& e) {
+      std::cerr << "isac " << c.name << ": " << e.what() << "\nusage: " << c.usage << "\n";
+      return 2;
+    } catch (const isac::sim::ConfigError& e) {
+      std::cerr << "isac " << c.name << ": " << e.what() << "\n";
+      return 1;
+    } catch (const std::exception& e) {
+      std::cerr << "isac " << c.name << ": error: " << e.what() << "\n";
+      return 1;
+    }
+  }
+  std::cerr << "isac: unknown subcommand \"" << argv[1] << "\"\n";
+  print_help(std::cerr);
+  return 2;
+}
