@@ -1,1 +1,118 @@
+#include "sim/radio.hpp"
+
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "test_util.hpp"
+
+namespace isac::sim {
+namespace {
+
+CommConfig paper_comm() { return testing::paper_config().comm; }
+
+TEST(Radio, AttenuationTableBySpectralDistance) {
+  const CommConfig c = paper_comm();
+  const int M = 10;
+  EXPECT_EQ(attenuation_db(c, 3, 3, M), 0);
+  EXPECT_EQ(attenuation_db(c, 3, 4, M), 20);
+  EXPECT_EQ(attenuation_db(c, 4, 2, M), 40);
+  EXPECT_EQ(attenuation_db(c, 0, 3, M), 50);
+  EXPECT_EQ(attenuation_db(c, 5, 1, M), 60);
+}
+
+TEST(Radio, FivePercentRuleBeyondTheTable) {
+  CommConfig c = paper_comm();
+  // 60 GHz + 2.16 GHz over 6 channels: 5 channels apart is 1.8 GHz, 3 % of f_a -> 95 dB.
+  EXPECT_EQ(attenuation_db(c, 0, 5, 6), 95);
+  // With 20 GHz of bandwidth the same gap is 16.7 GHz, 27.8 % -> 110 dB.
+  c.bandwidth_hz = 20e9;
+  EXPECT_EQ(attenuation_db(c, 0, 5, 6), 110);
+  // The rule is relative to the first channel's carrier: exactly 5 % is still "near".
+  c.carrier_hz = 100e9;
+  c.bandwidth_hz = 6e9;  // 6 channels 1 GHz apart: 5 apart is 5 GHz = 5.00 % of 100 GHz
+  EXPECT_EQ(attenuation_db(c, 0, 5, 6), 95);
+  EXPECT_EQ(attenuation_db(c, 5, 0, 6), 95);  // 5 GHz / 105 GHz = 4.8 %
+}
+
+TEST(Radio, ChannelCarriers) {
+  const CommConfig c = paper_comm();
+  EXPECT_DOUBLE_EQ(channel_carrier_hz(c, 0, 5), 60e9);
+  EXPECT_DOUBLE_EQ(channel_carrier_hz(c, 2, 5), 60e9 + 2 * 2.16e9 / 5);
+}
+
+TEST(Radio, PathLoss) {
+  const CommConfig c = paper_comm();
+  EXPECT_NEAR(path_loss_db(c, 100, 0), 68.08 + 45.0, 1e-9);
+  EXPECT_NEAR(path_loss_db(c, 1000, 2.5), 68.08 + 67.5 + 2.5, 1e-9);
+}
+
+TEST(Radio, StatusBoundaries) {
+  const CommConfig c = paper_comm();
+  EXPECT_EQ(link_status(c, 0.0), LinkStatus::kDecoded);
+  EXPECT_EQ(link_status(c, 12.0), LinkStatus::kDecoded);
+  EXPECT_EQ(link_status(c, -1e-9), LinkStatus::kDetected);
+  EXPECT_EQ(link_status(c, -9.999), LinkStatus::kDetected);
+  EXPECT_EQ(link_status(c, -10.0), LinkStatus::kLost);
+  EXPECT_EQ(link_status(c, -30.0), LinkStatus::kLost);
+}
+
+TEST(Radio, TwoUavsNoInterference) {
+  const CommConfig c = paper_comm();
+  const RadioModel r = make_radio_model(c, 2, 1.0);
+  const std::vector<double> xyz{0, 0, 25, 100, 0, 25}, power{20, 20}, shadow(4, 0);
+  const std::vector<uint8_t> tx{1, 1};
+  std::vector<double> rx(4), sinr(4);
+  std::vector<LinkStatus> st(4);
+  evaluate_radio(r, xyz.data(), power.data(), tx.data(), shadow.data(), rx.data(), sinr.data(), st.data());
+  // 20 - (68.08 + 45) - (-99) = 5.92 dB.
+  EXPECT_NEAR(sinr[0 * 2 + 1], 5.92, 1e-9);
+  EXPECT_NEAR(sinr[1 * 2 + 0], 5.92, 1e-9);
+  EXPECT_EQ(st[1], LinkStatus::kDecoded);
+}
+
+TEST(Radio, InterferenceInTheLinearDomain) {
+  const CommConfig c = paper_comm();
+  const int M = 3;
+  const RadioModel r = make_radio_model(c, M, 1.0);
+  // UAV 0 sends to UAV 1 (200 m); UAV 2 (channel 2, 2 away from channel 0) sits 50 m from 1.
+  const std::vector<double> xyz{0, 0, 25, 200, 0, 25, 250, 0, 25}, power{30, 10, 30};
+  std::vector<double> shadow(9, 0);
+  shadow[0 * 3 + 1] = 1.5;  // ordered pair 0 -> 1
+  shadow[2 * 3 + 1] = -2.0;  // ordered pair 2 -> 1
+  const std::vector<uint8_t> tx{1, 1, 1};
+  std::vector<double> rx(9), sinr(9);
+  std::vector<LinkStatus> st(9);
+  evaluate_radio(r, xyz.data(), power.data(), tx.data(), shadow.data(), rx.data(), sinr.data(), st.data());
+  const double pr_01 = 30 - (68.08 + 22.5 * std::log10(200.0) + 1.5);
+  const double pr_21 = 30 - (68.08 + 22.5 * std::log10(50.0) - 2.0);
+  const double interference_mw = std::pow(10.0, (pr_21 - 40) / 10);  // T(C_0, C_2) = 40 dB
+  const double expected = pr_01 - 10 * std::log10(interference_mw + std::pow(10.0, -99.0 / 10));
+  EXPECT_NEAR(sinr[0 * 3 + 1], expected, 1e-9);
+  // Without the interferer the SINR rises.
+  const std::vector<uint8_t> tx2{1, 1, 0};
+  std::vector<double> sinr2(9);
+  evaluate_radio(r, xyz.data(), power.data(), tx2.data(), shadow.data(), rx.data(), sinr2.data(), st.data());
+  EXPECT_GT(sinr2[0 * 3 + 1], sinr[0 * 3 + 1]);
+  EXPECT_EQ(st[2 * 3 + 0], LinkStatus::kLost);  // silent sender
+  EXPECT_TRUE(std::isinf(sinr2[2 * 3 + 0]));
+}
+
+TEST(Radio, MorePowerNeverHurtsOwnLink) {
+  const CommConfig c = paper_comm();
+  const RadioModel r = make_radio_model(c, 4, 1.0);
+  const std::vector<double> xyz{0, 0, 25, 300, 0, 25, 300, 300, 25, 0, 300, 25}, shadow(16, 0);
+  const std::vector<uint8_t> tx(4, 1);
+  std::vector<double> rx(16), lo(16), hi(16);
+  std::vector<LinkStatus> st(16);
+  std::vector<double> p_lo{0, 20, 20, 20}, p_hi{30, 20, 20, 20};
+  evaluate_radio(r, xyz.data(), p_lo.data(), tx.data(), shadow.data(), rx.data(), lo.data(), st.data());
+  evaluate_radio(r, xyz.data(), p_hi.data(), tx.data(), shadow.data(), rx.data(), hi.data(), st.data());
+  for (int j = 1; j < 4; ++j) EXPECT_NEAR(hi[0 * 4 + j] - lo[0 * 4 + j], 30, 1e-9);
+  // ...and raises the interference others see.
+  EXPECT_LT(hi[1 * 4 + 2], lo[1 * 4 + 2]);
+}
+
+}  // namespace
+}  // namespace isac::sim

@@ -1,1 +1,64 @@
+#include "sim/rng.hpp"
+
 #include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace isac::sim {
+namespace {
+
+TEST(Rng, SameSeedSameStream) {
+  Rng a(42), b(42), c(43);
+  bool differs = false;
+  for (int i = 0; i < 100; ++i) {
+    const uint64_t x = a.next_u64();
+    EXPECT_EQ(x, b.next_u64());
+    differs = differs || x != c.next_u64();
+  }
+  EXPECT_TRUE(differs);
+}
+
+TEST(Rng, NormalHasUnitMoments) {
+  Rng r(7);
+  const int n = 400000;
+  double sum = 0, sq = 0, tail = 0;
+  for (int i = 0; i < n; ++i) {
+    const double x = r.normal();
+    sum += x;
+    sq += x * x;
+    tail += std::abs(x) > 3.442619855899 ? 1 : 0;
+  }
+  EXPECT_NEAR(sum / n, 0.0, 0.01);
+  EXPECT_NEAR(sq / n, 1.0, 0.01);
+  // P(|x| > R) for the ziggurat base R = 3.4426 is 5.76e-4.
+  EXPECT_NEAR(tail / n, 5.76e-4, 1.5e-4);
+}
+
+TEST(Rng, UniformInRange) {
+  Rng r(1);
+  for (int i = 0; i < 10000; ++i) {
+    const double u = r.uniform(2, 5);
+    EXPECT_GE(u, 2);
+    EXPECT_LT(u, 5);
+    EXPECT_LT(r.below(7), 7u);
+  }
+}
+
+TEST(Rng, DerivedSeedsDifferPerStream) {
+  EXPECT_NE(derive_seed(1, 0), derive_seed(1, 1));
+  EXPECT_NE(derive_seed(1, 0, 1), derive_seed(1, 0, 2));
+  EXPECT_EQ(derive_seed(5, 3, 2, 1), derive_seed(5, 3, 2, 1));
+}
+
+TEST(Rng, StateRoundTrip) {
+  Rng a(9);
+  a.next_u64();
+  const auto st = a.state();
+  const double x = a.normal();
+  Rng b;
+  b.set_state(st);
+  EXPECT_EQ(x, b.normal());
+}
+
+}  // namespace
+}  // namespace isac::sim

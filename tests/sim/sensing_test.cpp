@@ -1,1 +1,106 @@
+#include "sim/sensing.hpp"
+
 #include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "sim/rng.hpp"
+
+#include "test_util.hpp"
+
+namespace isac::sim {
+namespace {
+
+TEST(Sensing, ConstantAt28GHz) { EXPECT_NEAR(sensing_constant_db(28e9), -72.383, 5e-4); }
+
+TEST(Sensing, HandComputedLinkBudget) {
+  // 46 + 11 + 11 + 99 - 72.383 - 12.8 - 20 log10(300 * 100) = -7.733 dB.
+  const Config c = testing::paper_config();
+  const double budget = sensing_budget_db(c.sensing, c.uav.gain_dbi);
+  EXPECT_NEAR(budget, 46 + 11 + 11 + 99 - 72.3834, 1e-3);
+  const Vec3 bs{0, 0, 25}, target{300, 0, 25}, uav{400, 0, 25};
+  const double snr = sensing_snr_db(budget, -12.8, distance_m(bs, target), distance_m(target, uav));
+  EXPECT_NEAR(snr, -7.73, 0.01);
+  const double by_hand = 46 + 11 + 11 + 99 + sensing_constant_db(28e9) - 12.8 - 20 * std::log10(30000.0);
+  EXPECT_NEAR(snr, by_hand, 1e-9);
+}
+
+TEST(Sensing, SecondHandComputedBudget) {
+  // 3-D distances: BS (0,0,30), target (30,40,30) -> 50 m; UAV (30,40,90) -> 60 m above.
+  // 94.6166 - 5 - 20 log10(3000) = 94.6166 - 5 - 69.5424 = 20.074 dB.
+  const Config c = testing::paper_config();
+  const double budget = sensing_budget_db(c.sensing, c.uav.gain_dbi);
+  const Vec3 bs{0, 0, 30}, target{30, 40, 30}, uav{30, 40, 90};
+  EXPECT_NEAR(sensing_snr_db(budget, -5, distance_m(bs, target), distance_m(target, uav)), 20.074, 1e-3);
+}
+
+TEST(Sensing, SnrFallsWithDistance) {
+  const Config c = testing::paper_config();
+  const double budget = sensing_budget_db(c.sensing, c.uav.gain_dbi);
+  double previous = 1e300;
+  for (double d = 1; d < 5000; d *= 1.3) {
+    const double snr = sensing_snr_db(budget, -12.81, 200, d);
+    EXPECT_LT(snr, previous);
+    previous = snr;
+  }
+  // Doubling one leg costs 6.02 dB.
+  EXPECT_NEAR(sensing_snr_db(budget, 0, 100, 50) - sensing_snr_db(budget, 0, 100, 100), 6.0206, 1e-4);
+}
+
+TEST(Sensing, RankRuleKeepsBestQmaxAboveThreshold) {
+  // 2 BSs x 3 targets, link index = bs * 3 + target.
+  const std::vector<double> snr{5, -20, 12, 7, 3, -11};
+  int out[6];
+  const int n = select_sensed_links(snr.data(), 6, -10, 3, out);
+  ASSERT_EQ(n, 3);
+  EXPECT_EQ(out[0], 2);  // 12
+  EXPECT_EQ(out[1], 3);  // 7
+  EXPECT_EQ(out[2], 0);  // 5
+  // Below threshold is never sensed even with room to spare.
+  const int all = select_sensed_links(snr.data(), 6, -10, 6, out);
+  EXPECT_EQ(all, 4);
+}
+
+TEST(Sensing, RankTiesBrokenByLowerBsThenLowerTarget) {
+  // Equal SNR everywhere: ranks follow (bs, target) order.
+  const std::vector<double> snr(8, 1.0);  // K = 2, q = 4
+  int out[8];
+  ASSERT_EQ(select_sensed_links(snr.data(), 8, 0, 3, out), 3);
+  EXPECT_EQ(out[0], 0);
+  EXPECT_EQ(out[1], 1);
+  EXPECT_EQ(out[2], 2);
+  // A tie at the cut: BS 0 target 3 (index 3) beats BS 1 target 0 (index 4).
+  const std::vector<double> snr2{9, 0, 0, 5, 5, 0, 0, 0};
+  ASSERT_EQ(select_sensed_links(snr2.data(), 8, -1, 2, out), 2);
+  EXPECT_EQ(out[0], 0);
+  EXPECT_EQ(out[1], 3);
+}
+
+TEST(Sensing, ThresholdIsInclusive) {
+  const std::vector<double> snr{-10.0, -10.000001};
+  int out[2];
+  ASSERT_EQ(select_sensed_links(snr.data(), 2, -10.0, 2, out), 1);
+  EXPECT_EQ(out[0], 0);
+}
+
+TEST(Sensing, SelectionMatchesFullSortOnRandomData) {
+  Rng rng(3);
+  std::vector<double> snr(400);
+  int out[10];
+  for (int trial = 0; trial < 200; ++trial) {
+    for (auto& v : snr) v = std::round(rng.uniform(-30, 30));  // many ties
+    std::vector<int> ref;
+    for (int l = 0; l < 400; ++l)
+      if (snr[l] >= 0) ref.push_back(l);
+    std::stable_sort(ref.begin(), ref.end(), [&](int a, int b) { return snr[a] > snr[b]; });
+    ref.resize(std::min<size_t>(ref.size(), 10));
+    const int n = select_sensed_links(snr.data(), 400, 0, 10, out);
+    ASSERT_EQ(n, static_cast<int>(ref.size()));
+    for (int r = 0; r < n; ++r) EXPECT_EQ(out[r], ref[r]) << "trial " << trial << " rank " << r;
+  }
+}
+
+}  // namespace
+}  // namespace isac::sim

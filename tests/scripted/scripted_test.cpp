@@ -1,0 +1,82 @@
+#include "scripted/scripted.hpp"
+
+#include <gtest/gtest.h>
+
+#include "scripted/swarm_runner.hpp"
+#include "test_util.hpp"
+
+namespace isac::scripted {
+namespace {
+
+sim::Model paper_model() { return sim::make_model(sim::testing::paper_config()); }
+
+TEST(Scripted, MoveTowardPicksTheClosestDirection) {
+  const auto m = paper_model();
+  EXPECT_EQ(move_toward(m, 10, 0), 0);
+  EXPECT_EQ(move_toward(m, -10, 1), 1);
+  EXPECT_EQ(move_toward(m, 0, 5), 2);
+  EXPECT_EQ(move_toward(m, 0.1, -5), 3);
+  EXPECT_EQ(move_toward(m, 3, 3), 4);
+  EXPECT_EQ(move_toward(m, -3, -3.2), 7);
+}
+
+TEST(Scripted, UnknownNameIsRejected) {
+  const auto m = paper_model();
+  EXPECT_THROW(make_scripted_policy("smart", m), std::invalid_argument);
+}
+
+TEST(Scripted, RunsAreDeterministic) {
+  const auto m = paper_model();
+  for (const auto& name : scripted_policy_names()) {
+    const auto a = run_scripted_episodes(m, name, 3, 17), b = run_scripted_episodes(m, name, 3, 17);
+    for (int e = 0; e < 3; ++e) {
+      EXPECT_EQ(a[e].discounted_reward, b[e].discounted_reward) << name;
+      EXPECT_EQ(a[e].coverage, b[e].coverage) << name;
+      EXPECT_EQ(a[e].steps, 100);
+    }
+  }
+}
+
+TEST(Scripted, BatchWidthDoesNotChangeEpisodes) {
+  const auto m = paper_model();
+  const auto wide = run_scripted_episodes(m, "greedy", 5, 4, 16), narrow = run_scripted_episodes(m, "greedy", 5, 4, 2);
+  for (int e = 0; e < 5; ++e) EXPECT_EQ(wide[e].discounted_reward, narrow[e].discounted_reward);
+}
+
+TEST(Scripted, LawnmowerCoversMoreThanRandom) {
+  // A sweep of the whole area must beat a random walk on coverage (measured: ~99 % vs ~83 %).
+  const auto m = paper_model();
+  const auto sweep = sim::summarize_episodes("lawnmower", run_scripted_episodes(m, "lawnmower", 8, 1));
+  const auto walk = sim::summarize_episodes("random", run_scripted_episodes(m, "random", 8, 1));
+  EXPECT_GT(sweep["coverage_mean"].get<double>(), walk["coverage_mean"].get<double>());
+}
+
+TEST(Scripted, LawnmowerStaysInItsStrip) {
+  sim::Config c = sim::testing::paper_config();
+  c.uav.start = sim::StartMode::kCenter;
+  const auto m = sim::make_model(c);
+  auto s = sim::make_batch_state(m, 1);
+  auto a = sim::make_batch_actions(m, 1);
+  sim::reset_env(m, s, 0, 3);
+  std::vector<std::unique_ptr<ScriptedPolicy>> uavs;
+  for (int u = 0; u < m.num_uavs; ++u) {
+    uavs.push_back(make_scripted_policy("lawnmower", m));
+    uavs.back()->reset(u, 0);
+  }
+  for (int t = 0; t < 100; ++t) {
+    for (int u = 0; u < m.num_uavs; ++u) {
+      const auto d = uavs[u]->act(&s.obs[u * m.obs_size]);
+      a.move[u] = d.move;
+      a.power[u] = d.power;
+    }
+    sim::step(m, s, a);
+  }
+  // After 100 steps (2 km), each UAV is inside its own fifth of the area (+ one step).
+  for (int u = 0; u < m.num_uavs; ++u) {
+    EXPECT_GE(s.uav_xyz[3 * u], 200.0 * u - 20) << u;
+    EXPECT_LE(s.uav_xyz[3 * u], 200.0 * (u + 1) + 20) << u;
+  }
+}
+
+}  // namespace
+}  // namespace isac::scripted

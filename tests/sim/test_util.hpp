@@ -1,0 +1,16 @@
+// Helpers shared by the world-model tests: the shipped config and small variations of it.
+#pragma once
+
+#include <string>
+
+#include "sim/config.hpp"
+
+namespace isac::sim::testing {
+
+// Path of the shipped paper scenario.
+inline std::string paper_config_path() { return std::string(ISAC_CONFIG_DIR) + "/paper.json"; }
+
+// The shipped paper scenario.
+inline Config paper_config() { return load_config(paper_config_path()); }
+
+}  // namespace isac::sim::testing
