@@ -1,5 +1,6 @@
 #include "sim/sensing.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace isac::sim {
@@ -61,6 +62,40 @@ int select_sensed_links(const double* snr, int num_links, double threshold, int 
         insert_ranked(snr, sensed_out, q_max - 1, b, snr[b]);
         cutoff = snr[sensed_out[q_max - 1]];
       }
+    }
+  }
+  return n;
+}
+
+int select_sensed_links_factored(const double* bs_target, const double* best_bs_target,
+                                 const double* leg, int num_bs, int num_targets, double threshold,
+                                 int q_max, int* sensed_out, double* sensed_snr_out) {
+  // Kept links sorted by (SNR descending, index ascending). Links arrive target-major here,
+  // so the index is compared explicitly on ties.
+  int n = 0;
+  double cutoff = threshold;  // while n < q_max: the threshold; then the worst kept SNR
+  for (int i = 0; i < num_targets; ++i) {
+    const double li = leg[i];
+    if (best_bs_target[i] * li < cutoff) continue;
+    for (int k = 0; k < num_bs; ++k) {
+      const int l = k * num_targets + i;
+      const double v = bs_target[l] * li;
+      if (v < cutoff) continue;
+      int p;
+      if (n < q_max) {
+        p = n++;
+      } else {
+        if (v == cutoff && l > sensed_out[q_max - 1]) continue;
+        p = q_max - 1;
+      }
+      while (p > 0 && (v > sensed_snr_out[p - 1] || (v == sensed_snr_out[p - 1] && l < sensed_out[p - 1]))) {
+        sensed_out[p] = sensed_out[p - 1];
+        sensed_snr_out[p] = sensed_snr_out[p - 1];
+        --p;
+      }
+      sensed_out[p] = l;
+      sensed_snr_out[p] = v;
+      if (n == q_max) cutoff = sensed_snr_out[q_max - 1];
     }
   }
   return n;

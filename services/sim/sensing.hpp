@@ -33,4 +33,13 @@ double distance_m(const Vec3& a, const Vec3& b);
 int select_sensed_links(const double* snr, int num_links, double threshold, int q_max,
                         int* sensed_out);
 
+// The same rule for links whose SNR factors as bs_target[k * q + i] * leg[i] (linear domain),
+// evaluated lazily: a target whose best BS factor `best_bs_target[i]` cannot make the cut is
+// skipped with all its K links. Writes the sensed link indices in rank order to `sensed_out` and their SNRs to
+// `sensed_snr_out` (capacity q_max each); returns how many. Gives exactly the links that
+// select_sensed_links gives on the full array of products.
+int select_sensed_links_factored(const double* bs_target, const double* best_bs_target,
+                                 const double* leg, int num_bs, int num_targets, double threshold,
+                                 int q_max, int* sensed_out, double* sensed_snr_out);
+
 }  // namespace isac::sim

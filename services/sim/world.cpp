@@ -68,15 +68,20 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
   double* rcs = &s.target_rcs_dbsm[idx(env, q, 0)];
   const int* tmodel = &s.target_model[idx(env, q, 0)];
   const double* g = &s.bs_target_gain[idx(env, K * q, 0)];
-  // scratch layout: [K*q] gain x rcs, [K*q] link snr, [q] 1/d^2
+  // scratch layout: [K*q] gain x rcs, [q] best BS of each target, [q] 1/d^2, [q_max] SNRs
   double* gs = s.scratch_snr.data();
-  double* snr = gs + K * q;
-  double* inv_d2 = snr + K * q;
+  double* best = gs + K * q;
+  double* inv_d2 = best + q;
+  double* sensed_lin = inv_d2 + q;
   for (int i = 0; i < q; ++i) {
     const TargetModel& tm = model.config.targets.models[tmodel[i]];
     rcs[i] = tm.rcs_mean_dbsm + tm.rcs_std_db * rng.normal();
     const double rcs_lin = db_to_lin(rcs[i]);
-    for (int k = 0; k < K; ++k) gs[k * q + i] = g[k * q + i] * rcs_lin;
+    best[i] = 0;
+    for (int k = 0; k < K; ++k) {
+      gs[k * q + i] = g[k * q + i] * rcs_lin;
+      best[i] = std::max(best[i], gs[k * q + i]);
+    }
   }
   uint8_t* now = &s.target_sensed_now[idx(env, q, 0)];
   uint8_t* covered = &s.covered[idx(env, q, 0)];
@@ -91,16 +96,12 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
       const double dx = u[0] - t[3 * i], dy = u[1] - t[3 * i + 1], dz = u[2] - t[3 * i + 2];
       inv_d2[i] = 1.0 / std::max(dx * dx + dy * dy + dz * dz, min_d2);
     }
-    for (int k = 0; k < K; ++k) {
-      const double* gk = gs + k * q;
-      double* sk = snr + k * q;
-      for (int i = 0; i < q; ++i) sk[i] = gk[i] * inv_d2[i];
-    }
     int* links = &s.sensed_link[idx(env, M, m) * qm];
     double* links_db = &s.sensed_snr_db[idx(env, M, m) * qm];
-    const int n = select_sensed_links(snr, K * q, model.threshold_lin, qm, links);
+    const int n = select_sensed_links_factored(gs, best, inv_d2, K, q, model.threshold_lin, qm,
+                                               links, sensed_lin);
     for (int r = 0; r < n; ++r) {
-      links_db[r] = 10.0 * std::log10(snr[links[r]]);
+      links_db[r] = 10.0 * std::log10(sensed_lin[r]);
       const int target = links[r] % q;
       now[target] = 1;
       covered[target] = 1;
@@ -265,7 +266,7 @@ BatchState make_batch_state(const Model& model, int num_envs) {
   s.obs.assign(N * M * model.obs_size, 0.0f);
   s.adapted.assign(N * M * (M > 0 ? M - 1 : 0) * model.adapted_size, 0.0f);
   s.metrics.assign(N, StepMetrics{});
-  s.scratch_snr.assign(2 * K * q + q, 0);
+  s.scratch_snr.assign(K * q + 2 * q + qm, 0);
   s.scratch_rx_mw.assign(M * M, 0);
   return s;
 }

@@ -102,5 +102,32 @@ TEST(Sensing, SelectionMatchesFullSortOnRandomData) {
   }
 }
 
+TEST(Sensing, FactoredSelectionMatchesTheFullRule) {
+  // K = 4 BSs x q = 60 targets, values on a coarse grid so that ties are common.
+  Rng rng(11);
+  const int K = 4, q = 60, q_max = 7;
+  std::vector<double> bs_target(K * q), best(q), leg(q), full(K * q), snr_out(q_max);
+  int a[q_max], b[q_max];
+  for (int trial = 0; trial < 300; ++trial) {
+    for (auto& v : bs_target) v = std::pow(2.0, static_cast<int>(rng.below(6)));
+    for (auto& v : leg) v = std::pow(2.0, -static_cast<int>(rng.below(6)));
+    for (int i = 0; i < q; ++i) {
+      best[i] = 0;
+      for (int k = 0; k < K; ++k) best[i] = std::max(best[i], bs_target[k * q + i]);
+    }
+    for (int k = 0; k < K; ++k)
+      for (int i = 0; i < q; ++i) full[k * q + i] = bs_target[k * q + i] * leg[i];
+    const double threshold = trial % 2 ? 1.0 : 0.25;
+    const int n_full = select_sensed_links(full.data(), K * q, threshold, q_max, a);
+    const int n_fact = select_sensed_links_factored(bs_target.data(), best.data(), leg.data(), K, q,
+                                                    threshold, q_max, b, snr_out.data());
+    ASSERT_EQ(n_full, n_fact) << trial;
+    for (int r = 0; r < n_full; ++r) {
+      EXPECT_EQ(a[r], b[r]) << "trial " << trial << " rank " << r;
+      EXPECT_EQ(full[a[r]], snr_out[r]);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace isac::sim
