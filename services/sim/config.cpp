@@ -13,6 +13,7 @@ RewardMode parse_reward_mode(const std::string& s) {
   if (s == "db_sum") return RewardMode::kDbSum;
   if (s == "db_above_threshold") return RewardMode::kDbAboveThreshold;
   if (s == "linear_snr") return RewardMode::kLinearSnr;
+  if (s == "new_targets") return RewardMode::kNewTargets;
   return RewardMode::kSensedCount;
 }
 
@@ -24,6 +25,7 @@ std::string reward_mode_name(RewardMode mode) {
     case RewardMode::kDbAboveThreshold: return "db_above_threshold";
     case RewardMode::kLinearSnr: return "linear_snr";
     case RewardMode::kSensedCount: return "sensed_count";
+    case RewardMode::kNewTargets: return "new_targets";
   }
   return "?";
 }
@@ -132,7 +134,7 @@ Config parse_config(const nlohmann::json& document) {
   if (root.has("reward")) {
     auto r = root.object("reward");
     c.reward.mode = parse_reward_mode(
-        r.text("mode", {"db_sum", "db_above_threshold", "linear_snr", "sensed_count"}));
+        r.text("mode", {"db_sum", "db_above_threshold", "linear_snr", "sensed_count", "new_targets"}));
     c.reward.discount = r.number_or("discount", 0.9, 0, 1);
     r.finish();
   }

@@ -41,6 +41,8 @@ enum class RewardMode {
   kLinearSnr,
   // Number of sensed links.
   kSensedCount,
+  // Number of targets sensed for the first time in the episode (the coverage gain).
+  kNewTargets,
 };
 
 // How UAVs are placed at episode start.

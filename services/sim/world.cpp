@@ -89,7 +89,7 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
   const double* t = &s.target_xyz[idx(env, q, 0) * 3];
   const double threshold_db = model.config.sensing.threshold_db;
   double reward = 0, reward_db_sum = 0;
-  int sensed_total = 0;
+  int sensed_total = 0, new_targets = 0;
   for (int m = 0; m < M; ++m) {
     const double* u = &s.uav_xyz[idx(env, M, m) * 3];
     for (int i = 0; i < q; ++i) {
@@ -104,6 +104,7 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
       links_db[r] = 10.0 * std::log10(sensed_lin[r]);
       const int target = links[r] % q;
       now[target] = 1;
+      new_targets += covered[target] == 0;
       covered[target] = 1;
     }
     for (int r = n; r < qm; ++r) {
@@ -120,7 +121,8 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
     now_count += now[i];
     covered_count += covered[i];
   }
-  metrics.reward = reward;
+  metrics.new_targets = new_targets;
+  metrics.reward = model.config.reward.mode == RewardMode::kNewTargets ? new_targets : reward;
   metrics.reward_db_sum = reward_db_sum;
   metrics.sensed_links = sensed_total;
   metrics.instant_coverage = static_cast<double>(now_count) / q;
@@ -207,6 +209,8 @@ double reward_of(RewardMode mode, const double* snr_db, int count, double thresh
       break;
     case RewardMode::kSensedCount:
       r = count;
+      break;
+    case RewardMode::kNewTargets:
       break;
   }
   return r;

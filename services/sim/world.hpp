@@ -73,6 +73,8 @@ struct StepMetrics {
   int transmitted = 0, decoded = 0, detected = 0, lost = 0;
   // Number of sensed links, all UAVs together.
   int sensed_links = 0;
+  // Targets sensed for the first time in the episode at this step.
+  int new_targets = 0;
 };
 
 // N environments' mutable state and outputs, all preallocated by make_batch_state.
@@ -155,7 +157,8 @@ void step(const Model& model, BatchState& state, const BatchActions& actions);
 // Advances one environment by one step (what step() does for each environment).
 void step_env(const Model& model, BatchState& state, const BatchActions& actions, int env);
 
-// Reward of a set of sensed links' SNRs (dB) under `mode`, with the sensing threshold.
+// Reward of one UAV's sensed links' SNRs (dB) under a link-summing `mode`, with the sensing
+// threshold; 0 for kNewTargets, which is a team quantity (StepMetrics::new_targets).
 double reward_of(RewardMode mode, const double* snr_db, int count, double threshold_db);
 
 }  // namespace isac::sim

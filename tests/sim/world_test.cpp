@@ -242,6 +242,27 @@ TEST(World, CoverageAndRewardAreConsistent) {
   }
 }
 
+TEST(World, NewTargetsRewardIsTheCoverageGain) {
+  Config c = testing::paper_config();
+  c.reward.mode = RewardMode::kNewTargets;
+  const Model m = make_model(c);
+  BatchState s = make_batch_state(m, 1);
+  BatchActions a = make_batch_actions(m, 1);
+  reset_env(m, s, 0, 8);
+  Rng rng(8);
+  double previous = s.metrics[0].episode_coverage, total = 0;
+  for (int t = 0; t < 100; ++t) {
+    randomize_actions(m, a, rng);
+    step(m, s, a);
+    const StepMetrics& x = s.metrics[0];
+    EXPECT_EQ(x.reward, x.new_targets);
+    EXPECT_NEAR(x.new_targets, (x.episode_coverage - previous) * m.num_targets, 1e-9);
+    previous = x.episode_coverage;
+    total += x.reward;
+  }
+  EXPECT_GT(total, 0);
+}
+
 TEST(World, RewardModes) {
   const double snr[3] = {-5, 0, 10};
   EXPECT_DOUBLE_EQ(reward_of(RewardMode::kDbSum, snr, 3, -10), 5);
