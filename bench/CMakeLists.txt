@@ -3,3 +3,14 @@ add_executable(sim_bench sim_bench.cpp)
 target_compile_definitions(sim_bench PRIVATE ISAC_DEFAULT_CONFIG="${ISAC_CONFIG_DIR}/paper.json")
 target_link_libraries(sim_bench PRIVATE isac_sim benchmark::benchmark)
 isac_project_target(sim_bench)
+
+# twin_latency: lockstep step latency of the DDS twin with M agent processes (not a
+# Google Benchmark: it orchestrates processes). Built with the twin and the agent.
+if(TARGET isac_twin_core AND TARGET isac-agent)
+  add_executable(twin_latency twin_latency.cpp)
+  target_compile_definitions(twin_latency PRIVATE
+    ISAC_DEFAULT_CONFIG="${ISAC_CONFIG_DIR}/paper.json" ISAC_AGENT_EXE="$<TARGET_FILE:isac-agent>")
+  target_link_libraries(twin_latency PRIVATE isac_twin_core isac_args)
+  add_dependencies(twin_latency isac-agent)
+  isac_project_target(twin_latency)
+endif()

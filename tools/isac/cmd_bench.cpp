@@ -10,8 +10,15 @@
 namespace isac::cli {
 
 int run_bench(int argc, char** argv, int first) {
+#ifdef ISAC_HAVE_TORCH
+  if (first < argc && std::string(argv[first]) == "train") return run_bench_train(argc, argv, first + 1);
+#else
+  if (first < argc && std::string(argv[first]) == "train") {
+    throw UsageError("bench train needs a build with LibTorch (ISAC_WITH_TORCH=ON)");
+  }
+#endif
   if (first >= argc || std::string(argv[first]) != "sim") {
-    throw UsageError("expected a benchmark name: sim");
+    throw UsageError("expected a benchmark name: sim or train");
   }
   Args args(argc, argv, first + 1, {"--json"});
   const std::string config_path = args.text_or("--config", default_config_path());

@@ -18,11 +18,24 @@ struct Subcommand {
 const Subcommand kSubcommands[] = {
     {"snapshot", "isac snapshot --input FILE [--config FILE]", isac::cli::run_snapshot},
     {"eval",
-     "isac eval --policy random|greedy|lawnmower [--config FILE] [--episodes N] [--seed S] [--json]",
+     "isac eval --policy random|greedy|lawnmower|CHECKPOINT [--comm channel|none|perfect] "
+     "[--power learned|max] [--config FILE] [--episodes N] [--seed S] [--json]",
      isac::cli::run_eval},
     {"bench",
-     "isac bench sim [--envs N] [--uavs M] [--targets q] [--steps S] [--json] [--config FILE]",
+     "isac bench sim [--envs N] [--uavs M] [--targets q] [--steps S] [--json] [--config FILE]\n"
+     "  isac bench train [--envs N] [--updates N] [--seed S] [--json] [--config FILE]",
      isac::cli::run_bench},
+#ifdef ISAC_WITH_DDS
+    {"monitor", "isac monitor [--domain N] [--uav ID] [--field NAME] [--count N] [--events] [--statistics]",
+     isac::cli::run_monitor},
+#endif
+#ifdef ISAC_HAVE_TORCH
+    {"train", "isac train --config FILE --out DIR [--seed N] [--epochs N] [--resume DIR]", isac::cli::run_train},
+    {"figures",
+     "isac figures --out DIR [--config FILE] [--epochs N] [--seeds N] [--episodes-per-epoch N] "
+     "[--eval-seeds N] [--eval-episodes N] [--jobs N] [--quick]",
+     isac::cli::run_figures},
+#endif
 };
 
 void print_help(std::ostream& out) {

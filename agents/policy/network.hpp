@@ -1,0 +1,109 @@
+// Network: the Algorithm 1 LSTM-attention policy as a LibTorch module (Torch header; only
+// the policy and trainer translation units include it). Rows are (environment, agent)
+// pairs; one call handles every row at once. step() is one time step for acting (caller
+// holds torch::InferenceMode); sequence() recomputes a whole rollout with autograd for the
+// update, batching everything but the two LSTM recurrences over time. Also the checkpoint
+// file (config, network, optimiser state, RNG state, counters), written atomically.
+#pragma once
+
+#include <torch/torch.h>
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+
+#include "policy/policy_config.hpp"
+
+namespace isac::policy {
+
+// LSTM states of R rows: observation LSTM [R, s] and message LSTM [R * slots, s].
+struct LstmStates {
+  torch::Tensor obs_h, obs_c, msg_h, msg_c;
+};
+
+// Outputs for N rows: head logits [N, 8 + P + 1] (moves, powers, value), message [N, s].
+struct NetOutput {
+  torch::Tensor logits, message;
+};
+
+// The shared-parameter network of Algorithm 1.
+class NetworkImpl : public torch::nn::Module {
+ public:
+  explicit NetworkImpl(const PolicyConfig& config);
+
+  // Zero LSTM states for `rows` rows with `slots` message slots each.
+  LstmStates zero_states(int64_t rows, int64_t slots) const;
+  // One step for rows: obs [R, input_size] (see write_input_row), adapted [R, slots, s + 2];
+  // updates `states`.
+  NetOutput step(const torch::Tensor& obs, const torch::Tensor& adapted, LstmStates& states);
+  // A whole rollout from zero states: obs [T, R, input_size], adapted [T, R, slots, s + 2];
+  // returns outputs for the T * R rows in time-major order.
+  NetOutput sequence(const torch::Tensor& obs, const torch::Tensor& adapted);
+
+  // The sizes it was built with.
+  const PolicyConfig& config() const { return config_; }
+
+ private:
+  // One LSTM cell step on precomputed input projections `x_proj` [B, 4s].
+  void lstm_cell(const torch::Tensor& x_proj, const torch::Tensor& w_hh, torch::Tensor& h, torch::Tensor& c) const;
+  // Attention over the tokens, decoder and heads, for N rows: obs_emb [N, s], msg_emb [N, slots, s].
+  NetOutput head(const torch::Tensor& obs_emb, const torch::Tensor& msg_emb);
+
+  // Sizes.
+  PolicyConfig config_;
+  // The single-layer FFNs of the observation and message encoders.
+  torch::nn::Linear obs_fc_{nullptr}, msg_fc_{nullptr};
+  // LSTM weights: input projection (with bias) and recurrent matrix [4s, s], gates i, f, g, o.
+  torch::nn::Linear obs_ih_{nullptr}, msg_ih_{nullptr};
+  torch::Tensor obs_hh_, msg_hh_;
+
+  // Attention projections (query from the observation token; keys and values from all tokens).
+  torch::nn::Linear attn_q_{nullptr}, attn_k_{nullptr}, attn_v_{nullptr}, attn_out_{nullptr};
+  // The 2-layer message decoder.
+  torch::nn::Linear dec1_{nullptr}, dec2_{nullptr};
+  // Policy and value heads fused in one layer: [8 moves | P powers | 1 value].
+  torch::nn::Linear heads_{nullptr};
+};
+TORCH_MODULE(Network);
+
+// Offsets inside the fused head output.
+inline int value_column(const PolicyConfig& c) { return 8 + c.num_powers; }
+
+// The LSTM recurrence from zero states as one autograd node: x_proj [T, B, 4s] (input
+// projections with bias, gates i, f, g, o), w_hh [4s, s] -> hidden states [T, B, s].
+torch::Tensor lstm_sequence(const torch::Tensor& x_proj, const torch::Tensor& w_hh);
+// x [..., in] w^T + b on the Eigen kernels, differentiable when grad mode is on.
+torch::Tensor fast_linear(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b);
+
+// Builds a network with weights drawn from torch's generator seeded by `init_seed`.
+Network make_network(const PolicyConfig& config, uint64_t init_seed);
+
+// Writes a checkpoint atomically (tmp file, then rename): `meta` (must hold "config", the
+// scenario JSON), the network, the optimiser state when given, and torch's RNG state.
+void save_checkpoint(const std::string& path, const nlohmann::json& meta, Network& network,
+                     torch::optim::Optimizer* optimizer);
+
+// An opened checkpoint.
+class CheckpointReader {
+ public:
+  // Reads `path`; throws std::runtime_error naming it when unreadable or not a checkpoint.
+  explicit CheckpointReader(const std::string& path);
+  // The meta object written by save_checkpoint.
+  const nlohmann::json& meta() const { return meta_; }
+  // Policy config stored in the checkpoint.
+  PolicyConfig policy_config() const;
+  // A network with the stored weights.
+  Network load_network() const;
+  // Restores the optimiser state; false when the checkpoint holds none.
+  bool load_optimizer(torch::optim::Optimizer& optimizer) const;
+  // Restores torch's default generator state.
+  void load_torch_rng() const;
+
+ private:
+  // The file, its archive and its meta object.
+  std::string path_;
+  mutable torch::serialize::InputArchive archive_;
+  nlohmann::json meta_;
+};
+
+}  // namespace isac::policy

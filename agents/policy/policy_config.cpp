@@ -1,0 +1,118 @@
+#include "policy/policy_config.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "sim/json_reader.hpp"
+#include "sim/world.hpp"
+
+namespace isac::policy {
+
+int default_num_heads(int message_size, int num_uavs) {
+  for (int h = std::min(message_size, num_uavs + 1); h > 1; --h) {
+    if (message_size % h == 0) return h;
+  }
+  return 1;
+}
+
+PolicyConfig parse_policy_config(const sim::Config& config) {
+  PolicyConfig p;
+  p.obs_size = 2 + sim::kObsEntrySize * config.uav.q_max;
+  p.message_size = config.comm.message_size;
+  p.num_powers = static_cast<int>(config.uav.power_levels_dbm.size());
+  p.num_uavs = config.uav.count;
+  sim::JsonReader r(config.policy, "policy");
+  p.num_heads = r.integer_or("heads", default_num_heads(p.message_size, p.num_uavs), 1, p.message_size);
+  if (p.message_size % p.num_heads != 0) {
+    throw sim::ConfigError("policy.heads = " + std::to_string(p.num_heads) + ": must divide comm.message_size = " +
+                           std::to_string(p.message_size));
+  }
+  p.decoder_hidden = r.integer_or("decoder_hidden", 64, 1, 4096);
+  if (r.has("previous_move")) {
+    const nlohmann::json& v = r.raw("previous_move");
+    if (!v.is_boolean()) throw sim::ConfigError("policy.previous_move: expected true or false");
+    p.previous_move = v.get<bool>();
+  }
+  r.finish();
+  return p;
+}
+
+nlohmann::json policy_config_json(const PolicyConfig& c) {
+  return {{"obs_size", c.obs_size},         {"message_size", c.message_size}, {"num_powers", c.num_powers},
+          {"num_uavs", c.num_uavs},         {"heads", c.num_heads},           {"decoder_hidden", c.decoder_hidden},
+          {"previous_move", c.previous_move}};
+}
+
+void write_input_row(const PolicyConfig& c, const float* obs, int previous_move, float* out) {
+  std::copy(obs, obs + c.obs_size, out);
+  if (!c.previous_move) return;
+  float* onehot = out + c.obs_size;
+  std::fill(onehot, onehot + PolicyConfig::kPreviousMoveSize, 0.0f);
+  if (previous_move >= 0 && previous_move < PolicyConfig::kPreviousMoveSize) onehot[previous_move] = 1.0f;
+}
+
+CommMode parse_comm_mode(const std::string& name) {
+  if (name == "channel") return CommMode::kChannel;
+  if (name == "none") return CommMode::kNone;
+  if (name == "perfect") return CommMode::kPerfect;
+  throw std::invalid_argument("communication mode \"" + name + "\": expected channel, none or perfect");
+}
+
+PowerMode parse_power_mode(const std::string& name) {
+  if (name == "learned") return PowerMode::kLearned;
+  if (name == "max") return PowerMode::kMax;
+  throw std::invalid_argument("power mode \"" + name + "\": expected learned or max");
+}
+
+std::string comm_mode_name(CommMode mode) {
+  switch (mode) {
+    case CommMode::kChannel: return "channel";
+    case CommMode::kNone: return "none";
+    case CommMode::kPerfect: return "perfect";
+  }
+  return "?";
+}
+
+std::string power_mode_name(PowerMode mode) { return mode == PowerMode::kMax ? "max" : "learned"; }
+
+void apply_comm_mode(CommMode mode, int num_uavs, int receiver, int message_size, const float* previous_messages,
+                     float* adapted) {
+  if (mode == CommMode::kChannel) return;
+  if (mode == CommMode::kPerfect && previous_messages == nullptr) return;
+  const int as = message_size + 2;
+  int slot = 0;
+  for (int j = 0; j < num_uavs; ++j) {
+    if (j == receiver) continue;
+    float* a = adapted + static_cast<size_t>(slot++) * as;
+    if (mode == CommMode::kNone) {
+      std::fill(a, a + message_size, 0.0f);
+      a[message_size] = -1.0f;
+    } else {
+      std::copy(previous_messages + static_cast<size_t>(j) * message_size,
+                previous_messages + static_cast<size_t>(j + 1) * message_size, a);
+      a[message_size] = 1.0f;
+    }
+    a[message_size + 1] = static_cast<float>(j);
+  }
+}
+
+void softmax(const float* logits, int n, double* probs) {
+  double mx = logits[0];
+  for (int i = 1; i < n; ++i) mx = std::max(mx, static_cast<double>(logits[i]));
+  double sum = 0;
+  for (int i = 0; i < n; ++i) sum += probs[i] = std::exp(static_cast<double>(logits[i]) - mx);
+  for (int i = 0; i < n; ++i) probs[i] /= sum;
+}
+
+int sample_categorical(const double* probs, int n, sim::Rng& rng) {
+  const double u = rng.uniform();
+  double acc = 0;
+  for (int i = 0; i < n - 1; ++i) {
+    acc += probs[i];
+    if (u < acc) return i;
+  }
+  return n - 1;
+}
+
+}  // namespace isac::policy

@@ -1,0 +1,92 @@
+// Policy config: the validated "policy" section of a scenario (network sizes, attention
+// heads) and the execution modes of the ablations (communication channel / none / perfect,
+// learned / maximum power). No Torch: the CLI and the agents include this freely.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <string>
+
+#include "sim/config.hpp"
+#include "sim/rng.hpp"
+
+namespace isac::policy {
+
+// Sizes of the Algorithm 1 network; everything but num_uavs fixes the weight shapes.
+struct PolicyConfig {
+  // Observation length 2 + 6 q_max.
+  int obs_size = 0;
+  // Message size s (= embedding size of every token).
+  int message_size = 24;
+  // Number of power levels P.
+  int num_powers = 4;
+  // Swarm size M the network was configured for (only used for the default head count).
+  int num_uavs = 5;
+  // Attention heads; always divides message_size.
+  int num_heads = 6;
+  // Width of the hidden layer of the 2-layer message decoder.
+  int decoder_hidden = 64;
+  // Whether the observation encoder also gets the UAV's previous move (one-hot, 8 floats;
+  // all zero at the first step). Off in the paper's network.
+  bool previous_move = false;
+  // Length of the observation encoder's input.
+  int input_size() const { return obs_size + (previous_move ? kPreviousMoveSize : 0); }
+  static constexpr int kPreviousMoveSize = 8;
+};
+
+// Writes one row of the observation encoder's input: the observation (obs_size floats),
+// then, with config.previous_move, the one-hot of `previous_move` (-1: none, all zero).
+void write_input_row(const PolicyConfig& config, const float* obs, int previous_move, float* out);
+
+// Default head count: the largest divisor of s that is <= M + 1 (the paper's M + 1 heads
+// whenever M + 1 divides s, e.g. 6 heads for s = 24, M = 5).
+int default_num_heads(int message_size, int num_uavs);
+
+// Reads and validates config.policy (keys: heads, decoder_hidden, previous_move; unknown keys rejected)
+// against the scenario; throws sim::ConfigError naming the key.
+PolicyConfig parse_policy_config(const sim::Config& config);
+
+// The policy config as the JSON object stored in checkpoints.
+nlohmann::json policy_config_json(const PolicyConfig& config);
+
+// What receivers are given as the adapted messages of the other UAVs.
+enum class CommMode {
+  // The world's channel: decoded messages, or noise with status detected / lost.
+  kChannel,
+  // No communication: every message zeroed, with status lost.
+  kNone,
+  // Perfect communication: every previous message decoded.
+  kPerfect,
+};
+
+// How the transmit power is chosen.
+enum class PowerMode {
+  // Sampled from pi_pow.
+  kLearned,
+  // Always the highest power level.
+  kMax,
+};
+
+// "channel" | "none" | "perfect"; throws std::invalid_argument otherwise.
+CommMode parse_comm_mode(const std::string& name);
+// "learned" | "max"; throws std::invalid_argument otherwise.
+PowerMode parse_power_mode(const std::string& name);
+// Names of the modes, as parsed.
+std::string comm_mode_name(CommMode mode);
+std::string power_mode_name(PowerMode mode);
+
+// Rewrites the adapted messages of one receiver (`slots` = M - 1 entries of s + 2 floats,
+// senders j != receiver in order) for `mode`. `previous_messages` holds the M messages
+// [uav][s] sent at the previous step, or is null before the first step (then kPerfect
+// leaves the world's "nothing sent yet" messages alone).
+void apply_comm_mode(CommMode mode, int num_uavs, int receiver, int message_size, const float* previous_messages,
+                     float* adapted);
+
+// Softmax of `n` logits, in double (the same on every platform for the same logits).
+void softmax(const float* logits, int n, double* probs);
+
+// Draws an index from `probs` (summing to 1) with one uniform draw of `rng`.
+int sample_categorical(const double* probs, int n, sim::Rng& rng);
+
+}  // namespace isac::policy

@@ -1,0 +1,307 @@
+#include "uav/agent.hpp"
+
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+
+#include <algorithm>
+#include <condition_variable>
+#include <map>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "isac_dds/health.hpp"
+#include "isac_dds/participant.hpp"
+#include "isac_idl/isac.h"
+#include "sim/config.hpp"
+
+namespace isac::uav {
+
+namespace fdds = eprosima::fastdds::dds;
+using RC = eprosima::fastrtps::types::ReturnCode_t;
+
+std::vector<int> parse_uav_ids(const std::string& text) {
+  std::vector<int> ids;
+  std::set<int> seen;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    size_t used = 0;
+    int id = -1;
+    try {
+      id = std::stoi(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (item.empty() || used != item.size() || id < 0) {
+      throw std::invalid_argument("UAV id \"" + item + "\" is not a non-negative integer");
+    }
+    if (!seen.insert(id).second) throw std::invalid_argument("UAV id " + std::to_string(id) + " is repeated");
+    ids.push_back(id);
+  }
+  if (ids.empty()) throw std::invalid_argument("no UAV id given");
+  return ids;
+}
+
+namespace {
+
+// "uav_id = 0 OR uav_id = 3": the served UAVs, for log lines.
+std::string filter_expression(const std::vector<int>& ids) {
+  std::string e;
+  for (int id : ids) {
+    if (!e.empty()) e += " OR ";
+    e += "uav_id = ";
+    e += std::to_string(id);
+  }
+  return e;
+}
+
+// Episode progress of one served UAV.
+struct UavTrack {
+  bool started = false;
+  uint32_t episode = 0;
+  int64_t last_step = -1;
+};
+
+}  // namespace
+
+struct Agent::Impl {
+  explicit Impl(const AgentOptions& o)
+      : options(o),
+        served(o.uav_ids.begin(), o.uav_ids.end()),
+        action_listener(health, "isac/action writer"),
+        message_listener(health, "isac/message writer"),
+        scenario_listener(health, "isac/scenario reader", [this](fdds::DataReader* r) { on_scenario(r); }),
+        observation_listener(health, "isac/observation reader", [this](fdds::DataReader* r) { on_observations(r); }),
+        episode_listener(health, "isac/episode reader", [this](fdds::DataReader* r) { on_episode(r); }) {
+    if (options.uav_ids.empty()) throw std::invalid_argument("an agent needs at least one UAV id");
+    validate_backend_spec(options.backend);
+    if (!options.config_path.empty()) {
+      override_model = std::make_unique<sim::Model>(sim::make_model(sim::load_config(options.config_path)));
+      // Fail now, not at the first observation, on a bad policy name.
+      make_policy_backend(options.backend, *override_model);
+    }
+    dds::ParticipantOptions po;
+    po.domain = options.domain;
+    std::string ids;
+    for (int id : options.uav_ids) {
+      if (!ids.empty()) ids += ',';
+      ids += std::to_string(id);
+    }
+    po.name = "isac-agent[" + ids + "]";
+    po.statistics = options.statistics;
+    participant = std::make_unique<dds::Participant>(po);
+    message_writer = participant->writer(dds::Channel::kMessage, &message_listener);
+    action_writer = participant->writer(dds::Channel::kAction, &action_listener);
+    episode_reader = participant->reader(dds::Channel::kEpisode, &episode_listener);
+    scenario_reader = participant->reader(dds::Channel::kScenario, &scenario_listener);
+    // Only the served UAVs' observation writers match this reader (one partition per UAV).
+    std::vector<std::string> partitions;
+    for (int id : options.uav_ids) partitions.push_back(dds::uav_partition(id));
+    observation_reader = participant->reader(dds::Channel::kObservation, &observation_listener, partitions);
+  }
+
+  ~Impl() { participant.reset(); }
+
+  // ---- DDS callbacks ----
+
+  void on_scenario(fdds::DataReader* reader) {
+    isac::msg::ScenarioInfo info;
+    fdds::SampleInfo si;
+    while (reader->take_next_sample(&info, &si) == RC::RETCODE_OK) {
+      if (!si.valid_data) continue;
+      std::lock_guard<std::mutex> lock(mu);
+      scenarios[info.run_id()] = info;
+      while (scenarios.size() > 8) scenarios.erase(scenarios.begin());
+      if (dds::log_verbose()) dds::log_line("scenario of run " + std::to_string(info.run_id()) + " received");
+      // Observations that came before their scenario.
+      auto waiting = std::move(pending);
+      pending.clear();
+      for (auto& [uav, obs] : waiting) handle(obs);
+    }
+  }
+
+  void on_observations(fdds::DataReader* reader) {
+    isac::msg::Observation obs;
+    fdds::SampleInfo si;
+    while (reader->take_next_sample(&obs, &si) == RC::RETCODE_OK) {
+      if (!si.valid_data) continue;
+      std::lock_guard<std::mutex> lock(mu);
+      handle(obs);
+    }
+  }
+
+  void on_episode(fdds::DataReader* reader) {
+    isac::msg::EpisodeEvent e;
+    fdds::SampleInfo si;
+    while (reader->take_next_sample(&e, &si) == RC::RETCODE_OK) {
+      if (!si.valid_data) continue;
+      std::lock_guard<std::mutex> lock(mu);
+      if (e.kind() == isac::msg::RUN_FINISHED && e.run_id() == current_run && current_run != 0) {
+        dds::log_line("run " + std::to_string(e.run_id()) + " finished after " + std::to_string(e.episode()) +
+                      " episode(s)");
+        if (options.once) {
+          stop_requested = true;
+          cv.notify_all();
+        }
+      }
+    }
+  }
+
+  // ---- serving (mu held) ----
+
+  // Makes `run_id` the current run; false when its scenario is not known yet.
+  bool enter_run(uint64_t run_id) {
+    if (run_id == current_run && backend) return true;
+    const sim::Model* m = override_model.get();
+    if (!m) {
+      auto it = scenarios.find(run_id);
+      if (it == scenarios.end()) return false;
+      if (!model || it->second.config_json() != model_text) {
+        backend.reset();
+        model = std::make_unique<sim::Model>(
+            sim::make_model(sim::parse_config(nlohmann::json::parse(it->second.config_json()))));
+        model_text = it->second.config_json();
+      }
+      m = model.get();
+    }
+    backend.reset();
+    backend = make_policy_backend(options.backend, *m);
+    active = m;
+    current_run = run_id;
+    tracks.clear();
+    ++counters.runs;
+    std::string outside;
+    for (int id : options.uav_ids) {
+      if (id < m->num_uavs) continue;
+      outside += ' ';
+      outside += std::to_string(id);
+    }
+    dds::log_line("serving run " + std::to_string(run_id) + " with " + backend->name() + " for UAV(s) " +
+                  filter_expression(options.uav_ids) +
+                  (outside.empty() ? "" : "; not in this " + std::to_string(m->num_uavs) + "-UAV scenario:" + outside));
+    return true;
+  }
+
+  void handle(const isac::msg::Observation& obs) {
+    const int uav = obs.uav_id();
+    if (!served.count(uav)) {
+      ++counters.rejected_observations;
+      return;
+    }
+    bool entered = false;
+    try {
+      entered = enter_run(obs.run_id());
+    } catch (const std::exception& e) {
+      dds::log_line("cannot serve run " + std::to_string(obs.run_id()) + ": " + e.what());
+      ++counters.rejected_observations;
+      return;
+    }
+    if (!entered) {
+      pending[uav] = obs;
+      return;
+    }
+    const sim::Model& m = *active;
+    const int M = m.num_uavs, s = m.message_size;
+    bool ok = uav < M && static_cast<int>(obs.values().size()) == m.obs_size &&
+              static_cast<int>(obs.messages().size()) == M - 1;
+    for (size_t i = 0; ok && i < obs.messages().size(); ++i) ok = static_cast<int>(obs.messages()[i].values().size()) == s;
+    if (!ok) {
+      if (++counters.rejected_observations <= 20) {
+        dds::log_line("UAV " + std::to_string(uav) + ": observation does not fit the scenario (sizes), ignored");
+      }
+      return;
+    }
+    UavTrack& t = tracks[uav];
+    if (!t.started || t.episode != obs.episode()) {
+      backend->reset({uav}, obs.episode(), obs.seed());
+      t.started = true;
+      t.episode = obs.episode();
+      t.last_step = -1;
+      ++counters.resets;
+    } else if (static_cast<int64_t>(obs.step()) <= t.last_step) {
+      ++counters.stale_observations;
+      return;
+    }
+    adapted.resize(static_cast<size_t>(M - 1) * m.adapted_size);
+    for (int slot = 0; slot < M - 1; ++slot) {
+      const auto& a = obs.messages()[slot];
+      float* dst = &adapted[static_cast<size_t>(slot) * m.adapted_size];
+      std::copy(a.values().begin(), a.values().end(), dst);
+      dst[s] = static_cast<float>(a.status());
+      dst[s + 1] = static_cast<float>(a.sender());
+    }
+    decision.message.assign(s, 0.0f);
+    backend->act(uav, std::span<const float>(obs.values().data(), obs.values().size()),
+                 std::span<const float>(adapted.data(), adapted.size()), decision);
+    t.last_step = obs.step();
+    // The message first: the twin waits for it when the action transmits.
+    message.sender(uav);
+    message.run_id(obs.run_id());
+    message.episode(obs.episode());
+    message.step(obs.step());
+    message.values(decision.message);
+    message_writer->write(&message);
+    action.uav_id(uav);
+    action.run_id(obs.run_id());
+    action.episode(obs.episode());
+    action.step(obs.step());
+    action.move(decision.move);
+    action.power_index(decision.power);
+    action_writer->write(&action);
+    ++counters.answered;
+  }
+
+  void run() {
+    std::unique_lock<std::mutex> lock(mu);
+    cv.wait(lock, [&] { return stop_requested; });
+  }
+
+  AgentOptions options;
+  std::set<int> served;
+  std::unique_ptr<sim::Model> override_model, model;
+  std::string model_text;
+  const sim::Model* active = nullptr;
+  std::unique_ptr<PolicyBackend> backend;
+  uint64_t current_run = 0;
+  std::map<uint64_t, isac::msg::ScenarioInfo> scenarios;
+  std::map<int, isac::msg::Observation> pending;
+  std::map<int, UavTrack> tracks;
+  std::vector<float> adapted;
+  UavDecision decision;
+  isac::msg::Message message;
+  isac::msg::Action action;
+
+  mutable std::mutex mu;
+  std::condition_variable cv;
+  bool stop_requested = false;
+  AgentCounters counters;
+
+  dds::DdsHealth health;
+  dds::CountingWriterListener action_listener, message_listener;
+  dds::CountingReaderListener scenario_listener, observation_listener, episode_listener;
+  std::unique_ptr<dds::Participant> participant;
+  fdds::DataWriter *message_writer = nullptr, *action_writer = nullptr;
+  fdds::DataReader *scenario_reader = nullptr, *observation_reader = nullptr, *episode_reader = nullptr;
+};
+
+Agent::Agent(const AgentOptions& options) : impl_(std::make_unique<Impl>(options)) {}
+
+Agent::~Agent() = default;
+
+void Agent::run() { impl_->run(); }
+
+void Agent::stop() {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->stop_requested = true;
+  impl_->cv.notify_all();
+}
+
+AgentCounters Agent::counters() const {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  AgentCounters c = impl_->counters;
+  c.dds_faults = impl_->health.incompatible_qos + impl_->health.samples_lost + impl_->health.samples_rejected;
+  return c;
+}
+
+}  // namespace isac::uav

@@ -1,0 +1,75 @@
+// Agent: one or more UAVs served over DDS. It finds the twin with no configuration (DDS
+// discovery on the loopback default), learns the scenario from isac/scenario (or --config),
+// takes the observations of its UAVs only (a content-filtered reader on isac/observation),
+// and answers each with a message (isac/message) and an action (isac/action). It resets a
+// UAV's controller when the observation's run or episode changes, seeding it with
+// sim::agent_seed(seed, episode, uav), so a DDS episode equals the in-process one; a twin
+// that restarts is a new run and is served the same way.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "uav/policy_backend.hpp"
+
+namespace isac::uav {
+
+// How an Agent runs.
+struct AgentOptions {
+  // DDS domain id.
+  int domain = 0;
+  // UAVs served (distinct, >= 0).
+  std::vector<int> uav_ids;
+  // The policy.
+  BackendSpec backend;
+  // Scenario file to use instead of the twin's isac/scenario (empty: the twin's).
+  std::string config_path;
+  // Fast DDS statistics DataWriters on.
+  bool statistics = false;
+  // Return from run() once the first served run has finished (RUN_FINISHED).
+  bool once = false;
+};
+
+// What an agent has done so far.
+struct AgentCounters {
+  // Steps answered, all UAVs together.
+  uint64_t answered = 0;
+  // Episode starts (UAV resets), all UAVs together.
+  uint64_t resets = 0;
+  // Twin runs joined.
+  uint64_t runs = 0;
+  // Observations dropped: malformed (wrong sizes) or for a UAV not served.
+  uint64_t rejected_observations = 0;
+  // Duplicate or out-of-order observations ignored.
+  uint64_t stale_observations = 0;
+  // DDS faults (incompatible QoS, lost and rejected samples).
+  uint64_t dds_faults = 0;
+};
+
+class Agent {
+ public:
+  // Creates the participant and endpoints; throws on bad options or if DDS refuses.
+  explicit Agent(const AgentOptions& options);
+  ~Agent();
+  Agent(const Agent&) = delete;
+  Agent& operator=(const Agent&) = delete;
+
+  // Serves until stop() (or, with `once`, until the first run it served has finished).
+  void run();
+  // Makes run() return; callable from any thread.
+  void stop();
+  // The totals so far.
+  AgentCounters counters() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Parses "0,2,5" into UAV ids; throws std::invalid_argument for an empty, negative,
+// malformed or repeated id.
+std::vector<int> parse_uav_ids(const std::string& text);
+
+}  // namespace isac::uav

@@ -1,0 +1,93 @@
+// isac-agent: serves one or more UAVs of the twin over DDS with a policy backend until
+// SIGINT/SIGTERM. The twin is found by discovery (no configuration); a restarted twin is
+// served as a new run. docs/twin.md describes the contract.
+#include <iostream>
+#include <mutex>
+#include <string>
+
+#include "args.hpp"
+#include "isac_dds/health.hpp"
+#include "isac_dds/participant.hpp"
+#include "isac_dds/stop_signal.hpp"
+#include "scripted/scripted.hpp"
+#include "sim/json_reader.hpp"
+#include "uav/agent.hpp"
+
+namespace {
+
+const char* const kUsage =
+    "isac-agent (--policy random|greedy|lawnmower | --checkpoint FILE) --uav ID[,ID...] [--domain N]\n"
+    "           [--config FILE] [--once] [--statistics] [--verbose]";
+
+std::mutex g_live_mutex;
+isac::uav::Agent* g_live = nullptr;
+
+int run(int argc, char** argv, const isac::dds::StopSignal& signals) {
+  isac::cli::Args args(argc, argv, 1, {"--once", "--statistics", "--verbose", "--help"});
+  if (args.has("--help")) {
+    std::cout << "usage: " << kUsage << "\n";
+    return 0;
+  }
+  isac::uav::AgentOptions o;
+  o.backend.policy = args.text_or("--policy", "");
+  o.backend.checkpoint = args.text_or("--checkpoint", "");
+  o.domain = static_cast<int>(args.integer_or("--domain", 0, 0, isac::dds::kMaxDomainId));
+  const std::string uavs = args.text("--uav");
+  o.config_path = args.text_or("--config", "");
+  o.once = args.has("--once");
+  o.statistics = args.has("--statistics");
+  const bool verbose = args.has("--verbose");
+  args.finish();
+  if (o.backend.policy.empty() == o.backend.checkpoint.empty()) {
+    throw isac::cli::UsageError("give exactly one of --policy and --checkpoint");
+  }
+  if (o.backend.checkpoint.empty()) {
+    bool known = false;
+    for (const auto& n : isac::scripted::scripted_policy_names()) known = known || n == o.backend.policy;
+    if (!known) throw isac::cli::UsageError("--policy \"" + o.backend.policy + "\": expected random, greedy or lawnmower");
+  }
+  try {
+    o.uav_ids = isac::uav::parse_uav_ids(uavs);
+  } catch (const std::invalid_argument& e) {
+    throw isac::cli::UsageError(std::string("--uav: ") + e.what());
+  }
+  isac::dds::set_log_identity("isac-agent[" + uavs + "]", verbose);
+  isac::uav::Agent agent(o);
+  {
+    std::lock_guard<std::mutex> lock(g_live_mutex);
+    g_live = &agent;
+    if (signals.stopped()) agent.stop();
+  }
+  agent.run();
+  {
+    std::lock_guard<std::mutex> lock(g_live_mutex);
+    g_live = nullptr;
+  }
+  const auto c = agent.counters();
+  isac::dds::log_line("answered " + std::to_string(c.answered) + " steps, " + std::to_string(c.resets) +
+                      " episode starts, " + std::to_string(c.runs) + " run(s); rejected " +
+                      std::to_string(c.rejected_observations) + ", stale " + std::to_string(c.stale_observations) +
+                      " observations; " + std::to_string(c.dds_faults) + " DDS faults");
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  isac::dds::StopSignal signals([](int) {
+    std::lock_guard<std::mutex> lock(g_live_mutex);
+    if (g_live) g_live->stop();
+  });
+  try {
+    return run(argc, argv, signals);
+  } catch (const isac::cli::UsageError& e) {
+    std::cerr << "isac-agent: " << e.what() << "\nusage: " << kUsage << "\n";
+    return 2;
+  } catch (const isac::sim::ConfigError& e) {
+    std::cerr << "isac-agent: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "isac-agent: error: " << e.what() << "\n";
+    return 1;
+  }
+}

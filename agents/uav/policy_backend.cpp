@@ -1,0 +1,76 @@
+#include "uav/policy_backend.hpp"
+
+#include <map>
+#include <stdexcept>
+
+#include "scripted/scripted.hpp"
+#ifdef ISAC_AGENT_WITH_POLICY
+#include "policy/policy.hpp"
+#endif
+
+namespace isac::uav {
+
+namespace {
+
+// The scripted baselines: one controller per UAV, seeded per episode like the in-process runner.
+class ScriptedBackend : public PolicyBackend {
+ public:
+  ScriptedBackend(std::string policy, const sim::Model& model) : policy_(std::move(policy)), model_(model) {
+    scripted::make_scripted_policy(policy_, model_);  // validates the name now
+  }
+  std::string name() const override { return policy_; }
+  void reset(const std::vector<int>& uav_ids, uint64_t episode, uint64_t seed) override {
+    for (int id : uav_ids) {
+      auto& p = controllers_[id];
+      if (!p) p = scripted::make_scripted_policy(policy_, model_);
+      p->reset(id, sim::agent_seed(seed, episode, static_cast<uint64_t>(id)));
+    }
+  }
+  void act(int uav_id, std::span<const float> observation, std::span<const float>, UavDecision& d) override {
+    auto it = controllers_.find(uav_id);
+    if (it == controllers_.end()) throw std::logic_error("act before reset for UAV " + std::to_string(uav_id));
+    const scripted::Decision s = it->second->act(observation.data());
+    d.move = s.move;
+    d.power = s.power;
+    // The scripted swarms send the zero message (what run_scripted_episodes sends).
+    d.message.assign(model_.message_size, 0.0f);
+  }
+
+ private:
+  std::string policy_;
+  const sim::Model& model_;
+  std::map<int, std::unique_ptr<scripted::ScriptedPolicy>> controllers_;
+};
+
+}  // namespace
+
+void validate_backend_spec(const BackendSpec& spec) {
+  if (!spec.checkpoint.empty()) {
+#ifndef ISAC_AGENT_WITH_POLICY
+    throw std::invalid_argument("--checkpoint needs the learned policy library (agents/policy), which this "
+                                "build of isac-agent does not have; use --policy random|greedy|lawnmower");
+#else
+    // Load once up front, so that a bad file fails before the agent waits for a twin.
+    try {
+      policy::Policy::load(spec.checkpoint);
+    } catch (const std::exception& e) {
+      throw std::invalid_argument("--checkpoint " + spec.checkpoint + ": " + e.what());
+    }
+#endif
+    return;
+  }
+  for (const auto& n : scripted::scripted_policy_names()) {
+    if (n == spec.policy) return;
+  }
+  throw std::invalid_argument("unknown scripted policy \"" + spec.policy + "\" (expected random, greedy or lawnmower)");
+}
+
+std::unique_ptr<PolicyBackend> make_policy_backend(const BackendSpec& spec, const sim::Model& model) {
+  validate_backend_spec(spec);
+#ifdef ISAC_AGENT_WITH_POLICY
+  if (!spec.checkpoint.empty()) return make_checkpoint_backend(spec.checkpoint, model);
+#endif
+  return std::make_unique<ScriptedBackend>(spec.policy, model);
+}
+
+}  // namespace isac::uav

@@ -1,0 +1,244 @@
+// twin_latency: the lockstep step latency of the DDS twin, observations published -> every
+// action back, with M isac-agent processes on loopback (one UAV each unless
+// --uavs-per-agent), for each M of --agents (default 5,20,50). The twin runs in this
+// process (isac_twin_core); the agents are the real isac-agent binary with a scripted
+// policy, so the number includes their inference. Prints p50/p90/p99 per M, plus what the
+// twin spends writing the M observations and stepping the world model.
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <iterator>
+#include <thread>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "args.hpp"
+#include "isac_dds/health.hpp"
+#include "isac_dds/stop_signal.hpp"
+#include "sim/config.hpp"
+#include "twin/twin.hpp"
+
+extern char** environ;
+
+namespace {
+
+// The twin being measured, for the signal thread (SIGINT stops it; the agents are then ended).
+std::mutex g_live_mutex;
+isac::twin::Twin* g_live = nullptr;
+bool g_stopped = false;
+
+// Starts an agent process (output to `log`); returns its pid.
+pid_t spawn_agent(const std::vector<std::string>& args, const std::string& log) {
+  std::vector<std::string> all{ISAC_AGENT_EXE};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 2, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  sigset_t none;
+  sigemptyset(&none);
+  posix_spawnattr_setsigmask(&attr, &none);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, ISAC_AGENT_EXE, &fa, &attr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  posix_spawnattr_destroy(&attr);
+  if (rc != 0) throw std::runtime_error("cannot start isac-agent");
+  return pid;
+}
+
+// CPU time (user + system) of process `pid` so far from /proc, in ms (0 when unreadable).
+double proc_cpu_ms(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto close = text.rfind(')');
+  if (close == std::string::npos) return 0;
+  std::stringstream fields(text.substr(close + 2));
+  std::string f;
+  double utime = 0, stime = 0;
+  // After "pid (comm) ": state is field 3; utime and stime are fields 14 and 15.
+  for (int i = 3; i <= 15 && fields >> f; ++i) {
+    if (i == 14) utime = std::stod(f);
+    if (i == 15) stime = std::stod(f);
+  }
+  return (utime + stime) * 1e3 / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+// CPU of the twin (this process) and of all agents at one moment, with the step count then.
+struct CpuMark {
+  uint64_t steps = 0;
+  double twin_ms = 0, agents_ms = 0;
+};
+
+CpuMark mark(const isac::twin::Twin& twin, const std::vector<pid_t>& agents) {
+  CpuMark m;
+  m.steps = twin.counters().steps;
+  m.twin_ms = proc_cpu_ms(getpid());
+  for (pid_t p : agents) m.agents_ms += proc_cpu_ms(p);
+  return m;
+}
+
+// The q-quantile of sorted values (nearest rank).
+double quantile(const std::vector<double>& sorted, double q) {
+  if (sorted.empty()) return 0;
+  const size_t rank = static_cast<size_t>(std::ceil(q * sorted.size()));
+  return sorted[std::min(sorted.size() - 1, rank == 0 ? 0 : rank - 1)];
+}
+
+std::vector<double> sorted_after(std::vector<double> v, size_t skip) {
+  v.erase(v.begin(), v.begin() + static_cast<long>(std::min(skip, v.size())));
+  std::sort(v.begin(), v.end());
+  return v;
+}
+
+nlohmann::json measure(const nlohmann::json& base, int agents, int per_agent, int steps, const std::string& policy,
+                       int domain, const std::string& log) {
+  nlohmann::json doc = base;
+  const int uavs = agents * per_agent;
+  doc["uav"]["count"] = uavs;
+  const int max_steps = std::min(steps, 100);
+  doc["episode"]["max_steps"] = max_steps;
+  const isac::sim::Model model = isac::sim::make_model(isac::sim::parse_config(doc));
+  isac::twin::TwinOptions o;
+  o.domain = domain;
+  o.seed = 1;
+  o.episodes = (steps + max_steps - 1) / max_steps;
+  o.deadline_ms = 10000;
+  o.join_timeout_ms = 120000;
+  isac::twin::Twin twin(model, o);
+  std::vector<pid_t> pids;
+  for (int a = 0; a < agents; ++a) {
+    std::string ids;
+    for (int k = 0; k < per_agent; ++k) {
+      if (k) ids += ',';
+      ids += std::to_string(a * per_agent + k);
+    }
+    pids.push_back(spawn_agent({"--policy", policy, "--uav", ids, "--domain", std::to_string(domain), "--once"}, log));
+  }
+  {
+    std::lock_guard<std::mutex> lock(g_live_mutex);
+    g_live = &twin;
+    if (g_stopped) twin.stop();
+  }
+  // Steady-state CPU: from step 10 (agents started, discovery done) to the end.
+  CpuMark first;
+  std::atomic<bool> done{false};
+  std::thread sampler([&] {
+    while (!done && twin.counters().steps < 10) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    first = mark(twin, pids);
+  });
+  twin.run();
+  done = true;
+  sampler.join();
+  const CpuMark last = mark(twin, pids);
+  const double steady_steps = static_cast<double>(std::max<uint64_t>(1, last.steps - first.steps));
+  {
+    std::lock_guard<std::mutex> lock(g_live_mutex);
+    g_live = nullptr;
+  }
+  for (pid_t p : pids) {
+    ::kill(p, SIGTERM);
+    waitpid(p, nullptr, 0);
+  }
+
+  // Skip the first 10 steps: the join wait and the transports' warm-up.
+  const auto lat = sorted_after(twin.step_latencies_ms(), 10);
+  const auto pub = sorted_after(twin.publish_ms(), 10);
+  const auto world = sorted_after(twin.world_step_ms(), 10);
+  double mean = 0;
+  for (double v : lat) mean += v;
+  mean = lat.empty() ? 0 : mean / lat.size();
+  const auto c = twin.counters();
+  return {{"agents", agents},
+          {"uavs", uavs},
+          {"policy", policy},
+          {"steps_measured", lat.size()},
+          {"p50_ms", quantile(lat, 0.5)},
+          {"p90_ms", quantile(lat, 0.9)},
+          {"p99_ms", quantile(lat, 0.99)},
+          {"max_ms", lat.empty() ? 0 : lat.back()},
+          {"mean_ms", mean},
+          {"publish_observations_p50_ms", quantile(pub, 0.5)},
+          {"world_step_p50_ms", quantile(world, 0.5)},
+          {"twin_cpu_ms_per_step", (last.twin_ms - first.twin_ms) / steady_steps},
+          {"agents_cpu_ms_per_step", (last.agents_ms - first.agents_ms) / steady_steps},
+          {"missed_actions", c.missed_actions},
+          {"rejected", c.rejected_actions + c.rejected_messages},
+          {"counters", isac::twin::to_json(c)}};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  isac::dds::StopSignal signals([](int) {
+    std::lock_guard<std::mutex> lock(g_live_mutex);
+    g_stopped = true;
+    if (g_live) g_live->stop();
+  });
+  try {
+    isac::cli::Args args(argc, argv, 1, {"--json"});
+    const std::string config_path = args.text_or("--config", ISAC_DEFAULT_CONFIG);
+    const std::string list = args.text_or("--agents", "5,20,50");
+    const int per_agent = static_cast<int>(args.integer_or("--uavs-per-agent", 1, 1, 100));
+    const int steps = static_cast<int>(args.integer_or("--steps", 500, 20, 1000000));
+    const std::string policy = args.text_or("--policy", "greedy");
+    const bool json = args.has("--json");
+    args.finish();
+    isac::dds::set_log_identity("twin_latency", false);
+    nlohmann::json base;
+    std::ifstream(config_path) >> base;
+    std::vector<int> counts;
+    std::stringstream in(list);
+    for (std::string item; std::getline(in, item, ',');) counts.push_back(std::stoi(item));
+    std::mt19937 rng(std::random_device{}());
+    const std::string log = "/tmp/twin_latency_agents_" + std::to_string(getpid()) + ".log";
+    nlohmann::json rows = nlohmann::json::array();
+    for (int m : counts) {
+      if (signals.stopped()) break;
+      const int domain = 1 + static_cast<int>(rng() % 200);
+      const auto row = measure(base, m, per_agent, steps, policy, domain, log);
+      rows.push_back(row);
+      if (!json) {
+        std::printf("M=%3d agents (%3d UAVs, %s): step latency p50 %.3f ms  p90 %.3f ms  p99 %.3f ms  max %.3f ms"
+                    "  (%d steps; twin writes observations %.3f ms, world step %.3f ms p50; CPU per step: twin %.2f ms,"
+                    " agents %.2f ms; missed %llu)\n",
+                    m, row["uavs"].get<int>(), policy.c_str(), row["p50_ms"].get<double>(),
+                    row["p90_ms"].get<double>(), row["p99_ms"].get<double>(), row["max_ms"].get<double>(),
+                    row["steps_measured"].get<int>(), row["publish_observations_p50_ms"].get<double>(),
+                    row["world_step_p50_ms"].get<double>(), row["twin_cpu_ms_per_step"].get<double>(),
+                    row["agents_cpu_ms_per_step"].get<double>(),
+                    static_cast<unsigned long long>(row["missed_actions"].get<uint64_t>()));
+        std::fflush(stdout);
+      }
+    }
+    if (json) std::cout << nlohmann::json{{"benchmark", "twin_latency"}, {"results", rows}}.dump() << "\n";
+    return 0;
+  } catch (const isac::cli::UsageError& e) {
+    std::cerr << "twin_latency: " << e.what()
+              << "\nusage: twin_latency [--agents 5,20,50] [--uavs-per-agent K] [--steps N] [--policy NAME] "
+                 "[--config FILE] [--json]\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "twin_latency: error: " << e.what() << "\n";
+    return 1;
+  }
+}

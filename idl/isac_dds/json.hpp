@@ -1,0 +1,26 @@
+// JSON: the DDS samples as JSON objects (what `isac monitor` prints), with the IDL's field
+// names. Non-finite numbers (e.g. the SINR of a silent sender) become null.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include "isac_idl/isac.h"
+
+namespace isac::dds {
+
+// A number, or null when it is NaN or infinite.
+nlohmann::json finite_or_null(double value);
+
+// isac/state sample.
+nlohmann::json to_json(const isac::msg::ScenarioState& state);
+// The lockstep counters.
+nlohmann::json to_json(const isac::msg::TwinCounters& counters);
+// isac/episode sample.
+nlohmann::json to_json(const isac::msg::EpisodeEvent& event);
+// isac/scenario sample, without the config text (its size in bytes instead).
+nlohmann::json to_json(const isac::msg::ScenarioInfo& info);
+
+// Name of an episode event kind ("episode_started", "episode_finished", "run_finished").
+const char* kind_name(isac::msg::EpisodeEventKind kind);
+
+}  // namespace isac::dds

@@ -1,0 +1,195 @@
+#include "isac_dds/participant.hpp"
+
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+
+#include <cstdlib>
+#include <memory>
+#include <stdexcept>
+
+#include "isac_dds/health.hpp"
+#include "isac_idl/isacPubSubTypes.h"
+#include "isac_idl/isacTypeObject.h"
+
+namespace isac::dds {
+
+namespace fdds = eprosima::fastdds::dds;
+namespace frtps = eprosima::fastdds::rtps;
+using RC = eprosima::fastrtps::types::ReturnCode_t;
+
+const char* const kStatisticsTopics =
+    "HISTORY_LATENCY_TOPIC;NETWORK_LATENCY_TOPIC;PUBLICATION_THROUGHPUT_TOPIC;"
+    "SUBSCRIPTION_THROUGHPUT_TOPIC;RTPS_SENT_TOPIC;RTPS_LOST_TOPIC;HEARTBEAT_COUNT_TOPIC;"
+    "ACKNACK_COUNT_TOPIC;NACKFRAG_COUNT_TOPIC;GAP_COUNT_TOPIC;DATA_COUNT_TOPIC;RESENT_DATAS_TOPIC;"
+    "SAMPLE_DATAS_TOPIC;PDP_PACKETS_TOPIC;EDP_PACKETS_TOPIC;DISCOVERY_TOPIC;PHYSICAL_DATA_TOPIC";
+
+namespace {
+
+fdds::TypeSupport type_of(Channel channel) {
+  switch (channel) {
+    case Channel::kScenario: return fdds::TypeSupport(new isac::msg::ScenarioInfoPubSubType());
+    case Channel::kState: return fdds::TypeSupport(new isac::msg::ScenarioStatePubSubType());
+    case Channel::kObservation: return fdds::TypeSupport(new isac::msg::ObservationPubSubType());
+    case Channel::kAction: return fdds::TypeSupport(new isac::msg::ActionPubSubType());
+    case Channel::kMessage: return fdds::TypeSupport(new isac::msg::MessagePubSubType());
+    case Channel::kEpisode: return fdds::TypeSupport(new isac::msg::EpisodeEventPubSubType());
+    case Channel::kControl: return fdds::TypeSupport(new isac::msg::ControlEventPubSubType());
+  }
+  throw std::logic_error("type_of: unknown channel");
+}
+
+bool network_allowed() {
+  const char* v = std::getenv("ISAC_DDS_ALLOW_NETWORK");
+  return v != nullptr && std::string(v) == "1";
+}
+
+}  // namespace
+
+fdds::DomainParticipantQos default_participant_qos(const std::string& name) {
+  fdds::DomainParticipantQos qos = fdds::PARTICIPANT_QOS_DEFAULT;
+  qos.name(name);
+  qos.transport().use_builtin_transports = false;
+  qos.transport().user_transports.clear();
+  auto udp = std::make_shared<frtps::UDPv4TransportDescriptor>();
+  udp->interfaceWhiteList = {"127.0.0.1"};
+  qos.transport().user_transports.push_back(udp);
+  qos.transport().user_transports.push_back(std::make_shared<frtps::SharedMemTransportDescriptor>());
+  return qos;
+}
+
+bool is_loopback_only(const fdds::DomainParticipantQos& qos, std::string* why) {
+  auto fail = [&](const std::string& reason) {
+    if (why) *why = reason;
+    return false;
+  };
+  if (qos.transport().use_builtin_transports) return fail("builtin transports are on (they use every interface)");
+  if (qos.transport().user_transports.empty()) return fail("no transport configured");
+  for (const auto& t : qos.transport().user_transports) {
+    if (std::dynamic_pointer_cast<frtps::SharedMemTransportDescriptor>(t)) continue;
+    auto udp = std::dynamic_pointer_cast<frtps::UDPv4TransportDescriptor>(t);
+    if (!udp) return fail("a transport other than UDPv4 and shared memory is configured");
+    if (udp->interfaceWhiteList.empty()) return fail("a UDPv4 transport has no interface whitelist");
+    for (const auto& a : udp->interfaceWhiteList) {
+      if (a != "127.0.0.1") return fail("a UDPv4 transport whitelists " + a);
+    }
+  }
+  return true;
+}
+
+fdds::DomainParticipantQos participant_qos(const std::string& name, bool statistics) {
+  fdds::DomainParticipantQos qos;
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  if (factory->get_participant_qos_from_profile("isac_participant", qos) == RC::RETCODE_OK) {
+    std::string why;
+    if (!is_loopback_only(qos, &why) && !network_allowed()) {
+      log_line("refusing the XML participant profile: " + why +
+               "; using the loopback-only default (set ISAC_DDS_ALLOW_NETWORK=1 to allow it)");
+      qos = default_participant_qos(name);
+    }
+    qos.name(name);
+  } else {
+    qos = default_participant_qos(name);
+  }
+  if (statistics) {
+    qos.properties().properties().emplace_back("fastdds.statistics", kStatisticsTopics);
+  }
+  return qos;
+}
+
+Participant::Participant(const ParticipantOptions& options) {
+  if (options.domain < 0 || options.domain > kMaxDomainId) {
+    throw std::runtime_error("domain id " + std::to_string(options.domain) + " is out of range [0, " +
+                             std::to_string(kMaxDomainId) + "]");
+  }
+  // TypeObjects of the types, for DDS-SQL content filters and introspection tools.
+  registerisacTypes();
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  const auto qos = participant_qos(options.name, options.statistics);
+  participant_ = factory->create_participant(options.domain, qos);
+  if (!participant_) throw std::runtime_error("Fast DDS refused to create the participant");
+  publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  if (!publisher_ || !subscriber_) {
+    participant_->delete_contained_entities();
+    factory->delete_participant(participant_);
+    throw std::runtime_error("Fast DDS refused to create the publisher or subscriber");
+  }
+}
+
+Participant::~Participant() {
+  if (!participant_) return;
+  participant_->delete_contained_entities();
+  fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+fdds::Topic* Participant::topic(Channel channel) {
+  auto it = topics_.find(static_cast<int>(channel));
+  if (it != topics_.end()) return it->second;
+  fdds::TypeSupport type = type_of(channel);
+  if (type.register_type(participant_) != RC::RETCODE_OK) {
+    throw std::runtime_error(std::string("cannot register the type of ") + topic_name(channel));
+  }
+  fdds::Topic* t = participant_->create_topic(topic_name(channel), type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  if (!t) throw std::runtime_error(std::string("cannot create topic ") + topic_name(channel));
+  topics_[static_cast<int>(channel)] = t;
+  return t;
+}
+
+fdds::ContentFilteredTopic* Participant::filtered_topic(Channel channel, const std::string& name,
+                                                        const std::string& expression) {
+  fdds::ContentFilteredTopic* t = participant_->create_contentfilteredtopic(name, topic(channel), expression, {});
+  if (!t) throw std::runtime_error("cannot create the filtered topic \"" + expression + "\"");
+  return t;
+}
+
+fdds::Publisher* Participant::publisher_for(const std::vector<std::string>& partitions) {
+  if (partitions.empty()) return publisher_;
+  std::string key;
+  for (const auto& p : partitions) key += p + '\n';
+  auto it = partitioned_publishers_.find(key);
+  if (it != partitioned_publishers_.end()) return it->second;
+  fdds::PublisherQos qos = fdds::PUBLISHER_QOS_DEFAULT;
+  for (const auto& p : partitions) qos.partition().push_back(p.c_str());
+  fdds::Publisher* pub = participant_->create_publisher(qos);
+  if (!pub) throw std::runtime_error("cannot create a publisher for partition " + partitions.front());
+  partitioned_publishers_[key] = pub;
+  return pub;
+}
+
+fdds::Subscriber* Participant::subscriber_for(const std::vector<std::string>& partitions) {
+  if (partitions.empty()) return subscriber_;
+  std::string key;
+  for (const auto& p : partitions) key += p + '\n';
+  auto it = partitioned_subscribers_.find(key);
+  if (it != partitioned_subscribers_.end()) return it->second;
+  fdds::SubscriberQos qos = fdds::SUBSCRIBER_QOS_DEFAULT;
+  for (const auto& p : partitions) qos.partition().push_back(p.c_str());
+  fdds::Subscriber* sub = participant_->create_subscriber(qos);
+  if (!sub) throw std::runtime_error("cannot create a subscriber for partition " + partitions.front());
+  partitioned_subscribers_[key] = sub;
+  return sub;
+}
+
+fdds::DataWriter* Participant::writer(Channel channel, fdds::DataWriterListener* listener,
+                                      const std::vector<std::string>& partitions) {
+  fdds::Publisher* pub = publisher_for(partitions);
+  fdds::DataWriter* w =
+      pub->create_datawriter(topic(channel), writer_qos(*pub, channel), listener, fdds::StatusMask::all());
+  if (!w) throw std::runtime_error(std::string("cannot create a writer on ") + topic_name(channel));
+  return w;
+}
+
+fdds::DataReader* Participant::reader(Channel channel, fdds::DataReaderListener* listener,
+                                      const std::vector<std::string>& partitions, fdds::TopicDescription* filtered) {
+  fdds::Subscriber* sub = subscriber_for(partitions);
+  fdds::TopicDescription* description = filtered ? filtered : static_cast<fdds::TopicDescription*>(topic(channel));
+  fdds::DataReader* r =
+      sub->create_datareader(description, reader_qos(*sub, channel), listener, fdds::StatusMask::all());
+  if (!r) throw std::runtime_error(std::string("cannot create a reader on ") + topic_name(channel));
+  return r;
+}
+
+
+}  // namespace isac::dds

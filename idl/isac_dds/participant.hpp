@@ -1,0 +1,95 @@
+// Participant: the one DomainParticipant of an isac program, on this machine only unless a
+// deployment deliberately says otherwise. The default transport configuration turns the
+// builtin transports off and uses UDPv4 whitelisted to 127.0.0.1 plus shared memory, set
+// here in code and identically in config/qos/isac.xml (profile "isac_participant"). A loaded
+// profile that would open other interfaces is refused (the loopback default is used instead)
+// unless ISAC_DDS_ALLOW_NETWORK=1. Fast DDS statistics are switched on by the flag
+// (ParticipantOptions::statistics) or by Fast DDS's own FASTDDS_STATISTICS variable.
+#pragma once
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/ContentFilteredTopic.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "isac_dds/qos.hpp"
+
+namespace isac::dds {
+
+// Highest domain id the programs accept (Fast DDS's UDP port formula allows up to 232).
+inline constexpr int kMaxDomainId = 232;
+
+// The statistics topics enabled by ParticipantOptions::statistics (what Fast DDS Monitor reads).
+extern const char* const kStatisticsTopics;
+
+// The code default participant QoS: builtin transports off, UDPv4 on 127.0.0.1 + shared memory.
+eprosima::fastdds::dds::DomainParticipantQos default_participant_qos(const std::string& name);
+
+// Whether `qos` keeps all traffic on this machine (builtin transports off, only UDPv4 with a
+// whitelist of 127.0.0.1 and shared memory); otherwise `why` says what opens it.
+bool is_loopback_only(const eprosima::fastdds::dds::DomainParticipantQos& qos, std::string* why);
+
+// The participant QoS to use: the XML profile "isac_participant" when a profiles file is
+// loaded and it is loopback-only (or ISAC_DDS_ALLOW_NETWORK=1), else the code default.
+eprosima::fastdds::dds::DomainParticipantQos participant_qos(const std::string& name, bool statistics);
+
+// How to create a Participant.
+struct ParticipantOptions {
+  // DDS domain id in [0, kMaxDomainId].
+  int domain = 0;
+  // Participant name shown by discovery tools.
+  std::string name = "isac";
+  // Enable the Fast DDS statistics DataWriters (kStatisticsTopics).
+  bool statistics = false;
+};
+
+// Owns a DomainParticipant with one Publisher and one Subscriber; deleting it deletes every
+// entity it created. Throws std::runtime_error when Fast DDS refuses an entity.
+class Participant {
+ public:
+  explicit Participant(const ParticipantOptions& options);
+  ~Participant();
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  // The Fast DDS participant.
+  eprosima::fastdds::dds::DomainParticipant* get() const { return participant_; }
+  // The topic of a channel (its type registered on first use).
+  eprosima::fastdds::dds::Topic* topic(Channel channel);
+  // A content-filtered view of a channel's topic (DDS-SQL expression on the sample's fields).
+  eprosima::fastdds::dds::ContentFilteredTopic* filtered_topic(Channel channel, const std::string& name,
+                                                               const std::string& expression);
+  // A writer on a channel with its QoS (writer_qos) and listener (may be null), in a
+  // publisher of the given partitions (none: the default partition).
+  eprosima::fastdds::dds::DataWriter* writer(Channel channel, eprosima::fastdds::dds::DataWriterListener* listener,
+                                             const std::vector<std::string>& partitions = {});
+  // A reader on a channel (or on `filtered`, a filtered_topic of it), in a subscriber of the
+  // given partitions (none: the default partition; "uav/*" matches every UAV partition).
+  eprosima::fastdds::dds::DataReader* reader(Channel channel, eprosima::fastdds::dds::DataReaderListener* listener,
+                                             const std::vector<std::string>& partitions = {},
+                                             eprosima::fastdds::dds::TopicDescription* filtered = nullptr);
+
+ private:
+  eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
+  eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
+  eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
+  std::map<int, eprosima::fastdds::dds::Topic*> topics_;
+  std::map<std::string, eprosima::fastdds::dds::Publisher*> partitioned_publishers_;
+  std::map<std::string, eprosima::fastdds::dds::Subscriber*> partitioned_subscribers_;
+
+  // The publisher / subscriber of a partition list (created on first use).
+  eprosima::fastdds::dds::Publisher* publisher_for(const std::vector<std::string>& partitions);
+  eprosima::fastdds::dds::Subscriber* subscriber_for(const std::vector<std::string>& partitions);
+};
+
+}  // namespace isac::dds

@@ -1,0 +1,44 @@
+// Figures: the paper's three results reproduced by training runs, plus the comparison of
+// the learned swarm against every baseline and ablation. Each curve is the mean over
+// several training seeds with a min-max band; each figure is a CSV and, when gnuplot is
+// installed, a PNG. Backs `isac figures`. No Torch in this header.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace isac::train {
+
+// What `isac figures` runs.
+struct FiguresOptions {
+  // Scenario every run starts from (targets.count and uav.count are varied).
+  std::string config_path;
+  // Output folder (created): fig*.csv, fig*.png, comparison.csv/.md, summary.json, runs/.
+  std::string out_dir;
+  // Epochs per training run.
+  int epochs = 30;
+  // Training seeds per curve (1, 2, ...).
+  int seeds = 3;
+  // Overrides train.episodes_per_epoch when > 0 (must be a multiple of batch_episodes).
+  int episodes_per_epoch = 0;
+  // Figure 1: coverage vs epoch for these q at M = 5.
+  std::vector<int> q_values{25, 50, 75, 100};
+  // Figure 2: discounted reward vs epoch for these M at q = 100.
+  std::vector<int> m_values{2, 3, 4, 5, 6};
+  // Comparison table: evaluation seeds (never training seeds) and episodes per seed.
+  int eval_seeds = 5;
+  int eval_episodes = 10;
+  // Training runs in parallel (one Torch thread each).
+  int jobs = 2;
+  // Progress lines (one per finished epoch of any run).
+  std::function<void(const std::string&)> progress;
+};
+
+// Runs every training run and evaluation and writes the figures; returns summary.json's
+// content (final values per curve and the comparison table).
+nlohmann::json run_figures(const FiguresOptions& options);
+
+}  // namespace isac::train

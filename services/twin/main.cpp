@@ -1,0 +1,91 @@
+// isac-twin: the lockstep digital twin as a DDS service. Runs until SIGINT/SIGTERM (or a
+// CONTROL_STOP), or, with --episodes N, plays N episodes with whatever agents join and
+// prints the same JSON summary as `isac eval --json`. docs/twin.md describes the contract.
+#include <iostream>
+#include <mutex>
+#include <string>
+
+#include "args.hpp"
+#include "isac_dds/health.hpp"
+#include "isac_dds/participant.hpp"
+#include "isac_dds/stop_signal.hpp"
+#include "sim/config.hpp"
+#include "sim/episode_stats.hpp"
+#include "twin/twin.hpp"
+
+namespace {
+
+const char* const kUsage =
+    "isac-twin [--config FILE] [--domain N] [--seed S] [--episodes N] [--deadline-ms D] [--realtime]\n"
+    "          [--join-timeout-ms T] [--label NAME] [--statistics] [--verbose]";
+
+// The twin being run, for the signal thread; set and cleared under g_live_mutex.
+std::mutex g_live_mutex;
+isac::twin::Twin* g_live = nullptr;
+
+// Publishes a twin to the signal thread for its lifetime.
+class LiveTwin {
+ public:
+  LiveTwin(isac::twin::Twin& twin, const isac::dds::StopSignal& signals) {
+    std::lock_guard<std::mutex> lock(g_live_mutex);
+    g_live = &twin;
+    if (signals.stopped()) twin.stop();
+  }
+  ~LiveTwin() {
+    std::lock_guard<std::mutex> lock(g_live_mutex);
+    g_live = nullptr;
+  }
+};
+
+int run(int argc, char** argv, const isac::dds::StopSignal& signals) {
+  isac::cli::Args args(argc, argv, 1, {"--realtime", "--statistics", "--verbose", "--help"});
+  if (args.has("--help")) {
+    std::cout << "usage: " << kUsage << "\n";
+    return 0;
+  }
+  isac::twin::TwinOptions o;
+  const std::string config_path = args.text_or("--config", ISAC_DEFAULT_CONFIG);
+  o.domain = static_cast<int>(args.integer_or("--domain", 0, 0, isac::dds::kMaxDomainId));
+  o.seed = static_cast<uint64_t>(args.integer_or("--seed", 1, 0, 9223372036854775807L));
+  o.episodes = args.integer_or("--episodes", 0, 0, 1000000);
+  o.deadline_ms = static_cast<int>(args.integer_or("--deadline-ms", 200, 1, 3600000));
+  o.join_timeout_ms = static_cast<int>(args.integer_or("--join-timeout-ms", 10000, 0, 3600000));
+  o.realtime = args.has("--realtime");
+  o.statistics = args.has("--statistics");
+  const bool verbose = args.has("--verbose");
+  const std::string label = args.text_or("--label", "dds");
+  args.finish();
+  isac::dds::set_log_identity("isac-twin", verbose);
+  const isac::sim::Model model = isac::sim::make_model(isac::sim::load_config(config_path));
+  isac::twin::Twin twin(model, o);
+  std::vector<isac::sim::EpisodeResult> results;
+  {
+    LiveTwin live(twin, signals);
+    results = twin.run();
+  }
+  isac::dds::log_line("counters " + isac::twin::to_json(twin.counters()).dump());
+  if (o.episodes > 0) std::cout << isac::sim::summarize_episodes(label, results).dump() << std::endl;
+  if (signals.stopped()) isac::dds::log_line("stopped by signal " + std::to_string(signals.signal()));
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  isac::dds::StopSignal signals([](int) {
+    std::lock_guard<std::mutex> lock(g_live_mutex);
+    if (g_live) g_live->stop();
+  });
+  try {
+    return run(argc, argv, signals);
+  } catch (const isac::cli::UsageError& e) {
+    std::cerr << "isac-twin: " << e.what() << "\nusage: " << kUsage << "\n";
+    return 2;
+  } catch (const isac::sim::ConfigError& e) {
+    std::cerr << "isac-twin: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "isac-twin: error: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,138 @@
+// The Torch-level pieces: the fused LSTM and the Eigen linear against plain LibTorch
+// autograd, step() against sequence(), shapes, and the checkpoint file.
+#include "policy/network.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "policy_test_util.hpp"
+
+namespace isac::policy {
+namespace {
+
+// The LSTM recurrence with plain LibTorch ops (autograd reference).
+torch::Tensor reference_lstm(const torch::Tensor& x_proj, const torch::Tensor& w_hh) {
+  const int64_t b = x_proj.size(1), s = w_hh.size(1);
+  torch::Tensor h = torch::zeros({b, s}), c = torch::zeros({b, s});
+  std::vector<torch::Tensor> hs;
+  for (const auto& x : x_proj.unbind(0)) {
+    const auto g = (x + torch::matmul(h, w_hh.t())).chunk(4, 1);
+    c = torch::sigmoid(g[1]) * c + torch::sigmoid(g[0]) * torch::tanh(g[2]);
+    h = torch::sigmoid(g[3]) * torch::tanh(c);
+    hs.push_back(h);
+  }
+  return torch::stack(hs);
+}
+
+TEST(LstmSequence, MatchesLibTorchValuesAndGradients) {
+  torch::manual_seed(3);
+  const torch::Tensor x0 = torch::randn({7, 3, 16}), w0 = 0.5 * torch::randn({16, 4}), up = torch::randn({7, 3, 4});
+  const torch::Tensor x1 = x0.clone().requires_grad_(), w1 = w0.clone().requires_grad_();
+  const torch::Tensor x2 = x0.clone().requires_grad_(), w2 = w0.clone().requires_grad_();
+  const torch::Tensor h1 = lstm_sequence(x1, w1), h2 = reference_lstm(x2, w2);
+  EXPECT_TRUE(torch::allclose(h1, h2, 1e-5, 1e-5));
+  (h1 * up).sum().backward();
+  (h2 * up).sum().backward();
+  EXPECT_TRUE(torch::allclose(x1.grad(), x2.grad(), 1e-4, 1e-5));
+  EXPECT_TRUE(torch::allclose(w1.grad(), w2.grad(), 1e-4, 1e-5));
+}
+
+TEST(FastLinear, MatchesLibTorchValuesAndGradients) {
+  torch::manual_seed(4);
+  const torch::Tensor x0 = torch::randn({2, 5, 7}), w0 = torch::randn({3, 7}), b0 = torch::randn({3});
+  auto x1 = x0.clone().requires_grad_(), w1 = w0.clone().requires_grad_(), b1 = b0.clone().requires_grad_();
+  auto x2 = x0.clone().requires_grad_(), w2 = w0.clone().requires_grad_(), b2 = b0.clone().requires_grad_();
+  const torch::Tensor y1 = fast_linear(x1, w1, b1), y2 = torch::nn::functional::linear(x2, w2, b2);
+  ASSERT_EQ(y1.sizes(), y2.sizes());
+  EXPECT_TRUE(torch::allclose(y1, y2, 1e-5, 1e-5));
+  y1.pow(2).sum().backward();
+  y2.pow(2).sum().backward();
+  EXPECT_TRUE(torch::allclose(x1.grad(), x2.grad(), 1e-4, 1e-5));
+  EXPECT_TRUE(torch::allclose(w1.grad(), w2.grad(), 1e-4, 1e-5));
+  EXPECT_TRUE(torch::allclose(b1.grad(), b2.grad(), 1e-4, 1e-5));
+}
+
+PolicyConfig paper_policy() { return parse_policy_config(sim::parse_config(testing::paper_document())); }
+
+TEST(Network, ShapesOfStepAndSequence) {
+  const PolicyConfig c = paper_policy();
+  Network net = make_network(c, 1);
+  const int64_t rows = 10, slots = 4, t_len = 3;
+  LstmStates st = net->zero_states(rows, slots);
+  torch::NoGradGuard no_grad;
+  const NetOutput a = net->step(torch::randn({rows, c.obs_size}), torch::randn({rows, slots, c.message_size + 2}), st);
+  EXPECT_EQ(a.logits.sizes(), (std::vector<int64_t>{rows, 8 + c.num_powers + 1}));
+  EXPECT_EQ(a.message.sizes(), (std::vector<int64_t>{rows, c.message_size}));
+  EXPECT_EQ(st.msg_h.sizes(), (std::vector<int64_t>{rows * slots, c.message_size}));
+  const NetOutput b = net->sequence(torch::randn({t_len, rows, c.obs_size}),
+                                    torch::randn({t_len, rows, slots, c.message_size + 2}));
+  EXPECT_EQ(b.logits.sizes(), (std::vector<int64_t>{t_len * rows, 8 + c.num_powers + 1}));
+}
+
+TEST(Network, SequenceRecomputesTheSteps) {
+  const PolicyConfig c = paper_policy();
+  Network net = make_network(c, 2);
+  const int64_t rows = 6, slots = 4, t_len = 5;
+  const torch::Tensor obs = torch::randn({t_len, rows, c.obs_size});
+  const torch::Tensor adapted = torch::randn({t_len, rows, slots, c.message_size + 2});
+  const NetOutput seq = net->sequence(obs, adapted);
+  torch::InferenceMode guard;
+  LstmStates st = net->zero_states(rows, slots);
+  for (int64_t t = 0; t < t_len; ++t) {
+    const NetOutput one = net->step(obs[t], adapted[t], st);
+    EXPECT_TRUE(torch::allclose(one.logits, seq.logits.narrow(0, t * rows, rows).detach(), 1e-5, 1e-5)) << t;
+    EXPECT_TRUE(torch::allclose(one.message, seq.message.narrow(0, t * rows, rows).detach(), 1e-5, 1e-5)) << t;
+  }
+}
+
+TEST(Network, SameSeedSameWeights) {
+  const PolicyConfig c = paper_policy();
+  Network a = make_network(c, 7), b = make_network(c, 7), d = make_network(c, 8);
+  const auto pa = a->parameters(), pb = b->parameters(), pd = d->parameters();
+  ASSERT_EQ(pa.size(), pb.size());
+  bool differs = false;
+  for (size_t i = 0; i < pa.size(); ++i) {
+    EXPECT_TRUE(torch::equal(pa[i], pb[i]));
+    differs = differs || !torch::equal(pa[i], pd[i]);
+  }
+  EXPECT_TRUE(differs);
+}
+
+TEST(Checkpoint, RoundTripsNetworkOptimizerAndMeta) {
+  const PolicyConfig c = paper_policy();
+  Network net = make_network(c, 5);
+  torch::optim::RMSprop opt(net->parameters(), torch::optim::RMSpropOptions(1e-3));
+  // One step so that the optimiser has state.
+  const NetOutput out = net->sequence(torch::randn({2, 5, c.obs_size}), torch::randn({2, 5, 4, c.message_size + 2}));
+  out.logits.pow(2).sum().backward();
+  opt.step();
+  const std::string dir = ::testing::TempDir() + "/isac_ckpt_roundtrip";
+  std::filesystem::remove_all(dir);
+  const std::string path = dir + "/checkpoint.pt";
+  save_checkpoint(path, {{"config", testing::paper_document()}, {"epoch", 3}}, net, &opt);
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+  const CheckpointReader reader(path);
+  EXPECT_EQ(reader.meta().at("epoch").get<int>(), 3);
+  EXPECT_EQ(reader.meta().at("config"), testing::paper_document());
+  EXPECT_EQ(reader.policy_config().num_heads, c.num_heads);
+  Network loaded = reader.load_network();
+  const auto pa = net->parameters(), pb = loaded->parameters();
+  for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i]));
+  Network other = make_network(c, 6);
+  torch::optim::RMSprop opt2(other->parameters(), torch::optim::RMSpropOptions(1e-3));
+  EXPECT_TRUE(reader.load_optimizer(opt2));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Checkpoint, RejectsMissingAndForeignFiles) {
+  EXPECT_THROW(CheckpointReader("/nonexistent/checkpoint.pt"), std::runtime_error);
+  const std::string path = ::testing::TempDir() + "/isac_not_a_checkpoint.pt";
+  { std::ofstream(path) << "hello"; }
+  EXPECT_THROW(CheckpointReader{path}, std::runtime_error);
+  std::filesystem::remove(path);
+}
+
+}  // namespace
+}  // namespace isac::policy

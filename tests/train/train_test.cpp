@@ -1,0 +1,272 @@
+// The trainer: its config, determinism for a seed, resume equal to an uninterrupted run,
+// a SIGKILLed `isac train` losing at most one epoch, and a tiny run that learns.
+#include "train/trainer.hpp"
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "policy_test_util.hpp"
+#include "sim/json_reader.hpp"
+
+namespace isac::train {
+namespace {
+
+namespace fs = std::filesystem;
+using policy::testing::toy_document;
+
+TEST(TrainConfig, DefaultsAreThePapers) {
+  const TrainConfig t = parse_train_config(sim::parse_config(policy::testing::paper_document()));
+  EXPECT_EQ(t.optimizer, "rmsprop");
+  EXPECT_DOUBLE_EQ(t.learning_rate, 1e-4);
+  EXPECT_DOUBLE_EQ(t.value_coef, 0.014);
+  EXPECT_EQ(t.batch_episodes, 5);
+  EXPECT_EQ(t.epochs, 100);
+  EXPECT_DOUBLE_EQ(t.entropy_coef, 0.0);
+}
+
+TEST(TrainConfig, RejectsUnknownKeysAndRaggedEpochs) {
+  nlohmann::json d = toy_document();
+  d["train"]["learnig_rate"] = 0.1;
+  EXPECT_THROW(parse_train_config(sim::parse_config(d)), sim::ConfigError);
+  d = toy_document();
+  d["train"]["episodes_per_epoch"] = 7;  // not a multiple of 4
+  EXPECT_THROW(parse_train_config(sim::parse_config(d)), sim::ConfigError);
+  d = toy_document();
+  d["train"]["optimizer"] = "sgd";
+  EXPECT_THROW(parse_train_config(sim::parse_config(d)), sim::ConfigError);
+}
+
+TEST(Trainer, SameSeedSameRunOtherSeedOther) {
+  const sim::Config c = policy::testing::toy_config();
+  Trainer a(c, 3), b(c, 3), other(c, 4);
+  const EpochStats sa = a.run_update(), sb = b.run_update();
+  other.run_update();
+  EXPECT_EQ(sa.total_loss, sb.total_loss);
+  EXPECT_EQ(sa.coverage, sb.coverage);
+  EXPECT_EQ(a.flat_parameters(), b.flat_parameters());
+  EXPECT_NE(a.flat_parameters(), other.flat_parameters());
+  EXPECT_EQ(a.episodes_done(), 4u);
+  EXPECT_EQ(sa.env_steps, 4 * 20);
+}
+
+TEST(Trainer, ResumedRunEqualsUninterruptedRun) {
+  const sim::Config c = policy::testing::toy_config();
+  const std::string dir = ::testing::TempDir() + "/isac_resume_eq";
+  fs::remove_all(dir);
+  Trainer straight(c, 5);
+  for (int e = 0; e < 3; ++e) straight.run_epoch();
+  {
+    Trainer first(c, 5);
+    first.run_epoch();
+    first.run_epoch();
+    first.save_checkpoint(dir + "/checkpoint.pt");
+  }
+  auto resumed = Trainer::resume(dir + "/checkpoint.pt");
+  EXPECT_EQ(resumed->epoch(), 2);
+  EXPECT_EQ(resumed->episodes_done(), 16u);
+  const EpochStats s = resumed->run_epoch();
+  EXPECT_EQ(s.epoch, 3);
+  EXPECT_EQ(resumed->flat_parameters(), straight.flat_parameters());
+  fs::remove_all(dir);
+}
+
+// Runs the isac binary with `args`, returning its pid (stdout and stderr to `log`).
+pid_t spawn_isac(const std::vector<std::string>& args, const std::string& log) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(fd, 1);
+    dup2(fd, 2);
+    std::vector<char*> argv{const_cast<char*>(ISAC_BINARY)};
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    execv(ISAC_BINARY, argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+int wait_exit(pid_t pid) {
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// Epoch numbers of the data rows of a run's log.csv.
+std::vector<int> logged_epochs(const std::string& dir) {
+  std::ifstream in(dir + "/log.csv");
+  std::string line;
+  std::vector<int> epochs;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    if (!line.empty()) epochs.push_back(std::atoi(line.c_str()));
+  }
+  return epochs;
+}
+
+TEST(IsacTrain, SigkillLosesAtMostOneEpochAndResumeCompletes) {
+  const std::string dir = ::testing::TempDir() + "/isac_sigkill";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  nlohmann::json d = toy_document();
+  d["train"]["episodes_per_epoch"] = 24;
+  const std::string config = dir + "/toy.json";
+  std::ofstream(config) << d.dump();
+  const std::string out = dir + "/run";
+  const pid_t pid = spawn_isac({"train", "--config", config, "--out", out, "--epochs", "100000"}, dir + "/a.log");
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (logged_epochs(out).size() < 3 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_EQ(kill(pid, SIGKILL), 0);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status));
+  const size_t logged = logged_epochs(out).size();
+  ASSERT_GE(logged, 3u);
+  const int saved = Trainer::resume(out + "/checkpoint.pt")->epoch();
+  // The checkpoint is at most one epoch behind what the log shows (the row of epoch e is
+  // written just before its checkpoint); the epoch running at the kill is the one lost.
+  EXPECT_GE(saved, static_cast<int>(logged) - 1);
+  EXPECT_LE(saved, static_cast<int>(logged));
+  const int target = saved + 2;
+  const pid_t again = spawn_isac({"train", "--resume", out, "--epochs", std::to_string(target)}, dir + "/b.log");
+  ASSERT_EQ(wait_exit(again), 0);
+  std::vector<int> expected(target);
+  for (int e = 0; e < target; ++e) expected[e] = e + 1;
+  EXPECT_EQ(logged_epochs(out), expected);
+  EXPECT_EQ(Trainer::resume(out + "/checkpoint.pt")->epoch(), target);
+  fs::remove_all(dir);
+}
+
+TEST(IsacTrain, RefusesToOverwriteARun) {
+  const std::string dir = ::testing::TempDir() + "/isac_overwrite";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string config = dir + "/toy.json";
+  std::ofstream(config) << toy_document().dump();
+  ASSERT_EQ(wait_exit(spawn_isac({"train", "--config", config, "--out", dir + "/run", "--epochs", "1"}, dir + "/a.log")), 0);
+  EXPECT_EQ(wait_exit(spawn_isac({"train", "--config", config, "--out", dir + "/run", "--epochs", "1"}, dir + "/b.log")), 1);
+  fs::remove_all(dir);
+}
+
+TEST(IsacEval, PlaysACheckpointWithEveryAblation) {
+  const std::string dir = ::testing::TempDir() + "/isac_eval_ckpt";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string config = dir + "/toy.json";
+  std::ofstream(config) << toy_document().dump();
+  {
+    Trainer t(policy::testing::toy_config(), 2);
+    t.run_update();
+    t.save_checkpoint(dir + "/checkpoint.pt");
+  }
+  for (const std::string comm : {"channel", "none", "perfect"}) {
+    for (const std::string power : {"learned", "max"}) {
+      const std::string log = dir + "/eval.json";
+      ASSERT_EQ(wait_exit(spawn_isac({"eval", "--config", config, "--policy", dir + "/checkpoint.pt", "--comm", comm,
+                                      "--power", power, "--episodes", "3", "--seed", "9", "--json"},
+                                     log)),
+                0);
+      std::ifstream in(log);
+      const nlohmann::json j = nlohmann::json::parse(in);
+      EXPECT_EQ(j.at("policy"), "marl");
+      EXPECT_EQ(j.at("comm"), comm);
+      EXPECT_EQ(j.at("power"), power);
+      EXPECT_EQ(j.at("episodes"), 3);
+      for (const char* key : {"coverage_mean", "coverage_std", "discounted_reward_mean", "efficiency_mean"}) {
+        EXPECT_TRUE(j.contains(key)) << key;
+      }
+      EXPECT_GE(j.at("coverage_mean").get<double>(), 0.0);
+      EXPECT_LE(j.at("efficiency_mean").get<double>(), 1.0);
+    }
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Trainer, TinyRunLearnsTheValue) {
+  // The critic fits the returns: the value loss falls well below its start.
+  nlohmann::json d = toy_document();
+  d["train"]["learning_rate"] = 3e-3;
+  d["train"]["reward_scale"] = 0.002;
+  Trainer t(sim::parse_config(d), 7);
+  double first = 0, last = 0;
+  const int updates = 60;
+  for (int u = 0; u < updates; ++u) {
+    const EpochStats s = t.run_update();
+    if (u < 3) first += s.value_loss / 3;
+    if (u >= updates - 5) last += s.value_loss / 5;
+  }
+  EXPECT_LT(last, 0.5 * first) << "value loss " << first << " -> " << last;
+}
+
+
+// Share of the rollout's moves that were move 0, per update, under a reward of 1 for move 0.
+std::vector<double> move0_share_when_rewarded(nlohmann::json d, int updates, const std::string& credit) {
+  d["train"]["credit"] = credit;
+  d["train"]["reward_scale"] = 1.0;
+  Trainer t(sim::parse_config(d), 11);
+  double count = 0, total = 0;
+  t.set_reward_override([&](int, const sim::BatchState&, const sim::BatchActions& a, std::vector<float>& r) {
+    const size_t M = static_cast<size_t>(t.config().uav.count);
+    for (size_t row = 0; row < r.size(); row += M) {
+      float team = 0;
+      for (size_t m = 0; m < M; ++m) team += a.move[row + m] == 0 ? 1.0f : 0.0f;
+      for (size_t m = 0; m < M; ++m) r[row + m] = credit == "agent" ? (a.move[row + m] == 0 ? 1.0f : 0.0f) : team;
+      count += team;
+      total += static_cast<double>(M);
+    }
+  });
+  std::vector<double> share;
+  for (int u = 0; u < updates; ++u) {
+    count = total = 0;
+    t.run_update();
+    share.push_back(count / total);
+  }
+  return share;
+}
+
+TEST(Trainer, PolicyGradientLearnsARewardedMove) {
+  // The gradient of log pi reaches the move head: rewarding move 0 alone makes it the
+  // preferred move within a few dozen updates, with the team reward and with agent credit.
+  for (const std::string credit : {"team", "agent"}) {
+    nlohmann::json d = toy_document();
+    d["train"]["learning_rate"] = 1e-3;
+    const std::vector<double> share = move0_share_when_rewarded(d, 40, credit);
+    EXPECT_NEAR(share.front(), 1.0 / 8, 0.08) << credit;
+    EXPECT_GT(share.back(), 0.5) << credit;
+  }
+}
+
+TEST(Trainer, AgentCreditSplitsTheTeamReward) {
+  // The per-UAV shares sum to the team reward, for new_targets and for a per-link mode.
+  for (const std::string mode : {"new_targets", "db_above_threshold"}) {
+    nlohmann::json d = toy_document();
+    d["reward"]["mode"] = mode;
+    d["train"]["credit"] = "agent";
+    Trainer t(sim::parse_config(d), 5);
+    int steps = 0;
+    t.set_reward_override([&](int, const sim::BatchState& s, const sim::BatchActions&, std::vector<float>& r) {
+      const size_t M = static_cast<size_t>(t.config().uav.count);
+      for (size_t e = 0; e < r.size() / M; ++e) {
+        double sum = 0;
+        for (size_t m = 0; m < M; ++m) sum += r[e * M + m];
+        EXPECT_NEAR(sum, s.metrics[e].reward, 1e-3 * (1 + std::abs(s.metrics[e].reward))) << mode;
+      }
+      ++steps;
+    });
+    t.run_update();
+    EXPECT_EQ(steps, 20);
+  }
+}
+
+}  // namespace
+}  // namespace isac::train

@@ -1,0 +1,123 @@
+// The DDS contract's configuration: config/qos/isac.xml and the code defaults agree, and
+// both keep every participant on this machine (builtin transports off, UDPv4 on 127.0.0.1
+// plus shared memory).
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+#include <gtest/gtest.h>
+
+#include "isac_dds/participant.hpp"
+#include "isac_dds/qos.hpp"
+#include "twin_test_util.hpp"
+
+namespace isac::dds {
+namespace {
+
+namespace fdds = eprosima::fastdds::dds;
+using RC = eprosima::fastrtps::types::ReturnCode_t;
+
+// Loads the shipped profiles once per process.
+void load_profiles() {
+  static const bool loaded = [] {
+    const std::string path = std::string(ISAC_CONFIG_DIR) + "/qos/isac.xml";
+    return fdds::DomainParticipantFactory::get_instance()->load_XML_profiles_file(path) == RC::RETCODE_OK;
+  }();
+  ASSERT_TRUE(loaded) << "config/qos/isac.xml did not load";
+}
+
+TEST(QosTest, CodeDefaultParticipantIsLoopbackOnly) {
+  std::string why;
+  EXPECT_TRUE(is_loopback_only(default_participant_qos("x"), &why)) << why;
+}
+
+TEST(QosTest, BuiltinTransportsOrOtherInterfacesAreNotLoopbackOnly) {
+  fdds::DomainParticipantQos open = fdds::PARTICIPANT_QOS_DEFAULT;
+  std::string why;
+  EXPECT_FALSE(is_loopback_only(open, &why));
+  EXPECT_NE(why.find("builtin"), std::string::npos);
+  fdds::DomainParticipantQos wide = default_participant_qos("x");
+  auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
+  udp->interfaceWhiteList = {"192.0.2.2"};
+  wide.transport().user_transports.push_back(udp);
+  EXPECT_FALSE(is_loopback_only(wide, &why));
+  fdds::DomainParticipantQos none = default_participant_qos("x");
+  std::static_pointer_cast<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(none.transport().user_transports[0])
+      ->interfaceWhiteList.clear();
+  EXPECT_FALSE(is_loopback_only(none, &why));
+}
+
+TEST(QosTest, XmlParticipantProfileIsLoopbackOnlyAndMatchesTheCode) {
+  load_profiles();
+  fdds::DomainParticipantQos xml;
+  ASSERT_EQ(fdds::DomainParticipantFactory::get_instance()->get_participant_qos_from_profile("isac_participant", xml),
+            RC::RETCODE_OK);
+  std::string why;
+  EXPECT_TRUE(is_loopback_only(xml, &why)) << why;
+  const auto code = default_participant_qos("x");
+  ASSERT_EQ(xml.transport().user_transports.size(), code.transport().user_transports.size());
+  EXPECT_EQ(xml.transport().use_builtin_transports, code.transport().use_builtin_transports);
+  int udp = 0, shm = 0;
+  for (const auto& t : xml.transport().user_transports) {
+    udp += std::dynamic_pointer_cast<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(t) != nullptr;
+    shm += std::dynamic_pointer_cast<eprosima::fastdds::rtps::SharedMemTransportDescriptor>(t) != nullptr;
+  }
+  EXPECT_EQ(udp, 1);
+  EXPECT_EQ(shm, 1);
+  // participant_qos() takes the loaded profile.
+  EXPECT_TRUE(is_loopback_only(participant_qos("x", true), &why)) << why;
+}
+
+// The parts of an endpoint QoS that the contract fixes.
+template <class Qos>
+void expect_same(const Qos& xml, const Qos& code, const std::string& what) {
+  EXPECT_EQ(xml.reliability().kind, code.reliability().kind) << what;
+  EXPECT_EQ(xml.durability().kind, code.durability().kind) << what;
+  EXPECT_EQ(xml.history().kind, code.history().kind) << what;
+  EXPECT_EQ(xml.history().depth, code.history().depth) << what;
+  EXPECT_EQ(xml.resource_limits().max_instances, code.resource_limits().max_instances) << what;
+  EXPECT_EQ(xml.resource_limits().max_samples, code.resource_limits().max_samples) << what;
+  EXPECT_EQ(xml.resource_limits().max_samples_per_instance, code.resource_limits().max_samples_per_instance) << what;
+  EXPECT_EQ(xml.endpoint().history_memory_policy, code.endpoint().history_memory_policy) << what;
+}
+
+TEST(QosTest, XmlEndpointProfilesMatchTheCodeDefaults) {
+  load_profiles();
+  Participant p(ParticipantOptions{isac::twin::testing::random_domain(), "isac-qos-test", false});
+  auto* publisher = p.get()->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  auto* subscriber = p.get()->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  for (int i = 0; i < kNumChannels; ++i) {
+    const auto c = static_cast<Channel>(i);
+    fdds::DataWriterQos w;
+    ASSERT_EQ(publisher->get_datawriter_qos_from_profile(writer_profile_name(c), w), RC::RETCODE_OK)
+        << writer_profile_name(c);
+    const auto cw = default_writer_qos(c);
+    expect_same(w, cw, writer_profile_name(c));
+    EXPECT_EQ(w.reliable_writer_qos().times.heartbeatPeriod, cw.reliable_writer_qos().times.heartbeatPeriod)
+        << writer_profile_name(c);
+    EXPECT_EQ(w.reliable_writer_qos().times.nackResponseDelay, cw.reliable_writer_qos().times.nackResponseDelay)
+        << writer_profile_name(c);
+    EXPECT_EQ(w.reliable_writer_qos().disable_heartbeat_piggyback, cw.reliable_writer_qos().disable_heartbeat_piggyback)
+        << writer_profile_name(c);
+    fdds::DataReaderQos r;
+    ASSERT_EQ(subscriber->get_datareader_qos_from_profile(reader_profile_name(c), r), RC::RETCODE_OK)
+        << reader_profile_name(c);
+    const auto cr = default_reader_qos(c);
+    expect_same(r, cr, reader_profile_name(c));
+    EXPECT_EQ(r.reliable_reader_qos().times.heartbeatResponseDelay,
+              cr.reliable_reader_qos().times.heartbeatResponseDelay)
+        << reader_profile_name(c);
+  }
+}
+
+TEST(QosTest, TheStateIsBestEffortAndObservationsReliableKeepLastOne) {
+  EXPECT_EQ(default_writer_qos(Channel::kState).reliability().kind, fdds::BEST_EFFORT_RELIABILITY_QOS);
+  EXPECT_EQ(default_writer_qos(Channel::kState).history().depth, 1);
+  EXPECT_EQ(default_writer_qos(Channel::kObservation).reliability().kind, fdds::RELIABLE_RELIABILITY_QOS);
+  EXPECT_EQ(default_writer_qos(Channel::kObservation).history().kind, fdds::KEEP_LAST_HISTORY_QOS);
+  EXPECT_EQ(default_writer_qos(Channel::kObservation).history().depth, 1);
+  EXPECT_STREQ(topic_name(Channel::kState), "isac/state");
+  EXPECT_STREQ(topic_name(Channel::kObservation), "isac/observation");
+}
+
+}  // namespace
+}  // namespace isac::dds

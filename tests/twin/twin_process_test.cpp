@@ -1,0 +1,370 @@
+// The twin as processes on loopback: isac-twin with M isac-agent processes plays the same
+// episodes as the in-process runner; agents killed mid-episode are hovered over and rejoin
+// when restarted; a restarted twin is served again; bad input is rejected and counted; two
+// domains do not see each other. Every test uses fresh random domain ids. No wall-clock
+// time is asserted: deadlines here are generous and only bound how long a test can hang.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "scripted/swarm_runner.hpp"
+#include "sim/config.hpp"
+#include "sim/episode_stats.hpp"
+#include "twin_test_util.hpp"
+
+namespace isac::twin {
+namespace {
+
+using namespace std::chrono_literals;
+using testing::Process;
+using testing::random_domain;
+using testing::start_agent;
+using testing::start_twin;
+using testing::twin_counters;
+using testing::twin_summary;
+
+// The in-process summary of `episodes` episodes of `policy` (what `isac eval --json` prints).
+nlohmann::json in_process(const std::string& config_path, const std::string& policy, int episodes, uint64_t seed) {
+  const sim::Model model = sim::make_model(sim::load_config(config_path));
+  return sim::summarize_episodes("dds", scripted::run_scripted_episodes(model, policy, episodes, seed));
+}
+
+// Runs a twin with agents serving `groups` (one process each) and returns its summary.
+nlohmann::json run_over_dds(const std::string& config_path, const std::string& policy,
+                            const std::vector<std::string>& groups, int episodes, uint64_t seed,
+                            nlohmann::json* counters) {
+  const std::string domain = std::to_string(random_domain());
+  std::vector<std::unique_ptr<Process>> agents;
+  for (const auto& g : groups) {
+    agents.push_back(start_agent({"--policy", policy, "--uav", g, "--domain", domain, "--once"}));
+  }
+  auto twin = start_twin({"--config", config_path, "--domain", domain, "--episodes", std::to_string(episodes),
+                          "--seed", std::to_string(seed), "--deadline-ms", "10000", "--join-timeout-ms", "60000"});
+  const int rc = twin->wait(150s);
+  EXPECT_EQ(rc, 0) << twin->err();
+  for (auto& a : agents) {
+    EXPECT_EQ(a->wait(20s), 0) << a->err();
+  }
+  if (counters) *counters = twin_counters(twin->err());
+  return twin_summary(twin->out());
+}
+
+TEST(TwinEquivalenceTest, GreedyOverDdsEqualsInProcess) {
+  const std::string config = testing::paper_config_path();
+  nlohmann::json counters;
+  const auto dds = run_over_dds(config, "greedy", {"0,1,2", "3,4"}, 2, 7, &counters);
+  const auto ref = in_process(config, "greedy", 2, 7);
+  ASSERT_TRUE(dds.is_object()) << dds;
+  EXPECT_EQ(dds, ref) << "over DDS:   " << dds.dump() << "\nin process: " << ref.dump();
+  ASSERT_TRUE(counters.is_object());
+  EXPECT_EQ(counters["missed_actions"], 0);
+  EXPECT_EQ(counters["rejected_actions"], 0);
+  EXPECT_EQ(counters["accepted_actions"], 2 * 100 * 5);
+}
+
+TEST(TwinEquivalenceTest, RandomOverDdsEqualsInProcessWithOneProcessPerUav) {
+  const std::string config = testing::write_config({{"episode", {{"max_steps", 40}}}});
+  nlohmann::json counters;
+  const auto dds = run_over_dds(config, "random", {"0", "1", "2", "3", "4"}, 2, 11, &counters);
+  const auto ref = in_process(config, "random", 2, 11);
+  ASSERT_TRUE(dds.is_object()) << dds;
+  EXPECT_EQ(dds, ref) << "over DDS:   " << dds.dump() << "\nin process: " << ref.dump();
+  // The random swarm transmits, so this also checks the relay: decoded/detected/lost counts agree.
+  EXPECT_GT(ref["per_episode"][0]["transmitted"].get<long>(), 0);
+  EXPECT_EQ(counters["missed_actions"], 0);
+}
+
+TEST(TwinEquivalenceTest, LawnmowerWithAReorderedUavSplitEqualsInProcess) {
+  const std::string config = testing::write_config({{"episode", {{"max_steps", 30}}}});
+  const auto dds = run_over_dds(config, "lawnmower", {"4,0", "2,3,1"}, 1, 3, nullptr);
+  EXPECT_EQ(dds, in_process(config, "lawnmower", 1, 3));
+}
+
+TEST(TwinEquivalenceTest, SameEpisodesWithTheXmlProfilesLoaded) {
+  // Twin and agents read config/qos/isac.xml (FASTRTPS_DEFAULT_PROFILES_FILE) instead of the code defaults.
+  const std::string profiles = std::string(ISAC_CONFIG_DIR) + "/qos/isac.xml";
+  setenv("FASTRTPS_DEFAULT_PROFILES_FILE", profiles.c_str(), 1);
+  const std::string config = testing::write_config({{"episode", {{"max_steps", 30}}}});
+  nlohmann::json counters;
+  const auto dds = run_over_dds(config, "greedy", {"0,1", "2,3,4"}, 1, 21, &counters);
+  unsetenv("FASTRTPS_DEFAULT_PROFILES_FILE");
+  EXPECT_EQ(dds, in_process(config, "greedy", 1, 21));
+  EXPECT_EQ(counters["incompatible_qos"], 0);
+}
+
+#ifdef ISAC_TEST_WITH_POLICY
+TEST(TwinEquivalenceTest, CheckpointPolicyOverDdsEqualsIsacEval) {
+  // A (briefly) trained checkpoint, served by two agent processes, against `isac eval`.
+  const std::string config = testing::paper_config_path();
+  const std::string run_dir = testing::temp_path("ckpt_run");
+  Process train(ISAC_CLI_EXE, {"train", "--config", config, "--out", run_dir, "--epochs", "1", "--seed", "3"}, "train");
+  ASSERT_EQ(train.wait(300s), 0) << train.err();
+  const std::string checkpoint = run_dir + "/checkpoint.pt";
+  Process eval(ISAC_CLI_EXE, {"eval", "--policy", checkpoint, "--config", config, "--episodes", "2", "--seed", "11",
+                              "--json"}, "eval");
+  ASSERT_EQ(eval.wait(300s), 0) << eval.err();
+  const auto ref = nlohmann::json::parse(eval.out());
+
+  const std::string domain = std::to_string(random_domain());
+  auto a = start_agent({"--checkpoint", checkpoint, "--uav", "0,1,2", "--domain", domain, "--once"});
+  auto b = start_agent({"--checkpoint", checkpoint, "--uav", "3,4", "--domain", domain, "--once"});
+  auto twin = start_twin({"--config", config, "--domain", domain, "--episodes", "2", "--seed", "11", "--deadline-ms",
+                          "10000", "--join-timeout-ms", "60000"});
+  ASSERT_EQ(twin->wait(150s), 0) << twin->err();
+  EXPECT_EQ(a->wait(20s), 0) << a->err();
+  EXPECT_EQ(b->wait(20s), 0) << b->err();
+  const auto dds = twin_summary(twin->out());
+  ASSERT_TRUE(dds.is_object()) << twin->out();
+  for (const char* key : {"episodes", "coverage_mean", "coverage_std", "discounted_reward_mean", "efficiency_mean",
+                          "per_episode"}) {
+    EXPECT_EQ(dds[key], ref[key]) << key << "\nover DDS:   " << dds.dump() << "\nin process: " << ref.dump();
+  }
+}
+#endif
+
+TEST(TwinFaultTest, KilledAgentIsHoveredOverAndRejoinsWhenRestarted) {
+  // Real time, 50 ms per step: long enough to kill and restart an agent mid-episode.
+  const std::string config = testing::write_config({{"episode", {{"max_steps", 80}, {"step_s", 0.05}}}});
+  const int domain_id = random_domain();
+  const std::string domain = std::to_string(domain_id);
+  testing::StateProbe probe(domain_id);
+  auto a = start_agent({"--policy", "greedy", "--uav", "0,1,2", "--domain", domain});
+  auto b = start_agent({"--policy", "greedy", "--uav", "3,4", "--domain", domain});
+  auto twin = start_twin({"--config", config, "--domain", domain, "--episodes", "2", "--realtime", "--deadline-ms",
+                          "40", "--join-timeout-ms", "60000"});
+  auto answered = [](const isac::msg::ScenarioState& s, int uav) { return s.uavs()[uav].agent_answered(); };
+  ASSERT_TRUE(probe.wait_for([&](const auto& s) { return s.step() >= 5 && answered(s, 3) && answered(s, 4); }, 60s))
+      << twin->err();
+  b->kill(SIGKILL);
+  b->wait(10s);
+  uint32_t killed_at_episode = 0;
+  ASSERT_TRUE(probe.wait_for(
+      [&](const auto& s) {
+        killed_at_episode = s.episode();
+        return s.step() > 0 && !answered(s, 3) && !answered(s, 4) && answered(s, 0);
+      },
+      30s))
+      << twin->err();
+  EXPECT_EQ(killed_at_episode, 0u) << "the kill should land in the first episode";
+  auto b2 = start_agent({"--policy", "greedy", "--uav", "3,4", "--domain", domain});
+  EXPECT_TRUE(probe.wait_for([&](const auto& s) { return s.step() > 0 && answered(s, 3) && answered(s, 4); }, 60s))
+      << "the restarted agent did not rejoin\n"
+      << twin->err() << b2->err();
+  ASSERT_EQ(twin->wait(120s), 0) << twin->err();
+  const auto summary = twin_summary(twin->out());
+  ASSERT_TRUE(summary.is_object()) << twin->out();
+  ASSERT_EQ(summary["episodes"], 2);
+  for (const auto& e : summary["per_episode"]) EXPECT_EQ(e["steps"], 80);
+  const auto counters = twin_counters(twin->err());
+  EXPECT_GT(counters["missed_actions"].get<long>(), 0);
+  EXPECT_EQ(counters["rejected_actions"], 0);
+  a->kill(SIGTERM);
+  b2->kill(SIGTERM);
+  EXPECT_EQ(a->wait(20s), 0) << a->err();
+  EXPECT_EQ(b2->wait(20s), 0) << b2->err();
+}
+
+TEST(TwinFaultTest, AgentsServeARestartedTwinAsANewRun) {
+  const std::string config = testing::write_config({{"episode", {{"max_steps", 50}, {"step_s", 0.05}}}});
+  const int domain_id = random_domain();
+  const std::string domain = std::to_string(domain_id);
+  testing::StateProbe probe(domain_id);
+  auto agent = start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain});
+  {
+    auto first = start_twin({"--config", config, "--domain", domain, "--episodes", "5", "--realtime", "--seed", "5"});
+    ASSERT_TRUE(probe.wait_for([](const auto& s) { return s.step() >= 5; }, 60s)) << first->err();
+    first->kill(SIGKILL);
+    first->wait(10s);
+  }
+  auto second = start_twin({"--config", config, "--domain", domain, "--episodes", "1", "--seed", "9",
+                            "--deadline-ms", "10000", "--join-timeout-ms", "60000"});
+  ASSERT_EQ(second->wait(120s), 0) << second->err();
+  // The agent reset its controllers for the new run: the episode is the in-process one.
+  EXPECT_EQ(twin_summary(second->out()), in_process(config, "greedy", 1, 9)) << agent->err();
+  agent->kill(SIGINT);
+  EXPECT_EQ(agent->wait(20s), 0) << agent->err();
+  EXPECT_NE(agent->err().find("2 run(s)"), std::string::npos) << agent->err();
+}
+
+// Publishes hand-made actions and messages into a domain from the test process.
+class BadPublisher {
+ public:
+  explicit BadPublisher(int domain)
+      : action_listener_(health_, "test isac/action writer"), message_listener_(health_, "test isac/message writer") {
+    dds::ParticipantOptions o;
+    o.domain = domain;
+    o.name = "isac-test-bad-publisher";
+    participant_ = std::make_unique<dds::Participant>(o);
+    actions_ = participant_->writer(dds::Channel::kAction, &action_listener_);
+    messages_ = participant_->writer(dds::Channel::kMessage, &message_listener_);
+  }
+  ~BadPublisher() { participant_.reset(); }
+  bool wait_matched(std::chrono::milliseconds timeout) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    while (action_listener_.matched() < 1 || message_listener_.matched() < 1) {
+      if (std::chrono::steady_clock::now() > until) return false;
+      std::this_thread::sleep_for(10ms);
+    }
+    return true;
+  }
+  void action(int uav, int move, int power, uint64_t run_id = 0) {
+    isac::msg::Action a;
+    a.uav_id(uav);
+    a.run_id(run_id);
+    a.move(move);
+    a.power_index(power);
+    actions_->write(&a);
+  }
+  void message(int sender, std::vector<float> values) {
+    isac::msg::Message m;
+    m.sender(sender);
+    m.values(std::move(values));
+    messages_->write(&m);
+  }
+  void flush() {
+    actions_->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
+    messages_->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
+  }
+
+ private:
+  dds::DdsHealth health_;
+  dds::CountingWriterListener action_listener_, message_listener_;
+  std::unique_ptr<dds::Participant> participant_;
+  eprosima::fastdds::dds::DataWriter *actions_ = nullptr, *messages_ = nullptr;
+};
+
+TEST(TwinInputTest, BadActionsAndMessagesAreRejectedAndCounted) {
+  const std::string config = testing::write_config({{"episode", {{"max_steps", 60}, {"step_s", 0.05}}}});
+  const int domain_id = random_domain();
+  testing::StateProbe probe(domain_id);
+  auto twin = start_twin({"--config", config, "--domain", std::to_string(domain_id), "--episodes", "1",
+                          "--realtime", "--deadline-ms", "20", "--join-timeout-ms", "0"});
+  BadPublisher bad(domain_id);
+  ASSERT_TRUE(bad.wait_matched(30s)) << twin->err();
+  ASSERT_TRUE(probe.wait_for([](const auto& s) { return s.step() >= 1; }, 30s)) << twin->err();
+  // One sample per instance (the topics are KEEP_LAST 1 per UAV), each malformed one way.
+  bad.action(99, 0, 0);                      // unknown UAV
+  bad.action(0, 12, 0);                      // move out of range
+  bad.action(1, 0, 7);                       // power out of range
+  bad.action(2, 0, -2);                      // power below silent
+  bad.action(3, 0, 0, 12345);                // well formed, another run: stale, not rejected
+  const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+  std::vector<float> with_nan(24, 0.0f), with_inf(24, 0.0f);
+  with_nan[5] = nan;
+  with_inf[0] = inf;
+  bad.message(0, with_nan);                  // NaN
+  bad.message(1, with_inf);                  // infinite
+  bad.message(2, std::vector<float>(5, 0));  // wrong length
+  bad.message(-7, std::vector<float>(24, 0));  // unknown sender
+  bad.flush();
+  ASSERT_TRUE(probe.wait_for(
+      [](const auto& s) { return s.counters().rejected_actions() >= 4 && s.counters().rejected_messages() >= 4; }, 30s))
+      << twin->err();
+  ASSERT_EQ(twin->wait(60s), 0) << twin->err();
+  const auto counters = twin_counters(twin->err());
+  EXPECT_EQ(counters["rejected_actions"], 4) << twin->err();
+  EXPECT_EQ(counters["rejected_messages"], 4) << twin->err();
+  EXPECT_EQ(counters["stale_actions"], 1) << twin->err();
+  EXPECT_EQ(counters["accepted_actions"], 0);
+  EXPECT_NE(twin->err().find("unknown UAV id 99"), std::string::npos) << twin->err();
+  EXPECT_NE(twin->err().find("not finite"), std::string::npos) << twin->err();
+  EXPECT_EQ(twin_summary(twin->out())["episodes"], 1);
+}
+
+TEST(TwinDomainTest, TwoDomainsDoNotSeeEachOther) {
+  const std::string config = testing::write_config({{"episode", {{"max_steps", 20}}}});
+  const auto [d1, d2] = testing::two_random_domains();
+  auto agent = start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", std::to_string(d1), "--once"});
+  auto served = start_twin({"--config", config, "--domain", std::to_string(d1), "--episodes", "1", "--deadline-ms",
+                            "10000", "--join-timeout-ms", "60000"});
+  auto alone = start_twin({"--config", config, "--domain", std::to_string(d2), "--episodes", "1", "--deadline-ms",
+                           "20", "--join-timeout-ms", "2000"});
+  ASSERT_EQ(served->wait(120s), 0) << served->err();
+  ASSERT_EQ(alone->wait(120s), 0) << alone->err();
+  const auto c1 = twin_counters(served->err()), c2 = twin_counters(alone->err());
+  EXPECT_EQ(c1["accepted_actions"], 20 * 5);
+  EXPECT_EQ(c1["missed_actions"], 0);
+  EXPECT_EQ(c2["accepted_actions"], 0);
+  EXPECT_EQ(c2["stale_actions"], 0);
+  EXPECT_EQ(c2["missed_actions"], 20 * 5);
+  EXPECT_EQ(agent->wait(20s), 0) << agent->err();
+  EXPECT_NE(agent->err().find("1 run(s)"), std::string::npos) << agent->err();
+}
+
+// Parses the JSON lines a monitor printed.
+std::vector<nlohmann::json> json_lines(const std::string& text) {
+  std::vector<nlohmann::json> lines;
+  std::stringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty()) lines.push_back(nlohmann::json::parse(line));
+  }
+  return lines;
+}
+
+TEST(TwinMonitorTest, PrintsTheStateAsJsonLinesFilteredByUavAndField) {
+  const std::string config = testing::write_config({{"episode", {{"max_steps", 100}, {"step_s", 0.05}}}});
+  const std::string domain = std::to_string(random_domain());
+  auto agent = start_agent({"--policy", "random", "--uav", "0,1,2,3,4", "--domain", domain});
+  auto twin = start_twin({"--config", config, "--domain", domain, "--episodes", "1", "--realtime"});
+  Process by_field(ISAC_CLI_EXE, {"monitor", "--domain", domain, "--count", "3", "--field", "metrics.episode_coverage"},
+                   "monitor");
+  ASSERT_EQ(by_field.wait(60s), 0) << by_field.err();
+  const auto lines = json_lines(by_field.out());
+  ASSERT_EQ(lines.size(), 3u) << by_field.out();
+  for (const auto& l : lines) {
+    EXPECT_TRUE(l["metrics.episode_coverage"].is_number()) << l;
+    EXPECT_TRUE(l.contains("step") && l.contains("episode") && l.contains("run_id")) << l;
+  }
+  Process by_uav(ISAC_CLI_EXE, {"monitor", "--domain", domain, "--count", "2", "--uav", "2", "--events"}, "monitor");
+  ASSERT_EQ(by_uav.wait(60s), 0) << by_uav.err();
+  int states = 0;
+  for (const auto& l : json_lines(by_uav.out())) {
+    if (l.contains("event")) {
+      EXPECT_TRUE(l["event"]["kind"].is_string()) << l;
+      continue;
+    }
+    ++states;
+    ASSERT_EQ(l["uavs"].size(), 1u) << l;
+    EXPECT_EQ(l["uavs"][0]["id"], 2);
+    EXPECT_EQ(l["targets"].size(), 100u);
+    for (const auto& link : l["links"]) EXPECT_TRUE(link["tx"] == 2 || link["rx"] == 2) << link;
+  }
+  EXPECT_GE(states, 1) << by_uav.out();
+  twin->kill(SIGINT);
+  EXPECT_EQ(twin->wait(30s), 0) << twin->err();
+  agent->kill(SIGTERM);
+  EXPECT_EQ(agent->wait(30s), 0) << agent->err();
+}
+
+TEST(TwinCliTest, SigtermStopsAnEndlessTwinCleanly) {
+  const std::string domain = std::to_string(random_domain());
+  auto twin = start_twin({"--domain", domain, "--deadline-ms", "20", "--join-timeout-ms", "0"});
+  std::this_thread::sleep_for(300ms);
+  twin->kill(SIGTERM);
+  EXPECT_EQ(twin->wait(30s), 0) << twin->err();
+  EXPECT_NE(twin->err().find("counters {"), std::string::npos) << twin->err();
+  EXPECT_NE(twin->err().find("stopped by signal"), std::string::npos) << twin->err();
+}
+
+TEST(TwinCliTest, BadUsageExitsTwo) {
+  auto twin = start_twin({"--domain", "999"});
+  EXPECT_EQ(twin->wait(30s), 2) << twin->err();
+  auto agent = start_agent({"--policy", "nope", "--uav", "0"});
+  EXPECT_EQ(agent->wait(30s), 2) << agent->err();
+  auto no_uav = start_agent({"--policy", "greedy", "--uav", "1,1"});
+  EXPECT_EQ(no_uav->wait(30s), 2) << no_uav->err();
+  auto checkpoint = start_agent({"--checkpoint", "model.pt", "--uav", "0", "--domain", "3"});
+  EXPECT_EQ(checkpoint->wait(30s), 1) << checkpoint->err();
+  // Without the policy library the agent says so; with it, the unreadable file is named.
+  const std::string err = checkpoint->err();
+  EXPECT_TRUE(err.find("policy library") != std::string::npos || err.find("--checkpoint model.pt") != std::string::npos)
+      << err;
+}
+
+}  // namespace
+}  // namespace isac::twin

@@ -1,0 +1,222 @@
+// Helpers of the twin tests: child processes (isac-twin, isac-agent) with their output in
+// files, random DDS domains, scenario variants written to temp files, and a probe that
+// subscribes to isac/state in the test process (loopback transport, like every participant).
+#pragma once
+
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <fstream>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "isac_dds/health.hpp"
+#include "isac_dds/participant.hpp"
+#include "isac_idl/isac.h"
+
+extern char** environ;
+
+namespace isac::twin::testing {
+
+// Path of the shipped paper scenario.
+inline std::string paper_config_path() { return std::string(ISAC_CONFIG_DIR) + "/paper.json"; }
+
+// A DDS domain id unlikely to be used by another test running at the same time.
+inline int random_domain() {
+  static std::mt19937 rng(std::random_device{}());
+  return 1 + static_cast<int>(rng() % 200);
+}
+
+// Two distinct random domains.
+inline std::pair<int, int> two_random_domains() {
+  const int a = random_domain();
+  int b = random_domain();
+  while (b == a) b = random_domain();
+  return {a, b};
+}
+
+// A unique path in the test temp folder.
+inline std::string temp_path(const std::string& stem) {
+  static int counter = 0;
+  return ::testing::TempDir() + "/" + stem + "_" + std::to_string(getpid()) + "_" + std::to_string(++counter);
+}
+
+// Writes the paper scenario with `patch` merged into it (JSON merge patch); returns its path.
+inline std::string write_config(const nlohmann::json& patch) {
+  nlohmann::json doc;
+  std::ifstream(paper_config_path()) >> doc;
+  doc.merge_patch(patch);
+  const std::string path = temp_path("config") + ".json";
+  std::ofstream(path) << doc.dump(2);
+  return path;
+}
+
+// Reads a whole file ("" when missing).
+inline std::string read_file(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// A child process with stdout and stderr in files; killed (SIGKILL) if still alive at destruction.
+class Process {
+ public:
+  Process(const std::string& exe, const std::vector<std::string>& args, const std::string& name)
+      : out_path_(temp_path(name) + ".out"), err_path_(out_path_ + ".err") {
+    std::vector<std::string> all{exe};
+    all.insert(all.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (auto& a : all) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 1, out_path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_addopen(&fa, 2, err_path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawnattr_t attr;
+    posix_spawnattr_init(&attr);
+    sigset_t none;
+    sigemptyset(&none);
+    posix_spawnattr_setsigmask(&attr, &none);
+    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK);
+    const int rc = posix_spawn(&pid_, exe.c_str(), &fa, &attr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&fa);
+    posix_spawnattr_destroy(&attr);
+    if (rc != 0) throw std::runtime_error("cannot start " + exe);
+  }
+  ~Process() {
+    if (pid_ > 0 && !exited_) {
+      ::kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  Process(const Process&) = delete;
+  Process& operator=(const Process&) = delete;
+
+  // Sends a signal.
+  void kill(int sig) const { ::kill(pid_, sig); }
+  // Waits up to `timeout` for the exit; returns the exit code (128 + signal when killed),
+  // or -1 on timeout (the process is then killed).
+  int wait(std::chrono::milliseconds timeout) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    while (!exited_) {
+      int status = 0;
+      const pid_t r = waitpid(pid_, &status, WNOHANG);
+      if (r == pid_) {
+        exited_ = true;
+        code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+        break;
+      }
+      if (std::chrono::steady_clock::now() > until) {
+        ::kill(pid_, SIGKILL);
+        waitpid(pid_, nullptr, 0);
+        exited_ = true;
+        code_ = -1;
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return code_;
+  }
+  // What it wrote so far.
+  std::string out() const { return read_file(out_path_); }
+  std::string err() const { return read_file(err_path_); }
+
+ private:
+  std::string out_path_, err_path_;
+  pid_t pid_ = -1;
+  bool exited_ = false;
+  int code_ = -1;
+};
+
+// Starts isac-twin with `args`.
+inline std::unique_ptr<Process> start_twin(const std::vector<std::string>& args) {
+  return std::make_unique<Process>(ISAC_TWIN_EXE, args, "twin");
+}
+
+// Starts isac-agent with `args`.
+inline std::unique_ptr<Process> start_agent(const std::vector<std::string>& args) {
+  return std::make_unique<Process>(ISAC_AGENT_EXE, args, "agent");
+}
+
+// The twin's counters from its stderr line "isac-twin: counters {...}" (null when absent).
+inline nlohmann::json twin_counters(const std::string& err) {
+  const std::string tag = "isac-twin: counters ";
+  const auto at = err.rfind(tag);
+  if (at == std::string::npos) return nullptr;
+  const auto end = err.find('\n', at);
+  return nlohmann::json::parse(err.substr(at + tag.size(), end - at - tag.size()));
+}
+
+// The twin's JSON summary (its last stdout line; null when absent or malformed).
+inline nlohmann::json twin_summary(const std::string& out) {
+  std::stringstream in(out);
+  std::string line, last;
+  while (std::getline(in, line)) {
+    if (!line.empty()) last = line;
+  }
+  try {
+    return nlohmann::json::parse(last);
+  } catch (const std::exception&) {
+    return nullptr;
+  }
+}
+
+// Subscribes to isac/state in the test process and lets a test wait for a condition on the
+// latest sample.
+class StateProbe {
+ public:
+  explicit StateProbe(int domain)
+      : listener_(health_, "test isac/state reader", [this](eprosima::fastdds::dds::DataReader* r) { on_data(r); }) {
+    dds::ParticipantOptions o;
+    o.domain = domain;
+    o.name = "isac-test-probe";
+    participant_ = std::make_unique<dds::Participant>(o);
+    participant_->reader(dds::Channel::kState, &listener_);
+  }
+  ~StateProbe() { participant_.reset(); }
+
+  // Waits up to `timeout` until `pred(latest state)` holds; false on timeout.
+  bool wait_for(const std::function<bool(const isac::msg::ScenarioState&)>& pred, std::chrono::milliseconds timeout) {
+    std::unique_lock<std::mutex> lock(mu_);
+    return cv_.wait_for(lock, timeout, [&] { return have_ && pred(latest_); });
+  }
+
+ private:
+  void on_data(eprosima::fastdds::dds::DataReader* r) {
+    isac::msg::ScenarioState s;
+    eprosima::fastdds::dds::SampleInfo info;
+    while (r->take_next_sample(&s, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      std::lock_guard<std::mutex> lock(mu_);
+      latest_ = s;
+      have_ = true;
+      cv_.notify_all();
+    }
+  }
+
+  dds::DdsHealth health_;
+  dds::CountingReaderListener listener_;
+  std::unique_ptr<dds::Participant> participant_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  isac::msg::ScenarioState latest_;
+  bool have_ = false;
+};
+
+}  // namespace isac::twin::testing

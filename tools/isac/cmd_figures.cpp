@@ -1,0 +1,40 @@
+// isac figures: reproduces the paper's three figures and the comparison table (see
+// train/figures.hpp). Built only with LibTorch.
+#include <cstdio>
+#include <iostream>
+
+#include "args.hpp"
+#include "commands.hpp"
+#include "train/figures.hpp"
+
+namespace isac::cli {
+
+int run_figures(int argc, char** argv, int first) {
+  Args args(argc, argv, first, {"--quick"});
+  train::FiguresOptions o;
+  o.out_dir = args.text("--out");
+  o.config_path = args.text_or("--config", default_config_path());
+  o.epochs = static_cast<int>(args.integer_or("--epochs", o.epochs, 1, 100000));
+  o.seeds = static_cast<int>(args.integer_or("--seeds", o.seeds, 1, 1000));
+  o.episodes_per_epoch = static_cast<int>(args.integer_or("--episodes-per-epoch", 0, 1, 1000000));
+  o.eval_seeds = static_cast<int>(args.integer_or("--eval-seeds", o.eval_seeds, 1, 1000));
+  o.eval_episodes = static_cast<int>(args.integer_or("--eval-episodes", o.eval_episodes, 1, 100000));
+  o.jobs = static_cast<int>(args.integer_or("--jobs", o.jobs, 1, 64));
+  if (args.has("--quick")) {
+    // A smoke run: two curves per figure, one seed.
+    o.q_values = {25, 100};
+    o.m_values = {2, 5};
+  }
+  args.finish();
+  o.progress = [](const std::string& line) {
+    std::printf("%s\n", line.c_str());
+    std::fflush(stdout);
+  };
+  const auto summary = train::run_figures(o);
+  std::printf("figures written to %s in %.0f s (summary.json, fig1_coverage, fig2_reward, fig3_efficiency, "
+              "comparison.md)\n",
+              o.out_dir.c_str(), summary["seconds"].get<double>());
+  return 0;
+}
+
+}  // namespace isac::cli

@@ -1,0 +1,89 @@
+// isac train: A2C training with a progress line per epoch, logs and checkpoints in --out;
+// isac bench train: env-steps/s of the whole training loop. Built only with LibTorch.
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "args.hpp"
+#include "commands.hpp"
+#include "train/trainer.hpp"
+
+namespace isac::cli {
+
+namespace {
+
+std::string format_eta(double seconds) {
+  char buf[32];
+  const long s = static_cast<long>(seconds + 0.5);
+  std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", s / 3600, (s / 60) % 60, s % 60);
+  return buf;
+}
+
+}  // namespace
+
+int run_train(int argc, char** argv, int first) {
+  Args args(argc, argv, first, {});
+  const std::string resume_dir = args.text_or("--resume", "");
+  std::string out_dir = args.text_or("--out", resume_dir);
+  const std::string config_path = args.text_or("--config", default_config_path());
+  const long seed = args.integer_or("--seed", 1, 0, 9223372036854775807L);
+  const long epochs = args.integer_or("--epochs", 0, 1, 1000000);
+  args.finish();
+  if (out_dir.empty()) throw UsageError("--out is required");
+  if (!resume_dir.empty() && std::filesystem::weakly_canonical(out_dir) != std::filesystem::weakly_canonical(resume_dir)) {
+    throw UsageError("--resume continues the run in its own folder; give no --out or the same one");
+  }
+  train::RunOptions o;
+  o.config_path = config_path;
+  o.out_dir = out_dir;
+  o.seed = static_cast<uint64_t>(seed);
+  o.epochs = static_cast<int>(epochs);
+  o.resume = !resume_dir.empty();
+  o.on_epoch = [](const train::EpochStats& s, int target, double eta_s) {
+    std::printf("epoch %4d/%d  coverage %5.1f %%  instant %5.1f %%  reward %9.2f  efficiency %5.1f %%  "
+                "loss %9.4g  entropy %5.3f  %7.0f env-steps/s  ETA %s\n",
+                s.epoch, target, 100 * s.coverage, 100 * s.instant_coverage, s.discounted_reward,
+                100 * s.efficiency, s.total_loss, s.entropy, s.env_steps_per_s, format_eta(eta_s).c_str());
+    std::fflush(stdout);
+  };
+  const int run = train::run_training(o);
+  std::printf("trained %d epoch(s); checkpoint %s\n", run, train::checkpoint_path(out_dir).c_str());
+  return 0;
+}
+
+int run_bench_train(int argc, char** argv, int first) {
+  Args args(argc, argv, first, {"--json"});
+  const std::string config_path = args.text_or("--config", default_config_path());
+  const int envs = static_cast<int>(args.integer_or("--envs", 5, 1, 4096));
+  const int updates = static_cast<int>(args.integer_or("--updates", envs >= 32 ? 3 : 20, 1, 100000));
+  const long seed = args.integer_or("--seed", 1, 0, 9223372036854775807L);
+  const bool json = args.has("--json");
+  args.finish();
+  const sim::Config config = sim::load_config(config_path);
+  const train::TrainBench b = train::bench_training(config, envs, updates, static_cast<uint64_t>(seed));
+  const nlohmann::json out = {{"benchmark", "train"},
+                              {"envs", b.envs},
+                              {"uavs", config.uav.count},
+                              {"targets", config.targets.count},
+                              {"steps_per_episode", config.episode.max_steps},
+                              {"updates", b.updates},
+                              {"env_steps", b.env_steps},
+                              {"seconds", b.seconds},
+                              {"env_steps_per_s", b.env_steps_per_s},
+                              {"rollout_seconds", b.rollout_seconds},
+                              {"update_seconds", b.update_seconds},
+                              {"uav_decision_us", b.uav_decision_us},
+                              {"parameters", b.parameters},
+                              {"threads", b.threads}};
+  if (json) {
+    std::cout << out.dump() << "\n";
+  } else {
+    std::printf("train: M=%d q=%d, %d envs per update, %d updates: %.0f env-steps/s "
+                "(rollout %.2f s, update %.2f s); one UAV decision %.1f us\n",
+                config.uav.count, config.targets.count, b.envs, b.updates, b.env_steps_per_s, b.rollout_seconds,
+                b.update_seconds, b.uav_decision_us);
+  }
+  return 0;
+}
+
+}  // namespace isac::cli
