@@ -39,6 +39,11 @@ TrainConfig parse_train_config(const sim::Config& config) {
   t.novelty_bonus = r.number_or("novelty_bonus", t.novelty_bonus, 0.0, 1e9);
   t.novelty_cell_m = r.number_or("novelty_cell_m", t.novelty_cell_m, 1.0, 1e6);
   t.comm_bonus = r.number_or("comm_bonus", t.comm_bonus, 0.0, 1e9);
+  if (r.has("comm_bonus_power_only")) {
+    const nlohmann::json& v = r.raw("comm_bonus_power_only");
+    if (!v.is_boolean()) throw sim::ConfigError("train.comm_bonus_power_only: expected true or false");
+    t.comm_bonus_power_only = v.get<bool>();
+  }
   r.finish();
   if (t.episodes_per_epoch % t.batch_episodes != 0) {
     throw sim::ConfigError("train.episodes_per_epoch = " + std::to_string(t.episodes_per_epoch) +
@@ -66,6 +71,7 @@ nlohmann::json train_config_json(const TrainConfig& t) {
           {"novelty_bonus", t.novelty_bonus},
           {"novelty_cell_m", t.novelty_cell_m},
           {"comm_bonus", t.comm_bonus},
+          {"comm_bonus_power_only", t.comm_bonus_power_only},
           {"threads", t.threads}};
 }
 

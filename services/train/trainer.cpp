@@ -62,6 +62,7 @@ struct Trainer::Impl {
     cells_y = std::max(1, static_cast<int>(std::ceil(cfg.area.height_m / tc.novelty_cell_m)));
     cells = static_cast<size_t>(cells_x) * cells_y;
     if (tc.novelty_bonus > 0) visited.assign(static_cast<size_t>(E) * cells, 0);
+    comm_buf.assign(static_cast<size_t>(T) * R, 0.0f);
     new_by.assign(model.num_targets, 0);
   }
 
@@ -157,9 +158,11 @@ struct Trainer::Impl {
           }
         }
       }
+      const bool split_comm = tc.comm_bonus > 0 && tc.comm_bonus_power_only;
       if (tc.comm_bonus > 0) {
         for (int e = 0; e < E; ++e) {
-          float* row = &step_rewards[static_cast<size_t>(e) * M];
+          float* row = split_comm ? &comm_buf[t * R + static_cast<size_t>(e) * M] : &step_rewards[static_cast<size_t>(e) * M];
+          if (split_comm) std::fill(row, row + M, 0.0f);
           const sim::LinkStatus* status = &state.link_status[static_cast<size_t>(e) * M * M];
           float team_bonus = 0;
           for (int m = 0; m < M; ++m) {
@@ -184,6 +187,13 @@ struct Trainer::Impl {
       double g = 0;
       for (int t = T - 1; t >= 0; --t) return_buf[t * R + r] = static_cast<float>(g = reward_buf[t * R + r] + gamma * g);
     }
+    const bool split_comm = tc.comm_bonus > 0 && tc.comm_bonus_power_only;
+    if (split_comm) {  // returns of the (scaled) communication bonus, in place
+      for (size_t r = 0; r < R; ++r) {
+        double g = 0;
+        for (int t = T - 1; t >= 0; --t) comm_buf[t * R + r] = static_cast<float>(g = comm_buf[t * R + r] * tc.reward_scale + gamma * g);
+      }
+    }
     const auto t1 = Clock::now();
     st.rollout_seconds = std::chrono::duration<double>(t1 - t0).count();
 
@@ -198,7 +208,7 @@ struct Trainer::Impl {
     const torch::Tensor logp_mov = torch::log_softmax(out.logits.narrow(1, 0, kMoves), 1);
     const torch::Tensor logp_pow = torch::log_softmax(out.logits.narrow(1, kMoves, P), 1);
     const torch::Tensor value = out.logits.select(1, kMoves + P);
-    const torch::Tensor logp = logp_mov.gather(1, moves).squeeze(1) + logp_pow.gather(1, powers).squeeze(1);
+    const torch::Tensor logp_mov_a = logp_mov.gather(1, moves).squeeze(1), logp_pow_a = logp_pow.gather(1, powers).squeeze(1);
     torch::Tensor gae;
     if (tc.gae_lambda < 1.0) {
       // GAE over the detached values; the value target becomes A_t + V_t.
@@ -222,7 +232,15 @@ struct Trainer::Impl {
     const double agents = M;
     torch::Tensor weight = gae.defined() ? gae : advantage.detach();
     if (tc.normalize_advantage) weight = (weight - weight.mean()) / (weight.std() + 1e-8);
-    const torch::Tensor policy_loss = -(logp * weight).mean() * agents;
+    torch::Tensor policy_loss;
+    if (split_comm) {
+      torch::Tensor w_pow = torch::from_blob(comm_buf.data(), {T * rows}).clone();
+      w_pow = w_pow - w_pow.mean();
+      if (tc.normalize_advantage) w_pow = w_pow / (w_pow.std() + 1e-8);
+      policy_loss = -(logp_mov_a * weight + logp_pow_a * w_pow).mean() * agents;
+    } else {
+      policy_loss = -((logp_mov_a + logp_pow_a) * weight).mean() * agents;
+    }
     const torch::Tensor value_loss = advantage.pow(2).mean() * agents;
     const torch::Tensor entropy =
         -((logp_mov.exp() * logp_mov).sum(1) + (logp_pow.exp() * logp_pow).sum(1)).mean();
@@ -281,6 +299,8 @@ struct Trainer::Impl {
   policy::BatchActor actor;
   // Per (step, env, uav) scaled rewards and returns; the unscaled rewards of one step.
   std::vector<float> obs_buf, adapted_buf, reward_buf, return_buf, step_rewards;
+  // Communication bonus per (step, env, uav), then its returns (comm_bonus_power_only).
+  std::vector<float> comm_buf;
   // Coverage before the step, and how many UAVs sensed each new target (agent credit).
   std::vector<uint8_t> covered_before;
   std::vector<int> new_by;

@@ -63,6 +63,11 @@ struct TrainConfig {
   // Communication shaping (0: off, the paper): a UAV earns comm_bonus times the share of
   // its M - 1 messages of the step that were decoded (with credit "team", summed over UAVs).
   double comm_bonus = 0;
+  // When true the communication bonus trains the power head alone: it is kept out of the
+  // reward of the move head and the critic, and the power term of the policy loss is
+  // weighted by the (batch-centred; standardised with normalize_advantage) discounted
+  // return of the bonus instead. The moves then cannot earn it by flocking together.
+  bool comm_bonus_power_only = false;
   // Torch intra-op threads.
   int threads = 1;
 };

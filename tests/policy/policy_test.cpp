@@ -105,10 +105,16 @@ TEST(BatchActor, MaxPowerAlwaysPicksTheHighestLevel) {
   for (size_t i = 1; i < a.size(); i += 2) ASSERT_EQ(a[i], model.num_powers - 1);
 }
 
-TEST(UavActor, ReproducesTheBatchedSwarm) {
-  // What an agent process does: one UavActor per UAV, fed that UAV's inputs.
-  const sim::Model model = sim::make_model(testing::toy_config());
+class UavActorTest : public ::testing::TestWithParam<bool> {};
+
+TEST_P(UavActorTest, ReproducesTheBatchedSwarm) {
+  // What an agent process does: one UavActor per UAV, fed that UAV's inputs (with and
+  // without the previous-move input, which each actor keeps itself).
+  nlohmann::json doc = testing::toy_document();
+  doc["policy"]["previous_move"] = GetParam();
+  const sim::Model model = sim::make_model(sim::parse_config(doc));
   const Policy policy(model.config, 12);
+  EXPECT_EQ(policy.config().input_size(), model.obs_size + (GetParam() ? 8 : 0));
   const int M = model.num_uavs, seed = 9, episode = 4;
   sim::BatchState state = sim::make_batch_state(model, 1);
   sim::BatchActions actions = sim::make_batch_actions(model, 1);
@@ -136,6 +142,25 @@ TEST(UavActor, ReproducesTheBatchedSwarm) {
     sim::step(model, state, actions);
   }
   EXPECT_EQ(same, total);
+}
+
+INSTANTIATE_TEST_SUITE_P(PreviousMove, UavActorTest, ::testing::Bool());
+
+TEST(PolicyConfig, PreviousMoveInput) {
+  nlohmann::json doc = testing::toy_document();
+  EXPECT_FALSE(parse_policy_config(sim::parse_config(doc)).previous_move);
+  doc["policy"]["previous_move"] = 1;
+  EXPECT_THROW(parse_policy_config(sim::parse_config(doc)), sim::ConfigError);
+  doc["policy"]["previous_move"] = true;
+  const PolicyConfig c = parse_policy_config(sim::parse_config(doc));
+  ASSERT_TRUE(c.previous_move);
+  std::vector<float> obs(c.obs_size, 0.5f), row(c.input_size(), -1.0f);
+  write_input_row(c, obs.data(), 3, row.data());
+  for (int i = 0; i < c.obs_size; ++i) EXPECT_EQ(row[i], 0.5f);
+  for (int i = 0; i < 8; ++i) EXPECT_EQ(row[c.obs_size + i], i == 3 ? 1.0f : 0.0f);
+  write_input_row(c, obs.data(), -1, row.data());
+  for (int i = 0; i < 8; ++i) EXPECT_EQ(row[c.obs_size + i], 0.0f);
+  EXPECT_EQ(policy_config_json(c).at("previous_move"), true);
 }
 
 TEST(RunPolicyEpisodes, IsDeterministicAndIndependentOfTheBatchWidth) {

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -244,6 +245,94 @@ TEST(Trainer, PolicyGradientLearnsARewardedMove) {
     EXPECT_NEAR(share.front(), 1.0 / 8, 0.08) << credit;
     EXPECT_GT(share.back(), 0.5) << credit;
   }
+}
+
+TEST(Trainer, PolicyGradientLearnsToRepeatThePreviousMove) {
+  // With policy.previous_move the update must see the same previous-move input as the actor:
+  // rewarding "same move as last step" is then learned quickly.
+  nlohmann::json d = toy_document();
+  d["policy"]["previous_move"] = true;
+  d["train"]["learning_rate"] = 3e-3;
+  d["train"]["credit"] = "agent";
+  d["train"]["reward_scale"] = 1.0;
+  d["train"]["normalize_advantage"] = true;
+  Trainer t(sim::parse_config(d), 11);
+  std::vector<int> previous;
+  double same = 0, total = 0;
+  t.set_reward_override([&](int step, const sim::BatchState&, const sim::BatchActions& a, std::vector<float>& r) {
+    if (step == 0) previous.assign(r.size(), -1);
+    for (size_t i = 0; i < r.size(); ++i) {
+      r[i] = a.move[i] == previous[i] ? 1.0f : 0.0f;
+      if (step > 0) {
+        same += r[i];
+        total += 1;
+      }
+      previous[i] = a.move[i];
+    }
+  });
+  double first = 0, last = 0;
+  for (int u = 0; u < 60; ++u) {
+    same = total = 0;
+    t.run_update();
+    if (u == 0) first = same / total;
+    last = same / total;
+  }
+  EXPECT_NEAR(first, 1.0 / 8, 0.08);
+  EXPECT_GT(last, 0.6) << "repeat share " << first << " -> " << last;
+}
+
+TEST(Trainer, ShapingBonusesAddToTheCreditedReward) {
+  // Novelty and communication bonuses: with agent credit they are added per UAV, with team
+  // credit their sum goes to every UAV; both are zero when off.
+  for (const std::string credit : {"agent", "team"}) {
+    nlohmann::json d = toy_document();
+    d["reward"]["mode"] = "new_targets";
+    d["train"]["credit"] = credit;
+    d["train"]["novelty_bonus"] = 0.5;
+    d["train"]["novelty_cell_m"] = 30;
+    d["train"]["comm_bonus"] = 0.25;
+    Trainer t(sim::parse_config(d), 5);
+    double extra = 0;
+    t.set_reward_override([&](int, const sim::BatchState& s, const sim::BatchActions&, std::vector<float>& r) {
+      const size_t M = static_cast<size_t>(t.config().uav.count);
+      for (size_t e = 0; e < r.size() / M; ++e) {
+        double sum = 0;
+        for (size_t m = 0; m < M; ++m) sum += r[e * M + m];
+        const double bonus = credit == "agent" ? sum - s.metrics[e].reward : r[e * M] - s.metrics[e].reward;
+        EXPECT_GE(bonus, -1e-4);
+        EXPECT_LE(bonus, M * (0.5 + 0.25) + 1e-4);
+        if (credit == "team") {
+          for (size_t m = 1; m < M; ++m) EXPECT_EQ(r[e * M + m], r[e * M]);
+        }
+        extra += bonus;
+      }
+    });
+    t.run_update();
+    EXPECT_GT(extra, 0.0) << credit;
+  }
+}
+
+TEST(Trainer, PowerOnlyCommBonusStaysOutOfTheReward) {
+  // comm_bonus_power_only: the bonus trains the power head only, the credited reward is the
+  // world's (agent shares summing to the team reward).
+  nlohmann::json d = toy_document();
+  d["reward"]["mode"] = "new_targets";
+  d["train"]["credit"] = "agent";
+  d["train"]["comm_bonus"] = 1.0;
+  d["train"]["comm_bonus_power_only"] = true;
+  Trainer t(sim::parse_config(d), 5);
+  t.set_reward_override([&](int, const sim::BatchState& s, const sim::BatchActions&, std::vector<float>& r) {
+    const size_t M = static_cast<size_t>(t.config().uav.count);
+    for (size_t e = 0; e < r.size() / M; ++e) {
+      double sum = 0;
+      for (size_t m = 0; m < M; ++m) sum += r[e * M + m];
+      EXPECT_NEAR(sum, s.metrics[e].reward, 1e-4);
+    }
+  });
+  const EpochStats st = t.run_update();
+  EXPECT_TRUE(std::isfinite(st.total_loss));
+  d["train"]["comm_bonus_power_only"] = 1;
+  EXPECT_THROW(parse_train_config(sim::parse_config(d)), sim::ConfigError);
 }
 
 TEST(Trainer, AgentCreditSplitsTheTeamReward) {
