@@ -2,7 +2,7 @@
 // action back, with M isac-agent processes on loopback (one UAV each unless
 // --uavs-per-agent), for each M of --agents (default 5,20,50). The twin runs in this
 // process (isac_twin_core); the agents are the real isac-agent binary with a scripted
-// policy, so the number includes their inference. Prints p50/p90/p99 per M, plus what the
+// policy or a checkpoint (--policy FILE.pt), so the number includes their inference. Prints p50/p90/p99 per M, plus what the
 // twin spends writing the M observations and stepping the world model.
 #include <fcntl.h>
 #include <signal.h>
@@ -132,7 +132,11 @@ nlohmann::json measure(const nlohmann::json& base, int agents, int per_agent, in
       if (k) ids += ',';
       ids += std::to_string(a * per_agent + k);
     }
-    pids.push_back(spawn_agent({"--policy", policy, "--uav", ids, "--domain", std::to_string(domain), "--once"}, log));
+    // A policy name ending in ".pt" is a checkpoint: the learned swarm's inference is timed.
+    const bool learned = policy.size() > 3 && policy.compare(policy.size() - 3, 3, ".pt") == 0;
+    pids.push_back(spawn_agent({learned ? "--checkpoint" : "--policy", policy, "--uav", ids, "--domain",
+                                std::to_string(domain), "--once"},
+                               log));
   }
   {
     std::lock_guard<std::mutex> lock(g_live_mutex);
@@ -234,7 +238,7 @@ int main(int argc, char** argv) {
     return 0;
   } catch (const isac::cli::UsageError& e) {
     std::cerr << "twin_latency: " << e.what()
-              << "\nusage: twin_latency [--agents 5,20,50] [--uavs-per-agent K] [--steps N] [--policy NAME] "
+              << "\nusage: twin_latency [--agents 5,20,50] [--uavs-per-agent K] [--steps N] [--policy NAME|CHECKPOINT.pt] "
                  "[--config FILE] [--json]\n";
     return 2;
   } catch (const std::exception& e) {

@@ -19,7 +19,7 @@ struct FiguresOptions {
   // Output folder (created): fig*.csv, fig*.png, comparison.csv/.md, summary.json, runs/.
   std::string out_dir;
   // Epochs per training run.
-  int epochs = 30;
+  int epochs = 150;
   // Training seeds per curve (1, 2, ...).
   int seeds = 3;
   // Overrides train.episodes_per_epoch when > 0 (must be a multiple of batch_episodes).
