@@ -76,16 +76,5 @@ int main(int argc, char** argv) {
     std::lock_guard<std::mutex> lock(g_live_mutex);
     if (g_live) g_live->stop();
   });
-  try {
-    return run(argc, argv, signals);
-  } catch (const isac::cli::UsageError& e) {
-    std::cerr << "isac-twin: " << e.what() << "\nusage: " << kUsage << "\n";
-    return 2;
-  } catch (const isac::sim::ConfigError& e) {
-    std::cerr << "isac-twin: " << e.what() << "\n";
-    return 1;
-  } catch (const std::exception& e) {
-    std::cerr << "isac-twin: error: " << e.what() << "\n";
-    return 1;
-  }
+  return isac::cli::run_with_exit_codes("isac-twin", kUsage, [&] { return run(argc, argv, signals); });
 }

@@ -2,6 +2,7 @@
 # isac_args: its strict flag parser, shared with isac-twin and isac-agent.
 add_library(isac_args STATIC args.cpp)
 target_include_directories(isac_args PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(isac_args PUBLIC isac_sim)
 isac_project_target(isac_args)
 
 add_executable(isac main.cpp cmd_snapshot.cpp cmd_eval.cpp cmd_bench.cpp)

@@ -2,6 +2,9 @@
 
 #include <cerrno>
 #include <cstdlib>
+#include <iostream>
+
+#include "sim/json_reader.hpp"
 
 namespace isac::cli {
 
@@ -60,6 +63,21 @@ void Args::finish() const {
     if (!used_.count(flag)) throw UsageError("unknown option " + flag);
   }
   if (!positional_.empty()) throw UsageError("unexpected argument \"" + positional_.front() + "\"");
+}
+
+int run_with_exit_codes(const std::string& program, const std::string& usage, const std::function<int()>& body) {
+  try {
+    return body();
+  } catch (const UsageError& e) {
+    std::cerr << program << ": " << e.what() << "\nusage: " << usage << "\n";
+    return 2;
+  } catch (const sim::ConfigError& e) {
+    std::cerr << program << ": " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << program << ": error: " << e.what() << "\n";
+    return 1;
+  }
 }
 
 }  // namespace isac::cli

@@ -2,6 +2,7 @@
 // values and out-of-range numbers fail with a message naming the flag and what it accepts.
 #pragma once
 
+#include <functional>
 #include <map>
 #include <set>
 #include <stdexcept>
@@ -38,5 +39,10 @@ class Args {
   std::vector<std::string> positional_;
   std::set<std::string> used_;
 };
+
+// Runs a program's body and maps what it throws to the project's exit codes, printing the
+// reason after `program`: UsageError -> 2 (with `usage`), sim::ConfigError -> 1, any other
+// std::exception -> 1 ("error: ..."). Returns the body's own code otherwise.
+int run_with_exit_codes(const std::string& program, const std::string& usage, const std::function<int()>& body);
 
 }  // namespace isac::cli

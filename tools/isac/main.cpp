@@ -5,7 +5,6 @@
 
 #include "args.hpp"
 #include "commands.hpp"
-#include "sim/json_reader.hpp"
 
 namespace {
 
@@ -52,18 +51,8 @@ int main(int argc, char** argv) {
   }
   for (const auto& c : kSubcommands) {
     if (c.name != std::string(argv[1])) continue;
-    try {
-      return c.run(argc, argv, 2);
-    } catch (const isac::cli::UsageError& e) {
-      std::cerr << "isac " << c.name << ": " << e.what() << "\nusage: " << c.usage << "\n";
-      return 2;
-    } catch (const isac::sim::ConfigError& e) {
-      std::cerr << "isac " << c.name << ": " << e.what() << "\n";
-      return 1;
-    } catch (const std::exception& e) {
-      std::cerr << "isac " << c.name << ": error: " << e.what() << "\n";
-      return 1;
-    }
+    return isac::cli::run_with_exit_codes(std::string("isac ") + c.name, c.usage,
+                                          [&] { return c.run(argc, argv, 2); });
   }
   std::cerr << "isac: unknown subcommand \"" << argv[1] << "\"\n";
   print_help(std::cerr);
