@@ -28,10 +28,12 @@ std::vector<sim::EpisodeResult> run_scripted_episodes(const sim::Model& model, c
         state.done[e] = 1;  // idle slot in the last wave
       }
     }
+    std::vector<uint8_t> active(n, 0);
     while (true) {
       bool any = false;
       for (int e = 0; e < n; ++e) {
-        if (state.done[e]) continue;
+        active[e] = !state.done[e];
+        if (!active[e]) continue;
         any = true;
         for (int m = 0; m < M; ++m) {
           const auto d = controllers[e * M + m]->act(&state.obs[(static_cast<size_t>(e) * M + m) * model.obs_size]);
@@ -42,7 +44,7 @@ std::vector<sim::EpisodeResult> run_scripted_episodes(const sim::Model& model, c
       if (!any) break;
       sim::step(model, state, actions);
       for (int e = 0; e < n; ++e) {
-        if (acc[e].result().steps < state.step[e]) acc[e].add(state.metrics[e]);
+        if (active[e]) acc[e].add(state.metrics[e]);
       }
     }
     for (int e = 0; e < n; ++e) {

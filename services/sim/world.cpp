@@ -24,13 +24,14 @@ void update_bs_target_gain(const Model& model, BatchState& s, int env) {
   const double min_d = model.config.sensing.min_distance_m;
   const double* t = &s.target_xyz[idx(env, q, 0) * 3];
   double* g = &s.bs_target_gain[idx(env, K * q, 0)];
+  const double budget_lin = db_to_lin(model.sensing_budget_db);
   for (int k = 0; k < K; ++k) {
     const Vec3& bs = model.config.base_stations[k];
     for (int i = 0; i < q; ++i) {
       const double dx = bs.x_m - t[3 * i], dy = bs.y_m - t[3 * i + 1], dz = bs.z_m - t[3 * i + 2];
       const double d2 = std::max(dx * dx + dy * dy + dz * dz, min_d * min_d);
       // 10^((budget - 20 log10 d)/10) = 10^(budget/10) / d^2
-      g[k * q + i] = db_to_lin(model.sensing_budget_db) / d2;
+      g[k * q + i] = budget_lin / d2;
     }
   }
 }
