@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <condition_variable>
+#include <deque>
 #include <map>
 #include <mutex>
 #include <set>
@@ -81,6 +82,13 @@ struct Agent::Impl {
       // Fail now, not at the first observation, on a bad policy name.
       make_policy_backend(options.backend, *override_model);
     }
+    open_participant();
+  }
+
+  ~Impl() { participant.reset(); }
+
+  // Creates the participant and its endpoints (mu not held: discovery callbacks take it).
+  void open_participant() {
     dds::ParticipantOptions po;
     po.domain = options.domain;
     std::string ids;
@@ -90,18 +98,47 @@ struct Agent::Impl {
     }
     po.name = "isac-agent[" + ids + "]";
     po.statistics = options.statistics;
-    participant = std::make_unique<dds::Participant>(po);
-    message_writer = participant->writer(dds::Channel::kMessage, &message_listener);
-    action_writer = participant->writer(dds::Channel::kAction, &action_listener);
-    episode_reader = participant->reader(dds::Channel::kEpisode, &episode_listener);
-    scenario_reader = participant->reader(dds::Channel::kScenario, &scenario_listener);
+    auto p = std::make_unique<dds::Participant>(po);
+    fdds::DataWriter* mw = p->writer(dds::Channel::kMessage, &message_listener);
+    fdds::DataWriter* aw = p->writer(dds::Channel::kAction, &action_listener);
+    {
+      // The writers first: a callback of the readers below may answer at once.
+      std::lock_guard<std::mutex> lock(mu);
+      message_writer = mw;
+      action_writer = aw;
+      reopening = false;
+    }
+    p->reader(dds::Channel::kEpisode, &episode_listener);
+    p->reader(dds::Channel::kScenario, &scenario_listener);
     // Only the served UAVs' observation writers match this reader (one partition per UAV).
     std::vector<std::string> partitions;
     for (int id : options.uav_ids) partitions.push_back(dds::uav_partition(id));
-    observation_reader = participant->reader(dds::Channel::kObservation, &observation_listener, partitions);
+    p->reader(dds::Channel::kObservation, &observation_listener, partitions);
+    std::lock_guard<std::mutex> lock(mu);
+    participant = std::move(p);
   }
 
-  ~Impl() { participant.reset(); }
+  // Opens a fresh participant, then deletes the old one. Fast DDS 2.9's shared-memory
+  // transport keeps, per participant, the port segments it has sent to; when a killed twin is
+  // restarted under the same participant id, the new twin recreates its port segment and the
+  // old mapping swallows every sample sent to it (measured: an agent that outlived a SIGKILLed
+  // twin answered every observation of the next twin, and none arrived). A new participant
+  // maps the ports afresh. It is opened while the old one still holds its participant id, so
+  // it gets another id and port, one that the new twin has not mapped yet (reusing the id
+  // lost the first step in 1 of 12 restarts). The twin's observations are TRANSIENT_LOCAL,
+  // so the step that triggered this is delivered again to the new reader; a step the old
+  // reader still hands over is answered once (later copies are stale).
+  void reopen_participant() {
+    std::unique_ptr<dds::Participant> old;
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      message_writer = action_writer = nullptr;
+      pending.clear();
+      old = std::move(participant);
+    }
+    open_participant();
+    old.reset();
+  }
 
   // ---- DDS callbacks ----
 
@@ -111,8 +148,13 @@ struct Agent::Impl {
     while (reader->take_next_sample(&info, &si) == RC::RETCODE_OK) {
       if (!si.valid_data) continue;
       std::lock_guard<std::mutex> lock(mu);
+      if (!scenarios.count(info.run_id())) scenario_order.push_back(info.run_id());
       scenarios[info.run_id()] = info;
-      while (scenarios.size() > 8) scenarios.erase(scenarios.begin());
+      // Keep the newest few (run ids are random: the map's order is not their age).
+      while (scenario_order.size() > 8) {
+        scenarios.erase(scenario_order.front());
+        scenario_order.pop_front();
+      }
       if (dds::log_verbose()) dds::log_line("scenario of run " + std::to_string(info.run_id()) + " received");
       // Observations that came before their scenario.
       auto waiting = std::move(pending);
@@ -127,8 +169,24 @@ struct Agent::Impl {
     while (reader->take_next_sample(&obs, &si) == RC::RETCODE_OK) {
       if (!si.valid_data) continue;
       std::lock_guard<std::mutex> lock(mu);
+      if (reopening || !from_known_twin(si.sample_identity.writer_guid().guidPrefix)) continue;
       handle(obs);
     }
+  }
+
+  // Whether observations from the twin participant `prefix` can be answered on this
+  // participant; the first time a twin appears after another one was served, asks run() to
+  // reopen the participant (reopen_participant) and answers false (mu held).
+  bool from_known_twin(const eprosima::fastrtps::rtps::GuidPrefix_t& prefix) {
+    if (known_twins.count(prefix)) return true;
+    const bool first = known_twins.empty();
+    known_twins.insert(prefix);
+    if (first) return true;
+    ++counters.reopened;
+    reopening = true;
+    dds::log_line("a new twin appeared: reopening the DDS participant");
+    cv.notify_all();
+    return false;
   }
 
   void on_episode(fdds::DataReader* reader) {
@@ -184,6 +242,10 @@ struct Agent::Impl {
   }
 
   void handle(const isac::msg::Observation& obs) {
+    if (reopening || !action_writer) {
+      // Served again once the fresh participant receives it.
+      return;
+    }
     const int uav = obs.uav_id();
     if (!served.count(uav)) {
       ++counters.rejected_observations;
@@ -254,7 +316,13 @@ struct Agent::Impl {
 
   void run() {
     std::unique_lock<std::mutex> lock(mu);
-    cv.wait(lock, [&] { return stop_requested; });
+    while (true) {
+      cv.wait(lock, [&] { return stop_requested || reopening; });
+      if (stop_requested) return;
+      lock.unlock();
+      reopen_participant();
+      lock.lock();
+    }
   }
 
   AgentOptions options;
@@ -265,6 +333,8 @@ struct Agent::Impl {
   std::unique_ptr<PolicyBackend> backend;
   uint64_t current_run = 0;
   std::map<uint64_t, isac::msg::ScenarioInfo> scenarios;
+  // Run ids of `scenarios`, oldest first.
+  std::deque<uint64_t> scenario_order;
   std::map<int, isac::msg::Observation> pending;
   std::map<int, UavTrack> tracks;
   std::vector<float> adapted;
@@ -282,7 +352,10 @@ struct Agent::Impl {
   dds::CountingReaderListener scenario_listener, observation_listener, episode_listener;
   std::unique_ptr<dds::Participant> participant;
   fdds::DataWriter *message_writer = nullptr, *action_writer = nullptr;
-  fdds::DataReader *scenario_reader = nullptr, *observation_reader = nullptr, *episode_reader = nullptr;
+  // Twin participants whose observations arrived on this agent (over its whole life).
+  std::set<eprosima::fastrtps::rtps::GuidPrefix_t> known_twins;
+  // run() is to reopen the participant; observations are ignored until it has.
+  bool reopening = false;
 };
 
 Agent::Agent(const AgentOptions& options) : impl_(std::make_unique<Impl>(options)) {}

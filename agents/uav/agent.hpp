@@ -46,6 +46,8 @@ struct AgentCounters {
   uint64_t stale_observations = 0;
   // DDS faults (incompatible QoS, lost and rejected samples).
   uint64_t dds_faults = 0;
+  // Times the DDS participant was reopened for a new twin (see Agent::run).
+  uint64_t reopened = 0;
 };
 
 class Agent {
@@ -56,7 +58,10 @@ class Agent {
   Agent(const Agent&) = delete;
   Agent& operator=(const Agent&) = delete;
 
-  // Serves until stop() (or, with `once`, until the first run it served has finished).
+  // Serves until stop() (or, with `once`, until the first run it served has finished). When
+  // observations come from a twin participant other than the ones served so far (a twin
+  // restarted), the agent reopens its DDS participant first (Fast DDS 2.9 shared-memory ports
+  // of a killed peer can otherwise swallow what it sends to the restarted one).
   void run();
   // Makes run() return; callable from any thread.
   void stop();

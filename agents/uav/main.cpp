@@ -67,7 +67,8 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals) {
   isac::dds::log_line("answered " + std::to_string(c.answered) + " steps, " + std::to_string(c.resets) +
                       " episode starts, " + std::to_string(c.runs) + " run(s); rejected " +
                       std::to_string(c.rejected_observations) + ", stale " + std::to_string(c.stale_observations) +
-                      " observations; " + std::to_string(c.dds_faults) + " DDS faults");
+                      " observations; " + std::to_string(c.dds_faults) + " DDS faults; participant reopened " +
+                      std::to_string(c.reopened) + " time(s)");
   return 0;
 }
 

@@ -37,6 +37,16 @@
           <transport_id>isac_shm</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
+        <!-- A participant silent for 3 s is dropped (Fast DDS default: 20 s). A restarted agent
+             reuses the killed one's participant id and locators, and until the dead proxy is
+             dropped the twin delivered nothing to it (bench/restart_soak.sh agent: 11 of 12
+             restarts unserved with 20 s, 1 of 12 with 5 s, 0 of 12 with 3 s). -->
+        <builtin>
+          <discovery_config>
+            <leaseDuration><sec>3</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseAnnouncement><sec>1</sec><nanosec>0</nanosec></leaseAnnouncement>
+          </discovery_config>
+        </builtin>
       </rtps>
     </participant>
 

@@ -25,6 +25,7 @@ json to_json(const isac::msg::TwinCounters& c) {
           {"rejected_messages", c.rejected_messages()},
           {"stale_actions", c.stale_actions()},
           {"stale_messages", c.stale_messages()},
+          {"resent_observations", c.resent_observations()},
           {"incompatible_qos", c.incompatible_qos()},
           {"samples_lost", c.samples_lost()},
           {"samples_rejected", c.samples_rejected()}};

@@ -1,7 +1,8 @@
 // Participant: the one DomainParticipant of an isac program, on this machine only unless a
 // deployment deliberately says otherwise. The default transport configuration turns the
 // builtin transports off and uses UDPv4 whitelisted to 127.0.0.1 plus shared memory, set
-// here in code and identically in config/qos/isac.xml (profile "isac_participant"). A loaded
+// here in code and identically in config/qos/isac.xml (profile "isac_participant"), with a
+// 3 s participant lease so that a killed peer is dropped quickly (see there). A loaded
 // profile that would open other interfaces is refused (the loopback default is used instead)
 // unless ISAC_DDS_ALLOW_NETWORK=1. Fast DDS statistics are switched on by the flag
 // (ParticipantOptions::statistics) or by Fast DDS's own FASTDDS_STATISTICS variable.

@@ -17,7 +17,7 @@ namespace {
 
 const char* const kUsage =
     "isac-twin [--config FILE] [--domain N] [--seed S] [--episodes N] [--deadline-ms D] [--realtime]\n"
-    "          [--join-timeout-ms T] [--label NAME] [--statistics] [--verbose]";
+    "          [--join-timeout-ms T] [--resend-ms T] [--label NAME] [--statistics] [--verbose]";
 
 // The twin being run, for the signal thread; set and cleared under g_live_mutex.
 std::mutex g_live_mutex;
@@ -50,6 +50,7 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals) {
   o.episodes = args.integer_or("--episodes", 0, 0, 1000000);
   o.deadline_ms = static_cast<int>(args.integer_or("--deadline-ms", 200, 1, 3600000));
   o.join_timeout_ms = static_cast<int>(args.integer_or("--join-timeout-ms", 10000, 0, 3600000));
+  o.resend_ms = static_cast<int>(args.integer_or("--resend-ms", 250, 0, 3600000));
   o.realtime = args.has("--realtime");
   o.statistics = args.has("--statistics");
   const bool verbose = args.has("--verbose");

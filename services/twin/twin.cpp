@@ -32,6 +32,7 @@ nlohmann::json to_json(const Counters& c) {
           {"rejected_messages", c.rejected_messages},
           {"stale_actions", c.stale_actions},
           {"stale_messages", c.stale_messages},
+          {"resent_observations", c.resent_observations},
           {"incompatible_qos", c.incompatible_qos},
           {"samples_lost", c.samples_lost},
           {"samples_rejected", c.samples_rejected}};
@@ -352,6 +353,7 @@ struct Twin::Impl {
     fc.rejected_messages(totals.rejected_messages);
     fc.stale_actions(totals.stale_actions);
     fc.stale_messages(totals.stale_messages);
+    fc.resent_observations(totals.resent_observations);
     fc.incompatible_qos(totals.incompatible_qos);
     fc.samples_lost(totals.samples_lost);
     fc.samples_rejected(totals.samples_rejected);
@@ -372,6 +374,28 @@ struct Twin::Impl {
   bool wait_while_paused(std::unique_lock<std::mutex>& lock) {
     cv.wait(lock, [&] { return stop_requested || !paused; });
     return !stop_requested;
+  }
+
+  // Waits (mu held via `lock`) until every UAV answered, the deadline or stop; every
+  // options.resend_ms writes the observations of the UAVs without an action again.
+  void wait_for_answers(std::unique_lock<std::mutex>& lock, Clock::time_point deadline) {
+    const int M = model.num_uavs;
+    auto done = [&] { return stop_requested || complete_count == M; };
+    if (options.resend_ms <= 0) {
+      cv.wait_until(lock, deadline, done);
+      return;
+    }
+    const auto every = std::chrono::milliseconds(options.resend_ms);
+    while (!cv.wait_until(lock, std::min(deadline, Clock::now() + every), done) && Clock::now() < deadline) {
+      std::vector<int> silent;
+      for (int m = 0; m < M; ++m) {
+        if (!slots[m].has_action) silent.push_back(m);
+      }
+      counters.resent_observations += silent.size();
+      lock.unlock();
+      for (int m : silent) observation_writers[m]->write(&observations[m]);
+      lock.lock();
+    }
   }
 
   // One step: observations out, answers in (or deadline), world stepped. Returns false when stopped
@@ -407,7 +431,7 @@ struct Twin::Impl {
     double latency_ms = -1;
     {
       std::unique_lock<std::mutex> lock(mu);
-      cv.wait_until(lock, deadline, [&] { return stop_requested || complete_count == M; });
+      wait_for_answers(lock, deadline);
       if (stop_requested && complete_count < M) {
         open = false;
         return false;

@@ -36,6 +36,10 @@ struct TwinOptions {
   // Longest wait for every UAV's first answer of the run (ms), so that agents started
   // with (or just after) the twin play the whole first episode; 0 = plain deadline.
   int join_timeout_ms = 10000;
+  // While a step waits, the observations of UAVs that have not answered are written again
+  // every this many ms (0 = never): a reconnecting agent whose first observation was lost
+  // (Fast DDS shared memory after a peer was killed) is served within the same step.
+  int resend_ms = 250;
   // Real time: one step per episode.step_s of wall clock (the deadline is capped by it).
   bool realtime = false;
   // Fast DDS statistics DataWriters on (Fast DDS Monitor); FASTDDS_STATISTICS works too.
@@ -56,6 +60,8 @@ struct Counters {
   uint64_t rejected_actions = 0, rejected_messages = 0;
   // Well-formed samples for another run, episode or step, or duplicates.
   uint64_t stale_actions = 0, stale_messages = 0;
+  // Observations written again to UAVs still silent resend_ms into a step's wait.
+  uint64_t resent_observations = 0;
   // DDS faults: incompatible QoS events, lost and rejected samples.
   uint64_t incompatible_qos = 0, samples_lost = 0, samples_rejected = 0;
 };

@@ -63,6 +63,11 @@ TEST(QosTest, XmlParticipantProfileIsLoopbackOnlyAndMatchesTheCode) {
   }
   EXPECT_EQ(udp, 1);
   EXPECT_EQ(shm, 1);
+  const auto& xd = xml.wire_protocol().builtin.discovery_config;
+  const auto& cd = code.wire_protocol().builtin.discovery_config;
+  EXPECT_EQ(xd.leaseDuration, cd.leaseDuration);
+  EXPECT_EQ(xd.leaseDuration_announcementperiod, cd.leaseDuration_announcementperiod);
+  EXPECT_EQ(cd.leaseDuration.seconds, 3);
   // participant_qos() takes the loaded profile.
   EXPECT_TRUE(is_loopback_only(participant_qos("x", true), &why)) << why;
 }

@@ -175,20 +175,35 @@ TEST(TwinFaultTest, AgentsServeARestartedTwinAsANewRun) {
   const std::string domain = std::to_string(domain_id);
   testing::StateProbe probe(domain_id);
   auto agent = start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain});
-  {
-    auto first = start_twin({"--config", config, "--domain", domain, "--episodes", "5", "--realtime", "--seed", "5"});
-    ASSERT_TRUE(probe.wait_for([](const auto& s) { return s.step() >= 5; }, 60s)) << first->err();
-    first->kill(SIGKILL);
-    first->wait(10s);
+  // Two twins killed while stepping as fast as the agent answers (samples in flight both
+  // ways: this is what broke Fast DDS's shared-memory ports before the agent reopened its
+  // participant for a new twin), the first in real time, the second flat out.
+  uint64_t previous_run = 0;
+  for (const bool realtime : {true, false}) {
+    std::vector<std::string> args = {"--config", config, "--domain", domain, "--episodes", "50", "--seed", "5"};
+    if (realtime) args.push_back("--realtime");
+    auto doomed = start_twin(args);
+    ASSERT_TRUE(probe.wait_for(
+        [&](const auto& s) {
+          if (s.run_id() == previous_run || s.step() < 5) return false;
+          previous_run = s.run_id();
+          return true;
+        },
+        60s))
+        << doomed->err() << agent->err();
+    doomed->kill(SIGKILL);
+    doomed->wait(10s);
   }
-  auto second = start_twin({"--config", config, "--domain", domain, "--episodes", "1", "--seed", "9",
-                            "--deadline-ms", "10000", "--join-timeout-ms", "60000"});
-  ASSERT_EQ(second->wait(120s), 0) << second->err();
+  auto last = start_twin({"--config", config, "--domain", domain, "--episodes", "1", "--seed", "9", "--deadline-ms",
+                          "10000", "--join-timeout-ms", "60000"});
+  ASSERT_EQ(last->wait(120s), 0) << last->err() << "\nagent:\n" << agent->err();
   // The agent reset its controllers for the new run: the episode is the in-process one.
-  EXPECT_EQ(twin_summary(second->out()), in_process(config, "greedy", 1, 9)) << agent->err();
+  EXPECT_EQ(twin_summary(last->out()), in_process(config, "greedy", 1, 9)) << agent->err();
+  EXPECT_EQ(twin_counters(last->err())["missed_actions"], 0) << last->err();
   agent->kill(SIGINT);
   EXPECT_EQ(agent->wait(20s), 0) << agent->err();
-  EXPECT_NE(agent->err().find("2 run(s)"), std::string::npos) << agent->err();
+  EXPECT_NE(agent->err().find("3 run(s)"), std::string::npos) << agent->err();
+  EXPECT_NE(agent->err().find("participant reopened 2 time(s)"), std::string::npos) << agent->err();
 }
 
 // Publishes hand-made actions and messages into a domain from the test process.
