@@ -22,7 +22,9 @@ add_custom_command(
   COMMAND ${CMAKE_COMMAND} -E make_directory "${ISAC_IDL_GEN_DIR}" "${ISAC_IDL_TMP_DIR}"
   COMMAND ${FASTDDSGEN} -replace -typeobject -d "${ISAC_IDL_GEN_DIR}" -t "${ISAC_IDL_TMP_DIR}"
           "${CMAKE_CURRENT_SOURCE_DIR}/isac.idl"
-  DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/isac.idl"
+  COMMAND ${CMAKE_COMMAND} -DGENERATED=${ISAC_IDL_GEN_DIR}/isac.cxx
+          -P "${CMAKE_CURRENT_SOURCE_DIR}/register_types_once.cmake"
+  DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/isac.idl" "${CMAKE_CURRENT_SOURCE_DIR}/register_types_once.cmake"
   COMMENT "fastddsgen: generating the DDS types of idl/isac.idl"
   VERBATIM)
 

@@ -36,6 +36,13 @@ class NetworkImpl : public torch::nn::Module {
   // One step for rows: obs [R, input_size] (see write_input_row), adapted [R, slots, s + 2];
   // updates `states`.
   NetOutput step(const torch::Tensor& obs, const torch::Tensor& adapted, LstmStates& states);
+  // The same step on raw float buffers, without a Torch operator per layer (what acting
+  // uses: at batch 1 the ~30 operator dispatches of step() cost more than the arithmetic).
+  // obs [rows][input_size], adapted [rows][slots][s + 2]; the states are updated in place
+  // (obs_h, obs_c [rows][s]; msg_h, msg_c [rows * slots][s]); writes logits [rows][8 + P + 1]
+  // and message [rows][s]. `scratch` is grown on first use and reused.
+  void step_raw(const float* obs, const float* adapted, int rows, int slots, float* obs_h, float* obs_c, float* msg_h,
+                float* msg_c, float* logits, float* message, std::vector<float>& scratch) const;
   // A whole rollout from zero states: obs [T, R, input_size], adapted [T, R, slots, s + 2];
   // returns outputs for the T * R rows in time-major order.
   NetOutput sequence(const torch::Tensor& obs, const torch::Tensor& adapted);

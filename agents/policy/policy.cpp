@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstring>
 #include <filesystem>
 #include <stdexcept>
@@ -260,6 +261,86 @@ NetOutput NetworkImpl::step(const torch::Tensor& obs, const torch::Tensor& adapt
   return head(st.obs_h, msg_emb);
 }
 
+void NetworkImpl::step_raw(const float* obs, const float* adapted, int rows, int slots, float* obs_h, float* obs_c,
+                           float* msg_h, float* msg_c, float* logits, float* message,
+                           std::vector<float>& scratch) const {
+  const int s = config_.message_size, heads = config_.num_heads, d = s / heads, tokens = slots + 1;
+  const auto out_of = [](const torch::nn::Linear& l) { return static_cast<int>(l->weight.size(0)); };
+  const auto lin = [](const torch::nn::Linear& l, const float* x, int m, float* y) {
+    gemm_abt(x, l->weight.data_ptr<float>(), l->bias.data_ptr<float>(), y, m, static_cast<int>(l->weight.size(0)),
+             static_cast<int>(l->weight.size(1)));
+  };
+  const auto relu = [](float* x, size_t n) {
+    for (size_t i = 0; i < n; ++i) x[i] = x[i] > 0.0f ? x[i] : 0.0f;
+  };
+  const size_t r = static_cast<size_t>(rows), rs = r * static_cast<size_t>(slots), rt = r * tokens;
+  const size_t sizes[] = {r * out_of(obs_fc_), r * 4 * s, r * s,  rs * out_of(msg_fc_), rs * 4 * s, rs * s,
+                          rt * s,              r * s,     rt * s, rt * s,              r * s,      r * s,
+                          r * out_of(dec1_)};
+  size_t total = 0;
+  for (size_t n : sizes) total += n;
+  if (scratch.size() < total) scratch.resize(total);
+  float* next = scratch.data();
+  const auto take = [&](size_t n) {
+    float* p = next;
+    next += n;
+    return p;
+  };
+  float *obs_hidden = take(sizes[0]), *obs_gates = take(sizes[1]), *obs_tc = take(sizes[2]);
+  float *msg_hidden = take(sizes[3]), *msg_gates = take(sizes[4]), *msg_tc = take(sizes[5]);
+  float *token = take(sizes[6]), *q = take(sizes[7]), *k = take(sizes[8]), *v = take(sizes[9]);
+  float *mixed = take(sizes[10]), *attended = take(sizes[11]), *dec_hidden = take(sizes[12]);
+  // Encoders: FFN -> ReLU -> LSTM cell (states updated in place: the cell reads each value
+  // before it writes it).
+  lin(obs_fc_, obs, rows, obs_hidden);
+  relu(obs_hidden, sizes[0]);
+  lin(obs_ih_, obs_hidden, rows, obs_gates);
+  lstm_step_raw(obs_gates, obs_hh_.data_ptr<float>(), obs_h, obs_c, obs_c, obs_tc, obs_h, rows, s);
+  if (slots > 0) {
+    lin(msg_fc_, adapted, rows * slots, msg_hidden);
+    relu(msg_hidden, sizes[3]);
+    lin(msg_ih_, msg_hidden, rows * slots, msg_gates);
+    lstm_step_raw(msg_gates, msg_hh_.data_ptr<float>(), msg_h, msg_c, msg_c, msg_tc, msg_h, rows * slots, s);
+  }
+  // Tokens [rows][obs, msg_1..msg_slots][s]; one query (the observation token) per head.
+  for (size_t row = 0; row < r; ++row) {
+    std::copy(obs_h + row * s, obs_h + (row + 1) * s, token + row * tokens * s);
+    std::copy(msg_h + row * slots * s, msg_h + (row + 1) * slots * s, token + (row * tokens + 1) * s);
+  }
+  lin(attn_q_, obs_h, rows, q);
+  lin(attn_k_, token, rows * tokens, k);
+  lin(attn_v_, token, rows * tokens, v);
+  const float scale = static_cast<float>(1.0 / std::sqrt(static_cast<double>(d)));
+  std::vector<float> weight(static_cast<size_t>(tokens));
+  for (size_t row = 0; row < r; ++row) {
+    for (int h = 0; h < heads; ++h) {
+      const float* qh = q + row * s + h * d;
+      float top = -std::numeric_limits<float>::infinity();
+      for (int l = 0; l < tokens; ++l) {
+        const float* kh = k + (row * tokens + l) * s + h * d;
+        float dot = 0.0f;
+        for (int j = 0; j < d; ++j) dot += qh[j] * kh[j];
+        weight[l] = dot * scale;
+        top = std::max(top, weight[l]);
+      }
+      float sum = 0.0f;
+      for (int l = 0; l < tokens; ++l) sum += (weight[l] = std::exp(weight[l] - top));
+      float* out = mixed + row * s + h * d;
+      std::fill(out, out + d, 0.0f);
+      for (int l = 0; l < tokens; ++l) {
+        const float w = weight[l] / sum;
+        const float* vh = v + (row * tokens + l) * s + h * d;
+        for (int j = 0; j < d; ++j) out[j] += w * vh[j];
+      }
+    }
+  }
+  lin(attn_out_, mixed, rows, attended);
+  lin(dec1_, attended, rows, dec_hidden);
+  relu(dec_hidden, sizes[12]);
+  lin(dec2_, dec_hidden, rows, message);
+  lin(heads_, message, rows, logits);
+}
+
 NetOutput NetworkImpl::sequence(const torch::Tensor& obs, const torch::Tensor& adapted) {
   const int64_t t_len = obs.size(0), rows = obs.size(1), slots = adapted.size(2), s = config_.message_size;
   // Everything that does not depend on the recurrence runs once over all T * R rows.
@@ -450,12 +531,9 @@ struct RowCore {
     for (int64_t r = 0; r < rows; ++r) {
       write_input_row(c, obs + r * c.obs_size, previous_move[r], &input[static_cast<size_t>(r) * in]);
     }
-    const torch::Tensor o = torch::from_blob(input.data(), {rows, in});
-    const torch::Tensor a = torch::from_blob(const_cast<float*>(adapted), {rows, slots, c.message_size + 2});
-    const NetOutput out = net->step(o, a, states);
-    const torch::Tensor lg = out.logits.contiguous(), msg = out.message.contiguous();
-    std::memcpy(logits, lg.data_ptr<float>(), sizeof(float) * lg.numel());
-    std::memcpy(message, msg.data_ptr<float>(), sizeof(float) * msg.numel());
+    net->step_raw(input.data(), adapted, static_cast<int>(rows), static_cast<int>(slots), states.obs_h.data_ptr<float>(),
+                  states.obs_c.data_ptr<float>(), slots > 0 ? states.msg_h.data_ptr<float>() : nullptr,
+                  slots > 0 ? states.msg_c.data_ptr<float>() : nullptr, logits, message, scratch);
   }
   Network net;
   int64_t rows, slots;
@@ -463,6 +541,8 @@ struct RowCore {
   // Each row's previous move (-1 at the episode start) and the encoder input of the last step.
   std::vector<int> previous_move;
   std::vector<float> input;
+  // Work buffers of NetworkImpl::step_raw.
+  std::vector<float> scratch;
 };
 
 struct BatchActor::Core : RowCore {

@@ -164,7 +164,8 @@ struct Agent::Impl {
   }
 
   void on_observations(fdds::DataReader* reader) {
-    isac::msg::Observation obs;
+    // One sample object per Fast DDS thread, reused: its message list keeps its storage.
+    thread_local isac::msg::Observation obs;
     fdds::SampleInfo si;
     while (reader->take_next_sample(&obs, &si) == RC::RETCODE_OK) {
       if (!si.valid_data) continue;

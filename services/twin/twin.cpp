@@ -130,7 +130,8 @@ struct Twin::Impl {
   // ---- DDS callbacks (Fast DDS threads) ----
 
   void on_actions(fdds::DataReader* reader) {
-    isac::msg::Action a;
+    // One sample object per Fast DDS thread, reused: no construction per callback.
+    thread_local isac::msg::Action a;
     fdds::SampleInfo info;
     while (reader->take_next_sample(&a, &info) == RC::RETCODE_OK) {
       if (!info.valid_data) continue;
@@ -161,7 +162,7 @@ struct Twin::Impl {
   }
 
   void on_messages(fdds::DataReader* reader) {
-    isac::msg::Message m;
+    thread_local isac::msg::Message m;
     fdds::SampleInfo info;
     while (reader->take_next_sample(&m, &info) == RC::RETCODE_OK) {
       if (!info.valid_data) continue;
@@ -316,11 +317,11 @@ struct Twin::Impl {
       t.covered(state.covered[i] != 0);
     }
     frame.links().clear();
+    isac::msg::RadioLink l;
     for (int tx = 0; tx < M; ++tx) {
       if (!state.transmits[tx]) continue;
       for (int rx = 0; rx < M; ++rx) {
         if (rx == tx) continue;
-        isac::msg::RadioLink l;
         l.tx(tx);
         l.rx(rx);
         l.sinr_db(state.sinr_db[static_cast<size_t>(tx) * M + rx]);

@@ -1,5 +1,5 @@
 // The Torch-level pieces: the fused LSTM and the Eigen linear against plain LibTorch
-// autograd, step() against sequence(), shapes, and the checkpoint file.
+// autograd, step() against sequence() and against step_raw(), shapes, and the checkpoint file.
 #include "policy/network.hpp"
 
 #include <gtest/gtest.h>
@@ -84,6 +84,42 @@ TEST(Network, SequenceRecomputesTheSteps) {
     const NetOutput one = net->step(obs[t], adapted[t], st);
     EXPECT_TRUE(torch::allclose(one.logits, seq.logits.narrow(0, t * rows, rows).detach(), 1e-5, 1e-5)) << t;
     EXPECT_TRUE(torch::allclose(one.message, seq.message.narrow(0, t * rows, rows).detach(), 1e-5, 1e-5)) << t;
+  }
+}
+
+TEST(Network, RawStepEqualsTheTorchStep) {
+  // step_raw (what the actors run) against step (Torch operators), over several steps so the
+  // in-place state update is checked too; one row (an agent process) and many, with and
+  // without message slots.
+  const PolicyConfig c = paper_policy();
+  Network net = make_network(c, 3);
+  torch::InferenceMode guard;
+  for (const int rows : {1, 7}) {
+    for (const int slots : {4, 0}) {
+      LstmStates st = net->zero_states(rows, slots), raw = net->zero_states(rows, slots);
+      std::vector<float> scratch, logits(static_cast<size_t>(rows) * (8 + c.num_powers + 1)),
+          message(static_cast<size_t>(rows) * c.message_size);
+      for (int t = 0; t < 4; ++t) {
+        const torch::Tensor obs = torch::randn({rows, c.input_size()});
+        const torch::Tensor adapted = torch::randn({rows, slots, c.message_size + 2});
+        const NetOutput ref = net->step(obs, adapted, st);
+        net->step_raw(obs.data_ptr<float>(), adapted.data_ptr<float>(), rows, slots, raw.obs_h.data_ptr<float>(),
+                      raw.obs_c.data_ptr<float>(), slots > 0 ? raw.msg_h.data_ptr<float>() : nullptr,
+                      slots > 0 ? raw.msg_c.data_ptr<float>() : nullptr, logits.data(), message.data(), scratch);
+        const std::string where = "rows " + std::to_string(rows) + " slots " + std::to_string(slots) + " t " +
+                                  std::to_string(t);
+        EXPECT_TRUE(torch::allclose(torch::from_blob(logits.data(), ref.logits.sizes()), ref.logits, 1e-5, 1e-5)) << where;
+        EXPECT_TRUE(torch::allclose(torch::from_blob(message.data(), ref.message.sizes()), ref.message, 1e-5, 1e-5))
+            << where;
+        EXPECT_TRUE(torch::allclose(raw.obs_h, st.obs_h, 1e-5, 1e-5)) << where;
+        EXPECT_TRUE(torch::allclose(raw.obs_c, st.obs_c, 1e-5, 1e-5)) << where;
+        if (slots > 0) {
+          EXPECT_TRUE(torch::allclose(raw.msg_c, st.msg_c, 1e-5, 1e-5)) << where;
+        }
+      }
+      // Not trivially equal: the outputs moved away from the zero-state ones.
+      EXPECT_GT(st.obs_c.abs().sum().item<float>(), 0.0f);
+    }
   }
 }
 
