@@ -366,6 +366,28 @@ TEST(TwinCliTest, SigtermStopsAnEndlessTwinCleanly) {
   EXPECT_NE(twin->err().find("stopped by signal"), std::string::npos) << twin->err();
 }
 
+TEST(TwinCliTest, SilentUavsGetTheirObservationAgainWhileTheStepWaits) {
+  // No agent at all: every step waits out its deadline. With --resend-ms each silent UAV's
+  // observation is written again during the wait (at least once per step, the exact count
+  // depends on timing); with 0 never. Both runs are otherwise identical.
+  const std::string config = testing::write_config({{"episode", {{"max_steps", 2}}}});
+  for (const char* resend : {"100", "0"}) {
+    auto twin = start_twin({"--config", config, "--domain", std::to_string(random_domain()), "--episodes", "1",
+                            "--deadline-ms", "500", "--join-timeout-ms", "0", "--resend-ms", resend});
+    ASSERT_EQ(twin->wait(60s), 0) << twin->err();
+    const auto counters = twin_counters(twin->err());
+    ASSERT_TRUE(counters.is_object()) << twin->err();
+    EXPECT_EQ(counters["missed_actions"], 2 * 5) << twin->err();
+    if (std::string(resend) == "0") {
+      EXPECT_EQ(counters["resent_observations"], 0) << twin->err();
+    } else {
+      EXPECT_GE(counters["resent_observations"].get<long>(), 2 * 5) << twin->err();
+    }
+  }
+  auto bad = start_twin({"--resend-ms", "-1"});
+  EXPECT_EQ(bad->wait(30s), 2) << bad->err();
+}
+
 TEST(TwinCliTest, BadUsageExitsTwo) {
   auto twin = start_twin({"--domain", "999"});
   EXPECT_EQ(twin->wait(30s), 2) << twin->err();
