@@ -63,6 +63,8 @@ class BatchActor {
   // actions.power and actions.message for all N * M UAVs.
   void act(const sim::BatchState& state, sim::BatchActions& actions);
 
+  // What the network hears from the next act() on (the training curriculum switches it).
+  void set_comm(CommMode comm) { comm_ = comm; }
   // Adapted messages given to the network at the last act() (after the comm mode),
   // [env][uav][M - 1][s + 2].
   const std::vector<float>& last_adapted() const { return adapted_; }

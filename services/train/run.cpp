@@ -35,6 +35,8 @@ TrainConfig parse_train_config(const sim::Config& config) {
     t.normalize_advantage = v.get<bool>();
   }
   t.credit = r.text_or("credit", t.credit, {"team", "agent"});
+  t.comm = r.text_or("comm", t.comm, {"channel", "perfect", "none"});
+  t.comm_perfect_epochs = r.integer_or("comm_perfect_epochs", t.comm_perfect_epochs, 0, 1000000);
   t.gae_lambda = r.number_or("gae_lambda", t.gae_lambda, 0.0, 1.0);
   t.novelty_bonus = r.number_or("novelty_bonus", t.novelty_bonus, 0.0, 1e9);
   t.novelty_cell_m = r.number_or("novelty_cell_m", t.novelty_cell_m, 1.0, 1e6);
@@ -67,6 +69,8 @@ nlohmann::json train_config_json(const TrainConfig& t) {
           {"reward_scale", t.reward_scale},
           {"normalize_advantage", t.normalize_advantage},
           {"credit", t.credit},
+          {"comm", t.comm},
+          {"comm_perfect_epochs", t.comm_perfect_epochs},
           {"gae_lambda", t.gae_lambda},
           {"novelty_bonus", t.novelty_bonus},
           {"novelty_cell_m", t.novelty_cell_m},

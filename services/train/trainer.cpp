@@ -44,7 +44,7 @@ struct Trainer::Impl {
         T(cfg.episode.max_steps),
         state(sim::make_batch_state(model, E)),
         actions(sim::make_batch_actions(model, E)),
-        actor(policy, model, E) {
+        actor(policy, model, E, policy::parse_comm_mode(tc.comm)) {
     policy::set_torch_threads(tc.threads);
     policy::keep_freed_memory();
     optimizer = std::make_unique<torch::optim::RMSprop>(
@@ -82,6 +82,8 @@ struct Trainer::Impl {
     const policy::PolicyConfig& pc = policy.config();
     const size_t in = pc.input_size(), obs_step = R * in, adapted_step = R * (M - 1) * model.adapted_size;
     std::vector<sim::EpisodeAccumulator> acc(E, sim::EpisodeAccumulator(config.reward.discount));
+    // The comm curriculum depends only on the epoch counter, so a resumed run hears the same.
+    actor.set_comm(epoch < tc.comm_perfect_epochs ? policy::CommMode::kPerfect : policy::parse_comm_mode(tc.comm));
     for (int e = 0; e < E; ++e) {
       sim::reset_env(model, state, e, sim::episode_world_seed(seed, episodes_done + e));
       actor.reset_env(e, seed, episodes_done + e);

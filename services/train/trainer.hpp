@@ -49,6 +49,14 @@ struct TrainConfig {
   // reward.mode new_targets, the new targets it sensed, split among the UAVs that sensed the
   // same new target in the same step; the shares sum to the team reward).
   std::string credit = "team";
+  // What the acting policy receives as other UAVs' messages during training: "channel" (the
+  // world model's decoded / detected / lost messages, the paper), "perfect" (every message
+  // decoded) or "none" (zeroed); evaluation chooses separately (isac eval --comm).
+  std::string comm = "channel";
+  // Curriculum: the first this many epochs hear every message decoded ("perfect"), the rest
+  // `comm` (0 = off). A policy trained on perfect messages learns to read them; one trained
+  // on the lossy channel from the start learned to ignore them (docs/learning.md).
+  int comm_perfect_epochs = 0;
   // Generalised advantage estimation: 1 = Monte-Carlo returns (the default); < 1 uses
   // A_t = sum_k (gamma lambda)^k delta_{t+k}, delta_t = r_t + gamma V_{t+1} - V_t, and the
   // value target A_t + V_t.

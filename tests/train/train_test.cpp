@@ -58,6 +58,41 @@ TEST(Trainer, SameSeedSameRunOtherSeedOther) {
   EXPECT_EQ(sa.env_steps, 4 * 20);
 }
 
+TEST(TrainConfig, CommChoosesWhatTheActingPolicyHears) {
+  nlohmann::json d = toy_document();
+  EXPECT_EQ(parse_train_config(sim::parse_config(d)).comm, "channel");
+  d["train"]["comm"] = "radio";
+  try {
+    parse_train_config(sim::parse_config(d));
+    ADD_FAILURE() << "train.comm = radio accepted";
+  } catch (const sim::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("train.comm"), std::string::npos) << e.what();
+  }
+  // Same seed, other messages heard: other actions, so other parameters after one update;
+  // "channel" is the default.
+  std::vector<std::vector<float>> params;
+  for (const char* comm : {"channel", "perfect", "none"}) {
+    d["train"]["comm"] = comm;
+    Trainer t(sim::parse_config(d), 3);
+    t.run_update();
+    params.push_back(t.flat_parameters());
+  }
+  Trainer plain(policy::testing::toy_config(), 3);
+  plain.run_update();
+  EXPECT_EQ(plain.flat_parameters(), params[0]);
+  EXPECT_NE(params[0], params[1]);
+  EXPECT_NE(params[0], params[2]);
+  EXPECT_NE(params[1], params[2]);
+  // The curriculum: perfect messages during its epochs, then `comm`.
+  d["train"]["comm"] = "channel";
+  d["train"]["comm_perfect_epochs"] = 1;
+  Trainer curriculum(sim::parse_config(d), 3);
+  curriculum.run_update();
+  EXPECT_EQ(curriculum.flat_parameters(), params[1]);
+  d["train"]["comm_perfect_epochs"] = -1;
+  EXPECT_THROW(parse_train_config(sim::parse_config(d)), sim::ConfigError);
+}
+
 TEST(Trainer, ResumedRunEqualsUninterruptedRun) {
   const sim::Config c = policy::testing::toy_config();
   const std::string dir = ::testing::TempDir() + "/isac_resume_eq";
