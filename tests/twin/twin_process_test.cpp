@@ -185,7 +185,11 @@ TEST(TwinFaultTest, AgentsServeARestartedTwinAsANewRun) {
     auto doomed = start_twin(args);
     ASSERT_TRUE(probe.wait_for(
         [&](const auto& s) {
+          // A step of the new run that the agent answered for every UAV: it served this twin.
           if (s.run_id() == previous_run || s.step() < 5) return false;
+          for (const auto& u : s.uavs()) {
+            if (!u.agent_answered()) return false;
+          }
           previous_run = s.run_id();
           return true;
         },
@@ -199,7 +203,7 @@ TEST(TwinFaultTest, AgentsServeARestartedTwinAsANewRun) {
   ASSERT_EQ(last->wait(120s), 0) << last->err() << "\nagent:\n" << agent->err();
   // The agent reset its controllers for the new run: the episode is the in-process one.
   EXPECT_EQ(twin_summary(last->out()), in_process(config, "greedy", 1, 9)) << agent->err();
-  EXPECT_EQ(twin_counters(last->err())["missed_actions"], 0) << last->err();
+  EXPECT_EQ(twin_counters(last->err())["missed_actions"], 0) << last->err() << agent->err();
   agent->kill(SIGINT);
   EXPECT_EQ(agent->wait(20s), 0) << agent->err();
   EXPECT_NE(agent->err().find("3 run(s)"), std::string::npos) << agent->err();
