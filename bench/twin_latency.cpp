@@ -4,9 +4,7 @@
 // process (isac_twin_core); the agents are the real isac-agent binary with a scripted
 // policy or a checkpoint (--policy FILE.pt), so the number includes their inference. Prints p50/p90/p99 per M, plus what the
 // twin spends writing the M observations and stepping the world model.
-#include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -27,12 +25,11 @@
 #include <vector>
 
 #include "args.hpp"
+#include "spawn.hpp"
 #include "isac_dds/health.hpp"
 #include "isac_dds/stop_signal.hpp"
 #include "sim/config.hpp"
 #include "twin/twin.hpp"
-
-extern char** environ;
 
 namespace {
 
@@ -43,27 +40,7 @@ bool g_stopped = false;
 
 // Starts an agent process (output to `log`); returns its pid.
 pid_t spawn_agent(const std::vector<std::string>& args, const std::string& log) {
-  std::vector<std::string> all{ISAC_AGENT_EXE};
-  all.insert(all.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : all) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_addopen(&fa, 2, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-  posix_spawnattr_t attr;
-  posix_spawnattr_init(&attr);
-  sigset_t none;
-  sigemptyset(&none);
-  posix_spawnattr_setsigmask(&attr, &none);
-  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK);
-  pid_t pid = -1;
-  const int rc = posix_spawn(&pid, ISAC_AGENT_EXE, &fa, &attr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  posix_spawnattr_destroy(&attr);
-  if (rc != 0) throw std::runtime_error("cannot start isac-agent");
-  return pid;
+  return isac::cli::spawn_process(ISAC_AGENT_EXE, args, "/dev/null", log, /*append=*/true);
 }
 
 // CPU time (user + system) of process `pid` so far from /proc, in ms (0 when unreadable).

@@ -276,7 +276,7 @@ void NetworkImpl::step_raw(const float* obs, const float* adapted, int rows, int
   const size_t r = static_cast<size_t>(rows), rs = r * static_cast<size_t>(slots), rt = r * tokens;
   const size_t sizes[] = {r * out_of(obs_fc_), r * 4 * s, r * s,  rs * out_of(msg_fc_), rs * 4 * s, rs * s,
                           rt * s,              r * s,     rt * s, rt * s,              r * s,      r * s,
-                          r * out_of(dec1_)};
+                          r * out_of(dec1_),   static_cast<size_t>(tokens)};
   size_t total = 0;
   for (size_t n : sizes) total += n;
   if (scratch.size() < total) scratch.resize(total);
@@ -290,6 +290,7 @@ void NetworkImpl::step_raw(const float* obs, const float* adapted, int rows, int
   float *msg_hidden = take(sizes[3]), *msg_gates = take(sizes[4]), *msg_tc = take(sizes[5]);
   float *token = take(sizes[6]), *q = take(sizes[7]), *k = take(sizes[8]), *v = take(sizes[9]);
   float *mixed = take(sizes[10]), *attended = take(sizes[11]), *dec_hidden = take(sizes[12]);
+  float* weight = take(sizes[13]);
   // Encoders: FFN -> ReLU -> LSTM cell (states updated in place: the cell reads each value
   // before it writes it).
   lin(obs_fc_, obs, rows, obs_hidden);
@@ -311,7 +312,6 @@ void NetworkImpl::step_raw(const float* obs, const float* adapted, int rows, int
   lin(attn_k_, token, rows * tokens, k);
   lin(attn_v_, token, rows * tokens, v);
   const float scale = static_cast<float>(1.0 / std::sqrt(static_cast<double>(d)));
-  std::vector<float> weight(static_cast<size_t>(tokens));
   for (size_t row = 0; row < r; ++row) {
     for (int h = 0; h < heads; ++h) {
       const float* qh = q + row * s + h * d;

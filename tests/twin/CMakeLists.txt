@@ -12,7 +12,7 @@ target_compile_definitions(twin_tests PRIVATE
   ISAC_AGENT_EXE="$<TARGET_FILE:isac-agent>"
   ISAC_CLI_EXE="$<TARGET_FILE:isac>")
 target_include_directories(twin_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(twin_tests PRIVATE isac_twin_core isac_scripted GTest::gtest_main)
+target_link_libraries(twin_tests PRIVATE isac_twin_core isac_scripted isac_args GTest::gtest_main)
 add_dependencies(twin_tests isac-twin isac-agent isac)
 if(TARGET isac_policy)
   # The learned-policy agent is built: test it over DDS too.

@@ -4,10 +4,8 @@
 #pragma once
 
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
-#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -26,10 +24,9 @@
 #include <vector>
 
 #include "isac_dds/health.hpp"
+#include "spawn.hpp"
 #include "isac_dds/participant.hpp"
 #include "isac_idl/isac.h"
-
-extern char** environ;
 
 namespace isac::twin::testing {
 
@@ -79,25 +76,7 @@ class Process {
  public:
   Process(const std::string& exe, const std::vector<std::string>& args, const std::string& name)
       : out_path_(temp_path(name) + ".out"), err_path_(out_path_ + ".err") {
-    std::vector<std::string> all{exe};
-    all.insert(all.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (auto& a : all) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, 1, out_path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addopen(&fa, 2, err_path_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawnattr_t attr;
-    posix_spawnattr_init(&attr);
-    sigset_t none;
-    sigemptyset(&none);
-    posix_spawnattr_setsigmask(&attr, &none);
-    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK);
-    const int rc = posix_spawn(&pid_, exe.c_str(), &fa, &attr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&fa);
-    posix_spawnattr_destroy(&attr);
-    if (rc != 0) throw std::runtime_error("cannot start " + exe);
+    pid_ = cli::spawn_process(exe, args, out_path_, err_path_, /*append=*/false);
   }
   ~Process() {
     if (pid_ > 0 && !exited_) {

@@ -1,6 +1,7 @@
 # isac: the command line (snapshot, eval, bench, and the learning/twin subcommands as they land).
-# isac_args: its strict flag parser, shared with isac-twin and isac-agent.
-add_library(isac_args STATIC args.cpp)
+# isac_args: its strict flag parser, shared with isac-twin and isac-agent, and the process
+# spawner of the benchmarks and tests that run those programs.
+add_library(isac_args STATIC args.cpp spawn.cpp)
 target_include_directories(isac_args PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(isac_args PUBLIC isac_sim)
 isac_project_target(isac_args)
