@@ -3,6 +3,7 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <condition_variable>
 #include <deque>
 #include <map>
@@ -113,9 +114,11 @@ struct Agent::Impl {
     // Only the served UAVs' observation writers match this reader (one partition per UAV).
     std::vector<std::string> partitions;
     for (int id : options.uav_ids) partitions.push_back(dds::uav_partition(id));
-    p->reader(dds::Channel::kObservation, &observation_listener, partitions);
+    fdds::DataReader* obs_reader = p->reader(dds::Channel::kObservation, &observation_listener, partitions);
     std::lock_guard<std::mutex> lock(mu);
     participant = std::move(p);
+    observation_reader = obs_reader;
+    last_observation = std::chrono::steady_clock::now();
   }
 
   // Opens a fresh participant, then deletes the old one. Fast DDS 2.9's shared-memory
@@ -133,6 +136,7 @@ struct Agent::Impl {
     {
       std::lock_guard<std::mutex> lock(mu);
       message_writer = action_writer = nullptr;
+      observation_reader = nullptr;
       pending.clear();
       old = std::move(participant);
     }
@@ -170,6 +174,7 @@ struct Agent::Impl {
     while (reader->take_next_sample(&obs, &si) == RC::RETCODE_OK) {
       if (!si.valid_data) continue;
       std::lock_guard<std::mutex> lock(mu);
+      last_observation = std::chrono::steady_clock::now();
       if (reopening || !from_known_twin(si.sample_identity.writer_guid().guidPrefix)) continue;
       handle(obs);
     }
@@ -315,11 +320,29 @@ struct Agent::Impl {
     ++counters.answered;
   }
 
+  // Whether a twin's observation writer is matched but nothing arrived for kSilentReopen
+  // (mu held). A twin SIGKILLed while writing into this participant's shared-memory port can
+  // leave the port unusable (measured in the restart test: the next twin matched, its
+  // observations never came); a killed twin is unmatched after the 3 s lease, so a matched,
+  // silent writer for longer than that means a live twin this participant cannot hear.
+  bool deaf() const {
+    if (!observation_reader || current_run == 0) return false;
+    if (std::chrono::steady_clock::now() - last_observation < kSilentReopen) return false;
+    fdds::SubscriptionMatchedStatus status;
+    return observation_reader->get_subscription_matched_status(status) == RC::RETCODE_OK && status.current_count > 0;
+  }
+
   void run() {
     std::unique_lock<std::mutex> lock(mu);
     while (true) {
-      cv.wait(lock, [&] { return stop_requested || reopening; });
+      cv.wait_for(lock, std::chrono::seconds(1), [&] { return stop_requested || reopening; });
       if (stop_requested) return;
+      if (!reopening && deaf()) {
+        ++counters.reopened_silent;
+        reopening = true;
+        dds::log_line("a twin is matched but no observation came for 5 s: reopening the DDS participant");
+      }
+      if (!reopening) continue;
       lock.unlock();
       reopen_participant();
       lock.lock();
@@ -357,6 +380,11 @@ struct Agent::Impl {
   std::set<eprosima::fastrtps::rtps::GuidPrefix_t> known_twins;
   // run() is to reopen the participant; observations are ignored until it has.
   bool reopening = false;
+  // The observation reader of the current participant, and when an observation last came.
+  fdds::DataReader* observation_reader = nullptr;
+  std::chrono::steady_clock::time_point last_observation = std::chrono::steady_clock::now();
+  // Silence of a matched twin after which the participant is reopened (see deaf()).
+  static constexpr std::chrono::seconds kSilentReopen{5};
 };
 
 Agent::Agent(const AgentOptions& options) : impl_(std::make_unique<Impl>(options)) {}

@@ -48,6 +48,8 @@ struct AgentCounters {
   uint64_t dds_faults = 0;
   // Times the DDS participant was reopened for a new twin (see Agent::run).
   uint64_t reopened = 0;
+  // Times it was reopened because a matched twin stayed silent for 5 s (see Agent::run).
+  uint64_t reopened_silent = 0;
 };
 
 class Agent {
@@ -61,7 +63,9 @@ class Agent {
   // Serves until stop() (or, with `once`, until the first run it served has finished). When
   // observations come from a twin participant other than the ones served so far (a twin
   // restarted), the agent reopens its DDS participant first (Fast DDS 2.9 shared-memory ports
-  // of a killed peer can otherwise swallow what it sends to the restarted one).
+  // of a killed peer can otherwise swallow what it sends to the restarted one); it also
+  // reopens it when a matched twin has sent nothing for 5 s (a port left unusable by a twin
+  // killed mid-write; a paused twin costs one reopen per 5 s).
   void run();
   // Makes run() return; callable from any thread.
   void stop();

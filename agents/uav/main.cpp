@@ -68,7 +68,8 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals) {
                       " episode starts, " + std::to_string(c.runs) + " run(s); rejected " +
                       std::to_string(c.rejected_observations) + ", stale " + std::to_string(c.stale_observations) +
                       " observations; " + std::to_string(c.dds_faults) + " DDS faults; participant reopened " +
-                      std::to_string(c.reopened) + " time(s)");
+                      std::to_string(c.reopened) + " time(s), " + std::to_string(c.reopened_silent) +
+                      " more after silence");
   return 0;
 }
 
