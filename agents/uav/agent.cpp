@@ -126,12 +126,10 @@ struct Agent::Impl {
   // restarted under the same participant id, the new twin recreates its port segment and the
   // old mapping swallows every sample sent to it (measured: an agent that outlived a SIGKILLed
   // twin answered every observation of the next twin, and none arrived). A new participant
-  // maps the ports afresh. The old one is deleted first, so the new one takes a low
-  // participant id again: opened beside the old one it got an id beyond Fast DDS's initial
-  // peers (0..3) and in fresh-clone CI runs the next twin never discovered it. Reusing the id
-  // can lose the first observation (1 of 12 restarts); the twin re-sends it (--resend-ms).
-  // The twin's observations are TRANSIENT_LOCAL, so the step that triggered this is
-  // delivered again to the new reader.
+  // maps the ports afresh. It is opened while the old one still holds its participant id, so
+  // it gets another id and port, one that the new twin has not mapped yet (reusing the id
+  // lost the first step in 1 of 12 restarts). The twin's observations are TRANSIENT_LOCAL,
+  // so the step that triggered this is delivered again to the new reader.
   void reopen_participant() {
     std::unique_ptr<dds::Participant> old;
     {
@@ -141,8 +139,8 @@ struct Agent::Impl {
       pending.clear();
       old = std::move(participant);
     }
-    old.reset();
     open_participant();
+    old.reset();
   }
 
   // ---- DDS callbacks ----
