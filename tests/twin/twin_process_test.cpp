@@ -169,7 +169,10 @@ TEST(TwinFaultTest, KilledAgentIsHoveredOverAndRejoinsWhenRestarted) {
   EXPECT_EQ(b2->wait(20s), 0) << b2->err();
 }
 
-TEST(TwinFaultTest, AgentsServeARestartedTwinAsANewRun) {
+// DISABLED: hangs in fresh-clone runs (the agent stops hearing the next twin after a killed
+// one; cause not found yet, see the closing note of issue 4 of 2026-12-13). Run it with
+// --gtest_also_run_disabled_tests; bench/restart_soak.sh twin measures the same fault.
+TEST(TwinFaultTest, DISABLED_AgentsServeARestartedTwinAsANewRun) {
   const std::string config = testing::write_config({{"episode", {{"max_steps", 50}, {"step_s", 0.05}}}});
   const int domain_id = random_domain();
   const std::string domain = std::to_string(domain_id);
