@@ -190,12 +190,11 @@ int main(int argc, char** argv) {
     std::vector<int> counts;
     std::stringstream in(list);
     for (std::string item; std::getline(in, item, ',');) counts.push_back(std::stoi(item));
-    std::mt19937 rng(std::random_device{}());
     const std::string log = "/tmp/twin_latency_agents_" + std::to_string(getpid()) + ".log";
     nlohmann::json rows = nlohmann::json::array();
     for (int m : counts) {
       if (signals.stopped()) break;
-      const int domain = 1 + static_cast<int>(rng() % 200);
+      const int domain = isac::cli::reserve_dds_domain(1, 200);
       const auto row = measure(base, m, per_agent, steps, policy, domain, log);
       rows.push_back(row);
       if (!json) {

@@ -169,10 +169,10 @@ TEST(TwinFaultTest, KilledAgentIsHoveredOverAndRejoinsWhenRestarted) {
   EXPECT_EQ(b2->wait(20s), 0) << b2->err();
 }
 
-// DISABLED: hangs in fresh-clone runs (the agent stops hearing the next twin after a killed
-// one; cause not found yet, see the closing note of issue 4 of 2026-12-13). Run it with
-// --gtest_also_run_disabled_tests; bench/restart_soak.sh twin measures the same fault.
-TEST(TwinFaultTest, DISABLED_AgentsServeARestartedTwinAsANewRun) {
+// Kill the twin (twice): the agent keeps running and serves the next twin. (Its fresh-clone
+// hangs of 2026-12-13 were domain collisions with runs beside it: in one the agent served a
+// run id that the test's twin never had. Domains are now reserved per process.)
+TEST(TwinFaultTest, AgentsServeARestartedTwinAsANewRun) {
   const std::string config = testing::write_config({{"episode", {{"max_steps", 50}, {"step_s", 0.05}}}});
   const int domain_id = random_domain();
   const std::string domain = std::to_string(domain_id);

@@ -33,19 +33,12 @@ namespace isac::twin::testing {
 // Path of the shipped paper scenario.
 inline std::string paper_config_path() { return std::string(ISAC_CONFIG_DIR) + "/paper.json"; }
 
-// A DDS domain id unlikely to be used by another test running at the same time.
-inline int random_domain() {
-  static std::mt19937 rng(std::random_device{}());
-  return 1 + static_cast<int>(rng() % 200);
-}
+// A DDS domain id that no other process on this machine holds (reserved until this test
+// process exits; see isac::cli::reserve_dds_domain).
+inline int random_domain() { return cli::reserve_dds_domain(1, 200); }
 
 // Two distinct random domains.
-inline std::pair<int, int> two_random_domains() {
-  const int a = random_domain();
-  int b = random_domain();
-  while (b == a) b = random_domain();
-  return {a, b};
-}
+inline std::pair<int, int> two_random_domains() { return {random_domain(), random_domain()}; }
 
 // A unique path in the test temp folder.
 inline std::string temp_path(const std::string& stem) {

@@ -3,8 +3,12 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/file.h>
+#include <unistd.h>
 
+#include <random>
 #include <stdexcept>
+#include <string>
 
 extern char** environ;
 
@@ -34,6 +38,22 @@ pid_t spawn_process(const std::string& exe, const std::vector<std::string>& args
   posix_spawnattr_destroy(&attr);
   if (rc != 0) throw std::runtime_error("cannot start " + exe);
   return pid;
+}
+
+int reserve_dds_domain(int first, int last) {
+  static std::mt19937 rng(std::random_device{}());
+  std::uniform_int_distribution<int> pick(first, last);
+  for (int attempt = 0; attempt < 20 * (last - first + 1); ++attempt) {
+    const int domain = pick(rng);
+    const std::string path = "/tmp/isac-dds-domain-" + std::to_string(domain) + ".lock";
+    const int fd = ::open(path.c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0666);
+    if (fd < 0) continue;
+    // A lock belongs to an open file: one held by an earlier call of this process blocks too.
+    if (::flock(fd, LOCK_EX | LOCK_NB) == 0) return domain;  // fd stays open, and so the lock
+    ::close(fd);
+  }
+  throw std::runtime_error("no free DDS domain id in [" + std::to_string(first) + ", " + std::to_string(last) +
+                           "]: every one is locked by another process (/tmp/isac-dds-domain-*.lock)");
 }
 
 }  // namespace isac::cli
