@@ -558,6 +558,7 @@ BatchActor::BatchActor(const Policy& policy, const sim::Model& model, int num_en
       slots_(model.num_uavs - 1),
       message_size_(model.message_size),
       num_powers_(model.num_powers),
+      obs_size_(model.obs_size),
       comm_(comm),
       power_(power) {
   policy.check_compatible(model);
@@ -582,9 +583,16 @@ void BatchActor::reset_env(int env, uint64_t seed, uint64_t episode) {
   has_previous_[env] = 0;
 }
 
-void BatchActor::act(const sim::BatchState& state, sim::BatchActions& actions) {
+void BatchActor::act(const sim::BatchState& state, sim::BatchActions& actions, int first_env) {
   const int M = num_uavs_, s = message_size_, P = num_powers_, width = kMoves + P + 1;
-  std::copy(state.adapted.begin(), state.adapted.begin() + adapted_.size(), adapted_.begin());
+  if (first_env < 0 || first_env + num_envs_ > state.num_envs) {
+    throw std::invalid_argument("BatchActor::act: environments " + std::to_string(first_env) + ".." +
+                                std::to_string(first_env + num_envs_ - 1) + " are not in a batch of " +
+                                std::to_string(state.num_envs));
+  }
+  const size_t row0 = static_cast<size_t>(first_env) * M;
+  const auto adapted_in = state.adapted.begin() + static_cast<std::ptrdiff_t>(row0 * slots_ * (s + 2));
+  std::copy(adapted_in, adapted_in + static_cast<std::ptrdiff_t>(adapted_.size()), adapted_.begin());
   if (comm_ != CommMode::kChannel) {
     const size_t per_rx = static_cast<size_t>(slots_) * (s + 2);
     for (int e = 0; e < num_envs_; ++e) {
@@ -592,7 +600,9 @@ void BatchActor::act(const sim::BatchState& state, sim::BatchActions& actions) {
       for (int m = 0; m < M; ++m) apply_comm_mode(comm_, M, m, s, prev, &adapted_[(e * M + m) * per_rx]);
     }
   }
-  core_->forward(state.obs.data(), adapted_.data(), logits_.data(), messages_.data());
+  core_->forward(&state.obs[row0 * obs_size_], adapted_.data(), logits_.data(), messages_.data());
+  int* move_out = &actions.move[row0];
+  int* power_out = &actions.power[row0];
   for (int r = 0; r < num_envs_ * M; ++r) {
     const float* lg = &logits_[static_cast<size_t>(r) * width];
     double* pm = &move_probs_[static_cast<size_t>(r) * kMoves];
@@ -600,12 +610,12 @@ void BatchActor::act(const sim::BatchState& state, sim::BatchActions& actions) {
     softmax(lg, kMoves, pm);
     softmax(lg + kMoves, P, pp);
     values_[r] = lg[kMoves + P];
-    actions.move[r] = sample_categorical(pm, kMoves, rngs_[r]);
-    core_->previous_move[r] = actions.move[r];
+    move_out[r] = sample_categorical(pm, kMoves, rngs_[r]);
+    core_->previous_move[r] = move_out[r];
     const int pw = sample_categorical(pp, P, rngs_[r]);
-    actions.power[r] = power_ == PowerMode::kMax ? P - 1 : pw;
+    power_out[r] = power_ == PowerMode::kMax ? P - 1 : pw;
   }
-  std::copy(messages_.begin(), messages_.end(), actions.message.begin());
+  std::copy(messages_.begin(), messages_.end(), actions.message.begin() + static_cast<std::ptrdiff_t>(row0 * s));
   previous_messages_ = messages_;
   std::fill(has_previous_.begin(), has_previous_.end(), 1);
 }

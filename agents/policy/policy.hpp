@@ -60,8 +60,10 @@ class BatchActor {
   // Starts an episode in `env`: zero LSTM states, generators seeded agent_seed(seed, episode, m).
   void reset_env(int env, uint64_t seed, uint64_t episode);
   // Decides for every environment from state.obs and state.adapted; writes actions.move,
-  // actions.power and actions.message for all N * M UAVs.
-  void act(const sim::BatchState& state, sim::BatchActions& actions);
+  // actions.power and actions.message for all N * M UAVs. With `first_env`, this actor's N
+  // environments are environments first_env .. first_env + N - 1 of a larger batch (its
+  // other rows are left alone, so actors of disjoint parts may act concurrently).
+  void act(const sim::BatchState& state, sim::BatchActions& actions, int first_env = 0);
 
   // What the network hears from the next act() on (the training curriculum switches it).
   void set_comm(CommMode comm) { comm_ = comm; }
@@ -77,8 +79,8 @@ class BatchActor {
   // The network and the LSTM states of the N * M rows.
   struct Core;
   std::unique_ptr<Core> core_;
-  // Sizes: environments, UAVs, message slots (M - 1), s, P.
-  int num_envs_, num_uavs_, slots_, message_size_, num_powers_;
+  // Sizes: environments, UAVs, message slots (M - 1), s, P, observation.
+  int num_envs_, num_uavs_, slots_, message_size_, num_powers_, obs_size_;
   CommMode comm_;
   PowerMode power_;
   // One sampling generator per UAV row.

@@ -113,6 +113,7 @@ Config parse_config(const nlohmann::json& document) {
     c.comm.path_loss_intercept_db = r.number("path_loss_intercept_db", -100, 300);
     c.comm.path_loss_slope_db = r.number("path_loss_slope_db", 0, 200);
     c.comm.shadowing_std_db = r.number("shadowing_std_db", 0, 50);
+    c.comm.antenna_gain_dbi = r.number_or("antenna_gain_dbi", 0, -30, 60);
     const auto th = r.numbers("sinr_thresholds_db", -200, 200, 2, 2);
     if (!(th[0] < th[1])) {
       throw ConfigError(r.key_path("sinr_thresholds_db") + ": expected [g1, g2] with g1 < g2");

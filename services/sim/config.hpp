@@ -97,6 +97,9 @@ struct CommConfig {
   double path_loss_intercept_db = 68.08;
   double path_loss_slope_db = 22.5;
   double shadowing_std_db = 3.56;
+  // Gain of each UAV's antenna on the inter-UAV link (dBi), counted at both ends:
+  // P_r = P_t + 2 G - PL. 0 is the paper's P_r = P_t - PL.
+  double antenna_gain_dbi = 0;
   // Gamma_1 < Gamma_2: lost at or below the first, decoded at or above the second.
   double sinr_lost_db = -10, sinr_decoded_db = 0;
   // Attenuation by spectral distance 0, 1, 2, ... (dB).

@@ -75,7 +75,8 @@ void evaluate_radio(const RadioModel& radio, const double* uav_xyz, const double
       const double dy = uav_xyz[3 * l + 1] - uav_xyz[3 * j + 1];
       const double dz = uav_xyz[3 * l + 2] - uav_xyz[3 * j + 2];
       const double d = std::max(std::sqrt(dx * dx + dy * dy + dz * dz), min_d);
-      const double rx_dbm = tx_power_dbm[l] - path_loss_db(radio.comm, d, shadowing_db[l * M + j]);
+      const double rx_dbm =
+          tx_power_dbm[l] + 2 * radio.comm.antenna_gain_dbi - path_loss_db(radio.comm, d, shadowing_db[l * M + j]);
       sinr_db[l * M + j] = rx_dbm;
       rx_mw_scratch[j * M + l] = transmits[l] ? std::exp(rx_dbm * kLn10Over10) : 0.0;
     }

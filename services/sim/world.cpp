@@ -70,7 +70,7 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
   const int* tmodel = &s.target_model[idx(env, q, 0)];
   const double* g = &s.bs_target_gain[idx(env, K * q, 0)];
   // scratch layout: [K*q] gain x rcs, [q] best BS of each target, [q] 1/d^2, [q_max] SNRs
-  double* gs = s.scratch_snr.data();
+  double* gs = &s.scratch_snr[static_cast<size_t>(env) * (K * q + 2 * q + qm)];
   double* best = gs + K * q;
   double* inv_d2 = best + q;
   double* sensed_lin = inv_d2 + q;
@@ -271,8 +271,8 @@ BatchState make_batch_state(const Model& model, int num_envs) {
   s.obs.assign(N * M * model.obs_size, 0.0f);
   s.adapted.assign(N * M * (M > 0 ? M - 1 : 0) * model.adapted_size, 0.0f);
   s.metrics.assign(N, StepMetrics{});
-  s.scratch_snr.assign(K * q + 2 * q + qm, 0);
-  s.scratch_rx_mw.assign(M * M, 0);
+  s.scratch_snr.assign(N * (K * q + 2 * q + qm), 0);
+  s.scratch_rx_mw.assign(N * M * M, 0);
   return s;
 }
 
@@ -380,7 +380,7 @@ void step_env(const Model& model, BatchState& s, const BatchActions& actions, in
     }
   }
   evaluate_radio(model.radio, &s.uav_xyz[idx(env, M, 0) * 3], &s.tx_power_dbm[idx(env, M, 0)],
-                 &s.transmits[idx(env, M, 0)], shadow, s.scratch_rx_mw.data(),
+                 &s.transmits[idx(env, M, 0)], shadow, &s.scratch_rx_mw[idx(env, M * M, 0)],
                  &s.sinr_db[idx(env, M * M, 0)], &s.link_status[idx(env, M * M, 0)]);
   for (int m = 0; m < M; ++m) {
     if (!s.transmits[idx(env, M, m)]) continue;

@@ -123,7 +123,7 @@ struct BatchState {
   // Metrics of the last step (or of the reset) per environment.
   std::vector<StepMetrics> metrics;
 
-  // Scratch, per batch.
+  // Scratch, per environment (so that step_env may run on several environments at once).
   std::vector<double> scratch_snr;
   std::vector<double> scratch_rx_mw;
 };
@@ -154,7 +154,8 @@ void reset_all(const Model& model, BatchState& state, uint64_t seed);
 // Out-of-range actions throw std::invalid_argument naming the env, UAV and allowed range.
 void step(const Model& model, BatchState& state, const BatchActions& actions);
 
-// Advances one environment by one step (what step() does for each environment).
+// Advances one environment by one step (what step() does for each environment). Calls on
+// different environments touch disjoint parts of `state` and may run concurrently.
 void step_env(const Model& model, BatchState& state, const BatchActions& actions, int env);
 
 // Reward of one UAV's sensed links' SNRs (dB) under a link-summing `mode`, with the sensing

@@ -29,6 +29,7 @@ TrainConfig parse_train_config(const sim::Config& config) {
   t.epochs = r.integer_or("epochs", t.epochs, 0, 1000000);
   t.reward_scale = r.number_or("reward_scale", t.reward_scale, 1e-12, 1e12);
   t.threads = r.integer_or("threads", t.threads, 1, 256);
+  t.rollout_threads = r.integer_or("rollout_threads", t.rollout_threads, 1, 256);
   if (r.has("normalize_advantage")) {
     const nlohmann::json& v = r.raw("normalize_advantage");
     if (!v.is_boolean()) throw sim::ConfigError("train.normalize_advantage: expected true or false");
@@ -46,6 +47,7 @@ TrainConfig parse_train_config(const sim::Config& config) {
     if (!v.is_boolean()) throw sim::ConfigError("train.comm_bonus_power_only: expected true or false");
     t.comm_bonus_power_only = v.get<bool>();
   }
+  t.comm_bonus_power_weight = r.number_or("comm_bonus_power_weight", t.comm_bonus_power_weight, 0.0, 1e3);
   r.finish();
   if (t.episodes_per_epoch % t.batch_episodes != 0) {
     throw sim::ConfigError("train.episodes_per_epoch = " + std::to_string(t.episodes_per_epoch) +
@@ -76,7 +78,9 @@ nlohmann::json train_config_json(const TrainConfig& t) {
           {"novelty_cell_m", t.novelty_cell_m},
           {"comm_bonus", t.comm_bonus},
           {"comm_bonus_power_only", t.comm_bonus_power_only},
-          {"threads", t.threads}};
+          {"comm_bonus_power_weight", t.comm_bonus_power_weight},
+          {"threads", t.threads},
+          {"rollout_threads", t.rollout_threads}};
 }
 
 nlohmann::json epoch_stats_json(const EpochStats& s) {

@@ -6,7 +6,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <exception>
+#include <mutex>
 #include <stdexcept>
+#include <thread>
 
 #include "policy/network.hpp"
 #include "policy/policy_impl.hpp"
@@ -44,7 +47,12 @@ struct Trainer::Impl {
         T(cfg.episode.max_steps),
         state(sim::make_batch_state(model, E)),
         actions(sim::make_batch_actions(model, E)),
-        actor(policy, model, E, policy::parse_comm_mode(tc.comm)) {
+        parts(std::clamp(tc.rollout_threads, 1, E)) {
+    for (int p = 0; p < parts; ++p) {
+      const int e0 = part_begin(p), n = part_begin(p + 1) - e0;
+      actors.push_back(std::make_unique<policy::BatchActor>(policy, model, n, policy::parse_comm_mode(tc.comm)));
+      new_by_parts.emplace_back(model.num_targets, 0);
+    }
     policy::set_torch_threads(tc.threads);
     policy::keep_freed_memory();
     optimizer = std::make_unique<torch::optim::RMSprop>(
@@ -63,8 +71,11 @@ struct Trainer::Impl {
     cells = static_cast<size_t>(cells_x) * cells_y;
     if (tc.novelty_bonus > 0) visited.assign(static_cast<size_t>(E) * cells, 0);
     comm_buf.assign(static_cast<size_t>(T) * R, 0.0f);
-    new_by.assign(model.num_targets, 0);
+    covered_before.assign(state.covered.size(), 0);
   }
+
+  // First environment of rollout part p (p = parts: one past the last environment).
+  int part_begin(int p) const { return static_cast<int>(static_cast<int64_t>(E) * p / parts); }
 
   // Novelty grid cell of UAV m of environment e.
   size_t cell_of(int e, int m) const {
@@ -74,23 +85,24 @@ struct Trainer::Impl {
     return static_cast<size_t>(cy) * cells_x + cx;
   }
 
-  // One batch: rollout without autograd, then one batched forward + backward + step.
-  EpochStats update() {
-    EpochStats st;
-    const auto t0 = Clock::now();
-    const size_t R = static_cast<size_t>(E) * M;
+  // Plays the episodes of environments e0 .. e1 - 1 with `actor` (sized e1 - e0), writing
+  // their rows of the rollout buffers. Disjoint ranges touch disjoint rows, environments and
+  // generators, so they may run concurrently. `call_hook`: run the reward hook each step
+  // (only for the whole batch, [0, E)).
+  void roll(int e0, int e1, policy::BatchActor& actor, std::vector<int>& new_by,
+            std::vector<sim::EpisodeAccumulator>& acc, bool call_hook) {
+    const size_t R = static_cast<size_t>(E) * M, r0 = static_cast<size_t>(e0) * M, r1 = static_cast<size_t>(e1) * M;
     const policy::PolicyConfig& pc = policy.config();
-    const size_t in = pc.input_size(), obs_step = R * in, adapted_step = R * (M - 1) * model.adapted_size;
-    std::vector<sim::EpisodeAccumulator> acc(E, sim::EpisodeAccumulator(config.reward.discount));
-    // The comm curriculum depends only on the epoch counter, so a resumed run hears the same.
-    actor.set_comm(epoch < tc.comm_perfect_epochs ? policy::CommMode::kPerfect : policy::parse_comm_mode(tc.comm));
-    for (int e = 0; e < E; ++e) {
+    const size_t in = pc.input_size(), obs_step = R * in, per_row_adapted = static_cast<size_t>(M - 1) * model.adapted_size;
+    const size_t adapted_step = R * per_row_adapted;
+    for (int e = e0; e < e1; ++e) {
       sim::reset_env(model, state, e, sim::episode_world_seed(seed, episodes_done + e));
-      actor.reset_env(e, seed, episodes_done + e);
+      actor.reset_env(e - e0, seed, episodes_done + e);
     }
     if (tc.novelty_bonus > 0) {
-      std::fill(visited.begin(), visited.end(), 0);
-      for (int e = 0; e < E; ++e) {
+      std::fill(visited.begin() + static_cast<std::ptrdiff_t>(e0 * cells),
+                visited.begin() + static_cast<std::ptrdiff_t>(e1 * cells), 0);
+      for (int e = e0; e < e1; ++e) {
         for (int m = 0; m < M; ++m) visited[static_cast<size_t>(e) * cells + cell_of(e, m)] = 1;
       }
     }
@@ -99,19 +111,24 @@ struct Trainer::Impl {
     const bool count_new = config.reward.mode == sim::RewardMode::kNewTargets;
     const double threshold_db = config.sensing.threshold_db;
     for (int t = 0; t < T; ++t) {
-      for (size_t r = 0; r < R; ++r) {
+      for (size_t r = r0; r < r1; ++r) {
         policy::write_input_row(pc, &state.obs[r * model.obs_size], t > 0 ? static_cast<int>(move_buf[(t - 1) * R + r]) : -1,
                         &obs_buf[t * obs_step + r * in]);
       }
-      actor.act(state, actions);
-      std::memcpy(&adapted_buf[t * adapted_step], actor.last_adapted().data(), sizeof(float) * adapted_step);
-      for (size_t r = 0; r < R; ++r) {
+      actor.act(state, actions, e0);
+      std::memcpy(&adapted_buf[t * adapted_step + r0 * per_row_adapted], actor.last_adapted().data(),
+                  sizeof(float) * (r1 - r0) * per_row_adapted);
+      for (size_t r = r0; r < r1; ++r) {
         move_buf[t * R + r] = actions.move[r];
         power_buf[t * R + r] = actions.power[r];
       }
-      if (agent_credit && count_new) covered_before = state.covered;
-      sim::step(model, state, actions);
-      for (int e = 0; e < E; ++e) {
+      if (agent_credit && count_new) {
+        std::copy(state.covered.begin() + static_cast<std::ptrdiff_t>(e0) * q,
+                  state.covered.begin() + static_cast<std::ptrdiff_t>(e1) * q,
+                  covered_before.begin() + static_cast<std::ptrdiff_t>(e0) * q);
+      }
+      for (int e = e0; e < e1; ++e) sim::step_env(model, state, actions, e);
+      for (int e = e0; e < e1; ++e) {
         acc[e].add(state.metrics[e]);
         float* row = &step_rewards[static_cast<size_t>(e) * M];
         if (!agent_credit) {
@@ -145,7 +162,7 @@ struct Trainer::Impl {
         }
       }
       if (tc.novelty_bonus > 0) {
-        for (int e = 0; e < E; ++e) {
+        for (int e = e0; e < e1; ++e) {
           float* row = &step_rewards[static_cast<size_t>(e) * M];
           float team_bonus = 0;
           for (int m = 0; m < M; ++m) {
@@ -162,7 +179,7 @@ struct Trainer::Impl {
       }
       const bool split_comm = tc.comm_bonus > 0 && tc.comm_bonus_power_only;
       if (tc.comm_bonus > 0) {
-        for (int e = 0; e < E; ++e) {
+        for (int e = e0; e < e1; ++e) {
           float* row = split_comm ? &comm_buf[t * R + static_cast<size_t>(e) * M] : &step_rewards[static_cast<size_t>(e) * M];
           if (split_comm) std::fill(row, row + M, 0.0f);
           const sim::LinkStatus* status = &state.link_status[static_cast<size_t>(e) * M * M];
@@ -179,8 +196,51 @@ struct Trainer::Impl {
           }
         }
       }
-      if (reward_override) reward_override(t, state, actions, step_rewards);
-      for (size_t r = 0; r < R; ++r) reward_buf[t * R + r] = static_cast<float>(step_rewards[r] * tc.reward_scale);
+      if (call_hook && reward_override) reward_override(t, state, actions, step_rewards);
+      for (size_t r = r0; r < r1; ++r) reward_buf[t * R + r] = static_cast<float>(step_rewards[r] * tc.reward_scale);
+    }
+  }
+
+  // One batch: rollout without autograd, then one batched forward + backward + step.
+  EpochStats update() {
+    EpochStats st;
+    const auto t0 = Clock::now();
+    const size_t R = static_cast<size_t>(E) * M;
+    std::vector<sim::EpisodeAccumulator> acc(E, sim::EpisodeAccumulator(config.reward.discount));
+    // The comm curriculum depends only on the epoch counter, so a resumed run hears the same.
+    const policy::CommMode hears =
+        epoch < tc.comm_perfect_epochs ? policy::CommMode::kPerfect : policy::parse_comm_mode(tc.comm);
+    for (auto& a : actors) a->set_comm(hears);
+    // The reward hook sees the whole batch at each step, so it keeps the rollout in one part.
+    if (parts == 1 || reward_override) {
+      if (parts > 1 && !whole_actor) {
+        whole_actor = std::make_unique<policy::BatchActor>(policy, model, E, policy::parse_comm_mode(tc.comm));
+      }
+      policy::BatchActor& actor = parts == 1 ? *actors[0] : *whole_actor;
+      actor.set_comm(hears);
+      roll(0, E, actor, new_by_parts[0], acc, true);
+    } else {
+      std::vector<std::thread> workers;
+      std::exception_ptr failure;
+      std::mutex failure_mu;
+      for (int p = 1; p < parts; ++p) {
+        workers.emplace_back([&, p] {
+          try {
+            roll(part_begin(p), part_begin(p + 1), *actors[p], new_by_parts[p], acc, false);
+          } catch (...) {
+            std::lock_guard<std::mutex> lock(failure_mu);
+            if (!failure) failure = std::current_exception();
+          }
+        });
+      }
+      try {
+        roll(0, part_begin(1), *actors[0], new_by_parts[0], acc, false);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(failure_mu);
+        if (!failure) failure = std::current_exception();
+      }
+      for (auto& w : workers) w.join();
+      if (failure) std::rethrow_exception(failure);
     }
     episodes_done += E;
     // Discounted returns G_t = r_t + gamma G_{t+1}, G_T = 0 (every episode ends in the batch).
@@ -200,6 +260,7 @@ struct Trainer::Impl {
     st.rollout_seconds = std::chrono::duration<double>(t1 - t0).count();
 
     // The update: one recomputation of the whole rollout with autograd.
+    const size_t in = policy.config().input_size();
     const int64_t rows = static_cast<int64_t>(R), P = model.num_powers;
     const torch::Tensor obs = torch::from_blob(obs_buf.data(), {T, rows, static_cast<int64_t>(in)});
     const torch::Tensor adapted = torch::from_blob(adapted_buf.data(), {T, rows, M - 1, model.adapted_size});
@@ -239,7 +300,7 @@ struct Trainer::Impl {
       torch::Tensor w_pow = torch::from_blob(comm_buf.data(), {T * rows}).clone();
       w_pow = w_pow - w_pow.mean();
       if (tc.normalize_advantage) w_pow = w_pow / (w_pow.std() + 1e-8);
-      policy_loss = -(logp_mov_a * weight + logp_pow_a * w_pow).mean() * agents;
+      policy_loss = -(logp_mov_a * weight + logp_pow_a * w_pow * tc.comm_bonus_power_weight).mean() * agents;
     } else {
       policy_loss = -((logp_mov_a + logp_pow_a) * weight).mean() * agents;
     }
@@ -298,14 +359,17 @@ struct Trainer::Impl {
   int E, M, T;
   sim::BatchState state;
   sim::BatchActions actions;
-  policy::BatchActor actor;
+  // Rollout parts (threads), their actors and scratch; a whole-batch actor for the reward hook.
+  int parts;
+  std::vector<std::unique_ptr<policy::BatchActor>> actors;
+  std::vector<std::vector<int>> new_by_parts;
+  std::unique_ptr<policy::BatchActor> whole_actor;
   // Per (step, env, uav) scaled rewards and returns; the unscaled rewards of one step.
   std::vector<float> obs_buf, adapted_buf, reward_buf, return_buf, step_rewards;
   // Communication bonus per (step, env, uav), then its returns (comm_bonus_power_only).
   std::vector<float> comm_buf;
-  // Coverage before the step, and how many UAVs sensed each new target (agent credit).
+  // Coverage before the step (agent credit; new_by_parts count the UAVs per new target).
   std::vector<uint8_t> covered_before;
-  std::vector<int> new_by;
   RewardOverride reward_override;
   // Novelty grid: size and the cells visited in each environment this episode.
   int cells_x = 1, cells_y = 1;
@@ -403,6 +467,7 @@ TrainBench bench_training(sim::Config config, int envs, int updates, uint64_t se
   b.envs = envs;
   b.updates = updates;
   b.threads = trainer.train_config().threads;
+  b.rollout_threads = std::clamp(trainer.train_config().rollout_threads, 1, envs);
   b.parameters = trainer.policy().num_parameters();
   const auto t0 = Clock::now();
   for (int u = 0; u < updates; ++u) {

@@ -76,8 +76,16 @@ struct TrainConfig {
   // weighted by the (batch-centred; standardised with normalize_advantage) discounted
   // return of the bonus instead. The moves then cannot earn it by flocking together.
   bool comm_bonus_power_only = false;
+  // Weight of that power term against the move term (1: equal, both standardised); a smaller
+  // one keeps the power head's gradient from drowning the move head's in the shared layers.
+  double comm_bonus_power_weight = 1;
   // Torch intra-op threads.
   int threads = 1;
+  // Threads of the rollout: the batch's environments are split into this many contiguous
+  // parts, each acted and stepped by its own thread for the whole episode (the parts never
+  // meet: each environment has its own generators and LSTM rows). The result does not depend
+  // on it (tested); capped at batch_episodes.
+  int rollout_threads = 1;
 };
 
 // Reads and validates config.train; unknown keys are rejected (sim::ConfigError).
@@ -157,7 +165,7 @@ struct TrainBench {
   // One UAV's decision (batch 1, no autograd), mean microseconds.
   double uav_decision_us = 0;
   int64_t parameters = 0;
-  int threads = 1;
+  int threads = 1, rollout_threads = 1;
 };
 
 // Times `updates` updates (after one warm-up) with batch_episodes = envs.

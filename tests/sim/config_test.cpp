@@ -29,6 +29,7 @@ TEST(Config, PaperConfigHasTableOneValues) {
   EXPECT_EQ(c.uav.speed_mps, 20);
   EXPECT_EQ(c.sensing.carrier_hz, 28e9);
   EXPECT_EQ(c.comm.shadowing_std_db, 3.56);
+  EXPECT_EQ(c.comm.antenna_gain_dbi, 0);  // the paper's P_r = P_t - PL
   EXPECT_EQ(c.sensing.bs_tx_power_dbm, 46);
   EXPECT_EQ(c.sensing.noise_dbm, -99);
   EXPECT_EQ(c.sensing.bs_gain_dbi, 11);
@@ -80,6 +81,10 @@ TEST(Config, OutOfRangeNamesTheRange) {
   doc["sensing"]["carrier_hz"] = -1;
   const auto e = error_of(doc);
   EXPECT_NE(e.find("sensing.carrier_hz = -1 is out of range"), std::string::npos) << e;
+  doc = paper_json();
+  doc["comm"]["antenna_gain_dbi"] = 100;
+  const auto gain = error_of(doc);
+  EXPECT_NE(gain.find("comm.antenna_gain_dbi = 100 is out of range [-30, 60]"), std::string::npos) << gain;
 }
 
 TEST(Config, ThresholdOrderIsChecked) {

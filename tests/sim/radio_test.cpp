@@ -72,6 +72,21 @@ TEST(Radio, TwoUavsNoInterference) {
   EXPECT_EQ(st[1], LinkStatus::kDecoded);
 }
 
+TEST(Radio, AntennaGainsCountAtBothEnds) {
+  // 11 dBi per UAV antenna: P_r = P_t + 2 G - PL, 22 dB more than the paper's P_t - PL.
+  CommConfig c = paper_comm();
+  c.antenna_gain_dbi = 11;
+  const RadioModel r = make_radio_model(c, 2, 1.0);
+  const std::vector<double> xyz{0, 0, 25, 1000, 0, 25}, power{0, 0}, shadow(4, 0);
+  const std::vector<uint8_t> tx{1, 1};
+  std::vector<double> rx(4), sinr(4);
+  std::vector<LinkStatus> st(4);
+  evaluate_radio(r, xyz.data(), power.data(), tx.data(), shadow.data(), rx.data(), sinr.data(), st.data());
+  // 0 + 22 - (68.08 + 67.5) - (-99) = -14.58 dB: lost at 1 km and 0 dBm even with the gains.
+  EXPECT_NEAR(sinr[0 * 2 + 1], -14.58, 1e-9);
+  EXPECT_EQ(st[1], LinkStatus::kLost);
+}
+
 TEST(Radio, InterferenceInTheLinearDomain) {
   const CommConfig c = paper_comm();
   const int M = 3;

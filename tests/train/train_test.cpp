@@ -58,6 +58,53 @@ TEST(Trainer, SameSeedSameRunOtherSeedOther) {
   EXPECT_EQ(sa.env_steps, 4 * 20);
 }
 
+TEST(Trainer, RolloutThreadsAreDeterministic) {
+  // Every reward path on (agent credit over new targets, novelty, comm bonus, the comm
+  // curriculum switching mid-run), the batch split into 2 or 3 parts (3 of 4 envs: uneven):
+  // the same seed and thread count give bit-identical runs. (Another part size may change
+  // the last bits: Eigen's kernels depend on the row count.)
+  nlohmann::json d = toy_document();
+  d["reward"]["mode"] = "new_targets";
+  d["train"]["batch_episodes"] = 4;
+  d["train"]["episodes_per_epoch"] = 4;
+  d["train"]["credit"] = "agent";
+  d["train"]["novelty_bonus"] = 0.5;
+  d["train"]["comm_bonus"] = 0.1;
+  d["train"]["comm_perfect_epochs"] = 1;
+  for (int threads : {2, 3}) {
+    d["train"]["rollout_threads"] = threads;
+    std::vector<std::vector<float>> params;
+    std::vector<double> coverage;
+    for (int run = 0; run < 2; ++run) {
+      Trainer t(sim::parse_config(d), 5);
+      double c = 0;
+      for (int u = 0; u < 3; ++u) c += t.run_epoch().coverage;
+      params.push_back(t.flat_parameters());
+      coverage.push_back(c);
+    }
+    EXPECT_EQ(params[0], params[1]) << threads << " threads";
+    EXPECT_EQ(coverage[0], coverage[1]) << threads << " threads";
+    EXPECT_GT(coverage[0], 0) << threads << " threads";
+  }
+  // The reward hook sees the whole batch each step, with any number of rollout threads (the
+  // rollout is then one part, so the run equals the one-thread run).
+  std::vector<std::vector<float>> hooked;
+  for (int threads : {1, 2}) {
+    d["train"]["rollout_threads"] = threads;
+    Trainer t(sim::parse_config(d), 5);
+    t.set_reward_override([](int step, const sim::BatchState& s, const sim::BatchActions& a, std::vector<float>& r) {
+      ASSERT_EQ(r.size(), a.move.size());
+      for (int e = 0; e < s.num_envs; ++e) ASSERT_EQ(s.step[e], step + 1) << "env " << e;
+      for (size_t row = 0; row < r.size(); ++row) r[row] = a.move[row] == 0 ? 1.0f : 0.0f;
+    });
+    t.run_epoch();
+    hooked.push_back(t.flat_parameters());
+  }
+  EXPECT_EQ(hooked[0], hooked[1]);
+  d["train"]["rollout_threads"] = 0;
+  EXPECT_THROW(parse_train_config(sim::parse_config(d)), sim::ConfigError);
+}
+
 TEST(TrainConfig, CommChoosesWhatTheActingPolicyHears) {
   nlohmann::json d = toy_document();
   EXPECT_EQ(parse_train_config(sim::parse_config(d)).comm, "channel");

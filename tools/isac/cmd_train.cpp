@@ -74,7 +74,8 @@ int run_bench_train(int argc, char** argv, int first) {
                               {"update_seconds", b.update_seconds},
                               {"uav_decision_us", b.uav_decision_us},
                               {"parameters", b.parameters},
-                              {"threads", b.threads}};
+                              {"threads", b.threads},
+                              {"rollout_threads", b.rollout_threads}};
   if (json) {
     std::cout << out.dump() << "\n";
   } else {
