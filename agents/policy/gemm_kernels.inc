@@ -22,8 +22,10 @@ void ab(const float* a, const float* b, float* c, int m, int n, int k) {
   Map(c, m, n).noalias() = ConstMap(a, m, k) * ConstMap(b, k, n);
 }
 
-void atb(const float* a, const float* b, float* c, int m, int n, int k) {
-  Map(c, m, n).noalias() = ConstMap(a, k, m).transpose() * ConstMap(b, k, n);
+// A is k rows of `lda` floats, of which the first m columns are used.
+void atb(const float* a, int lda, const float* b, float* c, int m, int n, int k) {
+  using Strided = Eigen::Map<const RowMat, 0, Eigen::OuterStride<>>;
+  Map(c, m, n).noalias() = Strided(a, k, m, Eigen::OuterStride<>(lda)).transpose() * ConstMap(b, k, n);
 }
 
 }  // namespace isac::policy::GEMM_NS

@@ -29,6 +29,7 @@ TrainConfig parse_train_config(const sim::Config& config) {
   t.epochs = r.integer_or("epochs", t.epochs, 0, 1000000);
   t.reward_scale = r.number_or("reward_scale", t.reward_scale, 1e-12, 1e12);
   t.threads = r.integer_or("threads", t.threads, 1, 256);
+  t.torch_threads = r.integer_or("torch_threads", t.torch_threads, 1, 256);
   t.rollout_threads = r.integer_or("rollout_threads", t.rollout_threads, 1, 256);
   if (r.has("normalize_advantage")) {
     const nlohmann::json& v = r.raw("normalize_advantage");
@@ -80,6 +81,7 @@ nlohmann::json train_config_json(const TrainConfig& t) {
           {"comm_bonus_power_only", t.comm_bonus_power_only},
           {"comm_bonus_power_weight", t.comm_bonus_power_weight},
           {"threads", t.threads},
+          {"torch_threads", t.torch_threads},
           {"rollout_threads", t.rollout_threads}};
 }
 

@@ -11,6 +11,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "policy/gemm.hpp"
 #include "policy/network.hpp"
 #include "policy/policy_impl.hpp"
 #include "sim/episode_stats.hpp"
@@ -53,7 +54,8 @@ struct Trainer::Impl {
       actors.push_back(std::make_unique<policy::BatchActor>(policy, model, n, policy::parse_comm_mode(tc.comm)));
       new_by_parts.emplace_back(model.num_targets, 0);
     }
-    policy::set_torch_threads(tc.threads);
+    policy::set_torch_threads(tc.torch_threads);
+    policy::set_gemm_threads(tc.threads);
     policy::keep_freed_memory();
     optimizer = std::make_unique<torch::optim::RMSprop>(
         net->parameters(),

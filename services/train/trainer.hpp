@@ -79,8 +79,10 @@ struct TrainConfig {
   // Weight of that power term against the move term (1: equal, both standardised); a smaller
   // one keeps the power head's gradient from drowning the move head's in the shared layers.
   double comm_bonus_power_weight = 1;
-  // Torch intra-op threads.
+  // Threads of the update's large matrix products (policy/gemm.hpp).
   int threads = 1;
+  // Torch intra-op threads (its element-wise operators; a second one did not help here).
+  int torch_threads = 1;
   // Threads of the rollout: the batch's environments are split into this many contiguous
   // parts, each acted and stepped by its own thread for the whole episode (the parts never
   // meet: each environment has its own generators and LSTM rows). The result does not depend

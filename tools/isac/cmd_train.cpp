@@ -1,8 +1,10 @@
 // isac train: A2C training with a progress line per epoch, logs and checkpoints in --out;
 // isac bench train: env-steps/s of the whole training loop. Built only with LibTorch.
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <thread>
 
 #include "args.hpp"
 #include "commands.hpp"
@@ -57,9 +59,16 @@ int run_bench_train(int argc, char** argv, int first) {
   const int envs = static_cast<int>(args.integer_or("--envs", 5, 1, 4096));
   const int updates = static_cast<int>(args.integer_or("--updates", envs >= 32 ? 3 : 20, 1, 100000));
   const long seed = args.integer_or("--seed", 1, 0, 9223372036854775807L);
+  // A throughput benchmark uses the machine: every core for the products and the rollout,
+  // unless told otherwise (a training run takes both from its config, 1 by default).
+  const long cores = std::max(1u, std::thread::hardware_concurrency());
+  const long threads = args.integer_or("--threads", cores, 1, 256);
+  const long rollout_threads = args.integer_or("--rollout-threads", cores, 1, 256);
   const bool json = args.has("--json");
   args.finish();
-  const sim::Config config = sim::load_config(config_path);
+  sim::Config config = sim::load_config(config_path);
+  config.train["threads"] = threads;
+  config.train["rollout_threads"] = rollout_threads;
   const train::TrainBench b = train::bench_training(config, envs, updates, static_cast<uint64_t>(seed));
   const nlohmann::json out = {{"benchmark", "train"},
                               {"envs", b.envs},
@@ -79,10 +88,10 @@ int run_bench_train(int argc, char** argv, int first) {
   if (json) {
     std::cout << out.dump() << "\n";
   } else {
-    std::printf("train: M=%d q=%d, %d envs per update, %d updates: %.0f env-steps/s "
+    std::printf("train: M=%d q=%d, %d envs per update, %d updates, %d + %d threads: %.0f env-steps/s "
                 "(rollout %.2f s, update %.2f s); one UAV decision %.1f us\n",
-                config.uav.count, config.targets.count, b.envs, b.updates, b.env_steps_per_s, b.rollout_seconds,
-                b.update_seconds, b.uav_decision_us);
+                config.uav.count, config.targets.count, b.envs, b.updates, b.threads, b.rollout_threads,
+                b.env_steps_per_s, b.rollout_seconds, b.update_seconds, b.uav_decision_us);
   }
   return 0;
 }

@@ -22,7 +22,8 @@ const Subcommand kSubcommands[] = {
      isac::cli::run_eval},
     {"bench",
      "isac bench sim [--envs N] [--uavs M] [--targets q] [--steps S] [--json] [--config FILE]\n"
-     "  isac bench train [--envs N] [--updates N] [--seed S] [--json] [--config FILE]",
+     "  isac bench train [--envs N] [--updates N] [--threads N] [--rollout-threads N] [--seed S] [--json]\n"
+     "                   [--config FILE]  (threads: default every core)",
      isac::cli::run_bench},
 #ifdef ISAC_WITH_DDS
     {"monitor", "isac monitor [--domain N] [--uav ID] [--field NAME] [--count N] [--events] [--statistics]",
