@@ -48,6 +48,12 @@ TrainConfig parse_train_config(const sim::Config& config) {
     if (!v.is_boolean()) throw sim::ConfigError("train.comm_bonus_power_only: expected true or false");
     t.comm_bonus_power_only = v.get<bool>();
   }
+  if (r.has("comm_bonus_team")) {
+    const nlohmann::json& v = r.raw("comm_bonus_team");
+    if (!v.is_boolean()) throw sim::ConfigError("train.comm_bonus_team: expected true or false");
+    t.comm_bonus_team = v.get<bool>();
+  }
+  t.comm_bonus_start_epoch = r.integer_or("comm_bonus_start_epoch", t.comm_bonus_start_epoch, 0, 1000000);
   t.comm_bonus_power_weight = r.number_or("comm_bonus_power_weight", t.comm_bonus_power_weight, 0.0, 1e3);
   r.finish();
   if (t.episodes_per_epoch % t.batch_episodes != 0) {
@@ -80,6 +86,8 @@ nlohmann::json train_config_json(const TrainConfig& t) {
           {"comm_bonus", t.comm_bonus},
           {"comm_bonus_power_only", t.comm_bonus_power_only},
           {"comm_bonus_power_weight", t.comm_bonus_power_weight},
+          {"comm_bonus_start_epoch", t.comm_bonus_start_epoch},
+          {"comm_bonus_team", t.comm_bonus_team},
           {"threads", t.threads},
           {"torch_threads", t.torch_threads},
           {"rollout_threads", t.rollout_threads}};

@@ -76,6 +76,10 @@ struct Trainer::Impl {
     covered_before.assign(state.covered.size(), 0);
   }
 
+  // The communication bonus in force this epoch (0 before train.comm_bonus_start_epoch; from
+  // the epoch counter, so a resumed run gets the same).
+  double comm_bonus_now() const { return epoch >= tc.comm_bonus_start_epoch ? tc.comm_bonus : 0.0; }
+
   // First environment of rollout part p (p = parts: one past the last environment).
   int part_begin(int p) const { return static_cast<int>(static_cast<int64_t>(E) * p / parts); }
 
@@ -179,8 +183,9 @@ struct Trainer::Impl {
           }
         }
       }
-      const bool split_comm = tc.comm_bonus > 0 && tc.comm_bonus_power_only;
-      if (tc.comm_bonus > 0) {
+      const double comm_bonus = comm_bonus_now();
+      const bool split_comm = comm_bonus > 0 && tc.comm_bonus_power_only;
+      if (comm_bonus > 0) {
         for (int e = e0; e < e1; ++e) {
           float* row = split_comm ? &comm_buf[t * R + static_cast<size_t>(e) * M] : &step_rewards[static_cast<size_t>(e) * M];
           if (split_comm) std::fill(row, row + M, 0.0f);
@@ -189,11 +194,11 @@ struct Trainer::Impl {
           for (int m = 0; m < M; ++m) {
             int decoded = 0;
             for (int j = 0; j < M; ++j) decoded += j != m && status[m * M + j] == sim::LinkStatus::kDecoded;
-            const float b = static_cast<float>(tc.comm_bonus * decoded / (M - 1));
-            if (agent_credit) row[m] += b;
+            const float b = static_cast<float>(comm_bonus * decoded / (M - 1));
+            if (agent_credit && !tc.comm_bonus_team) row[m] += b;
             team_bonus += b;
           }
-          if (!agent_credit) {
+          if (!agent_credit || tc.comm_bonus_team) {
             for (int m = 0; m < M; ++m) row[m] += team_bonus;
           }
         }
@@ -251,7 +256,7 @@ struct Trainer::Impl {
       double g = 0;
       for (int t = T - 1; t >= 0; --t) return_buf[t * R + r] = static_cast<float>(g = reward_buf[t * R + r] + gamma * g);
     }
-    const bool split_comm = tc.comm_bonus > 0 && tc.comm_bonus_power_only;
+    const bool split_comm = comm_bonus_now() > 0 && tc.comm_bonus_power_only;
     if (split_comm) {  // returns of the (scaled) communication bonus, in place
       for (size_t r = 0; r < R; ++r) {
         double g = 0;

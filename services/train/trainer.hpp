@@ -79,6 +79,11 @@ struct TrainConfig {
   // Weight of that power term against the move term (1: equal, both standardised); a smaller
   // one keeps the power head's gradient from drowning the move head's in the shared layers.
   double comm_bonus_power_weight = 1;
+  // Every UAV earns the team's comm bonus (the sum over UAVs) even with agent credit: a UAV
+  // then also pays for the interference its power causes to the others' messages.
+  bool comm_bonus_team = false;
+  // The comm bonus applies from this epoch on (0: from the start).
+  int comm_bonus_start_epoch = 0;
   // Threads of the update's large matrix products (policy/gemm.hpp).
   int threads = 1;
   // Torch intra-op threads (its element-wise operators; a second one did not help here).

@@ -29,7 +29,7 @@ TEST(Config, PaperConfigHasTableOneValues) {
   EXPECT_EQ(c.uav.speed_mps, 20);
   EXPECT_EQ(c.sensing.carrier_hz, 28e9);
   EXPECT_EQ(c.comm.shadowing_std_db, 3.56);
-  EXPECT_EQ(c.comm.antenna_gain_dbi, 0);  // the paper's P_r = P_t - PL
+  EXPECT_EQ(c.comm.antenna_gain_dbi, 11);  // Table I's UAV antenna gain, on the UAV link too
   EXPECT_EQ(c.sensing.bs_tx_power_dbm, 46);
   EXPECT_EQ(c.sensing.noise_dbm, -99);
   EXPECT_EQ(c.sensing.bs_gain_dbi, 11);

@@ -10,7 +10,12 @@
 namespace isac::sim {
 namespace {
 
-CommConfig paper_comm() { return testing::paper_config().comm; }
+// The paper's channel without antenna gains (P_r = P_t - PL), as the values below are worked.
+CommConfig paper_comm() {
+  CommConfig c = testing::paper_config().comm;
+  c.antenna_gain_dbi = 0;
+  return c;
+}
 
 TEST(Radio, AttenuationTableBySpectralDistance) {
   const CommConfig c = paper_comm();

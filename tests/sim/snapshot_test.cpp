@@ -77,9 +77,10 @@ TEST(Snapshot, LinksUseZeroShadowingAndChannelIndex) {
   const auto& l = out["links"][0];
   EXPECT_EQ(l["tx"], 0);
   EXPECT_EQ(l["rx"], 1);
-  const double pr = 20 - (68.08 + 45);
+  const double gains_db = 2 * testing::paper_config().comm.antenna_gain_dbi;  // both ends
+  const double pr = 20 + gains_db - (68.08 + 45);
   const double d21 = std::hypot(150.0, 380.0);
-  const double pi = 30 - (68.08 + 22.5 * std::log10(d21)) - 40;
+  const double pi = 30 + gains_db - (68.08 + 22.5 * std::log10(d21)) - 40;
   const double expected = pr - 10 * std::log10(std::pow(10, pi / 10) + std::pow(10, -9.9));
   EXPECT_NEAR(l["sinr_db"].get<double>(), expected, 1e-9);
   EXPECT_EQ(l["status"], "decoded");

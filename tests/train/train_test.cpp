@@ -363,6 +363,25 @@ TEST(Trainer, PolicyGradientLearnsToRepeatThePreviousMove) {
   EXPECT_GT(last, 0.6) << "repeat share " << first << " -> " << last;
 }
 
+TEST(Trainer, CommBonusStartsAtItsEpoch) {
+  // comm_bonus_start_epoch 1: the first epoch is the run without the bonus, the second not.
+  nlohmann::json d = toy_document();
+  d["train"]["comm_bonus"] = 0.5;
+  d["train"]["comm_bonus_power_only"] = true;
+  d["train"]["comm_bonus_start_epoch"] = 1;
+  nlohmann::json off = d;
+  off["train"]["comm_bonus"] = 0;
+  Trainer late(sim::parse_config(d), 9), never(sim::parse_config(off), 9);
+  late.run_epoch();
+  never.run_epoch();
+  EXPECT_EQ(late.flat_parameters(), never.flat_parameters());
+  late.run_epoch();
+  never.run_epoch();
+  EXPECT_NE(late.flat_parameters(), never.flat_parameters());
+  d["train"]["comm_bonus_start_epoch"] = -1;
+  EXPECT_THROW(parse_train_config(sim::parse_config(d)), sim::ConfigError);
+}
+
 TEST(Trainer, ShapingBonusesAddToTheCreditedReward) {
   // Novelty and communication bonuses: with agent credit they are added per UAV, with team
   // credit their sum goes to every UAV; both are zero when off.
