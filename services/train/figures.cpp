@@ -58,13 +58,33 @@ nlohmann::json read_json(const std::string& path) {
 }
 
 sim::Config run_config(const nlohmann::json& base, const RunSpec& r, const FiguresOptions& o) {
-  nlohmann::json doc = base;
-  doc["uav"]["count"] = r.num_uavs;
-  doc["targets"]["count"] = r.num_targets;
-  doc["train"]["epochs"] = o.epochs;
-  if (o.episodes_per_epoch > 0) doc["train"]["episodes_per_epoch"] = o.episodes_per_epoch;
-  return sim::parse_config(doc);
+  return sim::parse_config(figures_run_document(base, r.num_uavs, r.num_targets, o));
 }
+
+}  // namespace
+
+nlohmann::json figures_run_document(const nlohmann::json& base, int num_uavs, int num_targets,
+                                    const FiguresOptions& o) {
+  nlohmann::json doc = base;
+  doc["uav"]["count"] = num_uavs;
+  doc["targets"]["count"] = num_targets;
+  // A run of another length keeps the config's schedule in proportion: the epochs at which
+  // the comm curriculum ends and the comm bonus starts scale with epochs / train.epochs.
+  nlohmann::json& train = doc["train"];
+  const int config_epochs = train.contains("epochs") && train["epochs"].is_number_integer() ? train["epochs"].get<int>() : 0;
+  if (config_epochs > 0 && config_epochs != o.epochs) {
+    for (const char* key : {"comm_perfect_epochs", "comm_bonus_start_epoch"}) {
+      if (train.contains(key) && train[key].is_number_integer()) {
+        train[key] = static_cast<int>(static_cast<int64_t>(train[key].get<int>()) * o.epochs / config_epochs);
+      }
+    }
+  }
+  train["epochs"] = o.epochs;
+  if (o.episodes_per_epoch > 0) doc["train"]["episodes_per_epoch"] = o.episodes_per_epoch;
+  return doc;
+}
+
+namespace {
 
 // One curve: per epoch, mean / min / max over seeds of a statistic.
 struct Band {

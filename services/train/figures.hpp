@@ -41,4 +41,10 @@ struct FiguresOptions {
 // content (final values per curve and the comparison table).
 nlohmann::json run_figures(const FiguresOptions& options);
 
+// The scenario document of one training run: `base` with num_uavs UAVs, num_targets targets
+// and options.epochs epochs; when that differs from base's train.epochs, the schedule keys
+// train.comm_perfect_epochs and train.comm_bonus_start_epoch scale in proportion.
+nlohmann::json figures_run_document(const nlohmann::json& base, int num_uavs, int num_targets,
+                                    const FiguresOptions& options);
+
 }  // namespace isac::train

@@ -77,6 +77,24 @@ TEST(Figures, WritesTheFiguresTheTableAndTheSummary) {
   fs::remove_all(dir);
 }
 
+TEST(Figures, AShorterRunKeepsTheScheduleInProportion) {
+  nlohmann::json base;
+  std::ifstream(std::string(ISAC_CONFIG_DIR) + "/paper_tuned.json") >> base;
+  base["train"]["epochs"] = 800;
+  base["train"]["comm_perfect_epochs"] = 300;
+  base["train"]["comm_bonus_start_epoch"] = 300;
+  FiguresOptions o;
+  o.epochs = 200;
+  const auto doc = figures_run_document(base, 3, 25, o);
+  EXPECT_EQ(doc["uav"]["count"], 3);
+  EXPECT_EQ(doc["targets"]["count"], 25);
+  EXPECT_EQ(doc["train"]["epochs"], 200);
+  EXPECT_EQ(doc["train"]["comm_perfect_epochs"], 75);
+  EXPECT_EQ(doc["train"]["comm_bonus_start_epoch"], 75);
+  o.epochs = 800;
+  EXPECT_EQ(figures_run_document(base, 5, 100, o)["train"]["comm_perfect_epochs"], 300);
+}
+
 TEST(Figures, RejectsABadScenarioBeforeTraining) {
   FiguresOptions o;
   o.config_path = "/nonexistent.json";
