@@ -92,6 +92,7 @@ struct Agent::Impl {
   void open_participant() {
     dds::ParticipantOptions po;
     po.domain = options.domain;
+    po.fresh_participant_id = true;  // a restarted or reopened agent gets a new shared-memory port
     std::string ids;
     for (int id : options.uav_ids) {
       if (!ids.empty()) ids += ',';

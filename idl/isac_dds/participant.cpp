@@ -5,8 +5,11 @@
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 
+#include <unistd.h>
+
 #include <cstdlib>
 #include <memory>
+#include <random>
 #include <stdexcept>
 
 #include "isac_dds/health.hpp"
@@ -109,8 +112,18 @@ Participant::Participant(const ParticipantOptions& options) {
   // TypeObjects of the types, for DDS-SQL content filters and introspection tools.
   registerisacTypes();
   auto* factory = fdds::DomainParticipantFactory::get_instance();
-  const auto qos = participant_qos(options.name, options.statistics);
+  auto qos = participant_qos(options.name, options.statistics);
+  if (options.fresh_participant_id) {
+    // Not a model draw: a transport port choice, so not from the seeded generators.
+    static std::mt19937 rng(std::random_device{}() ^ static_cast<uint32_t>(::getpid()));
+    std::uniform_int_distribution<int> pick(kFirstFreshParticipantId, kLastFreshParticipantId);
+    qos.wire_protocol().participant_id = pick(rng);
+  }
   participant_ = factory->create_participant(options.domain, qos);
+  if (!participant_ && options.fresh_participant_id) {
+    qos.wire_protocol().participant_id = -1;  // fall back to Fast DDS's choice
+    participant_ = factory->create_participant(options.domain, qos);
+  }
   if (!participant_) throw std::runtime_error("Fast DDS refused to create the participant");
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);

@@ -52,7 +52,17 @@ struct ParticipantOptions {
   std::string name = "isac";
   // Enable the Fast DDS statistics DataWriters (kStatisticsTopics).
   bool statistics = false;
+  // Take a random participant id in [kFirstFreshParticipantId, kLastFreshParticipantId]
+  // instead of Fast DDS's lowest free one. A process restarted after a SIGKILL then does not
+  // reuse the dead one's id, and so not its shared-memory port, whose segment it would
+  // recreate while the peers keep writing into their old mapping (Fast DDS 2.9.1,
+  // eProsima/Fast-DDS#5053): the twin and the agents use it.
+  bool fresh_participant_id = false;
 };
+
+// The range of fresh participant ids: every port of an id up to 119 stays in its domain's
+// block of 250 (7400 + 250 d + 10 + 2 id + 1 < 7400 + 250 (d + 1)).
+constexpr int kFirstFreshParticipantId = 8, kLastFreshParticipantId = 119;
 
 // Owns a DomainParticipant with one Publisher and one Subscriber; deleting it deletes every
 // entity it created. Throws std::runtime_error when Fast DDS refuses an entity.

@@ -14,6 +14,18 @@ namespace isac::train {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+// train.<key> as true or false, `fallback` when absent.
+bool boolean_or(sim::JsonReader& r, const std::string& key, bool fallback) {
+  if (!r.has(key)) return fallback;
+  const nlohmann::json& v = r.raw(key);
+  if (!v.is_boolean()) throw sim::ConfigError("train." + key + ": expected true or false");
+  return v.get<bool>();
+}
+
+}  // namespace
+
 TrainConfig parse_train_config(const sim::Config& config) {
   TrainConfig t;
   sim::JsonReader r(config.train, "train");
@@ -31,11 +43,7 @@ TrainConfig parse_train_config(const sim::Config& config) {
   t.threads = r.integer_or("threads", t.threads, 1, 256);
   t.torch_threads = r.integer_or("torch_threads", t.torch_threads, 1, 256);
   t.rollout_threads = r.integer_or("rollout_threads", t.rollout_threads, 1, 256);
-  if (r.has("normalize_advantage")) {
-    const nlohmann::json& v = r.raw("normalize_advantage");
-    if (!v.is_boolean()) throw sim::ConfigError("train.normalize_advantage: expected true or false");
-    t.normalize_advantage = v.get<bool>();
-  }
+  t.normalize_advantage = boolean_or(r, "normalize_advantage", t.normalize_advantage);
   t.credit = r.text_or("credit", t.credit, {"team", "agent"});
   t.comm = r.text_or("comm", t.comm, {"channel", "perfect", "none"});
   t.comm_perfect_epochs = r.integer_or("comm_perfect_epochs", t.comm_perfect_epochs, 0, 1000000);
@@ -43,16 +51,8 @@ TrainConfig parse_train_config(const sim::Config& config) {
   t.novelty_bonus = r.number_or("novelty_bonus", t.novelty_bonus, 0.0, 1e9);
   t.novelty_cell_m = r.number_or("novelty_cell_m", t.novelty_cell_m, 1.0, 1e6);
   t.comm_bonus = r.number_or("comm_bonus", t.comm_bonus, 0.0, 1e9);
-  if (r.has("comm_bonus_power_only")) {
-    const nlohmann::json& v = r.raw("comm_bonus_power_only");
-    if (!v.is_boolean()) throw sim::ConfigError("train.comm_bonus_power_only: expected true or false");
-    t.comm_bonus_power_only = v.get<bool>();
-  }
-  if (r.has("comm_bonus_team")) {
-    const nlohmann::json& v = r.raw("comm_bonus_team");
-    if (!v.is_boolean()) throw sim::ConfigError("train.comm_bonus_team: expected true or false");
-    t.comm_bonus_team = v.get<bool>();
-  }
+  t.comm_bonus_power_only = boolean_or(r, "comm_bonus_power_only", t.comm_bonus_power_only);
+  t.comm_bonus_team = boolean_or(r, "comm_bonus_team", t.comm_bonus_team);
   t.comm_bonus_start_epoch = r.integer_or("comm_bonus_start_epoch", t.comm_bonus_start_epoch, 0, 1000000);
   t.comm_bonus_power_weight = r.number_or("comm_bonus_power_weight", t.comm_bonus_power_weight, 0.0, 1e3);
   r.finish();

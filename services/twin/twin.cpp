@@ -81,6 +81,7 @@ struct Twin::Impl {
     po.domain = options.domain;
     po.name = options.name;
     po.statistics = options.statistics;
+    po.fresh_participant_id = true;  // a restarted twin gets a new shared-memory port
     participant = std::make_unique<dds::Participant>(po);
     scenario_writer = participant->writer(dds::Channel::kScenario, &scenario_listener);
     state_writer = participant->writer(dds::Channel::kState, &state_listener);
