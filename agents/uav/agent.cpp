@@ -127,9 +127,9 @@ struct Agent::Impl {
   // restarted under the same participant id, the new twin recreates its port segment and the
   // old mapping swallows every sample sent to it (measured: an agent that outlived a SIGKILLed
   // twin answered every observation of the next twin, and none arrived). A new participant
-  // maps the ports afresh. It is opened while the old one still holds its participant id, so
-  // it gets another id and port, one that the new twin has not mapped yet (reusing the id
-  // lost the first step in 1 of 12 restarts). The twin's observations are TRANSIENT_LOCAL,
+  // maps the ports afresh, under a fresh random participant id (ParticipantOptions::
+  // fresh_participant_id), so with a port the new twin has not mapped yet; it is opened while
+  // the old one still holds its id, so the two never share one. The twin's observations are TRANSIENT_LOCAL,
   // so the step that triggered this is delivered again to the new reader.
   void reopen_participant() {
     std::unique_ptr<dds::Participant> old;

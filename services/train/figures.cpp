@@ -80,7 +80,7 @@ nlohmann::json figures_run_document(const nlohmann::json& base, int num_uavs, in
     }
   }
   train["epochs"] = o.epochs;
-  if (o.episodes_per_epoch > 0) doc["train"]["episodes_per_epoch"] = o.episodes_per_epoch;
+  if (o.episodes_per_epoch > 0) train["episodes_per_epoch"] = o.episodes_per_epoch;
   return doc;
 }
 

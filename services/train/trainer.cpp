@@ -93,10 +93,11 @@ struct Trainer::Impl {
 
   // Plays the episodes of environments e0 .. e1 - 1 with `actor` (sized e1 - e0), writing
   // their rows of the rollout buffers. Disjoint ranges touch disjoint rows, environments and
-  // generators, so they may run concurrently. `call_hook`: run the reward hook each step
-  // (only for the whole batch, [0, E)).
+  // generators, so they may run concurrently. The reward hook runs each step only when the
+  // range is the whole batch.
   void roll(int e0, int e1, policy::BatchActor& actor, std::vector<int>& new_by,
-            std::vector<sim::EpisodeAccumulator>& acc, bool call_hook) {
+            std::vector<sim::EpisodeAccumulator>& acc) {
+    const bool call_hook = e0 == 0 && e1 == E;
     const size_t R = static_cast<size_t>(E) * M, r0 = static_cast<size_t>(e0) * M, r1 = static_cast<size_t>(e1) * M;
     const policy::PolicyConfig& pc = policy.config();
     const size_t in = pc.input_size(), obs_step = R * in, per_row_adapted = static_cast<size_t>(M - 1) * model.adapted_size;
@@ -225,27 +226,22 @@ struct Trainer::Impl {
       }
       policy::BatchActor& actor = parts == 1 ? *actors[0] : *whole_actor;
       actor.set_comm(hears);
-      roll(0, E, actor, new_by_parts[0], acc, true);
+      roll(0, E, actor, new_by_parts[0], acc);
     } else {
-      std::vector<std::thread> workers;
+      // Part 0 on this thread, the others on their own; the first failure is rethrown here.
       std::exception_ptr failure;
       std::mutex failure_mu;
-      for (int p = 1; p < parts; ++p) {
-        workers.emplace_back([&, p] {
-          try {
-            roll(part_begin(p), part_begin(p + 1), *actors[p], new_by_parts[p], acc, false);
-          } catch (...) {
-            std::lock_guard<std::mutex> lock(failure_mu);
-            if (!failure) failure = std::current_exception();
-          }
-        });
-      }
-      try {
-        roll(0, part_begin(1), *actors[0], new_by_parts[0], acc, false);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(failure_mu);
-        if (!failure) failure = std::current_exception();
-      }
+      const auto roll_part = [&](int p) {
+        try {
+          roll(part_begin(p), part_begin(p + 1), *actors[p], new_by_parts[p], acc);
+        } catch (...) {
+          std::lock_guard<std::mutex> lock(failure_mu);
+          if (!failure) failure = std::current_exception();
+        }
+      };
+      std::vector<std::thread> workers;
+      for (int p = 1; p < parts; ++p) workers.emplace_back(roll_part, p);
+      roll_part(0);
       for (auto& w : workers) w.join();
       if (failure) std::rethrow_exception(failure);
     }
