@@ -24,9 +24,12 @@ function(isac_project_target target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror)
 endfunction()
 
-# Absolute path of the shipped config folder, the default for every executable.
+# The shipped config folder, for the tests only: executables find config/ at run time
+# (services/cli/config_path.hpp), never through a path compiled into them.
 set(ISAC_CONFIG_DIR "${CMAKE_SOURCE_DIR}/config")
-set(ISAC_SOURCE_DIR "${CMAKE_SOURCE_DIR}")
+
+# Include paths equal repository paths: #include "services/sim/world.hpp".
+include_directories(${CMAKE_SOURCE_DIR})
 
 if(ISAC_BUILD_TESTS)
   find_package(GTest REQUIRED)
@@ -38,12 +41,18 @@ if(ISAC_BUILD_BENCH)
 endif()
 
 add_subdirectory(services/sim)
+add_subdirectory(services/cli)
 add_subdirectory(agents/scripted)
-foreach(dir agents/policy services/train idl services/twin agents/uav)
-  if(EXISTS "${CMAKE_SOURCE_DIR}/${dir}/CMakeLists.txt")
-    add_subdirectory(${dir})
-  endif()
-endforeach()
+if(ISAC_WITH_TORCH)
+  add_subdirectory(agents/policy)
+  add_subdirectory(services/train)
+endif()
+if(ISAC_WITH_DDS)
+  add_subdirectory(idl)
+  add_subdirectory(services/dds)
+  add_subdirectory(services/twin)
+  add_subdirectory(agents/uav)
+endif()
 add_subdirectory(tools/isac)
 if(ISAC_BUILD_BENCH)
   add_subdirectory(bench)

@@ -1,7 +1,6 @@
 # Google Benchmark programs (speed only; never part of the test suite).
 add_executable(sim_bench sim_bench.cpp)
-target_compile_definitions(sim_bench PRIVATE ISAC_DEFAULT_CONFIG="${ISAC_CONFIG_DIR}/paper.json")
-target_link_libraries(sim_bench PRIVATE isac_sim benchmark::benchmark)
+target_link_libraries(sim_bench PRIVATE isac_sim isac_cli benchmark::benchmark)
 isac_project_target(sim_bench)
 
 # twin_latency: lockstep step latency of the DDS twin with M agent processes (not a
@@ -9,8 +8,8 @@ isac_project_target(sim_bench)
 if(TARGET isac_twin_core AND TARGET isac-agent)
   add_executable(twin_latency twin_latency.cpp)
   target_compile_definitions(twin_latency PRIVATE
-    ISAC_DEFAULT_CONFIG="${ISAC_CONFIG_DIR}/paper.json" ISAC_AGENT_EXE="$<TARGET_FILE:isac-agent>")
-  target_link_libraries(twin_latency PRIVATE isac_twin_core isac_args)
+    ISAC_AGENT_EXE="$<TARGET_FILE:isac-agent>")
+  target_link_libraries(twin_latency PRIVATE isac_twin_core isac_cli isac_test_support)
   add_dependencies(twin_latency isac-agent)
   isac_project_target(twin_latency)
 endif()

@@ -3,14 +3,15 @@
 // observations and adapted messages built.
 #include <benchmark/benchmark.h>
 
-#include "sim/config.hpp"
-#include "sim/throughput.hpp"
-#include "sim/world.hpp"
+#include "services/cli/config_path.hpp"
+#include "services/sim/config.hpp"
+#include "services/sim/throughput.hpp"
+#include "services/sim/world.hpp"
 
 namespace {
 
 void BM_WorldStep(benchmark::State& bm) {
-  isac::sim::Config config = isac::sim::load_config(ISAC_DEFAULT_CONFIG);
+  isac::sim::Config config = isac::sim::load_config(isac::cli::default_config_path());
   const int envs = static_cast<int>(bm.range(0));
   config.uav.count = static_cast<int>(bm.range(1));
   config.targets.count = static_cast<int>(bm.range(2));

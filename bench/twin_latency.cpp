@@ -24,12 +24,13 @@
 #include <string>
 #include <vector>
 
-#include "args.hpp"
-#include "spawn.hpp"
-#include "isac_dds/health.hpp"
-#include "isac_dds/stop_signal.hpp"
-#include "sim/config.hpp"
-#include "twin/twin.hpp"
+#include "services/cli/args.hpp"
+#include "services/cli/config_path.hpp"
+#include "tests/support/spawn.hpp"
+#include "services/dds/health.hpp"
+#include "services/dds/stop_signal.hpp"
+#include "services/sim/config.hpp"
+#include "services/twin/twin.hpp"
 
 namespace {
 
@@ -40,7 +41,7 @@ bool g_stopped = false;
 
 // Starts an agent process (output to `log`); returns its pid.
 pid_t spawn_agent(const std::vector<std::string>& args, const std::string& log) {
-  return isac::cli::spawn_process(ISAC_AGENT_EXE, args, "/dev/null", log, /*append=*/true);
+  return isac::test_support::spawn_process(ISAC_AGENT_EXE, args, "/dev/null", log, /*append=*/true);
 }
 
 // CPU time (user + system) of process `pid` so far from /proc, in ms (0 when unreadable).
@@ -175,9 +176,12 @@ int main(int argc, char** argv) {
     g_stopped = true;
     if (g_live) g_live->stop();
   });
-  try {
-    isac::cli::Args args(argc, argv, 1, {"--json"});
-    const std::string config_path = args.text_or("--config", ISAC_DEFAULT_CONFIG);
+  const char* const usage =
+      "twin_latency [--agents 5,20,50] [--uavs-per-agent K] [--steps N] [--policy NAME|CHECKPOINT.pt] "
+      "[--config FILE] [--json]";
+  return isac::cli::run_with_exit_codes("twin_latency", usage, [&] {
+    isac::cli::Args args(argc, argv, 1, {"--config", "--policy", "--agents", "--steps", "--uavs-per-agent"}, {"--json"});
+    const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
     const std::string list = args.text_or("--agents", "5,20,50");
     const int per_agent = static_cast<int>(args.integer_or("--uavs-per-agent", 1, 1, 100));
     const int steps = static_cast<int>(args.integer_or("--steps", 500, 20, 1000000));
@@ -194,7 +198,7 @@ int main(int argc, char** argv) {
     nlohmann::json rows = nlohmann::json::array();
     for (int m : counts) {
       if (signals.stopped()) break;
-      const int domain = isac::cli::reserve_dds_domain(1, 200);
+      const int domain = isac::test_support::reserve_dds_domain(1, 200);
       const auto row = measure(base, m, per_agent, steps, policy, domain, log);
       rows.push_back(row);
       if (!json) {
@@ -212,13 +216,5 @@ int main(int argc, char** argv) {
     }
     if (json) std::cout << nlohmann::json{{"benchmark", "twin_latency"}, {"results", rows}}.dump() << "\n";
     return 0;
-  } catch (const isac::cli::UsageError& e) {
-    std::cerr << "twin_latency: " << e.what()
-              << "\nusage: twin_latency [--agents 5,20,50] [--uavs-per-agent K] [--steps N] [--policy NAME|CHECKPOINT.pt] "
-                 "[--config FILE] [--json]\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "twin_latency: error: " << e.what() << "\n";
-    return 1;
-  }
+  });
 }

@@ -1,10 +1,6 @@
 # isac_idl: the DDS types, generated from isac.idl by fastddsgen at build time into the build
 # tree (its output changes on every run, so it is never committed; no warnings flags on it).
-# isac_dds: the hand-written contract around them: topic names, QoS defaults matching
-# config/qos/isac.xml, the loopback-only participant, counting listeners, JSON, signals.
-if(NOT ISAC_WITH_DDS)
-  return()
-endif()
+# The hand-written glue around them is services/dds.
 
 find_package(fastcdr REQUIRED)
 find_package(fastrtps REQUIRED)
@@ -29,17 +25,10 @@ add_custom_command(
   VERBATIM)
 
 # -typeobject: DDS-SQL content filters and introspection tools (Fast DDS Monitor) need the
-# types' TypeObjects; isac_dds registers them when it creates a participant.
+# types' TypeObjects; services/dds registers them when it creates a participant.
 add_library(isac_idl STATIC
   "${ISAC_IDL_GEN_DIR}/isac.cxx" "${ISAC_IDL_GEN_DIR}/isacPubSubTypes.cxx" "${ISAC_IDL_GEN_DIR}/isacTypeObject.cxx")
 # SYSTEM: project code that includes the generated headers keeps -Werror without their warnings.
 target_include_directories(isac_idl SYSTEM PUBLIC "${ISAC_IDL_GEN_ROOT}")
 target_link_libraries(isac_idl PUBLIC fastrtps fastcdr)
 set_target_properties(isac_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)
-
-add_library(isac_dds STATIC
-  isac_dds/participant.cpp isac_dds/qos.cpp isac_dds/health.cpp isac_dds/json.cpp isac_dds/stop_signal.cpp)
-target_include_directories(isac_dds PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}")
-target_compile_definitions(isac_dds PUBLIC ISAC_QOS_PROFILES_FILE="${ISAC_CONFIG_DIR}/qos/isac.xml")
-target_link_libraries(isac_dds PUBLIC isac_idl nlohmann_json::nlohmann_json Threads::Threads)
-isac_project_target(isac_dds)

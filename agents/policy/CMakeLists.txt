@@ -1,13 +1,9 @@
 # isac_policy: the Algorithm 1 LSTM-attention policy (LibTorch), its checkpoints and actors.
 # Torch stays in policy.cpp; policy_config.cpp and policy/policy.hpp are Torch-free.
-if(NOT ISAC_WITH_TORCH)
-  return()
-endif()
 find_package(Torch REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 add_library(isac_policy policy_config.cpp policy.cpp gemm.cpp gemm_avx2.cpp)
 # The AVX2 + FMA kernels; gemm.cpp calls them only on CPUs that have both.
 set_source_files_properties(gemm_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
-target_include_directories(isac_policy PUBLIC ${CMAKE_SOURCE_DIR}/agents)
 target_link_libraries(isac_policy PUBLIC isac_sim PRIVATE torch Eigen3::Eigen)
 isac_project_target(isac_policy)

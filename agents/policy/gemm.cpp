@@ -1,4 +1,4 @@
-#include "policy/gemm.hpp"
+#include "agents/policy/gemm.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -10,7 +10,7 @@
 #include <vector>
 
 #define GEMM_NS baseline
-#include "policy/gemm_kernels.inc"
+#include "agents/policy/gemm_kernels.inc"
 
 namespace isac::policy {
 

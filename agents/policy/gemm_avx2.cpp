@@ -2,4 +2,4 @@
 // the CPU has both). Eigen is renamed here so its inline code never meets the baseline's.
 #define Eigen isac_eigen_avx2
 #define GEMM_NS avx2
-#include "policy/gemm_kernels.inc"
+#include "agents/policy/gemm_kernels.inc"

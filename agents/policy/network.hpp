@@ -12,7 +12,7 @@
 
 #include <string>
 
-#include "policy/policy_config.hpp"
+#include "agents/policy/policy_config.hpp"
 
 namespace isac::policy {
 

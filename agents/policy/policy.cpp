@@ -1,5 +1,5 @@
 // The Torch translation unit of isac_policy: the network, checkpoints and the actors.
-#include "policy/policy.hpp"
+#include "agents/policy/policy.hpp"
 
 #include <ATen/CPUGeneratorImpl.h>
 #include <malloc.h>
@@ -11,9 +11,9 @@
 #include <filesystem>
 #include <stdexcept>
 
-#include "policy/gemm.hpp"
-#include "policy/network.hpp"
-#include "policy/policy_impl.hpp"
+#include "agents/policy/gemm.hpp"
+#include "agents/policy/network.hpp"
+#include "agents/policy/policy_impl.hpp"
 
 namespace isac::policy {
 

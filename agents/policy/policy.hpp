@@ -15,10 +15,10 @@
 #include <string>
 #include <vector>
 
-#include "policy/policy_config.hpp"
-#include "sim/episode_stats.hpp"
-#include "sim/rng.hpp"
-#include "sim/world.hpp"
+#include "agents/policy/policy_config.hpp"
+#include "services/sim/episode_stats.hpp"
+#include "services/sim/rng.hpp"
+#include "services/sim/world.hpp"
 
 namespace isac::policy {
 

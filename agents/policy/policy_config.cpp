@@ -1,11 +1,11 @@
-#include "policy/policy_config.hpp"
+#include "agents/policy/policy_config.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
-#include "sim/json_reader.hpp"
-#include "sim/world.hpp"
+#include "services/sim/json_reader.hpp"
+#include "services/sim/world.hpp"
 
 namespace isac::policy {
 

@@ -8,8 +8,8 @@
 #include <cstdint>
 #include <string>
 
-#include "sim/config.hpp"
-#include "sim/rng.hpp"
+#include "services/sim/config.hpp"
+#include "services/sim/rng.hpp"
 
 namespace isac::policy {
 

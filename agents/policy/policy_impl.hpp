@@ -4,8 +4,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "policy/network.hpp"
-#include "policy/policy.hpp"
+#include "agents/policy/network.hpp"
+#include "agents/policy/policy.hpp"
 
 namespace isac::policy {
 

@@ -1,4 +1,4 @@
-#include "scripted/scripted.hpp"
+#include "agents/scripted/scripted.hpp"
 
 #include <cmath>
 #include <stdexcept>

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "sim/rng.hpp"
-#include "sim/world.hpp"
+#include "services/sim/rng.hpp"
+#include "services/sim/world.hpp"
 
 namespace isac::scripted {
 

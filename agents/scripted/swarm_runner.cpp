@@ -1,9 +1,9 @@
-#include "scripted/swarm_runner.hpp"
+#include "agents/scripted/swarm_runner.hpp"
 
 #include <algorithm>
 #include <memory>
 
-#include "scripted/scripted.hpp"
+#include "agents/scripted/scripted.hpp"
 
 namespace isac::scripted {
 

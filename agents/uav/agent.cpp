@@ -1,4 +1,4 @@
-#include "uav/agent.hpp"
+#include "agents/uav/agent.hpp"
 
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
@@ -12,10 +12,10 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "isac_dds/health.hpp"
-#include "isac_dds/participant.hpp"
+#include "services/dds/health.hpp"
+#include "services/dds/participant.hpp"
 #include "isac_idl/isac.h"
-#include "sim/config.hpp"
+#include "services/sim/config.hpp"
 
 namespace isac::uav {
 

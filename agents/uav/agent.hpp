@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "uav/policy_backend.hpp"
+#include "agents/uav/policy_backend.hpp"
 
 namespace isac::uav {
 

@@ -5,8 +5,8 @@
 #include <memory>
 #include <stdexcept>
 
-#include "policy/policy.hpp"
-#include "uav/policy_backend.hpp"
+#include "agents/policy/policy.hpp"
+#include "agents/uav/policy_backend.hpp"
 
 namespace isac::uav {
 

@@ -5,13 +5,13 @@
 #include <mutex>
 #include <string>
 
-#include "args.hpp"
-#include "isac_dds/health.hpp"
-#include "isac_dds/participant.hpp"
-#include "isac_dds/stop_signal.hpp"
-#include "scripted/scripted.hpp"
-#include "sim/json_reader.hpp"
-#include "uav/agent.hpp"
+#include "services/cli/args.hpp"
+#include "services/dds/health.hpp"
+#include "services/dds/participant.hpp"
+#include "services/dds/stop_signal.hpp"
+#include "agents/scripted/scripted.hpp"
+#include "services/sim/json_reader.hpp"
+#include "agents/uav/agent.hpp"
 
 namespace {
 
@@ -23,11 +23,8 @@ std::mutex g_live_mutex;
 isac::uav::Agent* g_live = nullptr;
 
 int run(int argc, char** argv, const isac::dds::StopSignal& signals) {
-  isac::cli::Args args(argc, argv, 1, {"--once", "--statistics", "--verbose", "--help"});
-  if (args.has("--help")) {
-    std::cout << "usage: " << kUsage << "\n";
-    return 0;
-  }
+  isac::cli::Args args(argc, argv, 1, {"--policy", "--checkpoint", "--domain", "--uav", "--config"},
+                       {"--once", "--statistics", "--verbose"});
   isac::uav::AgentOptions o;
   o.backend.policy = args.text_or("--policy", "");
   o.backend.checkpoint = args.text_or("--checkpoint", "");

@@ -1,11 +1,11 @@
-#include "uav/policy_backend.hpp"
+#include "agents/uav/policy_backend.hpp"
 
 #include <map>
 #include <stdexcept>
 
-#include "scripted/scripted.hpp"
+#include "agents/scripted/scripted.hpp"
 #ifdef ISAC_AGENT_WITH_POLICY
-#include "policy/policy.hpp"
+#include "agents/policy/policy.hpp"
 #endif
 
 namespace isac::uav {

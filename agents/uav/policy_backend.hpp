@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "sim/world.hpp"
+#include "services/sim/world.hpp"
 
 namespace isac::uav {
 
@@ -49,11 +49,7 @@ struct BackendSpec {
 
 // Builds a backend for `model` (which must outlive it). Throws std::invalid_argument for an
 // unknown policy, and for a checkpoint while this build has no policy library.
-// Hook for the learned policy: when agents/policy lands, implement a PolicyBackend in
-// agents/uav/checkpoint_backend.cpp over its inference API (batch the agent's UAVs, keep one
-// LSTM state per UAV, clear it in reset(), sample with a generator seeded by
-// sim::agent_seed), define ISAC_AGENT_WITH_POLICY and link isac_policy in
-// agents/uav/CMakeLists.txt; make_policy_backend then returns it for spec.checkpoint.
+// A checkpoint is served by agents/uav/checkpoint_backend.cpp (LibTorch builds).
 std::unique_ptr<PolicyBackend> make_policy_backend(const BackendSpec& spec, const sim::Model& model);
 
 // Checks a spec without a model (unknown policy name, checkpoint without the policy library);

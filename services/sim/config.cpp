@@ -1,4 +1,4 @@
-#include "sim/config.hpp"
+#include "services/sim/config.hpp"
 
 #include <fstream>
 #include <sstream>

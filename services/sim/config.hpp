@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "sim/json_reader.hpp"
+#include "services/sim/json_reader.hpp"
 
 namespace isac::sim {
 

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "sim/world.hpp"
+#include "services/sim/world.hpp"
 
 namespace isac::sim {
 

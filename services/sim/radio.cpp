@@ -1,4 +1,4 @@
-#include "sim/radio.hpp"
+#include "services/sim/radio.hpp"
 
 #include <cmath>
 #include <cstdlib>

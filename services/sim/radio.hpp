@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "sim/config.hpp"
+#include "services/sim/config.hpp"
 
 namespace isac::sim {
 

@@ -1,4 +1,4 @@
-#include "sim/sensing.hpp"
+#include "services/sim/sensing.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -3,7 +3,7 @@
 // gamma = P_tx + G_tx + G_r - P_n + 10 log10(c^2 / ((4 pi)^3 f_c^2)) + sigma_i - 20 log10(d_ki d_im).
 #pragma once
 
-#include "sim/config.hpp"
+#include "services/sim/config.hpp"
 
 namespace isac::sim {
 

@@ -1,9 +1,9 @@
-#include "sim/snapshot.hpp"
+#include "services/sim/snapshot.hpp"
 
 #include <vector>
 
-#include "sim/radio.hpp"
-#include "sim/sensing.hpp"
+#include "services/sim/radio.hpp"
+#include "services/sim/sensing.hpp"
 
 namespace isac::sim {
 

@@ -5,7 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "sim/config.hpp"
+#include "services/sim/config.hpp"
 
 namespace isac::sim {
 

@@ -1,4 +1,4 @@
-#include "sim/throughput.hpp"
+#include "services/sim/throughput.hpp"
 
 #include <chrono>
 

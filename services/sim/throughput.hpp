@@ -4,7 +4,7 @@
 
 #include <cstdint>
 
-#include "sim/world.hpp"
+#include "services/sim/world.hpp"
 
 namespace isac::sim {
 

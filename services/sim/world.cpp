@@ -1,4 +1,4 @@
-#include "sim/world.hpp"
+#include "services/sim/world.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -6,7 +6,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "sim/sensing.hpp"
+#include "services/sim/sensing.hpp"
 
 namespace isac::sim {
 

@@ -9,9 +9,9 @@
 #include <cstdint>
 #include <vector>
 
-#include "sim/config.hpp"
-#include "sim/radio.hpp"
-#include "sim/rng.hpp"
+#include "services/sim/config.hpp"
+#include "services/sim/radio.hpp"
+#include "services/sim/rng.hpp"
 
 namespace isac::sim {
 

@@ -1,6 +1,6 @@
 // Torch-free orchestration of `isac figures`: training runs in worker threads through
 // train::Trainer, evaluations through policy::run_policy_episodes and the scripted runner.
-#include "train/figures.hpp"
+#include "services/train/figures.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -14,11 +14,11 @@
 #include <sstream>
 #include <thread>
 
-#include "policy/policy.hpp"
-#include "scripted/swarm_runner.hpp"
-#include "sim/config.hpp"
-#include "sim/episode_stats.hpp"
-#include "train/trainer.hpp"
+#include "agents/policy/policy.hpp"
+#include "agents/scripted/swarm_runner.hpp"
+#include "services/sim/config.hpp"
+#include "services/sim/episode_stats.hpp"
+#include "services/train/trainer.hpp"
 
 namespace isac::train {
 

@@ -7,8 +7,8 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "sim/json_reader.hpp"
-#include "train/trainer.hpp"
+#include "services/sim/json_reader.hpp"
+#include "services/train/trainer.hpp"
 
 namespace isac::train {
 

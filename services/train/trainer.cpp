@@ -1,6 +1,6 @@
 // The Torch translation unit of isac_train: rollouts, the batched A2C update, checkpoints
 // of a run and the throughput benchmark.
-#include "train/trainer.hpp"
+#include "services/train/trainer.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -11,11 +11,11 @@
 #include <stdexcept>
 #include <thread>
 
-#include "policy/gemm.hpp"
-#include "policy/network.hpp"
-#include "policy/policy_impl.hpp"
-#include "sim/episode_stats.hpp"
-#include "sim/world.hpp"
+#include "agents/policy/gemm.hpp"
+#include "agents/policy/network.hpp"
+#include "agents/policy/policy_impl.hpp"
+#include "services/sim/episode_stats.hpp"
+#include "services/sim/world.hpp"
 
 namespace isac::train {
 

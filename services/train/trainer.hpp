@@ -15,9 +15,9 @@
 #include <memory>
 #include <string>
 
-#include "policy/policy.hpp"
-#include "sim/config.hpp"
-#include "sim/world.hpp"
+#include "agents/policy/policy.hpp"
+#include "services/sim/config.hpp"
+#include "services/sim/world.hpp"
 
 namespace isac::train {
 

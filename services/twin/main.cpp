@@ -5,13 +5,14 @@
 #include <mutex>
 #include <string>
 
-#include "args.hpp"
-#include "isac_dds/health.hpp"
-#include "isac_dds/participant.hpp"
-#include "isac_dds/stop_signal.hpp"
-#include "sim/config.hpp"
-#include "sim/episode_stats.hpp"
-#include "twin/twin.hpp"
+#include "services/cli/args.hpp"
+#include "services/cli/config_path.hpp"
+#include "services/dds/health.hpp"
+#include "services/dds/participant.hpp"
+#include "services/dds/stop_signal.hpp"
+#include "services/sim/config.hpp"
+#include "services/sim/episode_stats.hpp"
+#include "services/twin/twin.hpp"
 
 namespace {
 
@@ -38,13 +39,12 @@ class LiveTwin {
 };
 
 int run(int argc, char** argv, const isac::dds::StopSignal& signals) {
-  isac::cli::Args args(argc, argv, 1, {"--realtime", "--statistics", "--verbose", "--help"});
-  if (args.has("--help")) {
-    std::cout << "usage: " << kUsage << "\n";
-    return 0;
-  }
+  isac::cli::Args args(argc, argv, 1,
+                       {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms",
+                        "--resend-ms", "--label"},
+                       {"--realtime", "--statistics", "--verbose"});
   isac::twin::TwinOptions o;
-  const std::string config_path = args.text_or("--config", ISAC_DEFAULT_CONFIG);
+  const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
   o.domain = static_cast<int>(args.integer_or("--domain", 0, 0, isac::dds::kMaxDomainId));
   o.seed = static_cast<uint64_t>(args.integer_or("--seed", 1, 0, 9223372036854775807L));
   o.episodes = args.integer_or("--episodes", 0, 0, 1000000);
@@ -77,5 +77,6 @@ int main(int argc, char** argv) {
     std::lock_guard<std::mutex> lock(g_live_mutex);
     if (g_live) g_live->stop();
   });
-  return isac::cli::run_with_exit_codes("isac-twin", kUsage, [&] { return run(argc, argv, signals); });
+  const std::string usage = std::string(kUsage) + "\n" + isac::cli::kDefaultConfigHelp + ".";
+  return isac::cli::run_with_exit_codes("isac-twin", usage, [&] { return run(argc, argv, signals); });
 }

@@ -1,4 +1,4 @@
-#include "twin/twin.hpp"
+#include "services/twin/twin.hpp"
 
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
@@ -10,10 +10,10 @@
 #include <random>
 #include <stdexcept>
 
-#include "isac_dds/health.hpp"
-#include "isac_dds/participant.hpp"
+#include "services/dds/health.hpp"
+#include "services/dds/participant.hpp"
 #include "isac_idl/isac.h"
-#include "twin/validate.hpp"
+#include "services/twin/validate.hpp"
 
 namespace isac::twin {
 

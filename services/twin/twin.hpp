@@ -18,8 +18,8 @@
 #include <string>
 #include <vector>
 
-#include "sim/episode_stats.hpp"
-#include "sim/world.hpp"
+#include "services/sim/episode_stats.hpp"
+#include "services/sim/world.hpp"
 
 namespace isac::twin {
 

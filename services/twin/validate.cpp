@@ -1,4 +1,4 @@
-#include "twin/validate.hpp"
+#include "services/twin/validate.hpp"
 
 #include <cmath>
 

@@ -8,7 +8,7 @@
 #include <string>
 
 #include "isac_idl/isac.h"
-#include "sim/world.hpp"
+#include "services/sim/world.hpp"
 
 namespace isac::twin {
 

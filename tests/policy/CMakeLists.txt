@@ -1,10 +1,6 @@
 # Tests of the learned policy (isac_policy): network gradients, shapes, actors, checkpoints.
-if(NOT TARGET isac_policy)
-  return()
-endif()
 find_package(Torch REQUIRED)
 add_executable(policy_tests policy_test.cpp network_test.cpp gemm_test.cpp)
-target_include_directories(policy_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(policy_tests PRIVATE ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}")
 target_link_libraries(policy_tests PRIVATE isac_policy torch GTest::gtest_main)
 isac_project_target(policy_tests)

@@ -1,6 +1,6 @@
 // The matrix products split over threads: close to the serial result, bit-identical for a
 // given thread count, and correct when two threads issue large products at once.
-#include "policy/gemm.hpp"
+#include "agents/policy/gemm.hpp"
 
 #include <gtest/gtest.h>
 

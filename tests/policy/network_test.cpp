@@ -1,13 +1,13 @@
 // The Torch-level pieces: the fused LSTM and the Eigen linear against plain LibTorch
 // autograd, step() against sequence() and against step_raw(), shapes, and the checkpoint file.
-#include "policy/network.hpp"
+#include "agents/policy/network.hpp"
 
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 
-#include "policy_test_util.hpp"
+#include "tests/policy/policy_test_util.hpp"
 
 namespace isac::policy {
 namespace {

@@ -1,13 +1,13 @@
 // The Torch-free interface of the policy: config and head rule, comm modes, sampling, the
 // actors' determinism and agreement, and whole episodes.
-#include "policy/policy.hpp"
+#include "agents/policy/policy.hpp"
 
 #include <gtest/gtest.h>
 
 #include <numeric>
 
-#include "policy_test_util.hpp"
-#include "sim/json_reader.hpp"
+#include "tests/policy/policy_test_util.hpp"
+#include "services/sim/json_reader.hpp"
 
 namespace isac::policy {
 namespace {

@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "sim/config.hpp"
+#include "services/sim/config.hpp"
 
 namespace isac::policy::testing {
 

@@ -1,6 +1,5 @@
 add_executable(scripted_tests scripted_test.cpp)
 target_compile_definitions(scripted_tests PRIVATE ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}")
-target_include_directories(scripted_tests PRIVATE ${CMAKE_SOURCE_DIR}/tests/sim)
 target_link_libraries(scripted_tests PRIVATE isac_scripted GTest::gtest_main)
 isac_project_target(scripted_tests)
 gtest_discover_tests(scripted_tests DISCOVERY_TIMEOUT 60)

@@ -1,9 +1,9 @@
-#include "scripted/scripted.hpp"
+#include "agents/scripted/scripted.hpp"
 
 #include <gtest/gtest.h>
 
-#include "scripted/swarm_runner.hpp"
-#include "test_util.hpp"
+#include "agents/scripted/swarm_runner.hpp"
+#include "tests/sim/test_util.hpp"
 
 namespace isac::scripted {
 namespace {

@@ -1,8 +1,8 @@
-#include "sim/config.hpp"
+#include "services/sim/config.hpp"
 
 #include <gtest/gtest.h>
 
-#include "test_util.hpp"
+#include "tests/sim/test_util.hpp"
 
 namespace isac::sim {
 namespace {

@@ -1,4 +1,4 @@
-#include "sim/episode_stats.hpp"
+#include "services/sim/episode_stats.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "sim/json_reader.hpp"
+#include "services/sim/json_reader.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,11 +1,11 @@
-#include "sim/radio.hpp"
+#include "services/sim/radio.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <vector>
 
-#include "test_util.hpp"
+#include "tests/sim/test_util.hpp"
 
 namespace isac::sim {
 namespace {

@@ -1,4 +1,4 @@
-#include "sim/rng.hpp"
+#include "services/sim/rng.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "sim/sensing.hpp"
+#include "services/sim/sensing.hpp"
 
 #include <gtest/gtest.h>
 
@@ -6,9 +6,9 @@
 #include <cmath>
 #include <vector>
 
-#include "sim/rng.hpp"
+#include "services/sim/rng.hpp"
 
-#include "test_util.hpp"
+#include "tests/sim/test_util.hpp"
 
 namespace isac::sim {
 namespace {

@@ -1,4 +1,4 @@
-#include "sim/snapshot.hpp"
+#include "services/sim/snapshot.hpp"
 
 #include <gtest/gtest.h>
 
@@ -6,7 +6,7 @@
 #include <map>
 #include <set>
 
-#include "test_util.hpp"
+#include "tests/sim/test_util.hpp"
 
 namespace isac::sim {
 namespace {

@@ -3,7 +3,7 @@
 
 #include <string>
 
-#include "sim/config.hpp"
+#include "services/sim/config.hpp"
 
 namespace isac::sim::testing {
 

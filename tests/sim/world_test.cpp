@@ -1,4 +1,4 @@
-#include "sim/world.hpp"
+#include "services/sim/world.hpp"
 
 #include <gtest/gtest.h>
 
@@ -7,8 +7,8 @@
 #include <string>
 #include <stdexcept>
 
-#include "sim/throughput.hpp"
-#include "test_util.hpp"
+#include "services/sim/throughput.hpp"
+#include "tests/sim/test_util.hpp"
 
 namespace isac::sim {
 namespace {

@@ -1,9 +1,5 @@
 # Tests of the trainer (isac_train): config, determinism, resume, SIGKILL, a tiny run.
-if(NOT TARGET isac_train)
-  return()
-endif()
 add_executable(train_tests train_test.cpp figures_test.cpp)
-target_include_directories(train_tests PRIVATE ${CMAKE_SOURCE_DIR}/tests/policy)
 target_compile_definitions(train_tests PRIVATE ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}" ISAC_BINARY="$<TARGET_FILE:isac>")
 target_link_libraries(train_tests PRIVATE isac_train GTest::gtest_main)
 add_dependencies(train_tests isac)

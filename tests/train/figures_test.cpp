@@ -1,5 +1,5 @@
 // isac figures at toy size: every file it promises, with the documented columns and keys.
-#include "train/figures.hpp"
+#include "services/train/figures.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,6 +1,6 @@
 // The trainer: its config, determinism for a seed, resume equal to an uninterrupted run,
 // a SIGKILLed `isac train` losing at most one epoch, and a tiny run that learns.
-#include "train/trainer.hpp"
+#include "services/train/trainer.hpp"
 
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -14,8 +14,8 @@
 #include <fstream>
 #include <thread>
 
-#include "policy_test_util.hpp"
-#include "sim/json_reader.hpp"
+#include "tests/policy/policy_test_util.hpp"
+#include "services/sim/json_reader.hpp"
 
 namespace isac::train {
 namespace {

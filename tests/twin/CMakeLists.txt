@@ -1,18 +1,13 @@
 # Tests of the DDS twin: input checks, the QoS contract (XML = code, loopback only), and the
 # twin and agents as real processes on loopback (equivalence with the in-process runner,
 # faults, bad input, domain isolation). Each test picks random domain ids.
-if(NOT ISAC_WITH_DDS)
-  return()
-endif()
-
 add_executable(twin_tests validate_test.cpp qos_test.cpp twin_process_test.cpp)
 target_compile_definitions(twin_tests PRIVATE
   ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
   ISAC_TWIN_EXE="$<TARGET_FILE:isac-twin>"
   ISAC_AGENT_EXE="$<TARGET_FILE:isac-agent>"
   ISAC_CLI_EXE="$<TARGET_FILE:isac>")
-target_include_directories(twin_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(twin_tests PRIVATE isac_twin_core isac_scripted isac_args GTest::gtest_main)
+target_link_libraries(twin_tests PRIVATE isac_twin_core isac_scripted isac_test_support GTest::gtest_main)
 add_dependencies(twin_tests isac-twin isac-agent isac)
 if(TARGET isac_policy)
   # The learned-policy agent is built: test it over DDS too.

@@ -6,9 +6,9 @@
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <gtest/gtest.h>
 
-#include "isac_dds/participant.hpp"
-#include "isac_dds/qos.hpp"
-#include "twin_test_util.hpp"
+#include "services/dds/participant.hpp"
+#include "services/dds/qos.hpp"
+#include "tests/twin/twin_test_util.hpp"
 
 namespace isac::dds {
 namespace {

@@ -12,10 +12,10 @@
 #include <string>
 #include <vector>
 
-#include "scripted/swarm_runner.hpp"
-#include "sim/config.hpp"
-#include "sim/episode_stats.hpp"
-#include "twin_test_util.hpp"
+#include "agents/scripted/swarm_runner.hpp"
+#include "services/sim/config.hpp"
+#include "services/sim/episode_stats.hpp"
+#include "tests/twin/twin_test_util.hpp"
 
 namespace isac::twin {
 namespace {

@@ -5,9 +5,9 @@
 #include <cmath>
 #include <limits>
 
-#include "sim/config.hpp"
-#include "twin/validate.hpp"
-#include "twin_test_util.hpp"
+#include "services/sim/config.hpp"
+#include "services/twin/validate.hpp"
+#include "tests/twin/twin_test_util.hpp"
 
 namespace isac::twin {
 namespace {

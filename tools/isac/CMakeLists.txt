@@ -1,15 +1,7 @@
-# isac: the command line (snapshot, eval, bench, and the learning/twin subcommands as they land).
-# isac_args: its strict flag parser, shared with isac-twin and isac-agent, and the process
-# spawner of the benchmarks and tests that run those programs.
-add_library(isac_args STATIC args.cpp spawn.cpp)
-target_include_directories(isac_args PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(isac_args PUBLIC isac_sim)
-isac_project_target(isac_args)
-
+# isac: the command line (snapshot, eval, bench; train and figures with LibTorch; monitor
+# with Fast DDS).
 add_executable(isac main.cpp cmd_snapshot.cpp cmd_eval.cpp cmd_bench.cpp)
-target_include_directories(isac PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_compile_definitions(isac PRIVATE ISAC_DEFAULT_CONFIG="${ISAC_CONFIG_DIR}/paper.json")
-target_link_libraries(isac PRIVATE isac_sim isac_scripted isac_args)
+target_link_libraries(isac PRIVATE isac_sim isac_scripted isac_cli)
 isac_project_target(isac)
 # The learning subcommands (train, bench train, eval --policy CHECKPOINT) when LibTorch is built.
 if(TARGET isac_train)

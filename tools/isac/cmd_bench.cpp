@@ -2,10 +2,11 @@
 #include <cstdio>
 #include <iostream>
 
-#include "args.hpp"
-#include "commands.hpp"
-#include "sim/config.hpp"
-#include "sim/throughput.hpp"
+#include "services/cli/config_path.hpp"
+#include "services/cli/args.hpp"
+#include "tools/isac/commands.hpp"
+#include "services/sim/config.hpp"
+#include "services/sim/throughput.hpp"
 
 namespace isac::cli {
 
@@ -17,10 +18,11 @@ int run_bench(int argc, char** argv, int first) {
     throw UsageError("bench train needs a build with LibTorch (ISAC_WITH_TORCH=ON)");
   }
 #endif
+  if (first < argc && (std::string(argv[first]) == "--help" || std::string(argv[first]) == "-h")) throw HelpRequested();
   if (first >= argc || std::string(argv[first]) != "sim") {
     throw UsageError("expected a benchmark name: sim or train");
   }
-  Args args(argc, argv, first + 1, {"--json"});
+  Args args(argc, argv, first + 1, {"--config", "--envs", "--uavs", "--targets", "--steps"}, {"--json"});
   const std::string config_path = args.text_or("--config", default_config_path());
   sim::Config config = sim::load_config(config_path);
   const int envs = static_cast<int>(args.integer_or("--envs", 1, 1, 100000));

@@ -4,20 +4,21 @@
 #include <filesystem>
 #include <iostream>
 
-#include "args.hpp"
-#include "commands.hpp"
-#include "scripted/scripted.hpp"
-#include "scripted/swarm_runner.hpp"
-#include "sim/config.hpp"
-#include "sim/episode_stats.hpp"
+#include "services/cli/config_path.hpp"
+#include "services/cli/args.hpp"
+#include "tools/isac/commands.hpp"
+#include "agents/scripted/scripted.hpp"
+#include "agents/scripted/swarm_runner.hpp"
+#include "services/sim/config.hpp"
+#include "services/sim/episode_stats.hpp"
 #ifdef ISAC_HAVE_TORCH
-#include "policy/policy.hpp"
+#include "agents/policy/policy.hpp"
 #endif
 
 namespace isac::cli {
 
 int run_eval(int argc, char** argv, int first) {
-  Args args(argc, argv, first, {"--json"});
+  Args args(argc, argv, first, {"--config", "--policy", "--episodes", "--seed", "--comm", "--power"}, {"--json"});
   const std::string config_path = args.text_or("--config", default_config_path());
   const std::string policy = args.text("--policy");
   const long episodes = args.integer_or("--episodes", 5, 1, 1000000);

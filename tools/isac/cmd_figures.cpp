@@ -3,14 +3,18 @@
 #include <cstdio>
 #include <iostream>
 
-#include "args.hpp"
-#include "commands.hpp"
-#include "train/figures.hpp"
+#include "services/cli/config_path.hpp"
+#include "services/cli/args.hpp"
+#include "tools/isac/commands.hpp"
+#include "services/train/figures.hpp"
 
 namespace isac::cli {
 
 int run_figures(int argc, char** argv, int first) {
-  Args args(argc, argv, first, {"--quick"});
+  Args args(argc, argv, first,
+            {"--out", "--config", "--epochs", "--seeds", "--episodes-per-epoch", "--eval-seeds", "--eval-episodes",
+             "--jobs"},
+            {"--quick"});
   train::FiguresOptions o;
   o.out_dir = args.text("--out");
   o.config_path = args.text_or("--config", default_config_path());

@@ -11,12 +11,12 @@
 #include <mutex>
 #include <sstream>
 
-#include "args.hpp"
-#include "commands.hpp"
-#include "isac_dds/health.hpp"
-#include "isac_dds/json.hpp"
-#include "isac_dds/participant.hpp"
-#include "isac_dds/stop_signal.hpp"
+#include "services/cli/args.hpp"
+#include "tools/isac/commands.hpp"
+#include "services/dds/health.hpp"
+#include "services/dds/json.hpp"
+#include "services/dds/participant.hpp"
+#include "services/dds/stop_signal.hpp"
 
 namespace isac::cli {
 
@@ -123,7 +123,7 @@ int run_monitor(int argc, char** argv, int first) {
     std::lock_guard<std::mutex> lock(live_mutex);
     if (live) live->stop();
   });
-  Args args(argc, argv, first, {"--events", "--statistics", "--verbose"});
+  Args args(argc, argv, first, {"--domain", "--uav", "--field", "--count"}, {"--events", "--statistics", "--verbose"});
   dds::ParticipantOptions po;
   po.domain = static_cast<int>(args.integer_or("--domain", 0, 0, dds::kMaxDomainId));
   po.name = "isac-monitor";

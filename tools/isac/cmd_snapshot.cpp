@@ -2,17 +2,17 @@
 #include <fstream>
 #include <iostream>
 
-#include "args.hpp"
-#include "commands.hpp"
-#include "sim/config.hpp"
-#include "sim/snapshot.hpp"
+#include "services/cli/config_path.hpp"
+#include "services/cli/args.hpp"
+#include "tools/isac/commands.hpp"
+#include "services/sim/config.hpp"
+#include "services/sim/snapshot.hpp"
 
 namespace isac::cli {
 
-std::string default_config_path() { return ISAC_DEFAULT_CONFIG; }
 
 int run_snapshot(int argc, char** argv, int first) {
-  Args args(argc, argv, first, {});
+  Args args(argc, argv, first, {"--input", "--config"});
   const std::string input_path = args.text("--input");
   const std::string config_path = args.text_or("--config", default_config_path());
   args.finish();

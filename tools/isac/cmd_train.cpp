@@ -6,9 +6,10 @@
 #include <iostream>
 #include <thread>
 
-#include "args.hpp"
-#include "commands.hpp"
-#include "train/trainer.hpp"
+#include "services/cli/config_path.hpp"
+#include "services/cli/args.hpp"
+#include "tools/isac/commands.hpp"
+#include "services/train/trainer.hpp"
 
 namespace isac::cli {
 
@@ -24,7 +25,7 @@ std::string format_eta(double seconds) {
 }  // namespace
 
 int run_train(int argc, char** argv, int first) {
-  Args args(argc, argv, first, {});
+  Args args(argc, argv, first, {"--config", "--out", "--seed", "--epochs", "--resume"});
   const std::string resume_dir = args.text_or("--resume", "");
   std::string out_dir = args.text_or("--out", resume_dir);
   const std::string config_path = args.text_or("--config", default_config_path());
@@ -54,7 +55,8 @@ int run_train(int argc, char** argv, int first) {
 }
 
 int run_bench_train(int argc, char** argv, int first) {
-  Args args(argc, argv, first, {"--json"});
+  Args args(argc, argv, first, {"--config", "--envs", "--updates", "--threads", "--rollout-threads", "--seed"},
+            {"--json"});
   const std::string config_path = args.text_or("--config", default_config_path());
   const int envs = static_cast<int>(args.integer_or("--envs", 5, 1, 4096));
   const int updates = static_cast<int>(args.integer_or("--updates", envs >= 32 ? 3 : 20, 1, 100000));

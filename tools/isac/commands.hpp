@@ -6,9 +6,6 @@
 
 namespace isac::cli {
 
-// Path of the shipped default scenario.
-std::string default_config_path();
-
 // isac snapshot --input FILE [--config FILE]
 int run_snapshot(int argc, char** argv, int first);
 // isac eval --config FILE --policy NAME|CHECKPOINT [--comm MODE] [--power MODE] --episodes N --seed S [--json]

@@ -3,8 +3,9 @@
 #include <iostream>
 #include <string>
 
-#include "args.hpp"
-#include "commands.hpp"
+#include "services/cli/args.hpp"
+#include "services/cli/config_path.hpp"
+#include "tools/isac/commands.hpp"
 
 namespace {
 
@@ -41,6 +42,7 @@ const Subcommand kSubcommands[] = {
 void print_help(std::ostream& out) {
   out << "isac: UAV-swarm bistatic ISAC digital twin\n\nusage:\n";
   for (const auto& c : kSubcommands) out << "  " << c.usage << "\n";
+  out << "\n" << isac::cli::kDefaultConfigHelp << ".\n";
 }
 
 }  // namespace
@@ -52,7 +54,8 @@ int main(int argc, char** argv) {
   }
   for (const auto& c : kSubcommands) {
     if (c.name != std::string(argv[1])) continue;
-    return isac::cli::run_with_exit_codes(std::string("isac ") + c.name, c.usage,
+    const std::string usage = std::string(c.usage) + "\n" + isac::cli::kDefaultConfigHelp + ".";
+    return isac::cli::run_with_exit_codes(std::string("isac ") + c.name, usage,
                                           [&] { return c.run(argc, argv, 2); });
   }
   std::cerr << "isac: unknown subcommand \"" << argv[1] << "\"\n";

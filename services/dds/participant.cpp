@@ -1,4 +1,4 @@
-#include "isac_dds/participant.hpp"
+#include "services/dds/participant.hpp"
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
@@ -12,7 +12,7 @@
 #include <random>
 #include <stdexcept>
 
-#include "isac_dds/health.hpp"
+#include "services/dds/health.hpp"
 #include "isac_idl/isacPubSubTypes.h"
 #include "isac_idl/isacTypeObject.h"
 

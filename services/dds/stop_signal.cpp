@@ -1,4 +1,4 @@
-#include "isac_dds/stop_signal.hpp"
+#include "services/dds/stop_signal.hpp"
 
 #include <pthread.h>
 #include <signal.h>

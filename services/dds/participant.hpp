@@ -23,7 +23,7 @@
 #include <string>
 #include <vector>
 
-#include "isac_dds/qos.hpp"
+#include "services/dds/qos.hpp"
 
 namespace isac::dds {
 

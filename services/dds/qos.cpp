@@ -1,4 +1,4 @@
-#include "isac_dds/qos.hpp"
+#include "services/dds/qos.hpp"
 
 #include <limits>
 

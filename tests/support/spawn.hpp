@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-namespace isac::cli {
+namespace isac::test_support {
 
 // Starts `exe` with `args` (argv[0] is `exe`), stdout and stderr written to the given files
 // (appended to with `append`, else truncated), every signal unblocked in the child. Returns
@@ -23,4 +23,4 @@ pid_t spawn_process(const std::string& exe, const std::vector<std::string>& args
 // another run's twin. Throws std::runtime_error when every id in the range is held.
 int reserve_dds_domain(int first = 1, int last = 200);
 
-}  // namespace isac::cli
+}  // namespace isac::test_support

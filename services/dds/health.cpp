@@ -1,4 +1,4 @@
-#include "isac_dds/health.hpp"
+#include "services/dds/health.hpp"
 
 #include <fastdds/dds/core/policy/QosPolicies.hpp>
 

@@ -1,4 +1,4 @@
-#include "isac_dds/json.hpp"
+#include "services/dds/json.hpp"
 
 #include <cmath>
 

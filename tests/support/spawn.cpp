@@ -1,4 +1,4 @@
-#include "spawn.hpp"
+#include "tests/support/spawn.hpp"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -12,7 +12,7 @@
 
 extern char** environ;
 
-namespace isac::cli {
+namespace isac::test_support {
 
 pid_t spawn_process(const std::string& exe, const std::vector<std::string>& args, const std::string& stdout_path,
                     const std::string& stderr_path, bool append) {
@@ -56,4 +56,4 @@ int reserve_dds_domain(int first, int last) {
                            "]: every one is locked by another process (/tmp/isac-dds-domain-*.lock)");
 }
 
-}  // namespace isac::cli
+}  // namespace isac::test_support
