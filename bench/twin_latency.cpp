@@ -2,35 +2,36 @@
 // action back, with M isac-agent processes on loopback (one UAV each unless
 // --uavs-per-agent), for each M of --agents (default 5,20,50). The twin runs in this
 // process (isac_twin_core); the agents are the real isac-agent binary with a scripted
-// policy or a checkpoint (--policy FILE.pt), so the number includes their inference. Prints p50/p90/p99 per M, plus what the
-// twin spends writing the M observations and stepping the world model.
+// policy or a checkpoint (--policy FILE.pt), so the number includes their inference. Prints p50/p90/p99 per M, plus
+// what the twin spends writing the M observations and stepping the world model.
 #include <signal.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
-#include <iterator>
-#include <thread>
 #include <chrono>
 #include <cmath>
-#include <mutex>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <nlohmann/json.hpp>
+#include <iterator>
+#include <mutex>
 #include <random>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
+
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
 
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
-#include "tests/support/spawn.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/stop_signal.hpp"
 #include "services/sim/config.hpp"
 #include "services/twin/twin.hpp"
+#include "tests/support/spawn.hpp"
 
 namespace {
 
@@ -112,9 +113,9 @@ nlohmann::json measure(const nlohmann::json& base, int agents, int per_agent, in
     }
     // A policy name ending in ".pt" is a checkpoint: the learned swarm's inference is timed.
     const bool learned = policy.size() > 3 && policy.compare(policy.size() - 3, 3, ".pt") == 0;
-    pids.push_back(spawn_agent({learned ? "--checkpoint" : "--policy", policy, "--uav", ids, "--domain",
-                                std::to_string(domain), "--once"},
-                               log));
+    pids.push_back(spawn_agent(
+        {learned ? "--checkpoint" : "--policy", policy, "--uav", ids, "--domain", std::to_string(domain), "--once"},
+        log));
   }
   {
     std::lock_guard<std::mutex> lock(g_live_mutex);
@@ -180,7 +181,8 @@ int main(int argc, char** argv) {
       "twin_latency [--agents 5,20,50] [--uavs-per-agent K] [--steps N] [--policy NAME|CHECKPOINT.pt] "
       "[--config FILE] [--json]";
   return isac::cli::run_with_exit_codes("twin_latency", usage, [&] {
-    isac::cli::Args args(argc, argv, 1, {"--config", "--policy", "--agents", "--steps", "--uavs-per-agent"}, {"--json"});
+    isac::cli::Args args(argc, argv, 1, {"--config", "--policy", "--agents", "--steps", "--uavs-per-agent"},
+                         {"--json"});
     const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
     const std::string list = args.text_or("--agents", "5,20,50");
     const int per_agent = static_cast<int>(args.integer_or("--uavs-per-agent", 1, 1, 100));
@@ -202,15 +204,15 @@ int main(int argc, char** argv) {
       const auto row = measure(base, m, per_agent, steps, policy, domain, log);
       rows.push_back(row);
       if (!json) {
-        std::printf("M=%3d agents (%3d UAVs, %s): step latency p50 %.3f ms  p90 %.3f ms  p99 %.3f ms  max %.3f ms"
-                    "  (%d steps; twin writes observations %.3f ms, world step %.3f ms p50; CPU per step: twin %.2f ms,"
-                    " agents %.2f ms; missed %llu)\n",
-                    m, row["uavs"].get<int>(), policy.c_str(), row["p50_ms"].get<double>(),
-                    row["p90_ms"].get<double>(), row["p99_ms"].get<double>(), row["max_ms"].get<double>(),
-                    row["steps_measured"].get<int>(), row["publish_observations_p50_ms"].get<double>(),
-                    row["world_step_p50_ms"].get<double>(), row["twin_cpu_ms_per_step"].get<double>(),
-                    row["agents_cpu_ms_per_step"].get<double>(),
-                    static_cast<unsigned long long>(row["missed_actions"].get<uint64_t>()));
+        std::printf(
+            "M=%3d agents (%3d UAVs, %s): step latency p50 %.3f ms  p90 %.3f ms  p99 %.3f ms  max %.3f ms"
+            "  (%d steps; twin writes observations %.3f ms, world step %.3f ms p50; CPU per step: twin %.2f ms,"
+            " agents %.2f ms; missed %llu)\n",
+            m, row["uavs"].get<int>(), policy.c_str(), row["p50_ms"].get<double>(), row["p90_ms"].get<double>(),
+            row["p99_ms"].get<double>(), row["max_ms"].get<double>(), row["steps_measured"].get<int>(),
+            row["publish_observations_p50_ms"].get<double>(), row["world_step_p50_ms"].get<double>(),
+            row["twin_cpu_ms_per_step"].get<double>(), row["agents_cpu_ms_per_step"].get<double>(),
+            static_cast<unsigned long long>(row["missed_actions"].get<uint64_t>()));
         std::fflush(stdout);
       }
     }

@@ -10,3 +10,6 @@ endif()
 if(ISAC_WITH_DDS)
   add_subdirectory(twin)
 endif()
+
+# Every C++ source matches .clang-format (scripts/format --check).
+add_test(NAME SourceFormat.MatchesClangFormat COMMAND ${CMAKE_SOURCE_DIR}/scripts/format --check)

@@ -106,8 +106,7 @@ int part_row(int m, int i, int parts) { return static_cast<int>(static_cast<int6
 // Runs rows(first, count) over the pool when the product is large, else at once.
 template <typename Rows>
 void split_rows(int m, int n, int k, const Rows& rows) {
-  if (pool().threads() > 1 && m >= 2 * pool().threads() &&
-      static_cast<double>(m) * n * k >= kSplitMultiplyAdds) {
+  if (pool().threads() > 1 && m >= 2 * pool().threads() && static_cast<double>(m) * n * k >= kSplitMultiplyAdds) {
     const std::function<void(int, int)> part = [&](int i, int parts) {
       const int first = part_row(m, i, parts);
       rows(first, part_row(m, i + 1, parts) - first);

@@ -6,11 +6,10 @@
 // file (config, network, optimiser state, RNG state, counters), written atomically.
 #pragma once
 
-#include <torch/torch.h>
+#include <string>
 
 #include <nlohmann/json.hpp>
-
-#include <string>
+#include <torch/torch.h>
 
 #include "agents/policy/policy_config.hpp"
 

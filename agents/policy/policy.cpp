@@ -1,15 +1,16 @@
 // The Torch translation unit of isac_policy: the network, checkpoints and the actors.
 #include "agents/policy/policy.hpp"
 
-#include <ATen/CPUGeneratorImpl.h>
 #include <malloc.h>
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <stdexcept>
+
+#include <ATen/CPUGeneratorImpl.h>
 
 #include "agents/policy/gemm.hpp"
 #include "agents/policy/network.hpp"
@@ -27,8 +28,8 @@ torch::Tensor gemm_linear(const torch::Tensor& x, const torch::Tensor& w, const 
   const torch::Tensor xc = x.contiguous(), wc = w.contiguous(), bc = b.contiguous();
   const int64_t n = xc.size(0), in = xc.size(1), out = wc.size(0);
   torch::Tensor y = torch::empty({n, out});
-  gemm_abt(xc.data_ptr<float>(), wc.data_ptr<float>(), bc.data_ptr<float>(), y.data_ptr<float>(),
-           static_cast<int>(n), static_cast<int>(out), static_cast<int>(in));
+  gemm_abt(xc.data_ptr<float>(), wc.data_ptr<float>(), bc.data_ptr<float>(), y.data_ptr<float>(), static_cast<int>(n),
+           static_cast<int>(out), static_cast<int>(in));
   return y;
 }
 
@@ -233,8 +234,8 @@ void NetworkImpl::lstm_cell(const torch::Tensor& x_proj, const torch::Tensor& w_
 
 NetOutput NetworkImpl::head(const torch::Tensor& obs_emb, const torch::Tensor& msg_emb) {
   const int64_t n = obs_emb.size(0), s = config_.message_size, heads = config_.num_heads, d = s / heads;
-  const torch::Tensor tokens = msg_emb.size(1) > 0 ? torch::cat({obs_emb.unsqueeze(1), msg_emb}, 1)
-                                                   : obs_emb.unsqueeze(1);  // [N, L, s]
+  const torch::Tensor tokens =
+      msg_emb.size(1) > 0 ? torch::cat({obs_emb.unsqueeze(1), msg_emb}, 1) : obs_emb.unsqueeze(1);  // [N, L, s]
   const int64_t l = tokens.size(1);
   // One query (the observation token) against the L tokens, per head; with L <= 7 and
   // d = s / H small, broadcast products beat batched matrix products.
@@ -253,7 +254,8 @@ NetOutput NetworkImpl::step(const torch::Tensor& obs, const torch::Tensor& adapt
   lstm_cell(linear(obs_ih_, torch::relu(linear(obs_fc_, obs))), obs_hh_, st.obs_h, st.obs_c);
   torch::Tensor msg_emb;
   if (slots > 0) {
-    lstm_cell(linear(msg_ih_, torch::relu(linear(msg_fc_, adapted.reshape({rows * slots, s + 2})))), msg_hh_, st.msg_h, st.msg_c);
+    lstm_cell(linear(msg_ih_, torch::relu(linear(msg_fc_, adapted.reshape({rows * slots, s + 2})))), msg_hh_, st.msg_h,
+              st.msg_c);
     msg_emb = st.msg_h.view({rows, slots, s});
   } else {
     msg_emb = torch::zeros({rows, 0, s});
@@ -274,9 +276,20 @@ void NetworkImpl::step_raw(const float* obs, const float* adapted, int rows, int
     for (size_t i = 0; i < n; ++i) x[i] = x[i] > 0.0f ? x[i] : 0.0f;
   };
   const size_t r = static_cast<size_t>(rows), rs = r * static_cast<size_t>(slots), rt = r * tokens;
-  const size_t sizes[] = {r * out_of(obs_fc_), r * 4 * s, r * s,  rs * out_of(msg_fc_), rs * 4 * s, rs * s,
-                          rt * s,              r * s,     rt * s, rt * s,              r * s,      r * s,
-                          r * out_of(dec1_),   static_cast<size_t>(tokens)};
+  const size_t sizes[] = {r * out_of(obs_fc_),
+                          r * 4 * s,
+                          r * s,
+                          rs * out_of(msg_fc_),
+                          rs * 4 * s,
+                          rs * s,
+                          rt * s,
+                          r * s,
+                          rt * s,
+                          rt * s,
+                          r * s,
+                          r * s,
+                          r * out_of(dec1_),
+                          static_cast<size_t>(tokens)};
   size_t total = 0;
   for (size_t n : sizes) total += n;
   if (scratch.size() < total) scratch.resize(total);
@@ -348,12 +361,13 @@ NetOutput NetworkImpl::sequence(const torch::Tensor& obs, const torch::Tensor& a
     return LstmSequence::apply(x_proj.view({t_len, batch, 4 * s}), w_hh);  // [T, batch, s]
   };
   const torch::Tensor obs_emb =
-      unroll(linear(obs_ih_, torch::relu(linear(obs_fc_, obs.reshape({t_len * rows, config_.input_size()})))), obs_hh_, rows)
+      unroll(linear(obs_ih_, torch::relu(linear(obs_fc_, obs.reshape({t_len * rows, config_.input_size()})))), obs_hh_,
+             rows)
           .view({t_len * rows, s});
   torch::Tensor msg_emb;
   if (slots > 0) {
-    msg_emb = unroll(linear(msg_ih_, torch::relu(linear(msg_fc_, adapted.reshape({t_len * rows * slots, s + 2})))), msg_hh_,
-                     rows * slots)
+    msg_emb = unroll(linear(msg_ih_, torch::relu(linear(msg_fc_, adapted.reshape({t_len * rows * slots, s + 2})))),
+                     msg_hh_, rows * slots)
                   .view({t_len * rows, slots, s});
   } else {
     msg_emb = torch::zeros({t_len * rows, 0, s});
@@ -462,7 +476,8 @@ Policy::Policy(const sim::Config& config, uint64_t init_seed) {
 
 Policy Policy::load(const std::string& checkpoint_path) {
   CheckpointReader reader(checkpoint_path);
-  return Policy(std::make_shared<Impl>(Impl{reader.load_network(), reader.policy_config(), reader.meta().at("config")}));
+  return Policy(
+      std::make_shared<Impl>(Impl{reader.load_network(), reader.policy_config(), reader.meta().at("config")}));
 }
 
 const PolicyConfig& Policy::config() const { return impl_->config; }
@@ -477,17 +492,15 @@ int64_t Policy::num_parameters() const {
 void Policy::check_compatible(const sim::Model& model) const {
   const PolicyConfig& c = impl_->config;
   if (c.obs_size != model.obs_size || c.message_size != model.message_size || c.num_powers != model.num_powers) {
-    throw std::invalid_argument(
-        "policy was built for observations of " + std::to_string(c.obs_size) + ", messages of " +
-        std::to_string(c.message_size) + " and " + std::to_string(c.num_powers) +
-        " power levels; the scenario has " + std::to_string(model.obs_size) + ", " +
-        std::to_string(model.message_size) + " and " + std::to_string(model.num_powers));
+    throw std::invalid_argument("policy was built for observations of " + std::to_string(c.obs_size) +
+                                ", messages of " + std::to_string(c.message_size) + " and " +
+                                std::to_string(c.num_powers) + " power levels; the scenario has " +
+                                std::to_string(model.obs_size) + ", " + std::to_string(model.message_size) + " and " +
+                                std::to_string(model.num_powers));
   }
 }
 
-void set_torch_threads(int threads) {
-  torch::set_num_threads(threads);
-}
+void set_torch_threads(int threads) { torch::set_num_threads(threads); }
 
 void keep_freed_memory() {
   // Rollout and update tensors (up to ~50 MB each at 64 environments) are freed and
@@ -531,8 +544,9 @@ struct RowCore {
     for (int64_t r = 0; r < rows; ++r) {
       write_input_row(c, obs + r * c.obs_size, previous_move[r], &input[static_cast<size_t>(r) * in]);
     }
-    net->step_raw(input.data(), adapted, static_cast<int>(rows), static_cast<int>(slots), states.obs_h.data_ptr<float>(),
-                  states.obs_c.data_ptr<float>(), slots > 0 ? states.msg_h.data_ptr<float>() : nullptr,
+    net->step_raw(input.data(), adapted, static_cast<int>(rows), static_cast<int>(slots),
+                  states.obs_h.data_ptr<float>(), states.obs_c.data_ptr<float>(),
+                  slots > 0 ? states.msg_h.data_ptr<float>() : nullptr,
                   slots > 0 ? states.msg_c.data_ptr<float>() : nullptr, logits, message, scratch);
   }
   Network net;

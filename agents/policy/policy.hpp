@@ -7,13 +7,13 @@
 // the logits computed in double. The same weights, seeds and inputs give the same actions.
 #pragma once
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
 #include <functional>
 #include <memory>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "agents/policy/policy_config.hpp"
 #include "services/sim/episode_stats.hpp"

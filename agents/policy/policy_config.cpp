@@ -25,8 +25,8 @@ PolicyConfig parse_policy_config(const sim::Config& config) {
   sim::JsonReader r(config.policy, "policy");
   p.num_heads = r.integer_or("heads", default_num_heads(p.message_size, p.num_uavs), 1, p.message_size);
   if (p.message_size % p.num_heads != 0) {
-    throw sim::ConfigError("policy.heads = " + std::to_string(p.num_heads) + ": must divide comm.message_size = " +
-                           std::to_string(p.message_size));
+    throw sim::ConfigError("policy.heads = " + std::to_string(p.num_heads) +
+                           ": must divide comm.message_size = " + std::to_string(p.message_size));
   }
   p.decoder_hidden = r.integer_or("decoder_hidden", 64, 1, 4096);
   if (r.has("previous_move")) {
@@ -39,8 +39,8 @@ PolicyConfig parse_policy_config(const sim::Config& config) {
 }
 
 nlohmann::json policy_config_json(const PolicyConfig& c) {
-  return {{"obs_size", c.obs_size},         {"message_size", c.message_size}, {"num_powers", c.num_powers},
-          {"num_uavs", c.num_uavs},         {"heads", c.num_heads},           {"decoder_hidden", c.decoder_hidden},
+  return {{"obs_size", c.obs_size},          {"message_size", c.message_size}, {"num_powers", c.num_powers},
+          {"num_uavs", c.num_uavs},          {"heads", c.num_heads},           {"decoder_hidden", c.decoder_hidden},
           {"previous_move", c.previous_move}};
 }
 
@@ -67,9 +67,12 @@ PowerMode parse_power_mode(const std::string& name) {
 
 std::string comm_mode_name(CommMode mode) {
   switch (mode) {
-    case CommMode::kChannel: return "channel";
-    case CommMode::kNone: return "none";
-    case CommMode::kPerfect: return "perfect";
+    case CommMode::kChannel:
+      return "channel";
+    case CommMode::kNone:
+      return "none";
+    case CommMode::kPerfect:
+      return "perfect";
   }
   return "?";
 }

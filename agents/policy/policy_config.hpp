@@ -3,10 +3,10 @@
 // learned / maximum power). No Torch: the CLI and the agents include this freely.
 #pragma once
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
 #include <string>
+
+#include <nlohmann/json.hpp>
 
 #include "services/sim/config.hpp"
 #include "services/sim/rng.hpp"

@@ -130,8 +130,7 @@ std::unique_ptr<ScriptedPolicy> make_scripted_policy(const std::string& name, co
   if (name == "random") return std::make_unique<RandomPolicy>(model);
   if (name == "greedy") return std::make_unique<GreedyPolicy>(model);
   if (name == "lawnmower") return std::make_unique<LawnmowerPolicy>(model);
-  throw std::invalid_argument("unknown scripted policy \"" + name +
-                              "\" (expected random, greedy or lawnmower)");
+  throw std::invalid_argument("unknown scripted policy \"" + name + "\" (expected random, greedy or lawnmower)");
 }
 
 int move_toward(const Model& model, double dx, double dy) {

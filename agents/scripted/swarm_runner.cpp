@@ -7,9 +7,8 @@
 
 namespace isac::scripted {
 
-std::vector<sim::EpisodeResult> run_scripted_episodes(const sim::Model& model, const std::string& policy,
-                                                      int episodes, uint64_t seed, int max_envs,
-                                                      const EpisodeCallback& on_episode) {
+std::vector<sim::EpisodeResult> run_scripted_episodes(const sim::Model& model, const std::string& policy, int episodes,
+                                                      uint64_t seed, int max_envs, const EpisodeCallback& on_episode) {
   const int M = model.num_uavs;
   std::vector<sim::EpisodeResult> results(episodes);
   const int width = std::max(1, std::min(max_envs, episodes));

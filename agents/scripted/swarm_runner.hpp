@@ -17,8 +17,8 @@ namespace isac::scripted {
 using EpisodeCallback = std::function<void(int, const sim::EpisodeResult&)>;
 
 // Runs `episodes` episodes of the scripted swarm `policy`, up to `max_envs` at a time.
-std::vector<sim::EpisodeResult> run_scripted_episodes(const sim::Model& model, const std::string& policy,
-                                                      int episodes, uint64_t seed, int max_envs = 16,
+std::vector<sim::EpisodeResult> run_scripted_episodes(const sim::Model& model, const std::string& policy, int episodes,
+                                                      uint64_t seed, int max_envs = 16,
                                                       const EpisodeCallback& on_episode = {});
 
 }  // namespace isac::scripted

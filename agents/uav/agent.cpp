@@ -1,7 +1,5 @@
 #include "agents/uav/agent.hpp"
 
-#include <fastdds/dds/subscriber/SampleInfo.hpp>
-
 #include <algorithm>
 #include <chrono>
 #include <condition_variable>
@@ -12,9 +10,11 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+
+#include "isac_idl/isac.h"
 #include "services/dds/health.hpp"
 #include "services/dds/participant.hpp"
-#include "isac_idl/isac.h"
 #include "services/sim/config.hpp"
 
 namespace isac::uav {
@@ -273,7 +273,8 @@ struct Agent::Impl {
     const int M = m.num_uavs, s = m.message_size;
     bool ok = uav < M && static_cast<int>(obs.values().size()) == m.obs_size &&
               static_cast<int>(obs.messages().size()) == M - 1;
-    for (size_t i = 0; ok && i < obs.messages().size(); ++i) ok = static_cast<int>(obs.messages()[i].values().size()) == s;
+    for (size_t i = 0; ok && i < obs.messages().size(); ++i)
+      ok = static_cast<int>(obs.messages()[i].values().size()) == s;
     if (!ok) {
       if (++counters.rejected_observations <= 20) {
         dds::log_line("UAV " + std::to_string(uav) + ": observation does not fit the scenario (sizes), ignored");

@@ -5,13 +5,13 @@
 #include <mutex>
 #include <string>
 
+#include "agents/scripted/scripted.hpp"
+#include "agents/uav/agent.hpp"
 #include "services/cli/args.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/participant.hpp"
 #include "services/dds/stop_signal.hpp"
-#include "agents/scripted/scripted.hpp"
 #include "services/sim/json_reader.hpp"
-#include "agents/uav/agent.hpp"
 
 namespace {
 
@@ -41,7 +41,8 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals) {
   if (o.backend.checkpoint.empty()) {
     bool known = false;
     for (const auto& n : isac::scripted::scripted_policy_names()) known = known || n == o.backend.policy;
-    if (!known) throw isac::cli::UsageError("--policy \"" + o.backend.policy + "\": expected random, greedy or lawnmower");
+    if (!known)
+      throw isac::cli::UsageError("--policy \"" + o.backend.policy + "\": expected random, greedy or lawnmower");
   }
   try {
     o.uav_ids = isac::uav::parse_uav_ids(uavs);

@@ -47,8 +47,9 @@ class ScriptedBackend : public PolicyBackend {
 void validate_backend_spec(const BackendSpec& spec) {
   if (!spec.checkpoint.empty()) {
 #ifndef ISAC_AGENT_WITH_POLICY
-    throw std::invalid_argument("--checkpoint needs the learned policy library (agents/policy), which this "
-                                "build of isac-agent does not have; use --policy random|greedy|lawnmower");
+    throw std::invalid_argument(
+        "--checkpoint needs the learned policy library (agents/policy), which this "
+        "build of isac-agent does not have; use --policy random|greedy|lawnmower");
 #else
     // Load once up front, so that a bad file fails before the agent waits for a twin.
     try {

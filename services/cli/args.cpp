@@ -43,7 +43,8 @@ Args::Args(int argc, char** argv, int first, const std::set<std::string>& option
 
 void Args::check_declared(const std::string& flag, bool as_switch) const {
   if (!(as_switch ? switches_ : options_).count(flag)) {
-    throw std::logic_error("Args: " + flag + " asked for but not declared as " + (as_switch ? "a switch" : "an option"));
+    throw std::logic_error("Args: " + flag + " asked for but not declared as " +
+                           (as_switch ? "a switch" : "an option"));
   }
 }
 

@@ -1,9 +1,9 @@
 #include "services/dds/health.hpp"
 
-#include <fastdds/dds/core/policy/QosPolicies.hpp>
-
 #include <cstdio>
 #include <mutex>
+
+#include <fastdds/dds/core/policy/QosPolicies.hpp>
 
 namespace isac::dds {
 
@@ -17,16 +17,26 @@ std::atomic<bool> g_verbose{false};
 
 std::string policy_name(fdds::QosPolicyId_t id) {
   switch (id) {
-    case fdds::DURABILITY_QOS_POLICY_ID: return "durability";
-    case fdds::DEADLINE_QOS_POLICY_ID: return "deadline";
-    case fdds::LIVELINESS_QOS_POLICY_ID: return "liveliness";
-    case fdds::RELIABILITY_QOS_POLICY_ID: return "reliability";
-    case fdds::OWNERSHIP_QOS_POLICY_ID: return "ownership";
-    case fdds::DESTINATIONORDER_QOS_POLICY_ID: return "destination order";
-    case fdds::LATENCYBUDGET_QOS_POLICY_ID: return "latency budget";
-    case fdds::PRESENTATION_QOS_POLICY_ID: return "presentation";
-    case fdds::DATAREPRESENTATION_QOS_POLICY_ID: return "data representation";
-    default: return "policy " + std::to_string(static_cast<int>(id));
+    case fdds::DURABILITY_QOS_POLICY_ID:
+      return "durability";
+    case fdds::DEADLINE_QOS_POLICY_ID:
+      return "deadline";
+    case fdds::LIVELINESS_QOS_POLICY_ID:
+      return "liveliness";
+    case fdds::RELIABILITY_QOS_POLICY_ID:
+      return "reliability";
+    case fdds::OWNERSHIP_QOS_POLICY_ID:
+      return "ownership";
+    case fdds::DESTINATIONORDER_QOS_POLICY_ID:
+      return "destination order";
+    case fdds::LATENCYBUDGET_QOS_POLICY_ID:
+      return "latency budget";
+    case fdds::PRESENTATION_QOS_POLICY_ID:
+      return "presentation";
+    case fdds::DATAREPRESENTATION_QOS_POLICY_ID:
+      return "data representation";
+    default:
+      return "policy " + std::to_string(static_cast<int>(id));
   }
 }
 

@@ -3,13 +3,13 @@
 // every match change when verbose; log_line is the one stderr logger of the DDS programs.
 #pragma once
 
-#include <fastdds/dds/publisher/DataWriterListener.hpp>
-#include <fastdds/dds/subscriber/DataReaderListener.hpp>
-
 #include <atomic>
 #include <cstdint>
 #include <functional>
 #include <string>
+
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
 
 namespace isac::dds {
 

@@ -83,9 +83,12 @@ json to_json(const isac::msg::ScenarioState& s) {
 
 const char* kind_name(isac::msg::EpisodeEventKind kind) {
   switch (kind) {
-    case isac::msg::EPISODE_STARTED: return "episode_started";
-    case isac::msg::EPISODE_FINISHED: return "episode_finished";
-    case isac::msg::RUN_FINISHED: return "run_finished";
+    case isac::msg::EPISODE_STARTED:
+      return "episode_started";
+    case isac::msg::EPISODE_FINISHED:
+      return "episode_finished";
+    case isac::msg::RUN_FINISHED:
+      return "run_finished";
   }
   return "unknown";
 }
@@ -106,18 +109,10 @@ json to_json(const isac::msg::EpisodeEvent& e) {
 }
 
 json to_json(const isac::msg::ScenarioInfo& i) {
-  return {{"run_id", i.run_id()},
-          {"seed", i.seed()},
-          {"config_bytes", i.config_json().size()},
-          {"num_uavs", i.num_uavs()},
-          {"obs_size", i.obs_size()},
-          {"message_size", i.message_size()},
-          {"num_powers", i.num_powers()},
-          {"max_steps", i.max_steps()},
-          {"step_s", i.step_s()},
-          {"deadline_ms", i.deadline_ms()},
-          {"realtime", i.realtime()},
-          {"rcs_model_names", i.rcs_model_names()}};
+  return {{"run_id", i.run_id()},           {"seed", i.seed()},           {"config_bytes", i.config_json().size()},
+          {"num_uavs", i.num_uavs()},       {"obs_size", i.obs_size()},   {"message_size", i.message_size()},
+          {"num_powers", i.num_powers()},   {"max_steps", i.max_steps()}, {"step_s", i.step_s()},
+          {"deadline_ms", i.deadline_ms()}, {"realtime", i.realtime()},   {"rcs_model_names", i.rcs_model_names()}};
 }
 
 }  // namespace isac::dds

@@ -1,10 +1,5 @@
 #include "services/dds/participant.hpp"
 
-#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
-#include <fastdds/dds/topic/TypeSupport.hpp>
-#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
-#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
-
 #include <unistd.h>
 
 #include <cstdlib>
@@ -12,9 +7,14 @@
 #include <random>
 #include <stdexcept>
 
-#include "services/dds/health.hpp"
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+
 #include "isac_idl/isacPubSubTypes.h"
 #include "isac_idl/isacTypeObject.h"
+#include "services/dds/health.hpp"
 
 namespace isac::dds {
 
@@ -32,13 +32,20 @@ namespace {
 
 fdds::TypeSupport type_of(Channel channel) {
   switch (channel) {
-    case Channel::kScenario: return fdds::TypeSupport(new isac::msg::ScenarioInfoPubSubType());
-    case Channel::kState: return fdds::TypeSupport(new isac::msg::ScenarioStatePubSubType());
-    case Channel::kObservation: return fdds::TypeSupport(new isac::msg::ObservationPubSubType());
-    case Channel::kAction: return fdds::TypeSupport(new isac::msg::ActionPubSubType());
-    case Channel::kMessage: return fdds::TypeSupport(new isac::msg::MessagePubSubType());
-    case Channel::kEpisode: return fdds::TypeSupport(new isac::msg::EpisodeEventPubSubType());
-    case Channel::kControl: return fdds::TypeSupport(new isac::msg::ControlEventPubSubType());
+    case Channel::kScenario:
+      return fdds::TypeSupport(new isac::msg::ScenarioInfoPubSubType());
+    case Channel::kState:
+      return fdds::TypeSupport(new isac::msg::ScenarioStatePubSubType());
+    case Channel::kObservation:
+      return fdds::TypeSupport(new isac::msg::ObservationPubSubType());
+    case Channel::kAction:
+      return fdds::TypeSupport(new isac::msg::ActionPubSubType());
+    case Channel::kMessage:
+      return fdds::TypeSupport(new isac::msg::MessagePubSubType());
+    case Channel::kEpisode:
+      return fdds::TypeSupport(new isac::msg::EpisodeEventPubSubType());
+    case Channel::kControl:
+      return fdds::TypeSupport(new isac::msg::ControlEventPubSubType());
   }
   throw std::logic_error("type_of: unknown channel");
 }
@@ -206,6 +213,5 @@ fdds::DataReader* Participant::reader(Channel channel, fdds::DataReaderListener*
   if (!r) throw std::runtime_error(std::string("cannot create a reader on ") + topic_name(channel));
   return r;
 }
-
 
 }  // namespace isac::dds

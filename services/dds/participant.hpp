@@ -8,6 +8,10 @@
 // (ParticipantOptions::statistics) or by Fast DDS's own FASTDDS_STATISTICS variable.
 #pragma once
 
+#include <map>
+#include <string>
+#include <vector>
+
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -18,10 +22,6 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/ContentFilteredTopic.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
-
-#include <map>
-#include <string>
-#include <vector>
 
 #include "services/dds/qos.hpp"
 

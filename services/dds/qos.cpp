@@ -64,7 +64,8 @@ fdds::DataReaderQos default_reader_qos(Channel channel) {
 
 fdds::DataWriterQos writer_qos(fdds::Publisher& publisher, Channel channel) {
   fdds::DataWriterQos qos;
-  if (publisher.get_datawriter_qos_from_profile(writer_profile_name(channel), qos) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+  if (publisher.get_datawriter_qos_from_profile(writer_profile_name(channel), qos) !=
+      eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
     qos = default_writer_qos(channel);
   }
   // Writer-side content filtering for any number of filtered readers (tools may use DDS-SQL).
@@ -75,7 +76,8 @@ fdds::DataWriterQos writer_qos(fdds::Publisher& publisher, Channel channel) {
 
 fdds::DataReaderQos reader_qos(fdds::Subscriber& subscriber, Channel channel) {
   fdds::DataReaderQos qos;
-  if (subscriber.get_datareader_qos_from_profile(reader_profile_name(channel), qos) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+  if (subscriber.get_datareader_qos_from_profile(reader_profile_name(channel), qos) !=
+      eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
     qos = default_reader_qos(channel);
   }
   return qos;

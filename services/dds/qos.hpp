@@ -3,12 +3,12 @@
 // is loaded (FASTRTPS_DEFAULT_PROFILES_FILE) its profile of the same name wins.
 #pragma once
 
+#include <string>
+
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
-
-#include <string>
 
 namespace isac::dds {
 

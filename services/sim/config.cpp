@@ -21,11 +21,16 @@ RewardMode parse_reward_mode(const std::string& s) {
 
 std::string reward_mode_name(RewardMode mode) {
   switch (mode) {
-    case RewardMode::kDbSum: return "db_sum";
-    case RewardMode::kDbAboveThreshold: return "db_above_threshold";
-    case RewardMode::kLinearSnr: return "linear_snr";
-    case RewardMode::kSensedCount: return "sensed_count";
-    case RewardMode::kNewTargets: return "new_targets";
+    case RewardMode::kDbSum:
+      return "db_sum";
+    case RewardMode::kDbAboveThreshold:
+      return "db_above_threshold";
+    case RewardMode::kLinearSnr:
+      return "linear_snr";
+    case RewardMode::kSensedCount:
+      return "sensed_count";
+    case RewardMode::kNewTargets:
+      return "new_targets";
   }
   return "?";
 }

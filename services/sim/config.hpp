@@ -3,10 +3,10 @@
 // unknown keys are rejected, so a Config that exists is a valid one.
 #pragma once
 
-#include <nlohmann/json.hpp>
-
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "services/sim/json_reader.hpp"
 

@@ -3,10 +3,10 @@
 // `isac eval --json` and `isac-twin --episodes` print.
 #pragma once
 
-#include <nlohmann/json.hpp>
-
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "services/sim/world.hpp"
 

@@ -17,17 +17,14 @@ std::string type_name(const nlohmann::json& value) { return value.type_name(); }
 
 }  // namespace
 
-JsonReader::JsonReader(const nlohmann::json& object, std::string path)
-    : object_(&object), path_(std::move(path)) {
+JsonReader::JsonReader(const nlohmann::json& object, std::string path) : object_(&object), path_(std::move(path)) {
   if (!object.is_object()) {
-    throw ConfigError((path_.empty() ? std::string("document") : path_) +
-                      ": expected an object, got " + type_name(object));
+    throw ConfigError((path_.empty() ? std::string("document") : path_) + ": expected an object, got " +
+                      type_name(object));
   }
 }
 
-std::string JsonReader::key_path(const std::string& key) const {
-  return path_.empty() ? key : path_ + "." + key;
-}
+std::string JsonReader::key_path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
 
 bool JsonReader::has(const std::string& key) const { return object_->contains(key); }
 
@@ -43,8 +40,7 @@ const nlohmann::json& JsonReader::raw(const std::string& key) { return require(k
 double JsonReader::number(const std::string& key, double min, double max) {
   const auto& value = require(key);
   if (!value.is_number()) {
-    throw ConfigError(key_path(key) + ": expected a number in " + range_text(min, max) + ", got " +
-                      type_name(value));
+    throw ConfigError(key_path(key) + ": expected a number in " + range_text(min, max) + ", got " + type_name(value));
   }
   const double x = value.get<double>();
   if (!std::isfinite(x) || x < min || x > max) {
@@ -63,8 +59,8 @@ int JsonReader::integer(const std::string& key, int min, int max) {
   const auto& value = require(key);
   if (!value.is_number_integer() &&
       !(value.is_number_float() && std::floor(value.get<double>()) == value.get<double>())) {
-    throw ConfigError(key_path(key) + ": expected an integer in " + range_text(min, max) +
-                      ", got " + (value.is_number() ? value.dump() : type_name(value)));
+    throw ConfigError(key_path(key) + ": expected an integer in " + range_text(min, max) + ", got " +
+                      (value.is_number() ? value.dump() : type_name(value)));
   }
   const double x = value.get<double>();
   if (x < min || x > max) {
@@ -100,13 +96,13 @@ std::string JsonReader::text_or(const std::string& key, const std::string& fallb
   return has(key) ? text(key, allowed) : fallback;
 }
 
-std::vector<double> JsonReader::numbers(const std::string& key, double min, double max,
-                                        size_t min_len, size_t max_len) {
+std::vector<double> JsonReader::numbers(const std::string& key, double min, double max, size_t min_len,
+                                        size_t max_len) {
   const auto& value = require(key);
   if (!value.is_array()) throw ConfigError(key_path(key) + ": expected an array, got " + type_name(value));
   if (value.size() < min_len || value.size() > max_len) {
-    throw ConfigError(key_path(key) + ": expected " + std::to_string(min_len) + " to " +
-                      std::to_string(max_len) + " entries, got " + std::to_string(value.size()));
+    throw ConfigError(key_path(key) + ": expected " + std::to_string(min_len) + " to " + std::to_string(max_len) +
+                      " entries, got " + std::to_string(value.size()));
   }
   std::vector<double> out;
   for (size_t i = 0; i < value.size(); ++i) {
@@ -130,8 +126,8 @@ std::vector<JsonReader> JsonReader::objects(const std::string& key, size_t min_l
   const auto& value = require(key);
   if (!value.is_array()) throw ConfigError(key_path(key) + ": expected an array, got " + type_name(value));
   if (value.size() < min_len || value.size() > max_len) {
-    throw ConfigError(key_path(key) + ": expected " + std::to_string(min_len) + " to " +
-                      std::to_string(max_len) + " entries, got " + std::to_string(value.size()));
+    throw ConfigError(key_path(key) + ": expected " + std::to_string(min_len) + " to " + std::to_string(max_len) +
+                      " entries, got " + std::to_string(value.size()));
   }
   std::vector<JsonReader> out;
   for (size_t i = 0; i < value.size(); ++i) {

@@ -3,12 +3,12 @@
 // error, and finish() rejects keys that were never read, so typos cannot pass silently.
 #pragma once
 
-#include <nlohmann/json.hpp>
-
 #include <set>
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 namespace isac::sim {
 
@@ -38,8 +38,7 @@ class JsonReader {
   std::string text_or(const std::string& key, const std::string& fallback,
                       const std::vector<std::string>& allowed = {});
   // Required array of numbers, each in [min, max], length in [min_len, max_len].
-  std::vector<double> numbers(const std::string& key, double min, double max, size_t min_len,
-                              size_t max_len);
+  std::vector<double> numbers(const std::string& key, double min, double max, size_t min_len, size_t max_len);
   // Required nested object.
   JsonReader object(const std::string& key);
   // Required array of objects, length in [min_len, max_len].

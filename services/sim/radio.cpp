@@ -8,9 +8,12 @@ namespace isac::sim {
 
 const char* link_status_name(LinkStatus status) {
   switch (status) {
-    case LinkStatus::kDecoded: return "decoded";
-    case LinkStatus::kDetected: return "detected";
-    case LinkStatus::kLost: return "lost";
+    case LinkStatus::kDecoded:
+      return "decoded";
+    case LinkStatus::kDetected:
+      return "detected";
+    case LinkStatus::kLost:
+      return "lost";
   }
   return "?";
 }
@@ -26,13 +29,11 @@ double attenuation_db(const CommConfig& comm, int channel_a, int channel_b, int 
   }
   const double fa = channel_carrier_hz(comm, channel_a, num_channels);
   const double fb = channel_carrier_hz(comm, channel_b, num_channels);
-  return std::abs(fa - fb) / fa <= comm.near_fraction ? comm.attenuation_near_db
-                                                      : comm.attenuation_far_db;
+  return std::abs(fa - fb) / fa <= comm.near_fraction ? comm.attenuation_near_db : comm.attenuation_far_db;
 }
 
 double path_loss_db(const CommConfig& comm, double distance_m, double shadowing_db) {
-  return comm.path_loss_intercept_db + comm.path_loss_slope_db * std::log10(distance_m) +
-         shadowing_db;
+  return comm.path_loss_intercept_db + comm.path_loss_slope_db * std::log10(distance_m) + shadowing_db;
 }
 
 LinkStatus link_status(const CommConfig& comm, double sinr_db) {
@@ -50,16 +51,15 @@ RadioModel make_radio_model(const CommConfig& comm, int num_uavs, double min_dis
   r.attenuation_gain.resize(static_cast<size_t>(num_uavs) * num_uavs);
   for (int a = 0; a < num_uavs; ++a) {
     for (int b = 0; b < num_uavs; ++b) {
-      r.attenuation_gain[a * num_uavs + b] =
-          std::pow(10.0, -attenuation_db(comm, a, b, num_uavs) / 10.0);
+      r.attenuation_gain[a * num_uavs + b] = std::pow(10.0, -attenuation_db(comm, a, b, num_uavs) / 10.0);
     }
   }
   return r;
 }
 
 void evaluate_radio(const RadioModel& radio, const double* uav_xyz, const double* tx_power_dbm,
-                    const uint8_t* transmits, const double* shadowing_db, double* rx_mw_scratch,
-                    double* sinr_db, LinkStatus* status) {
+                    const uint8_t* transmits, const double* shadowing_db, double* rx_mw_scratch, double* sinr_db,
+                    LinkStatus* status) {
   const int M = radio.num_uavs;
   const double min_d = radio.min_distance_m;
   constexpr double kLn10Over10 = 0.23025850929940458;

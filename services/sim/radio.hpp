@@ -52,7 +52,7 @@ RadioModel make_radio_model(const CommConfig& comm, int num_uavs, double min_dis
 // when m is silent); diagonal entries are left untouched. `rx_mw_scratch` holds M * M doubles.
 // Interference at j for m's message: sum over l not in {m, j} of P_r^{j,l} T(C_m, C_l), in mW.
 void evaluate_radio(const RadioModel& radio, const double* uav_xyz, const double* tx_power_dbm,
-                    const uint8_t* transmits, const double* shadowing_db, double* rx_mw_scratch,
-                    double* sinr_db, LinkStatus* status);
+                    const uint8_t* transmits, const double* shadowing_db, double* rx_mw_scratch, double* sinr_db,
+                    LinkStatus* status);
 
 }  // namespace isac::sim

@@ -68,9 +68,7 @@ class Rng {
   // Uniform in [lo, hi).
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
   // Uniform integer in [0, n).
-  uint32_t below(uint32_t n) {
-    return static_cast<uint32_t>((static_cast<uint64_t>(next_u64() >> 32) * n) >> 32);
-  }
+  uint32_t below(uint32_t n) { return static_cast<uint32_t>((static_cast<uint64_t>(next_u64() >> 32) * n) >> 32); }
   // Standard normal draw (ziggurat; about 98.8 % of draws take the fast path).
   double normal() {
     static const ZigguratTables& z = ziggurat_tables();

@@ -7,8 +7,8 @@ namespace isac::sim {
 
 double sensing_constant_db(double carrier_hz) {
   const double four_pi = 4.0 * M_PI;
-  return 10.0 * std::log10(kSpeedOfLightMps * kSpeedOfLightMps /
-                           (four_pi * four_pi * four_pi * carrier_hz * carrier_hz));
+  return 10.0 *
+         std::log10(kSpeedOfLightMps * kSpeedOfLightMps / (four_pi * four_pi * four_pi * carrier_hz * carrier_hz));
 }
 
 double sensing_budget_db(const SensingConfig& sensing, double uav_gain_dbi) {
@@ -16,8 +16,7 @@ double sensing_budget_db(const SensingConfig& sensing, double uav_gain_dbi) {
          sensing_constant_db(sensing.carrier_hz);
 }
 
-double sensing_snr_db(double budget_db, double rcs_dbsm, double bs_target_distance_m,
-                      double target_uav_distance_m) {
+double sensing_snr_db(double budget_db, double rcs_dbsm, double bs_target_distance_m, double target_uav_distance_m) {
   return budget_db + rcs_dbsm - 20.0 * std::log10(bs_target_distance_m * target_uav_distance_m);
 }
 
@@ -39,8 +38,7 @@ inline void insert_ranked(const double* snr, int* sorted, int p, int l, double v
 
 }  // namespace
 
-int select_sensed_links(const double* snr, int num_links, double threshold, int q_max,
-                        int* sensed_out) {
+int select_sensed_links(const double* snr, int num_links, double threshold, int q_max, int* sensed_out) {
   // One pass in ascending link index keeps the best q_max candidates sorted by rank. A new
   // link has a higher index than every kept one, so it goes behind equal SNRs (tie-break)
   // and displaces the last kept link only when strictly better.
@@ -67,9 +65,9 @@ int select_sensed_links(const double* snr, int num_links, double threshold, int 
   return n;
 }
 
-int select_sensed_links_factored(const double* bs_target, const double* best_bs_target,
-                                 const double* leg, int num_bs, int num_targets, double threshold,
-                                 int q_max, int* sensed_out, double* sensed_snr_out) {
+int select_sensed_links_factored(const double* bs_target, const double* best_bs_target, const double* leg, int num_bs,
+                                 int num_targets, double threshold, int q_max, int* sensed_out,
+                                 double* sensed_snr_out) {
   // Kept links sorted by (SNR descending, index ascending). Links arrive target-major here,
   // so the index is compared explicitly on ties.
   int n = 0;

@@ -18,8 +18,7 @@ double sensing_constant_db(double carrier_hz);
 double sensing_budget_db(const SensingConfig& sensing, double uav_gain_dbi);
 
 // Bistatic sensing SNR in dB for one triple (distances in metres, already floored).
-double sensing_snr_db(double budget_db, double rcs_dbsm, double bs_target_distance_m,
-                      double target_uav_distance_m);
+double sensing_snr_db(double budget_db, double rcs_dbsm, double bs_target_distance_m, double target_uav_distance_m);
 
 // Euclidean 3-D distance in metres.
 double distance_m(const Vec3& a, const Vec3& b);
@@ -30,16 +29,14 @@ double distance_m(const Vec3& a, const Vec3& b);
 // snr >= threshold (same domain) and its 1-based rank by descending snr is <= q_max.
 // Writes the sensed link indices in rank order to `sensed_out` (capacity q_max) and returns
 // how many there are. One pass, no allocation.
-int select_sensed_links(const double* snr, int num_links, double threshold, int q_max,
-                        int* sensed_out);
+int select_sensed_links(const double* snr, int num_links, double threshold, int q_max, int* sensed_out);
 
 // The same rule for links whose SNR factors as bs_target[k * q + i] * leg[i] (linear domain),
 // evaluated lazily: a target whose best BS factor `best_bs_target[i]` cannot make the cut is
 // skipped with all its K links. Writes the sensed link indices in rank order to `sensed_out` and their SNRs to
 // `sensed_snr_out` (capacity q_max each); returns how many. Gives exactly the links that
 // select_sensed_links gives on the full array of products.
-int select_sensed_links_factored(const double* bs_target, const double* best_bs_target,
-                                 const double* leg, int num_bs, int num_targets, double threshold,
-                                 int q_max, int* sensed_out, double* sensed_snr_out);
+int select_sensed_links_factored(const double* bs_target, const double* best_bs_target, const double* leg, int num_bs,
+                                 int num_targets, double threshold, int q_max, int* sensed_out, double* sensed_snr_out);
 
 }  // namespace isac::sim

@@ -65,19 +65,16 @@ nlohmann::json evaluate_snapshot(const nlohmann::json& input, const Config& defa
   const auto uavs = read_points(root, "uavs", "tx_power_dbm");
   root.finish();
 
-  const int K = static_cast<int>(bss.size()), q = static_cast<int>(targets.size()),
-            M = static_cast<int>(uavs.size());
+  const int K = static_cast<int>(bss.size()), q = static_cast<int>(targets.size()), M = static_cast<int>(uavs.size());
   for (int k = 0; k < K; ++k)
     for (int i = 0; i < q; ++i)
-      require_apart(bss[k].p, targets[i].p, "base_stations[" + std::to_string(k) + "] and targets[" +
-                                                std::to_string(i) + "]");
+      require_apart(bss[k].p, targets[i].p,
+                    "base_stations[" + std::to_string(k) + "] and targets[" + std::to_string(i) + "]");
   for (int m = 0; m < M; ++m) {
     for (int i = 0; i < q; ++i)
-      require_apart(uavs[m].p, targets[i].p,
-                    "uavs[" + std::to_string(m) + "] and targets[" + std::to_string(i) + "]");
+      require_apart(uavs[m].p, targets[i].p, "uavs[" + std::to_string(m) + "] and targets[" + std::to_string(i) + "]");
     for (int j = m + 1; j < M; ++j)
-      require_apart(uavs[m].p, uavs[j].p,
-                    "uavs[" + std::to_string(m) + "] and uavs[" + std::to_string(j) + "]");
+      require_apart(uavs[m].p, uavs[j].p, "uavs[" + std::to_string(m) + "] and uavs[" + std::to_string(j) + "]");
   }
 
   const double budget = sensing_budget_db(sensing, uav_gain_dbi);
@@ -100,33 +97,33 @@ nlohmann::json evaluate_snapshot(const nlohmann::json& input, const Config& defa
     }
     for (int k = 0; k < K; ++k)
       for (int i = 0; i < q; ++i)
-        sensing_out.push_back({{"uav", m}, {"bs", k}, {"target", i}, {"snr_db", snr[k * q + i]},
+        sensing_out.push_back({{"uav", m},
+                               {"bs", k},
+                               {"target", i},
+                               {"snr_db", snr[k * q + i]},
                                {"sensed", static_cast<bool>(is_sensed[k * q + i])}});
   }
   int covered = 0;
   for (auto t : target_sensed) covered += t;
 
   const RadioModel radio = make_radio_model(comm, M, 0.0);
-  std::vector<double> xyz, power, shadow(static_cast<size_t>(M) * M, 0.0), rx(shadow.size()),
-      sinr(shadow.size());
+  std::vector<double> xyz, power, shadow(static_cast<size_t>(M) * M, 0.0), rx(shadow.size()), sinr(shadow.size());
   std::vector<uint8_t> transmits(M, 1);
   std::vector<LinkStatus> status(shadow.size(), LinkStatus::kLost);
   for (const auto& u : uavs) {
     xyz.insert(xyz.end(), {u.p.x_m, u.p.y_m, u.p.z_m});
     power.push_back(u.value);
   }
-  evaluate_radio(radio, xyz.data(), power.data(), transmits.data(), shadow.data(), rx.data(),
-                 sinr.data(), status.data());
+  evaluate_radio(radio, xyz.data(), power.data(), transmits.data(), shadow.data(), rx.data(), sinr.data(),
+                 status.data());
   nlohmann::json links = nlohmann::json::array();
   for (int m = 0; m < M; ++m)
     for (int j = 0; j < M; ++j)
       if (j != m)
-        links.push_back({{"tx", m}, {"rx", j}, {"sinr_db", sinr[m * M + j]},
-                         {"status", link_status_name(status[m * M + j])}});
-  return {{"sensing", sensing_out},
-          {"reward", reward},
-          {"coverage", static_cast<double>(covered) / q},
-          {"links", links}};
+        links.push_back(
+            {{"tx", m}, {"rx", j}, {"sinr_db", sinr[m * M + j]}, {"status", link_status_name(status[m * M + j])}});
+  return {
+      {"sensing", sensing_out}, {"reward", reward}, {"coverage", static_cast<double>(covered) / q}, {"links", links}};
 }
 
 }  // namespace isac::sim

@@ -99,8 +99,7 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
     }
     int* links = &s.sensed_link[idx(env, M, m) * qm];
     double* links_db = &s.sensed_snr_db[idx(env, M, m) * qm];
-    const int n = select_sensed_links_factored(gs, best, inv_d2, K, q, model.threshold_lin, qm,
-                                               links, sensed_lin);
+    const int n = select_sensed_links_factored(gs, best, inv_d2, K, q, model.threshold_lin, qm, links, sensed_lin);
     for (int r = 0; r < n; ++r) {
       links_db[r] = 10.0 * std::log10(sensed_lin[r]);
       const int target = links[r] % q;
@@ -141,8 +140,8 @@ void build_observations(const Model& model, BatchState& s, int env) {
     float* o = &s.obs[idx(env, M, m) * model.obs_size];
     std::fill(o, o + model.obs_size, 0.0f);
     const double* u = &s.uav_xyz[idx(env, M, m) * 3];
-    o[0] = static_cast<float>(u[0] * inv_w);
-    o[1] = static_cast<float>(u[1] * inv_h);
+    o[kObsOwnX] = static_cast<float>(u[0] * inv_w);
+    o[kObsOwnY] = static_cast<float>(u[1] * inv_h);
     const int* links = &s.sensed_link[idx(env, M, m) * qm];
     const double* links_db = &s.sensed_snr_db[idx(env, M, m) * qm];
     const int n = s.sensed_count[idx(env, M, m)];
@@ -153,14 +152,14 @@ void build_observations(const Model& model, BatchState& s, int env) {
       bool listed = false;
       for (int e = 0; e < r && !listed; ++e) listed = links[e] % q == target;
       if (listed) continue;
-      float* entry = o + 2 + kObsEntrySize * entries++;
+      float* entry = o + obs_entry_offset(entries++);
       const Vec3& b = model.config.base_stations[bs];
-      entry[0] = static_cast<float>((links_db[r] - thr) * inv_scale);
-      entry[1] = static_cast<float>(t[3 * target] * inv_w);
-      entry[2] = static_cast<float>(t[3 * target + 1] * inv_h);
-      entry[3] = static_cast<float>(b.x_m * inv_w);
-      entry[4] = static_cast<float>(b.y_m * inv_h);
-      entry[5] = 1.0f;
+      entry[kEntrySnr] = static_cast<float>((links_db[r] - thr) * inv_scale);
+      entry[kEntryTargetX] = static_cast<float>(t[3 * target] * inv_w);
+      entry[kEntryTargetY] = static_cast<float>(t[3 * target + 1] * inv_h);
+      entry[kEntryBsX] = static_cast<float>(b.x_m * inv_w);
+      entry[kEntryBsY] = static_cast<float>(b.y_m * inv_h);
+      entry[kEntryValid] = 1.0f;
     }
   }
 }
@@ -181,8 +180,8 @@ void build_adapted_messages(const Model& model, BatchState& s, int env, const fl
       } else {
         for (int c = 0; c < sz; ++c) a[c] = static_cast<float>(rng.normal());
       }
-      a[sz] = static_cast<float>(static_cast<int>(st));
-      a[sz + 1] = static_cast<float>(m);
+      a[adapted_status_offset(sz)] = static_cast<float>(static_cast<int>(st));
+      a[adapted_sender_offset(sz)] = static_cast<float>(m);
     }
   }
 }
@@ -226,8 +225,8 @@ Model make_model(const Config& config) {
   m.q_max = config.uav.q_max;
   m.message_size = config.comm.message_size;
   m.num_powers = static_cast<int>(config.uav.power_levels_dbm.size());
-  m.obs_size = 2 + kObsEntrySize * m.q_max;
-  m.adapted_size = m.message_size + 2;
+  m.obs_size = obs_entry_offset(m.q_max);
+  m.adapted_size = adapted_size_of(m.message_size);
   m.sensing_budget_db = sensing_budget_db(config.sensing, config.uav.gain_dbi);
   m.threshold_lin = db_to_lin(config.sensing.threshold_db);
   const double step = config.uav.speed_mps * config.episode.step_s;
@@ -245,8 +244,7 @@ Model make_model(const Config& config) {
 
 BatchState make_batch_state(const Model& model, int num_envs) {
   if (num_envs < 1) throw std::invalid_argument("make_batch_state: num_envs must be >= 1");
-  const size_t N = num_envs, M = model.num_uavs, K = model.num_bs, q = model.num_targets,
-               qm = model.q_max;
+  const size_t N = num_envs, M = model.num_uavs, K = model.num_bs, q = model.num_targets, qm = model.q_max;
   BatchState s;
   s.num_envs = num_envs;
   s.step.assign(N, 0);
@@ -324,8 +322,7 @@ void reset_env(const Model& model, BatchState& s, int env, uint64_t episode_seed
   StepMetrics metrics;
   sense(model, s, env, metrics);
   std::fill(&s.transmits[idx(env, M, 0)], &s.transmits[idx(env, M, 0)] + M, 0);
-  std::fill(&s.link_status[idx(env, M * M, 0)], &s.link_status[idx(env, M * M, 0)] + M * M,
-            LinkStatus::kLost);
+  std::fill(&s.link_status[idx(env, M * M, 0)], &s.link_status[idx(env, M * M, 0)] + M * M, LinkStatus::kLost);
   std::fill(&s.sinr_db[idx(env, M * M, 0)], &s.sinr_db[idx(env, M * M, 0)] + M * M,
             -std::numeric_limits<double>::infinity());
   build_adapted_messages(model, s, env, nullptr);
@@ -348,13 +345,13 @@ void step_env(const Model& model, BatchState& s, const BatchActions& actions, in
   for (int m = 0; m < M; ++m) {
     const int mv = actions.move[idx(env, M, m)], pw = actions.power[idx(env, M, m)];
     if (mv < 0 || mv > kHoverMove) {
-      throw std::invalid_argument("step: env " + std::to_string(env) + " uav " + std::to_string(m) +
-                                  ": move " + std::to_string(mv) + " is out of range [0, 8]");
+      throw std::invalid_argument("step: env " + std::to_string(env) + " uav " + std::to_string(m) + ": move " +
+                                  std::to_string(mv) + " is out of range [0, 8]");
     }
     if (pw < kSilentPower || pw >= model.num_powers) {
-      throw std::invalid_argument("step: env " + std::to_string(env) + " uav " + std::to_string(m) +
-                                  ": power index " + std::to_string(pw) + " is out of range [-1, " +
-                                  std::to_string(model.num_powers - 1) + "]");
+      throw std::invalid_argument("step: env " + std::to_string(env) + " uav " + std::to_string(m) + ": power index " +
+                                  std::to_string(pw) + " is out of range [-1, " + std::to_string(model.num_powers - 1) +
+                                  "]");
     }
   }
   // 1. Move, clipped to the area.
@@ -373,8 +370,8 @@ void step_env(const Model& model, BatchState& s, const BatchActions& actions, in
   for (int m = 0; m < M; ++m) {
     const int pw = actions.power[idx(env, M, m)];
     s.transmits[idx(env, M, m)] = pw != kSilentPower;
-    s.tx_power_dbm[idx(env, M, m)] = pw == kSilentPower ? -std::numeric_limits<double>::infinity()
-                                                         : c.uav.power_levels_dbm[pw];
+    s.tx_power_dbm[idx(env, M, m)] =
+        pw == kSilentPower ? -std::numeric_limits<double>::infinity() : c.uav.power_levels_dbm[pw];
     for (int j = 0; j < M; ++j) {
       shadow[m * M + j] = j == m ? 0.0 : c.comm.shadowing_std_db * s.rng[env].normal();
     }
@@ -388,9 +385,15 @@ void step_env(const Model& model, BatchState& s, const BatchActions& actions, in
       if (j == m) continue;
       ++metrics.transmitted;
       switch (s.link_status[idx(env, M * M, m * M + j)]) {
-        case LinkStatus::kDecoded: ++metrics.decoded; break;
-        case LinkStatus::kDetected: ++metrics.detected; break;
-        case LinkStatus::kLost: ++metrics.lost; break;
+        case LinkStatus::kDecoded:
+          ++metrics.decoded;
+          break;
+        case LinkStatus::kDetected:
+          ++metrics.detected;
+          break;
+        case LinkStatus::kLost:
+          ++metrics.lost;
+          break;
       }
     }
   }

@@ -21,14 +21,34 @@ inline constexpr int kNumMoves = 8;
 inline constexpr int kHoverMove = 8;
 // Power index meaning "transmit nothing this step".
 inline constexpr int kSilentPower = -1;
+// Observation layout: [own x, own y] (area-normalised), then q_max sensed entries of
+// kObsEntrySize values each; every reader uses these names, never bare offsets.
+inline constexpr int kObsOwnX = 0;
+inline constexpr int kObsOwnY = 1;
+// Values before the first sensed entry.
+inline constexpr int kObsHeaderSize = 2;
 // Values per sensed entry of an observation: snr, target x, target y, BS x, BS y, valid.
 inline constexpr int kObsEntrySize = 6;
+// Offsets inside one sensed entry: SNR above threshold over observation.snr_scale_db; target
+// and base-station position (area-normalised); 1 when the entry holds a link, else 0.
+inline constexpr int kEntrySnr = 0;
+inline constexpr int kEntryTargetX = 1;
+inline constexpr int kEntryTargetY = 2;
+inline constexpr int kEntryBsX = 3;
+inline constexpr int kEntryBsY = 4;
+inline constexpr int kEntryValid = 5;
+// Offset of sensed entry `e` in an observation.
+inline constexpr int obs_entry_offset(int e) { return kObsHeaderSize + kObsEntrySize * e; }
+// Adapted message layout (model.adapted_size = s + 2): the s message values, then the link
+// status (a LinkStatus), then the sender's UAV index.
+inline constexpr int adapted_status_offset(int message_size) { return message_size; }
+inline constexpr int adapted_sender_offset(int message_size) { return message_size + 1; }
+// Values per adapted message for messages of `message_size`.
+inline constexpr int adapted_size_of(int message_size) { return message_size + 2; }
 
 // Seed of the world generator for episode `episode` of a run seeded with `seed`; the same
 // in `isac eval`, training and the twin, so an episode never depends on how it was batched.
-inline uint64_t episode_world_seed(uint64_t seed, uint64_t episode) {
-  return derive_seed(seed, episode, 0, 0xE0);
-}
+inline uint64_t episode_world_seed(uint64_t seed, uint64_t episode) { return derive_seed(seed, episode, 0, 0xE0); }
 // Seed of UAV `uav`'s own action-sampling generator in that episode.
 inline uint64_t agent_seed(uint64_t seed, uint64_t episode, uint64_t uav) {
   return derive_seed(seed, episode, uav, 0xA0);

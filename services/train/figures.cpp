@@ -71,7 +71,8 @@ nlohmann::json figures_run_document(const nlohmann::json& base, int num_uavs, in
   // A run of another length keeps the config's schedule in proportion: the epochs at which
   // the comm curriculum ends and the comm bonus starts scale with epochs / train.epochs.
   nlohmann::json& train = doc["train"];
-  const int config_epochs = train.contains("epochs") && train["epochs"].is_number_integer() ? train["epochs"].get<int>() : 0;
+  const int config_epochs =
+      train.contains("epochs") && train["epochs"].is_number_integer() ? train["epochs"].get<int>() : 0;
   if (config_epochs > 0 && config_epochs != o.epochs) {
     for (const char* key : {"comm_perfect_epochs", "comm_bonus_start_epoch"}) {
       if (train.contains(key) && train[key].is_number_integer()) {
@@ -220,10 +221,11 @@ nlohmann::json run_figures(const FiguresOptions& o) {
           const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
           const EpochStats& s = results[i].epochs.back();
           char line[256];
-          std::snprintf(line, sizeof line,
-                        "[%3ld%%] %-12s epoch %3d/%d  coverage %5.1f %%  reward %9.2f  efficiency %5.1f %%  ETA %4.0f s",
-                        100 * d / total_epochs, specs[i].name().c_str(), s.epoch, o.epochs, 100 * s.coverage,
-                        s.discounted_reward, 100 * s.efficiency, elapsed / d * (total_epochs - d));
+          std::snprintf(
+              line, sizeof line,
+              "[%3ld%%] %-12s epoch %3d/%d  coverage %5.1f %%  reward %9.2f  efficiency %5.1f %%  ETA %4.0f s",
+              100 * d / total_epochs, specs[i].name().c_str(), s.epoch, o.epochs, 100 * s.coverage, s.discounted_reward,
+              100 * s.efficiency, elapsed / d * (total_epochs - d));
           std::lock_guard<std::mutex> lock(io);
           if (o.progress) o.progress(line);
         }
@@ -313,9 +315,11 @@ nlohmann::json run_figures(const FiguresOptions& o) {
     };
     using policy::CommMode;
     using policy::PowerMode;
-    table.push_back(evaluate("MARL (channel, learned power)", o.eval_seeds, marl(CommMode::kChannel, PowerMode::kLearned)));
+    table.push_back(
+        evaluate("MARL (channel, learned power)", o.eval_seeds, marl(CommMode::kChannel, PowerMode::kLearned)));
     table.push_back(evaluate("MARL, no communication", o.eval_seeds, marl(CommMode::kNone, PowerMode::kLearned)));
-    table.push_back(evaluate("MARL, perfect communication", o.eval_seeds, marl(CommMode::kPerfect, PowerMode::kLearned)));
+    table.push_back(
+        evaluate("MARL, perfect communication", o.eval_seeds, marl(CommMode::kPerfect, PowerMode::kLearned)));
     table.push_back(evaluate("MARL, maximum power", o.eval_seeds, marl(CommMode::kChannel, PowerMode::kMax)));
     for (const char* name : {"random", "greedy", "lawnmower"}) {
       table.push_back(evaluate(name, o.eval_seeds, [&, name](uint64_t seed) {
@@ -345,8 +349,10 @@ nlohmann::json run_figures(const FiguresOptions& o) {
                       {"discounted_reward_std", r.reward.std}});
     }
     summary["comparison"] = rows;
-    summary["eval"] = {{"seeds", o.eval_seeds}, {"episodes_per_seed", o.eval_episodes},
-                       {"first_seed", kFirstEvalSeed}, {"policies", paper_runs.size()}};
+    summary["eval"] = {{"seeds", o.eval_seeds},
+                       {"episodes_per_seed", o.eval_episodes},
+                       {"first_seed", kFirstEvalSeed},
+                       {"policies", paper_runs.size()}};
   }
   summary["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::ofstream(o.out_dir + "/summary.json") << summary.dump(2) << "\n";

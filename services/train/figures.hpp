@@ -4,11 +4,11 @@
 // installed, a PNG. Backs `isac figures`. No Torch in this header.
 #pragma once
 
-#include <nlohmann/json.hpp>
-
 #include <functional>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 namespace isac::train {
 

@@ -23,9 +23,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 constexpr int kMoves = sim::kNumMoves;
 
@@ -58,8 +56,7 @@ struct Trainer::Impl {
     policy::set_gemm_threads(tc.threads);
     policy::keep_freed_memory();
     optimizer = std::make_unique<torch::optim::RMSprop>(
-        net->parameters(),
-        torch::optim::RMSpropOptions(tc.learning_rate).alpha(tc.rmsprop_alpha).eps(tc.rmsprop_eps));
+        net->parameters(), torch::optim::RMSpropOptions(tc.learning_rate).alpha(tc.rmsprop_alpha).eps(tc.rmsprop_eps));
     const size_t R = static_cast<size_t>(E) * M;
     obs_buf.assign(static_cast<size_t>(T) * R * policy.config().input_size(), 0.0f);
     adapted_buf.assign(static_cast<size_t>(T) * R * (M - 1) * model.adapted_size, 0.0f);
@@ -100,7 +97,8 @@ struct Trainer::Impl {
     const bool call_hook = e0 == 0 && e1 == E;
     const size_t R = static_cast<size_t>(E) * M, r0 = static_cast<size_t>(e0) * M, r1 = static_cast<size_t>(e1) * M;
     const policy::PolicyConfig& pc = policy.config();
-    const size_t in = pc.input_size(), obs_step = R * in, per_row_adapted = static_cast<size_t>(M - 1) * model.adapted_size;
+    const size_t in = pc.input_size(), obs_step = R * in,
+                 per_row_adapted = static_cast<size_t>(M - 1) * model.adapted_size;
     const size_t adapted_step = R * per_row_adapted;
     for (int e = e0; e < e1; ++e) {
       sim::reset_env(model, state, e, sim::episode_world_seed(seed, episodes_done + e));
@@ -119,8 +117,9 @@ struct Trainer::Impl {
     const double threshold_db = config.sensing.threshold_db;
     for (int t = 0; t < T; ++t) {
       for (size_t r = r0; r < r1; ++r) {
-        policy::write_input_row(pc, &state.obs[r * model.obs_size], t > 0 ? static_cast<int>(move_buf[(t - 1) * R + r]) : -1,
-                        &obs_buf[t * obs_step + r * in]);
+        policy::write_input_row(pc, &state.obs[r * model.obs_size],
+                                t > 0 ? static_cast<int>(move_buf[(t - 1) * R + r]) : -1,
+                                &obs_buf[t * obs_step + r * in]);
       }
       actor.act(state, actions, e0);
       std::memcpy(&adapted_buf[t * adapted_step + r0 * per_row_adapted], actor.last_adapted().data(),
@@ -188,7 +187,8 @@ struct Trainer::Impl {
       const bool split_comm = comm_bonus > 0 && tc.comm_bonus_power_only;
       if (comm_bonus > 0) {
         for (int e = e0; e < e1; ++e) {
-          float* row = split_comm ? &comm_buf[t * R + static_cast<size_t>(e) * M] : &step_rewards[static_cast<size_t>(e) * M];
+          float* row =
+              split_comm ? &comm_buf[t * R + static_cast<size_t>(e) * M] : &step_rewards[static_cast<size_t>(e) * M];
           if (split_comm) std::fill(row, row + M, 0.0f);
           const sim::LinkStatus* status = &state.link_status[static_cast<size_t>(e) * M * M];
           float team_bonus = 0;
@@ -250,13 +250,15 @@ struct Trainer::Impl {
     const double gamma = config.reward.discount;
     for (size_t r = 0; r < R; ++r) {
       double g = 0;
-      for (int t = T - 1; t >= 0; --t) return_buf[t * R + r] = static_cast<float>(g = reward_buf[t * R + r] + gamma * g);
+      for (int t = T - 1; t >= 0; --t)
+        return_buf[t * R + r] = static_cast<float>(g = reward_buf[t * R + r] + gamma * g);
     }
     const bool split_comm = comm_bonus_now() > 0 && tc.comm_bonus_power_only;
     if (split_comm) {  // returns of the (scaled) communication bonus, in place
       for (size_t r = 0; r < R; ++r) {
         double g = 0;
-        for (int t = T - 1; t >= 0; --t) comm_buf[t * R + r] = static_cast<float>(g = comm_buf[t * R + r] * tc.reward_scale + gamma * g);
+        for (int t = T - 1; t >= 0; --t)
+          comm_buf[t * R + r] = static_cast<float>(g = comm_buf[t * R + r] * tc.reward_scale + gamma * g);
       }
     }
     const auto t1 = Clock::now();
@@ -274,7 +276,8 @@ struct Trainer::Impl {
     const torch::Tensor logp_mov = torch::log_softmax(out.logits.narrow(1, 0, kMoves), 1);
     const torch::Tensor logp_pow = torch::log_softmax(out.logits.narrow(1, kMoves, P), 1);
     const torch::Tensor value = out.logits.select(1, kMoves + P);
-    const torch::Tensor logp_mov_a = logp_mov.gather(1, moves).squeeze(1), logp_pow_a = logp_pow.gather(1, powers).squeeze(1);
+    const torch::Tensor logp_mov_a = logp_mov.gather(1, moves).squeeze(1),
+                        logp_pow_a = logp_pow.gather(1, powers).squeeze(1);
     torch::Tensor gae;
     if (tc.gae_lambda < 1.0) {
       // GAE over the detached values; the value target becomes A_t + V_t.
@@ -308,8 +311,7 @@ struct Trainer::Impl {
       policy_loss = -((logp_mov_a + logp_pow_a) * weight).mean() * agents;
     }
     const torch::Tensor value_loss = advantage.pow(2).mean() * agents;
-    const torch::Tensor entropy =
-        -((logp_mov.exp() * logp_mov).sum(1) + (logp_pow.exp() * logp_pow).sum(1)).mean();
+    const torch::Tensor entropy = -((logp_mov.exp() * logp_mov).sum(1) + (logp_pow.exp() * logp_pow).sum(1)).mean();
     torch::Tensor loss = policy_loss + tc.value_coef * value_loss;
     if (tc.entropy_coef != 0) loss = loss - tc.entropy_coef * agents * entropy;
     optimizer->zero_grad();
@@ -344,9 +346,12 @@ struct Trainer::Impl {
     nlohmann::json document = config.source;
     document["train"] = config.train;
     document["policy"] = config.policy;
-    return {{"config", document},          {"seed", seed},
-            {"epoch", epoch},              {"episodes_done", episodes_done},
-            {"target_epochs", target_epochs}, {"train", train_config_json(tc)}};
+    return {{"config", document},
+            {"seed", seed},
+            {"epoch", epoch},
+            {"episodes_done", episodes_done},
+            {"target_epochs", target_epochs},
+            {"train", train_config_json(tc)}};
   }
 
   sim::Config config;

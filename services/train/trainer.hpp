@@ -8,12 +8,12 @@
 // episode_world_seed(seed, e) and the agent seeds agent_seed(seed, e, m).
 #pragma once
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
 #include <functional>
 #include <memory>
 #include <string>
+
+#include <nlohmann/json.hpp>
 
 #include "agents/policy/policy.hpp"
 #include "services/sim/config.hpp"

@@ -39,10 +39,10 @@ class LiveTwin {
 };
 
 int run(int argc, char** argv, const isac::dds::StopSignal& signals) {
-  isac::cli::Args args(argc, argv, 1,
-                       {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms",
-                        "--resend-ms", "--label"},
-                       {"--realtime", "--statistics", "--verbose"});
+  isac::cli::Args args(
+      argc, argv, 1,
+      {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms", "--resend-ms", "--label"},
+      {"--realtime", "--statistics", "--verbose"});
   isac::twin::TwinOptions o;
   const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
   o.domain = static_cast<int>(args.integer_or("--domain", 0, 0, isac::dds::kMaxDomainId));

@@ -1,7 +1,5 @@
 #include "services/twin/twin.hpp"
 
-#include <fastdds/dds/subscriber/SampleInfo.hpp>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -10,9 +8,11 @@
 #include <random>
 #include <stdexcept>
 
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+
+#include "isac_idl/isac.h"
 #include "services/dds/health.hpp"
 #include "services/dds/participant.hpp"
-#include "isac_idl/isac.h"
 #include "services/twin/validate.hpp"
 
 namespace isac::twin {
@@ -460,7 +460,8 @@ struct Twin::Impl {
           ++missing;
           actions.power[m] = sim::kSilentPower;
         }
-        std::copy(s.message.begin(), s.message.end(), actions.message.begin() + static_cast<long>(m) * model.message_size);
+        std::copy(s.message.begin(), s.message.end(),
+                  actions.message.begin() + static_cast<long>(m) * model.message_size);
       }
       counters.missed_actions += missed;
       counters.missing_messages += missing;

@@ -11,12 +11,12 @@
 // with sim::episode_world_seed(seed, e), exactly as scripted::run_scripted_episodes does.
 #pragma once
 
-#include <nlohmann/json.hpp>
-
 #include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "services/sim/episode_stats.hpp"
 #include "services/sim/world.hpp"

@@ -49,8 +49,7 @@ Check check_message(const sim::Model& model, const isac::msg::Message& m, const 
   }
   for (size_t i = 0; i < m.values().size(); ++i) {
     if (!std::isfinite(m.values()[i])) {
-      return rejected("UAV " + std::to_string(m.sender()) + ": message value " + std::to_string(i) +
-                      " is not finite");
+      return rejected("UAV " + std::to_string(m.sender()) + ": message value " + std::to_string(i) + " is not finite");
     }
   }
   return staleness(m.run_id(), m.episode(), m.step(), key, open);

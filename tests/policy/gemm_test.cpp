@@ -2,13 +2,13 @@
 // given thread count, and correct when two threads issue large products at once.
 #include "agents/policy/gemm.hpp"
 
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <functional>
 #include <random>
 #include <thread>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 namespace isac::policy {
 namespace {
@@ -28,7 +28,8 @@ std::vector<float> all_products() {
   const auto a = random_matrix(static_cast<size_t>(m) * k, 1), b = random_matrix(static_cast<size_t>(n) * k, 2),
              bias = random_matrix(n, 3), kn = random_matrix(static_cast<size_t>(k) * n, 4),
              big_kn = random_matrix(static_cast<size_t>(m) * n, 6);
-  std::vector<float> abt(static_cast<size_t>(m) * n), abt_add(abt.size(), 0.5f), ab(abt.size()), atb(static_cast<size_t>(k) * n);
+  std::vector<float> abt(static_cast<size_t>(m) * n), abt_add(abt.size(), 0.5f), ab(abt.size()),
+      atb(static_cast<size_t>(k) * n);
   gemm_abt(a.data(), b.data(), bias.data(), abt.data(), m, n, k);
   gemm_abt_add(a.data(), b.data(), abt_add.data(), m, n, k);
   gemm_ab(a.data(), kn.data(), ab.data(), m, n, k);
@@ -62,9 +63,10 @@ TEST(Gemm, ConcurrentLargeProductsAreCorrect) {
   set_gemm_threads(2);
   std::vector<std::vector<float>> results(3);
   std::vector<std::thread> callers;
-  for (auto& r : results) callers.emplace_back([&r] {
-    for (int i = 0; i < 3; ++i) r = all_products();
-  });
+  for (auto& r : results)
+    callers.emplace_back([&r] {
+      for (int i = 0; i < 3; ++i) r = all_products();
+    });
   for (auto& c : callers) c.join();
   for (const auto& r : results) {
     ASSERT_EQ(r.size(), expected.size());

@@ -2,10 +2,10 @@
 // autograd, step() against sequence() and against step_raw(), shapes, and the checkpoint file.
 #include "agents/policy/network.hpp"
 
-#include <gtest/gtest.h>
-
 #include <filesystem>
 #include <fstream>
+
+#include <gtest/gtest.h>
 
 #include "tests/policy/policy_test_util.hpp"
 
@@ -66,8 +66,8 @@ TEST(Network, ShapesOfStepAndSequence) {
   EXPECT_EQ(a.logits.sizes(), (std::vector<int64_t>{rows, 8 + c.num_powers + 1}));
   EXPECT_EQ(a.message.sizes(), (std::vector<int64_t>{rows, c.message_size}));
   EXPECT_EQ(st.msg_h.sizes(), (std::vector<int64_t>{rows * slots, c.message_size}));
-  const NetOutput b = net->sequence(torch::randn({t_len, rows, c.obs_size}),
-                                    torch::randn({t_len, rows, slots, c.message_size + 2}));
+  const NetOutput b =
+      net->sequence(torch::randn({t_len, rows, c.obs_size}), torch::randn({t_len, rows, slots, c.message_size + 2}));
   EXPECT_EQ(b.logits.sizes(), (std::vector<int64_t>{t_len * rows, 8 + c.num_powers + 1}));
 }
 
@@ -106,9 +106,10 @@ TEST(Network, RawStepEqualsTheTorchStep) {
         net->step_raw(obs.data_ptr<float>(), adapted.data_ptr<float>(), rows, slots, raw.obs_h.data_ptr<float>(),
                       raw.obs_c.data_ptr<float>(), slots > 0 ? raw.msg_h.data_ptr<float>() : nullptr,
                       slots > 0 ? raw.msg_c.data_ptr<float>() : nullptr, logits.data(), message.data(), scratch);
-        const std::string where = "rows " + std::to_string(rows) + " slots " + std::to_string(slots) + " t " +
-                                  std::to_string(t);
-        EXPECT_TRUE(torch::allclose(torch::from_blob(logits.data(), ref.logits.sizes()), ref.logits, 1e-5, 1e-5)) << where;
+        const std::string where =
+            "rows " + std::to_string(rows) + " slots " + std::to_string(slots) + " t " + std::to_string(t);
+        EXPECT_TRUE(torch::allclose(torch::from_blob(logits.data(), ref.logits.sizes()), ref.logits, 1e-5, 1e-5))
+            << where;
         EXPECT_TRUE(torch::allclose(torch::from_blob(message.data(), ref.message.sizes()), ref.message, 1e-5, 1e-5))
             << where;
         EXPECT_TRUE(torch::allclose(raw.obs_h, st.obs_h, 1e-5, 1e-5)) << where;

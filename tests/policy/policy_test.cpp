@@ -2,12 +2,12 @@
 // actors' determinism and agreement, and whole episodes.
 #include "agents/policy/policy.hpp"
 
-#include <gtest/gtest.h>
-
 #include <numeric>
 
-#include "tests/policy/policy_test_util.hpp"
+#include <gtest/gtest.h>
+
 #include "services/sim/json_reader.hpp"
+#include "tests/policy/policy_test_util.hpp"
 
 namespace isac::policy {
 namespace {
@@ -78,8 +78,8 @@ std::vector<int> play(const sim::Model& model, const Policy& policy, int envs, u
   while (!state.done[0]) {
     actor.act(state, actions);
     for (size_t r = 0; r < actions.move.size(); ++r) {
-      const double pm = std::accumulate(actor.last_move_probs().begin() + 8 * r,
-                                        actor.last_move_probs().begin() + 8 * (r + 1), 0.0);
+      const double pm =
+          std::accumulate(actor.last_move_probs().begin() + 8 * r, actor.last_move_probs().begin() + 8 * (r + 1), 0.0);
       EXPECT_NEAR(pm, 1.0, 1e-9);
       out.push_back(actions.move[r]);
       out.push_back(actions.power[r]);

@@ -9,9 +9,7 @@
 namespace isac::policy::testing {
 
 // The shipped paper scenario as a JSON document.
-inline nlohmann::json paper_document() {
-  return sim::load_config(std::string(ISAC_CONFIG_DIR) + "/paper.json").source;
-}
+inline nlohmann::json paper_document() { return sim::load_config(std::string(ISAC_CONFIG_DIR) + "/paper.json").source; }
 
 // A small, fast scenario: 3 UAVs, 30 targets on 300 m x 300 m, 20 steps, q_max 4.
 inline nlohmann::json toy_document() {
@@ -21,8 +19,8 @@ inline nlohmann::json toy_document() {
   d["uav"]["count"] = 3;
   d["uav"]["q_max"] = 4;
   d["targets"]["count"] = 30;
-  d["base_stations"] = nlohmann::json::array({{{"x_m", 75}, {"y_m", 75}, {"z_m", 25}},
-                                              {{"x_m", 225}, {"y_m", 225}, {"z_m", 25}}});
+  d["base_stations"] =
+      nlohmann::json::array({{{"x_m", 75}, {"y_m", 75}, {"z_m", 25}}, {{"x_m", 225}, {"y_m", 225}, {"z_m", 25}}});
   d["train"]["batch_episodes"] = 4;
   d["train"]["episodes_per_epoch"] = 8;
   d["train"]["learning_rate"] = 1e-3;

@@ -1,8 +1,8 @@
 #include "services/sim/json_reader.hpp"
 
-#include <gtest/gtest.h>
-
 #include <functional>
+
+#include <gtest/gtest.h>
 
 namespace isac::sim {
 namespace {
@@ -38,8 +38,7 @@ TEST(JsonReader, WrongTypeAndMissingKeyAreErrors) {
   json j = {{"a", "text"}};
   JsonReader r(j, "");
   EXPECT_NE(error_of([&] { r.number("a", 0, 1); }).find("expected a number"), std::string::npos);
-  EXPECT_NE(error_of([&] { r.number("missing", 0, 1); }).find("missing: missing required key"),
-            std::string::npos);
+  EXPECT_NE(error_of([&] { r.number("missing", 0, 1); }).find("missing: missing required key"), std::string::npos);
 }
 
 TEST(JsonReader, UnknownKeyIsRejectedByFinish) {
@@ -68,8 +67,7 @@ TEST(JsonReader, ArrayLengthAndElementsChecked) {
   JsonReader r(j, "");
   EXPECT_NE(error_of([&] { r.numbers("v", 0, 100, 1, 5); }).find("v[2] = 300"), std::string::npos);
   JsonReader r2(j, "");
-  EXPECT_NE(error_of([&] { r2.numbers("v", 0, 1000, 1, 2); }).find("expected 1 to 2 entries"),
-            std::string::npos);
+  EXPECT_NE(error_of([&] { r2.numbers("v", 0, 1000, 1, 2); }).find("expected 1 to 2 entries"), std::string::npos);
 }
 
 }  // namespace

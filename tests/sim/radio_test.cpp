@@ -1,9 +1,9 @@
 #include "services/sim/radio.hpp"
 
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 #include "tests/sim/test_util.hpp"
 
@@ -99,7 +99,7 @@ TEST(Radio, InterferenceInTheLinearDomain) {
   // UAV 0 sends to UAV 1 (200 m); UAV 2 (channel 2, 2 away from channel 0) sits 50 m from 1.
   const std::vector<double> xyz{0, 0, 25, 200, 0, 25, 250, 0, 25}, power{30, 10, 30};
   std::vector<double> shadow(9, 0);
-  shadow[0 * 3 + 1] = 1.5;  // ordered pair 0 -> 1
+  shadow[0 * 3 + 1] = 1.5;   // ordered pair 0 -> 1
   shadow[2 * 3 + 1] = -2.0;  // ordered pair 2 -> 1
   const std::vector<uint8_t> tx{1, 1, 1};
   std::vector<double> rx(9), sinr(9);

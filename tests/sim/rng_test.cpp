@@ -1,8 +1,8 @@
 #include "services/sim/rng.hpp"
 
-#include <gtest/gtest.h>
-
 #include <cmath>
+
+#include <gtest/gtest.h>
 
 namespace isac::sim {
 namespace {

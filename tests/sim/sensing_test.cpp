@@ -1,13 +1,12 @@
 #include "services/sim/sensing.hpp"
 
-#include <gtest/gtest.h>
-
 #include <algorithm>
 #include <cmath>
 #include <vector>
 
-#include "services/sim/rng.hpp"
+#include <gtest/gtest.h>
 
+#include "services/sim/rng.hpp"
 #include "tests/sim/test_util.hpp"
 
 namespace isac::sim {
@@ -119,8 +118,8 @@ TEST(Sensing, FactoredSelectionMatchesTheFullRule) {
       for (int i = 0; i < q; ++i) full[k * q + i] = bs_target[k * q + i] * leg[i];
     const double threshold = trial % 2 ? 1.0 : 0.25;
     const int n_full = select_sensed_links(full.data(), K * q, threshold, q_max, a);
-    const int n_fact = select_sensed_links_factored(bs_target.data(), best.data(), leg.data(), K, q,
-                                                    threshold, q_max, b, snr_out.data());
+    const int n_fact = select_sensed_links_factored(bs_target.data(), best.data(), leg.data(), K, q, threshold, q_max,
+                                                    b, snr_out.data());
     ASSERT_EQ(n_full, n_fact) << trial;
     for (int r = 0; r < n_full; ++r) {
       EXPECT_EQ(a[r], b[r]) << "trial " << trial << " rank " << r;

@@ -1,10 +1,10 @@
 #include "services/sim/snapshot.hpp"
 
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <map>
 #include <set>
+
+#include <gtest/gtest.h>
 
 #include "tests/sim/test_util.hpp"
 

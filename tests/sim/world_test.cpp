@@ -1,11 +1,11 @@
 #include "services/sim/world.hpp"
 
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <cstring>
-#include <string>
 #include <stdexcept>
+#include <string>
+
+#include <gtest/gtest.h>
 
 #include "services/sim/throughput.hpp"
 #include "tests/sim/test_util.hpp"

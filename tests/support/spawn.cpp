@@ -3,12 +3,13 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
-#include <sys/file.h>
 #include <unistd.h>
 
 #include <random>
 #include <stdexcept>
 #include <string>
+
+#include <sys/file.h>
 
 extern char** environ;
 

@@ -3,10 +3,10 @@
 // (bench/twin_latency, tests/twin).
 #pragma once
 
-#include <sys/types.h>
-
 #include <string>
 #include <vector>
+
+#include <sys/types.h>
 
 namespace isac::test_support {
 

@@ -1,12 +1,12 @@
 // Runs the real `isac` binary and checks what a user's script would rely on.
-#include <gtest/gtest.h>
-#include <sys/wait.h>
-
 #include <array>
 #include <cstdio>
 #include <fstream>
-#include <nlohmann/json.hpp>
 #include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
 
 namespace {
 
@@ -70,8 +70,8 @@ TEST(IsacCli, EvalJsonHasTheSummaryKeys) {
   const CliRun r = run("eval --policy lawnmower --episodes 2 --seed 3 --json");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const auto j = nlohmann::json::parse(r.out);
-  for (const char* key : {"policy", "episodes", "coverage_mean", "coverage_std", "discounted_reward_mean",
-                          "efficiency_mean"}) {
+  for (const char* key :
+       {"policy", "episodes", "coverage_mean", "coverage_std", "discounted_reward_mean", "efficiency_mean"}) {
     EXPECT_TRUE(j.contains(key)) << key;
   }
   EXPECT_EQ(j["episodes"], 2);

@@ -1,14 +1,15 @@
 // isac figures at toy size: every file it promises, with the documented columns and keys.
 #include "services/train/figures.hpp"
 
-#include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <set>
-#include <unistd.h>
 #include <string>
+
+#include <gtest/gtest.h>
 
 namespace isac::train {
 namespace {

@@ -1,11 +1,7 @@
 // The trainer: its config, determinism for a seed, resume equal to an uninterrupted run,
 // a SIGKILLed `isac train` losing at most one epoch, and a tiny run that learns.
-#include "services/train/trainer.hpp"
-
-#include <gtest/gtest.h>
-#include <signal.h>
-#include <sys/wait.h>
 #include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -14,8 +10,12 @@
 #include <fstream>
 #include <thread>
 
-#include "tests/policy/policy_test_util.hpp"
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
 #include "services/sim/json_reader.hpp"
+#include "services/train/trainer.hpp"
+#include "tests/policy/policy_test_util.hpp"
 
 namespace isac::train {
 namespace {
@@ -236,8 +236,10 @@ TEST(IsacTrain, RefusesToOverwriteARun) {
   fs::create_directories(dir);
   const std::string config = dir + "/toy.json";
   std::ofstream(config) << toy_document().dump();
-  ASSERT_EQ(wait_exit(spawn_isac({"train", "--config", config, "--out", dir + "/run", "--epochs", "1"}, dir + "/a.log")), 0);
-  EXPECT_EQ(wait_exit(spawn_isac({"train", "--config", config, "--out", dir + "/run", "--epochs", "1"}, dir + "/b.log")), 1);
+  ASSERT_EQ(
+      wait_exit(spawn_isac({"train", "--config", config, "--out", dir + "/run", "--epochs", "1"}, dir + "/a.log")), 0);
+  EXPECT_EQ(
+      wait_exit(spawn_isac({"train", "--config", config, "--out", dir + "/run", "--epochs", "1"}, dir + "/b.log")), 1);
   fs::remove_all(dir);
 }
 
@@ -290,7 +292,6 @@ TEST(Trainer, TinyRunLearnsTheValue) {
   }
   EXPECT_LT(last, 0.5 * first) << "value loss " << first << " -> " << last;
 }
-
 
 // Share of the rollout's moves that were move 0, per update, under a reward of 1 for move 0.
 std::vector<double> move0_share_when_rewarded(nlohmann::json d, int updates, const std::string& credit) {

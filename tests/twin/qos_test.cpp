@@ -1,13 +1,14 @@
 // The DDS contract's configuration: config/qos/isac.xml and the code defaults agree, and
 // both keep every participant on this machine (builtin transports off, UDPv4 on 127.0.0.1
 // plus shared memory).
+#include "services/dds/qos.hpp"
+
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <gtest/gtest.h>
 
 #include "services/dds/participant.hpp"
-#include "services/dds/qos.hpp"
 #include "tests/twin/twin_test_util.hpp"
 
 namespace isac::dds {

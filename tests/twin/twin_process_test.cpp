@@ -3,14 +3,14 @@
 // when restarted; a restarted twin is served again; bad input is rejected and counted; two
 // domains do not see each other. Every test uses fresh random domain ids. No wall-clock
 // time is asserted: deadlines here are generous and only bound how long a test can hang.
-#include <gtest/gtest.h>
-
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 #include "agents/scripted/swarm_runner.hpp"
 #include "services/sim/config.hpp"
@@ -43,8 +43,8 @@ nlohmann::json run_over_dds(const std::string& config_path, const std::string& p
   for (const auto& g : groups) {
     agents.push_back(start_agent({"--policy", policy, "--uav", g, "--domain", domain, "--once"}));
   }
-  auto twin = start_twin({"--config", config_path, "--domain", domain, "--episodes", std::to_string(episodes),
-                          "--seed", std::to_string(seed), "--deadline-ms", "10000", "--join-timeout-ms", "60000"});
+  auto twin = start_twin({"--config", config_path, "--domain", domain, "--episodes", std::to_string(episodes), "--seed",
+                          std::to_string(seed), "--deadline-ms", "10000", "--join-timeout-ms", "60000"});
   const int rc = twin->wait(150s);
   EXPECT_EQ(rc, 0) << twin->err();
   for (auto& a : agents) {
@@ -105,8 +105,9 @@ TEST(TwinEquivalenceTest, CheckpointPolicyOverDdsEqualsIsacEval) {
   Process train(ISAC_CLI_EXE, {"train", "--config", config, "--out", run_dir, "--epochs", "1", "--seed", "3"}, "train");
   ASSERT_EQ(train.wait(300s), 0) << train.err();
   const std::string checkpoint = run_dir + "/checkpoint.pt";
-  Process eval(ISAC_CLI_EXE, {"eval", "--policy", checkpoint, "--config", config, "--episodes", "2", "--seed", "11",
-                              "--json"}, "eval");
+  Process eval(ISAC_CLI_EXE,
+               {"eval", "--policy", checkpoint, "--config", config, "--episodes", "2", "--seed", "11", "--json"},
+               "eval");
   ASSERT_EQ(eval.wait(300s), 0) << eval.err();
   const auto ref = nlohmann::json::parse(eval.out());
 
@@ -120,8 +121,8 @@ TEST(TwinEquivalenceTest, CheckpointPolicyOverDdsEqualsIsacEval) {
   EXPECT_EQ(b->wait(20s), 0) << b->err();
   const auto dds = twin_summary(twin->out());
   ASSERT_TRUE(dds.is_object()) << twin->out();
-  for (const char* key : {"episodes", "coverage_mean", "coverage_std", "discounted_reward_mean", "efficiency_mean",
-                          "per_episode"}) {
+  for (const char* key :
+       {"episodes", "coverage_mean", "coverage_std", "discounted_reward_mean", "efficiency_mean", "per_episode"}) {
     EXPECT_EQ(dds[key], ref[key]) << key << "\nover DDS:   " << dds.dump() << "\nin process: " << ref.dump();
   }
 }
@@ -260,24 +261,24 @@ TEST(TwinInputTest, BadActionsAndMessagesAreRejectedAndCounted) {
   const std::string config = testing::write_config({{"episode", {{"max_steps", 60}, {"step_s", 0.05}}}});
   const int domain_id = random_domain();
   testing::StateProbe probe(domain_id);
-  auto twin = start_twin({"--config", config, "--domain", std::to_string(domain_id), "--episodes", "1",
-                          "--realtime", "--deadline-ms", "20", "--join-timeout-ms", "0"});
+  auto twin = start_twin({"--config", config, "--domain", std::to_string(domain_id), "--episodes", "1", "--realtime",
+                          "--deadline-ms", "20", "--join-timeout-ms", "0"});
   BadPublisher bad(domain_id);
   ASSERT_TRUE(bad.wait_matched(30s)) << twin->err();
   ASSERT_TRUE(probe.wait_for([](const auto& s) { return s.step() >= 1; }, 30s)) << twin->err();
   // One sample per instance (the topics are KEEP_LAST 1 per UAV), each malformed one way.
-  bad.action(99, 0, 0);                      // unknown UAV
-  bad.action(0, 12, 0);                      // move out of range
-  bad.action(1, 0, 7);                       // power out of range
-  bad.action(2, 0, -2);                      // power below silent
-  bad.action(3, 0, 0, 12345);                // well formed, another run: stale, not rejected
+  bad.action(99, 0, 0);        // unknown UAV
+  bad.action(0, 12, 0);        // move out of range
+  bad.action(1, 0, 7);         // power out of range
+  bad.action(2, 0, -2);        // power below silent
+  bad.action(3, 0, 0, 12345);  // well formed, another run: stale, not rejected
   const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
   std::vector<float> with_nan(24, 0.0f), with_inf(24, 0.0f);
   with_nan[5] = nan;
   with_inf[0] = inf;
-  bad.message(0, with_nan);                  // NaN
-  bad.message(1, with_inf);                  // infinite
-  bad.message(2, std::vector<float>(5, 0));  // wrong length
+  bad.message(0, with_nan);                    // NaN
+  bad.message(1, with_inf);                    // infinite
+  bad.message(2, std::vector<float>(5, 0));    // wrong length
   bad.message(-7, std::vector<float>(24, 0));  // unknown sender
   bad.flush();
   ASSERT_TRUE(probe.wait_for(
@@ -300,8 +301,8 @@ TEST(TwinDomainTest, TwoDomainsDoNotSeeEachOther) {
   auto agent = start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", std::to_string(d1), "--once"});
   auto served = start_twin({"--config", config, "--domain", std::to_string(d1), "--episodes", "1", "--deadline-ms",
                             "10000", "--join-timeout-ms", "60000"});
-  auto alone = start_twin({"--config", config, "--domain", std::to_string(d2), "--episodes", "1", "--deadline-ms",
-                           "20", "--join-timeout-ms", "2000"});
+  auto alone = start_twin({"--config", config, "--domain", std::to_string(d2), "--episodes", "1", "--deadline-ms", "20",
+                           "--join-timeout-ms", "2000"});
   ASSERT_EQ(served->wait(120s), 0) << served->err();
   ASSERT_EQ(alone->wait(120s), 0) << alone->err();
   const auto c1 = twin_counters(served->err()), c2 = twin_counters(alone->err());

@@ -3,10 +3,7 @@
 // subscribes to isac/state in the test process (loopback transport, like every participant).
 #pragma once
 
-#include <fastdds/dds/subscriber/SampleInfo.hpp>
-#include <gtest/gtest.h>
 #include <signal.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -15,7 +12,6 @@
 #include <functional>
 #include <memory>
 #include <mutex>
-#include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
 #include <stdexcept>
@@ -23,10 +19,15 @@
 #include <thread>
 #include <vector>
 
-#include "services/dds/health.hpp"
-#include "tests/support/spawn.hpp"
-#include "services/dds/participant.hpp"
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
+
 #include "isac_idl/isac.h"
+#include "services/dds/health.hpp"
+#include "services/dds/participant.hpp"
+#include "tests/support/spawn.hpp"
 
 namespace isac::twin::testing {
 

@@ -1,12 +1,13 @@
 // The twin's input checks: every malformed action or message is rejected with a reason,
 // stale ones are told apart, and good ones pass.
-#include <gtest/gtest.h>
+#include "services/twin/validate.hpp"
 
 #include <cmath>
 #include <limits>
 
+#include <gtest/gtest.h>
+
 #include "services/sim/config.hpp"
-#include "services/twin/validate.hpp"
 #include "tests/twin/twin_test_util.hpp"
 
 namespace isac::twin {
@@ -52,8 +53,8 @@ TEST_F(ValidateTest, RejectsUnknownUavsAndOutOfRangeIndices) {
   for (const auto& a : {action(-1, 0, 0), action(model.num_uavs, 0, 0), action(99, 0, 0), action(0, -1, 0),
                         action(0, sim::kHoverMove + 1, 0), action(0, 0, -2), action(0, 0, model.num_powers)}) {
     const Check c = check_action(model, a, key, true);
-    EXPECT_EQ(c.verdict, Verdict::kRejected) << "uav " << a.uav_id() << " move " << a.move() << " power "
-                                             << a.power_index();
+    EXPECT_EQ(c.verdict, Verdict::kRejected)
+        << "uav " << a.uav_id() << " move " << a.move() << " power " << a.power_index();
     EXPECT_FALSE(c.reason.empty());
   }
   EXPECT_NE(check_action(model, action(99, 0, 0), key, true).reason.find("unknown UAV id 99"), std::string::npos);

@@ -2,11 +2,11 @@
 #include <cstdio>
 #include <iostream>
 
-#include "services/cli/config_path.hpp"
 #include "services/cli/args.hpp"
-#include "tools/isac/commands.hpp"
+#include "services/cli/config_path.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/throughput.hpp"
+#include "tools/isac/commands.hpp"
 
 namespace isac::cli {
 

@@ -4,13 +4,13 @@
 #include <filesystem>
 #include <iostream>
 
-#include "services/cli/config_path.hpp"
-#include "services/cli/args.hpp"
-#include "tools/isac/commands.hpp"
 #include "agents/scripted/scripted.hpp"
 #include "agents/scripted/swarm_runner.hpp"
+#include "services/cli/args.hpp"
+#include "services/cli/config_path.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/episode_stats.hpp"
+#include "tools/isac/commands.hpp"
 #ifdef ISAC_HAVE_TORCH
 #include "agents/policy/policy.hpp"
 #endif
@@ -35,10 +35,11 @@ int run_eval(int argc, char** argv, int first) {
   for (const auto& n : scripted::scripted_policy_names()) known = known || n == policy;
   const auto progress = [&](int e, const sim::EpisodeResult& r) {
     if (json) return;
-    std::printf("episode %3d  coverage %5.1f %%  instant %5.1f %%  discounted reward %9.2f  "
-                "reward(dB sum) %9.1f  efficiency %5.1f %%\n",
-                e, 100 * r.coverage, 100 * r.instant_coverage_mean, r.discounted_reward, r.total_reward_db_sum,
-                100 * r.efficiency);
+    std::printf(
+        "episode %3d  coverage %5.1f %%  instant %5.1f %%  discounted reward %9.2f  "
+        "reward(dB sum) %9.1f  efficiency %5.1f %%\n",
+        e, 100 * r.coverage, 100 * r.instant_coverage_mean, r.discounted_reward, r.total_reward_db_sum,
+        100 * r.efficiency);
     std::fflush(stdout);
   };
   const sim::Model model = sim::make_model(sim::load_config(config_path));
@@ -56,12 +57,13 @@ int run_eval(int argc, char** argv, int first) {
       throw UsageError("--policy \"" + policy + "\": expected random, greedy, lawnmower or a checkpoint file");
     }
     const policy::Policy learned = policy::Policy::load(policy);
-    results = policy::run_policy_episodes(model, learned, policy::parse_comm_mode(comm),
-                                          policy::parse_power_mode(power), static_cast<int>(episodes),
-                                          static_cast<uint64_t>(seed), 16, progress);
+    results =
+        policy::run_policy_episodes(model, learned, policy::parse_comm_mode(comm), policy::parse_power_mode(power),
+                                    static_cast<int>(episodes), static_cast<uint64_t>(seed), 16, progress);
     name = "marl";
 #else
-    throw UsageError("--policy \"" + policy + "\": expected random, greedy or lawnmower (checkpoints need a "
+    throw UsageError("--policy \"" + policy +
+                     "\": expected random, greedy or lawnmower (checkpoints need a "
                      "build with LibTorch)");
 #endif
   }
@@ -74,14 +76,13 @@ int run_eval(int argc, char** argv, int first) {
   if (json) {
     std::cout << summary.dump() << "\n";
   } else {
-    std::printf("%s over %ld episodes: coverage %.1f ± %.1f %%, discounted reward %.2f ± %.2f, "
-                "efficiency %.1f ± %.1f %%\n",
-                name.c_str(), episodes, 100 * summary["coverage_mean"].get<double>(),
-                100 * summary["coverage_std"].get<double>(),
-                summary["discounted_reward_mean"].get<double>(),
-                summary["discounted_reward_std"].get<double>(),
-                100 * summary["efficiency_mean"].get<double>(),
-                100 * summary["efficiency_std"].get<double>());
+    std::printf(
+        "%s over %ld episodes: coverage %.1f ± %.1f %%, discounted reward %.2f ± %.2f, "
+        "efficiency %.1f ± %.1f %%\n",
+        name.c_str(), episodes, 100 * summary["coverage_mean"].get<double>(),
+        100 * summary["coverage_std"].get<double>(), summary["discounted_reward_mean"].get<double>(),
+        summary["discounted_reward_std"].get<double>(), 100 * summary["efficiency_mean"].get<double>(),
+        100 * summary["efficiency_std"].get<double>());
   }
   return 0;
 }

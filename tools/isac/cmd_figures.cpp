@@ -3,18 +3,18 @@
 #include <cstdio>
 #include <iostream>
 
-#include "services/cli/config_path.hpp"
 #include "services/cli/args.hpp"
-#include "tools/isac/commands.hpp"
+#include "services/cli/config_path.hpp"
 #include "services/train/figures.hpp"
+#include "tools/isac/commands.hpp"
 
 namespace isac::cli {
 
 int run_figures(int argc, char** argv, int first) {
-  Args args(argc, argv, first,
-            {"--out", "--config", "--epochs", "--seeds", "--episodes-per-epoch", "--eval-seeds", "--eval-episodes",
-             "--jobs"},
-            {"--quick"});
+  Args args(
+      argc, argv, first,
+      {"--out", "--config", "--epochs", "--seeds", "--episodes-per-epoch", "--eval-seeds", "--eval-episodes", "--jobs"},
+      {"--quick"});
   train::FiguresOptions o;
   o.out_dir = args.text("--out");
   o.config_path = args.text_or("--config", default_config_path());
@@ -35,9 +35,10 @@ int run_figures(int argc, char** argv, int first) {
     std::fflush(stdout);
   };
   const auto summary = train::run_figures(o);
-  std::printf("figures written to %s in %.0f s (summary.json, fig1_coverage, fig2_reward, fig3_efficiency, "
-              "comparison.md)\n",
-              o.out_dir.c_str(), summary["seconds"].get<double>());
+  std::printf(
+      "figures written to %s in %.0f s (summary.json, fig1_coverage, fig2_reward, fig3_efficiency, "
+      "comparison.md)\n",
+      o.out_dir.c_str(), summary["seconds"].get<double>());
   return 0;
 }
 

@@ -3,20 +3,20 @@
 // field (a dotted path such as metrics.episode_coverage); --events adds the isac/episode
 // events. Loopback-only like every isac participant; --statistics (or Fast DDS's own
 // FASTDDS_STATISTICS variable) turns on the statistics DataWriters for Fast DDS Monitor.
-#include <fastdds/dds/subscriber/SampleInfo.hpp>
-
 #include <condition_variable>
 #include <cstdio>
 #include <iostream>
 #include <mutex>
 #include <sstream>
 
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+
 #include "services/cli/args.hpp"
-#include "tools/isac/commands.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/json.hpp"
 #include "services/dds/participant.hpp"
 #include "services/dds/stop_signal.hpp"
+#include "tools/isac/commands.hpp"
 
 namespace isac::cli {
 

@@ -2,14 +2,13 @@
 #include <fstream>
 #include <iostream>
 
-#include "services/cli/config_path.hpp"
 #include "services/cli/args.hpp"
-#include "tools/isac/commands.hpp"
+#include "services/cli/config_path.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/snapshot.hpp"
+#include "tools/isac/commands.hpp"
 
 namespace isac::cli {
-
 
 int run_snapshot(int argc, char** argv, int first) {
   Args args(argc, argv, first, {"--input", "--config"});

@@ -6,10 +6,10 @@
 #include <iostream>
 #include <thread>
 
-#include "services/cli/config_path.hpp"
 #include "services/cli/args.hpp"
-#include "tools/isac/commands.hpp"
+#include "services/cli/config_path.hpp"
 #include "services/train/trainer.hpp"
+#include "tools/isac/commands.hpp"
 
 namespace isac::cli {
 
@@ -33,7 +33,8 @@ int run_train(int argc, char** argv, int first) {
   const long epochs = args.integer_or("--epochs", 0, 1, 1000000);
   args.finish();
   if (out_dir.empty()) throw UsageError("--out is required");
-  if (!resume_dir.empty() && std::filesystem::weakly_canonical(out_dir) != std::filesystem::weakly_canonical(resume_dir)) {
+  if (!resume_dir.empty() &&
+      std::filesystem::weakly_canonical(out_dir) != std::filesystem::weakly_canonical(resume_dir)) {
     throw UsageError("--resume continues the run in its own folder; give no --out or the same one");
   }
   train::RunOptions o;
@@ -43,10 +44,11 @@ int run_train(int argc, char** argv, int first) {
   o.epochs = static_cast<int>(epochs);
   o.resume = !resume_dir.empty();
   o.on_epoch = [](const train::EpochStats& s, int target, double eta_s) {
-    std::printf("epoch %4d/%d  coverage %5.1f %%  instant %5.1f %%  reward %9.2f  efficiency %5.1f %%  "
-                "loss %9.4g  entropy %5.3f  %7.0f env-steps/s  ETA %s\n",
-                s.epoch, target, 100 * s.coverage, 100 * s.instant_coverage, s.discounted_reward,
-                100 * s.efficiency, s.total_loss, s.entropy, s.env_steps_per_s, format_eta(eta_s).c_str());
+    std::printf(
+        "epoch %4d/%d  coverage %5.1f %%  instant %5.1f %%  reward %9.2f  efficiency %5.1f %%  "
+        "loss %9.4g  entropy %5.3f  %7.0f env-steps/s  ETA %s\n",
+        s.epoch, target, 100 * s.coverage, 100 * s.instant_coverage, s.discounted_reward, 100 * s.efficiency,
+        s.total_loss, s.entropy, s.env_steps_per_s, format_eta(eta_s).c_str());
     std::fflush(stdout);
   };
   const int run = train::run_training(o);
@@ -90,10 +92,11 @@ int run_bench_train(int argc, char** argv, int first) {
   if (json) {
     std::cout << out.dump() << "\n";
   } else {
-    std::printf("train: M=%d q=%d, %d envs per update, %d updates, %d + %d threads: %.0f env-steps/s "
-                "(rollout %.2f s, update %.2f s); one UAV decision %.1f us\n",
-                config.uav.count, config.targets.count, b.envs, b.updates, b.threads, b.rollout_threads,
-                b.env_steps_per_s, b.rollout_seconds, b.update_seconds, b.uav_decision_us);
+    std::printf(
+        "train: M=%d q=%d, %d envs per update, %d updates, %d + %d threads: %.0f env-steps/s "
+        "(rollout %.2f s, update %.2f s); one UAV decision %.1f us\n",
+        config.uav.count, config.targets.count, b.envs, b.updates, b.threads, b.rollout_threads, b.env_steps_per_s,
+        b.rollout_seconds, b.update_seconds, b.uav_decision_us);
   }
   return 0;
 }

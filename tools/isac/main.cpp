@@ -55,8 +55,7 @@ int main(int argc, char** argv) {
   for (const auto& c : kSubcommands) {
     if (c.name != std::string(argv[1])) continue;
     const std::string usage = std::string(c.usage) + "\n" + isac::cli::kDefaultConfigHelp + ".";
-    return isac::cli::run_with_exit_codes(std::string("isac ") + c.name, usage,
-                                          [&] { return c.run(argc, argv, 2); });
+    return isac::cli::run_with_exit_codes(std::string("isac ") + c.name, usage, [&] { return c.run(argc, argv, 2); });
   }
   std::cerr << "isac: unknown subcommand \"" << argv[1] << "\"\n";
   print_help(std::cerr);
