@@ -1,8 +1,10 @@
 # The GoogleTest suite, mirroring the source tree.
 add_subdirectory(support)
+add_subdirectory(cli)
 add_subdirectory(sim)
 add_subdirectory(scripted)
 add_subdirectory(tools)
+add_subdirectory(docs)
 if(ISAC_WITH_TORCH)
   add_subdirectory(policy)
   add_subdirectory(train)
