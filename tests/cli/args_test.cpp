@@ -3,13 +3,13 @@
 // ranges, positional arguments, and the exit codes of run_with_exit_codes.
 #include "services/cli/args.hpp"
 
-#include <gtest/gtest.h>
-
 #include <iostream>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include <gtest/gtest.h>
 
 #include "services/sim/json_reader.hpp"
 
@@ -155,7 +155,7 @@ TEST(Args, ParsingStartsAtFirst) {
 TEST(Args, AskingForAnUndeclaredFlagIsAProgrammingError) {
   Args args = parse({});
   EXPECT_THROW(args.text_or("--seed", ""), std::logic_error);
-  EXPECT_THROW(args.has("--config"), std::logic_error);          // an option, not a switch
+  EXPECT_THROW(args.has("--config"), std::logic_error);                // an option, not a switch
   EXPECT_THROW(args.integer_or("--json", 0, 0, 1), std::logic_error);  // a switch, not an option
 }
 

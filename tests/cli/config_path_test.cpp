@@ -4,13 +4,13 @@
 // working directory with ISAC_CONFIG_DIR unset and restores both afterwards.
 #include "services/cli/config_path.hpp"
 
-#include <gtest/gtest.h>
-
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <optional>
 #include <string>
+
+#include <gtest/gtest.h>
 
 namespace {
 

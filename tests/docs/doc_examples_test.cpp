@@ -1,6 +1,8 @@
 // Runs every example of docs/cli.md (the ```console blocks, convention in doc_examples.hpp)
 // from the repository root with the built `isac` first on PATH, and checks that each prints
 // what the doc shows; and checks the matcher itself, so that a changed number in the doc fails.
+#include "tests/docs/doc_examples.hpp"
+
 #include <stdlib.h>
 #include <unistd.h>
 
@@ -13,8 +15,6 @@
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
-
-#include "tests/docs/doc_examples.hpp"
 
 namespace {
 
@@ -85,8 +85,9 @@ TEST(DocExamples, AChangedNumberInTheDocFails) {
     int changed = 0;
     for (size_t k = 0; k < e.expected.size(); ++k) {
       const char c = e.expected[k];
-      const bool last_digit = std::isdigit(static_cast<unsigned char>(c)) &&
-                              (k + 1 == e.expected.size() || !std::isdigit(static_cast<unsigned char>(e.expected[k + 1])));
+      const bool last_digit =
+          std::isdigit(static_cast<unsigned char>(c)) &&
+          (k + 1 == e.expected.size() || !std::isdigit(static_cast<unsigned char>(e.expected[k + 1])));
       if (!last_digit) continue;
       std::string wrong = e.expected;
       wrong[k] = c == '9' ? '8' : static_cast<char>(c + 1);
@@ -100,8 +101,8 @@ TEST(DocExamples, AChangedNumberInTheDocFails) {
 }
 
 TEST(DocExamples, ParsesOnlyConsoleBlocks) {
-  const auto examples = parse_examples(
-      "text\n```sh\n$ not run\n```\n```console\n$ echo a \\\nb\na b\n$ true\n```\n$ outside\n");
+  const auto examples =
+      parse_examples("text\n```sh\n$ not run\n```\n```console\n$ echo a \\\nb\na b\n$ true\n```\n$ outside\n");
   ASSERT_EQ(examples.size(), 2u);
   EXPECT_EQ(examples[0].command, "echo a b");
   EXPECT_EQ(examples[0].expected, "a b\n");
