@@ -3,6 +3,7 @@
 // ranges, positional arguments, and the exit codes of run_with_exit_codes.
 #include "services/cli/args.hpp"
 
+#include <functional>
 #include <iostream>
 #include <sstream>
 #include <stdexcept>
@@ -165,6 +166,7 @@ struct Outcome {
   std::string out, err;
 };
 
+// Runs `body` under run_with_exit_codes("prog", "prog [--x]", ...), capturing std::cout and std::cerr.
 Outcome run_body(const std::function<int()>& body) {
   std::ostringstream out, err;
   auto* old_out = std::cout.rdbuf(out.rdbuf());

@@ -4,6 +4,8 @@
 // working directory with ISAC_CONFIG_DIR unset and restores both afterwards.
 #include "services/cli/config_path.hpp"
 
+#include <unistd.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -16,6 +18,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// Each test in a fresh temporary working directory, ISAC_CONFIG_DIR unset; both restored after.
 class ConfigPathTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -23,7 +26,8 @@ class ConfigPathTest : public ::testing::Test {
     if (const char* env = std::getenv("ISAC_CONFIG_DIR")) old_env_ = env;
     unsetenv("ISAC_CONFIG_DIR");
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    work_ = fs::path(::testing::TempDir()) / ("config_path_" + std::string(info->name()));
+    work_ =
+        fs::path(::testing::TempDir()) / ("config_path_" + std::to_string(getpid()) + "_" + std::string(info->name()));
     fs::remove_all(work_);
     fs::create_directories(work_);
     fs::current_path(work_);

@@ -9,6 +9,7 @@ namespace isac::doc_examples {
 
 namespace {
 
+// The lines of `text`, without their '\n'.
 std::vector<std::string> split_lines(const std::string& text) {
   std::vector<std::string> lines;
   std::istringstream in(text);
@@ -39,6 +40,7 @@ int decimals_of(const std::string& number) {
   return dot == std::string::npos ? 0 : static_cast<int>(number.size() - dot - 1);
 }
 
+// Whether a shown number token is the printed one, or a rounding of it to fewer decimals.
 bool number_matches(const std::string& shown, const std::string& printed) {
   if (shown == printed) return true;
   const int shown_decimals = decimals_of(shown);
@@ -51,6 +53,7 @@ bool number_matches(const std::string& shown, const std::string& printed) {
   return std::fabs(p - s) <= half_unit * (1 + 1e-9);
 }
 
+// Whether shown[i..] matches printed[j..], a "..." line standing for any number of lines.
 bool lines_match(const std::vector<std::string>& shown, size_t i, const std::vector<std::string>& printed, size_t j) {
   if (i == shown.size()) return j == printed.size();
   if (shown[i] == "...") {

@@ -24,6 +24,7 @@ using isac::doc_examples::line_matches;
 using isac::doc_examples::output_matches;
 using isac::doc_examples::parse_examples;
 
+// The whole text of a file (empty when it cannot be read).
 std::string read_file(const std::string& path) {
   std::ifstream in(path);
   std::stringstream s;
@@ -57,6 +58,7 @@ std::string run_example(const std::string& command) {
   return out;
 }
 
+// The examples of docs/cli.md.
 std::vector<Example> cli_examples() { return parse_examples(read_file(ISAC_SOURCE_DIR "/docs/cli.md")); }
 
 TEST(DocExamples, CliMdHasExamples) {

@@ -15,6 +15,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// The whole text of a file (empty when it cannot be read).
 std::string read_file(const fs::path& path) {
   std::ifstream in(path);
   std::stringstream s;
@@ -37,6 +38,7 @@ std::string slug(const std::string& heading) {
   return out;
 }
 
+// The anchors of every heading of a page (headings inside fenced code skipped).
 std::set<std::string> anchors_of(const fs::path& page) {
   std::set<std::string> anchors;
   std::istringstream in(read_file(page));
@@ -52,6 +54,7 @@ std::set<std::string> anchors_of(const fs::path& page) {
   return anchors;
 }
 
+// README.md and every .md file under docs/.
 std::vector<fs::path> pages() {
   const fs::path root = ISAC_SOURCE_DIR;
   std::vector<fs::path> out = {root / "README.md"};

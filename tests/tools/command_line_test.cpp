@@ -49,6 +49,7 @@ struct Program {
   std::string command;  // the built binary's path and the subcommand words
 };
 
+// Every program and subcommand this build has.
 std::vector<Program> every_program() {
   const std::string isac = ISAC_BIN;
   std::vector<Program> p = {
