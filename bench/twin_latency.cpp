@@ -2,7 +2,8 @@
 // action back, with M isac-agent processes on loopback (one UAV each unless
 // --uavs-per-agent), for each M of --agents (default 5,20,50). The twin runs in this
 // process (isac_twin_core); the agents are the real isac-agent binary with a scripted
-// policy or a checkpoint (--policy FILE.pt), so the number includes their inference. Prints p50/p90/p99 per M, plus
+// policy or a checkpoint (--policy FILE.pt), so the number includes their inference. Prints p50/p90/p99 per M
+// (from the twin's fixed-bucket histograms: within about 1.2 % of the exact nearest-rank value), plus
 // what the twin spends writing the M observations and stepping the world model.
 #include <signal.h>
 #include <unistd.h>
@@ -10,12 +11,10 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <iterator>
-#include <mutex>
 #include <random>
 #include <sstream>
 #include <string>
@@ -28,17 +27,13 @@
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
 #include "services/dds/health.hpp"
+#include "services/dds/json.hpp"
 #include "services/dds/stop_signal.hpp"
 #include "services/sim/config.hpp"
 #include "services/twin/twin.hpp"
 #include "tests/support/spawn.hpp"
 
 namespace {
-
-// The twin being measured, for the signal thread (SIGINT stops it; the agents are then ended).
-std::mutex g_live_mutex;
-isac::twin::Twin* g_live = nullptr;
-bool g_stopped = false;
 
 // Starts an agent process (output to `log`); returns its pid.
 pid_t spawn_agent(const std::vector<std::string>& args, const std::string& log) {
@@ -62,35 +57,25 @@ double proc_cpu_ms(pid_t pid) {
   return (utime + stime) * 1e3 / static_cast<double>(sysconf(_SC_CLK_TCK));
 }
 
-// CPU of the twin (this process) and of all agents at one moment, with the step count then.
+// CPU of the twin (this process) and of all agents at one moment, with the step count and
+// the twin's timings then.
 struct CpuMark {
   uint64_t steps = 0;
   double twin_ms = 0, agents_ms = 0;
+  isac::twin::TwinTimings timings;
 };
 
 CpuMark mark(const isac::twin::Twin& twin, const std::vector<pid_t>& agents) {
   CpuMark m;
-  m.steps = twin.counters().steps;
+  m.timings = twin.timings();
+  m.steps = twin.counters().steps();
   m.twin_ms = proc_cpu_ms(getpid());
   for (pid_t p : agents) m.agents_ms += proc_cpu_ms(p);
   return m;
 }
 
-// The q-quantile of sorted values (nearest rank).
-double quantile(const std::vector<double>& sorted, double q) {
-  if (sorted.empty()) return 0;
-  const size_t rank = static_cast<size_t>(std::ceil(q * sorted.size()));
-  return sorted[std::min(sorted.size() - 1, rank == 0 ? 0 : rank - 1)];
-}
-
-std::vector<double> sorted_after(std::vector<double> v, size_t skip) {
-  v.erase(v.begin(), v.begin() + static_cast<long>(std::min(skip, v.size())));
-  std::sort(v.begin(), v.end());
-  return v;
-}
-
 nlohmann::json measure(const nlohmann::json& base, int agents, int per_agent, int steps, const std::string& policy,
-                       int domain, const std::string& log) {
+                       int domain, const std::string& log, isac::dds::StopForwarder<isac::twin::Twin>& forward) {
   nlohmann::json doc = base;
   const int uavs = agents * per_agent;
   doc["uav"]["count"] = uavs;
@@ -117,66 +102,56 @@ nlohmann::json measure(const nlohmann::json& base, int agents, int per_agent, in
         {learned ? "--checkpoint" : "--policy", policy, "--uav", ids, "--domain", std::to_string(domain), "--once"},
         log));
   }
-  {
-    std::lock_guard<std::mutex> lock(g_live_mutex);
-    g_live = &twin;
-    if (g_stopped) twin.stop();
-  }
-  // Steady-state CPU: from step 10 (agents started, discovery done) to the end.
+  // Steady state: from step 10 (agents started, discovery done, the join wait and the
+  // transports' warm-up over) to the end, for the CPU and the timings.
   CpuMark first;
-  std::atomic<bool> done{false};
-  std::thread sampler([&] {
-    while (!done && twin.counters().steps < 10) std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    first = mark(twin, pids);
-  });
-  twin.run();
-  done = true;
-  sampler.join();
-  const CpuMark last = mark(twin, pids);
-  const double steady_steps = static_cast<double>(std::max<uint64_t>(1, last.steps - first.steps));
+  CpuMark last;
   {
-    std::lock_guard<std::mutex> lock(g_live_mutex);
-    g_live = nullptr;
+    isac::dds::StopForwarder<isac::twin::Twin>::Live live(forward, twin);
+    std::atomic<bool> done{false};
+    std::thread sampler([&] {
+      while (!done && twin.counters().steps() < 10) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      first = mark(twin, pids);
+    });
+    twin.run();
+    done = true;
+    sampler.join();
+    last = mark(twin, pids);
   }
+  const double steady_steps = static_cast<double>(std::max<uint64_t>(1, last.steps - first.steps));
   for (pid_t p : pids) {
     ::kill(p, SIGTERM);
     waitpid(p, nullptr, 0);
   }
 
-  // Skip the first 10 steps: the join wait and the transports' warm-up.
-  const auto lat = sorted_after(twin.step_latencies_ms(), 10);
-  const auto pub = sorted_after(twin.publish_ms(), 10);
-  const auto world = sorted_after(twin.world_step_ms(), 10);
-  double mean = 0;
-  for (double v : lat) mean += v;
-  mean = lat.empty() ? 0 : mean / lat.size();
+  // Quantiles at bucket resolution (isac::twin::DurationHistogram, within about 1.2 %).
+  const auto lat = last.timings.step_latency_ms.since(first.timings.step_latency_ms);
+  const auto pub = last.timings.publish_ms.since(first.timings.publish_ms);
+  const auto world = last.timings.world_step_ms.since(first.timings.world_step_ms);
   const auto c = twin.counters();
   return {{"agents", agents},
           {"uavs", uavs},
           {"policy", policy},
-          {"steps_measured", lat.size()},
-          {"p50_ms", quantile(lat, 0.5)},
-          {"p90_ms", quantile(lat, 0.9)},
-          {"p99_ms", quantile(lat, 0.99)},
-          {"max_ms", lat.empty() ? 0 : lat.back()},
-          {"mean_ms", mean},
-          {"publish_observations_p50_ms", quantile(pub, 0.5)},
-          {"world_step_p50_ms", quantile(world, 0.5)},
+          {"steps_measured", lat.count()},
+          {"p50_ms", lat.quantile_ms(0.5)},
+          {"p90_ms", lat.quantile_ms(0.9)},
+          {"p99_ms", lat.quantile_ms(0.99)},
+          {"max_ms", lat.quantile_ms(1.0)},
+          {"mean_ms", lat.mean_ms()},
+          {"publish_observations_p50_ms", pub.quantile_ms(0.5)},
+          {"world_step_p50_ms", world.quantile_ms(0.5)},
           {"twin_cpu_ms_per_step", (last.twin_ms - first.twin_ms) / steady_steps},
           {"agents_cpu_ms_per_step", (last.agents_ms - first.agents_ms) / steady_steps},
-          {"missed_actions", c.missed_actions},
-          {"rejected", c.rejected_actions + c.rejected_messages},
-          {"counters", isac::twin::to_json(c)}};
+          {"missed_actions", c.missed_actions()},
+          {"rejected", c.rejected_actions() + c.rejected_messages()},
+          {"counters", isac::dds::to_json(c)}};
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  isac::dds::StopSignal signals([](int) {
-    std::lock_guard<std::mutex> lock(g_live_mutex);
-    g_stopped = true;
-    if (g_live) g_live->stop();
-  });
+  isac::dds::StopForwarder<isac::twin::Twin> forward;
+  isac::dds::StopSignal signals([&forward](int) { forward.stop(); });
   const char* const usage =
       "twin_latency [--agents 5,20,50] [--uavs-per-agent K] [--steps N] [--policy NAME|CHECKPOINT.pt] "
       "[--config FILE] [--json]";
@@ -201,7 +176,7 @@ int main(int argc, char** argv) {
     for (int m : counts) {
       if (signals.stopped()) break;
       const int domain = isac::test_support::reserve_dds_domain(1, 200);
-      const auto row = measure(base, m, per_agent, steps, policy, domain, log);
+      const auto row = measure(base, m, per_agent, steps, policy, domain, log, forward);
       rows.push_back(row);
       if (!json) {
         std::printf(

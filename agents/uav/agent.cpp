@@ -15,6 +15,7 @@
 #include "isac_idl/isac.h"
 #include "services/dds/health.hpp"
 #include "services/dds/participant.hpp"
+#include "services/dds/wire.hpp"
 #include "services/sim/config.hpp"
 
 namespace isac::uav {
@@ -36,12 +37,14 @@ std::vector<int> parse_uav_ids(const std::string& text) {
       used = 0;
     }
     if (item.empty() || used != item.size() || id < 0) {
-      throw std::invalid_argument("UAV id \"" + item + "\" is not a non-negative integer");
+      throw std::invalid_argument("UAV id = \"" + item + "\": expected a non-negative integer");
     }
-    if (!seen.insert(id).second) throw std::invalid_argument("UAV id " + std::to_string(id) + " is repeated");
+    if (!seen.insert(id).second) {
+      throw std::invalid_argument("UAV id = " + std::to_string(id) + ": expected distinct ids (given twice)");
+    }
     ids.push_back(id);
   }
-  if (ids.empty()) throw std::invalid_argument("no UAV id given");
+  if (ids.empty()) throw std::invalid_argument("UAV ids = \"" + text + "\": expected at least one id");
   return ids;
 }
 
@@ -76,7 +79,7 @@ struct Agent::Impl {
         scenario_listener(health, "isac/scenario reader", [this](fdds::DataReader* r) { on_scenario(r); }),
         observation_listener(health, "isac/observation reader", [this](fdds::DataReader* r) { on_observations(r); }),
         episode_listener(health, "isac/episode reader", [this](fdds::DataReader* r) { on_episode(r); }) {
-    if (options.uav_ids.empty()) throw std::invalid_argument("an agent needs at least one UAV id");
+    if (options.uav_ids.empty()) throw std::invalid_argument("uav_ids = (none): expected at least one UAV id");
     validate_backend_spec(options.backend);
     if (!options.config_path.empty()) {
       override_model = std::make_unique<sim::Model>(sim::make_model(sim::load_config(options.config_path)));
@@ -223,8 +226,7 @@ struct Agent::Impl {
       if (it == scenarios.end()) return false;
       if (!model || it->second.config_json() != model_text) {
         backend.reset();
-        model = std::make_unique<sim::Model>(
-            sim::make_model(sim::parse_config(nlohmann::json::parse(it->second.config_json()))));
+        model = std::make_unique<sim::Model>(dds::model_of(it->second));
         model_text = it->second.config_json();
       }
       m = model.get();
@@ -270,14 +272,11 @@ struct Agent::Impl {
       return;
     }
     const sim::Model& m = *active;
-    const int M = m.num_uavs, s = m.message_size;
-    bool ok = uav < M && static_cast<int>(obs.values().size()) == m.obs_size &&
-              static_cast<int>(obs.messages().size()) == M - 1;
-    for (size_t i = 0; ok && i < obs.messages().size(); ++i)
-      ok = static_cast<int>(obs.messages()[i].values().size()) == s;
-    if (!ok) {
+    const std::string misfit = dds::observation_misfit(m, obs);
+    if (!misfit.empty()) {
       if (++counters.rejected_observations <= 20) {
-        dds::log_line("UAV " + std::to_string(uav) + ": observation does not fit the scenario (sizes), ignored");
+        dds::log_line("UAV " + std::to_string(uav) + ": observation does not fit the " + std::to_string(m.num_uavs) +
+                      "-UAV scenario, ignored: " + misfit);
       }
       return;
     }
@@ -292,31 +291,16 @@ struct Agent::Impl {
       ++counters.stale_observations;
       return;
     }
-    adapted.resize(static_cast<size_t>(M - 1) * m.adapted_size);
-    for (int slot = 0; slot < M - 1; ++slot) {
-      const auto& a = obs.messages()[slot];
-      float* dst = &adapted[static_cast<size_t>(slot) * m.adapted_size];
-      std::copy(a.values().begin(), a.values().end(), dst);
-      dst[s] = static_cast<float>(a.status());
-      dst[s + 1] = static_cast<float>(a.sender());
-    }
-    decision.message.assign(s, 0.0f);
+    dds::read_adapted(m, obs, adapted);
+    decision.message.assign(m.message_size, 0.0f);
     backend->act(uav, std::span<const float>(obs.values().data(), obs.values().size()),
                  std::span<const float>(adapted.data(), adapted.size()), decision);
     t.last_step = obs.step();
     // The message first: the twin waits for it when the action transmits.
-    message.sender(uav);
-    message.run_id(obs.run_id());
-    message.episode(obs.episode());
-    message.step(obs.step());
-    message.values(decision.message);
+    const dds::WireStep at{obs.run_id(), obs.episode(), obs.step()};
+    dds::fill_message(uav, at, decision.message, message);
     message_writer->write(&message);
-    action.uav_id(uav);
-    action.run_id(obs.run_id());
-    action.episode(obs.episode());
-    action.step(obs.step());
-    action.move(decision.move);
-    action.power_index(decision.power);
+    dds::fill_action(uav, at, decision.move, decision.power, action);
     action_writer->write(&action);
     ++counters.answered;
   }

@@ -2,7 +2,6 @@
 // SIGINT/SIGTERM. The twin is found by discovery (no configuration); a restarted twin is
 // served as a new run. docs/twin.md describes the contract.
 #include <iostream>
-#include <mutex>
 #include <string>
 
 #include "agents/scripted/scripted.hpp"
@@ -19,10 +18,7 @@ const char* const kUsage =
     "isac-agent (--policy random|greedy|lawnmower | --checkpoint FILE) --uav ID[,ID...] [--domain N]\n"
     "           [--config FILE] [--once] [--statistics] [--verbose]";
 
-std::mutex g_live_mutex;
-isac::uav::Agent* g_live = nullptr;
-
-int run(int argc, char** argv, const isac::dds::StopSignal& signals) {
+int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forward) {
   isac::cli::Args args(argc, argv, 1, {"--policy", "--checkpoint", "--domain", "--uav", "--config"},
                        {"--once", "--statistics", "--verbose"});
   isac::uav::AgentOptions o;
@@ -52,14 +48,8 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals) {
   isac::dds::set_log_identity("isac-agent[" + uavs + "]", verbose);
   isac::uav::Agent agent(o);
   {
-    std::lock_guard<std::mutex> lock(g_live_mutex);
-    g_live = &agent;
-    if (signals.stopped()) agent.stop();
-  }
-  agent.run();
-  {
-    std::lock_guard<std::mutex> lock(g_live_mutex);
-    g_live = nullptr;
+    isac::dds::StopForwarder<isac::uav::Agent>::Live live(forward, agent);
+    agent.run();
   }
   const auto c = agent.counters();
   isac::dds::log_line("answered " + std::to_string(c.answered) + " steps, " + std::to_string(c.resets) +
@@ -74,9 +64,7 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  isac::dds::StopSignal signals([](int) {
-    std::lock_guard<std::mutex> lock(g_live_mutex);
-    if (g_live) g_live->stop();
-  });
-  return isac::cli::run_with_exit_codes("isac-agent", kUsage, [&] { return run(argc, argv, signals); });
+  isac::dds::StopForwarder<isac::uav::Agent> forward;
+  isac::dds::StopSignal signals([&forward](int) { forward.stop(); });
+  return isac::cli::run_with_exit_codes("isac-agent", kUsage, [&] { return run(argc, argv, forward); });
 }

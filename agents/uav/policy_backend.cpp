@@ -55,7 +55,7 @@ void validate_backend_spec(const BackendSpec& spec) {
     try {
       policy::Policy::load(spec.checkpoint);
     } catch (const std::exception& e) {
-      throw std::invalid_argument("--checkpoint " + spec.checkpoint + ": " + e.what());
+      throw std::invalid_argument("--checkpoint = " + spec.checkpoint + ": " + e.what());
     }
 #endif
     return;
@@ -63,7 +63,7 @@ void validate_backend_spec(const BackendSpec& spec) {
   for (const auto& n : scripted::scripted_policy_names()) {
     if (n == spec.policy) return;
   }
-  throw std::invalid_argument("unknown scripted policy \"" + spec.policy + "\" (expected random, greedy or lawnmower)");
+  throw std::invalid_argument("policy = \"" + spec.policy + "\": expected random, greedy or lawnmower");
 }
 
 std::unique_ptr<PolicyBackend> make_policy_backend(const BackendSpec& spec, const sim::Model& model) {

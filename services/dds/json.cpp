@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "services/dds/counters.hpp"
+
 namespace isac::dds {
 
 using nlohmann::json;
@@ -15,20 +17,9 @@ json vec3(const isac::msg::Vec3& v) { return {{"x_m", v.x_m()}, {"y_m", v.y_m()}
 json finite_or_null(double value) { return std::isfinite(value) ? json(value) : json(nullptr); }
 
 json to_json(const isac::msg::TwinCounters& c) {
-  return {{"steps", c.steps()},
-          {"episodes", c.episodes()},
-          {"missed_actions", c.missed_actions()},
-          {"missing_messages", c.missing_messages()},
-          {"accepted_actions", c.accepted_actions()},
-          {"accepted_messages", c.accepted_messages()},
-          {"rejected_actions", c.rejected_actions()},
-          {"rejected_messages", c.rejected_messages()},
-          {"stale_actions", c.stale_actions()},
-          {"stale_messages", c.stale_messages()},
-          {"resent_observations", c.resent_observations()},
-          {"incompatible_qos", c.incompatible_qos()},
-          {"samples_lost", c.samples_lost()},
-          {"samples_rejected", c.samples_rejected()}};
+  json out = json::object();
+  for (const auto& f : kTwinCounterFields) out[f.name] = f.value(c);
+  return out;
 }
 
 json to_json(const isac::msg::ScenarioState& s) {

@@ -113,7 +113,7 @@ fdds::DomainParticipantQos participant_qos(const std::string& name, bool statist
 
 Participant::Participant(const ParticipantOptions& options) {
   if (options.domain < 0 || options.domain > kMaxDomainId) {
-    throw std::runtime_error("domain id " + std::to_string(options.domain) + " is out of range [0, " +
+    throw std::runtime_error("domain = " + std::to_string(options.domain) + ": expected a DDS domain id in [0, " +
                              std::to_string(kMaxDomainId) + "]");
   }
   // TypeObjects of the types, for DDS-SQL content filters and introspection tools.

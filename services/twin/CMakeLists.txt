@@ -1,7 +1,8 @@
-# isac_twin_core: the lockstep twin on Fast DDS (uses sim, the DDS contract of idl/);
+# isac_twin_core: the lockstep twin on Fast DDS (uses sim, the DDS contract of idl/): the
+# answer table, fixed-memory timing histograms, input checks;
 # isac-twin: its command line.
-add_library(isac_twin_core STATIC twin.cpp validate.cpp)
-target_link_libraries(isac_twin_core PUBLIC isac_sim isac_dds)
+add_library(isac_twin_core STATIC twin.cpp answers.cpp histogram.cpp validate.cpp)
+target_link_libraries(isac_twin_core PUBLIC isac_sim isac_dds isac_wire)
 isac_project_target(isac_twin_core)
 
 add_executable(isac-twin main.cpp)

@@ -2,12 +2,12 @@
 // CONTROL_STOP), or, with --episodes N, plays N episodes with whatever agents join and
 // prints the same JSON summary as `isac eval --json`. docs/twin.md describes the contract.
 #include <iostream>
-#include <mutex>
 #include <string>
 
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
 #include "services/dds/health.hpp"
+#include "services/dds/json.hpp"
 #include "services/dds/participant.hpp"
 #include "services/dds/stop_signal.hpp"
 #include "services/sim/config.hpp"
@@ -20,25 +20,8 @@ const char* const kUsage =
     "isac-twin [--config FILE] [--domain N] [--seed S] [--episodes N] [--deadline-ms D] [--realtime]\n"
     "          [--join-timeout-ms T] [--resend-ms T] [--label NAME] [--statistics] [--verbose]";
 
-// The twin being run, for the signal thread; set and cleared under g_live_mutex.
-std::mutex g_live_mutex;
-isac::twin::Twin* g_live = nullptr;
-
-// Publishes a twin to the signal thread for its lifetime.
-class LiveTwin {
- public:
-  LiveTwin(isac::twin::Twin& twin, const isac::dds::StopSignal& signals) {
-    std::lock_guard<std::mutex> lock(g_live_mutex);
-    g_live = &twin;
-    if (signals.stopped()) twin.stop();
-  }
-  ~LiveTwin() {
-    std::lock_guard<std::mutex> lock(g_live_mutex);
-    g_live = nullptr;
-  }
-};
-
-int run(int argc, char** argv, const isac::dds::StopSignal& signals) {
+int run(int argc, char** argv, const isac::dds::StopSignal& signals,
+        isac::dds::StopForwarder<isac::twin::Twin>& forward) {
   isac::cli::Args args(
       argc, argv, 1,
       {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms", "--resend-ms", "--label"},
@@ -61,10 +44,10 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals) {
   isac::twin::Twin twin(model, o);
   std::vector<isac::sim::EpisodeResult> results;
   {
-    LiveTwin live(twin, signals);
+    isac::dds::StopForwarder<isac::twin::Twin>::Live live(forward, twin);
     results = twin.run();
   }
-  isac::dds::log_line("counters " + isac::twin::to_json(twin.counters()).dump());
+  isac::dds::log_line("counters " + isac::dds::to_json(twin.counters()).dump());
   if (o.episodes > 0) std::cout << isac::sim::summarize_episodes(label, results).dump() << std::endl;
   if (signals.stopped()) isac::dds::log_line("stopped by signal " + std::to_string(signals.signal()));
   return 0;
@@ -73,10 +56,8 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  isac::dds::StopSignal signals([](int) {
-    std::lock_guard<std::mutex> lock(g_live_mutex);
-    if (g_live) g_live->stop();
-  });
+  isac::dds::StopForwarder<isac::twin::Twin> forward;
+  isac::dds::StopSignal signals([&forward](int) { forward.stop(); });
   const std::string usage = std::string(kUsage) + "\n" + isac::cli::kDefaultConfigHelp + ".";
-  return isac::cli::run_with_exit_codes("isac-twin", usage, [&] { return run(argc, argv, signals); });
+  return isac::cli::run_with_exit_codes("isac-twin", usage, [&] { return run(argc, argv, signals, forward); });
 }

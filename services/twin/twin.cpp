@@ -13,6 +13,8 @@
 #include "isac_idl/isac.h"
 #include "services/dds/health.hpp"
 #include "services/dds/participant.hpp"
+#include "services/dds/wire.hpp"
+#include "services/twin/answers.hpp"
 #include "services/twin/validate.hpp"
 
 namespace isac::twin {
@@ -20,23 +22,6 @@ namespace isac::twin {
 namespace fdds = eprosima::fastdds::dds;
 using Clock = std::chrono::steady_clock;
 using RC = eprosima::fastrtps::types::ReturnCode_t;
-
-nlohmann::json to_json(const Counters& c) {
-  return {{"steps", c.steps},
-          {"episodes", c.episodes},
-          {"missed_actions", c.missed_actions},
-          {"missing_messages", c.missing_messages},
-          {"accepted_actions", c.accepted_actions},
-          {"accepted_messages", c.accepted_messages},
-          {"rejected_actions", c.rejected_actions},
-          {"rejected_messages", c.rejected_messages},
-          {"stale_actions", c.stale_actions},
-          {"stale_messages", c.stale_messages},
-          {"resent_observations", c.resent_observations},
-          {"incompatible_qos", c.incompatible_qos},
-          {"samples_lost", c.samples_lost},
-          {"samples_rejected", c.samples_rejected}};
-}
 
 namespace {
 
@@ -50,12 +35,9 @@ uint64_t random_run_id() {
   return id;
 }
 
-// One UAV's answer to the open step.
-struct Slot {
-  bool has_action = false, has_message = false;
-  int move = sim::kHoverMove, power = sim::kSilentPower;
-  std::vector<float> message;
-  bool complete() const { return has_action && (power == sim::kSilentPower || has_message); }
+// The counters of one kind of answer (actions or messages).
+struct AnswerCounts {
+  uint64_t &accepted, &rejected, &stale;
 };
 
 }  // namespace
@@ -67,16 +49,17 @@ struct Twin::Impl {
         run_id(random_run_id()),
         state(sim::make_batch_state(model, 1)),
         actions(sim::make_batch_actions(model, 1)),
-        slots(model.num_uavs),
+        answers(model.num_uavs, model.message_size),
         answered(model.num_uavs, 0),
         scenario_listener(health, "isac/scenario writer"),
         state_listener(health, "isac/state writer"),
         observation_listener(health, "isac/observation writer"),
         episode_listener(health, "isac/episode writer"),
-        action_listener(health, "isac/action reader", [this](fdds::DataReader* r) { on_actions(r); }),
-        message_listener(health, "isac/message reader", [this](fdds::DataReader* r) { on_messages(r); }),
+        action_listener(health, "isac/action reader",
+                        [this](fdds::DataReader* r) { on_answers<isac::msg::Action>(r, "action"); }),
+        message_listener(health, "isac/message reader",
+                         [this](fdds::DataReader* r) { on_answers<isac::msg::Message>(r, "message"); }),
         control_listener(health, "isac/control reader", [this](fdds::DataReader* r) { on_control(r); }) {
-    for (auto& s : slots) s.message.assign(model.message_size, 0.0f);
     dds::ParticipantOptions po;
     po.domain = options.domain;
     po.name = options.name;
@@ -93,7 +76,9 @@ struct Twin::Impl {
     action_reader = participant->reader(dds::Channel::kAction, &action_listener);
     message_reader = participant->reader(dds::Channel::kMessage, &message_listener);
     control_reader = participant->reader(dds::Channel::kControl, &control_listener);
-    prepare_samples();
+    observations.resize(model.num_uavs);
+    frame.run_id(run_id);
+    frame.links().reserve(static_cast<size_t>(model.num_uavs) * (model.num_uavs - 1));
   }
 
   ~Impl() {
@@ -101,103 +86,48 @@ struct Twin::Impl {
     participant.reset();
   }
 
-  void prepare_samples() {
-    const int M = model.num_uavs;
-    observations.resize(M);
-    for (int m = 0; m < M; ++m) {
-      auto& o = observations[m];
-      o.uav_id(m);
-      o.run_id(run_id);
-      o.seed(options.seed);
-      o.values().assign(model.obs_size, 0.0f);
-      o.messages().resize(M - 1);
-      for (auto& a : o.messages()) a.values().assign(model.message_size, 0.0f);
-    }
-    const auto& c = model.config;
-    frame.run_id(run_id);
-    frame.uavs().resize(M);
-    frame.targets().resize(model.num_targets);
-    frame.base_stations().resize(model.num_bs);
-    for (int k = 0; k < model.num_bs; ++k) {
-      auto& b = frame.base_stations()[k];
-      b.id(k);
-      b.position().x_m(c.base_stations[k].x_m);
-      b.position().y_m(c.base_stations[k].y_m);
-      b.position().z_m(c.base_stations[k].z_m);
-    }
-    frame.links().reserve(static_cast<size_t>(M) * (M - 1));
-  }
-
   // ---- DDS callbacks (Fast DDS threads) ----
 
-  void on_actions(fdds::DataReader* reader) {
-    // One sample object per Fast DDS thread, reused: no construction per callback.
-    thread_local isac::msg::Action a;
-    fdds::SampleInfo info;
-    while (reader->take_next_sample(&a, &info) == RC::RETCODE_OK) {
-      if (!info.valid_data) continue;
-      std::lock_guard<std::mutex> lock(mu);
-      const Check c = check_action(model, a, key, open);
-      if (c.verdict == Verdict::kRejected) {
-        if (worth_logging(++counters.rejected_actions)) {
-          dds::log_line("rejected action: " + c.reason + " (" + std::to_string(counters.rejected_actions) +
-                        " rejected so far)");
-        }
-        continue;
-      }
-      Slot& s = slots[a.uav_id()];
-      if (c.verdict == Verdict::kStale || s.has_action) {
-        ++counters.stale_actions;
-        if (dds::log_verbose()) {
-          dds::log_line("stale action: " + (c.reason.empty() ? std::string("duplicate for the open step") : c.reason));
-        }
-        continue;
-      }
-      const bool was_complete = s.complete();
-      s.has_action = true;
-      s.move = a.move();
-      s.power = a.power_index();
-      ++counters.accepted_actions;
-      note_progress(s, was_complete);
-    }
+  Check check(const isac::msg::Action& a) const { return check_action(model, a, key, open); }
+  Check check(const isac::msg::Message& m) const { return check_message(model, m, key, open); }
+  AnswerCounts counts_for(const isac::msg::Action&) {
+    return {counters.accepted_actions(), counters.rejected_actions(), counters.stale_actions()};
+  }
+  AnswerCounts counts_for(const isac::msg::Message&) {
+    return {counters.accepted_messages(), counters.rejected_messages(), counters.stale_messages()};
   }
 
-  void on_messages(fdds::DataReader* reader) {
-    thread_local isac::msg::Message m;
+  // Takes the actions or messages (`kind`) of `reader` into the answer table, counting each verdict.
+  template <class Sample>
+  void on_answers(fdds::DataReader* reader, const std::string& kind) {
+    // One sample object per Fast DDS thread and kind, reused: no construction per callback.
+    thread_local Sample sample;
     fdds::SampleInfo info;
-    while (reader->take_next_sample(&m, &info) == RC::RETCODE_OK) {
+    while (reader->take_next_sample(&sample, &info) == RC::RETCODE_OK) {
       if (!info.valid_data) continue;
       std::lock_guard<std::mutex> lock(mu);
-      const Check c = check_message(model, m, key, open);
+      const Check c = check(sample);
+      const AnswerCounts n = counts_for(sample);
       if (c.verdict == Verdict::kRejected) {
-        if (worth_logging(++counters.rejected_messages)) {
-          dds::log_line("rejected message: " + c.reason + " (" + std::to_string(counters.rejected_messages) +
-                        " rejected so far)");
+        if (worth_logging(++n.rejected)) {
+          dds::log_line("rejected " + kind + ": " + c.reason + " (" + std::to_string(n.rejected) + " rejected so far)");
         }
         continue;
       }
-      Slot& s = slots[m.sender()];
-      if (c.verdict == Verdict::kStale || s.has_message) {
-        ++counters.stale_messages;
+      const Recorded r = c.verdict == Verdict::kStale ? Recorded::kDuplicate : answers.record(sample);
+      if (r == Recorded::kDuplicate) {
+        ++n.stale;
         if (dds::log_verbose()) {
-          dds::log_line("stale message: " + (c.reason.empty() ? std::string("duplicate for the open step") : c.reason));
+          dds::log_line("stale " + kind + ": " +
+                        (c.reason.empty() ? std::string("duplicate for the open step") : c.reason));
         }
         continue;
       }
-      const bool was_complete = s.complete();
-      s.has_message = true;
-      std::copy(m.values().begin(), m.values().end(), s.message.begin());
-      ++counters.accepted_messages;
-      note_progress(s, was_complete);
-    }
-  }
-
-  // Called with mu held after a slot changed.
-  void note_progress(const Slot& s, bool was_complete) {
-    if (was_complete || !s.complete()) return;
-    if (++complete_count == model.num_uavs) {
-      all_answered_at = Clock::now();
-      cv.notify_all();
+      ++n.accepted;
+      if (r == Recorded::kCompletedAll) {
+        all_answered_at = Clock::now();
+        cv.notify_all();
+      }
     }
   }
 
@@ -230,19 +160,8 @@ struct Twin::Impl {
   // ---- publishing ----
 
   void publish_scenario() {
-    isac::msg::ScenarioInfo info;
-    info.run_id(run_id);
-    info.seed(options.seed);
-    info.config_json(model.config.source.dump());
-    info.num_uavs(model.num_uavs);
-    info.obs_size(model.obs_size);
-    info.message_size(model.message_size);
-    info.num_powers(model.num_powers);
-    info.max_steps(static_cast<uint32_t>(model.config.episode.max_steps));
-    info.step_s(model.config.episode.step_s);
-    info.deadline_ms(static_cast<uint32_t>(options.deadline_ms));
-    info.realtime(options.realtime);
-    for (const auto& t : model.config.targets.models) info.rcs_model_names().push_back(t.name);
+    isac::msg::ScenarioInfo info =
+        dds::scenario_info(model, run_id, options.seed, static_cast<uint32_t>(options.deadline_ms), options.realtime);
     scenario_writer->write(&info);
   }
 
@@ -267,106 +186,29 @@ struct Twin::Impl {
   }
 
   void publish_observations(uint32_t episode, uint32_t step) {
-    const int M = model.num_uavs, s = model.message_size, as = model.adapted_size;
-    for (int m = 0; m < M; ++m) {
-      auto& o = observations[m];
-      o.episode(episode);
-      o.step(step);
-      const float* obs = &state.obs[static_cast<size_t>(m) * model.obs_size];
-      std::copy(obs, obs + model.obs_size, o.values().begin());
-      for (int slot = 0; slot < M - 1; ++slot) {
-        const float* a = &state.adapted[(static_cast<size_t>(m) * (M - 1) + slot) * as];
-        auto& am = o.messages()[slot];
-        const int sender = static_cast<int>(a[s + 1]);
-        am.sender(sender);
-        am.status(static_cast<int32_t>(a[s]));
-        am.sinr_db(state.sinr_db[static_cast<size_t>(sender) * M + m]);
-        std::copy(a, a + s, am.values().begin());
-      }
-      observation_writers[m]->write(&o);
+    for (int m = 0; m < model.num_uavs; ++m) {
+      dds::fill_observation(model, state, m, {run_id, episode, step}, options.seed, observations[m]);
+      observation_writers[m]->write(&observations[m]);
     }
   }
 
-  void publish_state(uint32_t episode, const Counters& totals, int missed, int missing, double latency_ms) {
-    const int M = model.num_uavs, q = model.num_targets;
+  void publish_state(uint32_t episode, const isac::msg::TwinCounters& totals, int missed, int missing,
+                     double latency_ms) {
     frame.episode(episode);
-    frame.step(static_cast<uint32_t>(state.step[0]));
-    frame.done(state.done[0] != 0);
-    frame.time_s(state.step[0] * model.config.episode.step_s);
-    for (int m = 0; m < M; ++m) {
-      auto& u = frame.uavs()[m];
-      u.id(m);
-      u.position().x_m(state.uav_xyz[3 * m]);
-      u.position().y_m(state.uav_xyz[3 * m + 1]);
-      u.position().z_m(state.uav_xyz[3 * m + 2]);
-      u.move(actions.move[m]);
-      u.power_index(actions.power[m]);
-      u.transmitting(state.transmits[m] != 0);
-      u.tx_power_dbm(state.transmits[m] ? state.tx_power_dbm[m] : 0.0);
-      u.agent_answered(answered[m] != 0);
-      u.sensed_count(state.sensed_count[m]);
-    }
-    for (int i = 0; i < q; ++i) {
-      auto& t = frame.targets()[i];
-      t.id(i);
-      t.position().x_m(state.target_xyz[3 * i]);
-      t.position().y_m(state.target_xyz[3 * i + 1]);
-      t.position().z_m(state.target_xyz[3 * i + 2]);
-      t.rcs_model(state.target_model[i]);
-      t.rcs_dbsm(state.target_rcs_dbsm[i]);
-      t.sensed_now(state.target_sensed_now[i] != 0);
-      t.covered(state.covered[i] != 0);
-    }
-    frame.links().clear();
-    isac::msg::RadioLink l;
-    for (int tx = 0; tx < M; ++tx) {
-      if (!state.transmits[tx]) continue;
-      for (int rx = 0; rx < M; ++rx) {
-        if (rx == tx) continue;
-        l.tx(tx);
-        l.rx(rx);
-        l.sinr_db(state.sinr_db[static_cast<size_t>(tx) * M + rx]);
-        l.status(static_cast<int32_t>(state.link_status[static_cast<size_t>(tx) * M + rx]));
-        frame.links().push_back(l);
-      }
-    }
-    const sim::StepMetrics& sm = state.metrics[0];
+    dds::fill_state(model, state, actions, answered, frame);
     auto& fm = frame.metrics();
-    fm.reward(sm.reward);
-    fm.reward_db_sum(sm.reward_db_sum);
-    fm.instant_coverage(sm.instant_coverage);
-    fm.episode_coverage(sm.episode_coverage);
-    fm.transmitted(sm.transmitted);
-    fm.decoded(sm.decoded);
-    fm.detected(sm.detected);
-    fm.lost(sm.lost);
-    fm.sensed_links(sm.sensed_links);
     fm.missed_actions(missed);
     fm.missing_messages(missing);
     fm.step_latency_ms(latency_ms);
-    auto& fc = frame.counters();
-    fc.steps(totals.steps);
-    fc.episodes(totals.episodes);
-    fc.missed_actions(totals.missed_actions);
-    fc.missing_messages(totals.missing_messages);
-    fc.accepted_actions(totals.accepted_actions);
-    fc.accepted_messages(totals.accepted_messages);
-    fc.rejected_actions(totals.rejected_actions);
-    fc.rejected_messages(totals.rejected_messages);
-    fc.stale_actions(totals.stale_actions);
-    fc.stale_messages(totals.stale_messages);
-    fc.resent_observations(totals.resent_observations);
-    fc.incompatible_qos(totals.incompatible_qos);
-    fc.samples_lost(totals.samples_lost);
-    fc.samples_rejected(totals.samples_rejected);
+    frame.counters(totals);
     state_writer->write(&frame);
   }
 
-  Counters snapshot_counters() const {
-    Counters c = counters;
-    c.incompatible_qos = health.incompatible_qos.load();
-    c.samples_lost = health.samples_lost.load();
-    c.samples_rejected = health.samples_rejected.load();
+  isac::msg::TwinCounters snapshot_counters() const {
+    isac::msg::TwinCounters c = counters;
+    c.incompatible_qos(health.incompatible_qos.load());
+    c.samples_lost(health.samples_lost.load());
+    c.samples_rejected(health.samples_rejected.load());
     return c;
   }
 
@@ -382,7 +224,7 @@ struct Twin::Impl {
   // options.resend_ms writes the observations of the UAVs without an action again.
   void wait_for_answers(std::unique_lock<std::mutex>& lock, Clock::time_point deadline) {
     const int M = model.num_uavs;
-    auto done = [&] { return stop_requested || complete_count == M; };
+    auto done = [&] { return stop_requested || answers.all_complete(); };
     if (options.resend_ms <= 0) {
       cv.wait_until(lock, deadline, done);
       return;
@@ -391,9 +233,9 @@ struct Twin::Impl {
     while (!cv.wait_until(lock, std::min(deadline, Clock::now() + every), done) && Clock::now() < deadline) {
       std::vector<int> silent;
       for (int m = 0; m < M; ++m) {
-        if (!slots[m].has_action) silent.push_back(m);
+        if (!answers.has_action(m)) silent.push_back(m);
       }
-      counters.resent_observations += silent.size();
+      counters.resent_observations() += silent.size();
       lock.unlock();
       for (int m : silent) observation_writers[m]->write(&observations[m]);
       lock.lock();
@@ -403,19 +245,13 @@ struct Twin::Impl {
   // One step: observations out, answers in (or deadline), world stepped. Returns false when stopped
   // before the step could be taken.
   bool run_step(uint32_t episode, bool first_of_run, Clock::time_point& next_tick, int& missed_out) {
-    const int M = model.num_uavs;
     const uint32_t step = static_cast<uint32_t>(state.step[0]);
     {
       std::unique_lock<std::mutex> lock(mu);
       if (!wait_while_paused(lock)) return false;
       key = {run_id, episode, step};
       open = true;
-      complete_count = 0;
-      for (auto& s : slots) {
-        s.has_action = s.has_message = false;
-        s.move = sim::kHoverMove;
-        s.power = sim::kSilentPower;
-      }
+      answers.clear();
     }
     const Clock::time_point published_at = Clock::now();
     publish_observations(episode, step);
@@ -429,45 +265,24 @@ struct Twin::Impl {
                   std::chrono::microseconds(static_cast<int64_t>(model.config.episode.step_s * 1e6));
       if (!first_of_run) deadline = std::min(deadline, next_tick);
     }
-    int missed = 0, missing = 0;
+    AnswerGaps gaps;
     double latency_ms = -1;
     {
       std::unique_lock<std::mutex> lock(mu);
       wait_for_answers(lock, deadline);
-      if (stop_requested && complete_count < M) {
-        open = false;
-        return false;
-      }
       open = false;
-      if (complete_count == M) {
+      if (stop_requested && !answers.all_complete()) return false;
+      if (answers.all_complete()) {
         latency_ms = std::chrono::duration<double, std::milli>(all_answered_at - published_at).count();
-        latencies.push_back(latency_ms);
+        timings.step_latency_ms.add(latency_ms);
       }
-      for (int m = 0; m < M; ++m) {
-        Slot& s = slots[m];
-        answered[m] = s.has_action;
-        if (!s.has_action) {
-          ++missed;
-          actions.move[m] = sim::kHoverMove;
-          actions.power[m] = sim::kSilentPower;
-          std::fill(actions.message.begin() + static_cast<long>(m) * model.message_size,
-                    actions.message.begin() + static_cast<long>(m + 1) * model.message_size, 0.0f);
-          continue;
-        }
-        actions.move[m] = s.move;
-        actions.power[m] = s.power;
-        if (s.power != sim::kSilentPower && !s.has_message) {
-          ++missing;
-          actions.power[m] = sim::kSilentPower;
-        }
-        std::copy(s.message.begin(), s.message.end(),
-                  actions.message.begin() + static_cast<long>(m) * model.message_size);
-      }
-      counters.missed_actions += missed;
-      counters.missing_messages += missing;
-      ++counters.steps;
+      gaps = answers.apply(actions, answered);
+      counters.missed_actions() += gaps.missed_actions;
+      counters.missing_messages() += gaps.missing_messages;
+      ++counters.steps();
     }
-    if (missed > 0 && (dds::log_verbose() || worth_logging(counters.missed_actions))) {
+    const int missed = gaps.missed_actions, missing = gaps.missing_messages;
+    if (missed > 0 && (dds::log_verbose() || worth_logging(counters.missed_actions()))) {
       dds::log_line("episode " + std::to_string(episode) + " step " + std::to_string(step) + ": " +
                     std::to_string(missed) + " UAV(s) missed the deadline and hovered silent");
     }
@@ -476,8 +291,8 @@ struct Twin::Impl {
     const double step_took_ms = std::chrono::duration<double, std::milli>(Clock::now() - step_started).count();
     {
       std::lock_guard<std::mutex> lock(mu);
-      publish_times.push_back(publish_took_ms);
-      world_step_times.push_back(step_took_ms);
+      timings.publish_ms.add(publish_took_ms);
+      timings.world_step_ms.add(step_took_ms);
     }
     missed_out = missed;
     publish_state(episode, snapshot_counters(), missed, missing, latency_ms);
@@ -530,7 +345,7 @@ struct Twin::Impl {
       results.push_back(r);
       {
         std::lock_guard<std::mutex> lock(mu);
-        ++counters.episodes;
+        ++counters.episodes();
       }
       publish_episode_event(isac::msg::EPISODE_FINISHED, episode, &r, missed_in_episode);
       dds::log_line("episode " + std::to_string(episode) + ": coverage " + std::to_string(r.coverage) +
@@ -552,12 +367,12 @@ struct Twin::Impl {
   std::condition_variable cv;
   StepKey key;
   bool open = false, paused = false, stop_requested = false;
-  std::vector<Slot> slots;
+  // Answers to the open step, and whether each UAV's action came in the last step taken.
+  AnswerTable answers;
   std::vector<uint8_t> answered;
-  int complete_count = 0;
   Clock::time_point all_answered_at;
-  Counters counters;
-  std::vector<double> latencies, publish_times, world_step_times;
+  isac::msg::TwinCounters counters;
+  TwinTimings timings;
 
   std::vector<isac::msg::Observation> observations;
   isac::msg::ScenarioState frame;
@@ -573,7 +388,10 @@ struct Twin::Impl {
 };
 
 Twin::Twin(const sim::Model& model, const TwinOptions& options) {
-  if (options.deadline_ms < 1) throw std::invalid_argument("deadline must be at least 1 ms");
+  if (options.deadline_ms < 1) {
+    throw std::invalid_argument("deadline_ms = " + std::to_string(options.deadline_ms) +
+                                ": expected at least 1 (ms to wait for a step's answers)");
+  }
   impl_ = std::make_unique<Impl>(model, options);
 }
 
@@ -587,24 +405,14 @@ void Twin::stop() {
   impl_->cv.notify_all();
 }
 
-Counters Twin::counters() const {
+isac::msg::TwinCounters Twin::counters() const {
   std::lock_guard<std::mutex> lock(impl_->mu);
   return impl_->snapshot_counters();
 }
 
-std::vector<double> Twin::step_latencies_ms() const {
+TwinTimings Twin::timings() const {
   std::lock_guard<std::mutex> lock(impl_->mu);
-  return impl_->latencies;
-}
-
-std::vector<double> Twin::publish_ms() const {
-  std::lock_guard<std::mutex> lock(impl_->mu);
-  return impl_->publish_times;
-}
-
-std::vector<double> Twin::world_step_ms() const {
-  std::lock_guard<std::mutex> lock(impl_->mu);
-  return impl_->world_step_times;
+  return impl_->timings;
 }
 
 uint64_t Twin::run_id() const { return impl_->run_id; }

@@ -16,10 +16,10 @@
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
+#include "isac_idl/isac.h"
 #include "services/sim/episode_stats.hpp"
 #include "services/sim/world.hpp"
+#include "services/twin/histogram.hpp"
 
 namespace isac::twin {
 
@@ -48,26 +48,12 @@ struct TwinOptions {
   std::string name = "isac-twin";
 };
 
-// The lockstep's totals since the twin started.
-struct Counters {
-  uint64_t steps = 0, episodes = 0;
-  // UAV-steps hovered silent because the agent's action missed the deadline.
-  uint64_t missed_actions = 0;
-  // UAV-steps whose action asked to transmit but whose message missed the deadline (sent nothing).
-  uint64_t missing_messages = 0;
-  uint64_t accepted_actions = 0, accepted_messages = 0;
-  // Malformed samples (unknown UAV, out-of-range index, NaN/inf, wrong length).
-  uint64_t rejected_actions = 0, rejected_messages = 0;
-  // Well-formed samples for another run, episode or step, or duplicates.
-  uint64_t stale_actions = 0, stale_messages = 0;
-  // Observations written again to UAVs still silent resend_ms into a step's wait.
-  uint64_t resent_observations = 0;
-  // DDS faults: incompatible QoS events, lost and rejected samples.
-  uint64_t incompatible_qos = 0, samples_lost = 0, samples_rejected = 0;
+// What the twin measured since it started, in fixed memory: per step, observations
+// published -> last answer in (ms, steps all UAVs answered in time), the time to write the M
+// observations (ms) and to step the world model (ms).
+struct TwinTimings {
+  DurationHistogram step_latency_ms, publish_ms, world_step_ms;
 };
-
-// The counters as a JSON object (same names as msg::TwinCounters).
-nlohmann::json to_json(const Counters& counters);
 
 class Twin {
  public:
@@ -81,13 +67,10 @@ class Twin {
   std::vector<sim::EpisodeResult> run();
   // Makes run() return after the current step; callable from any thread.
   void stop();
-  // The totals so far.
-  Counters counters() const;
-  // Observations published -> last answer in (ms), for every step all UAVs answered in time.
-  std::vector<double> step_latencies_ms() const;
-  // Per step: time to write the M observations (ms) and to step the world model (ms).
-  std::vector<double> publish_ms() const;
-  std::vector<double> world_step_ms() const;
+  // The totals so far (the lockstep's and the DDS faults), as published in isac/state.
+  isac::msg::TwinCounters counters() const;
+  // The timings so far.
+  TwinTimings timings() const;
   // This run's random id (every sample carries it).
   uint64_t run_id() const;
 

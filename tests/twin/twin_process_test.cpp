@@ -290,8 +290,8 @@ TEST(TwinInputTest, BadActionsAndMessagesAreRejectedAndCounted) {
   EXPECT_EQ(counters["rejected_messages"], 4) << twin->err();
   EXPECT_EQ(counters["stale_actions"], 1) << twin->err();
   EXPECT_EQ(counters["accepted_actions"], 0);
-  EXPECT_NE(twin->err().find("unknown UAV id 99"), std::string::npos) << twin->err();
-  EXPECT_NE(twin->err().find("not finite"), std::string::npos) << twin->err();
+  EXPECT_NE(twin->err().find("uav_id = 99: expected 0.."), std::string::npos) << twin->err();
+  EXPECT_NE(twin->err().find(": expected a finite number"), std::string::npos) << twin->err();
   EXPECT_EQ(twin_summary(twin->out())["episodes"], 1);
 }
 
@@ -399,11 +399,13 @@ TEST(TwinCliTest, BadUsageExitsTwo) {
   EXPECT_EQ(agent->wait(30s), 2) << agent->err();
   auto no_uav = start_agent({"--policy", "greedy", "--uav", "1,1"});
   EXPECT_EQ(no_uav->wait(30s), 2) << no_uav->err();
+  EXPECT_NE(no_uav->err().find("UAV id = 1: expected distinct ids"), std::string::npos) << no_uav->err();
   auto checkpoint = start_agent({"--checkpoint", "model.pt", "--uav", "0", "--domain", "3"});
   EXPECT_EQ(checkpoint->wait(30s), 1) << checkpoint->err();
   // Without the policy library the agent says so; with it, the unreadable file is named.
   const std::string err = checkpoint->err();
-  EXPECT_TRUE(err.find("policy library") != std::string::npos || err.find("--checkpoint model.pt") != std::string::npos)
+  EXPECT_TRUE(err.find("policy library") != std::string::npos ||
+              err.find("--checkpoint = model.pt") != std::string::npos)
       << err;
 }
 

@@ -83,6 +83,8 @@ class Process {
 
   // Sends a signal.
   void kill(int sig) const { ::kill(pid_, sig); }
+  // Its process id.
+  pid_t pid() const { return pid_; }
   // Waits up to `timeout` for the exit; returns the exit code (128 + signal when killed),
   // or -1 on timeout (the process is then killed).
   int wait(std::chrono::milliseconds timeout) {
@@ -134,6 +136,15 @@ inline nlohmann::json twin_counters(const std::string& err) {
   if (at == std::string::npos) return nullptr;
   const auto end = err.find('\n', at);
   return nlohmann::json::parse(err.substr(at + tag.size(), end - at - tag.size()));
+}
+
+// Resident memory of process `pid` (VmRSS of /proc/PID/status, kB; -1 when unreadable).
+inline long resident_kb(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  }
+  return -1;
 }
 
 // The twin's JSON summary (its last stdout line; null when absent or malformed).

@@ -57,7 +57,8 @@ TEST_F(ValidateTest, RejectsUnknownUavsAndOutOfRangeIndices) {
         << "uav " << a.uav_id() << " move " << a.move() << " power " << a.power_index();
     EXPECT_FALSE(c.reason.empty());
   }
-  EXPECT_NE(check_action(model, action(99, 0, 0), key, true).reason.find("unknown UAV id 99"), std::string::npos);
+  EXPECT_NE(check_action(model, action(99, 0, 0), key, true).reason.find("uav_id = 99: expected 0.."),
+            std::string::npos);
 }
 
 TEST_F(ValidateTest, MalformedIsRejectedEvenWhenStale) {

@@ -1,0 +1,59 @@
+// Wire: the conversions between the world model (sim) and the DDS samples of idl/isac.idl,
+// shared by the twin and the agent so that both sides read one layout: a UAV's observation
+// with its adapted messages (sim::BatchState -> msg::Observation -> the world model's adapted
+// layout), the scenario (sim::Model <-> msg::ScenarioInfo), an agent's decision as
+// msg::Action and msg::Message, and the world after a step as msg::ScenarioState. No DDS
+// entities here: plain functions on samples, tested by round trips (tests/twin/wire_test.cpp).
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "isac_idl/isac.h"
+#include "services/sim/world.hpp"
+
+namespace isac::dds {
+
+// The run, episode and step a sample belongs to.
+struct WireStep {
+  uint64_t run_id = 0;
+  uint32_t episode = 0;
+  uint32_t step = 0;
+};
+
+// Writes UAV `uav`'s observation of environment 0 of `state` into `out`: its obs_size values
+// and the M-1 adapted messages it received (sender, status, SINR at `uav`, message_size
+// values). Reuses `out`'s storage when it already has the sizes.
+void fill_observation(const sim::Model& model, const sim::BatchState& state, int uav, const WireStep& at,
+                      uint64_t seed, isac::msg::Observation& out);
+
+// Why `obs` does not fit `model`, as "field = value: expected ..." ("" when it fits).
+std::string observation_misfit(const sim::Model& model, const isac::msg::Observation& obs);
+
+// The adapted messages of a fitting observation in the world model's layout:
+// [(M-1) slots][adapted_size] (values, then status and sender at adapted_*_offset).
+void read_adapted(const sim::Model& model, const isac::msg::Observation& obs, std::vector<float>& adapted);
+
+// UAV `uav`'s action sample for step `at`.
+void fill_action(int uav, const WireStep& at, int move, int power_index, isac::msg::Action& out);
+
+// UAV `uav`'s message sample for step `at`.
+void fill_message(int uav, const WireStep& at, std::span<const float> values, isac::msg::Message& out);
+
+// The scenario sample of a twin run: the config text and the sizes an agent checks.
+isac::msg::ScenarioInfo scenario_info(const sim::Model& model, uint64_t run_id, uint64_t seed, uint32_t deadline_ms,
+                                      bool realtime);
+
+// The model a scenario sample describes (throws on a config the twin could not have sent).
+sim::Model model_of(const isac::msg::ScenarioInfo& info);
+
+// Writes the world of environment 0 (UAVs with the applied `actions` and whether each agent
+// `answered`, targets, base stations, links of transmitting senders, the world's step
+// metrics) into `out`; the lockstep's own fields (run id, episode, metrics.missed_actions,
+// missing_messages, step_latency_ms, counters) are the caller's.
+void fill_state(const sim::Model& model, const sim::BatchState& state, const sim::BatchActions& actions,
+                const std::vector<uint8_t>& answered, isac::msg::ScenarioState& out);
+
+}  // namespace isac::dds

@@ -1,0 +1,197 @@
+// The wire conversions and the twin's answer table without DDS: a world model's observations
+// and adapted messages survive sim -> sample -> sim unchanged, an agent's decision survives
+// Action/Message sample -> answer table -> world actions, the scenario sample rebuilds the
+// same model, and the timing histogram keeps its quantiles within its bucket resolution.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "services/dds/counters.hpp"
+#include "services/dds/json.hpp"
+#include "services/dds/wire.hpp"
+#include "services/sim/config.hpp"
+#include "services/twin/answers.hpp"
+#include "services/twin/histogram.hpp"
+#include "tests/twin/twin_test_util.hpp"
+
+namespace isac::twin {
+namespace {
+
+using testing::paper_config_path;
+
+sim::Model paper_model() { return sim::make_model(sim::load_config(paper_config_path())); }
+
+// Steps environment 0 a few times with every UAV transmitting at a random power, so that the
+// adapted messages hold decoded, detected and lost links.
+void play(const sim::Model& model, sim::BatchState& state, int steps) {
+  sim::BatchActions actions = sim::make_batch_actions(model, 1);
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> move(0, sim::kHoverMove), power(0, model.num_powers - 1);
+  std::uniform_real_distribution<float> value(-1.0f, 1.0f);
+  sim::reset_env(model, state, 0, 17);
+  for (int k = 0; k < steps; ++k) {
+    for (int m = 0; m < model.num_uavs; ++m) {
+      actions.move[m] = move(rng);
+      actions.power[m] = power(rng);
+    }
+    for (auto& v : actions.message) v = value(rng);
+    sim::step_env(model, state, actions, 0);
+  }
+}
+
+TEST(WireTest, ObservationAndAdaptedMessagesRoundTrip) {
+  const sim::Model model = paper_model();
+  const int M = model.num_uavs;
+  sim::BatchState state = sim::make_batch_state(model, 1);
+  play(model, state, 12);
+  int decoded = 0, not_decoded = 0;
+  isac::msg::Observation obs;
+  std::vector<float> adapted;
+  for (int uav = 0; uav < M; ++uav) {
+    dds::fill_observation(model, state, uav, {42, 3, 12}, 9, obs);
+    EXPECT_EQ(dds::observation_misfit(model, obs), "");
+    EXPECT_EQ(obs.uav_id(), uav);
+    EXPECT_EQ(obs.run_id(), 42u);
+    EXPECT_EQ(obs.episode(), 3u);
+    EXPECT_EQ(obs.step(), 12u);
+    EXPECT_EQ(obs.seed(), 9u);
+    const float* want_obs = &state.obs[static_cast<size_t>(uav) * model.obs_size];
+    EXPECT_EQ(obs.values(), std::vector<float>(want_obs, want_obs + model.obs_size));
+    dds::read_adapted(model, obs, adapted);
+    const size_t row = static_cast<size_t>(M - 1) * model.adapted_size;
+    const float* want = &state.adapted[static_cast<size_t>(uav) * row];
+    EXPECT_EQ(adapted, std::vector<float>(want, want + row)) << "UAV " << uav;
+    for (int slot = 0; slot < M - 1; ++slot) {
+      const auto& a = obs.messages()[slot];
+      EXPECT_EQ(a.sender(), slot < uav ? slot : slot + 1);
+      const double sinr = state.sinr_db[static_cast<size_t>(a.sender()) * M + uav];
+      EXPECT_TRUE(a.sinr_db() == sinr || (std::isnan(sinr) && std::isnan(a.sinr_db())));
+      (a.status() == static_cast<int>(sim::LinkStatus::kDecoded) ? decoded : not_decoded)++;
+    }
+  }
+  // The round trip covered both kinds of link.
+  EXPECT_GT(decoded, 0);
+  EXPECT_GT(not_decoded, 0);
+}
+
+TEST(WireTest, MisfitNamesTheSize) {
+  const sim::Model model = paper_model();
+  sim::BatchState state = sim::make_batch_state(model, 1);
+  play(model, state, 1);
+  isac::msg::Observation obs;
+  dds::fill_observation(model, state, 0, {1, 0, 1}, 1, obs);
+  obs.values().pop_back();
+  EXPECT_EQ(dds::observation_misfit(model, obs), "values size = " + std::to_string(model.obs_size - 1) +
+                                                     ": expected " + std::to_string(model.obs_size) + " (obs_size)");
+  dds::fill_observation(model, state, 0, {1, 0, 1}, 1, obs);
+  obs.messages()[1].values().push_back(0);
+  EXPECT_EQ(dds::observation_misfit(model, obs), "messages[1] values size = " +
+                                                     std::to_string(model.message_size + 1) + ": expected " +
+                                                     std::to_string(model.message_size) + " (message_size)");
+  obs.messages().pop_back();
+  EXPECT_NE(dds::observation_misfit(model, obs).find("messages size = "), std::string::npos);
+  obs.uav_id(model.num_uavs);
+  EXPECT_NE(dds::observation_misfit(model, obs).find("uav_id = " + std::to_string(model.num_uavs) + ": expected"),
+            std::string::npos);
+}
+
+TEST(WireTest, DecisionsRoundTripThroughTheAnswerTable) {
+  const sim::Model model = paper_model();
+  const int M = model.num_uavs, s = model.message_size;
+  AnswerTable table(M, s);
+  sim::BatchActions actions = sim::make_batch_actions(model, 1);
+  std::vector<uint8_t> answered(M, 0);
+  table.clear();
+  std::vector<std::vector<float>> sent(M);
+  isac::msg::Action action;
+  isac::msg::Message message;
+  int completed_all = 0;
+  for (int m = 0; m < M; ++m) {
+    sent[m].resize(s);
+    for (int i = 0; i < s; ++i) sent[m][i] = 0.25f * m - 0.01f * i;
+    const int power = m % 2 == 0 ? m % model.num_powers : sim::kSilentPower;
+    dds::fill_message(m, {7, 1, 4}, sent[m], message);
+    EXPECT_EQ(message.sender(), m);
+    EXPECT_EQ(message.step(), 4u);
+    dds::fill_action(m, {7, 1, 4}, m % (sim::kHoverMove + 1), power, action);
+    EXPECT_EQ(action.uav_id(), m);
+    EXPECT_EQ(action.run_id(), 7u);
+    if (table.record(message) == Recorded::kCompletedAll) ++completed_all;
+    if (table.record(action) == Recorded::kCompletedAll) ++completed_all;
+    EXPECT_EQ(table.record(action), Recorded::kDuplicate);
+  }
+  EXPECT_TRUE(table.all_complete());
+  EXPECT_EQ(completed_all, 1);
+  const AnswerGaps gaps = table.apply(actions, answered);
+  EXPECT_EQ(gaps.missed_actions, 0);
+  EXPECT_EQ(gaps.missing_messages, 0);
+  for (int m = 0; m < M; ++m) {
+    EXPECT_EQ(actions.move[m], m % (sim::kHoverMove + 1));
+    EXPECT_EQ(actions.power[m], m % 2 == 0 ? m % model.num_powers : sim::kSilentPower);
+    EXPECT_EQ(std::vector<float>(actions.message.begin() + m * s, actions.message.begin() + (m + 1) * s), sent[m]);
+    EXPECT_EQ(answered[m], 1);
+  }
+  // A new step: UAV 0 transmits without its message, the others stay silent.
+  table.clear();
+  dds::fill_action(0, {7, 1, 5}, 2, 0, action);
+  EXPECT_EQ(table.record(action), Recorded::kAccepted);
+  EXPECT_FALSE(table.all_complete());
+  const AnswerGaps late = table.apply(actions, answered);
+  EXPECT_EQ(late.missed_actions, M - 1);
+  EXPECT_EQ(late.missing_messages, 1);
+  EXPECT_EQ(actions.move[0], 2);
+  EXPECT_EQ(actions.power[0], sim::kSilentPower);
+  EXPECT_EQ(actions.move[1], sim::kHoverMove);
+  EXPECT_EQ(answered[1], 0);
+}
+
+TEST(WireTest, ScenarioRoundTrip) {
+  const sim::Model model = paper_model();
+  const isac::msg::ScenarioInfo info = dds::scenario_info(model, 5, 6, 200, true);
+  EXPECT_EQ(info.num_uavs(), model.num_uavs);
+  EXPECT_EQ(info.deadline_ms(), 200u);
+  EXPECT_TRUE(info.realtime());
+  const sim::Model back = dds::model_of(info);
+  EXPECT_EQ(back.num_uavs, model.num_uavs);
+  EXPECT_EQ(back.obs_size, model.obs_size);
+  EXPECT_EQ(back.message_size, model.message_size);
+  EXPECT_EQ(back.num_powers, model.num_powers);
+  EXPECT_EQ(back.config.source, model.config.source);
+}
+
+TEST(CountersTableTest, JsonHasEveryFieldByName) {
+  isac::msg::TwinCounters c;
+  uint64_t v = 1;
+  for (const auto& f : dds::kTwinCounterFields) f.field(c) = v++;
+  const nlohmann::json j = dds::to_json(c);
+  EXPECT_EQ(j.size(), dds::kTwinCounterFields.size());
+  EXPECT_EQ(j["steps"], 1);
+  EXPECT_EQ(j["samples_rejected"], 14);
+  EXPECT_EQ(c.resent_observations(), 11u);
+  for (const auto& f : dds::kTwinCounterFields) EXPECT_GT(std::string(f.help).size(), 5u) << f.name;
+}
+
+TEST(DurationHistogramTest, QuantilesWithinBucketResolution) {
+  DurationHistogram h;
+  std::vector<double> values;
+  for (int i = 1; i <= 1000; ++i) values.push_back(0.01 * i);  // 0.01 .. 10 ms
+  for (double v : values) h.add(v);
+  EXPECT_EQ(h.count(), 1000u);
+  EXPECT_NEAR(h.mean_ms(), 5.005, 1e-9);
+  // Exact nearest rank: p50 = 5.00, p90 = 9.00, p99 = 9.90, max = 10.
+  EXPECT_NEAR(h.quantile_ms(0.5), 5.0, 5.0 * 0.012);
+  EXPECT_NEAR(h.quantile_ms(0.9), 9.0, 9.0 * 0.012);
+  EXPECT_NEAR(h.quantile_ms(0.99), 9.9, 9.9 * 0.012);
+  EXPECT_NEAR(h.quantile_ms(1.0), 10.0, 10.0 * 0.012);
+  const DurationHistogram before = h;
+  for (int i = 0; i < 10; ++i) h.add(100.0);
+  const DurationHistogram tail = h.since(before);
+  EXPECT_EQ(tail.count(), 10u);
+  EXPECT_NEAR(tail.quantile_ms(0.5), 100.0, 1.2);
+  EXPECT_EQ(DurationHistogram().quantile_ms(0.5), 0);
+}
+
+}  // namespace
+}  // namespace isac::twin
