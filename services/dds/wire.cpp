@@ -8,8 +8,8 @@
 
 namespace isac::dds {
 
-void fill_observation(const sim::Model& model, const sim::BatchState& state, int uav, const WireStep& at,
-                      uint64_t seed, isac::msg::Observation& out) {
+void fill_observation(const sim::Model& model, const sim::BatchState& state, int uav, const WireStep& at, uint64_t seed,
+                      isac::msg::Observation& out) {
   const int M = model.num_uavs, s = model.message_size, as = model.adapted_size;
   out.uav_id(uav);
   out.run_id(at.run_id);

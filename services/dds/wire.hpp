@@ -26,8 +26,8 @@ struct WireStep {
 // Writes UAV `uav`'s observation of environment 0 of `state` into `out`: its obs_size values
 // and the M-1 adapted messages it received (sender, status, SINR at `uav`, message_size
 // values). Reuses `out`'s storage when it already has the sizes.
-void fill_observation(const sim::Model& model, const sim::BatchState& state, int uav, const WireStep& at,
-                      uint64_t seed, isac::msg::Observation& out);
+void fill_observation(const sim::Model& model, const sim::BatchState& state, int uav, const WireStep& at, uint64_t seed,
+                      isac::msg::Observation& out);
 
 // Why `obs` does not fit `model`, as "field = value: expected ..." ("" when it fits).
 std::string observation_misfit(const sim::Model& model, const isac::msg::Observation& obs);

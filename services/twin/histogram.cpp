@@ -8,8 +8,8 @@ namespace isac::twin {
 namespace {
 
 // Log-spaced buckets between kLowest_ms and kHighest_ms.
-const int kDecades = static_cast<int>(
-    std::lround(std::log10(DurationHistogram::kHighest_ms / DurationHistogram::kLowest_ms)));
+const int kDecades =
+    static_cast<int>(std::lround(std::log10(DurationHistogram::kHighest_ms / DurationHistogram::kLowest_ms)));
 const int kLogBuckets = kDecades * DurationHistogram::kBucketsPerDecade;
 // Bucket 0: below kLowest_ms; 1..kLogBuckets: log-spaced; kLogBuckets + 1: kHighest_ms and above.
 const int kBuckets = kLogBuckets + 2;

@@ -242,20 +242,20 @@ struct Twin::Impl {
     }
   }
 
-  // One step: observations out, answers in (or deadline), world stepped. Returns false when stopped
-  // before the step could be taken.
-  bool run_step(uint32_t episode, bool first_of_run, Clock::time_point& next_tick, int& missed_out) {
-    const uint32_t step = static_cast<uint32_t>(state.step[0]);
-    {
-      std::unique_lock<std::mutex> lock(mu);
-      if (!wait_while_paused(lock)) return false;
-      key = {run_id, episode, step};
-      open = true;
-      answers.clear();
-    }
-    const Clock::time_point published_at = Clock::now();
-    publish_observations(episode, step);
-    const double publish_took_ms = std::chrono::duration<double, std::milli>(Clock::now() - published_at).count();
+  // Opens step `step` of `episode` for answers once not paused; false when stopped first.
+  bool open_step(uint32_t episode, uint32_t step) {
+    std::unique_lock<std::mutex> lock(mu);
+    if (!wait_while_paused(lock)) return false;
+    key = {run_id, episode, step};
+    open = true;
+    answers.clear();
+    return true;
+  }
+
+  // When the open step stops waiting for answers: deadline_ms after `published_at`
+  // (join_timeout_ms for the run's first step), in real time no later than the next tick,
+  // which it advances by one step_s.
+  Clock::time_point step_deadline(Clock::time_point published_at, bool first_of_run, Clock::time_point& next_tick) {
     Clock::time_point deadline = published_at + std::chrono::milliseconds(options.deadline_ms);
     if (first_of_run && options.join_timeout_ms > 0) {
       deadline = published_at + std::chrono::milliseconds(options.join_timeout_ms);
@@ -265,22 +265,41 @@ struct Twin::Impl {
                   std::chrono::microseconds(static_cast<int64_t>(model.config.episode.step_s * 1e6));
       if (!first_of_run) deadline = std::min(deadline, next_tick);
     }
+    return deadline;
+  }
+
+  // Waits for the answers up to `deadline`, closes the step and turns the answers into the
+  // world's actions; `latency_ms` is published -> last answer in, -1 when the deadline came
+  // first. False when stopped before every UAV answered.
+  bool close_step(Clock::time_point published_at, Clock::time_point deadline, AnswerGaps& gaps, double& latency_ms) {
+    std::unique_lock<std::mutex> lock(mu);
+    wait_for_answers(lock, deadline);
+    open = false;
+    if (stop_requested && !answers.all_complete()) return false;
+    latency_ms = -1;
+    if (answers.all_complete()) {
+      latency_ms = std::chrono::duration<double, std::milli>(all_answered_at - published_at).count();
+      timings.step_latency_ms.add(latency_ms);
+    }
+    gaps = answers.apply(actions, answered);
+    counters.missed_actions() += gaps.missed_actions;
+    counters.missing_messages() += gaps.missing_messages;
+    ++counters.steps();
+    return true;
+  }
+
+  // One step: observations out, answers in (or deadline), world stepped, state out. Returns
+  // false when stopped before the step could be taken.
+  bool run_step(uint32_t episode, bool first_of_run, Clock::time_point& next_tick, int& missed_out) {
+    const uint32_t step = static_cast<uint32_t>(state.step[0]);
+    if (!open_step(episode, step)) return false;
+    const Clock::time_point published_at = Clock::now();
+    publish_observations(episode, step);
+    const double publish_took_ms = std::chrono::duration<double, std::milli>(Clock::now() - published_at).count();
+    const Clock::time_point deadline = step_deadline(published_at, first_of_run, next_tick);
     AnswerGaps gaps;
     double latency_ms = -1;
-    {
-      std::unique_lock<std::mutex> lock(mu);
-      wait_for_answers(lock, deadline);
-      open = false;
-      if (stop_requested && !answers.all_complete()) return false;
-      if (answers.all_complete()) {
-        latency_ms = std::chrono::duration<double, std::milli>(all_answered_at - published_at).count();
-        timings.step_latency_ms.add(latency_ms);
-      }
-      gaps = answers.apply(actions, answered);
-      counters.missed_actions() += gaps.missed_actions;
-      counters.missing_messages() += gaps.missing_messages;
-      ++counters.steps();
-    }
+    if (!close_step(published_at, deadline, gaps, latency_ms)) return false;
     const int missed = gaps.missed_actions, missing = gaps.missing_messages;
     if (missed > 0 && (dds::log_verbose() || worth_logging(counters.missed_actions()))) {
       dds::log_line("episode " + std::to_string(episode) + " step " + std::to_string(step) + ": " +

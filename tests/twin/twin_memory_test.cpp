@@ -3,9 +3,9 @@
 // near the end (step 90,000). Keeping every step's timings (three doubles a step, the twin
 // before its fixed histograms) grows it by about 2 MB over those 80,000 steps; the bound is
 // half of that.
-#include <gtest/gtest.h>
-
 #include <chrono>
+
+#include <gtest/gtest.h>
 
 #include "tests/twin/twin_test_util.hpp"
 
@@ -15,9 +15,9 @@ namespace {
 using namespace std::chrono_literals;
 using testing::random_domain;
 using testing::resident_kb;
-using testing::StateProbe;
 using testing::start_agent;
 using testing::start_twin;
+using testing::StateProbe;
 using testing::write_config;
 
 TEST(TwinMemoryTest, ResidentMemoryStaysFlatOverALongRun) {
@@ -29,8 +29,7 @@ TEST(TwinMemoryTest, ResidentMemoryStaysFlatOverALongRun) {
   auto twin = start_twin({"--config", config, "--domain", std::to_string(domain), "--episodes", "100", "--seed", "3"});
   auto agent = start_agent({"--policy", "greedy", "--uav", "0,1", "--domain", std::to_string(domain), "--once"});
   auto steps_reach = [&](long n) {
-    return probe.wait_for([n](const isac::msg::ScenarioState& s) { return s.counters().steps() >= uint64_t(n); },
-                          300s);
+    return probe.wait_for([n](const isac::msg::ScenarioState& s) { return s.counters().steps() >= uint64_t(n); }, 300s);
   };
   ASSERT_TRUE(steps_reach(kWarmupSteps)) << twin->err();
   const long warm_kb = resident_kb(twin->pid());

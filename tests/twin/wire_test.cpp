@@ -2,15 +2,16 @@
 // and adapted messages survive sim -> sample -> sim unchanged, an agent's decision survives
 // Action/Message sample -> answer table -> world actions, the scenario sample rebuilds the
 // same model, and the timing histogram keeps its quantiles within its bucket resolution.
-#include <gtest/gtest.h>
+#include "services/dds/wire.hpp"
 
 #include <cmath>
 #include <random>
 #include <vector>
 
+#include <gtest/gtest.h>
+
 #include "services/dds/counters.hpp"
 #include "services/dds/json.hpp"
-#include "services/dds/wire.hpp"
 #include "services/sim/config.hpp"
 #include "services/twin/answers.hpp"
 #include "services/twin/histogram.hpp"
@@ -83,13 +84,13 @@ TEST(WireTest, MisfitNamesTheSize) {
   isac::msg::Observation obs;
   dds::fill_observation(model, state, 0, {1, 0, 1}, 1, obs);
   obs.values().pop_back();
-  EXPECT_EQ(dds::observation_misfit(model, obs), "values size = " + std::to_string(model.obs_size - 1) +
-                                                     ": expected " + std::to_string(model.obs_size) + " (obs_size)");
+  EXPECT_EQ(dds::observation_misfit(model, obs), "values size = " + std::to_string(model.obs_size - 1) + ": expected " +
+                                                     std::to_string(model.obs_size) + " (obs_size)");
   dds::fill_observation(model, state, 0, {1, 0, 1}, 1, obs);
   obs.messages()[1].values().push_back(0);
-  EXPECT_EQ(dds::observation_misfit(model, obs), "messages[1] values size = " +
-                                                     std::to_string(model.message_size + 1) + ": expected " +
-                                                     std::to_string(model.message_size) + " (message_size)");
+  EXPECT_EQ(dds::observation_misfit(model, obs), "messages[1] values size = " + std::to_string(model.message_size + 1) +
+                                                     ": expected " + std::to_string(model.message_size) +
+                                                     " (message_size)");
   obs.messages().pop_back();
   EXPECT_NE(dds::observation_misfit(model, obs).find("messages size = "), std::string::npos);
   obs.uav_id(model.num_uavs);

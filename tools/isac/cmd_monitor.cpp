@@ -117,12 +117,8 @@ class Printer {
 
 int run_monitor(int argc, char** argv, int first) {
   // First, before any DDS thread exists: SIGINT/SIGTERM end the monitor cleanly.
-  Printer* live = nullptr;
-  std::mutex live_mutex;
-  dds::StopSignal signals([&](int) {
-    std::lock_guard<std::mutex> lock(live_mutex);
-    if (live) live->stop();
-  });
+  dds::StopForwarder<Printer> forward;
+  dds::StopSignal signals([&forward](int) { forward.stop(); });
   Args args(argc, argv, first, {"--domain", "--uav", "--field", "--count"}, {"--events", "--statistics", "--verbose"});
   dds::ParticipantOptions po;
   po.domain = static_cast<int>(args.integer_or("--domain", 0, 0, dds::kMaxDomainId));
@@ -145,14 +141,8 @@ int run_monitor(int argc, char** argv, int first) {
     dds::Participant participant(po);
     participant.reader(dds::Channel::kState, &state_listener);
     if (events) participant.reader(dds::Channel::kEpisode, &event_listener);
-    {
-      std::lock_guard<std::mutex> lock(live_mutex);
-      live = &printer;
-      if (signals.stopped()) printer.stop();
-    }
+    dds::StopForwarder<Printer>::Live live(forward, printer);
     printer.wait();
-    std::lock_guard<std::mutex> lock(live_mutex);
-    live = nullptr;
   }
   const uint64_t faults = health.incompatible_qos + health.samples_rejected;
   if (faults > 0) dds::log_line(std::to_string(faults) + " DDS fault(s) (incompatible QoS, rejected samples)");
