@@ -170,7 +170,20 @@ int main(int argc, char** argv) {
     std::ifstream(config_path) >> base;
     std::vector<int> counts;
     std::stringstream in(list);
-    for (std::string item; std::getline(in, item, ',');) counts.push_back(std::stoi(item));
+    for (std::string item; std::getline(in, item, ',');) {
+      size_t used = 0;
+      int m = 0;
+      try {
+        m = std::stoi(item, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (item.empty() || used != item.size() || m < 1) {
+        throw isac::cli::UsageError("--agents = \"" + list +
+                                    "\": expected a comma-separated list of positive integers");
+      }
+      counts.push_back(m);
+    }
     const std::string log = "/tmp/twin_latency_agents_" + std::to_string(getpid()) + ".log";
     nlohmann::json rows = nlohmann::json::array();
     for (int m : counts) {

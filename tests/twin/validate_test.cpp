@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "services/sim/config.hpp"
+#include "services/twin/twin.hpp"
 #include "tests/twin/twin_test_util.hpp"
 
 namespace isac::twin {
@@ -95,6 +96,18 @@ TEST_F(ValidateTest, MessagesNeedTheRightLengthAndFiniteValues) {
   auto old = message(1, zeros());
   old.step(key.step + 5);
   EXPECT_EQ(check_message(model, old, key, true).verdict, Verdict::kStale);
+}
+
+TEST(TwinOptionsTest, ZeroDeadlineIsNamed) {
+  const sim::Model model = sim::make_model(sim::load_config(testing::paper_config_path()));
+  TwinOptions o;
+  o.deadline_ms = 0;
+  try {
+    Twin twin(model, o);
+    FAIL() << "a 0 ms deadline was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("deadline_ms = 0: expected at least 1"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
