@@ -31,8 +31,10 @@ enum class Recorded {
   kDuplicate,
 };
 
+// The answers of every UAV to the open step.
 class AnswerTable {
  public:
+  // An empty table for `num_uavs` UAVs sending messages of `message_size` values.
   AnswerTable(int num_uavs, int message_size);
 
   // Forgets every answer (a new step opens).

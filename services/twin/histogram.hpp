@@ -10,6 +10,7 @@
 
 namespace isac::twin {
 
+// Durations (ms) in fixed log-spaced buckets.
 class DurationHistogram {
  public:
   // Buckets per factor of ten.
@@ -17,6 +18,7 @@ class DurationHistogram {
   // Range of the log-spaced buckets (ms); values outside fall in the two end buckets.
   static constexpr double kLowest_ms = 1e-4, kHighest_ms = 1e5;
 
+  // An empty histogram.
   DurationHistogram();
   // Records one duration (ms).
   void add(double value_ms);

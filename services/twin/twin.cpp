@@ -88,8 +88,10 @@ struct Twin::Impl {
 
   // ---- DDS callbacks (Fast DDS threads) ----
 
+  // The verdict on an action or message for the open step (mu held).
   Check check(const isac::msg::Action& a) const { return check_action(model, a, key, open); }
   Check check(const isac::msg::Message& m) const { return check_message(model, m, key, open); }
+  // The counters of the kind of answer a sample is (mu held).
   AnswerCounts counts_for(const isac::msg::Action&) {
     return {counters.accepted_actions(), counters.rejected_actions(), counters.stale_actions()};
   }
