@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "services/sim/config.hpp"
+#include "services/twin/twin.hpp"
 #include "tests/twin/twin_test_util.hpp"
 
 namespace isac::twin {
@@ -57,7 +58,8 @@ TEST_F(ValidateTest, RejectsUnknownUavsAndOutOfRangeIndices) {
         << "uav " << a.uav_id() << " move " << a.move() << " power " << a.power_index();
     EXPECT_FALSE(c.reason.empty());
   }
-  EXPECT_NE(check_action(model, action(99, 0, 0), key, true).reason.find("unknown UAV id 99"), std::string::npos);
+  EXPECT_NE(check_action(model, action(99, 0, 0), key, true).reason.find("uav_id = 99: expected 0.."),
+            std::string::npos);
 }
 
 TEST_F(ValidateTest, MalformedIsRejectedEvenWhenStale) {
@@ -94,6 +96,18 @@ TEST_F(ValidateTest, MessagesNeedTheRightLengthAndFiniteValues) {
   auto old = message(1, zeros());
   old.step(key.step + 5);
   EXPECT_EQ(check_message(model, old, key, true).verdict, Verdict::kStale);
+}
+
+TEST(TwinOptionsTest, ZeroDeadlineIsNamed) {
+  const sim::Model model = sim::make_model(sim::load_config(testing::paper_config_path()));
+  TwinOptions o;
+  o.deadline_ms = 0;
+  try {
+    Twin twin(model, o);
+    FAIL() << "a 0 ms deadline was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("deadline_ms = 0: expected at least 1"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
