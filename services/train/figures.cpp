@@ -1,5 +1,6 @@
-// Torch-free orchestration of `isac figures`: training runs in worker threads through
-// train::Trainer, evaluations through policy::run_policy_episodes and the scripted runner.
+// Torch-free orchestration of `isac figures`: the training runs in worker threads through
+// train::Trainer and the trained policies' evaluation episodes; the figures, the baselines
+// and the comparison table come from isac_report.
 #include "services/train/figures.hpp"
 
 #include <algorithm>
@@ -15,7 +16,8 @@
 #include <thread>
 
 #include "agents/policy/policy.hpp"
-#include "agents/scripted/swarm_runner.hpp"
+#include "services/report/comparison.hpp"
+#include "services/report/figure.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/episode_stats.hpp"
 #include "services/train/trainer.hpp"
@@ -87,97 +89,15 @@ nlohmann::json figures_run_document(const nlohmann::json& base, int num_uavs, in
 
 namespace {
 
-// One curve: per epoch, mean / min / max over seeds of a statistic.
-struct Band {
-  std::vector<double> mean, min, max;
-};
-
-Band band_of(const std::vector<const RunResult*>& runs, double EpochStats::*field, double scale) {
-  Band b;
-  if (runs.empty()) return b;
-  size_t epochs = runs.front()->epochs.size();
-  for (const auto* r : runs) epochs = std::min(epochs, r->epochs.size());
-  for (size_t e = 0; e < epochs; ++e) {
-    double sum = 0, lo = 1e300, hi = -1e300;
-    for (const auto* r : runs) {
-      const double v = r->epochs[e].*field * scale;
-      sum += v;
-      lo = std::min(lo, v);
-      hi = std::max(hi, v);
-    }
-    b.mean.push_back(sum / runs.size());
-    b.min.push_back(lo);
-    b.max.push_back(hi);
+// Per run, the values of one statistic per epoch, times `scale`.
+std::vector<std::vector<double>> curves_of(const std::vector<const RunResult*>& runs, double EpochStats::*field,
+                                           double scale) {
+  std::vector<std::vector<double>> curves;
+  for (const auto* r : runs) {
+    curves.emplace_back();
+    for (const EpochStats& s : r->epochs) curves.back().push_back(s.*field * scale);
   }
-  return b;
-}
-
-void write_band_csv(const std::string& path, const std::vector<std::string>& labels, const std::vector<Band>& bands) {
-  std::ofstream out(path);
-  out << "epoch";
-  for (const auto& l : labels) out << "," << l << "_mean," << l << "_min," << l << "_max";
-  out << "\n";
-  size_t epochs = 0;
-  for (const auto& b : bands) epochs = std::max(epochs, b.mean.size());
-  for (size_t e = 0; e < epochs; ++e) {
-    out << e + 1;
-    for (const auto& b : bands) {
-      if (e < b.mean.size()) {
-        out << "," << b.mean[e] << "," << b.min[e] << "," << b.max[e];
-      } else {
-        out << ",,,";
-      }
-    }
-    out << "\n";
-  }
-}
-
-// Writes a gnuplot script drawing each label's mean with its min-max band, and runs it.
-bool plot(const std::string& dir, const std::string& stem, const std::string& title, const std::string& ylabel,
-          const std::vector<std::string>& labels) {
-  const std::string script = dir + "/" + stem + ".gp";
-  {
-    std::ofstream g(script);
-    g << "set terminal pngcairo size 900,600 font 'Sans,11'\n"
-      << "set output '" << stem << ".png'\n"
-      << "set datafile separator ','\n"
-      << "set title '" << title << "'\nset xlabel 'epoch'\nset ylabel '" << ylabel << "'\n"
-      << "set key outside right\nset grid\nset style fill transparent solid 0.18 noborder\n"
-      << "plot ";
-    for (size_t i = 0; i < labels.size(); ++i) {
-      const size_t c = 2 + 3 * i;
-      g << (i ? ", " : "") << "'" << stem << ".csv' every ::1 using 1:" << c + 1 << ":" << c + 2
-        << " with filledcurves lc " << i + 1 << " notitle, '" << stem << ".csv' every ::1 using 1:" << c
-        << " with lines lw 2 lc " << i + 1 << " title '" << labels[i] << "'";
-    }
-    g << "\n";
-  }
-  const std::string cmd = "cd '" + dir + "' && gnuplot '" + stem + ".gp' 2>/dev/null";
-  return std::system(cmd.c_str()) == 0;
-}
-
-struct TableRow {
-  std::string name;
-  sim::MeanStd coverage, efficiency, reward;
-};
-
-// Per evaluation seed, the mean over its episodes; then mean and std over seeds.
-template <typename Play>
-TableRow evaluate(const std::string& name, int eval_seeds, Play play) {
-  std::vector<double> cov, eff, rew;
-  for (int s = 0; s < eval_seeds; ++s) {
-    const auto results = play(kFirstEvalSeed + s);
-    std::vector<double> c, f, r;
-    for (const auto& e : results) {
-      c.push_back(e.coverage);
-      f.push_back(e.efficiency);
-      r.push_back(e.discounted_reward);
-    }
-    cov.push_back(sim::mean_std(c).mean);
-    eff.push_back(sim::mean_std(f).mean);
-    rew.push_back(sim::mean_std(r).mean);
-  }
-  return {name, sim::mean_std(cov), sim::mean_std(eff), sim::mean_std(rew)};
+  return curves;
 }
 
 }  // namespace
@@ -201,7 +121,14 @@ nlohmann::json run_figures(const FiguresOptions& o) {
   };
   for (int q : o.q_values) add(5, q);
   for (int M : o.m_values) add(M, 100);
-  for (const auto& r : specs) run_config(base, r, o);  // validate all before any work
+  // Validate every run's scenario and train section before any work; errors name the file.
+  for (const auto& r : specs) {
+    try {
+      parse_train_config(run_config(base, r, o));
+    } catch (const sim::ConfigError& e) {
+      throw sim::ConfigError(o.config_path + " (" + r.name() + "): " + e.what());
+    }
+  }
 
   std::vector<RunResult> results(specs.size());
   std::atomic<size_t> next{0};
@@ -255,54 +182,39 @@ nlohmann::json run_figures(const FiguresOptions& o) {
     return out;
   };
   nlohmann::json summary = {{"epochs", o.epochs}, {"seeds", o.seeds}};
-  const bool have_gnuplot = std::system("command -v gnuplot >/dev/null 2>&1") == 0;
-  auto figure = [&](const std::string& stem, const std::string& title, const std::string& ylabel,
-                    const std::vector<std::string>& labels, const std::vector<Band>& bands, const char* key) {
-    write_band_csv(o.out_dir + "/" + stem + ".csv", labels, bands);
-    const bool png = have_gnuplot && plot(o.out_dir, stem, title, ylabel, labels);
-    nlohmann::json finals = nlohmann::json::object();
-    for (size_t i = 0; i < labels.size(); ++i) {
-      if (bands[i].mean.empty()) continue;
-      finals[labels[i]] = {{"final_mean", bands[i].mean.back()},
-                           {"final_min", bands[i].min.back()},
-                           {"final_max", bands[i].max.back()},
-                           {"best_mean", *std::max_element(bands[i].mean.begin(), bands[i].mean.end())}};
-    }
-    summary[key] = {{"csv", stem + ".csv"}, {"png", png ? stem + ".png" : ""}, {"curves", finals}};
-  };
+  const bool plot = report::gnuplot_available();
   {
-    std::vector<std::string> labels;
-    std::vector<Band> bands;
+    report::Figure f{"fig1_coverage", "Targets covered vs epoch (M = 5)", "coverage (%)", {}, {}};
     for (int q : o.q_values) {
-      labels.push_back("q");
-      labels.back() += std::to_string(q);
-      bands.push_back(band_of(runs_of(5, q), &EpochStats::coverage, 100));
+      f.labels.push_back("q");
+      f.labels.back() += std::to_string(q);
+      f.bands.push_back(report::band_of(curves_of(runs_of(5, q), &EpochStats::coverage, 100)));
     }
-    figure("fig1_coverage", "Targets covered vs epoch (M = 5)", "coverage (%)", labels, bands, "figure1");
+    summary["figure1"] = report::write_figure(o.out_dir, f, plot);
   }
   {
-    std::vector<std::string> labels;
-    std::vector<Band> bands;
+    report::Figure reward{
+        "fig2_reward", "Discounted cumulative reward vs epoch (q = 100)", "discounted reward", {}, {}};
+    report::Figure efficiency{
+        "fig3_efficiency", "Messages decoded (SINR >= Gamma_2) vs epoch (q = 100)", "efficiency (%)", {}, {}};
     for (int M : o.m_values) {
-      labels.push_back("M");
-      labels.back() += std::to_string(M);
-      bands.push_back(band_of(runs_of(M, 100), &EpochStats::discounted_reward, 1));
+      reward.labels.push_back("M");
+      reward.labels.back() += std::to_string(M);
+      reward.bands.push_back(report::band_of(curves_of(runs_of(M, 100), &EpochStats::discounted_reward, 1)));
+      efficiency.bands.push_back(report::band_of(curves_of(runs_of(M, 100), &EpochStats::efficiency, 100)));
     }
-    figure("fig2_reward", "Discounted cumulative reward vs epoch (q = 100)", "discounted reward", labels, bands,
-           "figure2");
-    std::vector<Band> eff;
-    for (int M : o.m_values) eff.push_back(band_of(runs_of(M, 100), &EpochStats::efficiency, 100));
-    figure("fig3_efficiency", "Messages decoded (SINR >= Gamma_2) vs epoch (q = 100)", "efficiency (%)", labels, eff,
-           "figure3");
+    efficiency.labels = reward.labels;
+    summary["figure2"] = report::write_figure(o.out_dir, reward, plot);
+    summary["figure3"] = report::write_figure(o.out_dir, efficiency, plot);
   }
 
   // Comparison at M = 5, q = 100: every trained seed's policy, evaluated on unseen seeds.
-  std::vector<TableRow> table;
   const auto paper_runs = runs_of(5, 100);
   if (!paper_runs.empty()) {
     const sim::Model model = sim::make_model(run_config(base, {5, 100, 1}, o));
     std::vector<policy::Policy> policies;
     for (const auto* r : paper_runs) policies.push_back(policy::Policy::load(r->checkpoint));
+    // Every trained policy's episodes of one seed.
     auto marl = [&](policy::CommMode comm, policy::PowerMode power) {
       return [&, comm, power](uint64_t seed) {
         std::vector<sim::EpisodeResult> all;
@@ -315,40 +227,22 @@ nlohmann::json run_figures(const FiguresOptions& o) {
     };
     using policy::CommMode;
     using policy::PowerMode;
-    table.push_back(
-        evaluate("MARL (channel, learned power)", o.eval_seeds, marl(CommMode::kChannel, PowerMode::kLearned)));
-    table.push_back(evaluate("MARL, no communication", o.eval_seeds, marl(CommMode::kNone, PowerMode::kLearned)));
-    table.push_back(
-        evaluate("MARL, perfect communication", o.eval_seeds, marl(CommMode::kPerfect, PowerMode::kLearned)));
-    table.push_back(evaluate("MARL, maximum power", o.eval_seeds, marl(CommMode::kChannel, PowerMode::kMax)));
-    for (const char* name : {"random", "greedy", "lawnmower"}) {
-      table.push_back(evaluate(name, o.eval_seeds, [&, name](uint64_t seed) {
-        return scripted::run_scripted_episodes(model, name, o.eval_episodes, seed);
-      }));
+    const std::pair<const char*, std::pair<CommMode, PowerMode>> variants[] = {
+        {"MARL (channel, learned power)", {CommMode::kChannel, PowerMode::kLearned}},
+        {"MARL, no communication", {CommMode::kNone, PowerMode::kLearned}},
+        {"MARL, perfect communication", {CommMode::kPerfect, PowerMode::kLearned}},
+        {"MARL, maximum power", {CommMode::kChannel, PowerMode::kMax}},
+    };
+    std::vector<report::ComparisonRow> table;
+    for (const auto& [name, modes] : variants) {
+      table.push_back(report::evaluate_row(name, kFirstEvalSeed, o.eval_seeds, marl(modes.first, modes.second)));
     }
-    std::ofstream csv(o.out_dir + "/comparison.csv");
-    std::ofstream md(o.out_dir + "/comparison.md");
-    csv << "policy,coverage_mean,coverage_std,efficiency_mean,efficiency_std,discounted_reward_mean,"
-           "discounted_reward_std\n";
-    md << "| policy (M = 5, q = 100) | coverage % | efficiency % | discounted reward |\n|---|---|---|---|\n";
-    nlohmann::json rows = nlohmann::json::array();
-    for (const auto& r : table) {
-      csv << '"' << r.name << "\"," << r.coverage.mean << "," << r.coverage.std << "," << r.efficiency.mean << ","
-          << r.efficiency.std << "," << r.reward.mean << "," << r.reward.std << "\n";
-      char line[256];
-      std::snprintf(line, sizeof line, "| %s | %.1f ± %.1f | %.1f ± %.1f | %.1f ± %.1f |\n", r.name.c_str(),
-                    100 * r.coverage.mean, 100 * r.coverage.std, 100 * r.efficiency.mean, 100 * r.efficiency.std,
-                    r.reward.mean, r.reward.std);
-      md << line;
-      rows.push_back({{"policy", r.name},
-                      {"coverage_mean", r.coverage.mean},
-                      {"coverage_std", r.coverage.std},
-                      {"efficiency_mean", r.efficiency.mean},
-                      {"efficiency_std", r.efficiency.std},
-                      {"discounted_reward_mean", r.reward.mean},
-                      {"discounted_reward_std", r.reward.std}});
+    for (auto& row : report::scripted_rows(model, kFirstEvalSeed, o.eval_seeds, o.eval_episodes)) {
+      table.push_back(std::move(row));
     }
-    summary["comparison"] = rows;
+    std::ofstream(o.out_dir + "/comparison.csv") << report::comparison_csv(table);
+    std::ofstream(o.out_dir + "/comparison.md") << report::comparison_markdown(table, "M = 5, q = 100");
+    summary["comparison"] = report::comparison_json(table);
     summary["eval"] = {{"seeds", o.eval_seeds},
                        {"episodes_per_seed", o.eval_episodes},
                        {"first_seed", kFirstEvalSeed},

@@ -25,7 +25,7 @@ using policy::testing::toy_document;
 
 TEST(TrainConfig, DefaultsAreThePapers) {
   const TrainConfig t = parse_train_config(sim::parse_config(policy::testing::paper_document()));
-  EXPECT_EQ(t.optimizer, "rmsprop");
+  EXPECT_EQ(t.optimizer, Optimizer::kRmsprop);
   EXPECT_DOUBLE_EQ(t.learning_rate, 1e-4);
   EXPECT_DOUBLE_EQ(t.value_coef, 0.014);
   EXPECT_EQ(t.batch_episodes, 5);
@@ -107,7 +107,7 @@ TEST(Trainer, RolloutThreadsAreDeterministic) {
 
 TEST(TrainConfig, CommChoosesWhatTheActingPolicyHears) {
   nlohmann::json d = toy_document();
-  EXPECT_EQ(parse_train_config(sim::parse_config(d)).comm, "channel");
+  EXPECT_EQ(parse_train_config(sim::parse_config(d)).comm, policy::CommMode::kChannel);
   d["train"]["comm"] = "radio";
   try {
     parse_train_config(sim::parse_config(d));

@@ -1,5 +1,6 @@
-// isac figures: reproduces the paper's three figures and the comparison table (see
-// train/figures.hpp). Built only with LibTorch.
+// isac figures: reproduces the paper's three figures and the comparison table (the runs in
+// services/train/figures.hpp, the figures and the table from services/report). Built only
+// with LibTorch.
 #include <cstdio>
 #include <iostream>
 

@@ -73,6 +73,7 @@ int run_bench_train(int argc, char** argv, int first) {
   sim::Config config = sim::load_config(config_path);
   config.train["threads"] = threads;
   config.train["rollout_threads"] = rollout_threads;
+  train::parse_train_config(config, config_path);  // errors name the file
   const train::TrainBench b = train::bench_training(config, envs, updates, static_cast<uint64_t>(seed));
   const nlohmann::json out = {{"benchmark", "train"},
                               {"envs", b.envs},

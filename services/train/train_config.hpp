@@ -1,0 +1,116 @@
+// The "train" section of a scenario (no Torch): the TrainConfig struct and ONE table of its
+// options (key, member, unit, allowed values, default, help) that drives parsing and
+// validation, the JSON written to logs and checkpoints, and the options table of
+// docs/learning.md (train_options_markdown; a test compares it with the docs). Modes are
+// enums parsed once here; their config names live in one table each.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "agents/policy/policy_config.hpp"
+#include "services/sim/config.hpp"
+#include "services/sim/json_reader.hpp"
+
+namespace isac::train {
+
+// The optimiser (only the paper's).
+enum class Optimizer { kRmsprop };
+
+// Who is credited with the world's reward (see train_options() "credit").
+enum class Credit { kTeam, kAgent };
+
+// Config name of each optimiser and credit mode ("rmsprop"; "team", "agent").
+std::string optimizer_name(Optimizer optimizer);
+std::string credit_name(Credit credit);
+
+// The validated "train" section; every field is described in train_options().
+struct TrainConfig {
+  // The optimiser.
+  Optimizer optimizer = Optimizer::kRmsprop;
+  // RMSProp learning rate.
+  double learning_rate = 1e-4;
+  // beta, the weight of the value loss.
+  double value_coef = 0.014;
+  // Weight of the entropy bonus (0: the paper's loss).
+  double entropy_coef = 0;
+  // Gradient-norm clipping threshold (0: off).
+  double grad_clip_norm = 0;
+  // RMSProp smoothing constant.
+  double rmsprop_alpha = 0.99;
+  // RMSProp epsilon.
+  double rmsprop_eps = 1e-5;
+  // Episodes per update, all played side by side (one environment each).
+  int batch_episodes = 5;
+  // Episodes per epoch (a multiple of batch_episodes).
+  int episodes_per_epoch = 50;
+  // Epochs of a run.
+  int epochs = 100;
+  // Factor of the per-step reward before returns are formed.
+  double reward_scale = 0.001;
+  // Standardise the advantages of the policy term over the batch.
+  bool normalize_advantage = false;
+  // Who is credited with the reward.
+  Credit credit = Credit::kTeam;
+  // What the acting policy hears as other UAVs' messages during training.
+  policy::CommMode comm = policy::CommMode::kChannel;
+  // Curriculum: epochs that hear every message decoded before `comm` applies.
+  int comm_perfect_epochs = 0;
+  // GAE lambda (1: Monte-Carlo returns).
+  double gae_lambda = 1.0;
+  // Exploration bonus per newly visited grid cell (reward units; 0: off) and the cell size.
+  double novelty_bonus = 0;
+  // Side of a novelty grid cell (m).
+  double novelty_cell_m = 100;
+  // Communication bonus for a step with all of a UAV's messages decoded (reward units; 0: off).
+  double comm_bonus = 0;
+  // The comm bonus trains the power head alone.
+  bool comm_bonus_power_only = false;
+  // Weight of the power term with comm_bonus_power_only.
+  double comm_bonus_power_weight = 1;
+  // Every UAV earns the team's comm bonus even with agent credit.
+  bool comm_bonus_team = false;
+  // First epoch of the comm bonus.
+  int comm_bonus_start_epoch = 0;
+  // Threads of the update's large matrix products.
+  int threads = 1;
+  // Torch intra-op threads.
+  int torch_threads = 1;
+  // Threads of the rollout (capped at batch_episodes).
+  int rollout_threads = 1;
+};
+
+// One option of the train section: everything the parser, the JSON writer and the docs know.
+struct TrainOption {
+  // Key in the train section ("learning_rate").
+  std::string key;
+  // Unit of the value ("" when it has none).
+  std::string unit;
+  // Allowed values as the docs and errors write them ("[1e-8, 1]", "`team`, `agent`").
+  std::string allowed;
+  // What it does (one line of docs/learning.md).
+  std::string help;
+  // Reads and validates the key from `reader` into the config when present (sim::ConfigError
+  // "train.key = value: expected ...").
+  std::function<void(sim::JsonReader& reader, TrainConfig& config)> read;
+  // The value as JSON (numbers, booleans, mode names).
+  std::function<nlohmann::json(const TrainConfig& config)> json;
+};
+
+// Every option of the train section, in the order of the docs table.
+const std::vector<TrainOption>& train_options();
+
+// Reads and validates config.train; unknown keys are rejected (sim::ConfigError naming the
+// key, its value and what was expected).
+TrainConfig parse_train_config(const sim::Config& config);
+// The same, errors prefixed with "<file>: " (the file `config` was read from).
+TrainConfig parse_train_config(const sim::Config& config, const std::string& file);
+// The train config as JSON (for logs and checkpoints).
+nlohmann::json train_config_json(const TrainConfig& config);
+// The options table of docs/learning.md (header, separator and one row per option).
+std::string train_options_markdown();
+
+}  // namespace isac::train

@@ -1,0 +1,141 @@
+// The train section's option table: the docs table is generated from it, every error names
+// the key, the value and what was expected (and the file when there is one), the JSON reads
+// back to the same config, and the modes are enums with one name each.
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "services/train/trainer.hpp"
+#include "tests/policy/policy_test_util.hpp"
+
+namespace isac::train {
+namespace {
+
+using policy::testing::toy_document;
+
+// The message of the ConfigError that parsing `document`'s train section throws ("" if none).
+std::string train_error(const nlohmann::json& document) {
+  try {
+    parse_train_config(sim::parse_config(document));
+  } catch (const sim::ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(TrainConfig, DocsTableIsTheOptionTable) {
+  std::ifstream in(std::string(ISAC_DOCS_DIR) + "/learning.md");
+  ASSERT_TRUE(in) << ISAC_DOCS_DIR "/learning.md";
+  std::stringstream docs;
+  docs << in.rdbuf();
+  const std::string table = train_options_markdown();
+  EXPECT_NE(docs.str().find(table), std::string::npos)
+      << "docs/learning.md must hold the train options table as train_options_markdown() writes it:\n"
+      << table;
+}
+
+TEST(TrainConfig, EveryOptionHasOneRowAndOneJsonKey) {
+  const nlohmann::json j = train_config_json(TrainConfig{});
+  EXPECT_EQ(j.size(), train_options().size());
+  const std::string table = train_options_markdown();
+  for (const TrainOption& o : train_options()) {
+    EXPECT_TRUE(j.contains(o.key)) << o.key;
+    EXPECT_NE(table.find("| `" + o.key + "` |"), std::string::npos) << o.key;
+    EXPECT_FALSE(o.help.empty()) << o.key;
+  }
+  // Header, rule and one row per option.
+  EXPECT_EQ(static_cast<size_t>(std::count(table.begin(), table.end(), '\n')), 2 + train_options().size());
+}
+
+TEST(TrainConfig, ErrorsNameTheKeyTheValueAndTheExpectation) {
+  nlohmann::json d = toy_document();
+  d["train"]["learning_rate"] = -1;
+  EXPECT_EQ(train_error(d), "train.learning_rate = -1: expected a number in [1e-8, 1]");
+  d = toy_document();
+  d["train"]["learning_rate"] = "fast";
+  EXPECT_EQ(train_error(d), "train.learning_rate = \"fast\": expected a number in [1e-8, 1]");
+  d = toy_document();
+  d["train"]["batch_episodes"] = 2.5;
+  EXPECT_EQ(train_error(d), "train.batch_episodes = 2.5: expected an integer in [1, 4096]");
+  d = toy_document();
+  d["train"]["normalize_advantage"] = 1;
+  EXPECT_EQ(train_error(d), "train.normalize_advantage = 1: expected true or false");
+  d = toy_document();
+  d["train"]["credit"] = "uav";
+  EXPECT_EQ(train_error(d), "train.credit = \"uav\": expected one of \"team\", \"agent\"");
+  d = toy_document();
+  d["train"]["comm"] = "radio";
+  EXPECT_EQ(train_error(d), "train.comm = \"radio\": expected one of \"channel\", \"perfect\", \"none\"");
+  d = toy_document();
+  d["train"]["episodes_per_epoch"] = 7;
+  EXPECT_EQ(train_error(d), "train.episodes_per_epoch = 7: expected a multiple of train.batch_episodes = 4");
+  d = toy_document();
+  d["uav"]["count"] = 1;
+  EXPECT_EQ(train_error(d), "uav.count = 1: expected at least 2 for training");
+  // An integral floating-point value is an integer.
+  d = toy_document();
+  d["train"]["epochs"] = 3.0;
+  EXPECT_EQ(parse_train_config(sim::parse_config(d)).epochs, 3);
+  // With the file it came from.
+  d = toy_document();
+  d["train"]["gae_lambda"] = 2;
+  try {
+    parse_train_config(sim::parse_config(d), "runs/toy.json");
+    ADD_FAILURE() << "gae_lambda = 2 accepted";
+  } catch (const sim::ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()), "runs/toy.json: train.gae_lambda = 2: expected a number in [0, 1]");
+  }
+}
+
+TEST(TrainConfig, RunTrainingNamesTheFile) {
+  const std::string dir = ::testing::TempDir() + "/isac_train_bad_config";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  nlohmann::json d = toy_document();
+  d["train"]["comm_bonus"] = -0.5;
+  const std::string config = dir + "/bad.json";
+  std::ofstream(config) << d.dump();
+  RunOptions o;
+  o.config_path = config;
+  o.out_dir = dir + "/run";
+  try {
+    run_training(o);
+    ADD_FAILURE() << "comm_bonus = -0.5 accepted";
+  } catch (const sim::ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()), config + ": train.comm_bonus = -0.5: expected a number in [0, 1e9]");
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir + "/run/checkpoint.pt"));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(TrainConfig, JsonReadsBackToTheSameConfig) {
+  nlohmann::json d = toy_document();
+  d["train"]["credit"] = "agent";
+  d["train"]["comm"] = "none";
+  d["train"]["novelty_cell_m"] = 40;
+  d["train"]["comm_bonus_team"] = true;
+  d["train"]["rollout_threads"] = 3;
+  const TrainConfig first = parse_train_config(sim::parse_config(d));
+  EXPECT_EQ(first.credit, Credit::kAgent);
+  EXPECT_EQ(first.comm, policy::CommMode::kNone);
+  const nlohmann::json j = train_config_json(first);
+  EXPECT_EQ(j.at("credit"), "agent");
+  EXPECT_EQ(j.at("comm"), "none");
+  EXPECT_EQ(j.at("optimizer"), "rmsprop");
+  EXPECT_EQ(j.at("novelty_cell_m"), 40.0);
+  EXPECT_TRUE(j.at("batch_episodes").is_number_integer());
+  d["train"] = j;
+  EXPECT_EQ(train_config_json(parse_train_config(sim::parse_config(d))), j);
+}
+
+TEST(TrainConfig, ModeNames) {
+  EXPECT_EQ(credit_name(Credit::kTeam), "team");
+  EXPECT_EQ(credit_name(Credit::kAgent), "agent");
+  EXPECT_EQ(optimizer_name(Optimizer::kRmsprop), "rmsprop");
+}
+
+}  // namespace
+}  // namespace isac::train
