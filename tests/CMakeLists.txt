@@ -2,6 +2,7 @@
 add_subdirectory(support)
 add_subdirectory(sim)
 add_subdirectory(scripted)
+add_subdirectory(report)
 add_subdirectory(tools)
 if(ISAC_WITH_TORCH)
   add_subdirectory(policy)

@@ -6,7 +6,8 @@ namespace isac::train {
 void discounted_returns(const float* rewards, int T, size_t R, double gamma, double scale, float* returns) {
   for (size_t r = 0; r < R; ++r) {
     double g = 0;
-    for (int t = T - 1; t >= 0; --t) returns[t * R + r] = static_cast<float>(g = rewards[t * R + r] * scale + gamma * g);
+    for (int t = T - 1; t >= 0; --t)
+      returns[t * R + r] = static_cast<float>(g = rewards[t * R + r] * scale + gamma * g);
   }
 }
 

@@ -18,8 +18,8 @@ void credit_own_links(sim::RewardMode mode, int num_uavs, int q_max, const doubl
   }
 }
 
-void credit_new_targets(int num_uavs, int num_targets, int q_max, const uint8_t* covered_before,
-                        const int* sensed_link, const int* sensed_count, std::vector<int>& sensed_by, float* row) {
+void credit_new_targets(int num_uavs, int num_targets, int q_max, const uint8_t* covered_before, const int* sensed_link,
+                        const int* sensed_count, std::vector<int>& sensed_by, float* row) {
   sensed_by.assign(static_cast<size_t>(num_targets), 0);
   for (int m = 0; m < num_uavs; ++m) {
     for (int k = 0; k < sensed_count[m]; ++k) {
@@ -86,8 +86,7 @@ void NoveltyGrid::add_bonus(int env, int num_uavs, const double* uav_xyz, double
   }
 }
 
-RewardShaper::RewardShaper(const sim::Config& config, const sim::Model& model, const TrainConfig& train,
-                           int num_envs)
+RewardShaper::RewardShaper(const sim::Config& config, const sim::Model& model, const TrainConfig& train, int num_envs)
     : mode_(config.reward.mode),
       threshold_db_(config.sensing.threshold_db),
       num_uavs_(model.num_uavs),

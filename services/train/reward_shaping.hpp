@@ -26,8 +26,8 @@ void credit_own_links(sim::RewardMode mode, int num_uavs, int q_max, const doubl
 // (covered_before [target]) that it and k - 1 other UAVs sensed in this step (sensed_link
 // [uav][q_max] as bs * q + target, sensed_count [uav]). `sensed_by` is scratch of
 // num_targets counters. The shares sum to the number of newly covered targets.
-void credit_new_targets(int num_uavs, int num_targets, int q_max, const uint8_t* covered_before,
-                        const int* sensed_link, const int* sensed_count, std::vector<int>& sensed_by, float* row);
+void credit_new_targets(int num_uavs, int num_targets, int q_max, const uint8_t* covered_before, const int* sensed_link,
+                        const int* sensed_count, std::vector<int>& sensed_by, float* row);
 
 // Communication bonus: UAV m earns bonus x (its messages of the step decoded) / (M - 1), from
 // link_status [tx][rx] of the environment; added to its own row entry, or, with `to_team`,

@@ -27,7 +27,7 @@ std::string format_number(double x) {
   const bool scientific = x != 0 && (std::fabs(x) < 1e-3 || std::fabs(x) >= 1e5);
   char buf[64];
   for (int precision = 0; precision < 17; ++precision) {
-    std::snprintf(buf, sizeof buf, scientific ? "%.*e" : "%.*g", scientific ? precision : precision + 1, x);
+    std::snprintf(buf, sizeof buf, scientific ? "%.*e" : "%.*f", precision, x);
     if (std::strtod(buf, nullptr) == x) break;
   }
   std::string text = buf;
@@ -74,8 +74,7 @@ TrainOption number(const char* key, double TrainConfig::*member, double min, dou
 }
 
 // An integer in [min, max] (an integral floating-point value counts).
-TrainOption integer(const char* key, int TrainConfig::*member, int min, int max, const char* unit,
-                    const char* help) {
+TrainOption integer(const char* key, int TrainConfig::*member, int min, int max, const char* unit, const char* help) {
   const std::string allowed = range_text(min, max);
   return {key,
           unit,

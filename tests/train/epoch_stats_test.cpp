@@ -2,6 +2,9 @@
 // and both read back; an epoch sums or averages its updates as the table says.
 #include "services/train/epoch_stats.hpp"
 
+#include <fstream>
+#include <sstream>
+
 #include <gtest/gtest.h>
 
 namespace isac::train {
@@ -87,6 +90,23 @@ TEST(EpochStats, AnEpochSumsCountsAndAveragesMeans) {
   EXPECT_EQ(epoch.epoch, 0);
   EXPECT_EQ(epoch.seconds, 0.0);
   EXPECT_EQ(epoch.env_steps_per_s, 0.0);
+}
+
+TEST(EpochStats, DocsListTheColumnsOfTheTable) {
+  std::ifstream in(std::string(ISAC_DOCS_DIR) + "/learning.md");
+  ASSERT_TRUE(in);
+  std::stringstream docs;
+  docs << in.rdbuf();
+  // The backticked list after "a test compares this list with it): ", line breaks as spaces.
+  const std::string text = docs.str(), marker = "a test compares this list with it): `";
+  const size_t begin = text.find(marker);
+  ASSERT_NE(begin, std::string::npos) << "docs/learning.md lost the log column list";
+  const size_t end = text.find('`', begin + marker.size());
+  std::string listed;
+  for (const char c : text.substr(begin + marker.size(), end - begin - marker.size())) {
+    if (c != ' ' && c != '\n') listed += c;
+  }
+  EXPECT_EQ(listed, epoch_stats_csv_header());
 }
 
 }  // namespace
