@@ -11,6 +11,8 @@
 
 #include <gtest/gtest.h>
 
+#include "services/sim/json_reader.hpp"
+
 namespace isac::train {
 namespace {
 
@@ -101,6 +103,33 @@ TEST(Figures, RejectsABadScenarioBeforeTraining) {
   o.config_path = "/nonexistent.json";
   o.out_dir = ::testing::TempDir() + "/figures_bad";
   EXPECT_THROW(run_figures(o), std::exception);
+}
+
+TEST(Figures, ABadTrainSectionNamesTheFileBeforeTraining) {
+  nlohmann::json d;
+  std::ifstream(std::string(ISAC_CONFIG_DIR) + "/paper.json") >> d;
+  d["train"]["learning_rate"] = -1;
+  const std::string dir = ::testing::TempDir() + "/figures_bad_train_" + std::to_string(::getpid());
+  fs::create_directories(dir);
+  const std::string config = dir + "/bad.json";
+  std::ofstream(config) << d.dump();
+  FiguresOptions o;
+  o.config_path = config;
+  o.out_dir = dir + "/out";
+  o.q_values = {25};
+  o.m_values = {};
+  o.seeds = 1;
+  int progress_lines = 0;
+  o.progress = [&](const std::string&) { ++progress_lines; };
+  try {
+    run_figures(o);
+    ADD_FAILURE() << "learning_rate = -1 accepted";
+  } catch (const sim::ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              config + " (run M5_q25_s1): train.learning_rate = -1: expected a number in [1e-8, 1]");
+  }
+  EXPECT_EQ(progress_lines, 0);
+  fs::remove_all(dir);
 }
 
 }  // namespace
