@@ -147,6 +147,7 @@ TrainOption choice(const char* key, Enum TrainConfig::*member, std::vector<std::
           }};
 }
 
+// The config name of `value` in `names`.
 template <typename Enum>
 std::string name_of(const std::vector<std::pair<Enum, std::string>>& names, Enum value) {
   for (const auto& [v, name] : names) {

@@ -61,7 +61,7 @@ struct TrainConfig {
   int comm_perfect_epochs = 0;
   // GAE lambda (1: Monte-Carlo returns).
   double gae_lambda = 1.0;
-  // Exploration bonus per newly visited grid cell (reward units; 0: off) and the cell size.
+  // Exploration bonus per newly visited grid cell (reward units; 0: off).
   double novelty_bonus = 0;
   // Side of a novelty grid cell (m).
   double novelty_cell_m = 100;
