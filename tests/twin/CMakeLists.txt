@@ -1,7 +1,7 @@
 # Tests of the DDS twin: input checks, the QoS contract (XML = code, loopback only), and the
 # twin and agents as real processes on loopback (equivalence with the in-process runner,
 # faults, bad input, domain isolation). Each test picks random domain ids.
-add_executable(twin_tests validate_test.cpp qos_test.cpp twin_process_test.cpp)
+add_executable(twin_tests validate_test.cpp qos_test.cpp twin_process_test.cpp profile_test.cpp)
 target_compile_definitions(twin_tests PRIVATE
   ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
   ISAC_TWIN_EXE="$<TARGET_FILE:isac-twin>"

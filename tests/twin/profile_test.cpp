@@ -1,0 +1,263 @@
+// The XML participant profile as the real programs apply it: isac-twin and isac-agent started
+// with FASTRTPS_DEFAULT_PROFILES_FILE pointing at variants of config/qos/isac.xml. A profile
+// that turns the builtin transports on is refused by each program's first participant (log
+// line; loopback default used, an episode completes); a UDPv4-only profile is used from the
+// first participant on (no Fast DDS shared-memory segment mapped, while the shipped profile
+// maps them). The transports in use are read from /proc: the process's mapped files
+// (/dev/shm/fastrtps_*) and its UDP sockets (local addresses of its socket inodes). Every
+// profile whitelists only 127.0.0.1. No wall-clock time is asserted.
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include "tests/support/spawn.hpp"
+#include "tests/twin/twin_test_util.hpp"
+
+namespace isac::twin {
+namespace {
+
+using namespace std::chrono_literals;
+
+// Steps per episode of the short scenario these tests play.
+constexpr int kShortEpisodeSteps = 10;
+
+// A child program (stdout and stderr in files) whose pid the test reads /proc with; killed
+// (SIGKILL) if still alive at destruction.
+class Child {
+ public:
+  Child(const std::string& exe, const std::vector<std::string>& args, const std::string& name)
+      : out_path_(testing::temp_path(name) + ".out"), err_path_(out_path_ + ".err") {
+    pid_ = test_support::spawn_process(exe, args, out_path_, err_path_, /*append=*/false);
+  }
+  ~Child() {
+    if (!exited_) {
+      ::kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+
+  // Its process id.
+  pid_t pid() const { return pid_; }
+  // Sends a signal.
+  void kill(int sig) const { ::kill(pid_, sig); }
+  // Waits up to `timeout` for the exit; the exit code (128 + signal when killed), or -1 on
+  // timeout (it is then killed).
+  int wait(std::chrono::milliseconds timeout) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    int status = 0;
+    while (waitpid(pid_, &status, WNOHANG) != pid_) {
+      if (std::chrono::steady_clock::now() > until) {
+        ::kill(pid_, SIGKILL);
+        waitpid(pid_, nullptr, 0);
+        exited_ = true;
+        return -1;
+      }
+      std::this_thread::sleep_for(20ms);
+    }
+    exited_ = true;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  }
+  // What it wrote so far.
+  std::string out() const { return testing::read_file(out_path_); }
+  std::string err() const { return testing::read_file(err_path_); }
+
+ private:
+  std::string out_path_, err_path_;
+  pid_t pid_ = -1;
+  bool exited_ = false;
+};
+
+// What a process has open for DDS, read from /proc/<pid>.
+struct TransportsInUse {
+  // Mapped Fast DDS shared-memory files (/dev/shm/fastrtps_*), deduplicated.
+  std::set<std::string> shm_files;
+  // Local addresses "a.b.c.d:port" of its bound UDP sockets.
+  std::set<std::string> udp_addresses;
+};
+
+// "0100007F:1CE8" (the /proc/net/udp form, address in host byte order on x86) -> "127.0.0.1:7400".
+std::string decode_proc_address(const std::string& hex) {
+  const unsigned long ip = std::stoul(hex.substr(0, 8), nullptr, 16);
+  const unsigned long port = std::stoul(hex.substr(9), nullptr, 16);
+  return std::to_string(ip & 0xff) + "." + std::to_string((ip >> 8) & 0xff) + "." + std::to_string((ip >> 16) & 0xff) +
+         "." + std::to_string(ip >> 24) + ":" + std::to_string(port);
+}
+
+// The transports process `pid` uses now.
+TransportsInUse transports_of(pid_t pid) {
+  TransportsInUse in_use;
+  const std::string proc = "/proc/" + std::to_string(pid);
+  std::ifstream maps(proc + "/maps");
+  for (std::string line; std::getline(maps, line);) {
+    const auto at = line.find("/dev/shm/fastrtps_");
+    if (at != std::string::npos) in_use.shm_files.insert(line.substr(at));
+  }
+  std::set<std::string> socket_inodes;
+  std::error_code ec;
+  for (const auto& fd : std::filesystem::directory_iterator(proc + "/fd", ec)) {
+    const std::string target = std::filesystem::read_symlink(fd.path(), ec).string();
+    if (!ec && target.rfind("socket:[", 0) == 0) socket_inodes.insert(target.substr(8, target.size() - 9));
+  }
+  std::ifstream udp(proc + "/net/udp");
+  std::string line;
+  std::getline(udp, line);  // header
+  while (std::getline(udp, line)) {
+    std::istringstream fields(line);
+    std::string slot, local, remote, state, queues, timer, retransmits, uid, timeout, inode;
+    fields >> slot >> local >> remote >> state >> queues >> timer >> retransmits >> uid >> timeout >> inode;
+    if (socket_inodes.count(inode)) in_use.udp_addresses.insert(decode_proc_address(local));
+  }
+  return in_use;
+}
+
+// Whether `in_use` has a UDP socket bound to 127.0.0.1: a participant's receiver resources,
+// opened after all its transports (shared memory included) are registered, so from then on
+// its shared-memory segment is mapped if it has that transport.
+bool has_loopback_socket(const TransportsInUse& in_use) {
+  for (const auto& a : in_use.udp_addresses) {
+    if (a.rfind("127.0.0.1:", 0) == 0) return true;
+  }
+  return false;
+}
+
+// The transports of `process` once its participant is up (waits up to 30 s for a loopback
+// socket; a failure names what it saw).
+TransportsInUse transports_once_up(const Child& process) {
+  const pid_t pid = process.pid();
+  const auto until = std::chrono::steady_clock::now() + 30s;
+  TransportsInUse in_use = transports_of(pid);
+  while (!has_loopback_socket(in_use) && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(10ms);
+    in_use = transports_of(pid);
+  }
+  EXPECT_TRUE(has_loopback_socket(in_use)) << "no UDP socket on 127.0.0.1\n" << process.err();
+  return in_use;
+}
+
+// config/qos/isac.xml with `from` replaced by `to` (which must occur), written to a temp file.
+std::string write_profile(const std::string& from, const std::string& to) {
+  std::string xml = testing::read_file(std::string(ISAC_CONFIG_DIR) + "/qos/isac.xml");
+  const auto at = xml.find(from);
+  EXPECT_NE(at, std::string::npos) << "config/qos/isac.xml no longer has " << from;
+  if (at != std::string::npos) xml.replace(at, from.size(), to);
+  const std::string path = testing::temp_path("profile") + ".xml";
+  std::ofstream(path) << xml;
+  return path;
+}
+
+// Sets FASTRTPS_DEFAULT_PROFILES_FILE for the children started while it lives.
+class ProfilesFile {
+ public:
+  explicit ProfilesFile(const std::string& path) { setenv("FASTRTPS_DEFAULT_PROFILES_FILE", path.c_str(), 1); }
+  ~ProfilesFile() { unsetenv("FASTRTPS_DEFAULT_PROFILES_FILE"); }
+  ProfilesFile(const ProfilesFile&) = delete;
+  ProfilesFile& operator=(const ProfilesFile&) = delete;
+};
+
+// What a short run of a twin and one agent (all UAVs) showed.
+struct ShortRun {
+  int domain = 0;
+  TransportsInUse twin, agent;
+  std::string twin_err, agent_err;
+  nlohmann::json summary, counters;
+};
+
+// Plays one short episode with the twin and one agent started with `profile` as their
+// profiles file; reads each one's transports while it runs (the twin's before any agent
+// exists, the agent's after the twin finished, so both on their first participant).
+ShortRun run_with_profile(const std::string& profile) {
+  const std::string config = testing::write_config({{"episode", {{"max_steps", kShortEpisodeSteps}}}});
+  ShortRun run;
+  run.domain = testing::random_domain();
+  const std::string domain = std::to_string(run.domain);
+  ProfilesFile profiles(profile);
+  Child twin(ISAC_TWIN_EXE,
+             {"--config", config, "--domain", domain, "--episodes", "1", "--seed", "3", "--deadline-ms", "10000",
+              "--join-timeout-ms", "60000"},
+             "twin");
+  run.twin = transports_once_up(twin);
+  Child agent(ISAC_AGENT_EXE, {"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain}, "agent");
+  EXPECT_EQ(twin.wait(120s), 0) << twin.err();
+  run.agent = transports_once_up(agent);
+  agent.kill(SIGTERM);
+  EXPECT_EQ(agent.wait(20s), 0) << agent.err();
+  run.twin_err = twin.err();
+  run.agent_err = agent.err();
+  run.summary = testing::twin_summary(twin.out());
+  run.counters = testing::twin_counters(run.twin_err);
+  return run;
+}
+
+// Whether the run played its one episode to the end with every action answered.
+void expect_episode_completed(const ShortRun& run) {
+  ASSERT_TRUE(run.summary.is_object()) << run.twin_err;
+  EXPECT_EQ(run.summary["episodes"], 1);
+  EXPECT_EQ(run.summary["per_episode"][0]["steps"], kShortEpisodeSteps);
+  ASSERT_TRUE(run.counters.is_object()) << run.twin_err;
+  EXPECT_EQ(run.counters["missed_actions"], 0) << run.twin_err << run.agent_err;
+}
+
+// Every UDP socket of `in_use` is on 127.0.0.1, or is the discovery multicast receiver of
+// `domain` (bound to Fast DDS's group 239.255.0.1 on port 7400 + 250 domain, joined on lo only).
+void expect_loopback_udp_only(const TransportsInUse& in_use, int domain, const std::string& who) {
+  const std::string discovery = "239.255.0.1:" + std::to_string(7400 + 250 * domain);
+  for (const auto& a : in_use.udp_addresses) {
+    EXPECT_TRUE(a.rfind("127.0.0.1:", 0) == 0 || a == discovery) << who << " has a UDP socket on " << a;
+  }
+}
+
+// The refusal line a program logs for a profile with builtin transports on.
+constexpr const char* kRefusal = "refusing the XML participant profile: builtin transports are on";
+
+TEST(ParticipantProfileTest, BuiltinTransportsProfileIsRefusedFromTheFirstParticipant) {
+  const std::string profile = write_profile("<useBuiltinTransports>false</useBuiltinTransports>",
+                                            "<useBuiltinTransports>true</useBuiltinTransports>");
+  const ShortRun run = run_with_profile(profile);
+  EXPECT_NE(run.twin_err.find(std::string("isac-twin: ") + kRefusal), std::string::npos) << run.twin_err;
+  EXPECT_NE(run.agent_err.find(std::string("isac-agent: ") + kRefusal), std::string::npos) << run.agent_err;
+  // The agent never reopened its participant: the refusal came from its first one.
+  EXPECT_EQ(run.agent_err.find("reopening the DDS participant"), std::string::npos) << run.agent_err;
+  expect_episode_completed(run);
+  // The loopback default in use: shared memory plus UDP on 127.0.0.1 only.
+  EXPECT_FALSE(run.twin.shm_files.empty());
+  EXPECT_FALSE(run.agent.shm_files.empty());
+  expect_loopback_udp_only(run.twin, run.domain, "the twin");
+  expect_loopback_udp_only(run.agent, run.domain, "the agent");
+}
+
+TEST(ParticipantProfileTest, UdpOnlyProfileIsUsedFromTheFirstParticipant) {
+  // The shipped profile maps shared memory (so the check below can fail) ...
+  const ShortRun shipped = run_with_profile(std::string(ISAC_CONFIG_DIR) + "/qos/isac.xml");
+  expect_episode_completed(shipped);
+  EXPECT_FALSE(shipped.twin.shm_files.empty());
+  EXPECT_FALSE(shipped.agent.shm_files.empty());
+  // ... and without its shared-memory transport neither program maps any.
+  const std::string profile = write_profile(
+      "<transport_id>isac_udp_loopback</transport_id>\n          <transport_id>isac_shm</transport_id>",
+      "<transport_id>isac_udp_loopback</transport_id>");
+  const ShortRun udp_only = run_with_profile(profile);
+  expect_episode_completed(udp_only);
+  EXPECT_TRUE(udp_only.twin.shm_files.empty()) << "the twin maps " << *udp_only.twin.shm_files.begin();
+  EXPECT_TRUE(udp_only.agent.shm_files.empty()) << "the agent maps " << *udp_only.agent.shm_files.begin();
+  expect_loopback_udp_only(udp_only.twin, udp_only.domain, "the twin");
+  expect_loopback_udp_only(udp_only.agent, udp_only.domain, "the agent");
+  EXPECT_EQ(udp_only.twin_err.find("refusing"), std::string::npos) << udp_only.twin_err;
+  EXPECT_EQ(udp_only.agent_err.find("refusing"), std::string::npos) << udp_only.agent_err;
+}
+
+}  // namespace
+}  // namespace isac::twin
