@@ -94,6 +94,10 @@ bool is_loopback_only(const fdds::DomainParticipantQos& qos, std::string* why) {
 fdds::DomainParticipantQos participant_qos(const std::string& name, bool statistics) {
   fdds::DomainParticipantQos qos;
   auto* factory = fdds::DomainParticipantFactory::get_instance();
+  // Fast DDS 2.9.1 reads FASTRTPS_DEFAULT_PROFILES_FILE lazily, in the first create_participant;
+  // get_participant_qos_from_profile does not, so without this a process's first participant
+  // would ignore the profile (and the refusal rule). Loads once; later calls do nothing.
+  factory->load_profiles();
   if (factory->get_participant_qos_from_profile("isac_participant", qos) == RC::RETCODE_OK) {
     std::string why;
     if (!is_loopback_only(qos, &why) && !network_allowed()) {

@@ -41,7 +41,9 @@ eprosima::fastdds::dds::DomainParticipantQos default_participant_qos(const std::
 bool is_loopback_only(const eprosima::fastdds::dds::DomainParticipantQos& qos, std::string* why);
 
 // The participant QoS to use: the XML profile "isac_participant" when a profiles file is
-// loaded and it is loopback-only (or ISAC_DDS_ALLOW_NETWORK=1), else the code default.
+// loaded and it is loopback-only (or ISAC_DDS_ALLOW_NETWORK=1), else the code default. Loads
+// the default profiles file (FASTRTPS_DEFAULT_PROFILES_FILE) first, so the profile holds from
+// a process's first participant on.
 eprosima::fastdds::dds::DomainParticipantQos participant_qos(const std::string& name, bool statistics);
 
 // How to create a Participant.

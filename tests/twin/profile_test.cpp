@@ -3,7 +3,9 @@
 // that turns the builtin transports on is refused by each program's first participant (log
 // line; loopback default used, an episode completes); a UDPv4-only profile is used from the
 // first participant on (no Fast DDS shared-memory segment mapped, while the shipped profile
-// maps them). The transports in use are read from /proc: the process's mapped files
+// maps them); an agent's writer QoS profile holds on its first participant too (a best-effort
+// action writer meets the twin's reliable reader as incompatible). The transports in use are
+// read from /proc: the process's mapped files
 // (/dev/shm/fastrtps_*) and its UDP sockets (local addresses of its socket inodes). Every
 // profile whitelists only 127.0.0.1. No wall-clock time is asserted.
 #include <signal.h>
@@ -228,9 +230,10 @@ TEST(ParticipantProfileTest, BuiltinTransportsProfileIsRefusedFromTheFirstPartic
                                             "<useBuiltinTransports>true</useBuiltinTransports>");
   const ShortRun run = run_with_profile(profile);
   EXPECT_NE(run.twin_err.find(std::string("isac-twin: ") + kRefusal), std::string::npos) << run.twin_err;
-  EXPECT_NE(run.agent_err.find(std::string("isac-agent: ") + kRefusal), std::string::npos) << run.agent_err;
+  EXPECT_NE(run.agent_err.find(std::string("isac-agent[0,1,2,3,4]: ") + kRefusal), std::string::npos) << run.agent_err;
   // The agent never reopened its participant: the refusal came from its first one.
-  EXPECT_EQ(run.agent_err.find("reopening the DDS participant"), std::string::npos) << run.agent_err;
+  EXPECT_NE(run.agent_err.find("participant reopened 0 time(s), 0 more after silence"), std::string::npos)
+      << run.agent_err;
   expect_episode_completed(run);
   // The loopback default in use: shared memory plus UDP on 127.0.0.1 only.
   EXPECT_FALSE(run.twin.shm_files.empty());
@@ -246,9 +249,9 @@ TEST(ParticipantProfileTest, UdpOnlyProfileIsUsedFromTheFirstParticipant) {
   EXPECT_FALSE(shipped.twin.shm_files.empty());
   EXPECT_FALSE(shipped.agent.shm_files.empty());
   // ... and without its shared-memory transport neither program maps any.
-  const std::string profile = write_profile(
-      "<transport_id>isac_udp_loopback</transport_id>\n          <transport_id>isac_shm</transport_id>",
-      "<transport_id>isac_udp_loopback</transport_id>");
+  const std::string profile =
+      write_profile("<transport_id>isac_udp_loopback</transport_id>\n          <transport_id>isac_shm</transport_id>",
+                    "<transport_id>isac_udp_loopback</transport_id>");
   const ShortRun udp_only = run_with_profile(profile);
   expect_episode_completed(udp_only);
   EXPECT_TRUE(udp_only.twin.shm_files.empty()) << "the twin maps " << *udp_only.twin.shm_files.begin();
@@ -257,6 +260,57 @@ TEST(ParticipantProfileTest, UdpOnlyProfileIsUsedFromTheFirstParticipant) {
   expect_loopback_udp_only(udp_only.agent, udp_only.domain, "the agent");
   EXPECT_EQ(udp_only.twin_err.find("refusing"), std::string::npos) << udp_only.twin_err;
   EXPECT_EQ(udp_only.agent_err.find("refusing"), std::string::npos) << udp_only.agent_err;
+}
+
+TEST(ParticipantProfileTest, WriterProfilesApplyFromTheFirstParticipant) {
+  // The agent's action writer made best effort by its profile; the twin, without one, requests
+  // reliable actions: the agent's writer reports the incompatible reader, so its QoS came from
+  // the file although it belongs to the agent's first participant.
+  const std::string profile = write_profile(
+      "<data_writer profile_name=\"isac_action_writer\">\n"
+      "      <topic>\n"
+      "        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>\n"
+      "        <resourceLimitsQos>\n"
+      "          <max_samples>1024</max_samples>\n"
+      "          <max_instances>1024</max_instances>\n"
+      "          <max_samples_per_instance>1</max_samples_per_instance>\n"
+      "        </resourceLimitsQos>\n"
+      "      </topic>\n"
+      "      <qos>\n"
+      "        <reliability><kind>RELIABLE</kind></reliability>",
+      "<data_writer profile_name=\"isac_action_writer\">\n"
+      "      <topic>\n"
+      "        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>\n"
+      "        <resourceLimitsQos>\n"
+      "          <max_samples>1024</max_samples>\n"
+      "          <max_instances>1024</max_instances>\n"
+      "          <max_samples_per_instance>1</max_samples_per_instance>\n"
+      "        </resourceLimitsQos>\n"
+      "      </topic>\n"
+      "      <qos>\n"
+      "        <reliability><kind>BEST_EFFORT</kind></reliability>");
+  const std::string config = testing::write_config({{"episode", {{"max_steps", kShortEpisodeSteps}}}});
+  const std::string domain = std::to_string(testing::random_domain());
+  std::unique_ptr<Child> agent;
+  {
+    ProfilesFile profiles(profile);
+    agent = std::make_unique<Child>(
+        ISAC_AGENT_EXE, std::vector<std::string>{"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain},
+        "agent");
+  }
+  Child twin(ISAC_TWIN_EXE,
+             {"--config", config, "--domain", domain, "--episodes", "1", "--deadline-ms", "10000", "--join-timeout-ms",
+              "60000"},
+             "twin");
+  const std::string incompatible = "isac/action writer: a reader requested incompatible QoS (reliability)";
+  const auto until = std::chrono::steady_clock::now() + 60s;
+  while (agent->err().find(incompatible) == std::string::npos && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(20ms);
+  }
+  EXPECT_NE(agent->err().find(incompatible), std::string::npos) << agent->err() << twin.err();
+  agent->kill(SIGTERM);
+  EXPECT_EQ(agent->wait(20s), 0) << agent->err();
+  EXPECT_NE(agent->err().find("participant reopened 0 time(s)"), std::string::npos) << agent->err();
 }
 
 }  // namespace
