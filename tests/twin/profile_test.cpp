@@ -5,9 +5,9 @@
 // first participant on (no Fast DDS shared-memory segment mapped, while the shipped profile
 // maps them); an agent's writer QoS profile holds on its first participant too (a best-effort
 // action writer meets the twin's reliable reader as incompatible). The transports in use are
-// read from /proc: the process's mapped files
-// (/dev/shm/fastrtps_*) and its UDP sockets (local addresses of its socket inodes). Every
-// profile whitelists only 127.0.0.1. No wall-clock time is asserted.
+// read from /proc: the process's mapped files (/dev/shm/fastrtps_*) and its UDP sockets (local
+// addresses of its socket inodes). Every profile whitelists only 127.0.0.1. No wall-clock time
+// is asserted.
 #include <signal.h>
 #include <unistd.h>
 
