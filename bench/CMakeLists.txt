@@ -9,7 +9,7 @@ if(TARGET isac_twin_core AND TARGET isac-agent)
   add_executable(twin_latency twin_latency.cpp)
   target_compile_definitions(twin_latency PRIVATE
     ISAC_AGENT_EXE="$<TARGET_FILE:isac-agent>")
-  target_link_libraries(twin_latency PRIVATE isac_twin_core isac_cli isac_test_support)
+  target_link_libraries(twin_latency PRIVATE isac_twin_core isac_scripted isac_cli isac_test_support)
   add_dependencies(twin_latency isac-agent)
   isac_project_target(twin_latency)
 endif()

@@ -25,6 +25,7 @@
 #include <nlohmann/json.hpp>
 #include <sys/wait.h>
 
+#include "agents/scripted/scripted.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
 #include "services/dds/health.hpp"
@@ -190,9 +191,11 @@ int main(int argc, char** argv) {
     const std::string policy = args.text_or("--policy", "greedy");
     const bool json = args.has("--json");
     args.finish();
+    if (!policy.ends_with(".pt") && !isac::scripted::is_scripted_policy(policy))
+      throw isac::cli::UsageError("--policy \"" + policy + "\": expected " +
+                                  isac::scripted::scripted_policy_list("a checkpoint file (.pt)"));
     isac::dds::set_log_identity("twin_latency", false);
-    nlohmann::json base;
-    std::ifstream(config_path) >> base;
+    const nlohmann::json base = isac::sim::read_json_file(config_path);
     std::vector<int> counts;
     std::stringstream in(list);
     for (std::string item; std::getline(in, item, ',');) counts.push_back(std::stoi(item));

@@ -1,5 +1,6 @@
 #include "agents/scripted/scripted.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -35,14 +36,14 @@ class GreedyPolicy : public ScriptedPolicy {
   }
   Decision act(const float* o) override {
     const double w = model_.config.area.width_m, h = model_.config.area.height_m;
-    const double x = o[0] * w, y = o[1] * h;
+    const double x = o[sim::kObsOwnX] * w, y = o[sim::kObsOwnY] * h;
     const double radius = model_.config.baselines.greedy_visit_radius_m;
     Decision d;
     d.power = model_.num_powers - 1;
     for (int e = 0; e < model_.q_max; ++e) {
-      const float* entry = o + 2 + sim::kObsEntrySize * e;
-      if (entry[5] == 0.0f) break;
-      const double tx = entry[1] * w, ty = entry[2] * h;
+      const float* entry = o + sim::obs_entry_offset(e);
+      if (entry[sim::kEntryValid] == 0.0f) break;
+      const double tx = entry[sim::kEntryTargetX] * w, ty = entry[sim::kEntryTargetY] * h;
       if (is_visited(tx, ty)) continue;
       if (std::hypot(tx - x, ty - y) <= radius) {
         visited_.push_back({tx, ty});
@@ -96,7 +97,7 @@ class LawnmowerPolicy : public ScriptedPolicy {
     direction_ = 1;
   }
   Decision act(const float* o) override {
-    const double x = o[0] * model_.config.area.width_m, y = o[1] * model_.config.area.height_m;
+    const double x = o[sim::kObsOwnX] * model_.config.area.width_m, y = o[sim::kObsOwnY] * model_.config.area.height_m;
     const double step = model_.config.uav.speed_mps * model_.config.episode.step_s;
     Decision d;
     d.power = model_.num_powers - 1;
@@ -119,18 +120,61 @@ class LawnmowerPolicy : public ScriptedPolicy {
   int next_ = 0, direction_ = 1;
 };
 
+// One registered scripted policy: its name and its factory.
+struct RegistryEntry {
+  const char* name;
+  std::unique_ptr<ScriptedPolicy> (*make)(const Model& model);
+};
+
+// Every scripted policy, in listing order: the single place a name is spelled.
+const std::vector<RegistryEntry>& registry() {
+  static const std::vector<RegistryEntry> entries{
+      {"random", [](const Model& m) -> std::unique_ptr<ScriptedPolicy> { return std::make_unique<RandomPolicy>(m); }},
+      {"greedy", [](const Model& m) -> std::unique_ptr<ScriptedPolicy> { return std::make_unique<GreedyPolicy>(m); }},
+      {"lawnmower",
+       [](const Model& m) -> std::unique_ptr<ScriptedPolicy> { return std::make_unique<LawnmowerPolicy>(m); }},
+  };
+  return entries;
+}
+
 }  // namespace
 
 const std::vector<std::string>& scripted_policy_names() {
-  static const std::vector<std::string> names{"random", "greedy", "lawnmower"};
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> out;
+    for (const auto& entry : registry()) out.push_back(entry.name);
+    return out;
+  }();
   return names;
 }
 
+bool is_scripted_policy(const std::string& name) {
+  const auto& names = scripted_policy_names();
+  return std::find(names.begin(), names.end(), name) != names.end();
+}
+
+std::string scripted_policy_list(const std::string& alternative) {
+  std::vector<std::string> items = scripted_policy_names();
+  if (!alternative.empty()) items.push_back(alternative);
+  std::string out;
+  for (size_t i = 0; i < items.size(); ++i) {
+    if (i > 0) out += i + 1 == items.size() ? " or " : ", ";
+    out += items[i];
+  }
+  return out;
+}
+
+std::string scripted_policy_choices() {
+  std::string out;
+  for (const auto& name : scripted_policy_names()) out += (out.empty() ? "" : "|") + name;
+  return out;
+}
+
 std::unique_ptr<ScriptedPolicy> make_scripted_policy(const std::string& name, const Model& model) {
-  if (name == "random") return std::make_unique<RandomPolicy>(model);
-  if (name == "greedy") return std::make_unique<GreedyPolicy>(model);
-  if (name == "lawnmower") return std::make_unique<LawnmowerPolicy>(model);
-  throw std::invalid_argument("unknown scripted policy \"" + name + "\" (expected random, greedy or lawnmower)");
+  for (const auto& entry : registry()) {
+    if (entry.name == name) return entry.make(model);
+  }
+  throw std::invalid_argument("unknown scripted policy \"" + name + "\" (expected " + scripted_policy_list() + ")");
 }
 
 int move_toward(const Model& model, double dx, double dy) {

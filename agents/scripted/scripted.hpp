@@ -33,10 +33,21 @@ class ScriptedPolicy {
   virtual Decision act(const float* observation) = 0;
 };
 
-// Names accepted by make_scripted_policy.
+// The registry of scripted policy names, in listing order: the one list every tool, usage
+// line and message uses.
 const std::vector<std::string>& scripted_policy_names();
 
-// Builds "random", "greedy" or "lawnmower"; throws std::invalid_argument otherwise.
+// True when `name` is a scripted policy (one of scripted_policy_names()).
+bool is_scripted_policy(const std::string& name);
+
+// The names for a message, "random, greedy or lawnmower"; with `alternative` (e.g. "a
+// checkpoint file") it comes last: "random, greedy, lawnmower or a checkpoint file".
+std::string scripted_policy_list(const std::string& alternative = "");
+
+// The names for a usage line, joined by '|': "random|greedy|lawnmower".
+std::string scripted_policy_choices();
+
+// Builds one of scripted_policy_names(); throws std::invalid_argument naming the allowed ones otherwise.
 std::unique_ptr<ScriptedPolicy> make_scripted_policy(const std::string& name, const sim::Model& model);
 
 // The move among the 8 whose direction is closest to (dx, dy).

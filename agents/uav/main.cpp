@@ -15,9 +15,9 @@
 
 namespace {
 
-const char* const kUsage =
-    "isac-agent (--policy random|greedy|lawnmower | --checkpoint FILE) --uav ID[,ID...] [--domain N]\n"
-    "           [--config FILE] [--once] [--statistics] [--verbose]";
+const std::string kUsage = "isac-agent (--policy " + isac::scripted::scripted_policy_choices() +
+                           " | --checkpoint FILE) --uav ID[,ID...] [--domain N]\n"
+                           "           [--config FILE] [--once] [--statistics] [--verbose]";
 
 std::mutex g_live_mutex;
 isac::uav::Agent* g_live = nullptr;
@@ -39,10 +39,9 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals) {
     throw isac::cli::UsageError("give exactly one of --policy and --checkpoint");
   }
   if (o.backend.checkpoint.empty()) {
-    bool known = false;
-    for (const auto& n : isac::scripted::scripted_policy_names()) known = known || n == o.backend.policy;
-    if (!known)
-      throw isac::cli::UsageError("--policy \"" + o.backend.policy + "\": expected random, greedy or lawnmower");
+    if (!isac::scripted::is_scripted_policy(o.backend.policy))
+      throw isac::cli::UsageError("--policy \"" + o.backend.policy + "\": expected " +
+                                  isac::scripted::scripted_policy_list());
   }
   try {
     o.uav_ids = isac::uav::parse_uav_ids(uavs);

@@ -49,7 +49,8 @@ void validate_backend_spec(const BackendSpec& spec) {
 #ifndef ISAC_AGENT_WITH_POLICY
     throw std::invalid_argument(
         "--checkpoint needs the learned policy library (agents/policy), which this "
-        "build of isac-agent does not have; use --policy random|greedy|lawnmower");
+        "build of isac-agent does not have; use --policy " +
+        scripted::scripted_policy_choices());
 #else
     // Load once up front, so that a bad file fails before the agent waits for a twin.
     try {
@@ -60,10 +61,9 @@ void validate_backend_spec(const BackendSpec& spec) {
 #endif
     return;
   }
-  for (const auto& n : scripted::scripted_policy_names()) {
-    if (n == spec.policy) return;
-  }
-  throw std::invalid_argument("unknown scripted policy \"" + spec.policy + "\" (expected random, greedy or lawnmower)");
+  if (scripted::is_scripted_policy(spec.policy)) return;
+  throw std::invalid_argument("unknown scripted policy \"" + spec.policy + "\" (expected " +
+                              scripted::scripted_policy_list() + ")");
 }
 
 std::unique_ptr<PolicyBackend> make_policy_backend(const BackendSpec& spec, const sim::Model& model) {

@@ -1,11 +1,112 @@
 #include "services/sim/json_reader.hpp"
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <sstream>
 
 namespace isac::sim {
 
 namespace {
+
+// "line L, column C" of 1-based byte position `byte` in `text`.
+std::string line_and_column(const std::string& text, size_t byte) {
+  const size_t end = std::min(byte > 0 ? byte - 1 : 0, text.size());
+  size_t line = 1, column = 1;
+  for (size_t i = 0; i < end; ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      column = 1;
+    } else {
+      ++column;
+    }
+  }
+  return "line " + std::to_string(line) + ", column " + std::to_string(column);
+}
+
+// nlohmann's message without its "[json.exception...] parse error at ...: " prefix.
+std::string parse_error_detail(const std::string& what) {
+  const size_t bracket = what.find("] ");
+  const size_t colon = what.find(": ", bracket == std::string::npos ? 0 : bracket);
+  return colon == std::string::npos ? what : what.substr(colon + 2);
+}
+
+// Tracks where the parser is (for messages) and rejects duplicate keys while it parses.
+class StrictParseTracker {
+ public:
+  explicit StrictParseTracker(std::string source) : source_(std::move(source)) {}
+
+  bool on_event(nlohmann::json::parse_event_t event, const nlohmann::json& parsed) {
+    using Event = nlohmann::json::parse_event_t;
+    switch (event) {
+      case Event::object_start:
+        frames_.push_back({false, 0, "", {}});
+        break;
+      case Event::array_start:
+        frames_.push_back({true, 0, "", {}});
+        break;
+      case Event::key: {
+        Frame& top = frames_.back();
+        top.key = parsed.get<std::string>();
+        if (!top.keys.insert(top.key).second) {
+          const std::string where = frames_.size() == 1 ? "the document root" : container_path();
+          throw ConfigError(source_ + ": duplicate key \"" + top.key + "\" in " + where);
+        }
+        break;
+      }
+      case Event::object_end:
+      case Event::array_end:
+        frames_.pop_back();
+        value_done();
+        break;
+      case Event::value:
+        value_done();
+        break;
+    }
+    return true;
+  }
+
+  // Dotted path of the value being parsed ("comm.carrier_hz", "base_stations[2].x_m").
+  std::string value_path() const {
+    std::string path;
+    for (const auto& f : frames_) {
+      if (f.array) {
+        path += '[';
+        path += std::to_string(f.index);
+        path += ']';
+      } else {
+        if (!path.empty()) path += '.';
+        path += f.key;
+      }
+    }
+    return path.empty() ? "the document root" : path;
+  }
+
+ private:
+  struct Frame {
+    bool array;
+    size_t index;
+    std::string key;
+    std::set<std::string> keys;
+  };
+
+  // Path of the innermost container (for a duplicate key: the object that holds it).
+  std::string container_path() const {
+    StrictParseTracker outer(source_);
+    outer.frames_.assign(frames_.begin(), frames_.end() - 1);
+    return outer.value_path();
+  }
+
+  void value_done() {
+    if (!frames_.empty() && frames_.back().array) ++frames_.back().index;
+  }
+
+  std::string source_;
+  std::vector<Frame> frames_;
+};
 
 std::string range_text(double min, double max) {
   std::ostringstream out;
@@ -16,6 +117,41 @@ std::string range_text(double min, double max) {
 std::string type_name(const nlohmann::json& value) { return value.type_name(); }
 
 }  // namespace
+
+nlohmann::json parse_json_text(const std::string& text, const std::string& source) {
+  StrictParseTracker tracker(source);
+  try {
+    return nlohmann::json::parse(text, [&](int, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
+      return tracker.on_event(event, parsed);
+    });
+  } catch (const nlohmann::json::parse_error& e) {
+    const std::string where = line_and_column(text, e.byte);
+    // A complete document before the failing position means the failure is trailing content.
+    const size_t prefix = std::min(e.byte > 0 ? e.byte - 1 : 0, text.size());
+    if (nlohmann::json::accept(text.substr(0, prefix))) {
+      throw ConfigError(source + ": unexpected content after the JSON document at " + where);
+    }
+    throw ConfigError(source + ": malformed JSON at " + where + ": " + parse_error_detail(e.what()));
+  } catch (const nlohmann::json::out_of_range& e) {
+    // The only range error of the parser: a number that does not fit a double.
+    const std::string what = e.what();
+    const size_t open = what.find('\''), close = what.rfind('\'');
+    const std::string number = open < close ? " " + what.substr(open + 1, close - open - 1) : "";
+    throw ConfigError(source + ": " + tracker.value_path() + ": number" + number + " is too large for a double");
+  }
+}
+
+nlohmann::json read_json_file(const std::string& path) {
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error)) {
+    throw ConfigError(path + ": is a directory, expected a JSON file");
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError(path + ": cannot open file (" + std::strerror(errno) + ")");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw ConfigError(path + ": cannot read file");
+  return parse_json_text(text, path);
+}
 
 JsonReader::JsonReader(const nlohmann::json& object, std::string path) : object_(&object), path_(std::move(path)) {
   if (!object.is_object()) {

@@ -1,6 +1,8 @@
 // JsonReader: strict, path-aware reading of JSON objects for validated configs.
 // Every accessor names the full key path ("uav.speed_mps") and the allowed range in its
 // error, and finish() rejects keys that were never read, so typos cannot pass silently.
+// read_json_file is the one way a JSON file is read: one document, no duplicate keys, every
+// number a finite double, each error naming the file (and line and column, or the key).
 #pragma once
 
 #include <set>
@@ -17,6 +19,14 @@ class ConfigError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
+
+// Reads the one JSON document in file `path`. Throws ConfigError naming the path for a missing,
+// unreadable or directory path, malformed JSON and content after the document (with line and
+// column), a duplicate key (naming it) and a number too large for a double (naming its field).
+nlohmann::json read_json_file(const std::string& path);
+
+// The same checks for a document already in memory; `source` names it in errors ("stdin").
+nlohmann::json parse_json_text(const std::string& text, const std::string& source);
 
 // Reads one JSON object, remembering which keys were consumed.
 class JsonReader {

@@ -1,7 +1,11 @@
 #include "services/sim/snapshot.hpp"
 
+#include <algorithm>
+#include <map>
+#include <string>
 #include <vector>
 
+#include "services/sim/config_params.hpp"
 #include "services/sim/radio.hpp"
 #include "services/sim/sensing.hpp"
 
@@ -28,6 +32,71 @@ std::vector<Point> read_points(JsonReader& root, const std::string& key, const c
   return out;
 }
 
+// The config parameters a snapshot evaluates, by dotted config key; `params` may set each.
+const std::vector<std::string>& snapshot_param_keys() {
+  static const std::vector<std::string> keys{
+      "sensing.carrier_hz",
+      "sensing.bs_tx_power_dbm",
+      "sensing.bs_gain_dbi",
+      "sensing.noise_dbm",
+      "sensing.threshold_db",
+      "uav.gain_dbi",
+      "uav.q_max",
+      "comm.carrier_hz",
+      "comm.bandwidth_hz",
+      "comm.noise_dbm",
+      "comm.path_loss_intercept_db",
+      "comm.path_loss_slope_db",
+      "comm.antenna_gain_dbi",
+      "comm.sinr_thresholds_db",
+      "comm.attenuation_db",
+      "comm.attenuation_near_db",
+      "comm.attenuation_far_db",
+      "comm.near_fraction",
+  };
+  return keys;
+}
+
+// The snapshot's earlier names for parameters, still accepted: alias -> dotted config key.
+const std::map<std::string, std::string>& snapshot_param_aliases() {
+  static const std::map<std::string, std::string> aliases{
+      {"carrier_hz", "sensing.carrier_hz"},
+      {"bs_tx_power_dbm", "sensing.bs_tx_power_dbm"},
+      {"bs_gain_dbi", "sensing.bs_gain_dbi"},
+      {"uav_gain_dbi", "uav.gain_dbi"},
+      {"noise_dbm", "sensing.noise_dbm"},
+      {"sensing_threshold_db", "sensing.threshold_db"},
+      {"q_max", "uav.q_max"},
+      {"comm_carrier_hz", "comm.carrier_hz"},
+      {"comm_bandwidth_hz", "comm.bandwidth_hz"},
+      {"comm_noise_dbm", "comm.noise_dbm"},
+      {"comm_antenna_gain_dbi", "comm.antenna_gain_dbi"},
+      {"sinr_thresholds_db", "comm.sinr_thresholds_db"},
+  };
+  return aliases;
+}
+
+// "expected one of ..." for an unknown or unused params key.
+std::string allowed_params_text() {
+  std::string keys, aliases;
+  for (const auto& k : snapshot_param_keys()) keys += (keys.empty() ? "" : ", ") + k;
+  for (const auto& [alias, key] : snapshot_param_aliases()) aliases += (aliases.empty() ? "" : ", ") + alias;
+  return "expected one of " + keys + " (or the aliases " + aliases + "; see docs/cli.md)";
+}
+
+// The config parameter that params key `written` (a dotted config key or an alias) sets.
+const ConfigParam& snapshot_param(const std::string& written) {
+  const auto alias = snapshot_param_aliases().find(written);
+  const std::string key = alias == snapshot_param_aliases().end() ? written : alias->second;
+  const ConfigParam* param = find_config_param(key);
+  const auto& used = snapshot_param_keys();
+  if (param == nullptr) throw ConfigError("params." + written + ": unknown key; " + allowed_params_text());
+  if (std::find(used.begin(), used.end(), key) == used.end()) {
+    throw ConfigError("params." + written + ": a config parameter the snapshot does not use; " + allowed_params_text());
+  }
+  return *param;
+}
+
 void require_apart(const Vec3& a, const Vec3& b, const std::string& what) {
   if (distance_m(a, b) <= 0) throw ConfigError(what + " coincide (zero distance)");
 }
@@ -36,30 +105,24 @@ void require_apart(const Vec3& a, const Vec3& b, const std::string& what) {
 
 nlohmann::json evaluate_snapshot(const nlohmann::json& input, const Config& defaults) {
   JsonReader root(input, "");
-  SensingConfig sensing = defaults.sensing;
-  CommConfig comm = defaults.comm;
-  double uav_gain_dbi = defaults.uav.gain_dbi;
-  int q_max = defaults.uav.q_max;
+  Config model = defaults;
   if (root.has("params")) {
-    auto p = root.object("params");
-    sensing.carrier_hz = p.number_or("carrier_hz", sensing.carrier_hz, 1e6, 1e13);
-    sensing.bs_tx_power_dbm = p.number_or("bs_tx_power_dbm", sensing.bs_tx_power_dbm, -100, 100);
-    sensing.bs_gain_dbi = p.number_or("bs_gain_dbi", sensing.bs_gain_dbi, -50, 100);
-    uav_gain_dbi = p.number_or("uav_gain_dbi", uav_gain_dbi, -50, 100);
-    sensing.noise_dbm = p.number_or("noise_dbm", sensing.noise_dbm, -250, 50);
-    sensing.threshold_db = p.number_or("sensing_threshold_db", sensing.threshold_db, -200, 200);
-    q_max = p.integer_or("q_max", q_max, 1, 1000000);
-    comm.carrier_hz = p.number_or("comm_carrier_hz", comm.carrier_hz, 1e6, 1e13);
-    comm.bandwidth_hz = p.number_or("comm_bandwidth_hz", comm.bandwidth_hz, 0, 1e12);
-    comm.noise_dbm = p.number_or("comm_noise_dbm", comm.noise_dbm, -250, 50);
-    if (p.has("sinr_thresholds_db")) {
-      const auto th = p.numbers("sinr_thresholds_db", -200, 200, 2, 2);
-      if (!(th[0] < th[1])) throw ConfigError("params.sinr_thresholds_db: expected [g1, g2] with g1 < g2");
-      comm.sinr_lost_db = th[0];
-      comm.sinr_decoded_db = th[1];
+    auto params = root.object("params");
+    std::map<std::string, std::string> given;  // dotted key -> key as written
+    for (const auto& [written, value] : root.raw("params").items()) {
+      const ConfigParam& param = snapshot_param(written);
+      const auto [it, fresh] = given.emplace(param.key, written);
+      if (!fresh) {
+        throw ConfigError("params." + it->second + " and params." + written + " set the same parameter " + param.key);
+      }
+      read_config_param(param, params, written, model);
     }
-    p.finish();
+    params.finish();
   }
+  const SensingConfig& sensing = model.sensing;
+  const CommConfig& comm = model.comm;
+  const double uav_gain_dbi = model.uav.gain_dbi;
+  const int q_max = model.uav.q_max;
   const auto bss = read_points(root, "base_stations", nullptr);
   const auto targets = read_points(root, "targets", "rcs_dbsm");
   const auto uavs = read_points(root, "uavs", "tx_power_dbm");

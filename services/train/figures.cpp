@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "agents/policy/policy.hpp"
+#include "agents/scripted/scripted.hpp"
 #include "agents/scripted/swarm_runner.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/episode_stats.hpp"
@@ -46,16 +47,6 @@ struct RunResult {
   std::vector<EpochStats> epochs;
   std::string checkpoint;
 };
-
-nlohmann::json read_json(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw sim::ConfigError(path + ": cannot open config file");
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw sim::ConfigError(path + ": malformed JSON: " + e.what());
-  }
-}
 
 sim::Config run_config(const nlohmann::json& base, const RunSpec& r, const FiguresOptions& o) {
   return sim::parse_config(figures_run_document(base, r.num_uavs, r.num_targets, o));
@@ -186,7 +177,7 @@ nlohmann::json run_figures(const FiguresOptions& o) {
   if (o.epochs < 1) throw sim::ConfigError("--epochs must be >= 1");
   if (o.seeds < 1) throw sim::ConfigError("--seeds must be >= 1");
   fs::create_directories(fs::path(o.out_dir) / "runs");
-  const nlohmann::json base = read_json(o.config_path);
+  const nlohmann::json base = sim::read_json_file(o.config_path);
   sim::parse_config(base);  // fail early on a bad scenario
 
   // Every distinct (M, q, seed): Figure 1's and Figure 2's curves share M = 5, q = 100.
@@ -321,7 +312,7 @@ nlohmann::json run_figures(const FiguresOptions& o) {
     table.push_back(
         evaluate("MARL, perfect communication", o.eval_seeds, marl(CommMode::kPerfect, PowerMode::kLearned)));
     table.push_back(evaluate("MARL, maximum power", o.eval_seeds, marl(CommMode::kChannel, PowerMode::kMax)));
-    for (const char* name : {"random", "greedy", "lawnmower"}) {
+    for (const std::string& name : scripted::scripted_policy_names()) {
       table.push_back(evaluate(name, o.eval_seeds, [&, name](uint64_t seed) {
         return scripted::run_scripted_episodes(model, name, o.eval_episodes, seed);
       }));

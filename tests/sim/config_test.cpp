@@ -1,7 +1,14 @@
 #include "services/sim/config.hpp"
 
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
 #include <gtest/gtest.h>
 
+#include "services/sim/config_params.hpp"
 #include "tests/sim/test_util.hpp"
 
 namespace isac::sim {
@@ -111,6 +118,113 @@ TEST(Config, MalformedFileIsReported) {
     EXPECT_NE(std::string(e.what()).find("malformed JSON"), std::string::npos);
   }
   EXPECT_THROW(load_config("/nonexistent/paper.json"), ConfigError);
+}
+
+// Every value the table reads of `c` (numbers, integers, lists, pairs), by dotted key.
+std::map<std::string, std::vector<double>> table_values(Config c) {
+  std::map<std::string, std::vector<double>> out;
+  for (const auto& p : config_params()) {
+    switch (p.kind) {
+      case ParamKind::kNumber:
+        out[p.key] = {p.number(c)};
+        break;
+      case ParamKind::kInteger:
+        out[p.key] = {static_cast<double>(p.integer(c))};
+        break;
+      case ParamKind::kNumberList:
+        out[p.key] = p.numbers(c);
+        break;
+      case ParamKind::kOrderedPair:
+        out[p.key] = {p.number(c), p.pair_high(c)};
+        break;
+      case ParamKind::kChoice:
+        break;
+    }
+  }
+  return out;
+}
+
+TEST(ConfigParams, EachKeySetsItsOwnMember) {
+  const auto paper = table_values(testing::paper_config());
+  for (const auto& p : config_params()) {
+    if (p.kind == ParamKind::kChoice) continue;
+    auto doc = paper_json();
+    json value;
+    std::vector<double> expected;
+    const double mid = p.kind == ParamKind::kInteger ? std::floor((p.min + p.max) / 2) : (p.min + p.max) / 2;
+    if (p.kind == ParamKind::kNumber || p.kind == ParamKind::kInteger) {
+      expected = {paper.at(p.key)[0] == mid ? p.min : mid};
+      value = expected[0];
+    } else {
+      expected = {p.min, p.max};
+      value = expected;
+    }
+    doc[p.section()][p.field()] = value;
+    auto want = paper;
+    want[p.key] = expected;
+    EXPECT_EQ(table_values(parse_config(doc)), want) << p.key;
+  }
+}
+
+TEST(ConfigParams, ChoicesSelectTheirEnumValues) {
+  for (const auto* mode : {"db_sum", "db_above_threshold", "linear_snr", "sensed_count", "new_targets"}) {
+    auto doc = paper_json();
+    doc["reward"]["mode"] = mode;
+    EXPECT_EQ(reward_mode_name(parse_config(doc).reward.mode), mode);
+  }
+  auto doc = paper_json();
+  doc["uav"]["start"] = "center";
+  doc["targets"]["motion"] = "random_waypoint";
+  const Config c = parse_config(doc);
+  EXPECT_EQ(c.uav.start, StartMode::kCenter);
+  EXPECT_EQ(c.targets.motion, TargetMotion::kRandomWaypoint);
+}
+
+TEST(ConfigParams, OptionalKeysAndSectionsKeepTheDefaults) {
+  auto doc = paper_json();
+  doc["uav"].erase("start");
+  doc["sensing"].erase("min_distance_m");
+  doc["targets"].erase("motion");
+  doc["targets"].erase("speed_mps");
+  doc["comm"].erase("antenna_gain_dbi");
+  doc.erase("observation");
+  doc.erase("reward");
+  doc.erase("baselines");
+  const Config c = parse_config(doc);
+  const Config defaults;
+  EXPECT_EQ(c.uav.start, defaults.uav.start);
+  EXPECT_EQ(c.sensing.min_distance_m, defaults.sensing.min_distance_m);
+  EXPECT_EQ(c.targets.motion, defaults.targets.motion);
+  EXPECT_EQ(c.targets.speed_mps, defaults.targets.speed_mps);
+  EXPECT_EQ(c.comm.antenna_gain_dbi, 0);
+  EXPECT_EQ(c.observation.snr_scale_db, defaults.observation.snr_scale_db);
+  EXPECT_EQ(c.reward.mode, RewardMode::kDbAboveThreshold);
+  EXPECT_EQ(c.reward.discount, 0.9);
+  EXPECT_EQ(c.baselines.lawnmower_lane_spacing_m, 100);
+  EXPECT_EQ(c.baselines.greedy_visit_radius_m, 30);
+  // A required key of an optional section is required once the section is there.
+  doc["reward"] = json::object();
+  EXPECT_NE(error_of(doc).find("reward.mode: missing required key"), std::string::npos) << error_of(doc);
+}
+
+TEST(ConfigParams, LookupByDottedKey) {
+  ASSERT_NE(find_config_param("comm.antenna_gain_dbi"), nullptr);
+  EXPECT_EQ(find_config_param("comm.antenna_gain_dbi")->field(), "antenna_gain_dbi");
+  EXPECT_EQ(find_config_param("comm.antenna_gain_dbi")->section(), "comm");
+  EXPECT_EQ(find_config_param("comm.antenna_gain"), nullptr);
+}
+
+TEST(Config, DuplicateKeyInAFileIsRejected) {
+  const std::string path = ::testing::TempDir() + "/dup_config.json";
+  FILE* f = std::fopen(path.c_str(), "w");
+  std::fputs("{\"area\": {\"width_m\": 1000, \"width_m\": 10}}", f);
+  std::fclose(f);
+  try {
+    load_config(path);
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find(path + ": duplicate key \"width_m\" in area"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -3,6 +3,9 @@
 #include <cmath>
 #include <map>
 #include <set>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -123,6 +126,92 @@ TEST(Snapshot, BadInputIsNamed) {
   in["params"] = {{"q_max", 0}};
   EXPECT_NE(error_of(in).find("params.q_max = 0 is out of range"), std::string::npos);
   EXPECT_NE(error_of(json::array()).find("expected an object"), std::string::npos);
+}
+
+TEST(Snapshot, DottedConfigKeysAndAliasesSetTheSameParameter) {
+  struct Case {
+    std::string alias, dotted;
+    json value;
+    // Further params under which the value shows in the output.
+    json context = json::object();
+  };
+  // Only the attenuation table's first entry: other channels fall to near/far by frequency.
+  const json by_frequency = {{"comm.attenuation_db", {0}}};
+  const std::vector<Case> cases{
+      {"carrier_hz", "sensing.carrier_hz", 30e9},
+      {"bs_tx_power_dbm", "sensing.bs_tx_power_dbm", 40},
+      {"bs_gain_dbi", "sensing.bs_gain_dbi", 5},
+      {"uav_gain_dbi", "uav.gain_dbi", 7},
+      {"noise_dbm", "sensing.noise_dbm", -90},
+      {"sensing_threshold_db", "sensing.threshold_db", -5},
+      {"q_max", "uav.q_max", 1},
+      {"comm_carrier_hz", "comm.carrier_hz", 10e9, by_frequency},
+      {"comm_bandwidth_hz", "comm.bandwidth_hz", 1e11, by_frequency},
+      {"comm_noise_dbm", "comm.noise_dbm", -80},
+      {"comm_antenna_gain_dbi", "comm.antenna_gain_dbi", 3},
+      {"sinr_thresholds_db", "comm.sinr_thresholds_db", {-20, 20}},
+  };
+  for (const auto& c : cases) {
+    json plain = example(), alias = example(), dotted = example();
+    plain["params"] = c.context;
+    alias["params"] = c.context;
+    alias["params"][c.alias] = c.value;
+    dotted["params"] = c.context;
+    dotted["params"][c.dotted] = c.value;
+    const json a = evaluate_snapshot(alias, testing::paper_config());
+    EXPECT_EQ(a, evaluate_snapshot(dotted, testing::paper_config())) << c.alias;
+    EXPECT_NE(a, evaluate_snapshot(plain, testing::paper_config())) << c.alias << " changes nothing";
+  }
+}
+
+TEST(Snapshot, InterUavAntennaGainCountsAtBothEnds) {
+  // Every received power, wanted and interfering, rises by twice the gain change: with noise
+  // far below, SINR hardly moves; with noise dominant, it rises by 2 x 10 dB.
+  json in = example();
+  const json base = evaluate_snapshot(in, testing::paper_config());
+  in["params"] = {{"comm.antenna_gain_dbi", testing::paper_config().comm.antenna_gain_dbi + 10},
+                  {"comm.attenuation_db", {0, 500}},
+                  {"comm.attenuation_near_db", 500},
+                  {"comm.attenuation_far_db", 500}};
+  json isolated = example();
+  isolated["params"] = {
+      {"comm.attenuation_db", {0, 500}}, {"comm.attenuation_near_db", 500}, {"comm.attenuation_far_db", 500}};
+  const double before = evaluate_snapshot(isolated, testing::paper_config())["links"][0]["sinr_db"].get<double>();
+  const double after = evaluate_snapshot(in, testing::paper_config())["links"][0]["sinr_db"].get<double>();
+  EXPECT_NEAR(after - before, 20, 1e-6);
+  EXPECT_NE(base["links"][0]["sinr_db"], before);  // the attenuation table was applied
+}
+
+TEST(Snapshot, ParamsAreValidatedAsInTheConfig) {
+  json in = example();
+  in["params"] = {{"comm.antenna_gain_dbi", 100}};
+  EXPECT_NE(error_of(in).find("params.comm.antenna_gain_dbi = 100 is out of range [-30, 60]"), std::string::npos)
+      << error_of(in);
+  in["params"] = {{"comm_antenna_gain_dbi", 100}};
+  EXPECT_NE(error_of(in).find("params.comm_antenna_gain_dbi = 100 is out of range [-30, 60]"), std::string::npos);
+  in["params"] = {{"comm.sinr_thresholds_db", {0, -10}}};
+  EXPECT_NE(error_of(in).find("params.comm.sinr_thresholds_db: expected [g1, g2] with g1 < g2"), std::string::npos);
+  in["params"] = {{"uav.q_max", 1001}};
+  EXPECT_NE(error_of(in).find("params.uav.q_max = 1001 is out of range [1, 1000]"), std::string::npos);
+}
+
+TEST(Snapshot, UnknownParamNamesItAndListsTheAllowedKeys) {
+  json in = example();
+  in["params"] = {{"comm.antena_gain_dbi", 1}};
+  const auto e = error_of(in);
+  EXPECT_NE(e.find("params.comm.antena_gain_dbi: unknown key"), std::string::npos) << e;
+  EXPECT_NE(e.find("comm.antenna_gain_dbi"), std::string::npos) << e;
+  EXPECT_NE(e.find("uav_gain_dbi"), std::string::npos) << e;  // the aliases too
+  EXPECT_NE(e.find("docs/cli.md"), std::string::npos) << e;
+  in["params"] = {{"uav.count", 3}};
+  EXPECT_NE(error_of(in).find("params.uav.count: a config parameter the snapshot does not use"), std::string::npos)
+      << error_of(in);
+}
+
+TEST(Snapshot, AliasAndDottedKeyTogetherAreAnError) {
+  json in = example();
+  in["params"] = {{"q_max", 2}, {"uav.q_max", 2}};
+  EXPECT_NE(error_of(in).find("set the same parameter uav.q_max"), std::string::npos) << error_of(in);
 }
 
 }  // namespace

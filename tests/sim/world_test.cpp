@@ -124,23 +124,23 @@ TEST(World, ObservationsListSensedTargetsStrongestFirst) {
   int listed_total = 0;
   for (int u = 0; u < M; ++u) {
     const float* o = &s.obs[u * m.obs_size];
-    EXPECT_FLOAT_EQ(o[0], static_cast<float>(s.uav_xyz[3 * u] / 1000));
-    EXPECT_FLOAT_EQ(o[1], static_cast<float>(s.uav_xyz[3 * u + 1] / 1000));
+    EXPECT_FLOAT_EQ(o[kObsOwnX], static_cast<float>(s.uav_xyz[3 * u] / 1000));
+    EXPECT_FLOAT_EQ(o[kObsOwnY], static_cast<float>(s.uav_xyz[3 * u + 1] / 1000));
     float previous = 1e30f;
     bool padding = false;
     for (int e = 0; e < m.q_max; ++e) {
-      const float* entry = o + 2 + kObsEntrySize * e;
-      if (entry[5] == 0) {
+      const float* entry = o + obs_entry_offset(e);
+      if (entry[kEntryValid] == 0) {
         padding = true;
         for (int k = 0; k < kObsEntrySize; ++k) EXPECT_EQ(entry[k], 0);
         continue;
       }
       EXPECT_FALSE(padding) << "valid entry after padding";
-      EXPECT_EQ(entry[5], 1);
-      EXPECT_GE(entry[0], 0);  // at or above threshold
-      EXPECT_LE(entry[0], previous);
-      previous = entry[0];
-      for (int k = 1; k <= 4; ++k) {
+      EXPECT_EQ(entry[kEntryValid], 1);
+      EXPECT_GE(entry[kEntrySnr], 0);  // at or above threshold
+      EXPECT_LE(entry[kEntrySnr], previous);
+      previous = entry[kEntrySnr];
+      for (int k = kEntryTargetX; k <= kEntryBsY; ++k) {
         EXPECT_GE(entry[k], 0);
         EXPECT_LE(entry[k], 1);
       }
@@ -149,7 +149,7 @@ TEST(World, ObservationsListSensedTargetsStrongestFirst) {
     // The first entry is the UAV's best link.
     if (s.sensed_count[u] > 0) {
       const int best = s.sensed_link[u * m.q_max];
-      EXPECT_FLOAT_EQ(o[2 + 1], static_cast<float>(s.target_xyz[3 * (best % q)] / 1000));
+      EXPECT_FLOAT_EQ(o[obs_entry_offset(0) + kEntryTargetX], static_cast<float>(s.target_xyz[3 * (best % q)] / 1000));
     }
   }
   EXPECT_GT(listed_total, 0);
@@ -162,7 +162,8 @@ TEST(World, AdaptedMessagesFollowLinkStatus) {
   reset_env(m, s, 0, 21);
   const int M = m.num_uavs, sz = m.message_size;
   // Before any transmission every adapted message is "lost".
-  for (int slot = 0; slot < M * (M - 1); ++slot) EXPECT_EQ(s.adapted[slot * m.adapted_size + sz], -1);
+  for (int slot = 0; slot < M * (M - 1); ++slot)
+    EXPECT_EQ(s.adapted[slot * m.adapted_size + adapted_status_offset(sz)], -1);
   for (int i = 0; i < M * sz; ++i) a.message[i] = static_cast<float>(1000 + i);
   a.power.assign(M, m.num_powers - 1);
   a.move.assign(M, kHoverMove);
@@ -174,8 +175,8 @@ TEST(World, AdaptedMessagesFollowLinkStatus) {
       if (sender == j) continue;
       const float* msg = &s.adapted[((j * (M - 1)) + slot++) * m.adapted_size];
       const auto st = s.link_status[sender * M + j];
-      EXPECT_EQ(msg[sz], static_cast<float>(static_cast<int>(st)));
-      EXPECT_EQ(msg[sz + 1], static_cast<float>(sender));
+      EXPECT_EQ(msg[adapted_status_offset(sz)], static_cast<float>(static_cast<int>(st)));
+      EXPECT_EQ(msg[adapted_sender_offset(sz)], static_cast<float>(sender));
       if (st == LinkStatus::kDecoded) {
         ++decoded;
         for (int c = 0; c < sz; ++c) EXPECT_EQ(msg[c], 1000 + sender * sz + c);

@@ -31,8 +31,7 @@ int run_eval(int argc, char** argv, int first) {
     throw UsageError("--comm \"" + comm + "\": expected channel, none or perfect");
   }
   if (power != "learned" && power != "max") throw UsageError("--power \"" + power + "\": expected learned or max");
-  bool known = false;
-  for (const auto& n : scripted::scripted_policy_names()) known = known || n == policy;
+  const bool known = scripted::is_scripted_policy(policy);
   const auto progress = [&](int e, const sim::EpisodeResult& r) {
     if (json) return;
     std::printf(
@@ -54,7 +53,7 @@ int run_eval(int argc, char** argv, int first) {
   } else {
 #ifdef ISAC_HAVE_TORCH
     if (!std::filesystem::is_regular_file(policy)) {
-      throw UsageError("--policy \"" + policy + "\": expected random, greedy, lawnmower or a checkpoint file");
+      throw UsageError("--policy \"" + policy + "\": expected " + scripted::scripted_policy_list("a checkpoint file"));
     }
     const policy::Policy learned = policy::Policy::load(policy);
     results =
@@ -62,9 +61,8 @@ int run_eval(int argc, char** argv, int first) {
                                     static_cast<int>(episodes), static_cast<uint64_t>(seed), 16, progress);
     name = "marl";
 #else
-    throw UsageError("--policy \"" + policy +
-                     "\": expected random, greedy or lawnmower (checkpoints need a "
-                     "build with LibTorch)");
+    throw UsageError("--policy \"" + policy + "\": expected " + scripted::scripted_policy_list() +
+                     " (checkpoints need a build with LibTorch)");
 #endif
   }
   auto summary = sim::summarize_episodes(name, results);

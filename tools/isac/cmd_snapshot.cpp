@@ -1,6 +1,7 @@
 // isac snapshot: one frozen geometry in, its sensing and radio links out (JSON).
-#include <fstream>
 #include <iostream>
+#include <iterator>
+#include <string>
 
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
@@ -16,22 +17,9 @@ int run_snapshot(int argc, char** argv, int first) {
   const std::string config_path = args.text_or("--config", default_config_path());
   args.finish();
   const sim::Config config = sim::load_config(config_path);
-  nlohmann::json input;
-  if (input_path == "-") {
-    try {
-      std::cin >> input;
-    } catch (const nlohmann::json::parse_error& e) {
-      throw sim::ConfigError("stdin: malformed JSON: " + std::string(e.what()));
-    }
-  } else {
-    std::ifstream in(input_path);
-    if (!in) throw sim::ConfigError(input_path + ": cannot open input file");
-    try {
-      in >> input;
-    } catch (const nlohmann::json::parse_error& e) {
-      throw sim::ConfigError(input_path + ": malformed JSON: " + e.what());
-    }
-  }
+  const nlohmann::json input =
+      input_path == "-" ? sim::parse_json_text(std::string(std::istreambuf_iterator<char>(std::cin), {}), "stdin")
+                        : sim::read_json_file(input_path);
   try {
     std::cout << sim::evaluate_snapshot(input, config).dump(2) << "\n";
   } catch (const sim::ConfigError& e) {

@@ -3,6 +3,7 @@
 #include <iostream>
 #include <string>
 
+#include "agents/scripted/scripted.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
 #include "tools/isac/commands.hpp"
@@ -11,15 +12,16 @@ namespace {
 
 struct Subcommand {
   const char* name;
-  const char* usage;
+  std::string usage;
   int (*run)(int, char**, int);
 };
 
 const Subcommand kSubcommands[] = {
     {"snapshot", "isac snapshot --input FILE [--config FILE]", isac::cli::run_snapshot},
     {"eval",
-     "isac eval --policy random|greedy|lawnmower|CHECKPOINT [--comm channel|none|perfect] "
-     "[--power learned|max] [--config FILE] [--episodes N] [--seed S] [--json]",
+     "isac eval --policy " + isac::scripted::scripted_policy_choices() +
+         "|CHECKPOINT [--comm channel|none|perfect] "
+         "[--power learned|max] [--config FILE] [--episodes N] [--seed S] [--json]",
      isac::cli::run_eval},
     {"bench",
      "isac bench sim [--envs N] [--uavs M] [--targets q] [--steps S] [--json] [--config FILE]\n"
@@ -54,7 +56,7 @@ int main(int argc, char** argv) {
   }
   for (const auto& c : kSubcommands) {
     if (c.name != std::string(argv[1])) continue;
-    const std::string usage = std::string(c.usage) + "\n" + isac::cli::kDefaultConfigHelp + ".";
+    const std::string usage = c.usage + "\n" + isac::cli::kDefaultConfigHelp + ".";
     return isac::cli::run_with_exit_codes(std::string("isac ") + c.name, usage, [&] { return c.run(argc, argv, 2); });
   }
   std::cerr << "isac: unknown subcommand \"" << argv[1] << "\"\n";
