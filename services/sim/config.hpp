@@ -1,6 +1,7 @@
 // Config: the validated, immutable parameters of a scenario (the paper's Table I plus the
-// choices it leaves open). Loaded from config/*.json; every field is range-checked and
-// unknown keys are rejected, so a Config that exists is a valid one.
+// choices it leaves open). Loaded from config/*.json; every field is range-checked (the
+// ranges are the ConfigParams table, config_params.hpp) and unknown keys are rejected, so a
+// Config that exists is a valid one.
 #pragma once
 
 #include <string>

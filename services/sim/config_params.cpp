@@ -4,6 +4,7 @@ namespace isac::sim {
 
 namespace {
 
+// A number row.
 ConfigParam number(std::string key, double min, double max, double& (*member)(Config&), bool required = true) {
   ConfigParam p;
   p.key = std::move(key);
@@ -15,6 +16,7 @@ ConfigParam number(std::string key, double min, double max, double& (*member)(Co
   return p;
 }
 
+// An integer row (always required).
 ConfigParam integer(std::string key, int min, int max, int& (*member)(Config&)) {
   ConfigParam p;
   p.key = std::move(key);
@@ -25,6 +27,7 @@ ConfigParam integer(std::string key, int min, int max, int& (*member)(Config&)) 
   return p;
 }
 
+// A number-list row (always required).
 ConfigParam number_list(std::string key, double min, double max, size_t min_length, size_t max_length,
                         std::vector<double>& (*member)(Config&)) {
   ConfigParam p;
@@ -38,6 +41,7 @@ ConfigParam number_list(std::string key, double min, double max, size_t min_leng
   return p;
 }
 
+// An ordered-pair row setting two members (always required).
 ConfigParam ordered_pair(std::string key, double min, double max, bool strict, std::string form,
                          double& (*low)(Config&), double& (*high)(Config&)) {
   ConfigParam p;
@@ -52,6 +56,7 @@ ConfigParam ordered_pair(std::string key, double min, double max, bool strict, s
   return p;
 }
 
+// A choice row: the index of the name given selects the enum value.
 ConfigParam choice(std::string key, std::vector<std::string> names, void (*choose)(Config&, int), bool required) {
   ConfigParam p;
   p.key = std::move(key);
@@ -62,7 +67,10 @@ ConfigParam choice(std::string key, std::vector<std::string> names, void (*choos
   return p;
 }
 
+// Marks a row a section may leave out.
 constexpr bool kOptional = false;
+
+// The rows, section by section in config-file order (the order errors are found in).
 
 std::vector<ConfigParam> make_table() {
   return {
@@ -106,8 +114,7 @@ std::vector<ConfigParam> make_table() {
       number("comm.path_loss_slope_db", 0, 200, [](Config& c) -> double& { return c.comm.path_loss_slope_db; }),
       number("comm.shadowing_std_db", 0, 50, [](Config& c) -> double& { return c.comm.shadowing_std_db; }),
       number(
-          "comm.antenna_gain_dbi", -30, 60, [](Config& c) -> double& { return c.comm.antenna_gain_dbi; },
-          kOptional),
+          "comm.antenna_gain_dbi", -30, 60, [](Config& c) -> double& { return c.comm.antenna_gain_dbi; }, kOptional),
       ordered_pair(
           "comm.sinr_thresholds_db", -200, 200, true, "[g1, g2] with g1 < g2",
           [](Config& c) -> double& { return c.comm.sinr_lost_db; },
@@ -158,8 +165,7 @@ void read_config_param(const ConfigParam& param, JsonReader& reader, const std::
       param.number(config) = reader.number(field, param.min, param.max);
       return;
     case ParamKind::kInteger:
-      param.integer(config) =
-          reader.integer(field, static_cast<int>(param.min), static_cast<int>(param.max));
+      param.integer(config) = reader.integer(field, static_cast<int>(param.min), static_cast<int>(param.max));
       return;
     case ParamKind::kNumberList:
       param.numbers(config) = reader.numbers(field, param.min, param.max, param.min_length, param.max_length);

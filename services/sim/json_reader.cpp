@@ -39,6 +39,7 @@ class StrictParseTracker {
  public:
   explicit StrictParseTracker(std::string source) : source_(std::move(source)) {}
 
+  // nlohmann's parser callback: follows the position, throws on a duplicate key, keeps everything.
   bool on_event(nlohmann::json::parse_event_t event, const nlohmann::json& parsed) {
     using Event = nlohmann::json::parse_event_t;
     switch (event) {
@@ -86,6 +87,7 @@ class StrictParseTracker {
   }
 
  private:
+  // One open object or array: the index or key being parsed, and an object's keys so far.
   struct Frame {
     bool array;
     size_t index;
@@ -100,6 +102,7 @@ class StrictParseTracker {
     return outer.value_path();
   }
 
+  // A value is complete: an enclosing array moves on to its next index.
   void value_done() {
     if (!frames_.empty() && frames_.back().array) ++frames_.back().index;
   }

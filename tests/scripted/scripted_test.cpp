@@ -1,5 +1,8 @@
 #include "agents/scripted/scripted.hpp"
 
+#include <string>
+#include <vector>
+
 #include <gtest/gtest.h>
 
 #include "agents/scripted/swarm_runner.hpp"
@@ -23,6 +26,30 @@ TEST(Scripted, MoveTowardPicksTheClosestDirection) {
 TEST(Scripted, UnknownNameIsRejected) {
   const auto m = paper_model();
   EXPECT_THROW(make_scripted_policy("smart", m), std::invalid_argument);
+  try {
+    make_scripted_policy("smart", m);
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("\"smart\" (expected random, greedy or lawnmower)"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(Scripted, RegistryNamesEveryPolicyOnce) {
+  const auto m = paper_model();
+  EXPECT_EQ(scripted_policy_names(), (std::vector<std::string>{"random", "greedy", "lawnmower"}));
+  for (const auto& name : scripted_policy_names()) {
+    EXPECT_TRUE(is_scripted_policy(name)) << name;
+    EXPECT_NE(make_scripted_policy(name, m), nullptr) << name;
+  }
+  EXPECT_FALSE(is_scripted_policy("smart"));
+  EXPECT_FALSE(is_scripted_policy(""));
+  EXPECT_FALSE(is_scripted_policy("Greedy"));
+}
+
+TEST(Scripted, RegistryFormatsTheListForMessagesAndUsage) {
+  EXPECT_EQ(scripted_policy_list(), "random, greedy or lawnmower");
+  EXPECT_EQ(scripted_policy_list("a checkpoint file"), "random, greedy, lawnmower or a checkpoint file");
+  EXPECT_EQ(scripted_policy_choices(), "random|greedy|lawnmower");
 }
 
 TEST(Scripted, RunsAreDeterministic) {
