@@ -1,5 +1,6 @@
 #include "services/sim/json_reader.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -165,9 +166,17 @@ JsonReader::JsonReader(const nlohmann::json& object, std::string path) : object_
 
 std::string JsonReader::key_path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
 
-bool JsonReader::has(const std::string& key) const { return object_->contains(key); }
+void JsonReader::ask(const std::string& key) const {
+  if (std::find(asked_.begin(), asked_.end(), key) == asked_.end()) asked_.push_back(key);
+}
+
+bool JsonReader::has(const std::string& key) const {
+  ask(key);
+  return object_->contains(key);
+}
 
 const nlohmann::json& JsonReader::require(const std::string& key) {
+  ask(key);
   auto it = object_->find(key);
   if (it == object_->end()) throw ConfigError(key_path(key) + ": missing required key");
   consumed_.insert(key);
@@ -278,7 +287,10 @@ std::vector<JsonReader> JsonReader::objects(const std::string& key, size_t min_l
 void JsonReader::finish() const {
   for (auto it = object_->begin(); it != object_->end(); ++it) {
     if (!consumed_.count(it.key())) {
-      throw ConfigError(key_path(it.key()) + ": unknown key");
+      std::string allowed;
+      for (const auto& k : asked_) allowed += (allowed.empty() ? "" : ", ") + k;
+      throw ConfigError(key_path(it.key()) + ": unknown key" +
+                        (allowed.empty() ? std::string() : " (expected one of " + allowed + ")"));
     }
   }
 }

@@ -57,7 +57,8 @@ class JsonReader {
   bool has(const std::string& key) const;
   // Raw access to a present key (marks it consumed), for sections owned by other modules.
   const nlohmann::json& raw(const std::string& key);
-  // Fails on every key that was present but never consumed.
+  // Fails on the first key that was present but never consumed, listing the keys this object
+  // was asked for.
   void finish() const;
   // Dotted path of `key` under this object.
   std::string key_path(const std::string& key) const;
@@ -67,6 +68,10 @@ class JsonReader {
   const nlohmann::json* object_;
   std::string path_;
   std::set<std::string> consumed_;
+  // Every key asked for (read or tested), in the order first asked: the allowed keys.
+  mutable std::vector<std::string> asked_;
+  // Records `key` in asked_.
+  void ask(const std::string& key) const;
 };
 
 }  // namespace isac::sim

@@ -71,7 +71,10 @@ TEST(Config, TargetModelsIncludeThe3gppAndSemkinFamilies) {
 TEST(Config, UnknownKeyIsRejected) {
   auto doc = paper_json();
   doc["uav"]["sped_mps"] = 3;
-  EXPECT_NE(error_of(doc).find("uav.sped_mps: unknown key"), std::string::npos);
+  EXPECT_NE(error_of(doc).find("uav.sped_mps: unknown key (expected one of count, altitude_m, speed_mps, gain_dbi, "
+                               "q_max, power_levels_dbm, start)"),
+            std::string::npos)
+      << error_of(doc);
   auto doc2 = paper_json();
   doc2["extra"] = 1;
   EXPECT_NE(error_of(doc2).find("extra: unknown key"), std::string::npos);
