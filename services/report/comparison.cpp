@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "agents/scripted/scripted.hpp"
 #include "agents/scripted/swarm_runner.hpp"
 
 namespace isac::report {
@@ -40,7 +41,7 @@ ComparisonRow evaluate_row(const std::string& policy, uint64_t first_seed, int e
 std::vector<ComparisonRow> scripted_rows(const sim::Model& model, uint64_t first_seed, int eval_seeds,
                                          int eval_episodes) {
   std::vector<ComparisonRow> rows;
-  for (const char* name : {"random", "greedy", "lawnmower"}) {
+  for (const std::string& name : scripted::scripted_policy_names()) {
     rows.push_back(evaluate_row(name, first_seed, eval_seeds, [&](uint64_t seed) {
       return scripted::run_scripted_episodes(model, name, eval_episodes, seed);
     }));

@@ -1,6 +1,8 @@
 // JsonReader: strict, path-aware reading of JSON objects for validated configs.
 // Every accessor names the full key path ("uav.speed_mps") and the allowed range in its
 // error, and finish() rejects keys that were never read, so typos cannot pass silently.
+// read_json_file is the one way a JSON file is read: one document, no duplicate keys, every
+// number a finite double, each error naming the file (and line and column, or the key).
 #pragma once
 
 #include <set>
@@ -17,6 +19,14 @@ class ConfigError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
+
+// Reads the one JSON document in file `path`. Throws ConfigError naming the path for a missing,
+// unreadable or directory path, malformed JSON and content after the document (with line and
+// column), a duplicate key (naming it) and a number too large for a double (naming its field).
+nlohmann::json read_json_file(const std::string& path);
+
+// The same checks for a document already in memory; `source` names it in errors ("stdin").
+nlohmann::json parse_json_text(const std::string& text, const std::string& source);
 
 // Reads one JSON object, remembering which keys were consumed.
 class JsonReader {
@@ -47,7 +57,8 @@ class JsonReader {
   bool has(const std::string& key) const;
   // Raw access to a present key (marks it consumed), for sections owned by other modules.
   const nlohmann::json& raw(const std::string& key);
-  // Fails on every key that was present but never consumed.
+  // Fails on the first key that was present but never consumed, listing the keys this object
+  // was asked for.
   void finish() const;
   // Dotted path of `key` under this object.
   std::string key_path(const std::string& key) const;
@@ -57,6 +68,10 @@ class JsonReader {
   const nlohmann::json* object_;
   std::string path_;
   std::set<std::string> consumed_;
+  // Every key asked for (read or tested), in the order first asked: the allowed keys.
+  mutable std::vector<std::string> asked_;
+  // Records `key` in asked_.
+  void ask(const std::string& key) const;
 };
 
 }  // namespace isac::sim

@@ -20,6 +20,7 @@
 #include "services/report/figure.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/episode_stats.hpp"
+#include "services/sim/json_reader.hpp"
 #include "services/train/trainer.hpp"
 
 namespace isac::train {
@@ -48,16 +49,6 @@ struct RunResult {
   std::vector<EpochStats> epochs;
   std::string checkpoint;
 };
-
-nlohmann::json read_json(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw sim::ConfigError(path + ": cannot open config file");
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw sim::ConfigError(path + ": malformed JSON: " + e.what());
-  }
-}
 
 sim::Config run_config(const nlohmann::json& base, const RunSpec& r, const FiguresOptions& o) {
   return sim::parse_config(figures_run_document(base, r.num_uavs, r.num_targets, o));
@@ -261,7 +252,7 @@ nlohmann::json run_figures(const FiguresOptions& o) {
   if (o.epochs < 1) throw sim::ConfigError("epochs = " + std::to_string(o.epochs) + ": expected at least 1");
   if (o.seeds < 1) throw sim::ConfigError("seeds = " + std::to_string(o.seeds) + ": expected at least 1");
   fs::create_directories(fs::path(o.out_dir) / "runs");
-  const nlohmann::json base = read_json(o.config_path);
+  const nlohmann::json base = sim::read_json_file(o.config_path);
   const std::vector<RunSpec> specs = run_specs(o);
   // The scenario and every run's train section are validated before any work; errors name the file.
   try {
