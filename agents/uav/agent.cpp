@@ -178,9 +178,31 @@ struct Agent::Impl {
       if (!si.valid_data) continue;
       std::lock_guard<std::mutex> lock(mu);
       last_observation = std::chrono::steady_clock::now();
-      if (reopening || !from_known_twin(si.sample_identity.writer_guid().guidPrefix)) continue;
+      if (reopening || of_a_foreign_run(obs) || !from_known_twin(si.sample_identity.writer_guid().guidPrefix)) {
+        continue;
+      }
       handle(obs);
     }
+  }
+
+  // Whether `obs` belongs to a run other than the served one while the served one is live
+  // (neither finished nor silent for kRunSilence): then it is counted and not served, and its
+  // twin is not taken as known (so switching to it later reopens the participant as for a
+  // restarted twin). An observation of the served run marks the run as heard (mu held).
+  bool of_a_foreign_run(const isac::msg::Observation& obs) {
+    const auto now = std::chrono::steady_clock::now();
+    if (current_run == 0) return false;
+    if (obs.run_id() == current_run) {
+      current_run_heard = now;
+      return false;
+    }
+    if (current_run_finished || now - current_run_heard >= kRunSilence) return false;
+    if (++counters.foreign_observations <= 20 || counters.foreign_observations % 1000 == 0) {
+      dds::log_line("observation of run " + std::to_string(obs.run_id()) +
+                    " (another twin?) ignored while serving run " + std::to_string(current_run) + " (" +
+                    std::to_string(counters.foreign_observations) + " so far)");
+    }
+    return true;
   }
 
   // Whether observations from the twin participant `prefix` can be answered on this
@@ -205,6 +227,7 @@ struct Agent::Impl {
       if (!si.valid_data) continue;
       std::lock_guard<std::mutex> lock(mu);
       if (e.kind() == isac::msg::RUN_FINISHED && e.run_id() == current_run && current_run != 0) {
+        current_run_finished = true;
         dds::log_line("run " + std::to_string(e.run_id()) + " finished after " + std::to_string(e.episode()) +
                       " episode(s)");
         if (options.once) {
@@ -235,6 +258,8 @@ struct Agent::Impl {
     backend = make_policy_backend(options.backend, *m);
     active = m;
     current_run = run_id;
+    current_run_finished = false;
+    current_run_heard = std::chrono::steady_clock::now();
     tracks.clear();
     ++counters.runs;
     std::string outside;
@@ -341,6 +366,12 @@ struct Agent::Impl {
   const sim::Model* active = nullptr;
   std::unique_ptr<PolicyBackend> backend;
   uint64_t current_run = 0;
+  // Whether the served run has finished (RUN_FINISHED), and when its last observation came.
+  bool current_run_finished = false;
+  std::chrono::steady_clock::time_point current_run_heard = std::chrono::steady_clock::now();
+  // Silence of the served run after which another run's observations are served (a killed
+  // twin sends no RUN_FINISHED); the same 5 s as the reopen watchdog's.
+  static constexpr std::chrono::seconds kRunSilence{5};
   std::map<uint64_t, isac::msg::ScenarioInfo> scenarios;
   // Run ids of `scenarios`, oldest first.
   std::deque<uint64_t> scenario_order;

@@ -4,7 +4,9 @@
 // and answers each with a message (isac/message) and an action (isac/action). It resets a
 // UAV's controller when the observation's run or episode changes, seeding it with
 // sim::agent_seed(seed, episode, uav), so a DDS episode equals the in-process one; a twin
-// that restarts is a new run and is served the same way.
+// that restarts is a new run and is served the same way. It serves one run at a time: an
+// observation of another run (a second twin on the domain) is counted and ignored until the
+// served run has finished (RUN_FINISHED) or been silent for 5 s (a killed twin).
 #pragma once
 
 #include <cstdint>
@@ -50,6 +52,8 @@ struct AgentCounters {
   uint64_t reopened = 0;
   // Times it was reopened because a matched twin stayed silent for 5 s (see Agent::run).
   uint64_t reopened_silent = 0;
+  // Observations of another run ignored while the served run was live (another twin).
+  uint64_t foreign_observations = 0;
 };
 
 class Agent {

@@ -57,7 +57,8 @@ int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forwa
                       std::to_string(c.rejected_observations) + ", stale " + std::to_string(c.stale_observations) +
                       " observations; " + std::to_string(c.dds_faults) + " DDS faults; participant reopened " +
                       std::to_string(c.reopened) + " time(s), " + std::to_string(c.reopened_silent) +
-                      " more after silence");
+                      " more after silence; " + std::to_string(c.foreign_observations) +
+                      " observations of other runs ignored");
   return 0;
 }
 

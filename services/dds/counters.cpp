@@ -4,7 +4,7 @@ namespace isac::dds {
 
 using isac::msg::TwinCounters;
 
-const std::array<TwinCounterField, 14> kTwinCounterFields = {{
+const std::array<TwinCounterField, 19> kTwinCounterFields = {{
     {"steps", [](TwinCounters& c) -> uint64_t& { return c.steps(); }, "Lockstep steps taken."},
     {"episodes", [](TwinCounters& c) -> uint64_t& { return c.episodes(); }, "Episodes finished."},
     {"missed_actions", [](TwinCounters& c) -> uint64_t& { return c.missed_actions(); },
@@ -29,6 +29,16 @@ const std::array<TwinCounterField, 14> kTwinCounterFields = {{
      "Offered or requested incompatible QoS events."},
     {"samples_lost", [](TwinCounters& c) -> uint64_t& { return c.samples_lost(); }, "DDS samples lost."},
     {"samples_rejected", [](TwinCounters& c) -> uint64_t& { return c.samples_rejected(); }, "DDS samples rejected."},
+    {"received_actions", [](TwinCounters& c) -> uint64_t& { return c.received_actions(); },
+     "Valid action samples taken (= accepted + rejected + stale)."},
+    {"received_messages", [](TwinCounters& c) -> uint64_t& { return c.received_messages(); },
+     "Valid message samples taken (= accepted + rejected + stale)."},
+    {"superseded_actions", [](TwinCounters& c) -> uint64_t& { return c.superseded_actions(); },
+     "Actions a writer wrote after its first received one that never arrived (sequence-number gaps)."},
+    {"superseded_messages", [](TwinCounters& c) -> uint64_t& { return c.superseded_messages(); },
+     "Messages a writer wrote after its first received one that never arrived (sequence-number gaps)."},
+    {"foreign_twins", [](TwinCounters& c) -> uint64_t& { return c.foreign_twins(); },
+     "Other twins' runs seen on this domain while running."},
 }};
 
 }  // namespace isac::dds

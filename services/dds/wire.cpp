@@ -84,7 +84,7 @@ void fill_message(int uav, const WireStep& at, std::span<const float> values, is
 }
 
 isac::msg::ScenarioInfo scenario_info(const sim::Model& model, uint64_t run_id, uint64_t seed, uint32_t deadline_ms,
-                                      bool realtime) {
+                                      bool realtime, const std::string& label) {
   isac::msg::ScenarioInfo info;
   info.run_id(run_id);
   info.seed(seed);
@@ -98,6 +98,7 @@ isac::msg::ScenarioInfo scenario_info(const sim::Model& model, uint64_t run_id, 
   info.deadline_ms(deadline_ms);
   info.realtime(realtime);
   for (const auto& t : model.config.targets.models) info.rcs_model_names().push_back(t.name);
+  info.label(label);
   return info;
 }
 

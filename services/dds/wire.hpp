@@ -42,9 +42,10 @@ void fill_action(int uav, const WireStep& at, int move, int power_index, isac::m
 // UAV `uav`'s message sample for step `at`.
 void fill_message(int uav, const WireStep& at, std::span<const float> values, isac::msg::Message& out);
 
-// The scenario sample of a twin run: the config text and the sizes an agent checks.
+// The scenario sample of a twin run: the config text and the sizes an agent checks, and the
+// run's `label` (isac-twin --label).
 isac::msg::ScenarioInfo scenario_info(const sim::Model& model, uint64_t run_id, uint64_t seed, uint32_t deadline_ms,
-                                      bool realtime);
+                                      bool realtime, const std::string& label = "dds");
 
 // The model a scenario sample describes (throws on a config the twin could not have sent).
 sim::Model model_of(const isac::msg::ScenarioInfo& info);

@@ -18,14 +18,15 @@ namespace {
 
 const char* const kUsage =
     "isac-twin [--config FILE] [--domain N] [--seed S] [--episodes N] [--deadline-ms D] [--realtime]\n"
-    "          [--join-timeout-ms T] [--resend-ms T] [--label NAME] [--statistics] [--verbose]";
+    "          [--join-timeout-ms T] [--resend-ms T] [--label NAME] [--discovery-ms T] [--statistics]\n"
+    "          [--verbose]";
 
 int run(int argc, char** argv, const isac::dds::StopSignal& signals,
         isac::dds::StopForwarder<isac::twin::Twin>& forward) {
-  isac::cli::Args args(
-      argc, argv, 1,
-      {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms", "--resend-ms", "--label"},
-      {"--realtime", "--statistics", "--verbose"});
+  isac::cli::Args args(argc, argv, 1,
+                       {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms",
+                        "--resend-ms", "--label", "--discovery-ms"},
+                       {"--realtime", "--statistics", "--verbose"});
   isac::twin::TwinOptions o;
   const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
   o.domain = static_cast<int>(args.integer_or("--domain", 0, 0, isac::dds::kMaxDomainId));
@@ -34,10 +35,12 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   o.deadline_ms = static_cast<int>(args.integer_or("--deadline-ms", 200, 1, 3600000));
   o.join_timeout_ms = static_cast<int>(args.integer_or("--join-timeout-ms", 10000, 0, 3600000));
   o.resend_ms = static_cast<int>(args.integer_or("--resend-ms", 250, 0, 3600000));
+  o.discovery_ms = static_cast<int>(args.integer_or("--discovery-ms", 1000, 0, 60000));
   o.realtime = args.has("--realtime");
   o.statistics = args.has("--statistics");
   const bool verbose = args.has("--verbose");
   const std::string label = args.text_or("--label", "dds");
+  o.label = label;
   args.finish();
   isac::dds::set_log_identity("isac-twin", verbose);
   const isac::sim::Model model = isac::sim::make_model(isac::sim::load_config(config_path));

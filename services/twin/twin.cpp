@@ -4,8 +4,11 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <map>
 #include <mutex>
+#include <optional>
 #include <random>
+#include <set>
 #include <stdexcept>
 
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
@@ -35,10 +38,20 @@ uint64_t random_run_id() {
   return id;
 }
 
-// The counters of one kind of answer (actions or messages).
+// The last sequence number taken from each writer of one kind of answer.
+using LastSequences = std::map<eprosima::fastrtps::rtps::GUID_t, int64_t>;
+
+// The counters of one kind of answer (actions or messages), and its writers' last sequence numbers.
 struct AnswerCounts {
-  uint64_t &accepted, &rejected, &stale;
+  uint64_t &received, &accepted, &rejected, &stale, &superseded;
+  LastSequences& last_sequence;
 };
+
+// "run 12 (label dds, seed 7)": a scenario's run, for log lines and errors.
+std::string describe_run(const isac::msg::ScenarioInfo& info) {
+  return "run " + std::to_string(info.run_id()) + " (label " + (info.label().empty() ? "?" : info.label()) + ", seed " +
+         std::to_string(info.seed()) + ")";
+}
 
 }  // namespace
 
@@ -51,10 +64,12 @@ struct Twin::Impl {
         actions(sim::make_batch_actions(model, 1)),
         answers(model.num_uavs, model.message_size),
         answered(model.num_uavs, 0),
+        constructed_at(Clock::now()),
         scenario_listener(health, "isac/scenario writer"),
         state_listener(health, "isac/state writer"),
         observation_listener(health, "isac/observation writer"),
         episode_listener(health, "isac/episode writer"),
+        scenario_reader_listener(health, "isac/scenario reader", [this](fdds::DataReader* r) { on_scenario(r); }),
         action_listener(health, "isac/action reader",
                         [this](fdds::DataReader* r) { on_answers<isac::msg::Action>(r, "action"); }),
         message_listener(health, "isac/message reader",
@@ -66,6 +81,9 @@ struct Twin::Impl {
     po.statistics = options.statistics;
     po.fresh_participant_id = true;  // a restarted twin gets a new shared-memory port
     participant = std::make_unique<dds::Participant>(po);
+    // First the scenario reader: the durable scenario of a twin already on the domain arrives
+    // during run()'s discovery window.
+    scenario_reader = participant->reader(dds::Channel::kScenario, &scenario_reader_listener);
     scenario_writer = participant->writer(dds::Channel::kScenario, &scenario_listener);
     state_writer = participant->writer(dds::Channel::kState, &state_listener);
     for (int m = 0; m < model.num_uavs; ++m) {
@@ -93,10 +111,23 @@ struct Twin::Impl {
   Check check(const isac::msg::Message& m) const { return check_message(model, m, key, open); }
   // The counters of the kind of answer a sample is (mu held).
   AnswerCounts counts_for(const isac::msg::Action&) {
-    return {counters.accepted_actions(), counters.rejected_actions(), counters.stale_actions()};
+    return {counters.received_actions(), counters.accepted_actions(),   counters.rejected_actions(),
+            counters.stale_actions(),    counters.superseded_actions(), action_sequences};
   }
   AnswerCounts counts_for(const isac::msg::Message&) {
-    return {counters.accepted_messages(), counters.rejected_messages(), counters.stale_messages()};
+    return {counters.received_messages(), counters.accepted_messages(),   counters.rejected_messages(),
+            counters.stale_messages(),    counters.superseded_messages(), message_sequences};
+  }
+
+  // Counts the samples writer `info`'s writer wrote between the last one taken from it and
+  // this one (KEEP_LAST history replaced them before they were taken); the writer's first
+  // sample starts its count (mu held).
+  static void count_superseded(const fdds::SampleInfo& info, AnswerCounts& n) {
+    const int64_t sequence = info.sample_identity.sequence_number().to64long();
+    auto [it, first] = n.last_sequence.try_emplace(info.sample_identity.writer_guid(), sequence);
+    if (first) return;
+    if (sequence > it->second + 1) n.superseded += static_cast<uint64_t>(sequence - it->second - 1);
+    it->second = std::max(it->second, sequence);
   }
 
   // Takes the actions or messages (`kind`) of `reader` into the answer table, counting each verdict.
@@ -106,10 +137,13 @@ struct Twin::Impl {
     thread_local Sample sample;
     fdds::SampleInfo info;
     while (reader->take_next_sample(&sample, &info) == RC::RETCODE_OK) {
-      if (!info.valid_data) continue;
       std::lock_guard<std::mutex> lock(mu);
+      AnswerCounts n = counts_for(sample);
+      // Disposals and unregistrations take sequence numbers too: no gap, not an answer.
+      count_superseded(info, n);
+      if (!info.valid_data) continue;
+      ++n.received;
       const Check c = check(sample);
-      const AnswerCounts n = counts_for(sample);
       if (c.verdict == Verdict::kRejected) {
         if (worth_logging(++n.rejected)) {
           dds::log_line("rejected " + kind + ": " + c.reason + " (" + std::to_string(n.rejected) + " rejected so far)");
@@ -131,6 +165,52 @@ struct Twin::Impl {
         cv.notify_all();
       }
     }
+  }
+
+  // Takes scenarios: before this run is published, another run's one is what run() refuses
+  // to share the domain with; afterwards each new foreign run is counted and logged.
+  void on_scenario(fdds::DataReader* reader) {
+    isac::msg::ScenarioInfo info;
+    fdds::SampleInfo si;
+    while (reader->take_next_sample(&info, &si) == RC::RETCODE_OK) {
+      if (!si.valid_data || info.run_id() == run_id) continue;
+      std::lock_guard<std::mutex> lock(mu);
+      if (!foreign_runs.insert(info.run_id()).second) continue;
+      if (!published) {
+        if (!foreign_at_start) foreign_at_start = info;
+        cv.notify_all();
+        continue;
+      }
+      note_foreign_twin(info);
+    }
+  }
+
+  // Counts and logs another twin's run seen while this one runs (mu held).
+  void note_foreign_twin(const isac::msg::ScenarioInfo& info) {
+    ++counters.foreign_twins();
+    dds::log_line("another twin's " + describe_run(info) + " appeared on domain " + std::to_string(options.domain) +
+                  ": its agents' answers are counted stale; run " + std::to_string(run_id) + " goes on (" +
+                  std::to_string(counters.foreign_twins()) + " foreign twin(s) so far)");
+  }
+
+  // Waits until options.discovery_ms after construction for another run's scenario on the
+  // domain; throws naming it when one came, else marks this run as published. With
+  // discovery_ms 0 it does not check: a run seen so far is counted as appeared while running.
+  void refuse_a_shared_domain() {
+    std::unique_lock<std::mutex> lock(mu);
+    if (options.discovery_ms <= 0) {
+      published = true;
+      if (foreign_at_start) note_foreign_twin(*foreign_at_start);
+      return;
+    }
+    cv.wait_until(lock, constructed_at + std::chrono::milliseconds(options.discovery_ms),
+                  [&] { return foreign_at_start.has_value() || stop_requested; });
+    if (foreign_at_start) {
+      throw std::runtime_error("domain " + std::to_string(options.domain) + " already has another twin's " +
+                               describe_run(*foreign_at_start) +
+                               ": two twins on one domain corrupt both runs; start this one with another --domain");
+    }
+    published = true;
   }
 
   void on_control(fdds::DataReader* reader) {
@@ -162,8 +242,8 @@ struct Twin::Impl {
   // ---- publishing ----
 
   void publish_scenario() {
-    isac::msg::ScenarioInfo info =
-        dds::scenario_info(model, run_id, options.seed, static_cast<uint32_t>(options.deadline_ms), options.realtime);
+    isac::msg::ScenarioInfo info = dds::scenario_info(
+        model, run_id, options.seed, static_cast<uint32_t>(options.deadline_ms), options.realtime, options.label);
     scenario_writer->write(&info);
   }
 
@@ -326,6 +406,7 @@ struct Twin::Impl {
 
   std::vector<sim::EpisodeResult> run() {
     std::vector<sim::EpisodeResult> results;
+    refuse_a_shared_domain();
     publish_scenario();
     dds::log_line("run " + std::to_string(run_id) + " on domain " + std::to_string(options.domain) + ": " +
                   std::to_string(model.num_uavs) + " UAVs, " + std::to_string(model.config.episode.max_steps) +
@@ -394,18 +475,28 @@ struct Twin::Impl {
   Clock::time_point all_answered_at;
   isac::msg::TwinCounters counters;
   TwinTimings timings;
+  // Per answering writer, the last sequence number taken (see count_superseded).
+  LastSequences action_sequences, message_sequences;
+  // When the participant was made (the discovery window counts from here).
+  const Clock::time_point constructed_at;
+  // Whether this run's scenario is out (before: the discovery window of run()).
+  bool published = false;
+  // Other runs seen on isac/scenario; the first one seen before this run was published.
+  std::set<uint64_t> foreign_runs;
+  std::optional<isac::msg::ScenarioInfo> foreign_at_start;
 
   std::vector<isac::msg::Observation> observations;
   isac::msg::ScenarioState frame;
 
   dds::DdsHealth health;
   dds::CountingWriterListener scenario_listener, state_listener, observation_listener, episode_listener;
-  dds::CountingReaderListener action_listener, message_listener, control_listener;
+  dds::CountingReaderListener scenario_reader_listener, action_listener, message_listener, control_listener;
   std::unique_ptr<dds::Participant> participant;
   fdds::DataWriter *scenario_writer = nullptr, *state_writer = nullptr, *episode_writer = nullptr;
   // One writer per UAV, each in the UAV's partition.
   std::vector<fdds::DataWriter*> observation_writers;
-  fdds::DataReader *action_reader = nullptr, *message_reader = nullptr, *control_reader = nullptr;
+  fdds::DataReader *scenario_reader = nullptr, *action_reader = nullptr, *message_reader = nullptr,
+                   *control_reader = nullptr;
 };
 
 Twin::Twin(const sim::Model& model, const TwinOptions& options) {

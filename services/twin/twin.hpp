@@ -3,7 +3,8 @@
 // each UAV's observation with the adapted messages it received (isac/observation, reliable,
 // keyed by UAV, one writer per UAV in partition "uav/<id>") and episode events
 // (isac/episode); it takes actions (isac/action), messages
-// (isac/message) and control commands (isac/control). Each step it publishes the
+// (isac/message) and control commands (isac/control). It refuses a domain where another
+// twin's scenario is published, and counts (foreign_twins) twins that appear while it runs. Each step it publishes the
 // observations, waits for every UAV's action (and message, when it transmits) up to the
 // deadline, and steps the world model; a UAV whose agent missed the deadline hovers silent.
 // The world model's channel is the relay: each receiver's adapted messages (decoded /
@@ -46,6 +47,11 @@ struct TwinOptions {
   bool statistics = false;
   // Participant name.
   std::string name = "isac-twin";
+  // The run's label (the summary's `policy`), sent in isac/scenario to name the run.
+  std::string label = "dds";
+  // How long run() first listens on isac/scenario (durable) for another twin's run on the
+  // domain (ms, from construction); one found makes run() throw instead of serving. 0 = no wait.
+  int discovery_ms = 1000;
 };
 
 // What the twin measured since it started, in fixed memory: per step, observations
@@ -63,7 +69,8 @@ class Twin {
   Twin(const Twin&) = delete;
   Twin& operator=(const Twin&) = delete;
 
-  // Runs the episodes (or until stop()); returns the finished episodes in order.
+  // Runs the episodes (or until stop()); returns the finished episodes in order. Throws
+  // std::runtime_error, naming the other run, when another twin's run is on the domain.
   std::vector<sim::EpisodeResult> run();
   // Makes run() return after the current step; callable from any thread.
   void stop();
