@@ -4,6 +4,7 @@
 // answer a writer wrote (received = accepted + rejected + stale; received + superseded =
 // written). Every test uses fresh random domain ids; no wall-clock time is asserted.
 #include <chrono>
+#include <iostream>
 #include <limits>
 #include <regex>
 #include <string>
@@ -187,8 +188,7 @@ TEST(TwinCountersTest, EveryAnswerWrittenIsReceivedOrSuperseded) {
   burst.action(0, 0, 12345);
   burst.message(0, valid, 12345);
   ASSERT_TRUE(probe.wait_for(
-      [](const auto& s) { return s.counters().received_actions() >= 1 && s.counters().received_messages() >= 1; },
-      30s))
+      [](const auto& s) { return s.counters().received_actions() >= 1 && s.counters().received_messages() >= 1; }, 30s))
       << twin->err();
   // Bursts over two instances, every 7th malformed (rejected), the rest for another run (stale).
   const int burst_size = 400;
@@ -211,6 +211,7 @@ TEST(TwinCountersTest, EveryAnswerWrittenIsReceivedOrSuperseded) {
   ASSERT_EQ(twin->wait(60s), 0) << twin->err();
   const auto c = twin_counters(twin->err());
   ASSERT_TRUE(c.is_object()) << twin->err();
+  std::cout << "counters after the bursts: " << c.dump() << std::endl;
   for (const std::string kind : {"actions", "messages"}) {
     const uint64_t received = c["received_" + kind], superseded = c["superseded_" + kind];
     EXPECT_EQ(received, c["accepted_" + kind].get<uint64_t>() + c["rejected_" + kind].get<uint64_t>() +
