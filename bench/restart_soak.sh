@@ -4,7 +4,8 @@
 # property); run it after touching the DDS glue:
 #   bench/restart_soak.sh [twin|agent] [ROUNDS] [DOMAIN]
 #   twin:  one agent outlives ROUNDS twins, each SIGKILLed while stepping flat out; after each,
-#          a fresh twin plays one 50-step episode: "missed_actions" must be 0.
+#          a fresh twin plays one 50-step episode: "missed_actions" must be 0 (the doomed twins
+#          skip the one-twin-per-domain check, --discovery-ms 0, so they step before the kill).
 #   agent: one twin runs; an agent serving UAVs 3,4 is started, stopped after 2 s (it must have
 #          answered steps), and a second one is SIGKILLed at a random moment, ROUNDS times.
 # BUILD (default build/) holds the binaries; FASTRTPS_DEFAULT_PROFILES_FILE is honoured.
@@ -26,7 +27,7 @@ if [ "$mode" = twin ]; then
   ag=$!
   sleep 1
   for i in $(seq 1 "$rounds"); do
-    "$twin" --config "$cfg" --domain "$domain" --episodes 1000 --seed 5 > /dev/null 2>&1 &
+    "$twin" --config "$cfg" --domain "$domain" --episodes 1000 --seed 5 --discovery-ms 0 > /dev/null 2>&1 &
     doomed=$!
     sleep 0.$((RANDOM % 9 + 1))
     kill -9 $doomed; wait $doomed 2> /dev/null

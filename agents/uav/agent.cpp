@@ -370,8 +370,9 @@ struct Agent::Impl {
   bool current_run_finished = false;
   std::chrono::steady_clock::time_point current_run_heard = std::chrono::steady_clock::now();
   // Silence of the served run after which another run's observations are served (a killed
-  // twin sends no RUN_FINISHED); the same 5 s as the reopen watchdog's.
-  static constexpr std::chrono::seconds kRunSilence{5};
+  // twin sends no RUN_FINISHED): the participant lease (3 s), after which DDS too takes a
+  // silent twin for gone; shorter than the join wait of a restarted twin (5-10 s).
+  static constexpr std::chrono::seconds kRunSilence{3};
   std::map<uint64_t, isac::msg::ScenarioInfo> scenarios;
   // Run ids of `scenarios`, oldest first.
   std::deque<uint64_t> scenario_order;

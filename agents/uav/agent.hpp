@@ -6,7 +6,7 @@
 // sim::agent_seed(seed, episode, uav), so a DDS episode equals the in-process one; a twin
 // that restarts is a new run and is served the same way. It serves one run at a time: an
 // observation of another run (a second twin on the domain) is counted and ignored until the
-// served run has finished (RUN_FINISHED) or been silent for 5 s (a killed twin).
+// served run has finished (RUN_FINISHED) or been silent for 3 s (a killed twin).
 #pragma once
 
 #include <cstdint>
