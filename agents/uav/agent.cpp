@@ -1,9 +1,12 @@
 #include "agents/uav/agent.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <deque>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <set>
@@ -61,6 +64,16 @@ std::string filter_expression(const std::vector<int>& ids) {
   return e;
 }
 
+// "9 12": ids for log lines.
+std::string id_list(const std::vector<int>& ids) {
+  std::string text;
+  for (int id : ids) {
+    if (!text.empty()) text += ' ';
+    text += std::to_string(id);
+  }
+  return text;
+}
+
 // Episode progress of one served UAV.
 struct UavTrack {
   bool started = false;
@@ -76,6 +89,7 @@ struct Agent::Impl {
         served(o.uav_ids.begin(), o.uav_ids.end()),
         action_listener(health, "isac/action writer"),
         message_listener(health, "isac/message writer"),
+        status_listener(health, "isac/agent_status writer"),
         scenario_listener(health, "isac/scenario reader", [this](fdds::DataReader* r) { on_scenario(r); }),
         observation_listener(health, "isac/observation reader", [this](fdds::DataReader* r) { on_observations(r); }),
         episode_listener(health, "isac/episode reader", [this](fdds::DataReader* r) { on_episode(r); }) {
@@ -102,16 +116,21 @@ struct Agent::Impl {
       ids += std::to_string(id);
     }
     po.name = "isac-agent[" + ids + "]";
+    agent_name = po.name + " pid " + std::to_string(::getpid());
     po.statistics = options.statistics;
     auto p = std::make_unique<dds::Participant>(po);
     fdds::DataWriter* mw = p->writer(dds::Channel::kMessage, &message_listener);
     fdds::DataWriter* aw = p->writer(dds::Channel::kAction, &action_listener);
+    fdds::DataWriter* sw = p->writer(dds::Channel::kAgentStatus, &status_listener);
     {
       // The writers first: a callback of the readers below may answer at once.
       std::lock_guard<std::mutex> lock(mu);
       message_writer = mw;
       action_writer = aw;
+      status_writer = sw;
+      participant_prefix = dds::guid_prefix_text(*p->get());
       reopening = false;
+      publish_status();
     }
     p->reader(dds::Channel::kEpisode, &episode_listener);
     p->reader(dds::Channel::kScenario, &scenario_listener);
@@ -138,7 +157,7 @@ struct Agent::Impl {
     std::unique_ptr<dds::Participant> old;
     {
       std::lock_guard<std::mutex> lock(mu);
-      message_writer = action_writer = nullptr;
+      message_writer = action_writer = status_writer = nullptr;
       observation_reader = nullptr;
       pending.clear();
       old = std::move(participant);
@@ -163,6 +182,7 @@ struct Agent::Impl {
         scenario_order.pop_front();
       }
       if (dds::log_verbose()) dds::log_line("scenario of run " + std::to_string(info.run_id()) + " received");
+      note_unknown_ids(info);
       // Observations that came before their scenario.
       auto waiting = std::move(pending);
       pending.clear();
@@ -181,6 +201,77 @@ struct Agent::Impl {
       if (reopening || !from_known_twin(si.sample_identity.writer_guid().guidPrefix)) continue;
       handle(obs);
     }
+  }
+
+  // Warns once per run about the given UAV ids that run `info`'s scenario (or --config) does
+  // not have: the twin writes no observations for them (mu held).
+  void note_unknown_ids(const isac::msg::ScenarioInfo& info) {
+    const int num_uavs = override_model ? override_model->num_uavs : info.num_uavs();
+    std::vector<int> unknown;
+    for (int id : options.uav_ids) {
+      if (id >= num_uavs) unknown.push_back(id);
+    }
+    if (unknown.empty() || !unserved_runs.insert(info.run_id()).second) return;
+    ++counters.unserved_runs;
+    const std::string reason = "UAV id(s) " + id_list(unknown) + " not in the " + std::to_string(num_uavs) +
+                               "-UAV scenario (ids 0.." + std::to_string(num_uavs - 1) + ")";
+    dds::log_line("warning: run " + std::to_string(info.run_id()) + ": " + reason + "; not served");
+    status_run = info.run_id();
+    status_num_uavs = num_uavs;
+    status_reason = reason;
+    if (unknown.size() == options.uav_ids.size()) status_state = isac::msg::AGENT_REFUSED;
+    publish_status();
+  }
+
+  // Refuses run `run_id` (its policy cannot serve it): logs `reason` and publishes it once
+  // per run (mu held).
+  void refuse_run(uint64_t run_id, const std::string& reason) {
+    if (!refused_runs.insert(run_id).second) return;
+    if (unserved_runs.insert(run_id).second) ++counters.unserved_runs;
+    dds::log_line("cannot serve run " + std::to_string(run_id) + ": " + reason);
+    status_run = run_id;
+    status_state = isac::msg::AGENT_REFUSED;
+    status_reason = reason;
+    publish_status();
+  }
+
+  // Stops serving UAV `uav`: the twin keeps it for another agent (mu held).
+  void drop_uav(uint64_t run_id, int uav) {
+    if (!served.erase(uav)) return;
+    if (unserved_runs.insert(run_id).second) ++counters.unserved_runs;
+    const std::string reason = "UAV " + std::to_string(uav) + " is served by another agent (the twin keeps it)";
+    dds::log_line("run " + std::to_string(run_id) + ": " + reason + "; no longer serving it");
+    status_run = run_id;
+    status_reason = status_reason.empty() ? reason : status_reason + "; " + reason;
+    dropped.push_back(uav);
+    publish_status();
+  }
+
+  // Publishes that this agent serves the current run, once per run (mu held).
+  void note_serving() {
+    if (status_run == current_run && status_state == isac::msg::AGENT_SERVING) return;
+    if (status_run != current_run) status_reason.clear();
+    status_run = current_run;
+    status_num_uavs = active->num_uavs;
+    status_state = isac::msg::AGENT_SERVING;
+    publish_status();
+  }
+
+  // Writes this agent's status to isac/agent_status (mu held).
+  void publish_status() {
+    if (!status_writer) return;
+    isac::msg::AgentStatus s;
+    s.agent(agent_name);
+    s.pid(static_cast<uint32_t>(::getpid()));
+    s.participant(participant_prefix);
+    s.run_id(status_run);
+    s.state(status_state);
+    for (int id : options.uav_ids) {
+      const bool serving = served.count(id) && id < status_num_uavs && status_state != isac::msg::AGENT_REFUSED;
+      (serving ? s.uav_ids() : s.unserved_uav_ids()).push_back(id);
+    }
+    s.reason(status_reason);
+    status_writer->write(&s);
   }
 
   // Whether observations from the twin participant `prefix` can be answered on this
@@ -204,6 +295,15 @@ struct Agent::Impl {
     while (reader->take_next_sample(&e, &si) == RC::RETCODE_OK) {
       if (!si.valid_data) continue;
       std::lock_guard<std::mutex> lock(mu);
+      if (e.kind() == isac::msg::SECOND_WRITER && e.writer() == participant_prefix) drop_uav(e.run_id(), e.uav_id());
+      if (e.kind() == isac::msg::RUN_FINISHED && current_run == 0 && unserved_runs.count(e.run_id())) {
+        // A run this agent could serve none of (unknown ids, refused) has ended.
+        dds::log_line("run " + std::to_string(e.run_id()) + " finished; this agent served none of its UAVs");
+        if (options.once) {
+          stop_requested = true;
+          cv.notify_all();
+        }
+      }
       if (e.kind() == isac::msg::RUN_FINISHED && e.run_id() == current_run && current_run != 0) {
         dds::log_line("run " + std::to_string(e.run_id()) + " finished after " + std::to_string(e.episode()) +
                       " episode(s)");
@@ -263,7 +363,7 @@ struct Agent::Impl {
     try {
       entered = enter_run(obs.run_id());
     } catch (const std::exception& e) {
-      dds::log_line("cannot serve run " + std::to_string(obs.run_id()) + ": " + e.what());
+      refuse_run(obs.run_id(), e.what());
       ++counters.rejected_observations;
       return;
     }
@@ -271,6 +371,7 @@ struct Agent::Impl {
       pending[uav] = obs;
       return;
     }
+    note_serving();
     const sim::Model& m = *active;
     const std::string misfit = dds::observation_misfit(m, obs);
     if (!misfit.empty()) {
@@ -357,10 +458,24 @@ struct Agent::Impl {
   AgentCounters counters;
 
   dds::DdsHealth health;
-  dds::CountingWriterListener action_listener, message_listener;
+  dds::CountingWriterListener action_listener, message_listener, status_listener;
   dds::CountingReaderListener scenario_listener, observation_listener, episode_listener;
   std::unique_ptr<dds::Participant> participant;
-  fdds::DataWriter *message_writer = nullptr, *action_writer = nullptr;
+  fdds::DataWriter *message_writer = nullptr, *action_writer = nullptr, *status_writer = nullptr;
+  // This agent in logs and isac/agent_status: "isac-agent[2] pid 4242".
+  std::string agent_name;
+  // GUID prefix of the current participant (as the twin names this agent's writers).
+  std::string participant_prefix;
+  // What the last status said: run, state, reason.
+  uint64_t status_run = 0;
+  isac::msg::AgentState status_state = isac::msg::AGENT_WAITING;
+  std::string status_reason;
+  // UAVs of status_run's scenario (unknown: every id counts as in it).
+  int status_num_uavs = std::numeric_limits<int>::max();
+  // Runs in which some given UAV was not served; of them, those with unknown ids and the refused.
+  std::set<uint64_t> unserved_runs, refused_runs;
+  // UAVs dropped for another agent.
+  std::vector<int> dropped;
   // Twin participants whose observations arrived on this agent (over its whole life).
   std::set<eprosima::fastrtps::rtps::GuidPrefix_t> known_twins;
   // run() is to reopen the participant; observations are ignored until it has.

@@ -4,7 +4,10 @@
 // and answers each with a message (isac/message) and an action (isac/action). It resets a
 // UAV's controller when the observation's run or episode changes, seeding it with
 // sim::agent_seed(seed, episode, uav), so a DDS episode equals the in-process one; a twin
-// that restarts is a new run and is served the same way.
+// that restarts is a new run and is served the same way. It publishes its state on
+// isac/agent_status and says, once per run, what it cannot serve: UAV ids the scenario does
+// not have, a policy that does not fit the scenario (refused), a UAV the twin keeps for
+// another agent (an isac/episode SECOND_WRITER event naming this agent: it stops serving it).
 #pragma once
 
 #include <cstdint>
@@ -50,6 +53,9 @@ struct AgentCounters {
   uint64_t reopened = 0;
   // Times it was reopened because a matched twin stayed silent for 5 s (see Agent::run).
   uint64_t reopened_silent = 0;
+  // Runs in which a given UAV was not served (not in the scenario, refused, or kept by the
+  // twin for another agent).
+  uint64_t unserved_runs = 0;
 };
 
 class Agent {

@@ -10,6 +10,7 @@
 #include "services/dds/health.hpp"
 #include "services/dds/participant.hpp"
 #include "services/dds/stop_signal.hpp"
+#include "services/sim/config.hpp"
 #include "services/sim/json_reader.hpp"
 
 namespace {
@@ -45,6 +46,13 @@ int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forwa
   } catch (const std::invalid_argument& e) {
     throw isac::cli::UsageError(std::string("--uav: ") + e.what());
   }
+  for (int id : o.uav_ids) {
+    if (id >= isac::sim::kMaxUavCount) {
+      throw isac::cli::UsageError("--uav " + std::to_string(id) + ": expected an id from 0 to " +
+                                  std::to_string(isac::sim::kMaxUavCount - 1) + " (a scenario has at most " +
+                                  std::to_string(isac::sim::kMaxUavCount) + " UAVs)");
+    }
+  }
   isac::dds::set_log_identity("isac-agent[" + uavs + "]", verbose);
   isac::uav::Agent agent(o);
   {
@@ -58,7 +66,8 @@ int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forwa
                       " observations; " + std::to_string(c.dds_faults) + " DDS faults; participant reopened " +
                       std::to_string(c.reopened) + " time(s), " + std::to_string(c.reopened_silent) +
                       " more after silence");
-  return 0;
+  // With --once, a run in which a given UAV went unserved is a failure.
+  return o.once && c.unserved_runs > 0 ? 1 : 0;
 }
 
 }  // namespace

@@ -4,7 +4,7 @@ namespace isac::dds {
 
 using isac::msg::TwinCounters;
 
-const std::array<TwinCounterField, 14> kTwinCounterFields = {{
+const std::array<TwinCounterField, 16> kTwinCounterFields = {{
     {"steps", [](TwinCounters& c) -> uint64_t& { return c.steps(); }, "Lockstep steps taken."},
     {"episodes", [](TwinCounters& c) -> uint64_t& { return c.episodes(); }, "Episodes finished."},
     {"missed_actions", [](TwinCounters& c) -> uint64_t& { return c.missed_actions(); },
@@ -29,6 +29,10 @@ const std::array<TwinCounterField, 14> kTwinCounterFields = {{
      "Offered or requested incompatible QoS events."},
     {"samples_lost", [](TwinCounters& c) -> uint64_t& { return c.samples_lost(); }, "DDS samples lost."},
     {"samples_rejected", [](TwinCounters& c) -> uint64_t& { return c.samples_rejected(); }, "DDS samples rejected."},
+    {"second_writers", [](TwinCounters& c) -> uint64_t& { return c.second_writers(); },
+     "Agents found answering a UAV that another agent already answers (told to drop it; the first is kept)."},
+    {"refusing_agents", [](TwinCounters& c) -> uint64_t& { return c.refusing_agents(); },
+     "Agents that refused the run (isac/agent_status), each counted once."},
 }};
 
 }  // namespace isac::dds

@@ -25,6 +25,6 @@ struct TwinCounterField {
 };
 
 // Every field of msg::TwinCounters, in IDL order.
-extern const std::array<TwinCounterField, 14> kTwinCounterFields;
+extern const std::array<TwinCounterField, 16> kTwinCounterFields;
 
 }  // namespace isac::dds

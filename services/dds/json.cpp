@@ -80,23 +80,53 @@ const char* kind_name(isac::msg::EpisodeEventKind kind) {
       return "episode_finished";
     case isac::msg::RUN_FINISHED:
       return "run_finished";
+    case isac::msg::SECOND_WRITER:
+      return "second_writer";
   }
   return "unknown";
 }
 
 json to_json(const isac::msg::EpisodeEvent& e) {
-  return {{"run_id", e.run_id()},
-          {"kind", kind_name(e.kind())},
-          {"episode", e.episode()},
-          {"seed", e.seed()},
-          {"world_seed", e.world_seed()},
-          {"steps", e.steps()},
-          {"coverage", e.coverage()},
-          {"instant_coverage_mean", e.instant_coverage_mean()},
-          {"discounted_reward", e.discounted_reward()},
-          {"total_reward", e.total_reward()},
-          {"efficiency", e.efficiency()},
-          {"missed_actions", e.missed_actions()}};
+  json j = {{"run_id", e.run_id()},
+            {"kind", kind_name(e.kind())},
+            {"episode", e.episode()},
+            {"seed", e.seed()},
+            {"world_seed", e.world_seed()},
+            {"steps", e.steps()},
+            {"coverage", e.coverage()},
+            {"instant_coverage_mean", e.instant_coverage_mean()},
+            {"discounted_reward", e.discounted_reward()},
+            {"total_reward", e.total_reward()},
+            {"efficiency", e.efficiency()},
+            {"missed_actions", e.missed_actions()}};
+  if (e.kind() == isac::msg::SECOND_WRITER) {
+    j["uav_id"] = e.uav_id();
+    j["writer"] = e.writer();
+  }
+  return j;
+}
+
+const char* agent_state_name(isac::msg::AgentState state) {
+  switch (state) {
+    case isac::msg::AGENT_WAITING:
+      return "waiting";
+    case isac::msg::AGENT_SERVING:
+      return "serving";
+    case isac::msg::AGENT_REFUSED:
+      return "refused";
+  }
+  return "unknown";
+}
+
+json to_json(const isac::msg::AgentStatus& s) {
+  return {{"agent", s.agent()},
+          {"pid", s.pid()},
+          {"participant", s.participant()},
+          {"run_id", s.run_id()},
+          {"state", agent_state_name(s.state())},
+          {"uav_ids", s.uav_ids()},
+          {"unserved_uav_ids", s.unserved_uav_ids()},
+          {"reason", s.reason()}};
 }
 
 json to_json(const isac::msg::ScenarioInfo& i) {

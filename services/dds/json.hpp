@@ -19,6 +19,10 @@ nlohmann::json to_json(const isac::msg::TwinCounters& counters);
 nlohmann::json to_json(const isac::msg::EpisodeEvent& event);
 // isac/scenario sample, without the config text (its size in bytes instead).
 nlohmann::json to_json(const isac::msg::ScenarioInfo& info);
+// Name of an agent state ("serving", "refused", ...).
+const char* agent_state_name(isac::msg::AgentState state);
+// An agent status sample (isac/agent_status) as JSON.
+nlohmann::json to_json(const isac::msg::AgentStatus& status);
 
 // Name of an episode event kind ("episode_started", "episode_finished", "run_finished").
 const char* kind_name(isac::msg::EpisodeEventKind kind);

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cstdlib>
+#include <cstring>
 #include <memory>
 #include <random>
 #include <stdexcept>
@@ -46,6 +47,8 @@ fdds::TypeSupport type_of(Channel channel) {
       return fdds::TypeSupport(new isac::msg::EpisodeEventPubSubType());
     case Channel::kControl:
       return fdds::TypeSupport(new isac::msg::ControlEventPubSubType());
+    case Channel::kAgentStatus:
+      return fdds::TypeSupport(new isac::msg::AgentStatusPubSubType());
   }
   throw std::logic_error("type_of: unknown channel");
 }
@@ -212,6 +215,23 @@ fdds::DataReader* Participant::reader(Channel channel, fdds::DataReaderListener*
       sub->create_datareader(description, reader_qos(*sub, channel), listener, fdds::StatusMask::all());
   if (!r) throw std::runtime_error(std::string("cannot create a reader on ") + topic_name(channel));
   return r;
+}
+
+std::string guid_prefix_text(const std::array<uint8_t, 12>& prefix) {
+  static const char* const kHex = "0123456789abcdef";
+  std::string text;
+  for (uint8_t b : prefix) {
+    if (!text.empty()) text += '.';
+    text += kHex[b >> 4];
+    text += kHex[b & 15];
+  }
+  return text;
+}
+
+std::string guid_prefix_text(const fdds::DomainParticipant& participant) {
+  std::array<uint8_t, 12> prefix;
+  std::memcpy(prefix.data(), participant.guid().guidPrefix.value, prefix.size());
+  return guid_prefix_text(prefix);
 }
 
 }  // namespace isac::dds

@@ -8,6 +8,8 @@
 // (ParticipantOptions::statistics) or by Fast DDS's own FASTDDS_STATISTICS variable.
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
@@ -63,6 +65,11 @@ struct ParticipantOptions {
 // The range of fresh participant ids: every port of an id up to 119 stays in its domain's
 // block of 250 (7400 + 250 d + 10 + 2 id + 1 < 7400 + 250 (d + 1)).
 constexpr int kFirstFreshParticipantId = 8, kLastFreshParticipantId = 119;
+
+// A participant's GUID prefix (12 bytes) as text, "01.0f.a2...." (how logs name agents).
+std::string guid_prefix_text(const std::array<uint8_t, 12>& prefix);
+// The GUID prefix of `participant` as text.
+std::string guid_prefix_text(const eprosima::fastdds::dds::DomainParticipant& participant);
 
 // Owns a DomainParticipant with one Publisher and one Subscriber; deleting it deletes every
 // entity it created. Throws std::runtime_error when Fast DDS refuses an entity.

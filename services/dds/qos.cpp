@@ -16,6 +16,7 @@ const ChannelSpec kSpecs[kNumChannels] = {
     {"isac/message", "isac_message", true, true, 1, true},
     {"isac/episode", "isac_episode", true, true, 16, false},
     {"isac/control", "isac_control", true, false, 16, false},
+    {"isac/agent_status", "isac_agent_status", true, true, 1, true},
 };
 
 template <class Qos>

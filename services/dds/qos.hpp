@@ -13,10 +13,10 @@
 namespace isac::dds {
 
 // The topics of the contract.
-enum class Channel { kScenario, kState, kObservation, kAction, kMessage, kEpisode, kControl };
+enum class Channel { kScenario, kState, kObservation, kAction, kMessage, kEpisode, kControl, kAgentStatus };
 
 // Number of channels.
-inline constexpr int kNumChannels = 7;
+inline constexpr int kNumChannels = 8;
 
 // What a channel promises: topic name, reliability, durability and history depth.
 struct ChannelSpec {
@@ -30,7 +30,7 @@ struct ChannelSpec {
   bool transient_local;
   // KEEP_LAST depth (per instance for keyed topics).
   int depth;
-  // Keyed by UAV: up to kMaxInstances instances of `depth` samples each.
+  // Keyed (by UAV; isac/agent_status by agent): up to kMaxInstances instances of `depth` samples each.
   bool keyed;
 };
 

@@ -54,7 +54,7 @@ Config parse_config(const nlohmann::json& document) {
   }
   {
     auto r = root.object("uav");
-    c.uav.count = r.integer("count", 1, 1000);
+    c.uav.count = r.integer("count", 1, kMaxUavCount);
     c.uav.altitude_m = r.number("altitude_m", 0, 10000);
     c.uav.speed_mps = r.number("speed_mps", 0, 1000);
     c.uav.gain_dbi = r.number("gain_dbi", -50, 100);

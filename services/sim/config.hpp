@@ -60,6 +60,9 @@ struct EpisodeConfig {
   double step_s = 1.0;
 };
 
+// Largest uav.count a config may give (the validator's upper bound); UAV ids are below it.
+inline constexpr int kMaxUavCount = 1000;
+
 struct UavConfig {
   int count = 5;
   double altitude_m = 25;

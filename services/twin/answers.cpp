@@ -4,7 +4,8 @@
 
 namespace isac::twin {
 
-AnswerTable::AnswerTable(int num_uavs, int message_size) : slots_(num_uavs), message_size_(message_size) {
+AnswerTable::AnswerTable(int num_uavs, int message_size)
+    : slots_(num_uavs), services_(num_uavs), message_size_(message_size) {
   for (auto& s : slots_) s.message.assign(message_size, 0.0f);
 }
 
@@ -15,11 +16,42 @@ void AnswerTable::clear() {
     s.move = sim::kHoverMove;
     s.power = sim::kSilentPower;
   }
+  for (auto& v : services_) v.answered_by = {};
 }
 
-Recorded AnswerTable::record(const isac::msg::Action& action) {
+Claim AnswerTable::claim(int uav, const AgentId& agent, AnswerKind kind) {
+  Service& v = services_[uav];
+  Claim c;
+  if (std::find(v.dropped.begin(), v.dropped.end(), agent) != v.dropped.end()) return c;
+  if (!v.first) v.first = agent;
+  c.first = *v.first;
+  std::optional<AgentId>& by = v.answered_by[static_cast<size_t>(kind)];
+  if (agent == *v.first) {
+    c.accept = true;
+    if (by && *by != agent) {
+      // Another agent answered first this step: it is dropped, this answer replaces its.
+      c.replace = true;
+      c.dropped = *by;
+      v.dropped.push_back(*by);
+    }
+    by = agent;
+    return c;
+  }
+  if (by) {
+    // The first agent (or one standing in) answered this step already: two agents serve it.
+    c.dropped = agent;
+    v.dropped.push_back(agent);
+    return c;
+  }
+  // The first agent is silent this step (gone, or its participant reopened): stand in.
+  c.accept = true;
+  by = agent;
+  return c;
+}
+
+Recorded AnswerTable::record(const isac::msg::Action& action, bool replace) {
   Slot& s = slots_[action.uav_id()];
-  if (s.has_action) return Recorded::kDuplicate;
+  if (s.has_action && !replace) return Recorded::kDuplicate;
   const bool was_complete = s.complete();
   s.has_action = true;
   s.move = action.move();
@@ -27,9 +59,9 @@ Recorded AnswerTable::record(const isac::msg::Action& action) {
   return note_progress(s, was_complete);
 }
 
-Recorded AnswerTable::record(const isac::msg::Message& message) {
+Recorded AnswerTable::record(const isac::msg::Message& message, bool replace) {
   Slot& s = slots_[message.sender()];
-  if (s.has_message) return Recorded::kDuplicate;
+  if (s.has_message && !replace) return Recorded::kDuplicate;
   const bool was_complete = s.complete();
   s.has_message = true;
   std::copy(message.values().begin(), message.values().end(), s.message.begin());
@@ -37,6 +69,7 @@ Recorded AnswerTable::record(const isac::msg::Message& message) {
 }
 
 Recorded AnswerTable::note_progress(const Slot& slot, bool was_complete) {
+  if (was_complete && !slot.complete()) --complete_count_;  // a replaced action now transmits
   if (was_complete || !slot.complete()) return Recorded::kAccepted;
   return ++complete_count_ == static_cast<int>(slots_.size()) ? Recorded::kCompletedAll : Recorded::kAccepted;
 }

@@ -4,14 +4,18 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstring>
+#include <map>
 #include <mutex>
 #include <random>
+#include <set>
 #include <stdexcept>
 
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
 #include "isac_idl/isac.h"
 #include "services/dds/health.hpp"
+#include "services/dds/json.hpp"
 #include "services/dds/participant.hpp"
 #include "services/dds/wire.hpp"
 #include "services/twin/answers.hpp"
@@ -34,6 +38,22 @@ uint64_t random_run_id() {
   while (id == 0) id = (static_cast<uint64_t>(rd()) << 32) ^ rd();
   return id;
 }
+
+// The agent (participant GUID prefix) of a sample.
+AgentId agent_of(const fdds::SampleInfo& info) {
+  AgentId id;
+  const auto& prefix = info.sample_identity.writer_guid().guidPrefix;
+  std::memcpy(id.data(), prefix.value, id.size());
+  return id;
+}
+
+// The kind of an answer sample.
+AnswerKind kind_of(const isac::msg::Action&) { return AnswerKind::kAction; }
+AnswerKind kind_of(const isac::msg::Message&) { return AnswerKind::kMessage; }
+
+// The UAV of an answer sample.
+int uav_of(const isac::msg::Action& a) { return a.uav_id(); }
+int uav_of(const isac::msg::Message& m) { return m.sender(); }
 
 // The counters of one kind of answer (actions or messages).
 struct AnswerCounts {
@@ -59,7 +79,8 @@ struct Twin::Impl {
                         [this](fdds::DataReader* r) { on_answers<isac::msg::Action>(r, "action"); }),
         message_listener(health, "isac/message reader",
                          [this](fdds::DataReader* r) { on_answers<isac::msg::Message>(r, "message"); }),
-        control_listener(health, "isac/control reader", [this](fdds::DataReader* r) { on_control(r); }) {
+        control_listener(health, "isac/control reader", [this](fdds::DataReader* r) { on_control(r); }),
+        agent_status_listener(health, "isac/agent_status reader", [this](fdds::DataReader* r) { on_agent_status(r); }) {
     dds::ParticipantOptions po;
     po.domain = options.domain;
     po.name = options.name;
@@ -76,6 +97,7 @@ struct Twin::Impl {
     action_reader = participant->reader(dds::Channel::kAction, &action_listener);
     message_reader = participant->reader(dds::Channel::kMessage, &message_listener);
     control_reader = participant->reader(dds::Channel::kControl, &control_listener);
+    participant->reader(dds::Channel::kAgentStatus, &agent_status_listener);
     observations.resize(model.num_uavs);
     frame.run_id(run_id);
     frame.links().reserve(static_cast<size_t>(model.num_uavs) * (model.num_uavs - 1));
@@ -116,7 +138,13 @@ struct Twin::Impl {
         }
         continue;
       }
-      const Recorded r = c.verdict == Verdict::kStale ? Recorded::kDuplicate : answers.record(sample);
+      Recorded r = Recorded::kDuplicate;
+      if (c.verdict != Verdict::kStale) {
+        const AgentId agent = agent_of(info);
+        const Claim claim = answers.claim(uav_of(sample), agent, kind_of(sample));
+        if (claim.dropped) drop_agent(uav_of(sample), claim.first, *claim.dropped);
+        if (claim.accept) r = answers.record(sample, claim.replace);
+      }
       if (r == Recorded::kDuplicate) {
         ++n.stale;
         if (dds::log_verbose()) {
@@ -130,6 +158,49 @@ struct Twin::Impl {
         all_answered_at = Clock::now();
         cv.notify_all();
       }
+    }
+  }
+
+  // The name of an agent for log lines: its status's "isac-agent[2] pid 4242 (prefix)", or
+  // its GUID prefix when no status came (mu held).
+  std::string agent_name(const AgentId& agent) const {
+    const std::string prefix = dds::guid_prefix_text(agent);
+    auto it = agent_names.find(prefix);
+    return it == agent_names.end() ? "agent " + prefix : it->second + " (" + prefix + ")";
+  }
+
+  // Agent `second` answers UAV `uav`, which agent `first` serves: logs it, counts it and tells
+  // `second` (an isac/episode SECOND_WRITER event) to stop serving it (mu held).
+  void drop_agent(int uav, const AgentId& first, const AgentId& second) {
+    ++counters.second_writers();
+    dds::log_line("UAV " + std::to_string(uav) + " is answered by two agents: " + agent_name(first) + " and " +
+                  agent_name(second) + "; keeping " + agent_name(first));
+    isac::msg::EpisodeEvent e;
+    e.run_id(run_id);
+    e.kind(isac::msg::SECOND_WRITER);
+    e.episode(key.episode);
+    e.seed(options.seed);
+    e.uav_id(uav);
+    e.writer(dds::guid_prefix_text(second));
+    episode_writer->write(&e);
+  }
+
+  // Takes agent status samples: remembers each agent's name, and logs (once per agent, run,
+  // state and reason) what an agent of this run does not serve; counts agents refusing it.
+  void on_agent_status(fdds::DataReader* reader) {
+    isac::msg::AgentStatus s;
+    fdds::SampleInfo info;
+    while (reader->take_next_sample(&s, &info) == RC::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      std::lock_guard<std::mutex> lock(mu);
+      agent_names[s.participant()] = s.agent();
+      if (s.run_id() != run_id || s.reason().empty()) continue;
+      const std::string what = std::string(dds::agent_state_name(s.state())) + ": " + s.reason();
+      if (!agent_reports.insert(s.agent() + '\n' + what).second) continue;
+      if (s.state() == isac::msg::AGENT_REFUSED && refusing.insert(s.agent()).second) ++counters.refusing_agents();
+      dds::log_line("agent " + s.agent() + " " +
+                    (s.state() == isac::msg::AGENT_REFUSED ? "refuses this run: " : "does not serve every UAV: ") +
+                    s.reason());
     }
   }
 
@@ -400,7 +471,13 @@ struct Twin::Impl {
 
   dds::DdsHealth health;
   dds::CountingWriterListener scenario_listener, state_listener, observation_listener, episode_listener;
-  dds::CountingReaderListener action_listener, message_listener, control_listener;
+  dds::CountingReaderListener action_listener, message_listener, control_listener, agent_status_listener;
+  // Agent names by participant GUID prefix (from isac/agent_status).
+  std::map<std::string, std::string> agent_names;
+  // What agents reported for this run ("agent\nstate: reason"), each logged once.
+  std::set<std::string> agent_reports;
+  // Agents that refused this run.
+  std::set<std::string> refusing;
   std::unique_ptr<dds::Participant> participant;
   fdds::DataWriter *scenario_writer = nullptr, *state_writer = nullptr, *episode_writer = nullptr;
   // One writer per UAV, each in the UAV's partition.

@@ -1,8 +1,10 @@
 # Tests of the DDS twin: input checks, the QoS contract (XML = code, loopback only), the wire
 # conversions and answer table (round trips), flat memory over a long run, and the
 # twin and agents as real processes on loopback (equivalence with the in-process runner,
-# faults, bad input, domain isolation). Each test picks random domain ids.
-add_executable(twin_tests validate_test.cpp qos_test.cpp wire_test.cpp twin_process_test.cpp twin_memory_test.cpp)
+# faults, bad input, domain isolation; agents that cannot serve: agent_faults_test).
+# Each test picks random domain ids.
+add_executable(twin_tests validate_test.cpp qos_test.cpp wire_test.cpp twin_process_test.cpp twin_memory_test.cpp
+                          agent_faults_test.cpp)
 target_compile_definitions(twin_tests PRIVATE
   ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
   ISAC_TWIN_EXE="$<TARGET_FILE:isac-twin>"

@@ -1,7 +1,8 @@
 // isac monitor: a DDS subscriber that prints the twin's isac/state samples as JSON lines,
 // optionally narrowed to one UAV (its entry, and the links it sends or receives) or to one
 // field (a dotted path such as metrics.episode_coverage); --events adds the isac/episode
-// events. Loopback-only like every isac participant; --statistics (or Fast DDS's own
+// events, --agents the agents' isac/agent_status samples (what each serves, or why it
+// refuses: {"agent_status": {...}} lines). Loopback-only like every isac participant; --statistics (or Fast DDS's own
 // FASTDDS_STATISTICS variable) turns on the statistics DataWriters for Fast DDS Monitor.
 #include <condition_variable>
 #include <cstdio>
@@ -83,6 +84,14 @@ class Printer {
     }
   }
 
+  void agents(fdds::DataReader* reader) {
+    isac::msg::AgentStatus s;
+    fdds::SampleInfo info;
+    while (reader->take_next_sample(&s, &info) == RC::RETCODE_OK) {
+      if (info.valid_data) print({{"agent_status", dds::to_json(s)}});
+    }
+  }
+
   // Waits until `count` lines were printed or stop() was called.
   void wait() {
     std::unique_lock<std::mutex> lock(mu_);
@@ -119,7 +128,8 @@ int run_monitor(int argc, char** argv, int first) {
   // First, before any DDS thread exists: SIGINT/SIGTERM end the monitor cleanly.
   dds::StopForwarder<Printer> forward;
   dds::StopSignal signals([&forward](int) { forward.stop(); });
-  Args args(argc, argv, first, {"--domain", "--uav", "--field", "--count"}, {"--events", "--statistics", "--verbose"});
+  Args args(argc, argv, first, {"--domain", "--uav", "--field", "--count"},
+            {"--events", "--agents", "--statistics", "--verbose"});
   dds::ParticipantOptions po;
   po.domain = static_cast<int>(args.integer_or("--domain", 0, 0, dds::kMaxDomainId));
   po.name = "isac-monitor";
@@ -128,6 +138,7 @@ int run_monitor(int argc, char** argv, int first) {
   const std::string field = args.text_or("--field", "");
   const long count = args.integer_or("--count", 0, 0, 1000000000);
   const bool events = args.has("--events");
+  const bool agents = args.has("--agents");
   const bool verbose = args.has("--verbose");
   args.finish();
   dds::set_log_identity("isac monitor", verbose);
@@ -137,10 +148,13 @@ int run_monitor(int argc, char** argv, int first) {
                                              [&](fdds::DataReader* r) { printer.state(r); });
   dds::CountingReaderListener event_listener(health, "isac/episode reader",
                                              [&](fdds::DataReader* r) { printer.events(r); });
+  dds::CountingReaderListener agent_listener(health, "isac/agent_status reader",
+                                             [&](fdds::DataReader* r) { printer.agents(r); });
   {
     dds::Participant participant(po);
     participant.reader(dds::Channel::kState, &state_listener);
     if (events) participant.reader(dds::Channel::kEpisode, &event_listener);
+    if (agents) participant.reader(dds::Channel::kAgentStatus, &agent_listener);
     dds::StopForwarder<Printer>::Live live(forward, printer);
     printer.wait();
   }

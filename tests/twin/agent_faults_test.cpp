@@ -1,0 +1,156 @@
+// Agents that cannot serve say so (issue 9, section 3), as real processes on loopback: an id
+// the scenario does not have is warned about (and --once exits 1 when the run ends); an id
+// above the config maximum is a usage error; a checkpoint that does not fit the scenario is
+// refused once per run, and the twin and `isac monitor --agents` show the refusal; a second
+// agent answering a UAV is detected, counted and told to stop, and the run keeps the first
+// agent's answers. Deadlines only bound how long a test can hang.
+#include <chrono>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "agents/scripted/swarm_runner.hpp"
+#include "services/sim/config.hpp"
+#include "services/sim/episode_stats.hpp"
+#include "tests/twin/twin_test_util.hpp"
+
+namespace isac::twin {
+namespace {
+
+using namespace std::chrono_literals;
+using testing::Process;
+using testing::random_domain;
+using testing::start_agent;
+using testing::start_twin;
+using testing::twin_counters;
+using testing::twin_summary;
+
+// How many times `needle` occurs in `text`.
+int occurrences(const std::string& text, const std::string& needle) {
+  int n = 0;
+  for (size_t at = text.find(needle); at != std::string::npos; at = text.find(needle, at + needle.size())) ++n;
+  return n;
+}
+
+// The JSON objects of a JSON-lines text.
+std::vector<nlohmann::json> json_lines(const std::string& text) {
+  std::vector<nlohmann::json> lines;
+  std::stringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty()) lines.push_back(nlohmann::json::parse(line));
+  }
+  return lines;
+}
+
+TEST(AgentFaultTest, UnknownUavIdIsWarnedAndOnceExitsOne) {
+  const std::string config = testing::write_config({{"episode", {{"max_steps", 20}}}});
+  const std::string domain = std::to_string(random_domain());
+  auto all = start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain, "--once"});
+  auto unknown = start_agent({"--policy", "greedy", "--uav", "9", "--domain", domain, "--once"});
+  auto twin = start_twin({"--config", config, "--domain", domain, "--episodes", "1", "--deadline-ms", "10000",
+                          "--join-timeout-ms", "60000"});
+  ASSERT_EQ(twin->wait(150s), 0) << twin->err();
+  EXPECT_EQ(all->wait(20s), 0) << all->err();
+  // Old code: silent, and never exits (-1 here).
+  EXPECT_EQ(unknown->wait(20s), 1) << unknown->err();
+  const std::string err = unknown->err();
+  EXPECT_EQ(occurrences(err, "UAV id(s) 9 not in the 5-UAV scenario (ids 0..4)"), 1) << err;
+  EXPECT_NE(err.find("served none of its UAVs"), std::string::npos) << err;
+  // The twin names the agent and what it does not serve.
+  EXPECT_NE(twin->err().find("agent isac-agent[9] pid " + std::to_string(unknown->pid()) + " refuses this run"),
+            std::string::npos)
+      << twin->err();
+  EXPECT_EQ(twin_counters(twin->err())["refusing_agents"], 1);
+}
+
+TEST(AgentFaultTest, UavIdAboveTheConfigMaximumIsAUsageError) {
+  for (const std::string& id : {std::to_string(sim::kMaxUavCount), std::string("1000000"), std::string("0,1000")}) {
+    auto agent = start_agent({"--policy", "greedy", "--uav", id, "--domain", "3", "--once"});
+    EXPECT_EQ(agent->wait(30s), 2) << id << ": " << agent->err();
+    const std::string err = agent->err();
+    EXPECT_NE(err.find("--uav "), std::string::npos) << err;
+    EXPECT_NE(err.find("expected an id from 0 to " + std::to_string(sim::kMaxUavCount - 1)), std::string::npos)
+        << err;
+  }
+}
+
+TEST(AgentFaultTest, SecondAgentOfAUavIsDetectedToldAndTheRunKeepsOneAgentsAnswers) {
+  const std::string config = testing::write_config({{"episode", {{"max_steps", 30}}}});
+  const std::string domain = std::to_string(random_domain());
+  auto all = start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain, "--once"});
+  auto extra = start_agent({"--policy", "greedy", "--uav", "2", "--domain", domain, "--once"});
+  auto twin = start_twin({"--config", config, "--domain", domain, "--episodes", "2", "--seed", "5", "--deadline-ms",
+                          "10000", "--join-timeout-ms", "60000"});
+  ASSERT_EQ(twin->wait(150s), 0) << twin->err();
+  const int all_rc = all->wait(20s), extra_rc = extra->wait(20s);
+  const std::string twin_err = twin->err();
+  // Detected once, naming the UAV and both agents (by name and pid).
+  EXPECT_EQ(occurrences(twin_err, "UAV 2 is answered by two agents: "), 1) << twin_err;
+  for (const Process* p : {all.get(), extra.get()}) {
+    EXPECT_NE(twin_err.find(" pid " + std::to_string(p->pid()) + " ("), std::string::npos) << twin_err;
+  }
+  const auto counters = twin_counters(twin_err);
+  ASSERT_TRUE(counters.is_object()) << twin_err;
+  EXPECT_EQ(counters["second_writers"], 1);
+  EXPECT_EQ(counters["missed_actions"], 0);
+  // Exactly one agent was told and stopped serving UAV 2 (exit 1 with --once); the other served all.
+  const bool all_dropped = all->err().find("no longer serving it") != std::string::npos;
+  const bool extra_dropped = extra->err().find("no longer serving it") != std::string::npos;
+  EXPECT_NE(all_dropped, extra_dropped) << all->err() << extra->err();
+  EXPECT_EQ(all_rc, all_dropped ? 1 : 0) << all->err();
+  EXPECT_EQ(extra_rc, extra_dropped ? 1 : 0) << extra->err();
+  // The episodes are those of one greedy swarm.
+  const sim::Model model = sim::make_model(sim::load_config(config));
+  const auto ref = sim::summarize_episodes("dds", scripted::run_scripted_episodes(model, "greedy", 2, 5));
+  EXPECT_EQ(twin_summary(twin->out()), ref);
+}
+
+#ifdef ISAC_TEST_WITH_POLICY
+TEST(AgentFaultTest, MisfitCheckpointIsRefusedOncePerRunAndShownByTwinAndMonitor) {
+  // A checkpoint trained with 8-value messages; the twin's scenario has 24.
+  const std::string train_config = testing::write_config(
+      {{"comm", {{"message_size", 8}}},
+       {"episode", {{"max_steps", 5}}},
+       {"train", {{"episodes_per_epoch", 5}, {"batch_episodes", 5}, {"epochs", 1}}}});
+  const std::string run_dir = testing::temp_path("misfit_run");
+  Process train(ISAC_CLI_EXE, {"train", "--config", train_config, "--out", run_dir, "--epochs", "1"}, "train");
+  ASSERT_EQ(train.wait(300s), 0) << train.err();
+  const std::string config = testing::write_config({{"episode", {{"max_steps", 20}}}});
+  const std::string domain = std::to_string(random_domain());
+  auto others = start_agent({"--policy", "greedy", "--uav", "0,1,3,4", "--domain", domain});
+  auto misfit = start_agent({"--checkpoint", run_dir + "/checkpoint.pt", "--uav", "2", "--domain", domain});
+  auto twin = start_twin({"--config", config, "--domain", domain, "--episodes", "1", "--deadline-ms", "100",
+                          "--join-timeout-ms", "60000"});
+  ASSERT_EQ(twin->wait(150s), 0) << twin->err();
+  // The statuses are durable: a monitor started now still sees both agents'.
+  Process monitor(ISAC_CLI_EXE, {"monitor", "--domain", domain, "--agents", "--count", "2"}, "monitor");
+  ASSERT_EQ(monitor.wait(60s), 0) << monitor.err();
+  misfit->kill(SIGTERM);
+  others->kill(SIGTERM);
+  EXPECT_EQ(misfit->wait(30s), 0);
+  EXPECT_EQ(others->wait(30s), 0);
+  const std::string err = misfit->err();
+  // One line for the run (old code: one per observation), naming the sizes expected and found.
+  EXPECT_EQ(occurrences(err, "cannot serve run "), 1) << err;
+  EXPECT_NE(err.find("messages of 8"), std::string::npos) << err;
+  EXPECT_NE(err.find("the scenario has"), std::string::npos) << err;
+  EXPECT_NE(twin->err().find("refuses this run: policy was built for"), std::string::npos) << twin->err();
+  EXPECT_EQ(twin_counters(twin->err())["refusing_agents"], 1);
+  int refused = 0;
+  for (const auto& l : json_lines(monitor.out())) {
+    ASSERT_TRUE(l.contains("agent_status")) << l;
+    const auto& s = l["agent_status"];
+    if (s["state"] != "refused") continue;
+    ++refused;
+    EXPECT_EQ(s["pid"], misfit->pid());
+    EXPECT_EQ(s["unserved_uav_ids"], nlohmann::json::array({2}));
+    EXPECT_NE(s["reason"].get<std::string>().find("messages of 8"), std::string::npos) << s;
+  }
+  EXPECT_EQ(refused, 1) << monitor.out();
+}
+#endif
+
+}  // namespace
+}  // namespace isac::twin
