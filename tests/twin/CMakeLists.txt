@@ -4,7 +4,7 @@
 # faults, bad input, domain isolation; agents that cannot serve: agent_faults_test).
 # Each test picks random domain ids.
 add_executable(twin_tests validate_test.cpp qos_test.cpp wire_test.cpp twin_process_test.cpp twin_memory_test.cpp
-                          agent_faults_test.cpp)
+                          agent_faults_test.cpp answer_claim_test.cpp)
 target_compile_definitions(twin_tests PRIVATE
   ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
   ISAC_TWIN_EXE="$<TARGET_FILE:isac-twin>"

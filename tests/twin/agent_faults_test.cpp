@@ -7,6 +7,7 @@
 #include <chrono>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -34,6 +35,16 @@ int occurrences(const std::string& text, const std::string& needle) {
   return n;
 }
 
+// Waits up to `timeout` until `process` has logged `text` to stderr; whether it did.
+bool wait_for_log(const Process& process, const std::string& text, std::chrono::seconds timeout) {
+  const auto until = std::chrono::steady_clock::now() + timeout;
+  while (process.err().find(text) == std::string::npos) {
+    if (std::chrono::steady_clock::now() > until) return false;
+    std::this_thread::sleep_for(50ms);
+  }
+  return true;
+}
+
 // The JSON objects of a JSON-lines text.
 std::vector<nlohmann::json> json_lines(const std::string& text) {
   std::vector<nlohmann::json> lines;
@@ -47,10 +58,13 @@ std::vector<nlohmann::json> json_lines(const std::string& text) {
 TEST(AgentFaultTest, UnknownUavIdIsWarnedAndOnceExitsOne) {
   const std::string config = testing::write_config({{"episode", {{"max_steps", 20}}}});
   const std::string domain = std::to_string(random_domain());
-  auto all = start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain, "--once"});
   auto unknown = start_agent({"--policy", "greedy", "--uav", "9", "--domain", domain, "--once"});
   auto twin = start_twin({"--config", config, "--domain", domain, "--episodes", "1", "--deadline-ms", "10000",
                           "--join-timeout-ms", "60000"});
+  // The twin waits for its UAVs' first answers: the run goes on once the warning is out.
+  ASSERT_TRUE(wait_for_log(*unknown, "not in the 5-UAV scenario", 60s)) << unknown->err();
+  ASSERT_TRUE(wait_for_log(*twin, "refuses this run", 60s)) << twin->err();
+  auto all = start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain, "--once"});
   ASSERT_EQ(twin->wait(150s), 0) << twin->err();
   EXPECT_EQ(all->wait(20s), 0) << all->err();
   // Old code: silent, and never exits (-1 here).
@@ -71,18 +85,19 @@ TEST(AgentFaultTest, UavIdAboveTheConfigMaximumIsAUsageError) {
     EXPECT_EQ(agent->wait(30s), 2) << id << ": " << agent->err();
     const std::string err = agent->err();
     EXPECT_NE(err.find("--uav "), std::string::npos) << err;
-    EXPECT_NE(err.find("expected an id from 0 to " + std::to_string(sim::kMaxUavCount - 1)), std::string::npos)
-        << err;
+    EXPECT_NE(err.find("expected an id from 0 to " + std::to_string(sim::kMaxUavCount - 1)), std::string::npos) << err;
   }
 }
 
 TEST(AgentFaultTest, SecondAgentOfAUavIsDetectedToldAndTheRunKeepsOneAgentsAnswers) {
   const std::string config = testing::write_config({{"episode", {{"max_steps", 30}}}});
   const std::string domain = std::to_string(random_domain());
-  auto all = start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain, "--once"});
+  // The agent of UAV 2 first (the twin waits for the other UAVs' first answers), then one of all five.
   auto extra = start_agent({"--policy", "greedy", "--uav", "2", "--domain", domain, "--once"});
   auto twin = start_twin({"--config", config, "--domain", domain, "--episodes", "2", "--seed", "5", "--deadline-ms",
                           "10000", "--join-timeout-ms", "60000"});
+  ASSERT_TRUE(wait_for_log(*extra, "serving run", 60s)) << extra->err();
+  auto all = start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain, "--once"});
   ASSERT_EQ(twin->wait(150s), 0) << twin->err();
   const int all_rc = all->wait(20s), extra_rc = extra->wait(20s);
   const std::string twin_err = twin->err();
@@ -95,12 +110,12 @@ TEST(AgentFaultTest, SecondAgentOfAUavIsDetectedToldAndTheRunKeepsOneAgentsAnswe
   ASSERT_TRUE(counters.is_object()) << twin_err;
   EXPECT_EQ(counters["second_writers"], 1);
   EXPECT_EQ(counters["missed_actions"], 0);
-  // Exactly one agent was told and stopped serving UAV 2 (exit 1 with --once); the other served all.
-  const bool all_dropped = all->err().find("no longer serving it") != std::string::npos;
-  const bool extra_dropped = extra->err().find("no longer serving it") != std::string::npos;
-  EXPECT_NE(all_dropped, extra_dropped) << all->err() << extra->err();
-  EXPECT_EQ(all_rc, all_dropped ? 1 : 0) << all->err();
-  EXPECT_EQ(extra_rc, extra_dropped ? 1 : 0) << extra->err();
+  // The later agent was told and stopped serving UAV 2 (exit 1 with --once); the first served it throughout.
+  EXPECT_EQ(occurrences(all->err(), "UAV 2 is served by another agent (the twin keeps it); no longer serving it"), 1)
+      << all->err();
+  EXPECT_EQ(extra->err().find("no longer serving it"), std::string::npos) << extra->err();
+  EXPECT_EQ(all_rc, 1) << all->err();
+  EXPECT_EQ(extra_rc, 0) << extra->err();
   // The episodes are those of one greedy swarm.
   const sim::Model model = sim::make_model(sim::load_config(config));
   const auto ref = sim::summarize_episodes("dds", scripted::run_scripted_episodes(model, "greedy", 2, 5));
@@ -110,19 +125,21 @@ TEST(AgentFaultTest, SecondAgentOfAUavIsDetectedToldAndTheRunKeepsOneAgentsAnswe
 #ifdef ISAC_TEST_WITH_POLICY
 TEST(AgentFaultTest, MisfitCheckpointIsRefusedOncePerRunAndShownByTwinAndMonitor) {
   // A checkpoint trained with 8-value messages; the twin's scenario has 24.
-  const std::string train_config = testing::write_config(
-      {{"comm", {{"message_size", 8}}},
-       {"episode", {{"max_steps", 5}}},
-       {"train", {{"episodes_per_epoch", 5}, {"batch_episodes", 5}, {"epochs", 1}}}});
+  const std::string train_config =
+      testing::write_config({{"comm", {{"message_size", 8}}},
+                             {"episode", {{"max_steps", 5}}},
+                             {"train", {{"episodes_per_epoch", 5}, {"batch_episodes", 5}, {"epochs", 1}}}});
   const std::string run_dir = testing::temp_path("misfit_run");
   Process train(ISAC_CLI_EXE, {"train", "--config", train_config, "--out", run_dir, "--epochs", "1"}, "train");
   ASSERT_EQ(train.wait(300s), 0) << train.err();
   const std::string config = testing::write_config({{"episode", {{"max_steps", 20}}}});
   const std::string domain = std::to_string(random_domain());
-  auto others = start_agent({"--policy", "greedy", "--uav", "0,1,3,4", "--domain", domain});
   auto misfit = start_agent({"--checkpoint", run_dir + "/checkpoint.pt", "--uav", "2", "--domain", domain});
   auto twin = start_twin({"--config", config, "--domain", domain, "--episodes", "1", "--deadline-ms", "100",
-                          "--join-timeout-ms", "60000"});
+                          "--join-timeout-ms", "20000"});
+  // The first step waits for the join: the refusal reaches the twin before the run goes on.
+  ASSERT_TRUE(wait_for_log(*twin, "refuses this run", 60s)) << twin->err();
+  auto others = start_agent({"--policy", "greedy", "--uav", "0,1,3,4", "--domain", domain});
   ASSERT_EQ(twin->wait(150s), 0) << twin->err();
   // The statuses are durable: a monitor started now still sees both agents'.
   Process monitor(ISAC_CLI_EXE, {"monitor", "--domain", domain, "--agents", "--count", "2"}, "monitor");
