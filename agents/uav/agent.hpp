@@ -6,7 +6,10 @@
 // sim::agent_seed(seed, episode, uav), so a DDS episode equals the in-process one; a twin
 // that restarts is a new run and is served the same way. It serves one run at a time: an
 // observation of another run (a second twin on the domain) is counted and ignored until the
-// served run has finished (RUN_FINISHED) or been silent for 3 s (a killed twin).
+// served run has finished (RUN_FINISHED) or been silent for 3 s (a killed twin). It publishes its state on
+// isac/agent_status and says, once per run, what it cannot serve: UAV ids the scenario does
+// not have, a policy that does not fit the scenario (refused), a UAV the twin keeps for
+// another agent (an isac/episode SECOND_WRITER event naming this agent: it stops serving it).
 #pragma once
 
 #include <cstdint>
@@ -54,6 +57,9 @@ struct AgentCounters {
   uint64_t reopened_silent = 0;
   // Observations of another run ignored while the served run was live (another twin).
   uint64_t foreign_observations = 0;
+  // Runs in which a given UAV was not served (not in the scenario, refused, or kept by the
+  // twin for another agent).
+  uint64_t unserved_runs = 0;
 };
 
 class Agent {

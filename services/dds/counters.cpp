@@ -4,7 +4,7 @@ namespace isac::dds {
 
 using isac::msg::TwinCounters;
 
-const std::array<TwinCounterField, 19> kTwinCounterFields = {{
+const std::array<TwinCounterField, 21> kTwinCounterFields = {{
     {"steps", [](TwinCounters& c) -> uint64_t& { return c.steps(); }, "Lockstep steps taken."},
     {"episodes", [](TwinCounters& c) -> uint64_t& { return c.episodes(); }, "Episodes finished."},
     {"missed_actions", [](TwinCounters& c) -> uint64_t& { return c.missed_actions(); },
@@ -39,6 +39,10 @@ const std::array<TwinCounterField, 19> kTwinCounterFields = {{
      "Messages a writer wrote after its first received one that never arrived (sequence-number gaps)."},
     {"foreign_twins", [](TwinCounters& c) -> uint64_t& { return c.foreign_twins(); },
      "Other twins' runs seen on this domain while running."},
+    {"second_writers", [](TwinCounters& c) -> uint64_t& { return c.second_writers(); },
+     "Agents found answering a UAV that another agent already answers (told to drop it; the first is kept)."},
+    {"refusing_agents", [](TwinCounters& c) -> uint64_t& { return c.refusing_agents(); },
+     "Agents that refused the run (isac/agent_status), each counted once."},
 }};
 
 }  // namespace isac::dds

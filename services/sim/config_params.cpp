@@ -78,7 +78,7 @@ std::vector<ConfigParam> make_table() {
       number("area.height_m", 1, 1e6, [](Config& c) -> double& { return c.area.height_m; }),
       integer("episode.max_steps", 1, 1000000, [](Config& c) -> int& { return c.episode.max_steps; }),
       number("episode.step_s", 1e-3, 3600, [](Config& c) -> double& { return c.episode.step_s; }),
-      integer("uav.count", 1, 1000, [](Config& c) -> int& { return c.uav.count; }),
+      integer("uav.count", 1, kMaxUavCount, [](Config& c) -> int& { return c.uav.count; }),
       number("uav.altitude_m", 0, 10000, [](Config& c) -> double& { return c.uav.altitude_m; }),
       number("uav.speed_mps", 0, 1000, [](Config& c) -> double& { return c.uav.speed_mps; }),
       number("uav.gain_dbi", -50, 100, [](Config& c) -> double& { return c.uav.gain_dbi; }),

@@ -2,10 +2,11 @@
 # conversions and answer table (round trips), flat memory over a long run, and the
 # twin and agents as real processes on loopback (equivalence with the in-process runner,
 # faults, bad input, domain isolation), the XML profile as the programs apply it, two twins
-# on one domain and the answer counters. Each test picks random domain ids.
+# on one domain, the answer counters, and agents that cannot serve. Each test picks random
+# domain ids.
 add_executable(twin_tests
   validate_test.cpp qos_test.cpp wire_test.cpp twin_process_test.cpp twin_memory_test.cpp profile_test.cpp
-  two_twins_test.cpp)
+  two_twins_test.cpp agent_faults_test.cpp answer_claim_test.cpp)
 target_compile_definitions(twin_tests PRIVATE
   ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
   ISAC_TWIN_EXE="$<TARGET_FILE:isac-twin>"
