@@ -2,8 +2,11 @@
 // autograd, step() against sequence() and against step_raw(), shapes, and the checkpoint file.
 #include "agents/policy/network.hpp"
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -135,6 +138,36 @@ TEST(Network, SameSeedSameWeights) {
     differs = differs || !torch::equal(pa[i], pd[i]);
   }
   EXPECT_TRUE(differs);
+}
+
+// Every parameter's bytes, in registration order.
+std::vector<float> flat_weights(const Network& net) {
+  std::vector<float> out;
+  for (const auto& p : net->parameters()) {
+    const torch::Tensor c = p.detach().contiguous();
+    out.insert(out.end(), c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+  }
+  return out;
+}
+
+TEST(Network, ConcurrentConstructionGivesTheSequentialWeights) {
+  // Networks built at the same time in two threads (two trainers of `isac figures`) get the
+  // weights that their seeds give when built one after the other.
+  const PolicyConfig c = paper_policy();
+  constexpr int kPairs = 60;
+  std::vector<std::vector<float>> sequential(2 * kPairs), concurrent(2 * kPairs);
+  for (int i = 0; i < 2 * kPairs; ++i) sequential[i] = flat_weights(make_network(c, 100 + i));
+  for (int pair = 0; pair < kPairs; ++pair) {
+    std::thread other([&] { concurrent[2 * pair + 1] = flat_weights(make_network(c, 100 + 2 * pair + 1)); });
+    concurrent[2 * pair] = flat_weights(make_network(c, 100 + 2 * pair));
+    other.join();
+  }
+  int differing = 0;
+  for (int i = 0; i < 2 * kPairs; ++i) {
+    ASSERT_EQ(concurrent[i].size(), sequential[i].size());
+    differing += std::memcmp(concurrent[i].data(), sequential[i].data(), sequential[i].size() * sizeof(float)) != 0;
+  }
+  EXPECT_EQ(differing, 0) << "of " << 2 * kPairs << " networks built concurrently";
 }
 
 TEST(Checkpoint, RoundTripsNetworkOptimizerAndMeta) {
