@@ -2,6 +2,7 @@
 // autograd, step() against sequence() and against step_raw(), shapes, and the checkpoint file.
 #include "agents/policy/network.hpp"
 
+#include <atomic>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -151,23 +152,30 @@ std::vector<float> flat_weights(const Network& net) {
 }
 
 TEST(Network, ConcurrentConstructionGivesTheSequentialWeights) {
-  // Networks built at the same time in two threads (two trainers of `isac figures`) get the
-  // weights that their seeds give when built one after the other.
-  const PolicyConfig c = paper_policy();
-  constexpr int kPairs = 60;
-  std::vector<std::vector<float>> sequential(2 * kPairs), concurrent(2 * kPairs);
-  for (int i = 0; i < 2 * kPairs; ++i) sequential[i] = flat_weights(make_network(c, 100 + i));
-  for (int pair = 0; pair < kPairs; ++pair) {
-    std::thread other([&] { concurrent[2 * pair + 1] = flat_weights(make_network(c, 100 + 2 * pair + 1)); });
-    concurrent[2 * pair] = flat_weights(make_network(c, 100 + 2 * pair));
-    other.join();
-  }
+  // Networks built while another thread builds networks too (two trainers of `isac figures`)
+  // get the weights that their seeds give when built one after the other.
+  PolicyConfig c = paper_policy();
+  c.decoder_hidden = 1024;  // long enough draws that the constructions overlap
+  constexpr int kNetworks = 100;
+  std::vector<std::vector<float>> sequential(kNetworks);
+  for (int i = 0; i < kNetworks; ++i) sequential[i] = flat_weights(make_network(c, 100 + i));
+  // The other thread builds networks of the same seeds, from the last one down, until the
+  // main thread has built all of them.
+  std::atomic<bool> finished{false};
+  std::atomic<int> other_built{0}, other_differing{0};
+  std::thread other([&] {
+    for (int i = kNetworks - 1; !finished.load(); i = i > 0 ? i - 1 : kNetworks - 1) {
+      other_differing += flat_weights(make_network(c, 100 + i)) != sequential[i];
+      ++other_built;
+    }
+  });
   int differing = 0;
-  for (int i = 0; i < 2 * kPairs; ++i) {
-    ASSERT_EQ(concurrent[i].size(), sequential[i].size());
-    differing += std::memcmp(concurrent[i].data(), sequential[i].data(), sequential[i].size() * sizeof(float)) != 0;
-  }
-  EXPECT_EQ(differing, 0) << "of " << 2 * kPairs << " networks built concurrently";
+  for (int i = 0; i < kNetworks; ++i) differing += flat_weights(make_network(c, 100 + i)) != sequential[i];
+  finished = true;
+  other.join();
+  EXPECT_EQ(differing, 0) << "of " << kNetworks << " networks built while the other thread built "
+                          << other_built.load();
+  EXPECT_EQ(other_differing.load(), 0) << "of " << other_built.load() << " built by the other thread";
 }
 
 TEST(Checkpoint, RoundTripsNetworkOptimizerAndMeta) {
