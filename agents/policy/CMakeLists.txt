@@ -1,9 +1,12 @@
 # isac_policy: the Algorithm 1 LSTM-attention policy (LibTorch), its checkpoints and actors.
-# Torch stays in policy.cpp; policy_config.cpp and policy/policy.hpp are Torch-free.
+# Torch (torch/torch.h) stays in kernels.cpp, network.cpp, checkpoint.cpp and actors.cpp;
+# policy_config.cpp, episodes.cpp, process_settings.cpp (ATen/Parallel.h only) and the gemm
+# kernels are Torch-free, and so are policy.hpp, policy_config.hpp and process_settings.hpp.
 find_package(Torch REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
-add_library(isac_policy policy_config.cpp policy.cpp gemm.cpp gemm_avx2.cpp)
+add_library(isac_policy policy_config.cpp kernels.cpp network.cpp checkpoint.cpp actors.cpp episodes.cpp
+                        process_settings.cpp gemm.cpp gemm_avx2.cpp)
 # The AVX2 + FMA kernels; gemm.cpp calls them only on CPUs that have both.
 set_source_files_properties(gemm_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
-target_link_libraries(isac_policy PUBLIC isac_sim PRIVATE torch Eigen3::Eigen)
+target_link_libraries(isac_policy PUBLIC isac_sim isac_scripted PRIVATE torch Eigen3::Eigen)
 isac_project_target(isac_policy)

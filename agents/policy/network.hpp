@@ -2,16 +2,19 @@
 // the policy and trainer translation units include it). Rows are (environment, agent)
 // pairs; one call handles every row at once. step() is one time step for acting (caller
 // holds torch::InferenceMode); sequence() recomputes a whole rollout with autograd for the
-// update, batching everything but the two LSTM recurrences over time. Also the checkpoint
-// file (config, network, optimiser state, RNG state, counters), written atomically.
+// update, batching everything but the two LSTM recurrences over time. Fresh weights are
+// drawn from a generator the caller owns (never Torch's process-wide one), so networks
+// built at the same time in several threads get the weights of their seeds.
 #pragma once
 
-#include <string>
+#include <cstdint>
+#include <vector>
 
-#include <nlohmann/json.hpp>
+#include <ATen/core/Generator.h>
 #include <torch/torch.h>
 
 #include "agents/policy/policy_config.hpp"
+#include "services/sim/world.hpp"
 
 namespace isac::policy {
 
@@ -28,7 +31,15 @@ struct NetOutput {
 // The shared-parameter network of Algorithm 1.
 class NetworkImpl : public torch::nn::Module {
  public:
+  // The layers for `config`; their weights are placeholders until init_weights() or a
+  // checkpoint's load.
   explicit NetworkImpl(const PolicyConfig& config);
+
+  // Draws every weight from `generator`: the linear layers as torch::nn::Linear initialises
+  // them (U(-1/sqrt(fan_in), 1/sqrt(fan_in)) for weights and biases), the LSTM matrices as
+  // torch.nn.LSTM does (U(-1/sqrt(s), 1/sqrt(s))), then the heads scaled to near-uniform
+  // policies and a value near zero.
+  void init_weights(at::Generator& generator);
 
   // Zero LSTM states for `rows` rows with `slots` message slots each.
   LstmStates zero_states(int64_t rows, int64_t slots) const;
@@ -73,43 +84,15 @@ class NetworkImpl : public torch::nn::Module {
 TORCH_MODULE(Network);
 
 // Offsets inside the fused head output.
-inline int value_column(const PolicyConfig& c) { return 8 + c.num_powers; }
+inline int value_column(const PolicyConfig& c) { return sim::kNumMoves + c.num_powers; }
 
-// The LSTM recurrence from zero states as one autograd node: x_proj [T, B, 4s] (input
-// projections with bias, gates i, f, g, o), w_hh [4s, s] -> hidden states [T, B, s].
-torch::Tensor lstm_sequence(const torch::Tensor& x_proj, const torch::Tensor& w_hh);
-// x [..., in] w^T + b on the Eigen kernels, differentiable when grad mode is on.
-torch::Tensor fast_linear(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b);
+// A CPU generator for initial weights, seeded with `seed` (the same stream that
+// torch::manual_seed(seed) gives Torch's global generator).
+at::Generator make_init_generator(uint64_t seed);
 
-// Builds a network with weights drawn from torch's generator seeded by `init_seed`.
+// Builds a network with weights drawn from `generator` (advanced by the draws).
+Network make_network(const PolicyConfig& config, at::Generator& generator);
+// Builds a network with weights drawn from a fresh generator seeded with `init_seed`.
 Network make_network(const PolicyConfig& config, uint64_t init_seed);
-
-// Writes a checkpoint atomically (tmp file, then rename): `meta` (must hold "config", the
-// scenario JSON), the network, the optimiser state when given, and torch's RNG state.
-void save_checkpoint(const std::string& path, const nlohmann::json& meta, Network& network,
-                     torch::optim::Optimizer* optimizer);
-
-// An opened checkpoint.
-class CheckpointReader {
- public:
-  // Reads `path`; throws std::runtime_error naming it when unreadable or not a checkpoint.
-  explicit CheckpointReader(const std::string& path);
-  // The meta object written by save_checkpoint.
-  const nlohmann::json& meta() const { return meta_; }
-  // Policy config stored in the checkpoint.
-  PolicyConfig policy_config() const;
-  // A network with the stored weights.
-  Network load_network() const;
-  // Restores the optimiser state; false when the checkpoint holds none.
-  bool load_optimizer(torch::optim::Optimizer& optimizer) const;
-  // Restores torch's default generator state.
-  void load_torch_rng() const;
-
- private:
-  // The file, its archive and its meta object.
-  std::string path_;
-  mutable torch::serialize::InputArchive archive_;
-  nlohmann::json meta_;
-};
 
 }  // namespace isac::policy

@@ -68,7 +68,7 @@ class BatchActor {
   // What the network hears from the next act() on (the training curriculum switches it).
   void set_comm(CommMode comm) { comm_ = comm; }
   // Adapted messages given to the network at the last act() (after the comm mode),
-  // [env][uav][M - 1][s + 2].
+  // [env][uav][M - 1][adapted_size_of(s)].
   const std::vector<float>& last_adapted() const { return adapted_; }
   // Move probabilities [env][uav][8], power probabilities [env][uav][P], values [env][uav] of the last act().
   const std::vector<double>& last_move_probs() const { return move_probs_; }
@@ -132,18 +132,11 @@ class UavActor {
 // Called after each finished episode with (episode index, its result).
 using EpisodeCallback = std::function<void(int, const sim::EpisodeResult&)>;
 
-// Plays `episodes` episodes of the learned swarm, up to `max_envs` at a time; episode e uses
-// the world seed episode_world_seed(seed, e) and agent seeds agent_seed(seed, e, m).
+// Plays `episodes` episodes of the learned swarm, up to `max_envs` at a time, on
+// scripted::run_batched_episodes; episode e uses the world seed episode_world_seed(seed, e)
+// and agent seeds agent_seed(seed, e, m).
 std::vector<sim::EpisodeResult> run_policy_episodes(const sim::Model& model, const Policy& policy, CommMode comm,
                                                     PowerMode power, int episodes, uint64_t seed, int max_envs = 16,
                                                     const EpisodeCallback& on_episode = {});
-
-// Sets the number of Torch intra-op threads (training and inference are deterministic for a
-// given seed and thread count).
-void set_torch_threads(int threads);
-
-// Makes glibc keep freed memory in the heap instead of returning large blocks to the
-// system (process-wide; called by the trainer and the batched runner).
-void keep_freed_memory();
 
 }  // namespace isac::policy

@@ -7,44 +7,54 @@
 
 namespace isac::scripted {
 
-std::vector<sim::EpisodeResult> run_scripted_episodes(const sim::Model& model, const std::string& policy, int episodes,
-                                                      uint64_t seed, int max_envs, const EpisodeCallback& on_episode) {
-  const int M = model.num_uavs;
+namespace {
+
+// One scripted controller per (environment, UAV) row.
+class ScriptedBatch : public BatchController {
+ public:
+  ScriptedBatch(const sim::Model& model, const std::string& policy, int num_envs) : model_(model) {
+    for (int i = 0; i < num_envs * model.num_uavs; ++i) controllers_.push_back(make_scripted_policy(policy, model));
+  }
+  void reset_env(int env, uint64_t seed, uint64_t episode) override {
+    const int M = model_.num_uavs;
+    for (int m = 0; m < M; ++m) controllers_[env * M + m]->reset(m, sim::agent_seed(seed, episode, m));
+  }
+  void act(const sim::BatchState& state, sim::BatchActions& actions) override {
+    for (size_t row = 0; row < controllers_.size(); ++row) {
+      const auto d = controllers_[row]->act(&state.obs[row * model_.obs_size]);
+      actions.move[row] = d.move;
+      actions.power[row] = d.power;
+    }
+  }
+
+ private:
+  const sim::Model& model_;
+  std::vector<std::unique_ptr<ScriptedPolicy>> controllers_;
+};
+
+}  // namespace
+
+std::vector<sim::EpisodeResult> run_batched_episodes(const sim::Model& model, const ControllerFactory& make_controller,
+                                                     int episodes, uint64_t seed, int max_envs,
+                                                     const EpisodeCallback& on_episode) {
   std::vector<sim::EpisodeResult> results(episodes);
   const int width = std::max(1, std::min(max_envs, episodes));
   sim::BatchState state = sim::make_batch_state(model, width);
   sim::BatchActions actions = sim::make_batch_actions(model, width);
-  std::vector<std::unique_ptr<ScriptedPolicy>> controllers;
-  for (int i = 0; i < width * M; ++i) controllers.push_back(make_scripted_policy(policy, model));
+  const std::unique_ptr<BatchController> controller = make_controller(width);
   for (int first = 0; first < episodes; first += width) {
     const int n = std::min(width, episodes - first);
     std::vector<sim::EpisodeAccumulator> acc(n, sim::EpisodeAccumulator(model.config.reward.discount));
     for (int e = 0; e < width; ++e) {
-      if (e < n) {
-        sim::reset_env(model, state, e, sim::episode_world_seed(seed, first + e));
-        for (int m = 0; m < M; ++m) controllers[e * M + m]->reset(m, sim::agent_seed(seed, first + e, m));
-      } else {
-        state.done[e] = 1;  // idle slot in the last wave
-      }
+      const int episode = first + (e < n ? e : 0);
+      sim::reset_env(model, state, e, sim::episode_world_seed(seed, episode));
+      controller->reset_env(e, seed, episode);
     }
-    std::vector<uint8_t> active(n, 0);
-    while (true) {
-      bool any = false;
-      for (int e = 0; e < n; ++e) {
-        active[e] = !state.done[e];
-        if (!active[e]) continue;
-        any = true;
-        for (int m = 0; m < M; ++m) {
-          const auto d = controllers[e * M + m]->act(&state.obs[(static_cast<size_t>(e) * M + m) * model.obs_size]);
-          actions.move[e * M + m] = d.move;
-          actions.power[e * M + m] = d.power;
-        }
-      }
-      if (!any) break;
+    // Every environment of a wave runs the same number of steps (episode.max_steps).
+    while (std::find(state.done.begin(), state.done.end(), 0) != state.done.end()) {
+      controller->act(state, actions);
       sim::step(model, state, actions);
-      for (int e = 0; e < n; ++e) {
-        if (active[e]) acc[e].add(state.metrics[e]);
-      }
+      for (int e = 0; e < n; ++e) acc[e].add(state.metrics[e]);
     }
     for (int e = 0; e < n; ++e) {
       results[first + e] = acc[e].result();
@@ -52,6 +62,13 @@ std::vector<sim::EpisodeResult> run_scripted_episodes(const sim::Model& model, c
     }
   }
   return results;
+}
+
+std::vector<sim::EpisodeResult> run_scripted_episodes(const sim::Model& model, const std::string& policy, int episodes,
+                                                      uint64_t seed, int max_envs, const EpisodeCallback& on_episode) {
+  return run_batched_episodes(
+      model, [&](int num_envs) { return std::make_unique<ScriptedBatch>(model, policy, num_envs); }, episodes, seed,
+      max_envs, on_episode);
 }
 
 }  // namespace isac::scripted

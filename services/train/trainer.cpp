@@ -11,7 +11,7 @@
 #include <stdexcept>
 #include <thread>
 
-#include "agents/policy/gemm.hpp"
+#include "agents/policy/checkpoint.hpp"
 #include "agents/policy/network.hpp"
 #include "agents/policy/policy_impl.hpp"
 #include "services/sim/episode_stats.hpp"
@@ -39,7 +39,8 @@ struct Trainer::Impl {
         tc(parse_train_config(cfg)),
         seed(run_seed),
         target_epochs(tc.episodes_per_epoch > 0 ? tc.epochs : 0),
-        policy(cfg, init_seed(run_seed)),
+        init_generator(policy::make_init_generator(init_seed(run_seed))),
+        policy(policy::make_fresh_policy(cfg, init_generator)),
         net(policy.impl()->network),
         E(tc.batch_episodes),
         M(model.num_uavs),
@@ -52,9 +53,6 @@ struct Trainer::Impl {
       actors.push_back(std::make_unique<policy::BatchActor>(policy, model, n, policy::parse_comm_mode(tc.comm)));
       new_by_parts.emplace_back(model.num_targets, 0);
     }
-    policy::set_torch_threads(tc.torch_threads);
-    policy::set_gemm_threads(tc.threads);
-    policy::keep_freed_memory();
     optimizer = std::make_unique<torch::optim::RMSprop>(
         net->parameters(), torch::optim::RMSpropOptions(tc.learning_rate).alpha(tc.rmsprop_alpha).eps(tc.rmsprop_eps));
     const size_t R = static_cast<size_t>(E) * M;
@@ -361,6 +359,8 @@ struct Trainer::Impl {
   int epoch = 0;
   uint64_t episodes_done = 0;
   int target_epochs;
+  // Draws the initial weights (the run's own, never Torch's global one); kept in checkpoints.
+  at::Generator init_generator;
   policy::Policy policy;
   policy::Network net;
   std::unique_ptr<torch::optim::RMSprop> optimizer;
@@ -405,7 +405,7 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& path) {
     for (size_t i = 0; i < dst.size(); ++i) dst[i].copy_(src[i]);
   }
   reader.load_optimizer(*impl->optimizer);
-  reader.load_torch_rng();
+  reader.load_init_generator(impl->init_generator);
   impl->epoch = meta.at("epoch").get<int>();
   impl->episodes_done = meta.at("episodes_done").get<uint64_t>();
   impl->target_epochs = meta.value("target_epochs", impl->tc.epochs);
@@ -443,7 +443,7 @@ EpochStats Trainer::run_epoch() {
 }
 
 void Trainer::save_checkpoint(const std::string& path) const {
-  policy::save_checkpoint(path, impl_->meta(), impl_->net, impl_->optimizer.get());
+  policy::save_checkpoint(path, impl_->meta(), impl_->net, impl_->optimizer.get(), &impl_->init_generator);
 }
 
 int Trainer::epoch() const { return impl_->epoch; }

@@ -11,6 +11,8 @@
 
 #include <gtest/gtest.h>
 
+#include "agents/policy/checkpoint.hpp"
+#include "agents/policy/kernels.hpp"
 #include "tests/policy/policy_test_util.hpp"
 
 namespace isac::policy {
@@ -210,6 +212,33 @@ TEST(Checkpoint, RejectsMissingAndForeignFiles) {
   { std::ofstream(path) << "hello"; }
   EXPECT_THROW(CheckpointReader{path}, std::runtime_error);
   std::filesystem::remove(path);
+}
+
+TEST(Network, InitialWeightsAreThoseTheSeedGaveTorchsGlobalGenerator) {
+  // The weights a seed draws from its own generator are the ones the same seed gave before
+  // the generator was the caller's (torch::manual_seed, default-initialised layers, then the
+  // LSTM and head overrides): models/paper.pt stays what `isac train` reproduces.
+  for (const bool previous_move : {false, true}) {
+    PolicyConfig c = paper_policy();
+    c.previous_move = previous_move;
+    for (const uint64_t seed : {0ull, 7ull, 0x9e3779b97f4a7c15ull}) {
+      torch::manual_seed(seed);
+      Network reference(c);
+      {
+        torch::NoGradGuard no_grad;
+        auto p = reference->named_parameters();
+        const double k = 1.0 / std::sqrt(static_cast<double>(c.message_size));
+        for (const char* name : {"obs_lstm_ih.weight", "obs_lstm_ih.bias", "msg_lstm_ih.weight", "msg_lstm_ih.bias",
+                                 "obs_lstm_hh", "msg_lstm_hh"}) {
+          p[name].uniform_(-k, k);
+        }
+        p["heads.weight"].mul_(0.01);
+        p["heads.bias"].zero_();
+      }
+      EXPECT_EQ(flat_weights(make_network(c, seed)), flat_weights(reference))
+          << "seed " << seed << ", previous_move " << previous_move;
+    }
+  }
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include "tools/isac/commands.hpp"
 #ifdef ISAC_HAVE_TORCH
 #include "agents/policy/policy.hpp"
+#include "agents/policy/process_settings.hpp"
 #endif
 
 namespace isac::cli {
@@ -56,6 +57,7 @@ int run_eval(int argc, char** argv, int first) {
     if (!std::filesystem::is_regular_file(policy)) {
       throw UsageError("--policy \"" + policy + "\": expected random, greedy, lawnmower or a checkpoint file");
     }
+    policy::keep_freed_memory();
     const policy::Policy learned = policy::Policy::load(policy);
     results =
         policy::run_policy_episodes(model, learned, policy::parse_comm_mode(comm), policy::parse_power_mode(power),

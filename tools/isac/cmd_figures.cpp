@@ -3,9 +3,11 @@
 #include <cstdio>
 #include <iostream>
 
+#include "agents/policy/process_settings.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
 #include "services/train/figures.hpp"
+#include "services/train/trainer.hpp"
 #include "tools/isac/commands.hpp"
 
 namespace isac::cli {
@@ -34,6 +36,9 @@ int run_figures(int argc, char** argv, int first) {
     std::printf("%s\n", line.c_str());
     std::fflush(stdout);
   };
+  // Every run varies only M and q: the base config's threads are every run's.
+  const train::TrainConfig tc = train::parse_train_config(sim::load_config(o.config_path));
+  policy::apply_training_settings(tc.torch_threads, tc.threads);
   const auto summary = train::run_figures(o);
   std::printf(
       "figures written to %s in %.0f s (summary.json, fig1_coverage, fig2_reward, fig3_efficiency, "

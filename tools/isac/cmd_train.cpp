@@ -6,6 +6,8 @@
 #include <iostream>
 #include <thread>
 
+#include "agents/policy/policy.hpp"
+#include "agents/policy/process_settings.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
 #include "services/train/trainer.hpp"
@@ -43,6 +45,12 @@ int run_train(int argc, char** argv, int first) {
   o.seed = static_cast<uint64_t>(seed);
   o.epochs = static_cast<int>(epochs);
   o.resume = !resume_dir.empty();
+  // The process-wide settings of the run's config (a resumed run's is in its checkpoint).
+  const sim::Config run_config =
+      o.resume ? sim::parse_config(policy::Policy::load(train::checkpoint_path(out_dir)).trained_config())
+               : sim::load_config(config_path);
+  const train::TrainConfig tc = train::parse_train_config(run_config);
+  policy::apply_training_settings(tc.torch_threads, tc.threads);
   o.on_epoch = [](const train::EpochStats& s, int target, double eta_s) {
     std::printf(
         "epoch %4d/%d  coverage %5.1f %%  instant %5.1f %%  reward %9.2f  efficiency %5.1f %%  "
@@ -73,6 +81,8 @@ int run_bench_train(int argc, char** argv, int first) {
   sim::Config config = sim::load_config(config_path);
   config.train["threads"] = threads;
   config.train["rollout_threads"] = rollout_threads;
+  const train::TrainConfig tc = train::parse_train_config(config);
+  policy::apply_training_settings(tc.torch_threads, tc.threads);
   const train::TrainBench b = train::bench_training(config, envs, updates, static_cast<uint64_t>(seed));
   const nlohmann::json out = {{"benchmark", "train"},
                               {"envs", b.envs},

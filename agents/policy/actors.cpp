@@ -1,0 +1,159 @@
+// The actors: rows of agents with LSTM states advanced by one no-autograd forward per step
+// (BatchActor for N environments, UavActor for one UAV), sampling from the network's heads.
+#include <algorithm>
+#include <stdexcept>
+
+#include "agents/policy/network.hpp"
+#include "agents/policy/policy.hpp"
+#include "agents/policy/policy_impl.hpp"
+
+namespace isac::policy {
+
+// Rows of agents with their LSTM states, advanced by one no-autograd forward per step.
+struct RowCore {
+  RowCore(Network net, int64_t rows, int64_t slots) : net(std::move(net)), rows(rows), slots(slots) {
+    torch::InferenceMode guard;
+    states = this->net->zero_states(rows, slots);
+    previous_move.assign(rows, -1);
+    input.assign(static_cast<size_t>(rows) * this->net->config().input_size(), 0.0f);
+  }
+  // Zeroes rows [first, first + count) (states, and no previous move).
+  void reset_rows(int64_t first, int64_t count) {
+    torch::InferenceMode guard;
+    std::fill(previous_move.begin() + first, previous_move.begin() + first + count, -1);
+    states.obs_h.narrow(0, first, count).zero_();
+    states.obs_c.narrow(0, first, count).zero_();
+    if (slots > 0) {
+      states.msg_h.narrow(0, first * slots, count * slots).zero_();
+      states.msg_c.narrow(0, first * slots, count * slots).zero_();
+    }
+  }
+  // obs [rows][obs_size], adapted [rows][slots][s + 2] -> logits [rows][8 + P + 1], message [rows][s].
+  void forward(const float* obs, const float* adapted, float* logits, float* message) {
+    torch::InferenceMode guard;
+    const PolicyConfig& c = net->config();
+    const int in = c.input_size();
+    for (int64_t r = 0; r < rows; ++r) {
+      write_input_row(c, obs + r * c.obs_size, previous_move[r], &input[static_cast<size_t>(r) * in]);
+    }
+    net->step_raw(input.data(), adapted, static_cast<int>(rows), static_cast<int>(slots),
+                  states.obs_h.data_ptr<float>(), states.obs_c.data_ptr<float>(),
+                  slots > 0 ? states.msg_h.data_ptr<float>() : nullptr,
+                  slots > 0 ? states.msg_c.data_ptr<float>() : nullptr, logits, message, scratch);
+  }
+  Network net;
+  int64_t rows, slots;
+  LstmStates states;
+  // Each row's previous move (-1 at the episode start) and the encoder input of the last step.
+  std::vector<int> previous_move;
+  std::vector<float> input;
+  // Work buffers of NetworkImpl::step_raw.
+  std::vector<float> scratch;
+};
+
+struct BatchActor::Core : RowCore {
+  using RowCore::RowCore;
+};
+struct UavActor::Core : RowCore {
+  using RowCore::RowCore;
+};
+
+BatchActor::BatchActor(const Policy& policy, const sim::Model& model, int num_envs, CommMode comm, PowerMode power)
+    : num_envs_(num_envs),
+      num_uavs_(model.num_uavs),
+      slots_(model.num_uavs - 1),
+      message_size_(model.message_size),
+      num_powers_(model.num_powers),
+      obs_size_(model.obs_size),
+      comm_(comm),
+      power_(power) {
+  policy.check_compatible(model);
+  const int rows = num_envs * num_uavs_;
+  core_ = std::make_unique<Core>(policy.impl()->network, rows, slots_);
+  rngs_.resize(rows);
+  has_previous_.assign(num_envs, 0);
+  adapted_.assign(static_cast<size_t>(rows) * slots_ * model.adapted_size, 0.0f);
+  logits_.assign(static_cast<size_t>(rows) * (sim::kNumMoves + num_powers_ + 1), 0.0f);
+  messages_.assign(static_cast<size_t>(rows) * message_size_, 0.0f);
+  previous_messages_ = messages_;
+  values_.assign(rows, 0.0f);
+  move_probs_.assign(static_cast<size_t>(rows) * sim::kNumMoves, 0.0);
+  power_probs_.assign(static_cast<size_t>(rows) * num_powers_, 0.0);
+}
+
+BatchActor::~BatchActor() = default;
+
+void BatchActor::reset_env(int env, uint64_t seed, uint64_t episode) {
+  core_->reset_rows(static_cast<int64_t>(env) * num_uavs_, num_uavs_);
+  for (int m = 0; m < num_uavs_; ++m) rngs_[env * num_uavs_ + m].reseed(sim::agent_seed(seed, episode, m));
+  has_previous_[env] = 0;
+}
+
+void BatchActor::act(const sim::BatchState& state, sim::BatchActions& actions, int first_env) {
+  const int M = num_uavs_, s = message_size_, P = num_powers_, width = sim::kNumMoves + P + 1;
+  if (first_env < 0 || first_env + num_envs_ > state.num_envs) {
+    throw std::invalid_argument("BatchActor::act: environments " + std::to_string(first_env) + ".." +
+                                std::to_string(first_env + num_envs_ - 1) + " are not in a batch of " +
+                                std::to_string(state.num_envs));
+  }
+  const size_t row0 = static_cast<size_t>(first_env) * M;
+  const auto adapted_in = state.adapted.begin() + static_cast<std::ptrdiff_t>(row0 * slots_ * sim::adapted_size_of(s));
+  std::copy(adapted_in, adapted_in + static_cast<std::ptrdiff_t>(adapted_.size()), adapted_.begin());
+  if (comm_ != CommMode::kChannel) {
+    const size_t per_rx = static_cast<size_t>(slots_) * sim::adapted_size_of(s);
+    for (int e = 0; e < num_envs_; ++e) {
+      const float* prev = has_previous_[e] ? &previous_messages_[static_cast<size_t>(e) * M * s] : nullptr;
+      for (int m = 0; m < M; ++m) apply_comm_mode(comm_, M, m, s, prev, &adapted_[(e * M + m) * per_rx]);
+    }
+  }
+  core_->forward(&state.obs[row0 * obs_size_], adapted_.data(), logits_.data(), messages_.data());
+  int* move_out = &actions.move[row0];
+  int* power_out = &actions.power[row0];
+  for (int r = 0; r < num_envs_ * M; ++r) {
+    const float* lg = &logits_[static_cast<size_t>(r) * width];
+    double* pm = &move_probs_[static_cast<size_t>(r) * sim::kNumMoves];
+    double* pp = &power_probs_[static_cast<size_t>(r) * P];
+    softmax(lg, sim::kNumMoves, pm);
+    softmax(lg + sim::kNumMoves, P, pp);
+    values_[r] = lg[sim::kNumMoves + P];
+    move_out[r] = sample_categorical(pm, sim::kNumMoves, rngs_[r]);
+    core_->previous_move[r] = move_out[r];
+    const int pw = sample_categorical(pp, P, rngs_[r]);
+    power_out[r] = power_ == PowerMode::kMax ? P - 1 : pw;
+  }
+  std::copy(messages_.begin(), messages_.end(), actions.message.begin() + static_cast<std::ptrdiff_t>(row0 * s));
+  previous_messages_ = messages_;
+  std::fill(has_previous_.begin(), has_previous_.end(), 1);
+}
+
+UavActor::UavActor(const Policy& policy, int num_uavs, PowerMode power)
+    : num_powers_(policy.config().num_powers), message_size_(policy.config().message_size), power_(power) {
+  core_ = std::make_unique<Core>(policy.impl()->network, 1, num_uavs - 1);
+  logits_.assign(sim::kNumMoves + num_powers_ + 1, 0.0f);
+  message_.assign(message_size_, 0.0f);
+}
+
+UavActor::~UavActor() = default;
+
+void UavActor::reset(uint64_t seed, uint64_t episode, int uav) {
+  core_->reset_rows(0, 1);
+  rng_.reseed(sim::agent_seed(seed, episode, uav));
+}
+
+UavDecision UavActor::act(const float* obs, const float* adapted) {
+  core_->forward(obs, adapted, logits_.data(), message_.data());
+  UavDecision d;
+  d.move_probs.assign(sim::kNumMoves, 0.0);
+  d.power_probs.assign(num_powers_, 0.0);
+  softmax(logits_.data(), sim::kNumMoves, d.move_probs.data());
+  softmax(logits_.data() + sim::kNumMoves, num_powers_, d.power_probs.data());
+  d.value = logits_[sim::kNumMoves + num_powers_];
+  d.move = sample_categorical(d.move_probs.data(), sim::kNumMoves, rng_);
+  core_->previous_move[0] = d.move;
+  const int pw = sample_categorical(d.power_probs.data(), num_powers_, rng_);
+  d.power = power_ == PowerMode::kMax ? num_powers_ - 1 : pw;
+  d.message = message_;
+  return d;
+}
+
+}  // namespace isac::policy

@@ -1,0 +1,30 @@
+#include "agents/policy/process_settings.hpp"
+
+#include <ATen/Parallel.h>
+#include <malloc.h>
+
+#include "agents/policy/gemm.hpp"
+
+namespace isac::policy {
+
+void set_torch_threads(int threads) { at::set_num_threads(threads); }
+
+void keep_freed_memory() {
+  // Rollout and update tensors (up to ~50 MB each at 64 environments) are freed and
+  // reallocated every update; glibc would otherwise map them fresh each time and the page
+  // faults would cost more than the arithmetic (measured: 15,000 vs 7,000 env-steps/s).
+  static const bool done = [] {
+    mallopt(M_MMAP_THRESHOLD, 1 << 30);
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+    return true;
+  }();
+  (void)done;
+}
+
+void apply_training_settings(int torch_threads, int gemm_threads) {
+  set_torch_threads(torch_threads);
+  set_gemm_threads(gemm_threads);
+  keep_freed_memory();
+}
+
+}  // namespace isac::policy
