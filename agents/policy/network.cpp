@@ -1,11 +1,11 @@
 // The Algorithm 1 network: layers, initial weights, step, step_raw and sequence.
 #include "agents/policy/network.hpp"
 
-#include <ATen/CPUGeneratorImpl.h>
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
+
+#include <ATen/CPUGeneratorImpl.h>
 
 #include "agents/policy/gemm.hpp"
 #include "agents/policy/kernels.hpp"
@@ -42,8 +42,8 @@ void NetworkImpl::init_weights(at::Generator& generator) {
   // with a = sqrt(5), fan in; the bias U(-1/sqrt(fan_in), 1/sqrt(fan_in))), the same draws in
   // the same order: a seed gives the weights torch::manual_seed(seed) and construction gave.
   const double gain = std::sqrt(2.0 / (1 + std::pow(std::sqrt(5.0), 2)));
-  for (torch::nn::Linear* l : {&obs_fc_, &obs_ih_, &msg_fc_, &msg_ih_, &attn_q_, &attn_k_, &attn_v_, &attn_out_,
-                               &dec1_, &dec2_, &heads_}) {
+  for (torch::nn::Linear* l :
+       {&obs_fc_, &obs_ih_, &msg_fc_, &msg_ih_, &attn_q_, &attn_k_, &attn_v_, &attn_out_, &dec1_, &dec2_, &heads_}) {
     const int64_t fan_in = (*l)->weight.size(1);
     const double weight_bound = std::sqrt(3.0) * (gain / std::sqrt(fan_in));
     (*l)->weight.uniform_(-weight_bound, weight_bound, generator);
@@ -104,8 +104,8 @@ NetOutput NetworkImpl::step(const torch::Tensor& obs, const torch::Tensor& adapt
   lstm_cell(layer(obs_ih_, torch::relu(layer(obs_fc_, obs))), obs_hh_, st.obs_h, st.obs_c);
   torch::Tensor msg_emb;
   if (slots > 0) {
-    lstm_cell(layer(msg_ih_, torch::relu(layer(msg_fc_, adapted.reshape({rows * slots, sim::adapted_size_of(s)})))), msg_hh_, st.msg_h,
-              st.msg_c);
+    lstm_cell(layer(msg_ih_, torch::relu(layer(msg_fc_, adapted.reshape({rows * slots, sim::adapted_size_of(s)})))),
+              msg_hh_, st.msg_h, st.msg_c);
     msg_emb = st.msg_h.view({rows, slots, s});
   } else {
     msg_emb = torch::zeros({rows, 0, s});
@@ -216,9 +216,11 @@ NetOutput NetworkImpl::sequence(const torch::Tensor& obs, const torch::Tensor& a
           .view({t_len * rows, s});
   torch::Tensor msg_emb;
   if (slots > 0) {
-    msg_emb = unroll(layer(msg_ih_, torch::relu(layer(msg_fc_, adapted.reshape({t_len * rows * slots, sim::adapted_size_of(s)})))),
-                     msg_hh_, rows * slots)
-                  .view({t_len * rows, slots, s});
+    msg_emb =
+        unroll(layer(msg_ih_,
+                     torch::relu(layer(msg_fc_, adapted.reshape({t_len * rows * slots, sim::adapted_size_of(s)})))),
+               msg_hh_, rows * slots)
+            .view({t_len * rows, slots, s});
   } else {
     msg_emb = torch::zeros({t_len * rows, 0, s});
   }

@@ -1,7 +1,8 @@
 #include "agents/policy/process_settings.hpp"
 
-#include <ATen/Parallel.h>
 #include <malloc.h>
+
+#include <ATen/Parallel.h>
 
 #include "agents/policy/gemm.hpp"
 

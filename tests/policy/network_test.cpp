@@ -6,6 +6,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -13,6 +14,7 @@
 
 #include "agents/policy/checkpoint.hpp"
 #include "agents/policy/kernels.hpp"
+#include "agents/policy/policy.hpp"
 #include "tests/policy/policy_test_util.hpp"
 
 namespace isac::policy {
@@ -239,6 +241,65 @@ TEST(Network, InitialWeightsAreThoseTheSeedGaveTorchsGlobalGenerator) {
           << "seed " << seed << ", previous_move " << previous_move;
     }
   }
+}
+
+// The message of what `f` throws (empty when it throws nothing).
+template <typename F>
+std::string thrown_message(F&& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// Writes a checkpoint file whose meta object is `meta` and whose network is `net`'s.
+void write_raw_checkpoint(const std::string& path, const nlohmann::json& meta, Network& net) {
+  torch::serialize::OutputArchive archive, net_archive;
+  archive.write("meta", c10::IValue(meta.dump()));
+  net->save(net_archive);
+  archive.write("network", net_archive);
+  archive.save_to(path);
+}
+
+TEST(Checkpoint, MissingOrBadPolicyFieldNamesFileAndField) {
+  const PolicyConfig c = paper_policy();
+  Network net = make_network(c, 5);
+  const std::string path = ::testing::TempDir() + "/isac_ckpt_missing_key.pt";
+  nlohmann::json meta = {
+      {"format", "isac-policy-checkpoint/1"}, {"config", testing::paper_document()}, {"policy", policy_config_json(c)}};
+  meta["policy"].erase("obs_size");
+  write_raw_checkpoint(path, meta, net);
+  EXPECT_EQ(thrown_message([&] { Policy::load(path); }), path + ": policy.obs_size missing");
+  meta["policy"]["obs_size"] = "62";
+  write_raw_checkpoint(path, meta, net);
+  EXPECT_EQ(thrown_message([&] { CheckpointReader(path).policy_config(); }),
+            path + ": policy.obs_size = \"62\": expected an integer from 2");
+  meta.erase("format");
+  write_raw_checkpoint(path, meta, net);
+  EXPECT_EQ(thrown_message([&] { CheckpointReader{path}; }),
+            path + ": format = null: expected \"isac-policy-checkpoint/1\"");
+  std::filesystem::remove(path);
+}
+
+TEST(Checkpoint, SizeMismatchNamesFileAndEachDifferingSize) {
+  const PolicyConfig c = paper_policy();
+  Network net = make_network(c, 5);
+  const std::string path = ::testing::TempDir() + "/isac_ckpt_sizes.pt";
+  save_checkpoint(path, {{"config", testing::paper_document()}}, net, nullptr);
+  const Policy policy = Policy::load(path);
+  nlohmann::json other = testing::paper_document();
+  other["comm"]["message_size"] = 12;
+  other["uav"]["q_max"] = 4;
+  const sim::Model model = sim::make_model(sim::parse_config(other));
+  EXPECT_EQ(thrown_message([&] { policy.check_compatible(model); }),
+            path + ": policy.obs_size = " + std::to_string(c.obs_size) + ": the scenario has " +
+                std::to_string(model.obs_size) + "; policy.message_size = 24: the scenario has 12");
+  EXPECT_EQ(
+      thrown_message([&] { policy.check_compatible(sim::make_model(sim::parse_config(testing::paper_document()))); }),
+      "");
+  std::filesystem::remove(path);
 }
 
 }  // namespace
