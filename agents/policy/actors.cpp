@@ -28,7 +28,8 @@ struct RowCore {
       states.msg_c.narrow(0, first * slots, count * slots).zero_();
     }
   }
-  // obs [rows][obs_size], adapted [rows][slots][s + 2] -> logits [rows][8 + P + 1], message [rows][s].
+  // obs [rows][obs_size], adapted [rows][slots][adapted_size_of(s)] -> logits [rows][head_width(P)],
+  // message [rows][s].
   void forward(const float* obs, const float* adapted, float* logits, float* message) {
     torch::InferenceMode guard;
     const PolicyConfig& c = net->config();
@@ -73,7 +74,7 @@ BatchActor::BatchActor(const Policy& policy, const sim::Model& model, int num_en
   rngs_.resize(rows);
   has_previous_.assign(num_envs, 0);
   adapted_.assign(static_cast<size_t>(rows) * slots_ * model.adapted_size, 0.0f);
-  logits_.assign(static_cast<size_t>(rows) * (sim::kNumMoves + num_powers_ + 1), 0.0f);
+  logits_.assign(static_cast<size_t>(rows) * head_width(num_powers_), 0.0f);
   messages_.assign(static_cast<size_t>(rows) * message_size_, 0.0f);
   previous_messages_ = messages_;
   values_.assign(rows, 0.0f);
@@ -90,7 +91,7 @@ void BatchActor::reset_env(int env, uint64_t seed, uint64_t episode) {
 }
 
 void BatchActor::act(const sim::BatchState& state, sim::BatchActions& actions, int first_env) {
-  const int M = num_uavs_, s = message_size_, P = num_powers_, width = sim::kNumMoves + P + 1;
+  const int M = num_uavs_, s = message_size_, P = num_powers_, width = head_width(P);
   if (first_env < 0 || first_env + num_envs_ > state.num_envs) {
     throw std::invalid_argument("BatchActor::act: environments " + std::to_string(first_env) + ".." +
                                 std::to_string(first_env + num_envs_ - 1) + " are not in a batch of " +
@@ -114,8 +115,8 @@ void BatchActor::act(const sim::BatchState& state, sim::BatchActions& actions, i
     double* pm = &move_probs_[static_cast<size_t>(r) * sim::kNumMoves];
     double* pp = &power_probs_[static_cast<size_t>(r) * P];
     softmax(lg, sim::kNumMoves, pm);
-    softmax(lg + sim::kNumMoves, P, pp);
-    values_[r] = lg[sim::kNumMoves + P];
+    softmax(lg + kHeadPowerOffset, P, pp);
+    values_[r] = lg[head_value_offset(P)];
     move_out[r] = sample_categorical(pm, sim::kNumMoves, rngs_[r]);
     core_->previous_move[r] = move_out[r];
     const int pw = sample_categorical(pp, P, rngs_[r]);
@@ -129,7 +130,7 @@ void BatchActor::act(const sim::BatchState& state, sim::BatchActions& actions, i
 UavActor::UavActor(const Policy& policy, int num_uavs, PowerMode power)
     : num_powers_(policy.config().num_powers), message_size_(policy.config().message_size), power_(power) {
   core_ = std::make_unique<Core>(policy.impl()->network, 1, num_uavs - 1);
-  logits_.assign(sim::kNumMoves + num_powers_ + 1, 0.0f);
+  logits_.assign(head_width(num_powers_), 0.0f);
   message_.assign(message_size_, 0.0f);
 }
 
@@ -146,8 +147,8 @@ UavDecision UavActor::act(const float* obs, const float* adapted) {
   d.move_probs.assign(sim::kNumMoves, 0.0);
   d.power_probs.assign(num_powers_, 0.0);
   softmax(logits_.data(), sim::kNumMoves, d.move_probs.data());
-  softmax(logits_.data() + sim::kNumMoves, num_powers_, d.power_probs.data());
-  d.value = logits_[sim::kNumMoves + num_powers_];
+  softmax(logits_.data() + kHeadPowerOffset, num_powers_, d.power_probs.data());
+  d.value = logits_[head_value_offset(num_powers_)];
   d.move = sample_categorical(d.move_probs.data(), sim::kNumMoves, rng_);
   core_->previous_move[0] = d.move;
   const int pw = sample_categorical(d.power_probs.data(), num_powers_, rng_);

@@ -33,7 +33,7 @@ NetworkImpl::NetworkImpl(const PolicyConfig& c) : config_(c) {
   attn_out_ = register_module("attn_out", torch::nn::Linear(s, s));
   dec1_ = register_module("dec1", torch::nn::Linear(s, c.decoder_hidden));
   dec2_ = register_module("dec2", torch::nn::Linear(c.decoder_hidden, s));
-  heads_ = register_module("heads", torch::nn::Linear(s, sim::kNumMoves + c.num_powers + 1));
+  heads_ = register_module("heads", torch::nn::Linear(s, head_width(c.num_powers)));
 }
 
 void NetworkImpl::init_weights(at::Generator& generator) {

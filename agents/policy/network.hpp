@@ -83,8 +83,8 @@ class NetworkImpl : public torch::nn::Module {
 };
 TORCH_MODULE(Network);
 
-// Offsets inside the fused head output.
-inline int value_column(const PolicyConfig& c) { return sim::kNumMoves + c.num_powers; }
+// Column of the value inside the fused head output (see head_value_offset).
+inline int value_column(const PolicyConfig& c) { return head_value_offset(c.num_powers); }
 
 // A CPU generator for initial weights, seeded with `seed` (the same stream that
 // torch::manual_seed(seed) gives Torch's global generator).

@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "services/sim/json_reader.hpp"
+#include "services/sim/radio.hpp"
 #include "services/sim/world.hpp"
 
 namespace isac::policy {
@@ -18,7 +19,7 @@ int default_num_heads(int message_size, int num_uavs) {
 
 PolicyConfig parse_policy_config(const sim::Config& config) {
   PolicyConfig p;
-  p.obs_size = 2 + sim::kObsEntrySize * config.uav.q_max;
+  p.obs_size = sim::obs_entry_offset(config.uav.q_max);  // header, then q_max entries
   p.message_size = config.comm.message_size;
   p.num_powers = static_cast<int>(config.uav.power_levels_dbm.size());
   p.num_uavs = config.uav.count;
@@ -83,20 +84,21 @@ void apply_comm_mode(CommMode mode, int num_uavs, int receiver, int message_size
                      float* adapted) {
   if (mode == CommMode::kChannel) return;
   if (mode == CommMode::kPerfect && previous_messages == nullptr) return;
-  const int as = message_size + 2;
+  const int as = sim::adapted_size_of(message_size);
+  const int status = sim::adapted_status_offset(message_size), sender = sim::adapted_sender_offset(message_size);
   int slot = 0;
   for (int j = 0; j < num_uavs; ++j) {
     if (j == receiver) continue;
     float* a = adapted + static_cast<size_t>(slot++) * as;
     if (mode == CommMode::kNone) {
       std::fill(a, a + message_size, 0.0f);
-      a[message_size] = -1.0f;
+      a[status] = static_cast<float>(sim::LinkStatus::kLost);
     } else {
       std::copy(previous_messages + static_cast<size_t>(j) * message_size,
                 previous_messages + static_cast<size_t>(j + 1) * message_size, a);
-      a[message_size] = 1.0f;
+      a[status] = static_cast<float>(sim::LinkStatus::kDecoded);
     }
-    a[message_size + 1] = static_cast<float>(j);
+    a[sender] = static_cast<float>(j);
   }
 }
 

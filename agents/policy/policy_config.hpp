@@ -10,6 +10,7 @@
 
 #include "services/sim/config.hpp"
 #include "services/sim/rng.hpp"
+#include "services/sim/world.hpp"
 
 namespace isac::policy {
 
@@ -32,8 +33,14 @@ struct PolicyConfig {
   bool previous_move = false;
   // Length of the observation encoder's input.
   int input_size() const { return obs_size + (previous_move ? kPreviousMoveSize : 0); }
-  static constexpr int kPreviousMoveSize = 8;
+  static constexpr int kPreviousMoveSize = sim::kNumMoves;
 };
+
+// Layout of the fused head output of a row, [moves | powers | value]: where the power logits
+// and the value start, and its width, for P = `num_powers` power levels.
+inline constexpr int kHeadPowerOffset = sim::kNumMoves;
+inline constexpr int head_value_offset(int num_powers) { return kHeadPowerOffset + num_powers; }
+inline constexpr int head_width(int num_powers) { return head_value_offset(num_powers) + 1; }
 
 // Writes one row of the observation encoder's input: the observation (obs_size floats),
 // then, with config.previous_move, the one-hot of `previous_move` (-1: none, all zero).

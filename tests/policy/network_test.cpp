@@ -70,12 +70,13 @@ TEST(Network, ShapesOfStepAndSequence) {
   const int64_t rows = 10, slots = 4, t_len = 3;
   LstmStates st = net->zero_states(rows, slots);
   torch::NoGradGuard no_grad;
-  const NetOutput a = net->step(torch::randn({rows, c.obs_size}), torch::randn({rows, slots, c.message_size + 2}), st);
+  const NetOutput a = net->step(torch::randn({rows, c.obs_size}),
+                                torch::randn({rows, slots, sim::adapted_size_of(c.message_size)}), st);
   EXPECT_EQ(a.logits.sizes(), (std::vector<int64_t>{rows, 8 + c.num_powers + 1}));
   EXPECT_EQ(a.message.sizes(), (std::vector<int64_t>{rows, c.message_size}));
   EXPECT_EQ(st.msg_h.sizes(), (std::vector<int64_t>{rows * slots, c.message_size}));
-  const NetOutput b =
-      net->sequence(torch::randn({t_len, rows, c.obs_size}), torch::randn({t_len, rows, slots, c.message_size + 2}));
+  const NetOutput b = net->sequence(torch::randn({t_len, rows, c.obs_size}),
+                                    torch::randn({t_len, rows, slots, sim::adapted_size_of(c.message_size)}));
   EXPECT_EQ(b.logits.sizes(), (std::vector<int64_t>{t_len * rows, 8 + c.num_powers + 1}));
 }
 
@@ -84,7 +85,7 @@ TEST(Network, SequenceRecomputesTheSteps) {
   Network net = make_network(c, 2);
   const int64_t rows = 6, slots = 4, t_len = 5;
   const torch::Tensor obs = torch::randn({t_len, rows, c.obs_size});
-  const torch::Tensor adapted = torch::randn({t_len, rows, slots, c.message_size + 2});
+  const torch::Tensor adapted = torch::randn({t_len, rows, slots, sim::adapted_size_of(c.message_size)});
   const NetOutput seq = net->sequence(obs, adapted);
   torch::InferenceMode guard;
   LstmStates st = net->zero_states(rows, slots);
@@ -109,7 +110,7 @@ TEST(Network, RawStepEqualsTheTorchStep) {
           message(static_cast<size_t>(rows) * c.message_size);
       for (int t = 0; t < 4; ++t) {
         const torch::Tensor obs = torch::randn({rows, c.input_size()});
-        const torch::Tensor adapted = torch::randn({rows, slots, c.message_size + 2});
+        const torch::Tensor adapted = torch::randn({rows, slots, sim::adapted_size_of(c.message_size)});
         const NetOutput ref = net->step(obs, adapted, st);
         net->step_raw(obs.data_ptr<float>(), adapted.data_ptr<float>(), rows, slots, raw.obs_h.data_ptr<float>(),
                       raw.obs_c.data_ptr<float>(), slots > 0 ? raw.msg_h.data_ptr<float>() : nullptr,
@@ -187,7 +188,8 @@ TEST(Checkpoint, RoundTripsNetworkOptimizerAndMeta) {
   Network net = make_network(c, 5);
   torch::optim::RMSprop opt(net->parameters(), torch::optim::RMSpropOptions(1e-3));
   // One step so that the optimiser has state.
-  const NetOutput out = net->sequence(torch::randn({2, 5, c.obs_size}), torch::randn({2, 5, 4, c.message_size + 2}));
+  const NetOutput out =
+      net->sequence(torch::randn({2, 5, c.obs_size}), torch::randn({2, 5, 4, sim::adapted_size_of(c.message_size)}));
   out.logits.pow(2).sum().backward();
   opt.step();
   const std::string dir = ::testing::TempDir() + "/isac_ckpt_roundtrip";

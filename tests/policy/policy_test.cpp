@@ -37,7 +37,7 @@ TEST(PolicyConfig, ValidatesTheSection) {
 
 TEST(CommMode, NoneZeroesAndPerfectDecodes) {
   const int M = 3, s = 2;
-  std::vector<float> adapted(2 * (s + 2), 7.0f);
+  std::vector<float> adapted(2 * sim::adapted_size_of(s), 7.0f);
   const std::vector<float> prev = {1, 2, 3, 4, 5, 6};  // uav 0: 1 2, uav 1: 3 4, uav 2: 5 6
   apply_comm_mode(CommMode::kNone, M, 1, s, prev.data(), adapted.data());
   EXPECT_EQ(adapted, (std::vector<float>{0, 0, -1, 0, 0, 0, -1, 2}));
@@ -135,7 +135,9 @@ TEST_P(UavActorTest, ReproducesTheBatchedSwarm) {
     }
     swarm.act(state, actions);
     for (int m = 0; m < M; ++m) {
-      for (int i = 0; i < 8; ++i) EXPECT_NEAR(d[m].move_probs[i], swarm.last_move_probs()[8 * m + i], 1e-5);
+      for (int i = 0; i < sim::kNumMoves; ++i) {
+        EXPECT_NEAR(d[m].move_probs[i], swarm.last_move_probs()[sim::kNumMoves * m + i], 1e-5);
+      }
       same += d[m].move == actions.move[m] && d[m].power == actions.power[m];
       ++total;
     }
