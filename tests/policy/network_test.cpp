@@ -210,6 +210,21 @@ TEST(Checkpoint, RoundTripsNetworkOptimizerAndMeta) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(Checkpoint, KeepsTheInitialWeightGeneratorState) {
+  const PolicyConfig c = paper_policy();
+  at::Generator generator = make_init_generator(3);
+  Network net = make_network(c, generator);
+  const std::string path = ::testing::TempDir() + "/isac_ckpt_generator.pt";
+  save_checkpoint(path, {{"config", testing::paper_document()}}, net, nullptr, &generator);
+  const torch::Tensor next = torch::empty({16}).uniform_(0, 1, generator);
+  at::Generator restored = make_init_generator(99);
+  ASSERT_TRUE(CheckpointReader(path).load_init_generator(restored));
+  EXPECT_TRUE(torch::equal(torch::empty({16}).uniform_(0, 1, restored), next));
+  save_checkpoint(path, {{"config", testing::paper_document()}}, net, nullptr);
+  EXPECT_FALSE(CheckpointReader(path).load_init_generator(restored));
+  std::filesystem::remove(path);
+}
+
 TEST(Checkpoint, RejectsMissingAndForeignFiles) {
   EXPECT_THROW(CheckpointReader("/nonexistent/checkpoint.pt"), std::runtime_error);
   const std::string path = ::testing::TempDir() + "/isac_not_a_checkpoint.pt";
