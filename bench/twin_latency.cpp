@@ -26,6 +26,7 @@
 
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
+#include "services/cli/validated_config.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/json.hpp"
 #include "services/dds/stop_signal.hpp"
@@ -166,8 +167,7 @@ int main(int argc, char** argv) {
     const bool json = args.has("--json");
     args.finish();
     isac::dds::set_log_identity("twin_latency", false);
-    nlohmann::json base;
-    std::ifstream(config_path) >> base;
+    const nlohmann::json base = isac::cli::load_validated_config(config_path).source;
     std::vector<int> counts;
     std::stringstream in(list);
     for (std::string item; std::getline(in, item, ',');) {

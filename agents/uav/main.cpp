@@ -7,6 +7,7 @@
 #include "agents/scripted/scripted.hpp"
 #include "agents/uav/agent.hpp"
 #include "services/cli/args.hpp"
+#include "services/cli/validated_config.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/participant.hpp"
 #include "services/dds/stop_signal.hpp"
@@ -45,6 +46,8 @@ int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forwa
   } catch (const std::invalid_argument& e) {
     throw isac::cli::UsageError(std::string("--uav: ") + e.what());
   }
+  // The whole --config file (policy and train sections too), before any DDS endpoint exists.
+  if (!o.config_path.empty()) isac::cli::load_validated_config(o.config_path);
   isac::dds::set_log_identity("isac-agent[" + uavs + "]", verbose);
   isac::uav::Agent agent(o);
   {

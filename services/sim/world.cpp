@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "services/sim/memory_budget.hpp"
 #include "services/sim/sensing.hpp"
 
 namespace isac::sim {
@@ -244,6 +245,7 @@ Model make_model(const Config& config) {
 
 BatchState make_batch_state(const Model& model, int num_envs) {
   if (num_envs < 1) throw std::invalid_argument("make_batch_state: num_envs must be >= 1");
+  check_batch_state_fits(model, num_envs);  // refused with the memory it needs, before any allocation
   const size_t N = num_envs, M = model.num_uavs, K = model.num_bs, q = model.num_targets, qm = model.q_max;
   BatchState s;
   s.num_envs = num_envs;

@@ -148,7 +148,8 @@ struct BatchState {
   std::vector<double> scratch_rx_mw;
 };
 
-// Allocates every buffer of a batch of `num_envs` environments.
+// Allocates every buffer of a batch of `num_envs` environments; first refuses (ConfigError,
+// memory_budget.hpp) a batch whose arrays would not fit in the memory this process may use.
 BatchState make_batch_state(const Model& model, int num_envs);
 
 // Actions of a batch, [env][uav]: move in [0, 8] (8 = hover), power index in [-1, P) (-1 =

@@ -1,7 +1,14 @@
+# isac_train_config: the train section's option table and validation (Torch-free; built
+# without LibTorch too, for services/cli's config load).
+add_library(isac_train_config STATIC train_config.cpp)
+target_link_libraries(isac_train_config PUBLIC isac_policy_config isac_sim)
+isac_project_target(isac_train_config)
+if(NOT ISAC_WITH_TORCH)
+  return()
+endif()
 # isac_train: A2C training of the shared policy, its logs and checkpoints, and the training
 # runs of `isac figures` (LibTorch in trainer.cpp only; every other file is Torch-free).
 find_package(Torch REQUIRED)
-add_library(isac_train train_config.cpp epoch_stats.cpp reward_shaping.cpp returns.cpp run.cpp trainer.cpp
-                       figures.cpp)
-target_link_libraries(isac_train PUBLIC isac_policy isac_sim isac_scripted PRIVATE isac_report torch Threads::Threads)
+add_library(isac_train epoch_stats.cpp reward_shaping.cpp returns.cpp run.cpp trainer.cpp figures.cpp)
+target_link_libraries(isac_train PUBLIC isac_train_config isac_policy isac_sim isac_scripted PRIVATE isac_report torch Threads::Threads)
 isac_project_target(isac_train)

@@ -234,7 +234,7 @@ const std::vector<TrainOption>& train_options() {
   return options;
 }
 
-TrainConfig parse_train_config(const sim::Config& config) {
+TrainConfig parse_train_section(const sim::Config& config) {
   TrainConfig t;
   sim::JsonReader r(config.train, "train");
   for (const TrainOption& option : train_options()) option.read(r, t);
@@ -246,6 +246,11 @@ TrainConfig parse_train_config(const sim::Config& config) {
     message += std::to_string(t.batch_episodes);
     throw sim::ConfigError(message);
   }
+  return t;
+}
+
+TrainConfig parse_train_config(const sim::Config& config) {
+  const TrainConfig t = parse_train_section(config);
   if (config.uav.count < 2) {
     std::string message = "uav.count = ";
     message += std::to_string(config.uav.count);

@@ -103,8 +103,10 @@ struct TrainOption {
 // Every option of the train section, in the order of the docs table.
 const std::vector<TrainOption>& train_options();
 
-// Reads and validates config.train; unknown keys are rejected (sim::ConfigError naming the
-// key, its value and what was expected).
+// Reads and validates config.train alone; unknown keys are rejected (sim::ConfigError naming
+// the key, its value and what was expected). Every program's config load runs this.
+TrainConfig parse_train_section(const sim::Config& config);
+// parse_train_section, and the scenario can be trained (uav.count >= 2).
 TrainConfig parse_train_config(const sim::Config& config);
 // The same, errors prefixed with "<file>: " (the file `config` was read from).
 TrainConfig parse_train_config(const sim::Config& config, const std::string& file);

@@ -6,6 +6,7 @@
 
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
+#include "services/cli/validated_config.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/json.hpp"
 #include "services/dds/participant.hpp"
@@ -40,7 +41,7 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   const std::string label = args.text_or("--label", "dds");
   args.finish();
   isac::dds::set_log_identity("isac-twin", verbose);
-  const isac::sim::Model model = isac::sim::make_model(isac::sim::load_config(config_path));
+  const isac::sim::Model model = isac::sim::make_model(isac::cli::load_validated_config(config_path));
   isac::twin::Twin twin(model, o);
   std::vector<isac::sim::EpisodeResult> results;
   {

@@ -1,6 +1,7 @@
 # End-to-end tests of the command lines: exit codes, JSON keys, error messages, --help and the
-# shared option rules of every executable (isac, isac-twin, isac-agent).
-add_executable(isac_cli_tests isac_cli_test.cpp command_line_test.cpp)
+# shared option rules of every executable (isac, isac-twin, isac-agent), and that every one
+# validates the whole config on load.
+add_executable(isac_cli_tests isac_cli_test.cpp command_line_test.cpp config_validation_test.cpp)
 target_compile_definitions(isac_cli_tests PRIVATE
   ISAC_BIN="$<TARGET_FILE:isac>" ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}")
 target_link_libraries(isac_cli_tests PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main)

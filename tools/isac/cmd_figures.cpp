@@ -6,6 +6,7 @@
 
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
+#include "services/cli/validated_config.hpp"
 #include "services/train/figures.hpp"
 #include "tools/isac/commands.hpp"
 
@@ -35,6 +36,7 @@ int run_figures(int argc, char** argv, int first) {
     std::printf("%s\n", line.c_str());
     std::fflush(stdout);
   };
+  load_validated_config(o.config_path);  // the whole scenario, before any run folder is made
   const auto summary = train::run_figures(o);
   std::printf(
       "figures written to %s in %.0f s (summary.json, fig1_coverage, fig2_reward, fig3_efficiency, "

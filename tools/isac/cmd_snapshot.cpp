@@ -4,6 +4,7 @@
 
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
+#include "services/cli/validated_config.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/snapshot.hpp"
 #include "tools/isac/commands.hpp"
@@ -15,7 +16,7 @@ int run_snapshot(int argc, char** argv, int first) {
   const std::string input_path = args.text("--input");
   const std::string config_path = args.text_or("--config", default_config_path());
   args.finish();
-  const sim::Config config = sim::load_config(config_path);
+  const sim::Config config = load_validated_config(config_path);
   nlohmann::json input;
   if (input_path == "-") {
     try {

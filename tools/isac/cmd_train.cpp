@@ -8,6 +8,7 @@
 
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
+#include "services/cli/validated_config.hpp"
 #include "services/train/trainer.hpp"
 #include "tools/isac/commands.hpp"
 
@@ -43,6 +44,7 @@ int run_train(int argc, char** argv, int first) {
   o.seed = static_cast<uint64_t>(seed);
   o.epochs = static_cast<int>(epochs);
   o.resume = !resume_dir.empty();
+  if (!o.resume) load_validated_config(config_path);  // a resumed run's config is its checkpoint's
   o.on_epoch = [](const train::EpochStats& s, int target, double eta_s) {
     std::printf(
         "epoch %4d/%d  coverage %5.1f %%  instant %5.1f %%  reward %9.2f  efficiency %5.1f %%  "
@@ -70,7 +72,7 @@ int run_bench_train(int argc, char** argv, int first) {
   const long rollout_threads = args.integer_or("--rollout-threads", cores, 1, 256);
   const bool json = args.has("--json");
   args.finish();
-  sim::Config config = sim::load_config(config_path);
+  sim::Config config = load_validated_config(config_path);
   config.train["threads"] = threads;
   config.train["rollout_threads"] = rollout_threads;
   train::parse_train_config(config, config_path);  // errors name the file
