@@ -1,8 +1,22 @@
-// The logged, checkpointed run behind `isac train` (no Torch).
+// The logged, checkpointed run behind `isac train` (no Torch). A run folder is owned by one
+// process: run_training holds an exclusive flock on DIR/.lock for the run's life (the kernel
+// releases it on any exit, SIGKILL included), so a second `--resume DIR`, or a second `--out
+// DIR` racing to create the run, refuses before touching any run file, naming the holder.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <memory>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
+
+#include <sys/file.h>
 
 #include "services/train/trainer.hpp"
 
@@ -47,11 +61,68 @@ void truncate_log(const fs::path& path, int epoch, bool csv) {
   fs::rename(tmp, path);
 }
 
+// "pid 123 on host h: isac train --out runs/a": who this process is, for the lock file.
+std::string holder_text() {
+  char host[256] = {};
+  if (gethostname(host, sizeof host - 1) != 0) std::strcpy(host, "?");
+  std::ifstream in("/proc/self/cmdline", std::ios::binary);
+  std::string command((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  while (!command.empty() && command.back() == '\0') command.pop_back();
+  for (char& c : command) c = c == '\0' ? ' ' : c;
+  return "pid " + std::to_string(getpid()) + " on host " + host + ": " + command;
+}
+
+// The exclusive lock on a run folder, held while it lives.
+class RunLock {
+ public:
+  // Creates `dir` when needed and locks dir/.lock, writing holder_text() into it; throws
+  // std::runtime_error naming the folder and the holder when another process has it.
+  explicit RunLock(const fs::path& dir) {
+    fs::create_directories(dir);
+    const fs::path path = dir / ".lock";
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw std::runtime_error(path.string() + ": cannot open the run lock: " + std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      const int error = errno;
+      ::close(fd_);
+      if (error != EWOULDBLOCK) {
+        throw std::runtime_error(path.string() + ": cannot lock the run folder: " + std::strerror(error));
+      }
+      throw std::runtime_error("\"" + dir.string() + "\" is in use by another run (" + holder_of(path) +
+                               "); wait for it to end or stop it");
+    }
+    const std::string text = holder_text() + "\n";
+    if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, text.data(), text.size(), 0) != static_cast<ssize_t>(text.size())) {
+      // The lock holds without the note; only a refused process's message is less precise.
+    }
+  }
+  ~RunLock() { ::close(fd_); }
+  RunLock(const RunLock&) = delete;
+  RunLock& operator=(const RunLock&) = delete;
+
+ private:
+  // The holder's note; it writes it right after locking, so an empty file is waited for briefly.
+  static std::string holder_of(const fs::path& path) {
+    for (int attempt = 0; attempt < 50; ++attempt) {
+      std::ifstream in(path);
+      std::string line;
+      if (std::getline(in, line) && !line.empty()) return line;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return "holder unknown: it wrote no pid into " + path.string();
+  }
+
+  int fd_ = -1;
+};
+
 }  // namespace
 
 int run_training(const RunOptions& o) {
   const fs::path dir(o.out_dir);
   const std::string ckpt = checkpoint_path(o.out_dir);
+  // A folder to resume must exist (Trainer::resume names the missing checkpoint otherwise).
+  std::unique_ptr<RunLock> lock;
+  if (!o.resume || fs::is_directory(dir)) lock = std::make_unique<RunLock>(dir);
   std::unique_ptr<Trainer> trainer;
   if (o.resume) {
     trainer = Trainer::resume(ckpt);
@@ -62,7 +133,6 @@ int run_training(const RunOptions& o) {
       throw std::runtime_error("\"" + o.out_dir + "\" already holds a run; use --resume " + o.out_dir +
                                " or another --out");
     }
-    fs::create_directories(dir);
     const sim::Config config = sim::load_config(o.config_path);
     parse_train_config(config, o.config_path);  // errors name the file
     trainer = std::make_unique<Trainer>(config, o.seed);

@@ -1,14 +1,19 @@
 // The trainer: its config, determinism for a seed, resume equal to an uninterrupted run,
-// a SIGKILLed `isac train` losing at most one epoch, and a tiny run that learns.
+// a SIGKILLed `isac train` losing at most one epoch, a run folder owned by one process (a
+// second --resume or --out refused, the lock gone with a killed holder), and a tiny run that learns.
 #include <fcntl.h>
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -240,6 +245,70 @@ TEST(IsacTrain, RefusesToOverwriteARun) {
       wait_exit(spawn_isac({"train", "--config", config, "--out", dir + "/run", "--epochs", "1"}, dir + "/a.log")), 0);
   EXPECT_EQ(
       wait_exit(spawn_isac({"train", "--config", config, "--out", dir + "/run", "--epochs", "1"}, dir + "/b.log")), 1);
+  fs::remove_all(dir);
+}
+
+// Whole text of a file ("" when absent).
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+TEST(IsacTrain, ARunFolderIsOwnedByOneProcessUntilItDies) {
+  const std::string dir = ::testing::TempDir() + "/isac_run_lock";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  nlohmann::json d = toy_document();
+  d["train"]["episodes_per_epoch"] = 24;
+  const std::string config = dir + "/toy.json";
+  std::ofstream(config) << d.dump();
+  const std::string out = dir + "/run";
+  const pid_t first = spawn_isac({"train", "--config", config, "--out", out, "--epochs", "100000"}, dir + "/a.log");
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (logged_epochs(out).empty() && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_FALSE(logged_epochs(out).empty()) << read_text(dir + "/a.log");
+  // While the first one runs, a --resume and a second --out of its folder refuse, naming it.
+  const std::string holder = "pid " + std::to_string(first);
+  EXPECT_EQ(wait_exit(spawn_isac({"train", "--resume", out, "--epochs", "100000"}, dir + "/b.log")), 1);
+  EXPECT_NE(read_text(dir + "/b.log").find(holder), std::string::npos) << read_text(dir + "/b.log");
+  EXPECT_NE(read_text(dir + "/b.log").find("is in use by another run"), std::string::npos);
+  EXPECT_EQ(wait_exit(spawn_isac({"train", "--config", config, "--out", out, "--epochs", "1"}, dir + "/c.log")), 1);
+  EXPECT_NE(read_text(dir + "/c.log").find(holder), std::string::npos) << read_text(dir + "/c.log");
+  EXPECT_EQ(read_text(out + "/.lock").find(holder), 0u) << read_text(out + "/.lock");
+  ASSERT_EQ(kill(first, SIGKILL), 0);
+  int status = 0;
+  waitpid(first, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status));
+  // The kernel released the lock with the killed process: the run resumes.
+  const int target = Trainer::resume(out + "/checkpoint.pt")->epoch() + 1;
+  EXPECT_EQ(wait_exit(spawn_isac({"train", "--resume", out, "--epochs", std::to_string(target)}, dir + "/d.log")), 0)
+      << read_text(dir + "/d.log");
+  EXPECT_EQ(Trainer::resume(out + "/checkpoint.pt")->epoch(), target);
+  fs::remove_all(dir);
+}
+
+TEST(IsacTrain, TwoRacingOutsOfOneFolderExactlyOneWins) {
+  const std::string dir = ::testing::TempDir() + "/isac_run_race";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string config = dir + "/toy.json";
+  std::ofstream(config) << toy_document().dump();
+  const std::string out = dir + "/run";
+  const pid_t a = spawn_isac({"train", "--config", config, "--out", out, "--epochs", "2"}, dir + "/a.log");
+  const pid_t b = spawn_isac({"train", "--config", config, "--out", out, "--epochs", "2"}, dir + "/b.log");
+  const int exit_a = wait_exit(a), exit_b = wait_exit(b);
+  EXPECT_EQ(std::min(exit_a, exit_b), 0) << read_text(dir + "/a.log") << read_text(dir + "/b.log");
+  EXPECT_EQ(std::max(exit_a, exit_b), 1) << read_text(dir + "/a.log") << read_text(dir + "/b.log");
+  // The loser either found the winner's lock or, had the winner finished already, its run.
+  const std::string loser = read_text(dir + (exit_a == 0 ? "/b.log" : "/a.log"));
+  EXPECT_TRUE(loser.find("is in use by another run") != std::string::npos ||
+              loser.find("already holds a run") != std::string::npos)
+      << loser;
+  // The winner's run alone is on disk: one header, epochs 1 and 2.
+  EXPECT_EQ(logged_epochs(out), (std::vector<int>{1, 2}));
+  EXPECT_EQ(Trainer::resume(out + "/checkpoint.pt")->epoch(), 2);
   fs::remove_all(dir);
 }
 
