@@ -1,11 +1,12 @@
 // Follows make_batch_state and make_batch_actions (world.cpp) array by array.
 #include "services/sim/memory_budget.hpp"
 
-#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <fstream>
+
+#include <sys/resource.h>
 
 #include "services/sim/json_reader.hpp"
 #include "services/sim/world.hpp"
@@ -66,8 +67,8 @@ MemoryLimit memory_limit() {
   };
   lower(cgroup_limit_bytes("/sys/fs/cgroup/memory.max"), "cgroup memory.max");
   lower(cgroup_limit_bytes("/sys/fs/cgroup/memory/memory.limit_in_bytes"), "cgroup memory.limit_in_bytes");
-  for (const auto& [resource, name] : {std::pair{RLIMIT_AS, "RLIMIT_AS (ulimit -v)"},
-                                       std::pair{RLIMIT_DATA, "RLIMIT_DATA (ulimit -d)"}}) {
+  for (const auto& [resource, name] :
+       {std::pair{RLIMIT_AS, "RLIMIT_AS (ulimit -v)"}, std::pair{RLIMIT_DATA, "RLIMIT_DATA (ulimit -d)"}}) {
     rlimit r{};
     if (getrlimit(resource, &r) == 0 && r.rlim_cur != RLIM_INFINITY) lower(static_cast<double>(r.rlim_cur), name);
   }

@@ -2,11 +2,10 @@
 // allocate, and a batch that cannot fit is refused naming the fields and the memory needed.
 #include "services/sim/memory_budget.hpp"
 
-#include <sys/resource.h>
-
 #include <string>
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 
 #include "services/sim/world.hpp"
 #include "tests/sim/test_util.hpp"
@@ -22,12 +21,12 @@ double held(const Vector& v) {
 
 // Bytes of every array of a batch, summed from the allocated vectors themselves.
 double allocated_bytes(const BatchState& s, const BatchActions& a) {
-  return held(s.step) + held(s.done) + held(s.rng) + held(s.uav_xyz) + held(s.target_xyz) +
-         held(s.target_waypoint_xy) + held(s.target_model) + held(s.target_rcs_dbsm) + held(s.bs_target_gain) +
-         held(s.covered) + held(s.sensed_link) + held(s.sensed_snr_db) + held(s.sensed_count) +
-         held(s.target_sensed_now) + held(s.tx_power_dbm) + held(s.transmits) + held(s.sinr_db) +
-         held(s.shadowing_db) + held(s.link_status) + held(s.obs) + held(s.adapted) + held(s.metrics) +
-         held(s.scratch_snr) + held(s.scratch_rx_mw) + held(a.move) + held(a.power) + held(a.message);
+  return held(s.step) + held(s.done) + held(s.rng) + held(s.uav_xyz) + held(s.target_xyz) + held(s.target_waypoint_xy) +
+         held(s.target_model) + held(s.target_rcs_dbsm) + held(s.bs_target_gain) + held(s.covered) +
+         held(s.sensed_link) + held(s.sensed_snr_db) + held(s.sensed_count) + held(s.target_sensed_now) +
+         held(s.tx_power_dbm) + held(s.transmits) + held(s.sinr_db) + held(s.shadowing_db) + held(s.link_status) +
+         held(s.obs) + held(s.adapted) + held(s.metrics) + held(s.scratch_snr) + held(s.scratch_rx_mw) + held(a.move) +
+         held(a.power) + held(a.message);
 }
 
 TEST(MemoryBudget, CountsEveryArrayOfTheBatch) {

@@ -97,16 +97,14 @@ void expect_every_program_refuses(const std::string& config, const std::vector<s
 }
 
 TEST(ConfigValidation, EveryProgramRejectsANegativeLearningRate) {
-  const std::string config = write_scenario("bad_learning_rate.json", [](nlohmann::json& d) {
-    d["train"]["learning_rate"] = -1;
-  });
+  const std::string config =
+      write_scenario("bad_learning_rate.json", [](nlohmann::json& d) { d["train"]["learning_rate"] = -1; });
   expect_every_program_refuses(config, {"train.learning_rate"});
 }
 
 TEST(ConfigValidation, EveryProgramRejectsAnEmptyDecoder) {
-  const std::string config = write_scenario("bad_decoder.json", [](nlohmann::json& d) {
-    d["policy"]["decoder_hidden"] = 0;
-  });
+  const std::string config =
+      write_scenario("bad_decoder.json", [](nlohmann::json& d) { d["policy"]["decoder_hidden"] = 0; });
   expect_every_program_refuses(config, {"policy.decoder_hidden"});
 }
 
@@ -128,8 +126,8 @@ TEST(ConfigValidation, EveryProgramRefusesAScenarioTooLargeForMemoryUpFront) {
 
 TEST(ConfigValidation, ACorrectScenarioStillRuns) {
   // The guard against a validator that refuses everything: the shipped scenario passes.
-  const ProgramRun r =
-      run_shell(std::string(ISAC_BIN) + " eval --policy greedy --episodes 1 --config " + ISAC_CONFIG_DIR + "/paper.json");
+  const ProgramRun r = run_shell(std::string(ISAC_BIN) + " eval --policy greedy --episodes 1 --config " +
+                                 ISAC_CONFIG_DIR + "/paper.json");
   EXPECT_EQ(r.exit_code, 0) << r.err;
 }
 
