@@ -271,7 +271,8 @@ TEST(IsacTrain, ARunFolderIsOwnedByOneProcessUntilItDies) {
   ASSERT_FALSE(logged_epochs(out).empty()) << read_text(dir + "/a.log");
   // While the first one runs, a --resume and a second --out of its folder refuse, naming it.
   const std::string holder = "pid " + std::to_string(first);
-  EXPECT_EQ(wait_exit(spawn_isac({"train", "--resume", out, "--epochs", "100000"}, dir + "/b.log")), 1);
+  // (--epochs 1: were the folder not locked, this would end at once with exit 0, not hang.)
+  EXPECT_EQ(wait_exit(spawn_isac({"train", "--resume", out, "--epochs", "1"}, dir + "/b.log")), 1);
   EXPECT_NE(read_text(dir + "/b.log").find(holder), std::string::npos) << read_text(dir + "/b.log");
   EXPECT_NE(read_text(dir + "/b.log").find("is in use by another run"), std::string::npos);
   EXPECT_EQ(wait_exit(spawn_isac({"train", "--config", config, "--out", out, "--epochs", "1"}, dir + "/c.log")), 1);
@@ -289,23 +290,34 @@ TEST(IsacTrain, ARunFolderIsOwnedByOneProcessUntilItDies) {
   fs::remove_all(dir);
 }
 
-TEST(IsacTrain, TwoRacingOutsOfOneFolderExactlyOneWins) {
+TEST(IsacTrain, RacingOutsOfOneFolderExactlyOneWins) {
   const std::string dir = ::testing::TempDir() + "/isac_run_race";
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string config = dir + "/toy.json";
   std::ofstream(config) << toy_document().dump();
   const std::string out = dir + "/run";
-  const pid_t a = spawn_isac({"train", "--config", config, "--out", out, "--epochs", "2"}, dir + "/a.log");
-  const pid_t b = spawn_isac({"train", "--config", config, "--out", out, "--epochs", "2"}, dir + "/b.log");
-  const int exit_a = wait_exit(a), exit_b = wait_exit(b);
-  EXPECT_EQ(std::min(exit_a, exit_b), 0) << read_text(dir + "/a.log") << read_text(dir + "/b.log");
-  EXPECT_EQ(std::max(exit_a, exit_b), 1) << read_text(dir + "/a.log") << read_text(dir + "/b.log");
-  // The loser either found the winner's lock or, had the winner finished already, its run.
-  const std::string loser = read_text(dir + (exit_a == 0 ? "/b.log" : "/a.log"));
-  EXPECT_TRUE(loser.find("is in use by another run") != std::string::npos ||
-              loser.find("already holds a run") != std::string::npos)
-      << loser;
+  // Four at once, so that without the lock two of them would likely both find no run yet.
+  constexpr int kRacers = 4;
+  std::vector<pid_t> pids;
+  for (int i = 0; i < kRacers; ++i) {
+    pids.push_back(spawn_isac({"train", "--config", config, "--out", out, "--epochs", "2"},
+                              dir + "/" + std::to_string(i) + ".log"));
+  }
+  int winners = 0;
+  for (int i = 0; i < kRacers; ++i) {
+    const int code = wait_exit(pids[i]);
+    const std::string log = read_text(dir + "/" + std::to_string(i) + ".log");
+    EXPECT_TRUE(code == 0 || code == 1) << log;
+    if (code == 0) ++winners;
+    // A loser either found the winner's lock or, had the winner finished already, its run.
+    if (code == 1) {
+      EXPECT_TRUE(log.find("is in use by another run") != std::string::npos ||
+                  log.find("already holds a run") != std::string::npos)
+          << log;
+    }
+  }
+  EXPECT_EQ(winners, 1);
   // The winner's run alone is on disk: one header, epochs 1 and 2.
   EXPECT_EQ(logged_epochs(out), (std::vector<int>{1, 2}));
   EXPECT_EQ(Trainer::resume(out + "/checkpoint.pt")->epoch(), 2);
