@@ -27,6 +27,7 @@
 #include "agents/scripted/scripted.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
+#include "services/cli/validated_config.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/json.hpp"
 #include "services/dds/stop_signal.hpp"
@@ -170,7 +171,7 @@ int main(int argc, char** argv) {
       throw isac::cli::UsageError("--policy \"" + policy + "\": expected " +
                                   isac::scripted::scripted_policy_list("a checkpoint file (.pt)"));
     isac::dds::set_log_identity("twin_latency", false);
-    const nlohmann::json base = isac::sim::read_json_file(config_path);
+    const nlohmann::json base = isac::cli::load_validated_config(config_path).source;
     std::vector<int> counts;
     std::stringstream in(list);
     for (std::string item; std::getline(in, item, ',');) {

@@ -10,6 +10,7 @@
 #include "agents/policy/process_settings.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
+#include "services/cli/validated_config.hpp"
 #include "services/train/trainer.hpp"
 #include "tools/isac/commands.hpp"
 
@@ -45,10 +46,11 @@ int run_train(int argc, char** argv, int first) {
   o.seed = static_cast<uint64_t>(seed);
   o.epochs = static_cast<int>(epochs);
   o.resume = !resume_dir.empty();
-  // The process-wide settings of the run's config (a resumed run's is in its checkpoint).
+  // The process-wide settings of the run's config (a resumed run's is in its checkpoint); a
+  // fresh run's whole config is validated first.
   const sim::Config run_config =
       o.resume ? sim::parse_config(policy::Policy::load(train::checkpoint_path(out_dir)).trained_config())
-               : sim::load_config(config_path);
+               : load_validated_config(config_path);
   const train::TrainConfig tc = train::parse_train_config(run_config);
   policy::apply_training_settings(tc.torch_threads, tc.threads);
   o.on_epoch = [](const train::EpochStats& s, int target, double eta_s) {
@@ -78,7 +80,7 @@ int run_bench_train(int argc, char** argv, int first) {
   const long rollout_threads = args.integer_or("--rollout-threads", cores, 1, 256);
   const bool json = args.has("--json");
   args.finish();
-  sim::Config config = sim::load_config(config_path);
+  sim::Config config = load_validated_config(config_path);
   config.train["threads"] = threads;
   config.train["rollout_threads"] = rollout_threads;
   const train::TrainConfig tc = train::parse_train_config(config, config_path);  // errors name the file
