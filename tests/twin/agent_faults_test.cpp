@@ -151,9 +151,11 @@ TEST(AgentFaultTest, MisfitCheckpointIsRefusedOncePerRunAndShownByTwinAndMonitor
   const std::string err = misfit->err();
   // One line for the run (old code: one per observation), naming the sizes expected and found.
   EXPECT_EQ(occurrences(err, "cannot serve run "), 1) << err;
-  EXPECT_NE(err.find("messages of 8"), std::string::npos) << err;
+  EXPECT_NE(err.find("policy.message_size = 8: the scenario has 24"), std::string::npos) << err;
   EXPECT_NE(err.find("the scenario has"), std::string::npos) << err;
-  EXPECT_NE(twin->err().find("refuses this run: policy was built for"), std::string::npos) << twin->err();
+  EXPECT_NE(twin->err().find("refuses this run: " + run_dir + "/checkpoint.pt: policy.message_size = 8"),
+            std::string::npos)
+      << twin->err();
   EXPECT_EQ(twin_counters(twin->err())["refusing_agents"], 1);
   int refused = 0;
   for (const auto& l : json_lines(monitor.out())) {
@@ -163,7 +165,8 @@ TEST(AgentFaultTest, MisfitCheckpointIsRefusedOncePerRunAndShownByTwinAndMonitor
     ++refused;
     EXPECT_EQ(s["pid"], misfit->pid());
     EXPECT_EQ(s["unserved_uav_ids"], nlohmann::json::array({2}));
-    EXPECT_NE(s["reason"].get<std::string>().find("messages of 8"), std::string::npos) << s;
+    EXPECT_NE(s["reason"].get<std::string>().find("policy.message_size = 8: the scenario has 24"), std::string::npos)
+        << s;
   }
   EXPECT_EQ(refused, 1) << monitor.out();
 }

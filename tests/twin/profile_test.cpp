@@ -213,8 +213,8 @@ TEST(ParticipantProfileTest, UdpOnlyProfileIsUsedFromTheFirstParticipant) {
   EXPECT_TRUE(udp_only.agent.shm_files.empty()) << "the agent maps " << *udp_only.agent.shm_files.begin();
   expect_loopback_udp_only(udp_only.twin, udp_only.domain, "the twin");
   expect_loopback_udp_only(udp_only.agent, udp_only.domain, "the agent");
-  EXPECT_EQ(udp_only.twin_err.find("refusing"), std::string::npos) << udp_only.twin_err;
-  EXPECT_EQ(udp_only.agent_err.find("refusing"), std::string::npos) << udp_only.agent_err;
+  EXPECT_EQ(udp_only.twin_err.find("refusing the XML participant profile"), std::string::npos) << udp_only.twin_err;
+  EXPECT_EQ(udp_only.agent_err.find("refusing the XML participant profile"), std::string::npos) << udp_only.agent_err;
 }
 
 TEST(ParticipantProfileTest, WriterProfilesApplyFromTheFirstParticipant) {
