@@ -2,6 +2,7 @@
 #include "agents/policy/checkpoint.hpp"
 
 #include <filesystem>
+#include <limits>
 #include <stdexcept>
 
 #include "agents/policy/policy_impl.hpp"
@@ -12,19 +13,27 @@ namespace {
 
 constexpr const char* kCheckpointFormat = "isac-policy-checkpoint/1";
 
-// An integer field `key` of the meta object `p` (named `section` in errors), at least `min`.
-int required_integer(const nlohmann::json& p, const std::string& file, const std::string& section, const char* key,
-                     int min) {
-  const std::string name = file + ": " + section + "." + key;
-  if (!p.contains(key)) throw std::runtime_error(name + " missing");
-  const nlohmann::json& v = p.at(key);
-  if (!v.is_number_integer() || v.get<int64_t>() < min || v.get<int64_t>() > 1000000) {
-    throw std::runtime_error(name + " = " + v.dump() + ": expected an integer from " + std::to_string(min));
-  }
-  return v.get<int>();
+// A policy size `key` of the meta object's policy section `p`, from `min` to 1000000.
+int policy_size(const nlohmann::json& p, const std::string& file, const char* key, int min) {
+  return static_cast<int>(checkpoint_integer(p, file, "policy", key, static_cast<uint64_t>(min), 1000000));
 }
 
 }  // namespace
+
+uint64_t checkpoint_integer(const nlohmann::json& object, const std::string& file, const std::string& section,
+                            const char* key, uint64_t min, uint64_t max) {
+  const std::string name = file + ": " + section + "." + key;
+  if (!object.contains(key)) throw std::runtime_error(name + " missing");
+  const nlohmann::json& v = object.at(key);
+  // Negative integers are below every min; unsigned ones are read as such (seeds use all 64 bits).
+  const bool fits = v.is_number_unsigned() || (v.is_number_integer() && v.get<int64_t>() >= 0);
+  if (!fits || v.get<uint64_t>() < min || v.get<uint64_t>() > max) {
+    const bool bounded = max < static_cast<uint64_t>(std::numeric_limits<int>::max());
+    throw std::runtime_error(name + " = " + v.dump() + ": expected an integer from " + std::to_string(min) +
+                             (bounded ? " to " + std::to_string(max) : ""));
+  }
+  return v.get<uint64_t>();
+}
 
 void save_checkpoint(const std::string& path, const nlohmann::json& meta, Network& network,
                      torch::optim::Optimizer* optimizer, const at::Generator* init_generator) {
@@ -74,12 +83,12 @@ CheckpointReader::CheckpointReader(const std::string& path) : path_(path) {
 PolicyConfig CheckpointReader::policy_config() const {
   const nlohmann::json& p = meta_.at("policy");
   PolicyConfig c;
-  c.obs_size = required_integer(p, path_, "policy", "obs_size", sim::kObsHeaderSize);
-  c.message_size = required_integer(p, path_, "policy", "message_size", 1);
-  c.num_powers = required_integer(p, path_, "policy", "num_powers", 1);
-  c.num_uavs = required_integer(p, path_, "policy", "num_uavs", 1);
-  c.num_heads = required_integer(p, path_, "policy", "heads", 1);
-  c.decoder_hidden = required_integer(p, path_, "policy", "decoder_hidden", 1);
+  c.obs_size = policy_size(p, path_, "obs_size", sim::kObsHeaderSize);
+  c.message_size = policy_size(p, path_, "message_size", 1);
+  c.num_powers = policy_size(p, path_, "num_powers", 1);
+  c.num_uavs = policy_size(p, path_, "num_uavs", 1);
+  c.num_heads = policy_size(p, path_, "heads", 1);
+  c.decoder_hidden = policy_size(p, path_, "decoder_hidden", 1);
   if (c.message_size % c.num_heads != 0) {
     throw std::runtime_error(path_ + ": policy.heads = " + std::to_string(c.num_heads) +
                              ": expected a divisor of policy.message_size = " + std::to_string(c.message_size));

@@ -6,6 +6,7 @@
 // and trainer translation units only.
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include <ATen/core/Generator.h>
@@ -16,6 +17,13 @@
 #include "agents/policy/policy_config.hpp"
 
 namespace isac::policy {
+
+// The integer `key` of the object `object`, the meta section `section` of checkpoint `file`
+// ("meta" for the top level), from `min` to `max`; throws std::runtime_error
+// "FILE: SECTION.KEY missing" or "FILE: SECTION.KEY = VALUE: expected an integer from MIN"
+// (" to MAX" added when MAX is below the largest int).
+uint64_t checkpoint_integer(const nlohmann::json& object, const std::string& file, const std::string& section,
+                            const char* key, uint64_t min, uint64_t max);
 
 // Writes a checkpoint: `meta` (must hold "config", the scenario JSON; "format" and "policy"
 // are added), the network, the optimiser state when given and the initial-weight generator's

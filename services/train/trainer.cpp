@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <exception>
+#include <limits>
 #include <mutex>
 #include <stdexcept>
 #include <thread>
@@ -331,10 +332,17 @@ Trainer::~Trainer() = default;
 std::unique_ptr<Trainer> Trainer::resume(const std::string& path) {
   const policy::CheckpointReader reader(path);
   const nlohmann::json& meta = reader.meta();
-  if (!meta.contains("seed") || !meta.contains("epoch") || !meta.contains("episodes_done")) {
-    throw std::runtime_error("checkpoint \"" + path + "\": holds no training state");
+  constexpr uint64_t kAnyUint64 = std::numeric_limits<uint64_t>::max();
+  constexpr uint64_t kAnyInt = static_cast<uint64_t>(std::numeric_limits<int>::max());
+  const uint64_t seed = policy::checkpoint_integer(meta, path, "meta", "seed", 0, kAnyUint64);
+  const int epoch = static_cast<int>(policy::checkpoint_integer(meta, path, "meta", "epoch", 0, kAnyInt));
+  const uint64_t episodes_done = policy::checkpoint_integer(meta, path, "meta", "episodes_done", 0, kAnyUint64);
+  std::unique_ptr<Impl> impl;
+  try {
+    impl = std::make_unique<Impl>(sim::parse_config(meta.at("config")), seed);
+  } catch (const sim::ConfigError& e) {
+    throw sim::ConfigError(path + ": config: " + e.what());
   }
-  auto impl = std::make_unique<Impl>(sim::parse_config(meta.at("config")), meta.at("seed").get<uint64_t>());
   {
     torch::NoGradGuard no_grad;
     const policy::Network loaded = reader.load_network();
@@ -344,9 +352,13 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& path) {
   }
   reader.load_optimizer(*impl->optimizer);
   reader.load_init_generator(impl->init_generator);
-  impl->epoch = meta.at("epoch").get<int>();
-  impl->episodes_done = meta.at("episodes_done").get<uint64_t>();
-  impl->target_epochs = meta.value("target_epochs", impl->tc.epochs);
+  impl->epoch = epoch;
+  impl->episodes_done = episodes_done;
+  if (meta.contains("target_epochs")) {
+    impl->target_epochs = static_cast<int>(policy::checkpoint_integer(meta, path, "meta", "target_epochs", 0, kAnyInt));
+  } else {
+    impl->target_epochs = impl->tc.epochs;
+  }
   return std::unique_ptr<Trainer>(new Trainer(std::move(impl)));
 }
 

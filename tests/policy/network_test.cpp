@@ -292,7 +292,7 @@ TEST(Checkpoint, MissingOrBadPolicyFieldNamesFileAndField) {
   meta["policy"]["obs_size"] = "62";
   write_raw_checkpoint(path, meta, net);
   EXPECT_EQ(thrown_message([&] { CheckpointReader(path).policy_config(); }),
-            path + ": policy.obs_size = \"62\": expected an integer from 2");
+            path + ": policy.obs_size = \"62\": expected an integer from 2 to 1000000");
   meta.erase("format");
   write_raw_checkpoint(path, meta, net);
   EXPECT_EQ(thrown_message([&] { CheckpointReader{path}; }),

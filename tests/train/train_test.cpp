@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -48,6 +49,36 @@ TEST(TrainConfig, RejectsUnknownKeysAndRaggedEpochs) {
   d = toy_document();
   d["train"]["optimizer"] = "sgd";
   EXPECT_THROW(parse_train_config(sim::parse_config(d)), sim::ConfigError);
+}
+
+TEST(Trainer, ConcurrentConstructionGivesTheSequentialWeights) {
+  // Trainers built while another thread builds trainers too (the two trainers of `isac
+  // figures`) start from the weights their seeds give when built one after the other.
+  nlohmann::json d = policy::testing::paper_document();
+  d["train"]["batch_episodes"] = 1;
+  d["train"]["episodes_per_epoch"] = 1;
+  d["policy"]["decoder_hidden"] = 1024;  // long enough draws that the constructions overlap
+  const sim::Config c = sim::parse_config(d);
+  constexpr int kTrainers = 100;
+  std::vector<std::vector<float>> sequential(kTrainers);
+  for (int i = 0; i < kTrainers; ++i) sequential[i] = Trainer(c, 100 + i).flat_parameters();
+  // The other thread builds trainers of the same seeds, from the last one down, until the
+  // main thread has built all of them.
+  std::atomic<bool> finished{false};
+  std::atomic<int> other_built{0}, other_differing{0};
+  std::thread other([&] {
+    for (int i = kTrainers - 1; !finished.load(); i = i > 0 ? i - 1 : kTrainers - 1) {
+      other_differing += Trainer(c, 100 + i).flat_parameters() != sequential[i];
+      ++other_built;
+    }
+  });
+  int differing = 0;
+  for (int i = 0; i < kTrainers; ++i) differing += Trainer(c, 100 + i).flat_parameters() != sequential[i];
+  finished = true;
+  other.join();
+  EXPECT_EQ(differing, 0) << "of " << kTrainers << " trainers built while the other thread built "
+                          << other_built.load();
+  EXPECT_EQ(other_differing.load(), 0) << "of " << other_built.load() << " built by the other thread";
 }
 
 TEST(Trainer, SameSeedSameRunOtherSeedOther) {
