@@ -210,60 +210,13 @@ TEST(TwinFaultTest, AgentsServeARestartedTwinAsANewRun) {
   EXPECT_NE(agent->err().find("participant reopened 2 time(s)"), std::string::npos) << agent->err();
 }
 
-// Publishes hand-made actions and messages into a domain from the test process.
-class BadPublisher {
- public:
-  explicit BadPublisher(int domain)
-      : action_listener_(health_, "test isac/action writer"), message_listener_(health_, "test isac/message writer") {
-    dds::ParticipantOptions o;
-    o.domain = domain;
-    o.name = "isac-test-bad-publisher";
-    participant_ = std::make_unique<dds::Participant>(o);
-    actions_ = participant_->writer(dds::Channel::kAction, &action_listener_);
-    messages_ = participant_->writer(dds::Channel::kMessage, &message_listener_);
-  }
-  ~BadPublisher() { participant_.reset(); }
-  bool wait_matched(std::chrono::milliseconds timeout) {
-    const auto until = std::chrono::steady_clock::now() + timeout;
-    while (action_listener_.matched() < 1 || message_listener_.matched() < 1) {
-      if (std::chrono::steady_clock::now() > until) return false;
-      std::this_thread::sleep_for(10ms);
-    }
-    return true;
-  }
-  void action(int uav, int move, int power, uint64_t run_id = 0) {
-    isac::msg::Action a;
-    a.uav_id(uav);
-    a.run_id(run_id);
-    a.move(move);
-    a.power_index(power);
-    actions_->write(&a);
-  }
-  void message(int sender, std::vector<float> values) {
-    isac::msg::Message m;
-    m.sender(sender);
-    m.values(std::move(values));
-    messages_->write(&m);
-  }
-  void flush() {
-    actions_->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
-    messages_->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(5, 0));
-  }
-
- private:
-  dds::DdsHealth health_;
-  dds::CountingWriterListener action_listener_, message_listener_;
-  std::unique_ptr<dds::Participant> participant_;
-  eprosima::fastdds::dds::DataWriter *actions_ = nullptr, *messages_ = nullptr;
-};
-
 TEST(TwinInputTest, BadActionsAndMessagesAreRejectedAndCounted) {
   const std::string config = testing::write_config({{"episode", {{"max_steps", 60}, {"step_s", 0.05}}}});
   const int domain_id = random_domain();
   testing::StateProbe probe(domain_id);
   auto twin = start_twin({"--config", config, "--domain", std::to_string(domain_id), "--episodes", "1", "--realtime",
                           "--deadline-ms", "20", "--join-timeout-ms", "0"});
-  BadPublisher bad(domain_id);
+  testing::AnswerPublisher bad(domain_id);
   ASSERT_TRUE(bad.wait_matched(30s)) << twin->err();
   ASSERT_TRUE(probe.wait_for([](const auto& s) { return s.step() >= 1; }, 30s)) << twin->err();
   // One sample per instance (the topics are KEEP_LAST 1 per UAV), each malformed one way.

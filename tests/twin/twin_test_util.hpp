@@ -19,6 +19,7 @@
 #include <thread>
 #include <vector>
 
+#include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -201,6 +202,62 @@ class StateProbe {
   std::condition_variable cv_;
   isac::msg::ScenarioState latest_;
   bool have_ = false;
+};
+
+// Publishes hand-made actions and messages into a domain from the test process (malformed
+// ones, other runs' ones, bursts), as an agent's writers would.
+class AnswerPublisher {
+ public:
+  explicit AnswerPublisher(int domain)
+      : action_listener_(health_, "test isac/action writer"), message_listener_(health_, "test isac/message writer") {
+    dds::ParticipantOptions o;
+    o.domain = domain;
+    o.name = "isac-test-answer-publisher";
+    participant_ = std::make_unique<dds::Participant>(o);
+    actions_ = participant_->writer(dds::Channel::kAction, &action_listener_);
+    messages_ = participant_->writer(dds::Channel::kMessage, &message_listener_);
+  }
+  ~AnswerPublisher() { participant_.reset(); }
+  AnswerPublisher(const AnswerPublisher&) = delete;
+  AnswerPublisher& operator=(const AnswerPublisher&) = delete;
+
+  // Waits until the twin's readers match both writers; false on timeout.
+  bool wait_matched(std::chrono::milliseconds timeout) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    while (action_listener_.matched() < 1 || message_listener_.matched() < 1) {
+      if (std::chrono::steady_clock::now() > until) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return true;
+  }
+  // Writes an action of UAV `uav` (run 0 unless given: stale for the twin when well formed).
+  void action(int uav, int move, int power, uint64_t run_id = 0) {
+    isac::msg::Action a;
+    a.uav_id(uav);
+    a.run_id(run_id);
+    a.move(move);
+    a.power_index(power);
+    actions_->write(&a);
+  }
+  // Writes a message of `sender` with `values`.
+  void message(int sender, std::vector<float> values, uint64_t run_id = 0) {
+    isac::msg::Message m;
+    m.sender(sender);
+    m.run_id(run_id);
+    m.values(std::move(values));
+    messages_->write(&m);
+  }
+  // Waits until the twin acknowledged everything written.
+  void flush() {
+    actions_->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
+    messages_->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
+  }
+
+ private:
+  dds::DdsHealth health_;
+  dds::CountingWriterListener action_listener_, message_listener_;
+  std::unique_ptr<dds::Participant> participant_;
+  eprosima::fastdds::dds::DataWriter *actions_ = nullptr, *messages_ = nullptr;
 };
 
 }  // namespace isac::twin::testing

@@ -119,58 +119,6 @@ TEST(TwoTwinsTest, AgentsKeepServingTheirRunWhenAnotherTwinAppears) {
   }
 }
 
-// Publishes bursts of hand-made actions and messages into a domain from the test process.
-class BurstPublisher {
- public:
-  explicit BurstPublisher(int domain)
-      : action_listener_(health_, "test isac/action writer"), message_listener_(health_, "test isac/message writer") {
-    dds::ParticipantOptions o;
-    o.domain = domain;
-    o.name = "isac-test-burst-publisher";
-    participant_ = std::make_unique<dds::Participant>(o);
-    actions_ = participant_->writer(dds::Channel::kAction, &action_listener_);
-    messages_ = participant_->writer(dds::Channel::kMessage, &message_listener_);
-  }
-  ~BurstPublisher() { participant_.reset(); }
-  // Waits until the twin's readers match both writers; false on timeout.
-  bool wait_matched(std::chrono::milliseconds timeout) {
-    const auto until = std::chrono::steady_clock::now() + timeout;
-    while (action_listener_.matched() < 1 || message_listener_.matched() < 1) {
-      if (std::chrono::steady_clock::now() > until) return false;
-      std::this_thread::sleep_for(10ms);
-    }
-    return true;
-  }
-  // Writes an action of UAV `uav` for run `run_id` (not the twin's: stale when well formed).
-  void action(int uav, int move, uint64_t run_id) {
-    isac::msg::Action a;
-    a.uav_id(uav);
-    a.run_id(run_id);
-    a.move(move);
-    a.power_index(-1);
-    actions_->write(&a);
-  }
-  // Writes a message of `sender` with `values`.
-  void message(int sender, std::vector<float> values, uint64_t run_id) {
-    isac::msg::Message m;
-    m.sender(sender);
-    m.run_id(run_id);
-    m.values(std::move(values));
-    messages_->write(&m);
-  }
-  // Waits until the twin acknowledged everything written.
-  void flush() {
-    actions_->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
-    messages_->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
-  }
-
- private:
-  dds::DdsHealth health_;
-  dds::CountingWriterListener action_listener_, message_listener_;
-  std::unique_ptr<dds::Participant> participant_;
-  eprosima::fastdds::dds::DataWriter *actions_ = nullptr, *messages_ = nullptr;
-};
-
 // A writer that bursts answers faster than the twin takes them (KEEP_LAST 1 per UAV): every
 // answer written after the first one taken is either received (accepted, rejected or stale)
 // or counted superseded.
@@ -180,12 +128,12 @@ TEST(TwinCountersTest, EveryAnswerWrittenIsReceivedOrSuperseded) {
   testing::StateProbe probe(domain_id);
   auto twin = start_twin({"--config", config, "--domain", std::to_string(domain_id), "--episodes", "1", "--realtime",
                           "--deadline-ms", "20", "--join-timeout-ms", "0"});
-  BurstPublisher burst(domain_id);
+  testing::AnswerPublisher burst(domain_id);
   ASSERT_TRUE(burst.wait_matched(30s)) << twin->err();
   ASSERT_TRUE(probe.wait_for([](const auto& s) { return s.step() >= 1; }, 30s)) << twin->err();
   // The first sample of each writer starts its count: wait until the twin has it.
   const std::vector<float> valid(24, 0.0f);
-  burst.action(0, 0, 12345);
+  burst.action(0, 0, -1, 12345);
   burst.message(0, valid, 12345);
   ASSERT_TRUE(probe.wait_for(
       [](const auto& s) { return s.counters().received_actions() >= 1 && s.counters().received_messages() >= 1; }, 30s))
@@ -195,7 +143,7 @@ TEST(TwinCountersTest, EveryAnswerWrittenIsReceivedOrSuperseded) {
   std::vector<float> with_nan = valid;
   with_nan[3] = std::numeric_limits<float>::quiet_NaN();
   for (int i = 0; i < burst_size; ++i) {
-    burst.action(i % 2, i % 7 == 0 ? 12 : 0, 12345);
+    burst.action(i % 2, i % 7 == 0 ? 12 : 0, -1, 12345);
     burst.message(i % 2, i % 7 == 0 ? with_nan : valid, 12345);
   }
   burst.flush();
