@@ -1,0 +1,666 @@
+// The store: one SQLite connection behind a mutex, the schema's migration chain, and the
+// records' reads and writes. Every mutating call runs in one BEGIN IMMEDIATE transaction that
+// is committed before the call returns.
+#include "services/store/store.hpp"
+
+#include <array>
+#include <charconv>
+#include <system_error>
+#include <utility>
+
+#include <sqlite3.h>
+
+namespace isac::store {
+
+namespace {
+
+using nlohmann::json;
+
+// The time now as stored: ISO-8601 UTC with milliseconds.
+constexpr const char* kNowSql = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
+
+// What a failing call says: "FILE: OPERATION: SQLite's message".
+std::string failure(const std::string& file, const std::string& op, const std::string& what) {
+  return file + ": " + op + ": " + what;
+}
+
+// Throws the connection's last error as a StoreError.
+[[noreturn]] void fail(sqlite3* db, const std::string& file, const std::string& op) {
+  throw StoreError(failure(file, op, sqlite3_errmsg(db)));
+}
+
+// Runs SQL without results (one or more statements).
+void exec(sqlite3* db, const std::string& file, const std::string& op, const char* sql) {
+  char* message = nullptr;
+  if (sqlite3_exec(db, sql, nullptr, nullptr, &message) != SQLITE_OK) {
+    std::string what = message ? message : sqlite3_errmsg(db);
+    sqlite3_free(message);
+    throw StoreError(failure(file, op, what));
+  }
+}
+
+// One prepared statement: bind by 1-based index, step, read columns by 0-based index.
+class Statement {
+ public:
+  Statement(sqlite3* db, const std::string& file, std::string op, const std::string& sql)
+      : db_(db), file_(file), op_(std::move(op)) {
+    if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &stmt_, nullptr) != SQLITE_OK) fail(db_, file_, op_);
+  }
+  ~Statement() { sqlite3_finalize(stmt_); }
+  Statement(const Statement&) = delete;
+  Statement& operator=(const Statement&) = delete;
+
+  // Binds an integer, a real, a text, a null or an optional of them.
+  Statement& bind(int index, int64_t value) { return check(sqlite3_bind_int64(stmt_, index, value)); }
+  Statement& bind(int index, double value) { return check(sqlite3_bind_double(stmt_, index, value)); }
+  Statement& bind(int index, const std::string& value) {
+    return check(sqlite3_bind_text(stmt_, index, value.data(), static_cast<int>(value.size()), SQLITE_TRANSIENT));
+  }
+  Statement& bind_null(int index) { return check(sqlite3_bind_null(stmt_, index)); }
+  template <typename T>
+  Statement& bind(int index, const std::optional<T>& value) {
+    return value ? bind(index, *value) : bind_null(index);
+  }
+
+  // Steps once: true with a row to read, false when done.
+  bool step() {
+    int rc = sqlite3_step(stmt_);
+    if (rc == SQLITE_ROW) return true;
+    if (rc == SQLITE_DONE) return false;
+    fail(db_, file_, op_);
+  }
+  // Steps a statement without results to its end.
+  void run() {
+    while (step()) {
+    }
+  }
+
+  // Reads a column of the current row.
+  int64_t int64(int col) const { return sqlite3_column_int64(stmt_, col); }
+  double real(int col) const { return sqlite3_column_double(stmt_, col); }
+  bool is_null(int col) const { return sqlite3_column_type(stmt_, col) == SQLITE_NULL; }
+  std::string text(int col) const {
+    const unsigned char* p = sqlite3_column_text(stmt_, col);
+    return p ? std::string(reinterpret_cast<const char*>(p), static_cast<size_t>(sqlite3_column_bytes(stmt_, col)))
+             : std::string();
+  }
+  std::optional<std::string> optional_text(int col) const {
+    return is_null(col) ? std::nullopt : std::optional<std::string>(text(col));
+  }
+  std::optional<int64_t> optional_int64(int col) const {
+    return is_null(col) ? std::nullopt : std::optional<int64_t>(int64(col));
+  }
+  // A uint64 kept as decimal text.
+  uint64_t u64(int col) const {
+    try {
+      return u64_from_text(text(col), sqlite3_column_name(stmt_, col));
+    } catch (const std::invalid_argument& e) {
+      throw StoreError(failure(file_, op_, e.what()));
+    }
+  }
+  // A JSON document kept as text.
+  json json_value(int col) const {
+    try {
+      return json::parse(text(col));
+    } catch (const json::exception& e) {
+      throw StoreError(failure(file_, op_, std::string(sqlite3_column_name(stmt_, col)) + ": " + e.what()));
+    }
+  }
+
+ private:
+  Statement& check(int rc) {
+    if (rc != SQLITE_OK) fail(db_, file_, op_);
+    return *this;
+  }
+
+  sqlite3* db_;
+  const std::string& file_;
+  std::string op_;
+  sqlite3_stmt* stmt_ = nullptr;
+};
+
+// A write transaction (BEGIN IMMEDIATE: takes the write lock at once, so a busy database waits
+// in the busy timeout here and never fails half-way); rolled back unless committed.
+class Transaction {
+ public:
+  Transaction(sqlite3* db, const std::string& file, std::string op) : db_(db), file_(file), op_(std::move(op)) {
+    exec(db_, file_, op_, "BEGIN IMMEDIATE");
+  }
+  ~Transaction() {
+    if (!done_) sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+  }
+  Transaction(const Transaction&) = delete;
+  Transaction& operator=(const Transaction&) = delete;
+  // Commits: the change is in the WAL (and, with synchronous=FULL, on disk) when this returns.
+  void commit() {
+    exec(db_, file_, op_, "COMMIT");
+    done_ = true;
+  }
+
+ private:
+  sqlite3* db_;
+  const std::string& file_;
+  std::string op_;
+  bool done_ = false;
+};
+
+// The migration chain: kMigrations[v] takes schema v to v + 1 (0 is an empty database).
+// Never edit a step once shipped; add the next one and raise kSchemaVersion.
+constexpr std::array<const char*, kSchemaVersion> kMigrations = {
+    // 0 -> 1: runs, episodes, scenario changes.
+    R"sql(
+CREATE TABLE runs (
+  seq INTEGER PRIMARY KEY,
+  id TEXT NOT NULL UNIQUE,
+  seed TEXT NOT NULL,
+  label TEXT NOT NULL,
+  config TEXT NOT NULL,
+  started_at TEXT NOT NULL,
+  ended_at TEXT
+);
+CREATE TABLE episodes (
+  run_id TEXT NOT NULL REFERENCES runs(id),
+  episode INTEGER NOT NULL,
+  seed TEXT NOT NULL,
+  coverage REAL NOT NULL,
+  instant_coverage_mean REAL NOT NULL,
+  discounted_reward REAL NOT NULL,
+  total_reward REAL NOT NULL,
+  total_reward_db_sum REAL NOT NULL,
+  efficiency REAL NOT NULL,
+  transmitted INTEGER NOT NULL,
+  decoded INTEGER NOT NULL,
+  detected INTEGER NOT NULL,
+  lost INTEGER NOT NULL,
+  steps INTEGER NOT NULL,
+  finished_at TEXT NOT NULL,
+  PRIMARY KEY (run_id, episode)
+);
+CREATE TABLE scenario_changes (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  at TEXT NOT NULL,
+  config TEXT NOT NULL,
+  source TEXT NOT NULL
+);
+)sql",
+    // 1 -> 2: missed actions per episode, training jobs and their curves.
+    R"sql(
+ALTER TABLE episodes ADD COLUMN missed_actions INTEGER NOT NULL DEFAULT 0;
+CREATE TABLE training_jobs (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  state TEXT NOT NULL CHECK (state IN ('queued', 'running', 'finished', 'failed', 'cancelled')),
+  config_overrides TEXT NOT NULL,
+  epochs INTEGER NOT NULL,
+  seed TEXT NOT NULL,
+  out_dir TEXT NOT NULL,
+  pid INTEGER,
+  created_at TEXT NOT NULL,
+  started_at TEXT,
+  ended_at TEXT,
+  error TEXT,
+  checkpoint TEXT
+);
+CREATE TABLE training_curve (
+  job_id INTEGER NOT NULL REFERENCES training_jobs(id),
+  epoch INTEGER NOT NULL,
+  coverage REAL NOT NULL,
+  discounted_reward REAL NOT NULL,
+  efficiency REAL NOT NULL,
+  stats TEXT NOT NULL,
+  PRIMARY KEY (job_id, epoch)
+);
+)sql",
+};
+
+// One integer PRAGMA's value.
+int64_t pragma_int(sqlite3* db, const std::string& file, const std::string& op, const std::string& name) {
+  Statement s(db, file, op, "PRAGMA " + name);
+  return s.step() ? s.int64(0) : 0;
+}
+
+// Refuses a database that is not an isac-twin store of a version this build knows; returns the
+// version. Reading the header is the first access to the file, so a file that is not an SQLite
+// database fails here.
+int64_t checked_version(sqlite3* db, const std::string& file) {
+  int64_t version = 0, application_id = 0, tables = 0;
+  try {
+    version = pragma_int(db, file, "open", "user_version");
+    application_id = pragma_int(db, file, "open", "application_id");
+    Statement s(db, file, "open", "SELECT COUNT(*) FROM sqlite_schema");
+    tables = s.step() ? s.int64(0) : 0;
+  } catch (const StoreError&) {
+    int code = sqlite3_errcode(db);
+    if (code == SQLITE_NOTADB || code == SQLITE_CORRUPT) {
+      throw StoreError(file + ": not an SQLite database (" + sqlite3_errmsg(db) + "); use another --data");
+    }
+    throw;
+  }
+  bool foreign = (application_id != 0 && application_id != kApplicationId) || (version == 0 && tables > 0) ||
+                 (version > 0 && application_id != kApplicationId);
+  if (foreign) {
+    throw StoreError(file + ": an SQLite database but not an isac-twin store (application_id " +
+                     std::to_string(application_id) + ", schema version " + std::to_string(version) + ", " +
+                     std::to_string(tables) + " schema objects); use another --data");
+  }
+  if (version > kSchemaVersion) {
+    throw StoreError(file + ": schema version " + std::to_string(version) + " is newer than this isac-twin (" +
+                     std::to_string(kSchemaVersion) + "); use a newer build or another --data");
+  }
+  if (version < 0) {
+    throw StoreError(file + ": schema version " + std::to_string(version) + " is unknown to this isac-twin (" +
+                     std::to_string(kSchemaVersion) + "); use another --data");
+  }
+  return version;
+}
+
+// Brings the schema to kSchemaVersion in one transaction (re-reading the version inside it, so
+// two processes opening one fresh folder at once migrate it once).
+void migrate(sqlite3* db, const std::string& file) {
+  if (checked_version(db, file) == kSchemaVersion) return;
+  Transaction tx(db, file, "migrate");
+  int64_t from = checked_version(db, file);
+  for (int64_t v = from; v < kSchemaVersion; ++v) {
+    exec(db, file, "migrate schema " + std::to_string(v) + " -> " + std::to_string(v + 1),
+         kMigrations[static_cast<size_t>(v)]);
+  }
+  exec(db, file, "migrate", ("PRAGMA application_id = " + std::to_string(kApplicationId)).c_str());
+  exec(db, file, "migrate", ("PRAGMA user_version = " + std::to_string(kSchemaVersion)).c_str());
+  tx.commit();
+}
+
+// A double in shortest round-trip form.
+std::string double_text(double value) {
+  std::array<char, 64> buf{};
+  auto [end, ec] = std::to_chars(buf.data(), buf.data() + buf.size(), value);
+  return ec == std::errc() ? std::string(buf.data(), end) : std::string("nan");
+}
+
+// The columns every run read selects, in Run's order (with the episode count last).
+constexpr const char* kRunColumns =
+    "r.id, r.seed, r.label, r.config, r.started_at, r.ended_at, "
+    "(SELECT COUNT(*) FROM episodes e WHERE e.run_id = r.id)";
+
+Run read_run(const Statement& s) {
+  Run r;
+  r.id = s.u64(0);
+  r.seed = s.u64(1);
+  r.label = s.text(2);
+  r.config = s.json_value(3);
+  r.started_at = s.text(4);
+  r.ended_at = s.optional_text(5);
+  r.episodes = s.int64(6);
+  return r;
+}
+
+// The columns every episode read selects, in Episode's order.
+constexpr const char* kEpisodeColumns =
+    "e.run_id, e.episode, e.seed, e.coverage, e.instant_coverage_mean, e.discounted_reward, e.total_reward, "
+    "e.total_reward_db_sum, e.efficiency, e.transmitted, e.decoded, e.detected, e.lost, e.steps, "
+    "e.missed_actions, e.finished_at";
+
+Episode read_episode(const Statement& s) {
+  Episode e;
+  sim::EpisodeResult& r = e.result;
+  e.run_id = s.u64(0);
+  e.episode = s.int64(1);
+  e.seed = s.u64(2);
+  r.coverage = s.real(3);
+  r.instant_coverage_mean = s.real(4);
+  r.discounted_reward = s.real(5);
+  r.total_reward = s.real(6);
+  r.total_reward_db_sum = s.real(7);
+  r.efficiency = s.real(8);
+  r.transmitted = static_cast<long>(s.int64(9));
+  r.decoded = static_cast<long>(s.int64(10));
+  r.detected = static_cast<long>(s.int64(11));
+  r.lost = static_cast<long>(s.int64(12));
+  r.steps = static_cast<int>(s.int64(13));
+  e.missed_actions = s.int64(14);
+  e.finished_at = s.text(15);
+  return e;
+}
+
+// The columns every job read selects, in TrainingJob's order.
+constexpr const char* kJobColumns =
+    "id, state, config_overrides, epochs, seed, out_dir, pid, created_at, started_at, ended_at, error, checkpoint";
+
+TrainingJob read_job(const Statement& s, const std::string& file, const std::string& op) {
+  TrainingJob t;
+  t.id = s.int64(0);
+  try {
+    t.state = job_state_from_name(s.text(1));
+  } catch (const std::invalid_argument& e) {
+    throw StoreError(failure(file, op, e.what()));
+  }
+  t.config_overrides = s.json_value(2);
+  t.epochs = s.int64(3);
+  t.seed = s.u64(4);
+  t.out_dir = s.text(5);
+  t.pid = s.optional_int64(6);
+  t.created_at = s.text(7);
+  t.started_at = s.optional_text(8);
+  t.ended_at = s.optional_text(9);
+  t.error = s.optional_text(10);
+  t.checkpoint = s.optional_text(11);
+  return t;
+}
+
+// SQL's LIMIT/OFFSET for a limit of 0 meaning all.
+int64_t sql_limit(int64_t limit) { return limit > 0 ? limit : -1; }
+
+}  // namespace
+
+std::unique_ptr<Store> Store::open(const std::filesystem::path& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw StoreError(dir.string() + ": cannot create the data folder: " + ec.message());
+  std::filesystem::path path = dir / kStoreFileName;
+  const std::string file = path.string();
+  sqlite3* db = nullptr;
+  int rc =
+      sqlite3_open_v2(file.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX, nullptr);
+  if (rc != SQLITE_OK) {
+    std::string what = db ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
+    sqlite3_close(db);
+    throw StoreError(failure(file, "open", what));
+  }
+  // Owns the connection from here (the destructor closes it should a check below throw).
+  std::unique_ptr<Store> store(new Store(path, db));
+  sqlite3_extended_result_codes(db, 1);
+  sqlite3_busy_timeout(db, 10000);
+  checked_version(db, file);
+  {
+    Statement s(db, file, "open: journal_mode", "PRAGMA journal_mode = WAL");
+    std::string mode = s.step() ? s.text(0) : "";
+    if (mode != "wal") throw StoreError(failure(file, "open", "journal_mode = " + mode + ": expected wal"));
+  }
+  exec(db, file, "open", "PRAGMA synchronous = FULL; PRAGMA foreign_keys = ON");
+  migrate(db, file);
+  return store;
+}
+
+Store::Store(std::filesystem::path file, sqlite3* db) : file_(std::move(file)), db_(db) {}
+
+Store::~Store() { sqlite3_close(db_); }
+
+Run Store::begin_run(uint64_t id, uint64_t seed, const std::string& label, const json& config) {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string(), op = "begin_run";
+  Transaction tx(db_, file, op);
+  {
+    Statement s(db_, file, op, "SELECT 1 FROM runs WHERE id = ?");
+    if (s.bind(1, u64_text(id)).step()) throw StoreConflict(failure(file, op, "run " + u64_text(id) + " exists"));
+  }
+  Statement insert(
+      db_, file, op,
+      std::string("INSERT INTO runs (id, seed, label, config, started_at) VALUES (?, ?, ?, ?, ") + kNowSql + ")");
+  insert.bind(1, u64_text(id)).bind(2, u64_text(seed)).bind(3, label).bind(4, config.dump()).run();
+  Statement read(db_, file, op, std::string("SELECT ") + kRunColumns + " FROM runs r WHERE r.id = ?");
+  read.bind(1, u64_text(id)).step();
+  Run run = read_run(read);
+  tx.commit();
+  return run;
+}
+
+Run Store::end_run(uint64_t id) {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string(), op = "end_run";
+  Transaction tx(db_, file, op);
+  Statement read(db_, file, op, std::string("SELECT ") + kRunColumns + " FROM runs r WHERE r.id = ?");
+  if (!read.bind(1, u64_text(id)).step()) throw StoreNotFound(failure(file, op, "no run " + u64_text(id)));
+  if (!read.is_null(5)) throw StoreConflict(failure(file, op, "run " + u64_text(id) + " has ended already"));
+  Statement update(db_, file, op, std::string("UPDATE runs SET ended_at = ") + kNowSql + " WHERE id = ?");
+  update.bind(1, u64_text(id)).run();
+  Statement again(db_, file, op, std::string("SELECT ") + kRunColumns + " FROM runs r WHERE r.id = ?");
+  again.bind(1, u64_text(id)).step();
+  Run run = read_run(again);
+  tx.commit();
+  return run;
+}
+
+std::optional<Run> Store::get_run(uint64_t id) {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string();
+  Statement s(db_, file, "get_run", std::string("SELECT ") + kRunColumns + " FROM runs r WHERE r.id = ?");
+  if (!s.bind(1, u64_text(id)).step()) return std::nullopt;
+  return read_run(s);
+}
+
+std::vector<Run> Store::list_runs(int64_t limit, int64_t offset) {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string();
+  Statement s(db_, file, "list_runs",
+              std::string("SELECT ") + kRunColumns + " FROM runs r ORDER BY r.seq DESC LIMIT ? OFFSET ?");
+  s.bind(1, sql_limit(limit)).bind(2, offset);
+  std::vector<Run> runs;
+  while (s.step()) runs.push_back(read_run(s));
+  return runs;
+}
+
+Episode Store::add_episode(const Episode& episode) {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string(), op = "add_episode";
+  const std::string run_id = u64_text(episode.run_id);
+  Transaction tx(db_, file, op);
+  {
+    Statement s(db_, file, op, "SELECT 1 FROM runs WHERE id = ?");
+    if (!s.bind(1, run_id).step()) throw StoreNotFound(failure(file, op, "no run " + run_id));
+  }
+  {
+    Statement s(db_, file, op, "SELECT 1 FROM episodes WHERE run_id = ? AND episode = ?");
+    if (s.bind(1, run_id).bind(2, episode.episode).step()) {
+      throw StoreConflict(failure(file, op, "run " + run_id + " has episode " + std::to_string(episode.episode)));
+    }
+  }
+  const sim::EpisodeResult& r = episode.result;
+  Statement insert(db_, file, op,
+                   std::string("INSERT INTO episodes (run_id, episode, seed, coverage, instant_coverage_mean, "
+                               "discounted_reward, total_reward, total_reward_db_sum, efficiency, transmitted, "
+                               "decoded, detected, lost, steps, missed_actions, finished_at) VALUES "
+                               "(?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ") +
+                       kNowSql + ")");
+  insert.bind(1, run_id).bind(2, episode.episode).bind(3, u64_text(episode.seed));
+  insert.bind(4, r.coverage).bind(5, r.instant_coverage_mean).bind(6, r.discounted_reward);
+  insert.bind(7, r.total_reward).bind(8, r.total_reward_db_sum).bind(9, r.efficiency);
+  insert.bind(10, int64_t{r.transmitted}).bind(11, int64_t{r.decoded}).bind(12, int64_t{r.detected});
+  insert.bind(13, int64_t{r.lost}).bind(14, int64_t{r.steps}).bind(15, episode.missed_actions).run();
+  Statement read(db_, file, op,
+                 std::string("SELECT ") + kEpisodeColumns + " FROM episodes e WHERE e.run_id = ? AND e.episode = ?");
+  read.bind(1, run_id).bind(2, episode.episode).step();
+  Episode stored = read_episode(read);
+  tx.commit();
+  return stored;
+}
+
+EpisodePage Store::list_episodes(const EpisodeQuery& query) {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string(), op = "list_episodes";
+  // One read transaction, so the page and the total see the same snapshot.
+  exec(db_, file, op, "BEGIN");
+  EpisodePage page;
+  try {
+    const std::string where = query.run_id ? " WHERE e.run_id = ?" : "";
+    Statement s(db_, file, op,
+                std::string("SELECT ") + kEpisodeColumns + " FROM episodes e JOIN runs r ON r.id = e.run_id" + where +
+                    " ORDER BY r.seq DESC, e.episode LIMIT ? OFFSET ?");
+    Statement count(db_, file, op, "SELECT COUNT(*) FROM episodes e" + where);
+    int next = 1;
+    if (query.run_id) {
+      s.bind(next++, u64_text(*query.run_id));
+      count.bind(1, u64_text(*query.run_id));
+    }
+    s.bind(next, sql_limit(query.limit));
+    s.bind(next + 1, query.offset);
+    while (s.step()) page.episodes.push_back(read_episode(s));
+    page.total = count.step() ? count.int64(0) : 0;
+  } catch (...) {
+    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    throw;
+  }
+  exec(db_, file, op, "COMMIT");
+  return page;
+}
+
+std::string Store::episodes_csv(std::optional<uint64_t> run_id) {
+  EpisodeQuery query;
+  query.run_id = run_id;
+  EpisodePage page = list_episodes(query);
+  std::string csv =
+      "run_id,episode,seed,coverage,instant_coverage_mean,discounted_reward,total_reward,total_reward_db_sum,"
+      "efficiency,transmitted,decoded,detected,lost,steps,missed_actions,finished_at\n";
+  for (const Episode& e : page.episodes) {
+    const sim::EpisodeResult& r = e.result;
+    csv += u64_text(e.run_id) + "," + std::to_string(e.episode) + "," + u64_text(e.seed) + ",";
+    for (double v : {r.coverage, r.instant_coverage_mean, r.discounted_reward, r.total_reward, r.total_reward_db_sum,
+                     r.efficiency}) {
+      csv += double_text(v) + ",";
+    }
+    for (long v : {r.transmitted, r.decoded, r.detected, r.lost}) csv += std::to_string(v) + ",";
+    csv += std::to_string(r.steps) + "," + std::to_string(e.missed_actions) + "," + e.finished_at + "\n";
+  }
+  return csv;
+}
+
+TrainingJob Store::create_job(const NewJob& job) {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string(), op = "create_job";
+  Transaction tx(db_, file, op);
+  Statement insert(db_, file, op,
+                   std::string("INSERT INTO training_jobs (state, config_overrides, epochs, seed, out_dir, "
+                               "created_at) VALUES ('queued', ?, ?, ?, ?, ") +
+                       kNowSql + ")");
+  insert.bind(1, job.config_overrides.dump()).bind(2, job.epochs).bind(3, u64_text(job.seed)).bind(4, job.out_dir);
+  insert.run();
+  int64_t id = sqlite3_last_insert_rowid(db_);
+  Statement read(db_, file, op, std::string("SELECT ") + kJobColumns + " FROM training_jobs WHERE id = ?");
+  read.bind(1, id).step();
+  TrainingJob stored = read_job(read, file, op);
+  tx.commit();
+  return stored;
+}
+
+TrainingJob Store::update_job_state(int64_t id, const JobUpdate& update) {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string(), op = "update_job_state";
+  Transaction tx(db_, file, op);
+  const std::string select = std::string("SELECT ") + kJobColumns + " FROM training_jobs WHERE id = ?";
+  Statement read(db_, file, op, select);
+  if (!read.bind(1, id).step()) throw StoreNotFound(failure(file, op, "no job " + std::to_string(id)));
+  const JobState from = read_job(read, file, op).state, to = update.state;
+  const bool allowed = (from == JobState::kQueued && to != JobState::kQueued && to != JobState::kFinished) ||
+                       (from == JobState::kRunning && to != JobState::kQueued);
+  if (!allowed) {
+    throw StoreConflict(
+        failure(file, op,
+                "job " + std::to_string(id) + " is " + job_state_name(from) + ": cannot become " + job_state_name(to)));
+  }
+  const std::string now = kNowSql;
+  Statement write(db_, file, op,
+                  "UPDATE training_jobs SET state = ?, pid = COALESCE(?, pid), error = COALESCE(?, error), "
+                  "checkpoint = COALESCE(?, checkpoint), started_at = CASE WHEN ? = 'running' THEN "
+                  "COALESCE(started_at, " +
+                      now + ") ELSE started_at END, ended_at = CASE WHEN ? THEN " + now +
+                      " ELSE ended_at END WHERE id = ?");
+  write.bind(1, job_state_name(to)).bind(2, update.pid).bind(3, update.error).bind(4, update.checkpoint);
+  write.bind(5, job_state_name(to)).bind(6, int64_t{job_state_is_terminal(to)}).bind(7, id).run();
+  Statement again(db_, file, op, select);
+  again.bind(1, id).step();
+  TrainingJob stored = read_job(again, file, op);
+  tx.commit();
+  return stored;
+}
+
+std::optional<TrainingJob> Store::get_job(int64_t id) {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string();
+  Statement s(db_, file, "get_job", std::string("SELECT ") + kJobColumns + " FROM training_jobs WHERE id = ?");
+  if (!s.bind(1, id).step()) return std::nullopt;
+  return read_job(s, file, "get_job");
+}
+
+std::vector<TrainingJob> Store::list_jobs() {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string();
+  Statement s(db_, file, "list_jobs", std::string("SELECT ") + kJobColumns + " FROM training_jobs ORDER BY id DESC");
+  std::vector<TrainingJob> jobs;
+  while (s.step()) jobs.push_back(read_job(s, file, "list_jobs"));
+  return jobs;
+}
+
+void Store::add_curve_point(const TrainingCurvePoint& point) {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string(), op = "add_curve_point";
+  Transaction tx(db_, file, op);
+  {
+    Statement s(db_, file, op, "SELECT 1 FROM training_jobs WHERE id = ?");
+    if (!s.bind(1, point.job_id).step())
+      throw StoreNotFound(failure(file, op, "no job " + std::to_string(point.job_id)));
+  }
+  {
+    Statement s(db_, file, op, "SELECT 1 FROM training_curve WHERE job_id = ? AND epoch = ?");
+    if (s.bind(1, point.job_id).bind(2, point.epoch).step()) {
+      throw StoreConflict(
+          failure(file, op, "job " + std::to_string(point.job_id) + " has epoch " + std::to_string(point.epoch)));
+    }
+  }
+  Statement insert(db_, file, op,
+                   "INSERT INTO training_curve (job_id, epoch, coverage, discounted_reward, efficiency, stats) "
+                   "VALUES (?, ?, ?, ?, ?, ?)");
+  insert.bind(1, point.job_id).bind(2, point.epoch).bind(3, point.coverage).bind(4, point.discounted_reward);
+  insert.bind(5, point.efficiency).bind(6, point.stats.dump()).run();
+  tx.commit();
+}
+
+std::vector<TrainingCurvePoint> Store::curve(int64_t job_id) {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string();
+  Statement s(db_, file, "curve",
+              "SELECT job_id, epoch, coverage, discounted_reward, efficiency, stats FROM training_curve "
+              "WHERE job_id = ? ORDER BY epoch");
+  s.bind(1, job_id);
+  std::vector<TrainingCurvePoint> points;
+  while (s.step()) {
+    TrainingCurvePoint p;
+    p.job_id = s.int64(0);
+    p.epoch = s.int64(1);
+    p.coverage = s.real(2);
+    p.discounted_reward = s.real(3);
+    p.efficiency = s.real(4);
+    p.stats = s.json_value(5);
+    points.push_back(std::move(p));
+  }
+  return points;
+}
+
+ScenarioChange Store::record_scenario_change(const json& config, const std::string& source) {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string(), op = "record_scenario_change";
+  Transaction tx(db_, file, op);
+  Statement insert(db_, file, op,
+                   std::string("INSERT INTO scenario_changes (at, config, source) VALUES (") + kNowSql + ", ?, ?)");
+  insert.bind(1, config.dump()).bind(2, source).run();
+  Statement read(db_, file, op, "SELECT id, at, config, source FROM scenario_changes WHERE id = ?");
+  read.bind(1, int64_t{sqlite3_last_insert_rowid(db_)}).step();
+  ScenarioChange change{read.int64(0), read.text(1), read.json_value(2), read.text(3)};
+  tx.commit();
+  return change;
+}
+
+std::optional<ScenarioChange> Store::latest_scenario() {
+  std::vector<ScenarioChange> newest = list_changes(1);
+  if (newest.empty()) return std::nullopt;
+  return newest.front();
+}
+
+std::vector<ScenarioChange> Store::list_changes(int64_t limit) {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string();
+  Statement s(db_, file, "list_changes",
+              "SELECT id, at, config, source FROM scenario_changes ORDER BY id DESC LIMIT ?");
+  s.bind(1, sql_limit(limit));
+  std::vector<ScenarioChange> changes;
+  while (s.step()) changes.push_back(ScenarioChange{s.int64(0), s.text(1), s.json_value(2), s.text(3)});
+  return changes;
+}
+
+}  // namespace isac::store
