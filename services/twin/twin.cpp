@@ -253,6 +253,11 @@ struct Twin::Impl {
     ++counters.second_writers();
     dds::log_line("UAV " + std::to_string(uav) + " is answered by two agents: " + agent_name(first) + " and " +
                   agent_name(second) + "; keeping " + agent_name(first));
+    // An agent's status may come after its first answers: name it when it does.
+    for (const AgentId& agent : {first, second}) {
+      const std::string prefix = dds::guid_prefix_text(agent);
+      if (!agent_names.count(prefix)) unnamed_second_writer_agents[prefix] = uav;
+    }
     isac::msg::EpisodeEvent e;
     e.run_id(run_id);
     e.kind(isac::msg::SECOND_WRITER);
@@ -272,6 +277,12 @@ struct Twin::Impl {
       if (!info.valid_data) continue;
       std::lock_guard<std::mutex> lock(mu);
       agent_names[s.participant()] = s.agent();
+      if (auto unnamed = unnamed_second_writer_agents.find(s.participant());
+          unnamed != unnamed_second_writer_agents.end()) {
+        dds::log_line("agent " + s.participant() + " (of the two agents of UAV " + std::to_string(unnamed->second) +
+                      ") is " + s.agent() + " (" + s.participant() + ")");
+        unnamed_second_writer_agents.erase(unnamed);
+      }
       if (s.run_id() != run_id || s.reason().empty()) continue;
       const std::string what = std::string(dds::agent_state_name(s.state())) + ": " + s.reason();
       if (!agent_reports.insert(s.agent() + '\n' + what).second) continue;
@@ -563,6 +574,8 @@ struct Twin::Impl {
       agent_status_listener;
   // Agent names by participant GUID prefix (from isac/agent_status).
   std::map<std::string, std::string> agent_names;
+  // Agents of a second-writer report whose status had not come yet, by prefix: their UAV.
+  std::map<std::string, int> unnamed_second_writer_agents;
   // What agents reported for this run ("agent\nstate: reason"), each logged once.
   std::set<std::string> agent_reports;
   // Agents that refused this run.
