@@ -1,6 +1,7 @@
 # The GoogleTest suite, mirroring the source tree.
 add_subdirectory(support)
 add_subdirectory(cli)
+add_subdirectory(api)
 add_subdirectory(sim)
 add_subdirectory(scripted)
 add_subdirectory(report)

@@ -1,0 +1,100 @@
+// RunHistory: the runs of a twin and their finished episodes, what GET /api/v1/runs and
+// GET /api/v1/episodes list. The twin records into it; the API reads it. MemoryRunHistory
+// keeps them in memory (lost at exit); the SQLite store (services/store) implements the same
+// interface to keep them across restarts.
+#pragma once
+
+#include <cstdint>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace isac::api {
+
+// One finished episode and its results.
+struct EpisodeRecord {
+  uint64_t run_id = 0;
+  // Episode index within the run, the run seed and the world seed it was reset with.
+  uint64_t episode = 0;
+  uint64_t seed = 0, world_seed = 0;
+  uint64_t steps = 0;
+  double coverage = 0, instant_coverage_mean = 0, discounted_reward = 0, total_reward = 0, efficiency = 0;
+  // UAV-steps whose agent missed the deadline.
+  uint64_t missed_actions = 0;
+  // When it finished (UTC, RFC 3339).
+  std::string finished_at;
+};
+
+// One run of the twin.
+struct RunRecord {
+  uint64_t run_id = 0;
+  uint64_t seed = 0;
+  // The run's label (policy) and its scenario at the start.
+  std::string label;
+  nlohmann::json config;
+  // Start and end (UTC, RFC 3339; end empty while it runs).
+  std::string started_at, ended_at;
+  // Episodes finished.
+  uint64_t episodes = 0;
+};
+
+// Which episodes a listing takes.
+struct EpisodeQuery {
+  // Only this run's; none = every run's.
+  std::optional<uint64_t> run_id;
+  // At most this many, after skipping `offset`, oldest first.
+  uint64_t limit = 100;
+  uint64_t offset = 0;
+};
+
+// A page of episodes and how many matched in all.
+struct EpisodePage {
+  std::vector<EpisodeRecord> episodes;
+  uint64_t total = 0;
+};
+
+// The history of runs and episodes. Every method may be called from any thread.
+class RunHistory {
+ public:
+  virtual ~RunHistory() = default;
+  // Records a run that starts.
+  virtual void begin_run(const RunRecord& run) = 0;
+  // Records a finished episode (its run's episode count goes up by one).
+  virtual void add_episode(const EpisodeRecord& episode) = 0;
+  // Marks run `run_id` ended at `ended_at`.
+  virtual void end_run(uint64_t run_id, const std::string& ended_at) = 0;
+  // Every run, oldest first.
+  virtual std::vector<RunRecord> runs() const = 0;
+  // The episodes `query` selects.
+  virtual EpisodePage episodes(const EpisodeQuery& query) const = 0;
+};
+
+// RunHistory in memory.
+class MemoryRunHistory : public RunHistory {
+ public:
+  void begin_run(const RunRecord& run) override;
+  void add_episode(const EpisodeRecord& episode) override;
+  void end_run(uint64_t run_id, const std::string& ended_at) override;
+  std::vector<RunRecord> runs() const override;
+  EpisodePage episodes(const EpisodeQuery& query) const override;
+
+ private:
+  mutable std::mutex mu_;
+  std::vector<RunRecord> runs_;
+  std::vector<EpisodeRecord> episodes_;
+};
+
+// The time now, UTC, RFC 3339 with milliseconds ("2026-12-14T23:40:00.123Z").
+std::string utc_now_rfc3339();
+
+// An episode as JSON (the field names of EpisodeRecord).
+nlohmann::json to_json(const EpisodeRecord& episode);
+// A run as JSON.
+nlohmann::json to_json(const RunRecord& run);
+// Episodes as CSV: a header line, then one line per episode.
+std::string episodes_csv(const std::vector<EpisodeRecord>& episodes);
+
+}  // namespace isac::api

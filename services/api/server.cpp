@@ -1,0 +1,510 @@
+#include "services/api/server.hpp"
+
+#include <httplib.h>
+
+#include <algorithm>
+#include <chrono>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "services/api/problem.hpp"
+#include "services/cli/validated_config.hpp"
+#include "services/sim/config.hpp"
+#include "services/sim/json_reader.hpp"
+
+namespace isac::api {
+
+namespace {
+
+// Largest seed the twin takes (the command line's limit).
+constexpr uint64_t kMaxSeed = 9223372036854775807ULL;
+// Most steps one step command may ask for, and most episodes one page lists.
+constexpr uint64_t kMaxSteps = 1000000, kMaxPageLimit = 10000;
+
+// Writes `problem` as the answer.
+void answer_problem(httplib::Response& res, const Problem& problem) {
+  res.status = problem.status;
+  res.set_content(to_json(problem).dump(), kProblemContentType);
+}
+
+// Writes `body` as a JSON answer with `status`.
+void answer_json(httplib::Response& res, const nlohmann::json& body, int status = 200) {
+  res.status = status;
+  res.set_content(body.dump(), "application/json");
+}
+
+// The route of `path`, or nullptr.
+const Route* find_route(const std::string& path) {
+  for (const Route& r : routes()) {
+    if (path == r.path) return &r;
+  }
+  return nullptr;
+}
+
+// "GET, HEAD" style list of a route's methods.
+std::string allow_header(const Route& route) {
+  std::string allow;
+  for (const std::string& m : route.methods) {
+    allow += (allow.empty() ? "" : ", ") + m;
+    if (m == "GET") allow += ", HEAD";
+  }
+  return allow;
+}
+
+// Compares without stopping at the first difference (the time does not tell the token).
+bool same_secret(const std::string& a, const std::string& b) {
+  unsigned char diff = a.size() == b.size() ? 0 : 1;
+  for (size_t i = 0; i < a.size(); ++i) diff |= static_cast<unsigned char>(a[i] ^ b[i % (b.empty() ? 1 : b.size())]);
+  return diff == 0 && !b.empty();
+}
+
+// A JSON integer in [min, max] at `key` of `body`, dotted name `field`; throws ConfigError.
+uint64_t unsigned_field(const nlohmann::json& value, const std::string& field, uint64_t min, uint64_t max) {
+  const std::string range = "an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]";
+  if (value.is_number_unsigned()) {
+    const uint64_t v = value.get<uint64_t>();
+    if (v >= min && v <= max) return v;
+  } else if (value.is_number_integer()) {
+    const int64_t v = value.get<int64_t>();
+    if (v >= 0 && static_cast<uint64_t>(v) >= min && static_cast<uint64_t>(v) <= max) return static_cast<uint64_t>(v);
+  }
+  throw sim::ConfigError(field + " = " + value.dump() + ": expected " + range);
+}
+
+// A query parameter as an integer in [min, max]; throws ConfigError naming it.
+uint64_t unsigned_param(const std::string& text, const std::string& name, uint64_t min, uint64_t max) {
+  const std::string range = "an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]";
+  if (text.empty() || text.size() > 20 || text.find_first_not_of("0123456789") != std::string::npos) {
+    throw sim::ConfigError(name + " = " + text + ": expected " + range);
+  }
+  const unsigned long long v = std::stoull(text);
+  if (v < min || v > max || (text.size() == 20 && text > "18446744073709551615")) {
+    throw sim::ConfigError(name + " = " + text + ": expected " + range);
+  }
+  return v;
+}
+
+// The JSON body of a mutating request; throws ConfigError for an empty or malformed body.
+nlohmann::json json_body(const httplib::Request& req) {
+  if (req.body.empty()) throw sim::ConfigError("request body: empty, expected a JSON object");
+  nlohmann::json body = sim::parse_json_text(req.body, "request body");
+  if (!body.is_object())
+    throw sim::ConfigError("request body: expected a JSON object, got " + body.dump().substr(0, 40));
+  return body;
+}
+
+// Prometheus sample value.
+std::string number_text(double v) {
+  std::ostringstream out;
+  out.precision(17);
+  out << v;
+  return out.str();
+}
+
+// One metric's HELP and TYPE lines and its single sample.
+void single_metric(std::ostringstream& out, const std::string& name, const std::string& type, const std::string& help,
+                   double value) {
+  out << "# HELP " << name << ' ' << help << "\n# TYPE " << name << ' ' << type << '\n'
+      << name << ' ' << number_text(value) << '\n';
+}
+
+}  // namespace
+
+const char* mode_name(Mode mode) {
+  switch (mode) {
+    case Mode::kRunning:
+      return "running";
+    case Mode::kPaused:
+      return "paused";
+    case Mode::kStopped:
+      return "stopped";
+  }
+  return "stopped";
+}
+
+const char* command_name(Command::Kind kind) {
+  switch (kind) {
+    case Command::Kind::kStart:
+      return "start";
+    case Command::Kind::kPause:
+      return "pause";
+    case Command::Kind::kResume:
+      return "resume";
+    case Command::Kind::kStop:
+      return "stop";
+    case Command::Kind::kStep:
+      return "step";
+    case Command::Kind::kReset:
+      return "reset";
+  }
+  return "?";
+}
+
+const std::vector<Route>& routes() {
+  static const std::vector<Route> kRoutes = {
+      {"/livez", {"GET"}},
+      {"/readyz", {"GET"}},
+      {"/metrics", {"GET"}},
+      {"/api/v1/status", {"GET"}},
+      {"/api/v1/scenario", {"GET", "PUT"}},
+      {"/api/v1/control", {"POST"}},
+      {"/api/v1/state", {"GET"}},
+      {"/api/v1/episodes", {"GET"}},
+      {"/api/v1/runs", {"GET"}},
+      {"/api/v1/metrics", {"GET"}},
+      {"/api/v1/openapi.json", {"GET"}},
+  };
+  return kRoutes;
+}
+
+Command parse_command(const nlohmann::json& body) {
+  static const std::vector<std::pair<std::string, Command::Kind>> kKinds = {
+      {"start", Command::Kind::kStart}, {"pause", Command::Kind::kPause}, {"resume", Command::Kind::kResume},
+      {"stop", Command::Kind::kStop},   {"step", Command::Kind::kStep},   {"reset", Command::Kind::kReset}};
+  const std::string kinds = "one of start, pause, resume, stop, step, reset";
+  for (const auto& [key, value] : body.items()) {
+    if (key != "command" && key != "steps" && key != "seed") {
+      throw sim::ConfigError(key + ": unknown key (expected one of command, steps, seed)");
+    }
+  }
+  if (!body.contains("command")) throw sim::ConfigError("command: missing, expected " + kinds);
+  const nlohmann::json& name = body.at("command");
+  Command c;
+  bool known = false;
+  for (const auto& [text, kind] : kKinds) {
+    if (name.is_string() && name.get<std::string>() == text) {
+      c.kind = kind;
+      known = true;
+    }
+  }
+  if (!known) throw sim::ConfigError("command = " + name.dump().substr(0, 60) + ": expected " + kinds);
+  if (body.contains("steps")) {
+    if (c.kind != Command::Kind::kStep) {
+      throw sim::ConfigError("steps: unknown key for command " + name.get<std::string>() +
+                             " (expected only with step)");
+    }
+    c.steps = unsigned_field(body.at("steps"), "steps", 1, kMaxSteps);
+  }
+  if (body.contains("seed")) {
+    if (c.kind != Command::Kind::kReset) {
+      throw sim::ConfigError("seed: unknown key for command " + name.get<std::string>() +
+                             " (expected only with reset)");
+    }
+    c.seed = unsigned_field(body.at("seed"), "seed", 0, kMaxSeed);
+  }
+  return c;
+}
+
+std::string read_token_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot read the API token file");
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string token = text.str();
+  const auto blank = [](char ch) { return ch == ' ' || ch == '\n' || ch == '\r' || ch == '\t'; };
+  while (!token.empty() && blank(token.back())) token.pop_back();
+  size_t start = 0;
+  while (start < token.size() && blank(token[start])) ++start;
+  token = token.substr(start);
+  if (token.empty()) throw std::runtime_error(path + ": the API token file is empty");
+  return token;
+}
+
+nlohmann::json metrics_json(const TwinMetrics& m, const std::map<std::pair<std::string, int>, uint64_t>& requests) {
+  nlohmann::json counters = nlohmann::json::object();
+  for (const CounterValue& c : m.counters) counters[c.name] = c.value;
+  nlohmann::json buckets = nlohmann::json::array();
+  for (size_t i = 0; i < m.step_latency.upper_bounds_s.size(); ++i) {
+    buckets.push_back({{"le_s", m.step_latency.upper_bounds_s[i]}, {"count", m.step_latency.cumulative[i]}});
+  }
+  nlohmann::json http = nlohmann::json::array();
+  for (const auto& [key, count] : requests)
+    http.push_back({{"route", key.first}, {"status", key.second}, {"count", count}});
+  nlohmann::json j = {{"steps", m.steps},
+                      {"episodes", m.episodes},
+                      {"last_step", nullptr},
+                      {"last_episode", nullptr},
+                      {"counters", counters},
+                      {"step_latency_s",
+                       {{"count", m.step_latency.count},
+                        {"sum", m.step_latency.sum_s},
+                        {"p50", m.step_latency.p50_s},
+                        {"p99", m.step_latency.p99_s},
+                        {"buckets", buckets}}},
+                      {"http_requests", http}};
+  if (m.last_step) {
+    j["last_step"] = {{"coverage", m.last_step->coverage},
+                      {"instant_coverage", m.last_step->instant_coverage},
+                      {"reward", m.last_step->reward},
+                      {"efficiency", m.last_step->efficiency}};
+  }
+  if (m.last_episode) j["last_episode"] = to_json(*m.last_episode);
+  return j;
+}
+
+std::string metrics_text(const TwinMetrics& m, const std::map<std::pair<std::string, int>, uint64_t>& requests) {
+  std::ostringstream out;
+  const StepMetrics step = m.last_step.value_or(StepMetrics{});
+  single_metric(out, "isac_step_coverage_ratio", "gauge", "Coverage after the last step (fraction of targets).",
+                step.coverage);
+  single_metric(out, "isac_step_instant_coverage_ratio", "gauge",
+                "Instantaneous coverage of the last step (fraction of targets).", step.instant_coverage);
+  single_metric(out, "isac_step_reward", "gauge", "Reward of the last step.", step.reward);
+  single_metric(out, "isac_step_efficiency_ratio", "gauge", "Communication efficiency of the last step.",
+                step.efficiency);
+  const EpisodeRecord episode = m.last_episode.value_or(EpisodeRecord{});
+  single_metric(out, "isac_episode_coverage_ratio", "gauge", "Coverage of the last finished episode.",
+                episode.coverage);
+  single_metric(out, "isac_episode_instant_coverage_ratio", "gauge",
+                "Mean instantaneous coverage of the last finished episode.", episode.instant_coverage_mean);
+  single_metric(out, "isac_episode_reward", "gauge", "Discounted reward of the last finished episode.",
+                episode.discounted_reward);
+  single_metric(out, "isac_episode_efficiency_ratio", "gauge", "Communication efficiency of the last finished episode.",
+                episode.efficiency);
+  for (const CounterValue& c : m.counters) {
+    single_metric(out, "isac_twin_" + c.name + "_total", "counter", c.help, static_cast<double>(c.value));
+  }
+  const LatencyBuckets& h = m.step_latency;
+  out << "# HELP isac_step_latency_seconds Observations published to the last answer in, per step every UAV "
+         "answered.\n# TYPE isac_step_latency_seconds histogram\n";
+  for (size_t i = 0; i < h.upper_bounds_s.size(); ++i) {
+    out << "isac_step_latency_seconds_bucket{le=\"" << number_text(h.upper_bounds_s[i]) << "\"} " << h.cumulative[i]
+        << '\n';
+  }
+  out << "isac_step_latency_seconds_bucket{le=\"+Inf\"} " << h.count << '\n'
+      << "isac_step_latency_seconds_sum " << number_text(h.sum_s) << '\n'
+      << "isac_step_latency_seconds_count " << h.count << '\n';
+  out << "# HELP isac_http_requests_total HTTP requests answered, by route and status.\n"
+         "# TYPE isac_http_requests_total counter\n";
+  for (const auto& [key, count] : requests) {
+    out << "isac_http_requests_total{route=\"" << key.first << "\",status=\"" << key.second << "\"} " << count << '\n';
+  }
+  return out.str();
+}
+
+// The route handlers (one object so they share the server's references).
+struct ApiServer::Handlers {
+  ApiServer& s;
+
+  // Dispatches one request: 404 / 405 / 401, then the route.
+  void dispatch(const httplib::Request& req, httplib::Response& res) {
+    const Route* route = find_route(req.path);
+    if (!route) {
+      answer_problem(res, {404, "", "no route " + req.path + " (see /api/v1/openapi.json)", "", ""});
+      return;
+    }
+    const std::string method = req.method == "HEAD" ? "GET" : req.method;
+    if (std::find(route->methods.begin(), route->methods.end(), method) == route->methods.end()) {
+      res.set_header("Allow", allow_header(*route));
+      answer_problem(
+          res, {405, "", req.method + " is not allowed on " + req.path + " (allowed: " + allow_header(*route) + ")", "",
+                ""});
+      return;
+    }
+    if (method != "GET" && !s.options_.token.empty()) {
+      const std::string auth = req.get_header_value("Authorization");
+      const std::string prefix = "Bearer ";
+      if (auth.rfind(prefix, 0) != 0 || !same_secret(auth.substr(prefix.size()), s.options_.token)) {
+        res.set_header("WWW-Authenticate", "Bearer");
+        answer_problem(res, {401, "",
+                             std::string(auth.empty() ? "missing" : "wrong") + " bearer token: " + method + " " +
+                                 req.path + " needs Authorization: Bearer <token of --api-token-file>",
+                             "", ""});
+        return;
+      }
+    }
+    try {
+      serve(req.path, method, req, res);
+    } catch (const sim::ConfigError& e) {
+      answer_problem(res, bad_field_problem(e.what()));
+    }
+  }
+
+  // Rejects query parameters other than `known`; throws ConfigError.
+  static void only_params(const httplib::Request& req, const std::vector<std::string>& known) {
+    for (const auto& [name, value] : req.params) {
+      if (std::find(known.begin(), known.end(), name) == known.end()) {
+        std::string list;
+        for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
+        throw sim::ConfigError(
+            name + ": unknown query parameter" +
+            (list.empty() ? std::string(" (this route takes none)") : " (expected one of " + list + ")"));
+      }
+    }
+  }
+
+  void serve(const std::string& path, const std::string& method, const httplib::Request& req, httplib::Response& res) {
+    only_params(req, path == "/api/v1/episodes" ? std::vector<std::string>{"run", "limit", "offset", "format"}
+                                                : std::vector<std::string>{});
+    if (path == "/livez") return answer_json(res, {{"status", "alive"}});
+    if (path == "/readyz") return readyz(res);
+    if (path == "/metrics") {
+      res.set_content(metrics_text(s.twin_.metrics(), s.request_counts()), "text/plain; version=0.0.4; charset=utf-8");
+      return;
+    }
+    if (path == "/api/v1/status") return answer_json(res, status_json(s.twin_.status()));
+    if (path == "/api/v1/scenario") return method == "GET" ? get_scenario(res) : put_scenario(req, res);
+    if (path == "/api/v1/control") return control(req, res);
+    if (path == "/api/v1/state") {
+      const nlohmann::json state = s.twin_.state_json();
+      if (state.is_null()) return answer_problem(res, {503, "", "no state published yet", "", ""});
+      return answer_json(res, state);
+    }
+    if (path == "/api/v1/episodes") return episodes(req, res);
+    if (path == "/api/v1/runs") {
+      nlohmann::json runs = nlohmann::json::array();
+      for (const RunRecord& r : s.history_.runs()) runs.push_back(to_json(r));
+      return answer_json(res, {{"runs", runs}});
+    }
+    if (path == "/api/v1/metrics") return answer_json(res, metrics_json(s.twin_.metrics(), s.request_counts()));
+    if (path == "/api/v1/openapi.json") return answer_json(res, openapi_document());
+    answer_problem(res, {500, "", "route " + path + " has no handler", "", ""});
+  }
+
+  static nlohmann::json status_json(const TwinStatus& st) {
+    return {{"run_id", st.run_id},
+            {"seed", st.seed},
+            {"mode", mode_name(st.mode)},
+            {"episode", st.episode},
+            {"step", st.step},
+            {"num_uavs", st.num_uavs},
+            {"matched_uavs", st.matched_uavs},
+            {"policy", st.policy},
+            {"participant_up", st.participant_up}};
+  }
+
+  void readyz(httplib::Response& res) {
+    const TwinStatus st = s.twin_.status();
+    const bool all_matched = static_cast<int>(st.matched_uavs.size()) == st.num_uavs;
+    if (st.participant_up && all_matched) return answer_json(res, {{"status", "ready"}});
+    answer_problem(res, {503, "not ready",
+                         !st.participant_up ? "the DDS participant is not up"
+                                            : std::to_string(st.matched_uavs.size()) + " of " +
+                                                  std::to_string(st.num_uavs) + " UAVs have a matched agent",
+                         "", ""});
+  }
+
+  void get_scenario(httplib::Response& res) {
+    const std::optional<nlohmann::json> pending = s.twin_.pending_scenario();
+    answer_json(res, {{"config", s.twin_.scenario()}, {"pending", pending ? *pending : nlohmann::json(nullptr)}});
+  }
+
+  void put_scenario(const httplib::Request& req, httplib::Response& res) {
+    const nlohmann::json body = json_body(req);
+    // The same validation as a config file: the scenario, the policy and train sections, memory.
+    const sim::Config config = sim::parse_config(body);
+    cli::validate_whole_config(config, "request body");
+    if (const auto refusal = s.twin_.put_scenario(body)) {
+      return answer_problem(res, {409, "scenario refused", refusal->detail, "", ""});
+    }
+    answer_json(res, {{"status", "accepted"}, {"applies", "at the next episode or reset"}}, 202);
+  }
+
+  void control(const httplib::Request& req, httplib::Response& res) {
+    const Command c = parse_command(json_body(req));
+    if (const auto refusal = s.twin_.submit(c)) {
+      return answer_problem(res, {409, "command refused", refusal->detail, "", ""});
+    }
+    nlohmann::json ack = {{"status", "accepted"}, {"command", command_name(c.kind)}};
+    if (c.kind == Command::Kind::kStep) ack["steps"] = c.steps;
+    if (c.seed) ack["seed"] = *c.seed;
+    answer_json(res, ack, 202);
+  }
+
+  void episodes(const httplib::Request& req, httplib::Response& res) {
+    EpisodeQuery q;
+    if (req.has_param("run")) {
+      q.run_id = unsigned_param(req.get_param_value("run"), "run", 0, std::numeric_limits<uint64_t>::max());
+    }
+    if (req.has_param("limit")) q.limit = unsigned_param(req.get_param_value("limit"), "limit", 1, kMaxPageLimit);
+    if (req.has_param("offset")) {
+      q.offset = unsigned_param(req.get_param_value("offset"), "offset", 0, std::numeric_limits<uint64_t>::max());
+    }
+    const std::string format = req.has_param("format") ? req.get_param_value("format") : "json";
+    if (format != "json" && format != "csv") {
+      throw sim::ConfigError("format = " + format.substr(0, 40) + ": expected one of json, csv");
+    }
+    const EpisodePage page = s.history_.episodes(q);
+    if (format == "csv") {
+      res.set_content(episodes_csv(page.episodes), "text/csv; charset=utf-8");
+      return;
+    }
+    nlohmann::json list = nlohmann::json::array();
+    for (const EpisodeRecord& e : page.episodes) list.push_back(to_json(e));
+    answer_json(res, {{"total", page.total}, {"limit", q.limit}, {"offset", q.offset}, {"episodes", list}});
+  }
+};
+
+ApiServer::ApiServer(TwinControl& twin, const RunHistory& history, const ApiOptions& options)
+    : twin_(twin),
+      history_(history),
+      options_(options),
+      server_(std::make_unique<httplib::Server>()),
+      handlers_(std::make_unique<Handlers>(Handlers{*this})) {
+  httplib::Server& svr = *server_;
+  const int threads = std::max(1, options_.threads);
+  svr.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
+  svr.set_payload_max_length(options_.body_limit_bytes);
+  const auto handle = [this](const httplib::Request& req, httplib::Response& res) { handlers_->dispatch(req, res); };
+  svr.Get(".*", handle);
+  svr.Post(".*", handle);
+  svr.Put(".*", handle);
+  svr.Delete(".*", handle);
+  svr.Patch(".*", handle);
+  svr.Options(".*", handle);
+  svr.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
+    std::string what = "unknown error";
+    try {
+      std::rethrow_exception(ep);
+    } catch (const std::exception& e) {
+      what = e.what();
+    } catch (...) {
+    }
+    answer_problem(res, {500, "", what, "", ""});
+  });
+  const httplib::Server::HandlerWithResponse on_error = [](const httplib::Request&, httplib::Response& res) {
+    if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+    std::string detail = status_title(res.status);
+    if (res.status == 413) detail = "request body larger than the limit";
+    answer_problem(res, {res.status, "", detail, "", ""});
+    return httplib::Server::HandlerResponse::Handled;
+  };
+  svr.set_error_handler(on_error);
+  // Counted before the answer is written (a logger runs after it): a client sees its own request counted.
+  svr.set_post_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+    const Route* route = find_route(req.path);
+    std::lock_guard<std::mutex> lock(counts_mu_);
+    ++counts_[{route ? route->path : "other", res.status}];
+  });
+  port_ = options_.port == 0 ? svr.bind_to_any_port(options_.host)
+                             : (svr.bind_to_port(options_.host, options_.port) ? options_.port : -1);
+  if (port_ <= 0) {
+    throw std::runtime_error("--http " + options_.host + ":" + std::to_string(options_.port) +
+                             ": cannot listen there (address in use or not this machine's)");
+  }
+  thread_ = std::thread([this] { server_->listen_after_bind(); });
+}
+
+ApiServer::~ApiServer() { stop(); }
+
+std::string ApiServer::url() const {
+  const bool v6 = options_.host.find(':') != std::string::npos;
+  return "http://" + (v6 ? "[" + options_.host + "]" : options_.host) + ":" + std::to_string(port_);
+}
+
+void ApiServer::stop() {
+  if (!thread_.joinable()) return;
+  // stop() before listen_after_bind() set the server running would be lost: wait for it (bounded).
+  for (int i = 0; i < 2000 && !server_->is_running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  server_->stop();
+  thread_.join();
+}
+
+std::map<std::pair<std::string, int>, uint64_t> ApiServer::request_counts() const {
+  std::lock_guard<std::mutex> lock(counts_mu_);
+  return counts_;
+}
+
+}  // namespace isac::api

@@ -1,0 +1,97 @@
+// ApiServer: the twin's HTTP/JSON API (docs/api.md, docs/openapi.json) on cpp-httplib. It
+// serves the routes of kRoutes from its own thread pool, reads the twin only through
+// TwinControl and RunHistory, and answers every error as problem+json: unknown routes 404,
+// wrong methods 405 with Allow, bodies over the limit 413, a missing or wrong bearer token on
+// a mutating route 401, bad input 400 naming the field.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "services/api/run_history.hpp"
+#include "services/api/twin_control.hpp"
+
+namespace httplib {
+class Server;
+}
+
+namespace isac::api {
+
+// One route the server has: its path and methods (GET also answers HEAD).
+struct Route {
+  const char* path;
+  std::vector<std::string> methods;
+};
+
+// Every route of the server.
+const std::vector<Route>& routes();
+
+// How an ApiServer listens.
+struct ApiOptions {
+  // Address and port to bind (port 0 = a free one).
+  std::string host = "127.0.0.1";
+  int port = 0;
+  // Bearer token mutating routes require; empty = none required.
+  std::string token;
+  // Largest request body (bytes); larger ones get 413.
+  size_t body_limit_bytes = 1 << 20;
+  // Threads serving requests.
+  int threads = 8;
+};
+
+// The OpenAPI document the server serves at /api/v1/openapi.json (docs/openapi.json).
+const nlohmann::json& openapi_document();
+
+class ApiServer {
+ public:
+  // Binds (throws std::runtime_error naming the address when it cannot) and serves from a
+  // thread of its own until stop() or destruction.
+  ApiServer(TwinControl& twin, const RunHistory& history, const ApiOptions& options);
+  ~ApiServer();
+  ApiServer(const ApiServer&) = delete;
+  ApiServer& operator=(const ApiServer&) = delete;
+
+  // The port it listens on.
+  int port() const { return port_; }
+  // "http://HOST:PORT".
+  std::string url() const;
+  // Stops serving and joins the thread (not from inside a handler).
+  void stop();
+  // Requests answered so far, by (route, status); route "other" for unknown paths.
+  std::map<std::pair<std::string, int>, uint64_t> request_counts() const;
+
+ private:
+  struct Handlers;
+  TwinControl& twin_;
+  const RunHistory& history_;
+  const ApiOptions options_;
+  std::unique_ptr<httplib::Server> server_;
+  std::unique_ptr<Handlers> handlers_;
+  std::thread thread_;
+  int port_ = 0;
+  mutable std::mutex counts_mu_;
+  std::map<std::pair<std::string, int>, uint64_t> counts_;
+};
+
+// The metrics as JSON (GET /api/v1/metrics).
+nlohmann::json metrics_json(const TwinMetrics& metrics,
+                            const std::map<std::pair<std::string, int>, uint64_t>& requests);
+// The metrics in the Prometheus text format 0.0.4 (GET /metrics).
+std::string metrics_text(const TwinMetrics& metrics, const std::map<std::pair<std::string, int>, uint64_t>& requests);
+
+// Parses a POST /api/v1/control body (already JSON); throws sim::ConfigError naming the field.
+Command parse_command(const nlohmann::json& body);
+
+// The bearer token in file `path` (surrounding white space removed); throws
+// std::runtime_error naming the file when it cannot be read or is empty.
+std::string read_token_file(const std::string& path);
+
+}  // namespace isac::api
