@@ -3,6 +3,7 @@
 #include <httplib.h>
 
 #include <algorithm>
+#include <charconv>
 #include <chrono>
 #include <fstream>
 #include <limits>
@@ -97,10 +98,9 @@ nlohmann::json json_body(const httplib::Request& req) {
 
 // Prometheus sample value.
 std::string number_text(double v) {
-  std::ostringstream out;
-  out.precision(17);
-  out << v;
-  return out.str();
+  char text[64];
+  const auto end = std::to_chars(text, text + sizeof text, v).ptr;
+  return std::string(text, end);
 }
 
 // One metric's HELP and TYPE lines and its single sample.
@@ -336,8 +336,12 @@ struct ApiServer::Handlers {
   }
 
   void serve(const std::string& path, const std::string& method, const httplib::Request& req, httplib::Response& res) {
-    only_params(req, path == "/api/v1/episodes" ? std::vector<std::string>{"run", "limit", "offset", "format"}
-                                                : std::vector<std::string>{});
+    // A form body (curl -d without a JSON content type) lands in params too: its keys are not query parameters.
+    const bool form_body = req.get_header_value("Content-Type").rfind("application/x-www-form-urlencoded", 0) == 0;
+    if (method == "GET" || !form_body) {
+      only_params(req, path == "/api/v1/episodes" ? std::vector<std::string>{"run", "limit", "offset", "format"}
+                                                  : std::vector<std::string>{});
+    }
     if (path == "/livez") return answer_json(res, {{"status", "alive"}});
     if (path == "/readyz") return readyz(res);
     if (path == "/metrics") {

@@ -48,6 +48,12 @@ double DurationHistogram::quantile_ms(double q) const {
   return middle_ms(kBuckets - 1);
 }
 
+uint64_t DurationHistogram::count_below(double bound_ms) const {
+  uint64_t below = 0;
+  for (int b = 0; b < bucket_of(bound_ms); ++b) below += buckets_[b];
+  return below;
+}
+
 DurationHistogram DurationHistogram::since(const DurationHistogram& earlier) const {
   DurationHistogram d;
   for (int b = 0; b < kBuckets; ++b) d.buckets_[b] = buckets_[b] - earlier.buckets_[b];

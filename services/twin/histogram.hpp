@@ -29,6 +29,9 @@ class DurationHistogram {
   double mean_ms() const { return count_ == 0 ? 0 : sum_ms_ / static_cast<double>(count_); }
   // The q-quantile (nearest rank) estimated at its bucket's middle (ms; 0 when empty).
   double quantile_ms(double q) const;
+  // Values recorded below `bound_ms`, to within its bucket (values in the bound's own bucket
+  // are not counted): a Prometheus bucket count.
+  uint64_t count_below(double bound_ms) const;
   // What was recorded since `earlier`, a copy of this histogram taken before.
   DurationHistogram since(const DurationHistogram& earlier) const;
 

@@ -1,9 +1,13 @@
 // isac-twin: the lockstep digital twin as a DDS service. Runs until SIGINT/SIGTERM (or a
-// CONTROL_STOP), or, with --episodes N, plays N episodes with whatever agents join and
-// prints the same JSON summary as `isac eval --json`. docs/twin.md describes the contract.
+// CONTROL_STOP, or a stop command over HTTP), or, with --episodes N, plays N episodes with
+// whatever agents join and prints the same JSON summary as `isac eval --json`. With --http
+// HOST:PORT it serves the HTTP/JSON API (docs/api.md); a scenario PUT there starts a new run
+// with that scenario at the next episode. docs/twin.md describes the contract.
 #include <iostream>
+#include <memory>
 #include <string>
 
+#include "services/api/server.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
 #include "services/cli/validated_config.hpp"
@@ -13,21 +17,39 @@
 #include "services/dds/stop_signal.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/episode_stats.hpp"
+#include "services/sim/json_reader.hpp"
 #include "services/twin/twin.hpp"
+#include "services/twin/twin_api.hpp"
 
 namespace {
 
 const char* const kUsage =
     "isac-twin [--config FILE] [--domain N] [--seed S] [--episodes N] [--deadline-ms D] [--realtime]\n"
     "          [--join-timeout-ms T] [--resend-ms T] [--label NAME] [--discovery-ms T] [--statistics]\n"
-    "          [--verbose]";
+    "          [--http HOST:PORT] [--api-token-file FILE] [--paused] [--verbose]";
+
+// Splits "HOST:PORT" (port 0 = a free one); throws std::invalid_argument naming the option.
+isac::api::ApiOptions http_options(const std::string& text) {
+  const size_t colon = text.rfind(':');
+  const std::string port = colon == std::string::npos ? "" : text.substr(colon + 1);
+  std::string host = colon == std::string::npos ? "" : text.substr(0, colon);
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
+  if (host.empty() || port.empty() || port.size() > 5 || port.find_first_not_of("0123456789") != std::string::npos ||
+      std::stoi(port) > 65535) {
+    throw std::invalid_argument("--http = " + text + ": expected HOST:PORT with PORT in [0, 65535] (0 = a free port)");
+  }
+  isac::api::ApiOptions o;
+  o.host = host;
+  o.port = std::stoi(port);
+  return o;
+}
 
 int run(int argc, char** argv, const isac::dds::StopSignal& signals,
         isac::dds::StopForwarder<isac::twin::Twin>& forward) {
   isac::cli::Args args(argc, argv, 1,
                        {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms",
-                        "--resend-ms", "--label", "--discovery-ms"},
-                       {"--realtime", "--statistics", "--verbose"});
+                        "--resend-ms", "--label", "--discovery-ms", "--http", "--api-token-file"},
+                       {"--realtime", "--statistics", "--verbose", "--paused"});
   isac::twin::TwinOptions o;
   const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
   o.domain = static_cast<int>(args.integer_or("--domain", 0, 0, isac::dds::kMaxDomainId));
@@ -39,20 +61,68 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   o.discovery_ms = static_cast<int>(args.integer_or("--discovery-ms", 1000, 0, 60000));
   o.realtime = args.has("--realtime");
   o.statistics = args.has("--statistics");
+  o.start_paused = args.has("--paused");
   const bool verbose = args.has("--verbose");
   const std::string label = args.text_or("--label", "dds");
+  const std::string http = args.text_or("--http", "");
+  const std::string token_file = args.text_or("--api-token-file", "");
   o.label = label;
   args.finish();
   isac::dds::set_log_identity("isac-twin", verbose);
-  const isac::sim::Model model = isac::sim::make_model(isac::cli::load_validated_config(config_path));
-  isac::twin::Twin twin(model, o);
-  std::vector<isac::sim::EpisodeResult> results;
-  {
-    isac::dds::StopForwarder<isac::twin::Twin>::Live live(forward, twin);
-    results = twin.run();
+  if (http.empty() && (o.start_paused || !token_file.empty())) {
+    throw std::invalid_argument(std::string(o.start_paused ? "--paused" : "--api-token-file") +
+                                ": needs --http (nothing else can start or authorize the twin)");
   }
-  isac::dds::log_line("counters " + isac::dds::to_json(twin.counters()).dump());
-  if (o.episodes > 0) std::cout << isac::sim::summarize_episodes(label, results).dump() << std::endl;
+  isac::sim::Config config = isac::cli::load_validated_config(config_path);
+  nlohmann::json config_document = isac::sim::read_json_file(config_path);
+
+  isac::api::MemoryRunHistory history;
+  isac::twin::TwinApi api(history, label);
+  std::unique_ptr<isac::api::ApiServer> server;
+  if (!http.empty()) {
+    isac::api::ApiOptions ao = http_options(http);
+    if (!token_file.empty()) ao.token = isac::api::read_token_file(token_file);
+    const bool loopback = ao.host == "127.0.0.1" || ao.host == "localhost" || ao.host == "::1";
+    if (!loopback && ao.token.empty()) {
+      isac::dds::log_line(
+          "warning: --http " + ao.host +
+          " is not loopback and no --api-token-file is set: anyone who reaches it can control the twin");
+    }
+    server = std::make_unique<isac::api::ApiServer>(api, history, ao);
+    isac::dds::log_line("HTTP API on " + server->url() + (ao.token.empty() ? "" : " (mutating routes need the token)"));
+    o.keep_state = true;
+    o.on_episode = [&api](const isac::twin::FinishedEpisode& e) { api.record(e); };
+  }
+  const bool summary = o.episodes > 0;
+  std::vector<isac::sim::EpisodeResult> results;
+  for (;;) {
+    const isac::sim::Model model = isac::sim::make_model(config);
+    isac::twin::Twin twin(model, o);
+    api.attach(&twin, config_document, o.seed);
+    std::vector<isac::sim::EpisodeResult> played;
+    {
+      isac::dds::StopForwarder<isac::twin::Twin>::Live live(forward, twin);
+      played = twin.run();
+    }
+    api.detach();
+    results.insert(results.end(), played.begin(), played.end());
+    isac::dds::log_line("counters " + isac::dds::to_json(twin.counters()).dump());
+    if (!server || signals.stopped() || api.stop_requested()) break;
+    if (o.episodes > 0 && static_cast<long>(results.size()) >= o.episodes) break;
+    std::optional<nlohmann::json> pending = api.take_pending_scenario();
+    if (!pending) break;
+    // Validated by the API when it was put; a new run plays it.
+    config = isac::sim::parse_config(*pending);
+    config_document = *pending;
+    o.seed = api.take_reset_seed().value_or(o.seed);
+    if (o.episodes > 0) o.episodes -= static_cast<long>(played.size());
+    o.start_paused = twin.snapshot().paused;
+    isac::dds::log_line("starting a new run with the scenario put over HTTP");
+  }
+  if (server) server->stop();
+  if (summary) {
+    std::cout << isac::sim::summarize_episodes(label, results).dump() << std::endl;
+  }
   if (signals.stopped()) isac::dds::log_line("stopped by signal " + std::to_string(signals.signal()));
   return 0;
 }

@@ -257,7 +257,7 @@ struct Twin::Impl {
     e.run_id(run_id);
     e.kind(isac::msg::SECOND_WRITER);
     e.episode(key.episode);
-    e.seed(options.seed);
+    e.seed(run_seed);
     e.uav_id(uav);
     e.writer(dds::guid_prefix_text(second));
     episode_writer->write(&e);
@@ -322,8 +322,8 @@ struct Twin::Impl {
     e.run_id(run_id);
     e.kind(kind);
     e.episode(episode);
-    e.seed(options.seed);
-    e.world_seed(sim::episode_world_seed(options.seed, episode));
+    e.seed(run_seed);
+    e.world_seed(sim::episode_world_seed(run_seed, episode));
     if (r) {
       e.steps(static_cast<uint32_t>(r->steps));
       e.coverage(r->coverage);
@@ -338,7 +338,7 @@ struct Twin::Impl {
 
   void publish_observations(uint32_t episode, uint32_t step) {
     for (int m = 0; m < model.num_uavs; ++m) {
-      dds::fill_observation(model, state, m, {run_id, episode, step}, options.seed, observations[m]);
+      dds::fill_observation(model, state, m, {run_id, episode, step}, run_seed, observations[m]);
       observation_writers[m]->write(&observations[m]);
     }
   }
@@ -353,6 +353,11 @@ struct Twin::Impl {
     fm.step_latency_ms(latency_ms);
     frame.counters(totals);
     state_writer->write(&frame);
+    std::shared_ptr<const isac::msg::ScenarioState> copy;
+    if (options.keep_state) copy = std::make_shared<const isac::msg::ScenarioState>(frame);
+    std::lock_guard<std::mutex> lock(mu);
+    published_step = static_cast<uint32_t>(state.step[0]);
+    if (copy) latest_state = std::move(copy);
   }
 
   isac::msg::TwinCounters snapshot_counters() const {
@@ -365,10 +370,17 @@ struct Twin::Impl {
 
   // ---- the lockstep ----
 
-  // Waits (mu held via `lock`) while paused; false when stopped.
-  bool wait_while_paused(std::unique_lock<std::mutex>& lock) {
-    cv.wait(lock, [&] { return stop_requested || !paused; });
-    return !stop_requested;
+  // What opening a step found.
+  enum class Opened { kOpen, kStopped, kReset };
+
+  // Waits (mu held via `lock`) while paused without steps to take; a step taken while
+  // paused uses one of them.
+  Opened wait_while_paused(std::unique_lock<std::mutex>& lock) {
+    cv.wait(lock, [&] { return stop_requested || reset_requested || !paused || paused_steps > 0; });
+    if (stop_requested) return Opened::kStopped;
+    if (reset_requested) return Opened::kReset;
+    if (paused) --paused_steps;
+    return Opened::kOpen;
   }
 
   // Waits (mu held via `lock`) until every UAV answered, the deadline or stop; every
@@ -393,14 +405,16 @@ struct Twin::Impl {
     }
   }
 
-  // Opens step `step` of `episode` for answers once not paused; false when stopped first.
-  bool open_step(uint32_t episode, uint32_t step) {
+  // Opens step `step` of `episode` for answers once not paused (or a step command came);
+  // kStopped / kReset when a stop or reset came first.
+  Opened open_step(uint32_t episode, uint32_t step) {
     std::unique_lock<std::mutex> lock(mu);
-    if (!wait_while_paused(lock)) return false;
+    const Opened opened = wait_while_paused(lock);
+    if (opened != Opened::kOpen) return opened;
     key = {run_id, episode, step};
     open = true;
     answers.clear();
-    return true;
+    return Opened::kOpen;
   }
 
   // When the open step stops waiting for answers: deadline_ms after `published_at`
@@ -440,17 +454,18 @@ struct Twin::Impl {
   }
 
   // One step: observations out, answers in (or deadline), world stepped, state out. Returns
-  // false when stopped before the step could be taken.
-  bool run_step(uint32_t episode, bool first_of_run, Clock::time_point& next_tick, int& missed_out) {
+  // kStopped / kReset when stopped or reset before the step could be taken.
+  Opened run_step(uint32_t episode, bool first_of_run, Clock::time_point& next_tick, int& missed_out) {
     const uint32_t step = static_cast<uint32_t>(state.step[0]);
-    if (!open_step(episode, step)) return false;
+    const Opened opened = open_step(episode, step);
+    if (opened != Opened::kOpen) return opened;
     const Clock::time_point published_at = Clock::now();
     publish_observations(episode, step);
     const double publish_took_ms = std::chrono::duration<double, std::milli>(Clock::now() - published_at).count();
     const Clock::time_point deadline = step_deadline(published_at, first_of_run, next_tick);
     AnswerGaps gaps;
     double latency_ms = -1;
-    if (!close_step(published_at, deadline, gaps, latency_ms)) return false;
+    if (!close_step(published_at, deadline, gaps, latency_ms)) return Opened::kStopped;
     const int missed = gaps.missed_actions, missing = gaps.missing_messages;
     if (missed > 0 && (dds::log_verbose() || worth_logging(counters.missed_actions()))) {
       dds::log_line("episode " + std::to_string(episode) + " step " + std::to_string(step) + ": " +
@@ -470,7 +485,7 @@ struct Twin::Impl {
       std::unique_lock<std::mutex> lock(mu);
       cv.wait_until(lock, next_tick, [&] { return stop_requested; });
     }
-    return true;
+    return Opened::kOpen;
   }
 
   std::vector<sim::EpisodeResult> run() {
@@ -486,10 +501,14 @@ struct Twin::Impl {
     for (long e = 0; options.episodes == 0 || e < options.episodes; ++e) {
       {
         std::lock_guard<std::mutex> lock(mu);
-        if (stop_requested) break;
+        if (stop_requested || end_requested) break;
       }
       const uint32_t episode = static_cast<uint32_t>(e);
-      sim::reset_env(model, state, 0, sim::episode_world_seed(options.seed, episode));
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        current_episode = episode;
+      }
+      sim::reset_env(model, state, 0, sim::episode_world_seed(run_seed, episode));
       std::fill(actions.move.begin(), actions.move.end(), sim::kHoverMove);
       std::fill(actions.power.begin(), actions.power.end(), sim::kSilentPower);
       std::fill(answered.begin(), answered.end(), 0);
@@ -497,10 +516,15 @@ struct Twin::Impl {
       publish_state(episode, snapshot_counters(), 0, 0, -1);
       sim::EpisodeAccumulator acc(model.config.reward.discount);
       uint32_t missed_in_episode = 0;
-      bool stopped = false;
+      bool stopped = false, reset = false;
       while (!state.done[0]) {
         int missed = 0;
-        if (!run_step(episode, first, next_tick, missed)) {
+        const Opened stepped = run_step(episode, first, next_tick, missed);
+        if (stepped == Opened::kReset) {
+          reset = true;
+          break;
+        }
+        if (stepped == Opened::kStopped) {
           stopped = true;
           break;
         }
@@ -512,6 +536,14 @@ struct Twin::Impl {
         dds::log_line("stopped during episode " + std::to_string(episode) + " (not counted)");
         break;
       }
+      if (reset) {
+        std::lock_guard<std::mutex> lock(mu);
+        reset_requested = false;
+        run_seed = reset_seed.value_or(run_seed);
+        dds::log_line("episode " + std::to_string(episode) +
+                      " reset by command (not counted); the next plays run seed " + std::to_string(run_seed));
+        continue;
+      }
       const sim::EpisodeResult r = acc.result();
       results.push_back(r);
       {
@@ -519,12 +551,20 @@ struct Twin::Impl {
         ++counters.episodes();
       }
       publish_episode_event(isac::msg::EPISODE_FINISHED, episode, &r, missed_in_episode);
+      if (options.on_episode) {
+        options.on_episode(
+            {run_id, episode, run_seed, sim::episode_world_seed(run_seed, episode), r, missed_in_episode});
+      }
       dds::log_line("episode " + std::to_string(episode) + ": coverage " + std::to_string(r.coverage) +
                     ", discounted reward " + std::to_string(r.discounted_reward) + ", missed " +
                     std::to_string(missed_in_episode) + " UAV-steps");
     }
     publish_episode_event(isac::msg::RUN_FINISHED, static_cast<uint32_t>(results.size()), nullptr, 0);
     episode_writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(0, 500000000u));
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      finished = true;
+    }
     return results;
   }
 
@@ -537,7 +577,22 @@ struct Twin::Impl {
   mutable std::mutex mu;
   std::condition_variable cv;
   StepKey key;
-  bool open = false, paused = false, stop_requested = false;
+  bool open = false, paused = options.start_paused, stop_requested = false;
+  // Steps still to take while paused (step commands), a reset asked for and its seed.
+  uint64_t paused_steps = 0;
+  bool reset_requested = false;
+  std::optional<uint64_t> reset_seed;
+  // Whether run() returns when the current episode ends (end_after_episode()).
+  bool end_requested = false;
+  // The run seed episodes are played with (options.seed until a reset names another).
+  uint64_t run_seed = options.seed;
+  // Whether run() returned; the step of the last published state.
+  bool finished = false;
+  uint32_t published_step = 0;
+  // The episode being played (snapshot()).
+  uint32_t current_episode = 0;
+  // The last published state (options.keep_state).
+  std::shared_ptr<const isac::msg::ScenarioState> latest_state;
   // Answers to the open step, and whether each UAV's action came in the last step taken.
   AnswerTable answers;
   std::vector<uint8_t> answered;
@@ -604,5 +659,62 @@ TwinTimings Twin::timings() const {
 }
 
 uint64_t Twin::run_id() const { return impl_->run_id; }
+
+void Twin::end_after_episode() {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->end_requested = true;
+}
+
+std::string Twin::command(const TwinCommand& c) {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  Impl& i = *impl_;
+  if (i.stop_requested || i.finished) return "the twin is stopping";
+  switch (c.kind) {
+    case TwinCommand::Kind::kStart:
+    case TwinCommand::Kind::kResume:
+      i.paused = false;
+      i.paused_steps = 0;
+      dds::log_line(std::string(c.kind == TwinCommand::Kind::kStart ? "started" : "resumed") + " by command");
+      break;
+    case TwinCommand::Kind::kPause:
+      i.paused = true;
+      i.paused_steps = 0;
+      dds::log_line("paused by command");
+      break;
+    case TwinCommand::Kind::kStop:
+      i.stop_requested = true;
+      dds::log_line("stop requested by command");
+      break;
+    case TwinCommand::Kind::kStep:
+      if (!i.paused) return "step needs a paused twin (mode is running): pause first";
+      i.paused_steps += c.steps;
+      break;
+    case TwinCommand::Kind::kReset:
+      i.reset_requested = true;
+      i.reset_seed = c.seed;
+      i.paused_steps = 0;
+      break;
+  }
+  i.cv.notify_all();
+  return "";
+}
+
+TwinSnapshot Twin::snapshot() const {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  const Impl& i = *impl_;
+  TwinSnapshot s;
+  s.run_id = i.run_id;
+  s.seed = i.run_seed;
+  s.paused = i.paused;
+  s.stopping = i.stop_requested;
+  s.finished = i.finished;
+  s.episode = i.current_episode;
+  s.step = i.published_step;
+  for (size_t m = 0; m < i.answered.size(); ++m) {
+    if (i.answered[m]) s.matched_uavs.push_back(static_cast<int>(m));
+  }
+  s.state = i.latest_state;
+  return s;
+}
 
 }  // namespace isac::twin

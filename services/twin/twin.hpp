@@ -13,7 +13,9 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,6 +25,42 @@
 #include "services/twin/histogram.hpp"
 
 namespace isac::twin {
+
+// One finished episode, as the loop reports it (TwinOptions::on_episode).
+struct FinishedEpisode {
+  uint64_t run_id = 0;
+  uint32_t episode = 0;
+  // The run seed it was played with and the world seed it was reset with.
+  uint64_t seed = 0, world_seed = 0;
+  sim::EpisodeResult result;
+  // UAV-steps whose agent missed the deadline.
+  uint32_t missed_actions = 0;
+};
+
+// A command for the loop, applied between steps (the HTTP API's POST /api/v1/control).
+struct TwinCommand {
+  // start = resume; step advances `steps` steps while paused; reset abandons the episode
+  // (not counted) and plays the next one with run seed `seed` (the run's seed when none).
+  enum class Kind { kStart, kPause, kResume, kStop, kStep, kReset };
+  Kind kind = Kind::kPause;
+  uint64_t steps = 1;
+  std::optional<uint64_t> seed;
+};
+
+// What the loop last published, a consistent copy for readers on other threads.
+struct TwinSnapshot {
+  uint64_t run_id = 0;
+  // The run seed episodes are played with now.
+  uint64_t seed = 0;
+  // Paused (waiting for resume, start or step), stop requested, run() returned.
+  bool paused = false, stopping = false, finished = false;
+  // The episode and the step it plays next.
+  uint32_t episode = 0, step = 0;
+  // UAVs whose action came in the last step taken.
+  std::vector<int> matched_uavs;
+  // The last isac/state sample (with TwinOptions::keep_state; null before the first).
+  std::shared_ptr<const isac::msg::ScenarioState> state;
+};
 
 // How a Twin runs.
 struct TwinOptions {
@@ -52,6 +90,12 @@ struct TwinOptions {
   // How long run() first listens on isac/scenario (durable) for another twin's run on the
   // domain (ms, from construction); one found makes run() throw instead of serving. 0 = no wait.
   int discovery_ms = 1000;
+  // Start paused: the first step waits for a start, resume or step command.
+  bool start_paused = false;
+  // Keep a copy of every published state for snapshot() (the HTTP API's GET /api/v1/state).
+  bool keep_state = false;
+  // Called from run()'s thread after each finished episode (e.g. to record it).
+  std::function<void(const FinishedEpisode&)> on_episode;
 };
 
 // What the twin measured since it started, in fixed memory: per step, observations
@@ -74,12 +118,19 @@ class Twin {
   std::vector<sim::EpisodeResult> run();
   // Makes run() return after the current step; callable from any thread.
   void stop();
+  // Makes run() return when the current episode ends (e.g. to start a new run with another
+  // scenario); callable from any thread.
+  void end_after_episode();
   // The totals so far (the lockstep's and the DDS faults), as published in isac/state.
   isac::msg::TwinCounters counters() const;
   // The timings so far.
   TwinTimings timings() const;
   // This run's random id (every sample carries it).
   uint64_t run_id() const;
+  // Queues `command` for the loop; returns why it cannot apply (empty when accepted).
+  std::string command(const TwinCommand& command);
+  // Where the loop is now.
+  TwinSnapshot snapshot() const;
 
  private:
   struct Impl;

@@ -1,0 +1,61 @@
+// TwinApi: the live twin behind the HTTP API (services/api's TwinControl). It reads what the
+// twin's loop publishes (Twin::snapshot, counters, timings), hands commands to the loop
+// (Twin::command) and records every finished episode in a RunHistory. A scenario PUT is
+// validated by the API and kept here; isac-twin starts a new run with it at the next episode
+// boundary (or at once on a reset), so agents pick it up as they pick up any new run.
+#pragma once
+
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include "services/api/run_history.hpp"
+#include "services/api/twin_control.hpp"
+#include "services/twin/twin.hpp"
+
+namespace isac::twin {
+
+class TwinApi : public api::TwinControl {
+ public:
+  // `history` outlives this object; `label` names the runs' policy.
+  TwinApi(api::RunHistory& history, std::string label);
+
+  // Makes `twin` (playing `config`) the live one and records its run (seed `seed`); a null
+  // twin = none (between runs, or after the last).
+  void attach(Twin* twin, const nlohmann::json& config, uint64_t seed);
+  // Marks the live run ended in the history and detaches it.
+  void detach();
+  // The options' on_episode for a twin attached here: records the episode.
+  void record(const FinishedEpisode& episode);
+  // Takes the scenario queued by a PUT, if any.
+  std::optional<nlohmann::json> take_pending_scenario();
+  // The seed of a reset that ended the run for a queued scenario, if any (taken once).
+  std::optional<uint64_t> take_reset_seed();
+  // True once a stop command or signal came (the program ends instead of starting a new run).
+  bool stop_requested() const;
+  // Notes a stop from outside (a signal).
+  void note_stop();
+
+  api::TwinStatus status() const override;
+  nlohmann::json scenario() const override;
+  std::optional<nlohmann::json> pending_scenario() const override;
+  std::optional<api::Refusal> put_scenario(const nlohmann::json& document) override;
+  nlohmann::json state_json() const override;
+  api::TwinMetrics metrics() const override;
+  std::optional<api::Refusal> submit(const api::Command& command) override;
+
+ private:
+  api::RunHistory& history_;
+  const std::string label_;
+  mutable std::mutex mu_;
+  Twin* twin_ = nullptr;
+  nlohmann::json config_;
+  std::optional<nlohmann::json> pending_;
+  std::optional<api::EpisodeRecord> last_episode_;
+  uint64_t num_uavs_ = 0;
+  std::optional<uint64_t> reset_seed_;
+  bool stop_ = false;
+};
+
+}  // namespace isac::twin
