@@ -79,6 +79,8 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   isac::api::MemoryRunHistory history;
   isac::twin::TwinApi api(history, label);
   std::unique_ptr<isac::api::ApiServer> server;
+  // Printed once the first run takes commands.
+  std::string http_line;
   if (!http.empty()) {
     isac::api::ApiOptions ao = http_options(http);
     if (!token_file.empty()) ao.token = isac::api::read_token_file(token_file);
@@ -89,7 +91,7 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
           " is not loopback and no --api-token-file is set: anyone who reaches it can control the twin");
     }
     server = std::make_unique<isac::api::ApiServer>(api, history, ao);
-    isac::dds::log_line("HTTP API on " + server->url() + (ao.token.empty() ? "" : " (mutating routes need the token)"));
+    http_line = "HTTP API on " + server->url() + (ao.token.empty() ? "" : " (mutating routes need the token)");
     o.keep_state = true;
     o.on_episode = [&api](const isac::twin::FinishedEpisode& e) { api.record(e); };
   }
@@ -99,6 +101,10 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     const isac::sim::Model model = isac::sim::make_model(config);
     isac::twin::Twin twin(model, o);
     api.attach(&twin, config_document, o.seed);
+    if (!http_line.empty()) {
+      isac::dds::log_line(http_line);
+      http_line.clear();
+    }
     std::vector<isac::sim::EpisodeResult> played;
     {
       isac::dds::StopForwarder<isac::twin::Twin>::Live live(forward, twin);

@@ -1,0 +1,117 @@
+// isac-twin --http end to end: a real twin with a scripted agent on a reserved DDS domain,
+// driven over HTTP with a bearer token: paused at start, step 3, reset with another seed,
+// resume, stop; the state follows the steps and the episodes after the reset equal the
+// in-process runner's for that seed. No wall-clock time is asserted: waits only bound a hang.
+#include <httplib.h>
+
+#include <chrono>
+#include <fstream>
+#include <regex>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "agents/scripted/swarm_runner.hpp"
+#include "services/sim/config.hpp"
+#include "tests/twin/twin_test_util.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+using isac::twin::testing::Process;
+using nlohmann::json;
+
+// Polls `done` every 20 ms for up to `limit`; true when it held.
+template <class Pred>
+bool eventually(Pred done, std::chrono::milliseconds limit = 60s) {
+  const auto until = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < until) {
+    if (done()) return true;
+    std::this_thread::sleep_for(20ms);
+  }
+  return done();
+}
+
+// The JSON body of GET `path` (null when the request failed or was not 200).
+json get_json(httplib::Client& client, const std::string& path) {
+  auto r = client.Get(path.c_str());
+  if (!r || r->status != 200) return nullptr;
+  return json::parse(r->body);
+}
+
+TEST(TwinHttpTest, PauseStepResetResumeStopOverHttp) {
+  const std::string domain = std::to_string(isac::twin::testing::random_domain());
+  const std::string token_path = isac::twin::testing::temp_path("token");
+  { std::ofstream(token_path) << "t0ken-for-the-test\n"; }
+  auto agent = isac::twin::testing::start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain});
+  auto twin = isac::twin::testing::start_twin({"--config", isac::twin::testing::paper_config_path(), "--domain", domain,
+                                               "--seed", "7", "--http", "127.0.0.1:0", "--paused", "--api-token-file",
+                                               token_path, "--deadline-ms", "10000", "--join-timeout-ms", "60000"});
+  std::smatch url;
+  const std::regex url_line("HTTP API on http://127\\.0\\.0\\.1:([0-9]+)");
+  std::string err;
+  ASSERT_TRUE(eventually([&] {
+    err = twin->err();
+    return std::regex_search(err, url, url_line);
+  })) << err;
+  EXPECT_EQ(err.find("t0ken"), std::string::npos) << "the token must not be logged";
+  httplib::Client client("127.0.0.1", std::stoi(url[1].str()));
+  const httplib::Headers auth = {{"Authorization", "Bearer t0ken-for-the-test"}};
+  const auto control = [&](const json& body, const httplib::Headers& headers) {
+    auto r = client.Post("/api/v1/control", headers, body.dump(), "application/json");
+    return r ? r->status : -1;
+  };
+
+  json status = get_json(client, "/api/v1/status");
+  ASSERT_FALSE(status.is_null());
+  EXPECT_EQ(status["mode"], "paused");
+  EXPECT_EQ(status["step"], 0);
+  EXPECT_EQ(control({{"command", "step"}, {"steps", 3}}, {}), 401);
+  EXPECT_EQ(control({{"command", "step"}, {"steps", 3}}, {{"Authorization", "Bearer wrong"}}), 401);
+  EXPECT_EQ(control({{"command", "step"}, {"steps", 3}}, auth), 202);
+  ASSERT_TRUE(eventually([&] { return get_json(client, "/api/v1/status").value("step", 0) == 3; }));
+  const json state = get_json(client, "/api/v1/state");
+  EXPECT_EQ(state["step"], 3);
+  EXPECT_EQ(state["episode"], 0);
+  // Paused after the three steps: no fourth comes.
+  status = get_json(client, "/api/v1/status");
+  EXPECT_EQ(status["mode"], "paused");
+  EXPECT_EQ(status["matched_uavs"], json::array({0, 1, 2, 3, 4}));
+  EXPECT_EQ(control({{"command", "step"}, {"steps", 1}}, auth), 202);
+  ASSERT_TRUE(eventually([&] { return get_json(client, "/api/v1/status").value("step", 0) == 4; }));
+
+  // Reset with seed 11: episode 0 is abandoned, episode 1 plays run seed 11.
+  EXPECT_EQ(control({{"command", "reset"}, {"seed", 11}}, auth), 202);
+  ASSERT_TRUE(eventually([&] {
+    const json s = get_json(client, "/api/v1/status");
+    return s.value("episode", 0) == 1 && s.value("seed", 0) == 11 && s.value("step", 99) == 0;
+  }));
+  EXPECT_EQ(control({{"command", "resume"}}, auth), 202);
+  const std::string episodes_path = "/api/v1/episodes?run=" + status["run_id"].dump();
+  ASSERT_TRUE(eventually([&] { return get_json(client, episodes_path).value("total", 0) >= 2; }, 120s));
+  const json page = get_json(client, episodes_path + "&limit=2");
+  EXPECT_EQ(control({{"command", "stop"}}, auth), 202);
+  EXPECT_EQ(twin->wait(60s), 0) << twin->err();
+
+  // Episodes 1 and 2 under seed 11 equal the in-process runner's episodes 1 and 2 for seed 11.
+  const isac::sim::Model model =
+      isac::sim::make_model(isac::sim::load_config(isac::twin::testing::paper_config_path()));
+  const auto expected = isac::scripted::run_scripted_episodes(model, "greedy", 3, 11);
+  ASSERT_EQ(page["episodes"].size(), 2u) << page.dump();
+  for (int i = 0; i < 2; ++i) {
+    const json& got = page["episodes"][i];
+    const isac::sim::EpisodeResult& want = expected[static_cast<size_t>(i) + 1];
+    EXPECT_EQ(got["episode"], i + 1);
+    EXPECT_EQ(got["seed"], 11);
+    EXPECT_EQ(got["missed_actions"], 0);
+    EXPECT_EQ(got["steps"], want.steps);
+    EXPECT_EQ(got["coverage"].get<double>(), want.coverage);
+    EXPECT_EQ(got["instant_coverage_mean"].get<double>(), want.instant_coverage_mean);
+    EXPECT_EQ(got["discounted_reward"].get<double>(), want.discounted_reward);
+    EXPECT_EQ(got["total_reward"].get<double>(), want.total_reward);
+    EXPECT_EQ(got["efficiency"].get<double>(), want.efficiency);
+  }
+  EXPECT_EQ(twin->err().find("episode 0: coverage"), std::string::npos) << "episode 0 was reset, not finished";
+}
+
+}  // namespace
