@@ -114,4 +114,52 @@ TEST(TwinHttpTest, PauseStepResetResumeStopOverHttp) {
   EXPECT_EQ(twin->err().find("episode 0: coverage"), std::string::npos) << "episode 0 was reset, not finished";
 }
 
+// A scenario PUT starts a new run with that scenario at the next episode; a bad one is refused naming the field.
+TEST(TwinHttpTest, ScenarioPutStartsANewRunWithIt) {
+  const std::string domain = std::to_string(isac::twin::testing::random_domain());
+  auto agent = isac::twin::testing::start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain});
+  auto twin = isac::twin::testing::start_twin({"--config", isac::twin::testing::paper_config_path(), "--domain", domain,
+                                               "--seed", "7", "--http", "127.0.0.1:0", "--deadline-ms", "10000",
+                                               "--join-timeout-ms", "60000"});
+  std::smatch url;
+  const std::regex url_line("HTTP API on http://127\\.0\\.0\\.1:([0-9]+)");
+  std::string err;
+  ASSERT_TRUE(eventually([&] {
+    err = twin->err();
+    return std::regex_search(err, url, url_line);
+  })) << err;
+  httplib::Client client("127.0.0.1", std::stoi(url[1].str()));
+  json config = get_json(client, "/api/v1/scenario")["config"];
+  ASSERT_TRUE(config.is_object());
+  const uint64_t first_run = get_json(client, "/api/v1/status")["run_id"].get<uint64_t>();
+  json bad = config;
+  bad["episode"]["max_steps"] = -3;
+  auto r = client.Put("/api/v1/scenario", bad.dump(), "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 400);
+  EXPECT_EQ(json::parse(r->body).value("field", ""), "episode.max_steps") << r->body;
+  config["episode"]["max_steps"] = 20;
+  r = client.Put("/api/v1/scenario", config.dump(), "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 202) << r->body;
+  json status;
+  ASSERT_TRUE(eventually([&] {
+    status = get_json(client, "/api/v1/status");
+    if (!status.is_object()) return false;
+    const uint64_t run = status["run_id"].get<uint64_t>();
+    return run != 0 && run != first_run;  // 0: between runs
+  }));
+  EXPECT_EQ(get_json(client, "/api/v1/scenario")["config"]["episode"]["max_steps"], 20);
+  const std::string episodes_path = "/api/v1/episodes?run=" + status["run_id"].dump();
+  ASSERT_TRUE(eventually([&] { return get_json(client, episodes_path).value("total", 0) >= 1; }, 120s));
+  EXPECT_EQ(get_json(client, episodes_path)["episodes"][0]["steps"], 20);
+  const json runs = get_json(client, "/api/v1/runs")["runs"];
+  ASSERT_EQ(runs.size(), 2u);
+  EXPECT_FALSE(runs[0]["ended_at"].is_null());
+  r = client.Post("/api/v1/control", R"({"command": "stop"})", "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 202);
+  EXPECT_EQ(twin->wait(60s), 0) << twin->err();
+}
+
 }  // namespace
