@@ -56,8 +56,16 @@ AnswerKind kind_of(const isac::msg::Message&) { return AnswerKind::kMessage; }
 int uav_of(const isac::msg::Action& a) { return a.uav_id(); }
 int uav_of(const isac::msg::Message& m) { return m.sender(); }
 
-// The last sequence number taken from each writer of one kind of answer.
-using LastSequences = std::map<eprosima::fastrtps::rtps::GUID_t, int64_t>;
+// What was taken from one answering writer: its lowest and highest sequence numbers and how
+// many samples; the numbers between them that were never taken are superseded answers.
+struct WriterSequences {
+  int64_t lowest = 0, highest = 0;
+  uint64_t taken = 0;
+  // The superseded count this writer has contributed so far.
+  uint64_t counted = 0;
+};
+// Per writer of one kind of answer.
+using LastSequences = std::map<eprosima::fastrtps::rtps::GUID_t, WriterSequences>;
 
 // The counters of one kind of answer (actions or messages), and its writers' last sequence numbers.
 struct AnswerCounts {
@@ -139,15 +147,25 @@ struct Twin::Impl {
             counters.stale_messages(),    counters.superseded_messages(), message_sequences};
   }
 
-  // Counts the samples writer `info`'s writer wrote between the last one taken from it and
-  // this one (KEEP_LAST history replaced them before they were taken); the writer's first
-  // sample starts its count (mu held).
+  // Counts the samples `info`'s writer wrote within the range of sequence numbers taken from it
+  // that were never taken (KEEP_LAST history replaced them). Samples of different instances
+  // (UAVs) can be taken out of sequence order, so the count is the range minus what was taken:
+  // a late sample moves one answer from superseded back to received (mu held).
   static void count_superseded(const fdds::SampleInfo& info, AnswerCounts& n) {
     const int64_t sequence = info.sample_identity.sequence_number().to64long();
-    auto [it, first] = n.last_sequence.try_emplace(info.sample_identity.writer_guid(), sequence);
-    if (first) return;
-    if (sequence > it->second + 1) n.superseded += static_cast<uint64_t>(sequence - it->second - 1);
-    it->second = std::max(it->second, sequence);
+    auto [it, first] = n.last_sequence.try_emplace(info.sample_identity.writer_guid());
+    WriterSequences& w = it->second;
+    if (first) {
+      w.lowest = w.highest = sequence;
+    } else {
+      w.lowest = std::min(w.lowest, sequence);
+      w.highest = std::max(w.highest, sequence);
+    }
+    ++w.taken;
+    const uint64_t span = static_cast<uint64_t>(w.highest - w.lowest + 1);
+    const uint64_t missing = span > w.taken ? span - w.taken : 0;
+    n.superseded = n.superseded - w.counted + missing;
+    w.counted = missing;
   }
 
   // Takes the actions or messages (`kind`) of `reader` into the answer table, counting each verdict.
