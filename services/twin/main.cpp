@@ -2,7 +2,9 @@
 // CONTROL_STOP, or a stop command over HTTP), or, with --episodes N, plays N episodes with
 // whatever agents join and prints the same JSON summary as `isac eval --json`. With --http
 // HOST:PORT it serves the HTTP/JSON API (docs/api.md); a scenario PUT there starts a new run
-// with that scenario at the next episode. docs/twin.md describes the contract.
+// with that scenario at the next episode; runs, finished episodes and accepted scenario PUTs are
+// then kept in the store --data DIR (default runs/twin), so they outlive a restart.
+// docs/twin.md describes the contract.
 #include <iostream>
 #include <memory>
 #include <string>
@@ -18,6 +20,8 @@
 #include "services/sim/config.hpp"
 #include "services/sim/episode_stats.hpp"
 #include "services/sim/json_reader.hpp"
+#include "services/store/store.hpp"
+#include "services/twin/store_history.hpp"
 #include "services/twin/twin.hpp"
 #include "services/twin/twin_api.hpp"
 
@@ -26,7 +30,10 @@ namespace {
 const char* const kUsage =
     "isac-twin [--config FILE] [--domain N] [--seed S] [--episodes N] [--deadline-ms D] [--realtime]\n"
     "          [--join-timeout-ms T] [--resend-ms T] [--label NAME] [--discovery-ms T] [--statistics]\n"
-    "          [--http HOST:PORT] [--api-token-file FILE] [--paused] [--verbose]";
+    "          [--http HOST:PORT] [--api-token-file FILE] [--data DIR] [--paused] [--verbose]";
+
+// The data folder with --http when --data is not given.
+const char* const kDefaultDataDir = "runs/twin";
 
 // Splits "HOST:PORT" (port 0 = a free one); throws std::invalid_argument naming the option.
 isac::api::ApiOptions http_options(const std::string& text) {
@@ -48,7 +55,7 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
         isac::dds::StopForwarder<isac::twin::Twin>& forward) {
   isac::cli::Args args(argc, argv, 1,
                        {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms",
-                        "--resend-ms", "--label", "--discovery-ms", "--http", "--api-token-file"},
+                        "--resend-ms", "--label", "--discovery-ms", "--http", "--api-token-file", "--data"},
                        {"--realtime", "--statistics", "--verbose", "--paused"});
   isac::twin::TwinOptions o;
   const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
@@ -66,6 +73,9 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   const std::string label = args.text_or("--label", "dds");
   const std::string http = args.text_or("--http", "");
   const std::string token_file = args.text_or("--api-token-file", "");
+  const std::string data_arg = args.text_or("--data", "");
+  const bool data_given = !data_arg.empty();
+  const std::string data_dir = data_given ? data_arg : kDefaultDataDir;
   o.label = label;
   args.finish();
   isac::dds::set_log_identity("isac-twin", verbose);
@@ -73,11 +83,28 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     throw std::invalid_argument(std::string(o.start_paused ? "--paused" : "--api-token-file") +
                                 ": needs --http (nothing else can start or authorize the twin)");
   }
+  if (http.empty() && data_given) {
+    throw std::invalid_argument("--data = " + data_dir + ": needs --http (only the API's history is stored)");
+  }
   isac::sim::Config config = isac::cli::load_validated_config(config_path);
   nlohmann::json config_document = isac::sim::read_json_file(config_path);
 
-  isac::api::MemoryRunHistory history;
+  // With --http the history is the store's (opened before anything plays; a store that cannot
+  // be opened ends the program with its message); without, it is kept in memory for nobody.
+  std::unique_ptr<isac::store::Store> store;
+  std::unique_ptr<isac::api::RunHistory> history_owner;
+  if (!http.empty()) {
+    store = isac::store::Store::open(data_dir);
+    history_owner = std::make_unique<isac::twin::StoreRunHistory>(*store);
+  } else {
+    history_owner = std::make_unique<isac::api::MemoryRunHistory>();
+  }
+  isac::api::RunHistory& history = *history_owner;
   isac::twin::TwinApi api(history, label);
+  if (store) {
+    api.set_scenario_recorder(
+        [&store](const nlohmann::json& scenario) { store->record_scenario_change(scenario, "api"); });
+  }
   std::unique_ptr<isac::api::ApiServer> server;
   // Printed once the first run takes commands.
   std::string http_line;

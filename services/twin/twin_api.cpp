@@ -116,9 +116,15 @@ std::optional<nlohmann::json> TwinApi::pending_scenario() const {
   return pending_;
 }
 
+void TwinApi::set_scenario_recorder(std::function<void(const nlohmann::json&)> recorder) {
+  std::lock_guard<std::mutex> lock(mu_);
+  scenario_recorder_ = std::move(recorder);
+}
+
 std::optional<api::Refusal> TwinApi::put_scenario(const nlohmann::json& document) {
   std::lock_guard<std::mutex> lock(mu_);
   if (stop_ || !twin_) return api::Refusal{"the twin is stopping"};
+  if (scenario_recorder_) scenario_recorder_(document);
   pending_ = document;
   twin_->end_after_episode();
   return std::nullopt;

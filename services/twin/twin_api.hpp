@@ -5,6 +5,7 @@
 // boundary (or at once on a reset), so agents pick it up as they pick up any new run.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -36,6 +37,9 @@ class TwinApi : public api::TwinControl {
   bool stop_requested() const;
   // Notes a stop from outside (a signal).
   void note_stop();
+  // Called with every scenario a PUT has validated, before the PUT is accepted (a store keeps
+  // it); a throw refuses nothing but fails the PUT, so no 2xx names an unrecorded change.
+  void set_scenario_recorder(std::function<void(const nlohmann::json&)> recorder);
 
   api::TwinStatus status() const override;
   nlohmann::json scenario() const override;
@@ -56,6 +60,7 @@ class TwinApi : public api::TwinControl {
   uint64_t num_uavs_ = 0;
   std::optional<uint64_t> reset_seed_;
   bool stop_ = false;
+  std::function<void(const nlohmann::json&)> scenario_recorder_;
 };
 
 }  // namespace isac::twin

@@ -14,7 +14,7 @@ if(ISAC_WITH_DDS)
     ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
     ISAC_TWIN_EXE="$<TARGET_FILE:isac-twin>"
     ISAC_AGENT_EXE="$<TARGET_FILE:isac-agent>")
-  target_link_libraries(api_twin_tests PRIVATE isac_api isac_dds isac_scripted isac_test_support GTest::gtest_main)
+  target_link_libraries(api_twin_tests PRIVATE isac_api isac_store isac_dds isac_scripted isac_test_support GTest::gtest_main)
   add_dependencies(api_twin_tests isac-twin isac-agent)
   isac_project_target(api_twin_tests)
   gtest_discover_tests(api_twin_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 240)

@@ -1,10 +1,15 @@
 // isac-twin --http end to end: a real twin with a scripted agent on a reserved DDS domain,
 // driven over HTTP with a bearer token: paused at start, step 3, reset with another seed,
 // resume, stop; the state follows the steps and the episodes after the reset equal the
-// in-process runner's for that seed. No wall-clock time is asserted: waits only bound a hang.
+// in-process runner's for that seed; a scenario PUT starts a new run; a twin SIGKILLed after
+// acknowledged episodes and a scenario PUT finds them all in its --data store after a restart,
+// and a store that cannot be opened ends the twin with exit 1 and the store's message. No
+// wall-clock time is asserted: waits only bound a hang.
 #include <httplib.h>
 
 #include <chrono>
+#include <csignal>
+#include <filesystem>
 #include <fstream>
 #include <regex>
 #include <thread>
@@ -13,6 +18,7 @@
 
 #include "agents/scripted/swarm_runner.hpp"
 #include "services/sim/config.hpp"
+#include "services/store/store.hpp"
 #include "tests/twin/twin_test_util.hpp"
 
 namespace {
@@ -46,7 +52,8 @@ TEST(TwinHttpTest, PauseStepResetResumeStopOverHttp) {
   auto agent = isac::twin::testing::start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain});
   auto twin = isac::twin::testing::start_twin({"--config", isac::twin::testing::paper_config_path(), "--domain", domain,
                                                "--seed", "7", "--http", "127.0.0.1:0", "--paused", "--api-token-file",
-                                               token_path, "--deadline-ms", "10000", "--join-timeout-ms", "60000"});
+                                               token_path, "--deadline-ms", "10000", "--join-timeout-ms", "60000",
+                                               "--data", isac::twin::testing::temp_path("data")});
   std::smatch url;
   const std::regex url_line("HTTP API on http://127\\.0\\.0\\.1:([0-9]+)");
   std::string err;
@@ -114,13 +121,116 @@ TEST(TwinHttpTest, PauseStepResetResumeStopOverHttp) {
   EXPECT_EQ(twin->err().find("episode 0: coverage"), std::string::npos) << "episode 0 was reset, not finished";
 }
 
+// The port of the twin's "HTTP API on" line, once it is logged (0 when it never is).
+int wait_for_http_port(const isac::twin::testing::Process& twin) {
+  std::smatch url;
+  const std::regex url_line("HTTP API on http://127\\.0\\.0\\.1:([0-9]+)");
+  std::string err;
+  if (!eventually([&] {
+        err = twin.err();
+        return std::regex_search(err, url, url_line);
+      })) {
+    return 0;
+  }
+  return std::stoi(url[1].str());
+}
+
+// A twin SIGKILLed after episodes and a scenario PUT were acknowledged over HTTP: restarted on
+// the same --data, it lists every acknowledged episode (bit-exact) and run, and the store holds
+// the scenario the PUT was acknowledged for.
+TEST(TwinHttpTest, KilledTwinKeepsAcknowledgedEpisodesAndScenarioInItsStore) {
+  const std::string domain = std::to_string(isac::twin::testing::random_domain());
+  const std::string data = isac::twin::testing::temp_path("data");
+  const std::string config_path = isac::twin::testing::write_config({{"episode", {{"max_steps", 20}}}});
+  auto agent = isac::twin::testing::start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain});
+  const std::vector<std::string> twin_args = {
+      "--config",      config_path, "--domain",          domain,  "--seed", "7", "--http", "127.0.0.1:0",
+      "--deadline-ms", "10000",     "--join-timeout-ms", "60000", "--data", data};
+  auto twin = isac::twin::testing::start_twin(twin_args);
+  const int port = wait_for_http_port(*twin);
+  ASSERT_NE(port, 0) << twin->err();
+  httplib::Client client("127.0.0.1", port);
+  constexpr int kEpisodesBeforeKill = 3;
+  ASSERT_TRUE(
+      eventually([&] { return get_json(client, "/api/v1/episodes").value("total", 0) >= kEpisodesBeforeKill; }, 120s))
+      << twin->err();
+  json scenario = get_json(client, "/api/v1/scenario")["config"];
+  ASSERT_TRUE(scenario.is_object());
+  scenario["episode"]["max_steps"] = 25;
+  auto put = client.Put("/api/v1/scenario", scenario.dump(), "application/json");
+  ASSERT_TRUE(put);
+  ASSERT_EQ(put->status, 202) << put->body;
+  const json seen = get_json(client, "/api/v1/episodes?limit=1000")["episodes"];
+  const json seen_runs = get_json(client, "/api/v1/runs")["runs"];
+  ASSERT_GE(seen.size(), static_cast<size_t>(kEpisodesBeforeKill));
+  ASSERT_GE(seen_runs.size(), 1u);
+  twin->kill(SIGKILL);
+  twin->wait(60s);
+
+  auto again = isac::twin::testing::start_twin(twin_args);
+  const int port_again = wait_for_http_port(*again);
+  ASSERT_NE(port_again, 0) << again->err();
+  httplib::Client client_again("127.0.0.1", port_again);
+  const json found = get_json(client_again, "/api/v1/episodes?limit=1000")["episodes"];
+  const json found_runs = get_json(client_again, "/api/v1/runs")["runs"];
+  ASSERT_TRUE(found.is_array());
+  ASSERT_TRUE(found_runs.is_array());
+  for (const json& want : seen) {
+    bool match = false;
+    for (const json& got : found) {
+      if (got["run_id"] != want["run_id"] || got["episode"] != want["episode"]) continue;
+      match = true;
+      EXPECT_EQ(got["seed"], want["seed"]);
+      EXPECT_EQ(got["world_seed"], want["world_seed"]);
+      EXPECT_EQ(got["steps"], want["steps"]);
+      EXPECT_EQ(got["coverage"].get<double>(), want["coverage"].get<double>());
+      EXPECT_EQ(got["discounted_reward"].get<double>(), want["discounted_reward"].get<double>());
+      EXPECT_EQ(got["total_reward"].get<double>(), want["total_reward"].get<double>());
+      EXPECT_EQ(got["efficiency"].get<double>(), want["efficiency"].get<double>());
+    }
+    EXPECT_TRUE(match) << "episode acknowledged before the kill is missing: " << want.dump();
+  }
+  for (const json& want : seen_runs) {
+    bool match = false;
+    for (const json& got : found_runs) {
+      if (got["run_id"] != want["run_id"]) continue;
+      match = true;
+      EXPECT_EQ(got["seed"], want["seed"]);
+      EXPECT_EQ(got["label"], want["label"]);
+      EXPECT_EQ(got["started_at"], want["started_at"]);
+    }
+    EXPECT_TRUE(match) << "run acknowledged before the kill is missing: " << want.dump();
+  }
+  auto stop = client_again.Post("/api/v1/control", R"({"command": "stop"})", "application/json");
+  ASSERT_TRUE(stop);
+  EXPECT_EQ(stop->status, 202);
+  EXPECT_EQ(again->wait(60s), 0) << again->err();
+
+  const std::unique_ptr<isac::store::Store> store = isac::store::Store::open(data);
+  const std::optional<isac::store::ScenarioChange> change = store->latest_scenario();
+  ASSERT_TRUE(change.has_value());
+  EXPECT_EQ(change->config, scenario);
+  EXPECT_EQ(change->source, "api");
+}
+
+// A --data folder whose isac.sqlite is not a database: the twin exits 1 naming the file.
+TEST(TwinHttpTest, UnopenableStoreEndsTheTwinWithItsMessage) {
+  const std::string data = isac::twin::testing::temp_path("data");
+  std::filesystem::create_directories(data);
+  { std::ofstream(data + "/isac.sqlite") << "this is not an SQLite database, only text long enough to be read\n"; }
+  auto twin = isac::twin::testing::start_twin(
+      {"--config", isac::twin::testing::paper_config_path(), "--http", "127.0.0.1:0", "--data", data});
+  EXPECT_EQ(twin->wait(60s), 1) << twin->err();
+  EXPECT_NE(twin->err().find(data + "/isac.sqlite: not an SQLite database"), std::string::npos) << twin->err();
+}
+
 // A scenario PUT starts a new run with that scenario at the next episode; a bad one is refused naming the field.
 TEST(TwinHttpTest, ScenarioPutStartsANewRunWithIt) {
   const std::string domain = std::to_string(isac::twin::testing::random_domain());
   auto agent = isac::twin::testing::start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain});
-  auto twin = isac::twin::testing::start_twin({"--config", isac::twin::testing::paper_config_path(), "--domain", domain,
-                                               "--seed", "7", "--http", "127.0.0.1:0", "--deadline-ms", "10000",
-                                               "--join-timeout-ms", "60000"});
+  auto twin = isac::twin::testing::start_twin(
+      {"--config", isac::twin::testing::paper_config_path(), "--domain", domain, "--seed", "7", "--http", "127.0.0.1:0",
+       "--deadline-ms", "10000", "--join-timeout-ms", "60000", "--data", isac::twin::testing::temp_path("data")});
   std::smatch url;
   const std::regex url_line("HTTP API on http://127\\.0\\.0\\.1:([0-9]+)");
   std::string err;

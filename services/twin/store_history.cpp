@@ -1,0 +1,106 @@
+#include "services/twin/store_history.hpp"
+
+#include <algorithm>
+#include <map>
+
+namespace isac::twin {
+
+api::RunRecord to_run_record(const store::Run& run) {
+  api::RunRecord r;
+  r.run_id = run.id;
+  r.seed = run.seed;
+  r.label = run.label;
+  r.config = run.config;
+  r.started_at = run.started_at;
+  r.ended_at = run.ended_at.value_or("");
+  r.episodes = static_cast<uint64_t>(run.episodes);
+  return r;
+}
+
+api::EpisodeRecord to_episode_record(const store::Episode& episode, uint64_t run_seed) {
+  api::EpisodeRecord r;
+  r.run_id = episode.run_id;
+  r.episode = static_cast<uint64_t>(episode.episode);
+  r.seed = run_seed;
+  r.world_seed = episode.seed;
+  r.steps = static_cast<uint64_t>(episode.result.steps);
+  r.coverage = episode.result.coverage;
+  r.instant_coverage_mean = episode.result.instant_coverage_mean;
+  r.discounted_reward = episode.result.discounted_reward;
+  r.total_reward = episode.result.total_reward;
+  r.efficiency = episode.result.efficiency;
+  r.missed_actions = static_cast<uint64_t>(episode.missed_actions);
+  r.finished_at = episode.finished_at;
+  return r;
+}
+
+store::Episode to_store_episode(const api::EpisodeRecord& episode) {
+  store::Episode e;
+  e.run_id = episode.run_id;
+  e.episode = static_cast<int64_t>(episode.episode);
+  e.seed = episode.world_seed;
+  e.result.steps = static_cast<int>(episode.steps);
+  e.result.coverage = episode.coverage;
+  e.result.instant_coverage_mean = episode.instant_coverage_mean;
+  e.result.discounted_reward = episode.discounted_reward;
+  e.result.total_reward = episode.total_reward;
+  e.result.efficiency = episode.efficiency;
+  e.missed_actions = static_cast<int64_t>(episode.missed_actions);
+  return e;
+}
+
+void StoreRunHistory::begin_run(const api::RunRecord& run) {
+  store_.begin_run(run.run_id, run.seed, run.label, run.config);
+}
+
+void StoreRunHistory::add_episode(const api::EpisodeRecord& episode) { store_.add_episode(to_store_episode(episode)); }
+
+void StoreRunHistory::end_run(uint64_t run_id, const std::string& /*ended_at*/) { store_.end_run(run_id); }
+
+std::vector<api::RunRecord> StoreRunHistory::runs() const {
+  // The store lists newest first; the API oldest first.
+  std::vector<store::Run> stored = store_.list_runs();
+  std::vector<api::RunRecord> records;
+  records.reserve(stored.size());
+  for (auto it = stored.rbegin(); it != stored.rend(); ++it) records.push_back(to_run_record(*it));
+  return records;
+}
+
+api::EpisodePage StoreRunHistory::episodes(const api::EpisodeQuery& query) const {
+  std::map<uint64_t, uint64_t> run_seeds;
+  for (const store::Run& r : store_.list_runs()) run_seeds[r.id] = r.seed;
+  store::EpisodeQuery q;
+  q.run_id = query.run_id;
+  api::EpisodePage page;
+  if (query.run_id) {
+    // One run: the store's episode order is the API's, so it pages.
+    q.limit = static_cast<int64_t>(std::min<uint64_t>(query.limit, INT64_MAX));
+    q.offset = static_cast<int64_t>(std::min<uint64_t>(query.offset, INT64_MAX));
+    const store::EpisodePage stored = store_.list_episodes(q);
+    page.total = static_cast<uint64_t>(stored.total);
+    const uint64_t seed = run_seeds.count(*query.run_id) ? run_seeds[*query.run_id] : 0;
+    for (const store::Episode& e : stored.episodes) page.episodes.push_back(to_episode_record(e, seed));
+    return page;
+  }
+  // Every run: the store lists newest run first, the API oldest run first (episode order
+  // within a run in both), so the runs' blocks are reversed before paging.
+  const store::EpisodePage stored = store_.list_episodes(q);
+  std::vector<const store::Episode*> ordered;
+  ordered.reserve(stored.episodes.size());
+  size_t block_end = stored.episodes.size();
+  while (block_end > 0) {
+    size_t block_start = block_end - 1;
+    while (block_start > 0 && stored.episodes[block_start - 1].run_id == stored.episodes[block_end - 1].run_id) {
+      --block_start;
+    }
+    for (size_t i = block_start; i < block_end; ++i) ordered.push_back(&stored.episodes[i]);
+    block_end = block_start;
+  }
+  page.total = ordered.size();
+  for (uint64_t i = query.offset; i < ordered.size() && page.episodes.size() < query.limit; ++i) {
+    page.episodes.push_back(to_episode_record(*ordered[i], run_seeds[ordered[i]->run_id]));
+  }
+  return page;
+}
+
+}  // namespace isac::twin

@@ -1,0 +1,40 @@
+// StoreRunHistory: services/api's RunHistory kept in the SQLite store (services/store), so the
+// runs and episodes GET /api/v1/runs and /api/v1/episodes list outlive the process. Each
+// write is one committed store transaction before it returns. Maps RunRecord / EpisodeRecord
+// onto store::Run / store::Episode (uint64 run ids exact); the store stamps the times and
+// keeps the world seed per episode, the run seed per run. No SQL here.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "services/api/run_history.hpp"
+#include "services/store/store.hpp"
+
+namespace isac::twin {
+
+// RunHistory on a Store that outlives it.
+class StoreRunHistory : public api::RunHistory {
+ public:
+  // Reads and writes `store`.
+  explicit StoreRunHistory(store::Store& store) : store_(store) {}
+  void begin_run(const api::RunRecord& run) override;
+  void add_episode(const api::EpisodeRecord& episode) override;
+  // Ends the run at the store's clock (`ended_at` is not used).
+  void end_run(uint64_t run_id, const std::string& ended_at) override;
+  std::vector<api::RunRecord> runs() const override;
+  api::EpisodePage episodes(const api::EpisodeQuery& query) const override;
+
+ private:
+  store::Store& store_;
+};
+
+// A store run as the API's record.
+api::RunRecord to_run_record(const store::Run& run);
+// A store episode as the API's record; `run_seed` is its run's seed.
+api::EpisodeRecord to_episode_record(const store::Episode& episode, uint64_t run_seed);
+// The API's episode record as a store episode (result fields the record lacks are defaults).
+store::Episode to_store_episode(const api::EpisodeRecord& episode);
+
+}  // namespace isac::twin
