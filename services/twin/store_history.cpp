@@ -1,7 +1,8 @@
 #include "services/twin/store_history.hpp"
 
 #include <algorithm>
-#include <map>
+
+#include "services/sim/world.hpp"
 
 namespace isac::twin {
 
@@ -17,12 +18,12 @@ api::RunRecord to_run_record(const store::Run& run) {
   return r;
 }
 
-api::EpisodeRecord to_episode_record(const store::Episode& episode, uint64_t run_seed) {
+api::EpisodeRecord to_episode_record(const store::Episode& episode) {
   api::EpisodeRecord r;
   r.run_id = episode.run_id;
   r.episode = static_cast<uint64_t>(episode.episode);
-  r.seed = run_seed;
-  r.world_seed = episode.seed;
+  r.seed = episode.seed;
+  r.world_seed = sim::episode_world_seed(episode.seed, r.episode);
   r.steps = static_cast<uint64_t>(episode.result.steps);
   r.coverage = episode.result.coverage;
   r.instant_coverage_mean = episode.result.instant_coverage_mean;
@@ -38,7 +39,7 @@ store::Episode to_store_episode(const api::EpisodeRecord& episode) {
   store::Episode e;
   e.run_id = episode.run_id;
   e.episode = static_cast<int64_t>(episode.episode);
-  e.seed = episode.world_seed;
+  e.seed = episode.seed;
   e.result.steps = static_cast<int>(episode.steps);
   e.result.coverage = episode.coverage;
   e.result.instant_coverage_mean = episode.instant_coverage_mean;
@@ -67,8 +68,6 @@ std::vector<api::RunRecord> StoreRunHistory::runs() const {
 }
 
 api::EpisodePage StoreRunHistory::episodes(const api::EpisodeQuery& query) const {
-  std::map<uint64_t, uint64_t> run_seeds;
-  for (const store::Run& r : store_.list_runs()) run_seeds[r.id] = r.seed;
   store::EpisodeQuery q;
   q.run_id = query.run_id;
   api::EpisodePage page;
@@ -78,8 +77,7 @@ api::EpisodePage StoreRunHistory::episodes(const api::EpisodeQuery& query) const
     q.offset = static_cast<int64_t>(std::min<uint64_t>(query.offset, INT64_MAX));
     const store::EpisodePage stored = store_.list_episodes(q);
     page.total = static_cast<uint64_t>(stored.total);
-    const uint64_t seed = run_seeds.count(*query.run_id) ? run_seeds[*query.run_id] : 0;
-    for (const store::Episode& e : stored.episodes) page.episodes.push_back(to_episode_record(e, seed));
+    for (const store::Episode& e : stored.episodes) page.episodes.push_back(to_episode_record(e));
     return page;
   }
   // Every run: the store lists newest run first, the API oldest run first (episode order
@@ -98,7 +96,7 @@ api::EpisodePage StoreRunHistory::episodes(const api::EpisodeQuery& query) const
   }
   page.total = ordered.size();
   for (uint64_t i = query.offset; i < ordered.size() && page.episodes.size() < query.limit; ++i) {
-    page.episodes.push_back(to_episode_record(*ordered[i], run_seeds[ordered[i]->run_id]));
+    page.episodes.push_back(to_episode_record(*ordered[i]));
   }
   return page;
 }

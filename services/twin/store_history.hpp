@@ -1,8 +1,10 @@
 // StoreRunHistory: services/api's RunHistory kept in the SQLite store (services/store), so the
 // runs and episodes GET /api/v1/runs and /api/v1/episodes list outlive the process. Each
 // write is one committed store transaction before it returns. Maps RunRecord / EpisodeRecord
-// onto store::Run / store::Episode (uint64 run ids exact); the store stamps the times and
-// keeps the world seed per episode, the run seed per run. No SQL here.
+// onto store::Run / store::Episode (uint64 run ids exact); the store stamps the times. An
+// episode's store `seed` is the run seed it was played with (a reset may change it within a
+// run); its world seed is sim::episode_world_seed(seed, episode), so both come back exact.
+// Result fields an EpisodeRecord lacks are stored as defaults. No SQL here.
 #pragma once
 
 #include <cstdint>
@@ -32,8 +34,8 @@ class StoreRunHistory : public api::RunHistory {
 
 // A store run as the API's record.
 api::RunRecord to_run_record(const store::Run& run);
-// A store episode as the API's record; `run_seed` is its run's seed.
-api::EpisodeRecord to_episode_record(const store::Episode& episode, uint64_t run_seed);
+// A store episode as the API's record (world seed derived from its seed and index).
+api::EpisodeRecord to_episode_record(const store::Episode& episode);
 // The API's episode record as a store episode (result fields the record lacks are defaults).
 store::Episode to_store_episode(const api::EpisodeRecord& episode);
 
