@@ -37,7 +37,8 @@ struct Episode {
   // The run and the episode's index in it (0-based, unique per run).
   uint64_t run_id = 0;
   int64_t episode = 0;
-  // The episode's world seed.
+  // The seed the episode was played with: the run seed (a reset may change it mid-run); its world
+  // seed is sim::episode_world_seed(seed, episode).
   uint64_t seed = 0;
   // The world model's results (every field of sim::EpisodeResult is stored).
   sim::EpisodeResult result;
