@@ -35,7 +35,7 @@ const char* const kUsage =
 // The data folder with --http when --data is not given.
 const char* const kDefaultDataDir = "runs/twin";
 
-// Splits "HOST:PORT" (port 0 = a free one); throws std::invalid_argument naming the option.
+// Splits "HOST:PORT" (port 0 = a free one); throws a UsageError naming the option.
 isac::api::ApiOptions http_options(const std::string& text) {
   const size_t colon = text.rfind(':');
   const std::string port = colon == std::string::npos ? "" : text.substr(colon + 1);
@@ -43,7 +43,7 @@ isac::api::ApiOptions http_options(const std::string& text) {
   if (host.size() >= 2 && host.front() == '[' && host.back() == ']') host = host.substr(1, host.size() - 2);
   if (host.empty() || port.empty() || port.size() > 5 || port.find_first_not_of("0123456789") != std::string::npos ||
       std::stoi(port) > 65535) {
-    throw std::invalid_argument("--http = " + text + ": expected HOST:PORT with PORT in [0, 65535] (0 = a free port)");
+    throw isac::cli::UsageError("--http = " + text + ": expected HOST:PORT with PORT in [0, 65535] (0 = a free port)");
   }
   isac::api::ApiOptions o;
   o.host = host;
@@ -80,11 +80,11 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   args.finish();
   isac::dds::set_log_identity("isac-twin", verbose);
   if (http.empty() && (o.start_paused || !token_file.empty())) {
-    throw std::invalid_argument(std::string(o.start_paused ? "--paused" : "--api-token-file") +
+    throw isac::cli::UsageError(std::string(o.start_paused ? "--paused" : "--api-token-file") +
                                 ": needs --http (nothing else can start or authorize the twin)");
   }
   if (http.empty() && data_given) {
-    throw std::invalid_argument("--data = " + data_dir + ": needs --http (only the API's history is stored)");
+    throw isac::cli::UsageError("--data = " + data_dir + ": needs --http (only the API's history is stored)");
   }
   isac::sim::Config config = isac::cli::load_validated_config(config_path);
   nlohmann::json config_document = isac::sim::read_json_file(config_path);

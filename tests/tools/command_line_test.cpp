@@ -162,4 +162,22 @@ TEST(CommandLine, FlagGivenTwiceExitsTwo) {
   }
 }
 
+#ifdef ISAC_TEST_WITH_DDS
+TEST(CommandLine, TwinHttpOptionsWithoutHttpOrMalformedExitTwo) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {std::string(ISAC_TWIN_BIN) + " --paused", "--paused: needs --http"},
+      {std::string(ISAC_TWIN_BIN) + " --api-token-file /tmp/none", "--api-token-file: needs --http"},
+      {std::string(ISAC_TWIN_BIN) + " --data /tmp/none", "needs --http"},
+      {std::string(ISAC_TWIN_BIN) + " --http 127.0.0.1:99999", "--http = 127.0.0.1:99999: expected HOST:PORT"},
+      {std::string(ISAC_TWIN_BIN) + " --http nowhere", "--http = nowhere: expected HOST:PORT"},
+  };
+  for (const auto& [command, message] : cases) {
+    const ProgramRun r = run_shell(command);
+    EXPECT_EQ(r.exit_code, 2) << command << "\n" << r.err;
+    EXPECT_NE(r.err.find(message), std::string::npos) << command << "\n" << r.err;
+    EXPECT_NE(r.err.find("usage: "), std::string::npos) << command << "\n" << r.err;
+  }
+}
+#endif
+
 }  // namespace
