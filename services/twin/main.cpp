@@ -19,7 +19,6 @@
 #include "services/dds/stop_signal.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/episode_stats.hpp"
-#include "services/sim/json_reader.hpp"
 #include "services/store/store.hpp"
 #include "services/twin/store_history.hpp"
 #include "services/twin/twin.hpp"
@@ -87,7 +86,7 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     throw isac::cli::UsageError("--data = " + data_dir + ": needs --http (only the API's history is stored)");
   }
   isac::sim::Config config = isac::cli::load_validated_config(config_path);
-  nlohmann::json config_document = isac::sim::read_json_file(config_path);
+  nlohmann::json config_document = config.source;
 
   // With --http the history is the store's (opened before anything plays; a store that cannot
   // be opened ends the program with its message); without, it is kept in memory for nobody.

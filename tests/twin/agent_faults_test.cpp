@@ -117,9 +117,7 @@ TEST(AgentFaultTest, SecondAgentOfAUavIsDetectedToldAndTheRunKeepsOneAgentsAnswe
   EXPECT_EQ(all_rc, 1) << all->err();
   EXPECT_EQ(extra_rc, 0) << extra->err();
   // The episodes are those of one greedy swarm.
-  const sim::Model model = sim::make_model(sim::load_config(config));
-  const auto ref = sim::summarize_episodes("dds", scripted::run_scripted_episodes(model, "greedy", 2, 5));
-  EXPECT_EQ(twin_summary(twin->out()), ref);
+  EXPECT_EQ(twin_summary(twin->out()), testing::in_process(config, "greedy", 2, 5));
 }
 
 #ifdef ISAC_TEST_WITH_POLICY

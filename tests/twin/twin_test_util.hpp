@@ -25,9 +25,12 @@
 #include <nlohmann/json.hpp>
 #include <sys/wait.h>
 
+#include "agents/scripted/swarm_runner.hpp"
 #include "isac_idl/isac.h"
 #include "services/dds/health.hpp"
 #include "services/dds/participant.hpp"
+#include "services/sim/config.hpp"
+#include "services/sim/episode_stats.hpp"
 #include "tests/support/spawn.hpp"
 
 namespace isac::twin::testing {
@@ -146,6 +149,13 @@ inline long resident_kb(pid_t pid) {
     if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
   }
   return -1;
+}
+
+// The in-process summary of `episodes` episodes of `policy` (what `isac eval --json` prints).
+inline nlohmann::json in_process(const std::string& config_path, const std::string& policy, int episodes,
+                                 uint64_t seed) {
+  const sim::Model model = sim::make_model(sim::load_config(config_path));
+  return sim::summarize_episodes("dds", scripted::run_scripted_episodes(model, policy, episodes, seed));
 }
 
 // The twin's JSON summary (its last stdout line; null when absent or malformed).

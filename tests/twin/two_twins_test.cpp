@@ -21,18 +21,13 @@ namespace isac::twin {
 namespace {
 
 using namespace std::chrono_literals;
+using testing::in_process;
 using testing::Process;
 using testing::random_domain;
 using testing::start_agent;
 using testing::start_twin;
 using testing::twin_counters;
 using testing::twin_summary;
-
-// The in-process summary of `episodes` episodes of `policy` (what `isac eval --json` prints).
-nlohmann::json in_process(const std::string& config_path, const std::string& policy, int episodes, uint64_t seed) {
-  const sim::Model model = sim::make_model(sim::load_config(config_path));
-  return sim::summarize_episodes("dds", scripted::run_scripted_episodes(model, policy, episodes, seed));
-}
 
 // The number N of an agent's exit line "...; N observations of other runs ignored" (-1 when absent).
 long foreign_observations(const std::string& err) {
