@@ -447,7 +447,14 @@ struct Agent::Impl {
     std::unique_lock<std::mutex> lock(mu);
     while (true) {
       cv.wait_for(lock, std::chrono::seconds(1), [&] { return stop_requested || reopening; });
-      if (stop_requested) return;
+      if (stop_requested) {
+        // The last status reaches the matched twins before the participant goes (bounded):
+        // a twin that found this agent answering another's UAV names it from that status.
+        fdds::DataWriter* last_status = status_writer;
+        lock.unlock();
+        if (last_status) last_status->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(1, 0));
+        return;
+      }
       if (!reopening && deaf()) {
         ++counters.reopened_silent;
         reopening = true;

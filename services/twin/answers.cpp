@@ -29,10 +29,13 @@ Claim AnswerTable::claim(int uav, const AgentId& agent, AnswerKind kind) {
   if (agent == *v.first) {
     c.accept = true;
     if (by && *by != agent) {
-      // Another agent answered first this step: it is dropped, this answer replaces its.
+      // Another agent answered first this step: this answer replaces its, and it is dropped
+      // (reported once: it may have stood in with both kinds of answer).
       c.replace = true;
-      c.dropped = *by;
-      v.dropped.push_back(*by);
+      if (std::find(v.dropped.begin(), v.dropped.end(), *by) == v.dropped.end()) {
+        c.dropped = *by;
+        v.dropped.push_back(*by);
+      }
     }
     by = agent;
     return c;

@@ -300,6 +300,7 @@ struct Twin::Impl {
         dds::log_line("agent " + s.participant() + " (of the two agents of UAV " + std::to_string(unnamed->second) +
                       ") is " + s.agent() + " (" + s.participant() + ")");
         unnamed_second_writer_agents.erase(unnamed);
+        cv.notify_all();
       }
       if (s.run_id() != run_id || s.reason().empty()) continue;
       const std::string what = std::string(dds::agent_state_name(s.state())) + ": " + s.reason();
@@ -591,7 +592,11 @@ struct Twin::Impl {
     publish_episode_event(isac::msg::RUN_FINISHED, static_cast<uint32_t>(results.size()), nullptr, 0);
     episode_writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(0, 500000000u));
     {
-      std::lock_guard<std::mutex> lock(mu);
+      std::unique_lock<std::mutex> lock(mu);
+      // A second agent found in a short run may not have sent its status yet: give it a moment
+      // to be named in the log (bounded; nothing of the run waits on it).
+      cv.wait_for(lock, std::chrono::seconds(3),
+                  [&] { return unnamed_second_writer_agents.empty() || stop_requested; });
       finished = true;
     }
     return results;

@@ -68,6 +68,29 @@ TEST(AnswerClaimTest, FirstAgentsAnswerReplacesAStandInOfTheSameStep) {
   EXPECT_EQ(actions.move[0], 5);
 }
 
+TEST(AnswerClaimTest, StandInOfBothKindsIsDroppedOnce) {
+  AnswerTable table(1, 4);
+  EXPECT_TRUE(table.claim(0, agent(1), AnswerKind::kAction).accept);
+  table.clear();
+  // Agent 2 stands in with an action and a message before agent 1 answers the step ...
+  EXPECT_TRUE(table.claim(0, agent(2), AnswerKind::kAction).accept);
+  EXPECT_TRUE(table.claim(0, agent(2), AnswerKind::kMessage).accept);
+  // ... agent 1's action drops it, and agent 1's message replaces its message without
+  // dropping (and reporting) it a second time.
+  const Claim action_back = table.claim(0, agent(1), AnswerKind::kAction);
+  EXPECT_TRUE(action_back.replace);
+  ASSERT_TRUE(action_back.dropped);
+  EXPECT_EQ(*action_back.dropped, agent(2));
+  const Claim message_back = table.claim(0, agent(1), AnswerKind::kMessage);
+  EXPECT_TRUE(message_back.accept);
+  EXPECT_TRUE(message_back.replace);
+  EXPECT_FALSE(message_back.dropped);
+  // Agent 2's later answers are refused, silently.
+  const Claim later = table.claim(0, agent(2), AnswerKind::kMessage);
+  EXPECT_FALSE(later.accept);
+  EXPECT_FALSE(later.dropped);
+}
+
 TEST(AnswerClaimTest, AgentAnsweringWhileTheFirstIsSilentStandsIn) {
   AnswerTable table(1, 4);
   EXPECT_TRUE(table.claim(0, agent(1), AnswerKind::kAction).accept);
