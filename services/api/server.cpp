@@ -1,7 +1,5 @@
 #include "services/api/server.hpp"
 
-#include <httplib.h>
-
 #include <algorithm>
 #include <charconv>
 #include <chrono>
@@ -10,6 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "services/api/http_util.hpp"
 #include "services/api/problem.hpp"
 #include "services/cli/validated_config.hpp"
 #include "services/sim/config.hpp"
@@ -24,22 +23,31 @@ constexpr uint64_t kMaxSeed = 9223372036854775807ULL;
 // Most steps one step command may ask for, and most episodes one page lists.
 constexpr uint64_t kMaxSteps = 1000000, kMaxPageLimit = 10000;
 
-// Writes `problem` as the answer.
-void answer_problem(httplib::Response& res, const Problem& problem) {
-  res.status = problem.status;
-  res.set_content(to_json(problem).dump(), kProblemContentType);
-}
-
-// Writes `body` as a JSON answer with `status`.
-void answer_json(httplib::Response& res, const nlohmann::json& body, int status = 200) {
-  res.status = status;
-  res.set_content(body.dump(), "application/json");
+// Whether `path` is an instance of route path `pattern`, whose "{name}" segments match one
+// non-empty segment each ("/api/v1/training/{id}" matches "/api/v1/training/7").
+bool path_matches(const std::string& pattern, const std::string& path) {
+  size_t i = 0, j = 0;
+  while (i < pattern.size() && j < path.size()) {
+    if (pattern[i] == '{') {
+      const size_t close = pattern.find('}', i);
+      const size_t slash = path.find('/', j);
+      const size_t segment_end = slash == std::string::npos ? path.size() : slash;
+      if (close == std::string::npos || segment_end == j) return false;
+      i = close + 1;
+      j = segment_end;
+      continue;
+    }
+    if (pattern[i] != path[j]) return false;
+    ++i;
+    ++j;
+  }
+  return i == pattern.size() && j == path.size();
 }
 
 // The route of `path`, or nullptr.
 const Route* find_route(const std::string& path) {
   for (const Route& r : routes()) {
-    if (path == r.path) return &r;
+    if (path_matches(r.path, path)) return &r;
   }
   return nullptr;
 }
@@ -59,41 +67,6 @@ bool same_secret(const std::string& a, const std::string& b) {
   unsigned char diff = a.size() == b.size() ? 0 : 1;
   for (size_t i = 0; i < a.size(); ++i) diff |= static_cast<unsigned char>(a[i] ^ b[i % (b.empty() ? 1 : b.size())]);
   return diff == 0 && !b.empty();
-}
-
-// A JSON integer in [min, max] at `key` of `body`, dotted name `field`; throws ConfigError.
-uint64_t unsigned_field(const nlohmann::json& value, const std::string& field, uint64_t min, uint64_t max) {
-  const std::string range = "an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]";
-  if (value.is_number_unsigned()) {
-    const uint64_t v = value.get<uint64_t>();
-    if (v >= min && v <= max) return v;
-  } else if (value.is_number_integer()) {
-    const int64_t v = value.get<int64_t>();
-    if (v >= 0 && static_cast<uint64_t>(v) >= min && static_cast<uint64_t>(v) <= max) return static_cast<uint64_t>(v);
-  }
-  throw sim::ConfigError(field + " = " + value.dump() + ": expected " + range);
-}
-
-// A query parameter as an integer in [min, max]; throws ConfigError naming it.
-uint64_t unsigned_param(const std::string& text, const std::string& name, uint64_t min, uint64_t max) {
-  const std::string range = "an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]";
-  if (text.empty() || text.size() > 20 || text.find_first_not_of("0123456789") != std::string::npos) {
-    throw sim::ConfigError(name + " = " + text + ": expected " + range);
-  }
-  const unsigned long long v = std::stoull(text);
-  if (v < min || v > max || (text.size() == 20 && text > "18446744073709551615")) {
-    throw sim::ConfigError(name + " = " + text + ": expected " + range);
-  }
-  return v;
-}
-
-// The JSON body of a mutating request; throws ConfigError for an empty or malformed body.
-nlohmann::json json_body(const httplib::Request& req) {
-  if (req.body.empty()) throw sim::ConfigError("request body: empty, expected a JSON object");
-  nlohmann::json body = sim::parse_json_text(req.body, "request body");
-  if (!body.is_object())
-    throw sim::ConfigError("request body: expected a JSON object, got " + body.dump().substr(0, 40));
-  return body;
 }
 
 // Prometheus sample value.
@@ -441,10 +414,11 @@ struct ApiServer::Handlers {
   }
 };
 
-ApiServer::ApiServer(TwinControl& twin, const RunHistory& history, const ApiOptions& options)
+ApiServer::ApiServer(TwinControl& twin, const RunHistory& history, const ApiOptions& options, const ApiParts& parts)
     : twin_(twin),
       history_(history),
       options_(options),
+      parts_(parts),
       server_(std::make_unique<httplib::Server>()),
       handlers_(std::make_unique<Handlers>(Handlers{*this})) {
   httplib::Server& svr = *server_;

@@ -50,11 +50,26 @@ struct ApiOptions {
 // The OpenAPI document the server serves at /api/v1/openapi.json (docs/openapi.json).
 const nlohmann::json& openapi_document();
 
+// The API's optional parts, each declared in its own header and owned by the program.
+class JobControl;
+class EventHub;
+class PolicyControl;
+
+// The optional parts an ApiServer serves; a route of an absent part answers 503 problem+json.
+struct ApiParts {
+  // Training and evaluation jobs: /api/v1/training..., /api/v1/evaluations...
+  JobControl* jobs = nullptr;
+  // The live event stream: /api/v1/stream.
+  EventHub* events = nullptr;
+  // Checkpoints and the live swarm's policy: /api/v1/checkpoints, /api/v1/policy.
+  PolicyControl* policy = nullptr;
+};
+
 class ApiServer {
  public:
   // Binds (throws std::runtime_error naming the address when it cannot) and serves from a
-  // thread of its own until stop() or destruction.
-  ApiServer(TwinControl& twin, const RunHistory& history, const ApiOptions& options);
+  // thread of its own until stop() or destruction; `parts` outlive the server.
+  ApiServer(TwinControl& twin, const RunHistory& history, const ApiOptions& options, const ApiParts& parts = {});
   ~ApiServer();
   ApiServer(const ApiServer&) = delete;
   ApiServer& operator=(const ApiServer&) = delete;
@@ -73,6 +88,7 @@ class ApiServer {
   TwinControl& twin_;
   const RunHistory& history_;
   const ApiOptions options_;
+  const ApiParts parts_;
   std::unique_ptr<httplib::Server> server_;
   std::unique_ptr<Handlers> handlers_;
   std::thread thread_;
