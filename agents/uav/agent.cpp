@@ -9,12 +9,14 @@
 #include <limits>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <stdexcept>
 
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
+#include "agents/uav/policy_offer_loader.hpp"
 #include "isac_idl/isac.h"
 #include "services/dds/health.hpp"
 #include "services/dds/participant.hpp"
@@ -92,7 +94,8 @@ struct Agent::Impl {
         status_listener(health, "isac/agent_status writer"),
         scenario_listener(health, "isac/scenario reader", [this](fdds::DataReader* r) { on_scenario(r); }),
         observation_listener(health, "isac/observation reader", [this](fdds::DataReader* r) { on_observations(r); }),
-        episode_listener(health, "isac/episode reader", [this](fdds::DataReader* r) { on_episode(r); }) {
+        episode_listener(health, "isac/episode reader", [this](fdds::DataReader* r) { on_episode(r); }),
+        policy_listener(health, "isac/policy reader", [this](fdds::DataReader* r) { on_policy(r); }) {
     if (options.uav_ids.empty()) throw std::invalid_argument("uav_ids = (none): expected at least one UAV id");
     validate_backend_spec(options.backend);
     if (!options.config_path.empty()) {
@@ -134,6 +137,7 @@ struct Agent::Impl {
     }
     p->reader(dds::Channel::kEpisode, &episode_listener);
     p->reader(dds::Channel::kScenario, &scenario_listener);
+    p->reader(dds::Channel::kPolicy, &policy_listener);
     // Only the served UAVs' observation writers match this reader (one partition per UAV).
     std::vector<std::string> partitions;
     for (int id : options.uav_ids) partitions.push_back(dds::uav_partition(id));
@@ -188,6 +192,81 @@ struct Agent::Impl {
       pending.clear();
       for (auto& [uav, obs] : waiting) handle(obs);
     }
+    // An offer that came before its run's scenario.
+    std::optional<isac::msg::PolicyOffer> offer;
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      if (offer_waiting && (override_model || scenarios.count(offer_waiting->run_id()))) {
+        offer = std::move(offer_waiting);
+        offer_waiting.reset();
+      }
+    }
+    if (offer) take_offer(*offer);
+  }
+
+  // Takes isac/policy offers: each is loaded (outside the lock: a checkpoint takes a while)
+  // and played from its episode on; one whose scenario has not come yet waits for it.
+  void on_policy(fdds::DataReader* reader) {
+    isac::msg::PolicyOffer offer;
+    fdds::SampleInfo si;
+    while (reader->take_next_sample(&offer, &si) == RC::RETCODE_OK) {
+      if (si.valid_data) take_offer(offer);
+    }
+  }
+
+  // Loads `offer` for its run's scenario, or keeps it until that scenario comes (mu not held).
+  void take_offer(const isac::msg::PolicyOffer& offer) {
+    std::unique_ptr<sim::Model> scenario;
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      if (override_model) {
+        scenario = std::make_unique<sim::Model>(*override_model);
+      } else if (auto it = scenarios.find(offer.run_id()); it != scenarios.end()) {
+        scenario = std::make_unique<sim::Model>(dds::model_of(it->second));
+      } else {
+        offer_waiting = offer;
+        return;
+      }
+    }
+    std::unique_ptr<LoadedPolicyOffer> loaded;
+    std::string error;
+    try {
+      loaded = load_policy_offer(offer, *scenario);
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+    std::lock_guard<std::mutex> lock(mu);
+    if (!loaded) {
+      dds::log_line("run " + std::to_string(offer.run_id()) + ": " + error + "; keeping " +
+                    (backend ? backend->name() : policy_name()));
+      status_reason = error;
+      publish_status();
+      return;
+    }
+    dds::log_line("run " + std::to_string(offer.run_id()) + ": loaded policy " + loaded->name + " (sha256 " +
+                  loaded->sha256.substr(0, 12) + "), playing it from episode " + std::to_string(loaded->from_episode));
+    status_policy = loaded->name;
+    status_policy_sha256 = loaded->sha256;
+    status_policy_run = loaded->run_id;
+    status_policy_from = loaded->from_episode;
+    offered = std::move(loaded);
+    publish_status();
+  }
+
+  // The command line's policy, as logs and the status name it.
+  std::string policy_name() const {
+    return options.backend.checkpoint.empty() ? options.backend.policy : options.backend.checkpoint;
+  }
+
+  // Plays the loaded offer from now on when `obs` is of its run and episode (mu held).
+  void switch_to_offer_at(const isac::msg::Observation& obs) {
+    if (!offered || offered->run_id != obs.run_id() || obs.episode() < offered->from_episode) return;
+    playing = std::move(offered);
+    backend = std::move(playing->backend);
+    active = playing->model.get();
+    tracks.clear();
+    dds::log_line("run " + std::to_string(obs.run_id()) + ": playing policy " + playing->name + " from episode " +
+                  std::to_string(obs.episode()));
   }
 
   void on_observations(fdds::DataReader* reader) {
@@ -293,6 +372,10 @@ struct Agent::Impl {
       (serving ? s.uav_ids() : s.unserved_uav_ids()).push_back(id);
     }
     s.reason(status_reason);
+    s.policy(status_policy);
+    s.policy_sha256(status_policy_sha256);
+    s.policy_run_id(status_policy_run);
+    s.policy_from_episode(status_policy_from);
     status_writer->write(&s);
   }
 
@@ -357,6 +440,16 @@ struct Agent::Impl {
     backend.reset();
     backend = make_policy_backend(options.backend, *m);
     active = m;
+    // An offer of an earlier run is not played in this one: the command line's policy is,
+    // until this run's twin offers another.
+    if (playing && playing->run_id != run_id) playing.reset();
+    if (offered && offered->run_id != run_id) offered.reset();
+    if (!offered) {
+      status_policy = policy_name();
+      status_policy_sha256.clear();
+      status_policy_run = run_id;
+      status_policy_from = 0;
+    }
     current_run = run_id;
     current_run_finished = false;
     current_run_heard = std::chrono::steady_clock::now();
@@ -397,6 +490,7 @@ struct Agent::Impl {
       return;
     }
     note_serving();
+    switch_to_offer_at(obs);
     const sim::Model& m = *active;
     const std::string misfit = dds::observation_misfit(m, obs);
     if (!misfit.empty()) {
@@ -498,7 +592,7 @@ struct Agent::Impl {
 
   dds::DdsHealth health;
   dds::CountingWriterListener action_listener, message_listener, status_listener;
-  dds::CountingReaderListener scenario_listener, observation_listener, episode_listener;
+  dds::CountingReaderListener scenario_listener, observation_listener, episode_listener, policy_listener;
   std::unique_ptr<dds::Participant> participant;
   fdds::DataWriter *message_writer = nullptr, *action_writer = nullptr, *status_writer = nullptr;
   // This agent in logs and isac/agent_status: "isac-agent[2] pid 4242".
@@ -509,6 +603,15 @@ struct Agent::Impl {
   uint64_t status_run = 0;
   isac::msg::AgentState status_state = isac::msg::AGENT_WAITING;
   std::string status_reason;
+  // The policy the status names (the command line's until an offer is loaded), the offer's
+  // SHA-256, run and first episode.
+  std::string status_policy = policy_name(), status_policy_sha256;
+  uint64_t status_policy_run = 0;
+  uint32_t status_policy_from = 0;
+  // An isac/policy offer whose scenario has not come yet; the loaded offer not yet played;
+  // the offer being played (it owns the backend's model).
+  std::optional<isac::msg::PolicyOffer> offer_waiting;
+  std::unique_ptr<LoadedPolicyOffer> offered, playing;
   // UAVs of status_run's scenario (unknown: every id counts as in it).
   int status_num_uavs = std::numeric_limits<int>::max();
   // Runs in which some given UAV was not served; of them, those with unknown ids and the refused.

@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "services/api/http_util.hpp"
+#include "services/api/policy_routes.hpp"
 #include "services/api/problem.hpp"
 #include "services/cli/validated_config.hpp"
 #include "services/sim/config.hpp"
@@ -128,6 +129,8 @@ const std::vector<Route>& routes() {
       {"/api/v1/runs", {"GET"}},
       {"/api/v1/metrics", {"GET"}},
       {"/api/v1/openapi.json", {"GET"}},
+      {"/api/v1/checkpoints", {"GET"}},
+      {"/api/v1/policy", {"POST"}},
   };
   return kRoutes;
 }
@@ -337,6 +340,11 @@ struct ApiServer::Handlers {
     }
     if (path == "/api/v1/metrics") return answer_json(res, metrics_json(s.twin_.metrics(), s.request_counts()));
     if (path == "/api/v1/openapi.json") return answer_json(res, openapi_document());
+    if (path == "/api/v1/checkpoints" || path == "/api/v1/policy") {
+      if (!s.parts_.policy) return answer_problem(res, {503, "", "this twin serves no checkpoints", "", ""});
+      return path == "/api/v1/checkpoints" ? serve_checkpoints(*s.parts_.policy, res)
+                                           : serve_policy(*s.parts_.policy, req, res);
+    }
     answer_problem(res, {500, "", "route " + path + " has no handler", "", ""});
   }
 
@@ -349,6 +357,10 @@ struct ApiServer::Handlers {
             {"num_uavs", st.num_uavs},
             {"matched_uavs", st.matched_uavs},
             {"policy", st.policy},
+            {"policy_sha256", st.policy_sha256.empty() ? nlohmann::json(nullptr) : nlohmann::json(st.policy_sha256)},
+            {"policy_from_episode",
+             st.policy_from_episode ? nlohmann::json(*st.policy_from_episode) : nlohmann::json(nullptr)},
+            {"policy_confirmed", st.policy_confirmed},
             {"participant_up", st.participant_up}};
   }
 

@@ -35,10 +35,16 @@ struct TwinStatus {
   // UAVs of the scenario, and those whose agent answered the last step taken.
   int num_uavs = 0;
   std::vector<int> matched_uavs;
-  // The policy of the live swarm, as the run is labelled (e.g. "dds").
+  // The policy of the live swarm: the checkpoint offered to the agents (its id), else the
+  // run's label (e.g. "dds").
   std::string policy;
   // Whether the DDS participant is up.
   bool participant_up = false;
+  // For an offered checkpoint: its SHA-256, the episode it plays from and whether every
+  // agent confirmed it.
+  std::string policy_sha256;
+  std::optional<uint32_t> policy_from_episode;
+  bool policy_confirmed = false;
 };
 
 // One command of POST /api/v1/control.

@@ -49,6 +49,8 @@ fdds::TypeSupport type_of(Channel channel) {
       return fdds::TypeSupport(new isac::msg::ControlEventPubSubType());
     case Channel::kAgentStatus:
       return fdds::TypeSupport(new isac::msg::AgentStatusPubSubType());
+    case Channel::kPolicy:
+      return fdds::TypeSupport(new isac::msg::PolicyOfferPubSubType());
   }
   throw std::logic_error("type_of: unknown channel");
 }

@@ -17,6 +17,7 @@ const ChannelSpec kSpecs[kNumChannels] = {
     {"isac/episode", "isac_episode", true, true, 16, false},
     {"isac/control", "isac_control", true, false, 16, false},
     {"isac/agent_status", "isac_agent_status", true, true, 1, true},
+    {"isac/policy", "isac_policy", true, true, 1, false},
 };
 
 template <class Qos>

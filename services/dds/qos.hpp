@@ -13,10 +13,10 @@
 namespace isac::dds {
 
 // The topics of the contract.
-enum class Channel { kScenario, kState, kObservation, kAction, kMessage, kEpisode, kControl, kAgentStatus };
+enum class Channel { kScenario, kState, kObservation, kAction, kMessage, kEpisode, kControl, kAgentStatus, kPolicy };
 
 // Number of channels.
-inline constexpr int kNumChannels = 8;
+inline constexpr int kNumChannels = 9;
 
 // What a channel promises: topic name, reliability, durability and history depth.
 struct ChannelSpec {

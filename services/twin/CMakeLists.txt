@@ -3,12 +3,12 @@
 # isac_twin_api: the live twin behind the HTTP API (services/api's TwinControl) and its run
 # history in the SQLite store (services/store);
 # isac-twin: its command line.
-add_library(isac_twin_core STATIC twin.cpp answers.cpp histogram.cpp validate.cpp)
+add_library(isac_twin_core STATIC twin.cpp answers.cpp histogram.cpp validate.cpp policy_offer.cpp)
 target_link_libraries(isac_twin_core PUBLIC isac_sim isac_dds isac_wire)
 isac_project_target(isac_twin_core)
 
-add_library(isac_twin_api STATIC twin_api.cpp store_history.cpp)
-target_link_libraries(isac_twin_api PUBLIC isac_twin_core isac_api isac_store)
+add_library(isac_twin_api STATIC twin_api.cpp store_history.cpp twin_policy.cpp)
+target_link_libraries(isac_twin_api PUBLIC isac_twin_core isac_api isac_store PRIVATE isac_digest)
 isac_project_target(isac_twin_api)
 
 add_executable(isac-twin main.cpp)

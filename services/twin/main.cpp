@@ -23,13 +23,14 @@
 #include "services/twin/store_history.hpp"
 #include "services/twin/twin.hpp"
 #include "services/twin/twin_api.hpp"
+#include "services/twin/twin_policy.hpp"
 
 namespace {
 
 const char* const kUsage =
     "isac-twin [--config FILE] [--domain N] [--seed S] [--episodes N] [--deadline-ms D] [--realtime]\n"
     "          [--join-timeout-ms T] [--resend-ms T] [--label NAME] [--discovery-ms T] [--statistics]\n"
-    "          [--http HOST:PORT] [--api-token-file FILE] [--data DIR] [--paused] [--verbose]";
+    "          [--http HOST:PORT] [--api-token-file FILE] [--data DIR] [--models DIR] [--paused] [--verbose]";
 
 // The data folder with --http when --data is not given.
 const char* const kDefaultDataDir = "runs/twin";
@@ -54,7 +55,7 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
         isac::dds::StopForwarder<isac::twin::Twin>& forward) {
   isac::cli::Args args(argc, argv, 1,
                        {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms",
-                        "--resend-ms", "--label", "--discovery-ms", "--http", "--api-token-file", "--data"},
+                        "--resend-ms", "--label", "--discovery-ms", "--http", "--api-token-file", "--data", "--models"},
                        {"--realtime", "--statistics", "--verbose", "--paused"});
   isac::twin::TwinOptions o;
   const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
@@ -75,12 +76,16 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   const std::string data_arg = args.text_or("--data", "");
   const bool data_given = !data_arg.empty();
   const std::string data_dir = data_given ? data_arg : kDefaultDataDir;
+  const std::string models_arg = args.text_or("--models", "");
   o.label = label;
   args.finish();
   isac::dds::set_log_identity("isac-twin", verbose);
   if (http.empty() && (o.start_paused || !token_file.empty())) {
     throw isac::cli::UsageError(std::string(o.start_paused ? "--paused" : "--api-token-file") +
                                 ": needs --http (nothing else can start or authorize the twin)");
+  }
+  if (http.empty() && !models_arg.empty()) {
+    throw isac::cli::UsageError("--models = " + models_arg + ": needs --http (only the API activates checkpoints)");
   }
   if (http.empty() && data_given) {
     throw isac::cli::UsageError("--data = " + data_dir + ": needs --http (only the API's history is stored)");
@@ -104,6 +109,7 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     api.set_scenario_recorder(
         [&store](const nlohmann::json& scenario) { store->record_scenario_change(scenario, "api"); });
   }
+  std::unique_ptr<isac::twin::TwinPolicy> policy;
   std::unique_ptr<isac::api::ApiServer> server;
   // Printed once the first run takes commands.
   std::string http_line;
@@ -116,7 +122,14 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
           "warning: --http " + ao.host +
           " is not loopback and no --api-token-file is set: anyone who reaches it can control the twin");
     }
-    server = std::make_unique<isac::api::ApiServer>(api, history, ao);
+    isac::twin::TwinPolicyOptions po;
+    po.models_dir = models_arg.empty() ? "models" : models_arg;
+    po.data_dir = data_dir;
+    po.isac_program = isac::twin::find_isac_program();
+    policy = std::make_unique<isac::twin::TwinPolicy>(api, po);
+    isac::api::ApiParts parts;
+    parts.policy = policy.get();
+    server = std::make_unique<isac::api::ApiServer>(api, history, ao, parts);
     http_line = "HTTP API on " + server->url() + (ao.token.empty() ? "" : " (mutating routes need the token)");
     o.keep_state = true;
     o.on_episode = [&api](const isac::twin::FinishedEpisode& e) { api.record(e); };
@@ -125,6 +138,8 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   std::vector<isac::sim::EpisodeResult> results;
   for (;;) {
     const isac::sim::Model model = isac::sim::make_model(config);
+    // A checkpoint activated over HTTP plays on in the runs that follow.
+    o.policy = api.active_policy();
     isac::twin::Twin twin(model, o);
     api.attach(&twin, config_document, o.seed);
     if (!http_line.empty()) {

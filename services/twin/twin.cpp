@@ -101,7 +101,8 @@ struct Twin::Impl {
         message_listener(health, "isac/message reader",
                          [this](fdds::DataReader* r) { on_answers<isac::msg::Message>(r, "message"); }),
         control_listener(health, "isac/control reader", [this](fdds::DataReader* r) { on_control(r); }),
-        agent_status_listener(health, "isac/agent_status reader", [this](fdds::DataReader* r) { on_agent_status(r); }) {
+        agent_status_listener(health, "isac/agent_status reader", [this](fdds::DataReader* r) { on_agent_status(r); }),
+        policy_listener(health, "isac/policy writer") {
     dds::ParticipantOptions po;
     po.domain = options.domain;
     po.name = options.name;
@@ -122,6 +123,7 @@ struct Twin::Impl {
     message_reader = participant->reader(dds::Channel::kMessage, &message_listener);
     control_reader = participant->reader(dds::Channel::kControl, &control_listener);
     participant->reader(dds::Channel::kAgentStatus, &agent_status_listener);
+    policy_writer = participant->writer(dds::Channel::kPolicy, &policy_listener);
     observations.resize(model.num_uavs);
     frame.run_id(run_id);
     frame.links().reserve(static_cast<size_t>(model.num_uavs) * (model.num_uavs - 1));
@@ -295,6 +297,8 @@ struct Twin::Impl {
       if (!info.valid_data) continue;
       std::lock_guard<std::mutex> lock(mu);
       agent_names[s.participant()] = s.agent();
+      confirmations.note(s);
+      if (policy) cv.notify_all();
       if (auto unnamed = unnamed_second_writer_agents.find(s.participant());
           unnamed != unnamed_second_writer_agents.end()) {
         dds::log_line("agent " + s.participant() + " (of the two agents of UAV " + std::to_string(unnamed->second) +
@@ -344,6 +348,33 @@ struct Twin::Impl {
     isac::msg::ScenarioInfo info = dds::scenario_info(
         model, run_id, options.seed, static_cast<uint32_t>(options.deadline_ms), options.realtime, options.label);
     scenario_writer->write(&info);
+  }
+
+  // Offers `checkpoint` to this run's agents from episode `from_episode` on (mu held).
+  void publish_policy(std::shared_ptr<const PolicyCheckpoint> checkpoint, uint32_t from_episode) {
+    policy = std::move(checkpoint);
+    policy_from_episode = from_episode;
+    policy_confirmed = false;
+    isac::msg::PolicyOffer offer = make_policy_offer(*policy, run_id, from_episode);
+    policy_writer->write(&offer);
+    dds::log_line("offering policy " + policy->name + " (sha256 " + policy->sha256.substr(0, 12) + ", " +
+                  std::to_string(policy->bytes.size()) + " bytes) from episode " + std::to_string(from_episode));
+  }
+
+  // Before episode `episode`: when it plays an offered checkpoint not yet confirmed, waits
+  // (options.policy_wait_ms at most) until the agents confirm it for every UAV.
+  void wait_for_policy(uint32_t episode) {
+    std::unique_lock<std::mutex> lock(mu);
+    if (!policy || policy_confirmed || episode < policy_from_episode) return;
+    const std::string sha = policy->sha256;
+    const auto ready = [&] { return stop_requested || confirmations.confirmed(run_id, sha, episode, model.num_uavs); };
+    if (!cv.wait_for(lock, std::chrono::milliseconds(options.policy_wait_ms), ready)) {
+      dds::log_line("warning: episode " + std::to_string(episode) + " starts without every agent on policy " +
+                    policy->name + ": " + confirmations.unconfirmed(run_id, sha, episode, model.num_uavs));
+    } else if (!stop_requested) {
+      dds::log_line("every agent plays policy " + policy->name + " from episode " + std::to_string(episode));
+    }
+    policy_confirmed = true;
   }
 
   void publish_episode_event(isac::msg::EpisodeEventKind kind, uint32_t episode, const sim::EpisodeResult* r,
@@ -522,6 +553,10 @@ struct Twin::Impl {
     std::vector<sim::EpisodeResult> results;
     refuse_a_shared_domain();
     publish_scenario();
+    if (options.policy) {
+      std::lock_guard<std::mutex> lock(mu);
+      publish_policy(options.policy, 0);
+    }
     dds::log_line("run " + std::to_string(run_id) + " on domain " + std::to_string(options.domain) + ": " +
                   std::to_string(model.num_uavs) + " UAVs, " + std::to_string(model.config.episode.max_steps) +
                   " steps per episode, deadline " + std::to_string(options.deadline_ms) + " ms" +
@@ -538,6 +573,7 @@ struct Twin::Impl {
         std::lock_guard<std::mutex> lock(mu);
         current_episode = episode;
       }
+      wait_for_policy(episode);
       sim::reset_env(model, state, 0, sim::episode_world_seed(run_seed, episode));
       std::fill(actions.move.begin(), actions.move.end(), sim::kHoverMove);
       std::fill(actions.power.begin(), actions.power.end(), sim::kSilentPower);
@@ -658,6 +694,14 @@ struct Twin::Impl {
   std::set<std::string> agent_reports;
   // Agents that refused this run.
   std::set<std::string> refusing;
+  // The checkpoint offered on isac/policy (null: none), the episode it plays from, whether
+  // the agents confirmed it, and every agent's last status (who confirmed).
+  std::shared_ptr<const PolicyCheckpoint> policy;
+  uint32_t policy_from_episode = 0;
+  bool policy_confirmed = false;
+  PolicyConfirmations confirmations;
+  dds::CountingWriterListener policy_listener;
+  fdds::DataWriter* policy_writer = nullptr;
   std::unique_ptr<dds::Participant> participant;
   fdds::DataWriter *scenario_writer = nullptr, *state_writer = nullptr, *episode_writer = nullptr;
   // One writer per UAV, each in the UAV's partition.
@@ -750,7 +794,20 @@ TwinSnapshot Twin::snapshot() const {
     if (i.answered[m]) s.matched_uavs.push_back(static_cast<int>(m));
   }
   s.state = i.latest_state;
+  s.policy = i.policy;
+  s.policy_from_episode = i.policy_from_episode;
+  s.policy_confirmed = i.policy_confirmed;
   return s;
+}
+
+uint32_t Twin::offer_policy(std::shared_ptr<const PolicyCheckpoint> checkpoint) {
+  if (!checkpoint) throw std::invalid_argument("offer_policy: no checkpoint");
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  Impl& i = *impl_;
+  const uint32_t from = i.current_episode + 1;
+  i.publish_policy(std::move(checkpoint), from);
+  i.cv.notify_all();
+  return from;
 }
 
 }  // namespace isac::twin

@@ -23,6 +23,7 @@
 #include "services/sim/episode_stats.hpp"
 #include "services/sim/world.hpp"
 #include "services/twin/histogram.hpp"
+#include "services/twin/policy_offer.hpp"
 
 namespace isac::twin {
 
@@ -60,6 +61,11 @@ struct TwinSnapshot {
   std::vector<int> matched_uavs;
   // The last isac/state sample (with TwinOptions::keep_state; null before the first).
   std::shared_ptr<const isac::msg::ScenarioState> state;
+  // The checkpoint offered on isac/policy (null: the agents' own policies), the episode it
+  // plays from, and whether the agents confirmed it for that episode.
+  std::shared_ptr<const PolicyCheckpoint> policy;
+  uint32_t policy_from_episode = 0;
+  bool policy_confirmed = false;
 };
 
 // How a Twin runs.
@@ -96,6 +102,12 @@ struct TwinOptions {
   bool keep_state = false;
   // Called from run()'s thread after each finished episode (e.g. to record it).
   std::function<void(const FinishedEpisode&)> on_episode;
+  // A checkpoint offered to the agents on isac/policy from the run's first episode (null:
+  // the agents play their own policies).
+  std::shared_ptr<const PolicyCheckpoint> policy;
+  // Longest wait at the start of an episode for the agents to confirm an offered checkpoint
+  // (ms); after it the episode starts anyway and the log names the UAVs not confirmed.
+  int policy_wait_ms = 30000;
 };
 
 // What the twin measured since it started, in fixed memory: per step, observations
@@ -131,6 +143,9 @@ class Twin {
   std::string command(const TwinCommand& command);
   // Where the loop is now.
   TwinSnapshot snapshot() const;
+  // Offers `checkpoint` (not null) to the agents on isac/policy for the next episode, which
+  // waits until they confirm it (options.policy_wait_ms at most); returns that episode.
+  uint32_t offer_policy(std::shared_ptr<const PolicyCheckpoint> checkpoint);
 
  private:
   struct Impl;

@@ -103,7 +103,26 @@ api::TwinStatus TwinApi::status() const {
   st.step = s.step;
   st.matched_uavs = s.matched_uavs;
   st.participant_up = !s.finished;
+  if (s.policy) {
+    st.policy = s.policy->name;
+    st.policy_sha256 = s.policy->sha256;
+    st.policy_from_episode = s.policy_from_episode;
+    st.policy_confirmed = s.policy_confirmed;
+  }
   return st;
+}
+
+std::optional<std::pair<uint64_t, uint32_t>> TwinApi::offer_policy(std::shared_ptr<const PolicyCheckpoint> checkpoint) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (!twin_) return std::nullopt;
+  const uint32_t from = twin_->offer_policy(checkpoint);
+  policy_ = std::move(checkpoint);
+  return std::make_pair(twin_->run_id(), from);
+}
+
+std::shared_ptr<const PolicyCheckpoint> TwinApi::active_policy() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return policy_;
 }
 
 nlohmann::json TwinApi::scenario() const {

@@ -10,6 +10,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <utility>
 
 #include "services/api/run_history.hpp"
 #include "services/api/twin_control.hpp"
@@ -37,6 +38,11 @@ class TwinApi : public api::TwinControl {
   bool stop_requested() const;
   // Notes a stop from outside (a signal).
   void note_stop();
+  // Offers `checkpoint` to the live run's agents from its next episode (Twin::offer_policy)
+  // and keeps it for later runs; the run and that episode, or none when no run is live.
+  std::optional<std::pair<uint64_t, uint32_t>> offer_policy(std::shared_ptr<const PolicyCheckpoint> checkpoint);
+  // The checkpoint offered last (null: none), which a new run offers from its first episode.
+  std::shared_ptr<const PolicyCheckpoint> active_policy() const;
   // Called with every scenario a PUT has validated, before the PUT is accepted (a store keeps
   // it); a throw refuses nothing but fails the PUT, so no 2xx names an unrecorded change.
   void set_scenario_recorder(std::function<void(const nlohmann::json&)> recorder);
@@ -61,6 +67,7 @@ class TwinApi : public api::TwinControl {
   std::optional<uint64_t> reset_seed_;
   bool stop_ = false;
   std::function<void(const nlohmann::json&)> scenario_recorder_;
+  std::shared_ptr<const PolicyCheckpoint> policy_;
 };
 
 }  // namespace isac::twin

@@ -18,4 +18,19 @@ if(ISAC_WITH_DDS)
   add_dependencies(api_twin_tests isac-twin isac-agent)
   isac_project_target(api_twin_tests)
   gtest_discover_tests(api_twin_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 240)
+
+  # Policy activation end to end (the learned policy: LibTorch builds only).
+  if(TARGET isac_policy)
+    add_executable(api_policy_tests twin_policy_test.cpp)
+    target_compile_definitions(api_policy_tests PRIVATE
+      ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
+      ISAC_MODELS_DIR="${CMAKE_SOURCE_DIR}/models"
+      ISAC_TWIN_EXE="$<TARGET_FILE:isac-twin>"
+      ISAC_AGENT_EXE="$<TARGET_FILE:isac-agent>"
+      ISAC_CLI_EXE="$<TARGET_FILE:isac>")
+    target_link_libraries(api_policy_tests PRIVATE isac_api isac_dds isac_scripted isac_digest isac_test_support GTest::gtest_main)
+    add_dependencies(api_policy_tests isac-twin isac-agent isac)
+    isac_project_target(api_policy_tests)
+    gtest_discover_tests(api_policy_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  endif()
 endif()

@@ -4,15 +4,19 @@
 #include <httplib.h>
 
 #include <algorithm>
+#include <map>
 #include <mutex>
+#include <regex>
 #include <set>
 #include <sstream>
 
 #include <gtest/gtest.h>
 
+#include "services/api/policy_control.hpp"
 #include "services/api/problem.hpp"
 #include "services/api/server.hpp"
 #include "services/sim/json_reader.hpp"
+#include "tests/support/json_schema.hpp"
 
 namespace {
 
@@ -61,10 +65,41 @@ class FakeTwin : public isac::api::TwinControl {
   }
 
   mutable std::mutex mu;
-  isac::api::TwinStatus st{42, 7, isac::api::Mode::kRunning, 1, 5, 3, {0, 1, 2}, "dds", true};
+  isac::api::TwinStatus st{42, 7, isac::api::Mode::kRunning, 1, 5, 3, {0, 1, 2}, "dds", true, "", std::nullopt, false};
   std::optional<json> pending;
   json state = nullptr;
   std::vector<Command> commands;
+};
+
+// Checkpoints and activations, recorded.
+class FakePolicy : public isac::api::PolicyControl {
+ public:
+  std::vector<isac::api::CheckpointInfo> checkpoints() const override {
+    isac::api::CheckpointInfo c;
+    c.id = "models/paper.pt";
+    c.path = "/x/models/paper.pt";
+    c.bytes = 195325;
+    c.modified = "2026-12-14T21:54:00Z";
+    c.sha256 = std::string(64, 'a');
+    return {c};
+  }
+  std::variant<isac::api::PolicyActivation, isac::api::Refusal> activate(const std::string& reference) override {
+    std::lock_guard<std::mutex> lock(mu);
+    activated.push_back(reference);
+    if (reference.find("..") != std::string::npos) {
+      throw isac::sim::ConfigError("checkpoint = \"" + reference +
+                                   "\": expected a checkpoint inside the models folder");
+    }
+    if (reference == "models/missing.pt") throw std::out_of_range("no checkpoint models/missing.pt");
+    if (reference == "models/misfit.pt") {
+      return isac::api::Refusal{
+          "checkpoint models/misfit.pt does not fit the scenario: policy.obs_size = 38: the "
+          "scenario has 62"};
+    }
+    return isac::api::PolicyActivation{reference, std::string(64, 'b'), 42, 2};
+  }
+  mutable std::mutex mu;
+  std::vector<std::string> activated;
 };
 
 class ApiServerTest : public ::testing::Test {
@@ -73,7 +108,9 @@ class ApiServerTest : public ::testing::Test {
     isac::api::ApiOptions o;
     o.token = token;
     o.body_limit_bytes = limit;
-    server = std::make_unique<isac::api::ApiServer>(twin, history, o);
+    isac::api::ApiParts parts;
+    parts.policy = &policy;
+    server = std::make_unique<isac::api::ApiServer>(twin, history, o, parts);
     client = std::make_unique<httplib::Client>("127.0.0.1", server->port());
   }
   void SetUp() override { start(); }
@@ -99,7 +136,20 @@ class ApiServerTest : public ::testing::Test {
     return client->Post(path.c_str(), headers, body, "application/json");
   }
 
+  // Expects `r` to be an answer docs/openapi.json documents for `method` on `path` (its path
+  // key), with a body that validates against the documented schema.
+  static void expect_documented(const httplib::Result& r, const std::string& path, const std::string& method) {
+    ASSERT_TRUE(r) << method << " " << path;
+    const std::string type = r->get_header_value("Content-Type");
+    // A JSON body is checked as JSON; text (Prometheus, CSV) as a string.
+    const json body = type.find("json") != std::string::npos ? json::parse(r->body) : json(r->body);
+    const auto errors =
+        isac::testing::response_schema_errors(isac::api::openapi_document(), path, method, r->status, type, body);
+    for (const std::string& e : errors) ADD_FAILURE() << e << "\n" << r->body.substr(0, 400);
+  }
+
   FakeTwin twin;
+  FakePolicy policy;
   isac::api::MemoryRunHistory history;
   std::unique_ptr<isac::api::ApiServer> server;
   std::unique_ptr<httplib::Client> client;
@@ -364,18 +414,79 @@ TEST_F(ApiServerTest, OpenApiListsEveryRouteAndEveryListedRouteAnswers) {
   EXPECT_EQ(listed, served);
   twin.state = {{"step", 0}};
   twin.st.mode = isac::api::Mode::kPaused;
+  // A good request body per mutating route (the others get "{}": a documented 4xx at least).
+  const std::map<std::string, std::string> bodies = {
+      {"POST /api/v1/control", R"({"command": "pause"})"},
+      {"PUT /api/v1/scenario", twin.scenario().dump()},
+      {"POST /api/v1/policy", R"({"checkpoint": "models/paper.pt"})"},
+  };
   for (const std::string& entry : listed) {
     const std::string method = entry.substr(0, entry.find(' ')), path = entry.substr(entry.find(' ') + 1);
-    httplib::Result res = method == "GET"    ? client->Get(path.c_str())
-                          : method == "POST" ? post(path, R"({"command": "pause"})")
-                                             : client->Put(path.c_str(), twin.scenario().dump(), "application/json");
+    // A path with {id} segments is asked for id 1.
+    const std::string concrete = std::regex_replace(path, std::regex("\\{[a-z_]+\\}"), "1");
+    const auto body = bodies.find(entry);
+    const std::string text = body == bodies.end() ? "{}" : body->second;
+    httplib::Result res = method == "GET"      ? client->Get(concrete.c_str())
+                          : method == "POST"   ? post(concrete, text)
+                          : method == "DELETE" ? client->Delete(concrete.c_str())
+                                               : client->Put(concrete.c_str(), text, "application/json");
     ASSERT_TRUE(res) << entry;
-    EXPECT_LT(res->status, 300) << entry << ": " << res->body;
-    // Each answer's status is one the document lists for the operation.
+    if (body != bodies.end() || (method == "GET" && concrete == path)) {
+      EXPECT_LT(res->status, 300) << entry << ": " << res->body;
+    }
+    // Each answer's status is one the document lists, and its body validates against the schema.
     std::string m = method;
     std::transform(m.begin(), m.end(), m.begin(), ::tolower);
-    EXPECT_TRUE(doc["paths"][path][m]["responses"].contains(std::to_string(res->status))) << entry;
+    expect_documented(res, path, m);
   }
+}
+
+TEST_F(ApiServerTest, CheckpointsAreListedAndPolicyActivationIsCheckedAndAnswered) {
+  auto r = client->Get("/api/v1/checkpoints");
+  expect_documented(r, "/api/v1/checkpoints", "get");
+  EXPECT_EQ(json::parse(r->body)["checkpoints"][0]["id"], "models/paper.pt");
+  r = post("/api/v1/policy", R"({"checkpoint": "models/paper.pt"})");
+  expect_documented(r, "/api/v1/policy", "post");
+  ASSERT_EQ(r->status, 202) << r->body;
+  EXPECT_EQ(json::parse(r->body)["from_episode"], 2);
+  // A training job's id as an integer names its checkpoint.
+  r = post("/api/v1/policy", R"({"checkpoint": 3})");
+  ASSERT_EQ(r->status, 202) << r->body;
+  EXPECT_EQ(policy.activated.back(), "jobs/3");
+  // Bad bodies: missing, wrong types, empty, unknown keys, huge or negative ids, not JSON.
+  for (const std::string& bad :
+       {std::string(R"({})"), std::string(R"({"checkpoint": ""})"), std::string(R"({"checkpoint": true})"),
+        std::string(R"({"checkpoint": ["models/paper.pt"]})"), std::string(R"({"checkpoint": null})"),
+        std::string(R"({"checkpoint": -1})"), std::string(R"({"checkpoint": 0})"),
+        std::string(R"({"checkpoint": 99999999999999999999999})"), std::string(R"({"checkpoint": 1.5})"),
+        std::string(R"({"checkpoint": "models/paper.pt", "force": true})"), std::string(R"("models/paper.pt")"),
+        std::string(R"({"checkpoint": "models/paper.pt")")}) {
+    const auto res = post("/api/v1/policy", bad);
+    expect_documented(res, "/api/v1/policy", "post");
+    const json p = problem(res, 400);
+    if (bad != R"({"checkpoint": "models/paper.pt")" && bad != R"("models/paper.pt")") {
+      EXPECT_TRUE(p.value("field", "") == "checkpoint" || p.value("field", "") == "force") << bad << " " << p;
+    }
+  }
+  EXPECT_EQ(problem(client->Post("/api/v1/policy", "", "application/json"), 400)["status"], 400);
+  // Traversal is refused naming the field (the twin confines paths; the fake refuses "..").
+  problem(post("/api/v1/policy", R"({"checkpoint": "models/../../etc/passwd"})"), 400, "checkpoint");
+  problem(post("/api/v1/policy", R"({"checkpoint": "models/missing.pt"})"), 404);
+  const json misfit = problem(post("/api/v1/policy", R"({"checkpoint": "models/misfit.pt"})"), 409, "checkpoint");
+  EXPECT_NE(misfit["detail"].get<std::string>().find("policy.obs_size = 38: the scenario has 62"), std::string::npos);
+  problem(client->Get("/api/v1/policy"), 405);
+}
+
+TEST_F(ApiServerTest, PolicyNeedsTheBearerTokenAndIs503WithoutThePart) {
+  start("s3cret");
+  problem(post("/api/v1/policy", R"({"checkpoint": "models/paper.pt"})"), 401);
+  const auto ok = post("/api/v1/policy", R"({"checkpoint": "models/paper.pt"})", {{"Authorization", "Bearer s3cret"}});
+  ASSERT_TRUE(ok);
+  EXPECT_EQ(ok->status, 202);
+  // A server without the policy part.
+  server = std::make_unique<isac::api::ApiServer>(twin, history, isac::api::ApiOptions{});
+  client = std::make_unique<httplib::Client>("127.0.0.1", server->port());
+  problem(client->Get("/api/v1/checkpoints"), 503);
 }
 
 }  // namespace

@@ -5,9 +5,9 @@ target_link_libraries(isac PRIVATE isac_sim isac_scripted isac_cli)
 isac_project_target(isac)
 # The learning subcommands (train, bench train, eval --policy CHECKPOINT) when LibTorch is built.
 if(TARGET isac_train)
-  target_sources(isac PRIVATE cmd_train.cpp cmd_figures.cpp)
+  target_sources(isac PRIVATE cmd_train.cpp cmd_figures.cpp cmd_checkpoint.cpp)
   target_compile_definitions(isac PRIVATE ISAC_HAVE_TORCH=1)
-  target_link_libraries(isac PRIVATE isac_train isac_policy)
+  target_link_libraries(isac PRIVATE isac_train isac_policy isac_digest)
 endif()
 # isac monitor, when the DDS twin is built.
 if(TARGET isac_dds)

@@ -16,6 +16,8 @@ int run_bench(int argc, char** argv, int first);
 int run_train(int argc, char** argv, int first);
 // isac bench train [--envs N] [--updates N] [--json] [--config FILE] (LibTorch builds)
 int run_bench_train(int argc, char** argv, int first);
+// isac checkpoint FILE [--config FILE] [--json] (LibTorch builds)
+int run_checkpoint(int argc, char** argv, int first);
 // isac figures --out DIR [...] (LibTorch builds)
 int run_figures(int argc, char** argv, int first);
 // isac monitor [--domain N] [--uav ID] [--field NAME] [--count N] [--events] [--statistics] (DDS builds)

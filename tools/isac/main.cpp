@@ -34,6 +34,7 @@ const Subcommand kSubcommands[] = {
 #endif
 #ifdef ISAC_HAVE_TORCH
     {"train", "isac train --config FILE --out DIR [--seed N] [--epochs N] [--resume DIR]", isac::cli::run_train},
+    {"checkpoint", "isac checkpoint FILE [--config FILE] [--json]", isac::cli::run_checkpoint},
     {"figures",
      "isac figures --out DIR [--config FILE] [--epochs N] [--seeds N] [--episodes-per-epoch N] "
      "[--eval-seeds N] [--eval-episodes N] [--jobs N] [--quick]",
