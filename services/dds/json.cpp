@@ -126,7 +126,11 @@ json to_json(const isac::msg::AgentStatus& s) {
           {"state", agent_state_name(s.state())},
           {"uav_ids", s.uav_ids()},
           {"unserved_uav_ids", s.unserved_uav_ids()},
-          {"reason", s.reason()}};
+          {"reason", s.reason()},
+          {"policy", s.policy()},
+          {"policy_sha256", s.policy_sha256()},
+          {"policy_run_id", s.policy_run_id()},
+          {"policy_from_episode", s.policy_from_episode()}};
 }
 
 json to_json(const isac::msg::ScenarioInfo& i) {
