@@ -30,6 +30,7 @@
 #include "services/cli/validated_config.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/json.hpp"
+#include "services/dds/security.hpp"
 #include "services/dds/stop_signal.hpp"
 #include "services/sim/config.hpp"
 #include "services/twin/twin.hpp"
@@ -38,7 +39,14 @@
 namespace {
 
 // Starts an agent process (output to `log`); returns its pid.
-pid_t spawn_agent(const std::vector<std::string>& args, const std::string& log) {
+// The --security PKI folder ("" = security off).
+std::string security_pki;
+
+pid_t spawn_agent(std::vector<std::string> args, const std::string& log) {
+  if (!security_pki.empty()) {
+    args.push_back("--security");
+    args.push_back(security_pki + "/agent");
+  }
   return isac::test_support::spawn_process(ISAC_AGENT_EXE, args, "/dev/null", log, /*append=*/true);
 }
 
@@ -156,17 +164,20 @@ int main(int argc, char** argv) {
   isac::dds::StopSignal signals([&forward](int) { forward.stop(); });
   const char* const usage =
       "twin_latency [--agents 5,20,50] [--uavs-per-agent K] [--steps N] [--policy NAME|CHECKPOINT.pt] "
-      "[--config FILE] [--json]";
+      "[--config FILE] [--security PKI] [--json]";
   return isac::cli::run_with_exit_codes("twin_latency", usage, [&] {
-    isac::cli::Args args(argc, argv, 1, {"--config", "--policy", "--agents", "--steps", "--uavs-per-agent"},
-                         {"--json"});
+    isac::cli::Args args(argc, argv, 1,
+                         {"--config", "--policy", "--agents", "--steps", "--uavs-per-agent", "--security"}, {"--json"});
     const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
     const std::string list = args.text_or("--agents", "5,20,50");
     const int per_agent = static_cast<int>(args.integer_or("--uavs-per-agent", 1, 1, 100));
     const int steps = static_cast<int>(args.integer_or("--steps", 500, 20, 1000000));
     const std::string policy = args.text_or("--policy", "greedy");
     const bool json = args.has("--json");
+    // DDS Security: a folder of scripts/make-dds-pki (the twin uses PKI/twin, agents PKI/agent).
+    security_pki = args.text_or("--security", "");
     args.finish();
+    if (!security_pki.empty()) isac::dds::set_security_dir(security_pki + "/twin");
     if (!policy.ends_with(".pt") && !isac::scripted::is_scripted_policy(policy))
       throw isac::cli::UsageError("--policy \"" + policy + "\": expected " +
                                   isac::scripted::scripted_policy_list("a checkpoint file (.pt)"));

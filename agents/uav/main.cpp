@@ -10,6 +10,7 @@
 #include "services/cli/validated_config.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/participant.hpp"
+#include "services/dds/security.hpp"
 #include "services/dds/stop_signal.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/json_reader.hpp"
@@ -18,10 +19,10 @@ namespace {
 
 const std::string kUsage = "isac-agent (--policy " + isac::scripted::scripted_policy_choices() +
                            " | --checkpoint FILE) --uav ID[,ID...] [--domain N]\n"
-                           "           [--config FILE] [--once] [--statistics] [--verbose]";
+                           "           [--config FILE] [--security DIR] [--once] [--statistics] [--verbose]";
 
 int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forward) {
-  isac::cli::Args args(argc, argv, 1, {"--policy", "--checkpoint", "--domain", "--uav", "--config"},
+  isac::cli::Args args(argc, argv, 1, {"--policy", "--checkpoint", "--domain", "--uav", "--config", "--security"},
                        {"--once", "--statistics", "--verbose"});
   isac::uav::AgentOptions o;
   o.backend.policy = args.text_or("--policy", "");
@@ -32,7 +33,10 @@ int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forwa
   o.once = args.has("--once");
   o.statistics = args.has("--statistics");
   const bool verbose = args.has("--verbose");
+  const std::string security = args.text_or("--security", "");
   args.finish();
+  // DDS Security from the identity folder (or $ISAC_DDS_SECURITY); a missing file is named.
+  if (!security.empty()) isac::dds::set_security_dir(security);
   if (o.backend.policy.empty() == o.backend.checkpoint.empty()) {
     throw isac::cli::UsageError("give exactly one of --policy and --checkpoint");
   }

@@ -16,6 +16,7 @@
 #include "isac_idl/isacPubSubTypes.h"
 #include "isac_idl/isacTypeObject.h"
 #include "services/dds/health.hpp"
+#include "services/dds/security.hpp"
 
 namespace isac::dds {
 
@@ -53,6 +54,12 @@ fdds::TypeSupport type_of(Channel channel) {
       return fdds::TypeSupport(new isac::msg::PolicyOfferPubSubType());
   }
   throw std::logic_error("type_of: unknown channel");
+}
+
+// With DDS Security on, the likely reason an endpoint is refused.
+std::string denied_hint() {
+  const std::string dir = security_dir();
+  return dir.empty() ? "" : " (DDS Security: the permissions of " + dir + " do not allow it?)";
 }
 
 bool network_allowed() {
@@ -117,6 +124,7 @@ fdds::DomainParticipantQos participant_qos(const std::string& name, bool statist
   if (statistics) {
     qos.properties().properties().emplace_back("fastdds.statistics", kStatisticsTopics);
   }
+  if (const std::string dir = security_dir(); !dir.empty()) apply_security(qos, dir);
   return qos;
 }
 
@@ -209,7 +217,7 @@ fdds::DataWriter* Participant::writer(Channel channel, fdds::DataWriterListener*
   fdds::Publisher* pub = publisher_for(partitions);
   fdds::DataWriter* w =
       pub->create_datawriter(topic(channel), writer_qos(*pub, channel), listener, fdds::StatusMask::all());
-  if (!w) throw std::runtime_error(std::string("cannot create a writer on ") + topic_name(channel));
+  if (!w) throw std::runtime_error(std::string("cannot create a writer on ") + topic_name(channel) + denied_hint());
   return w;
 }
 
@@ -219,7 +227,7 @@ fdds::DataReader* Participant::reader(Channel channel, fdds::DataReaderListener*
   fdds::TopicDescription* description = filtered ? filtered : static_cast<fdds::TopicDescription*>(topic(channel));
   fdds::DataReader* r =
       sub->create_datareader(description, reader_qos(*sub, channel), listener, fdds::StatusMask::all());
-  if (!r) throw std::runtime_error(std::string("cannot create a reader on ") + topic_name(channel));
+  if (!r) throw std::runtime_error(std::string("cannot create a reader on ") + topic_name(channel) + denied_hint());
   return r;
 }
 

@@ -16,6 +16,7 @@
 #include "services/dds/health.hpp"
 #include "services/dds/json.hpp"
 #include "services/dds/participant.hpp"
+#include "services/dds/security.hpp"
 #include "services/dds/stop_signal.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/episode_stats.hpp"
@@ -30,7 +31,8 @@ namespace {
 const char* const kUsage =
     "isac-twin [--config FILE] [--domain N] [--seed S] [--episodes N] [--deadline-ms D] [--realtime]\n"
     "          [--join-timeout-ms T] [--resend-ms T] [--label NAME] [--discovery-ms T] [--statistics]\n"
-    "          [--http HOST:PORT] [--api-token-file FILE] [--data DIR] [--models DIR] [--paused] [--verbose]";
+    "          [--http HOST:PORT] [--api-token-file FILE] [--data DIR] [--models DIR] [--paused]\n"
+    "          [--security DIR] [--verbose]";
 
 // The data folder with --http when --data is not given.
 const char* const kDefaultDataDir = "runs/twin";
@@ -53,10 +55,11 @@ isac::api::ApiOptions http_options(const std::string& text) {
 
 int run(int argc, char** argv, const isac::dds::StopSignal& signals,
         isac::dds::StopForwarder<isac::twin::Twin>& forward) {
-  isac::cli::Args args(argc, argv, 1,
-                       {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms",
-                        "--resend-ms", "--label", "--discovery-ms", "--http", "--api-token-file", "--data", "--models"},
-                       {"--realtime", "--statistics", "--verbose", "--paused"});
+  isac::cli::Args args(
+      argc, argv, 1,
+      {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms", "--resend-ms", "--label",
+       "--discovery-ms", "--http", "--api-token-file", "--data", "--models", "--security"},
+      {"--realtime", "--statistics", "--verbose", "--paused"});
   isac::twin::TwinOptions o;
   const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
   o.domain = static_cast<int>(args.integer_or("--domain", 0, 0, isac::dds::kMaxDomainId));
@@ -77,9 +80,12 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   const bool data_given = !data_arg.empty();
   const std::string data_dir = data_given ? data_arg : kDefaultDataDir;
   const std::string models_arg = args.text_or("--models", "");
+  const std::string security = args.text_or("--security", "");
   o.label = label;
   args.finish();
   isac::dds::set_log_identity("isac-twin", verbose);
+  // DDS Security from the identity folder (or $ISAC_DDS_SECURITY); a missing file is named.
+  if (!security.empty()) isac::dds::set_security_dir(security);
   if (http.empty() && (o.start_paused || !token_file.empty())) {
     throw isac::cli::UsageError(std::string(o.start_paused ? "--paused" : "--api-token-file") +
                                 ": needs --http (nothing else can start or authorize the twin)");

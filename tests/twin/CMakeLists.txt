@@ -6,9 +6,10 @@
 # domain ids.
 add_executable(twin_tests
   validate_test.cpp qos_test.cpp wire_test.cpp twin_process_test.cpp twin_memory_test.cpp profile_test.cpp
-  two_twins_test.cpp agent_faults_test.cpp answer_claim_test.cpp)
+  two_twins_test.cpp agent_faults_test.cpp answer_claim_test.cpp security_test.cpp)
 target_compile_definitions(twin_tests PRIVATE
   ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
+  ISAC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   ISAC_TWIN_EXE="$<TARGET_FILE:isac-twin>"
   ISAC_AGENT_EXE="$<TARGET_FILE:isac-agent>"
   ISAC_CLI_EXE="$<TARGET_FILE:isac>")

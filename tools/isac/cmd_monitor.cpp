@@ -16,6 +16,7 @@
 #include "services/dds/health.hpp"
 #include "services/dds/json.hpp"
 #include "services/dds/participant.hpp"
+#include "services/dds/security.hpp"
 #include "services/dds/stop_signal.hpp"
 #include "tools/isac/commands.hpp"
 
@@ -128,7 +129,7 @@ int run_monitor(int argc, char** argv, int first) {
   // First, before any DDS thread exists: SIGINT/SIGTERM end the monitor cleanly.
   dds::StopForwarder<Printer> forward;
   dds::StopSignal signals([&forward](int) { forward.stop(); });
-  Args args(argc, argv, first, {"--domain", "--uav", "--field", "--count"},
+  Args args(argc, argv, first, {"--domain", "--uav", "--field", "--count", "--security"},
             {"--events", "--agents", "--statistics", "--verbose"});
   dds::ParticipantOptions po;
   po.domain = static_cast<int>(args.integer_or("--domain", 0, 0, dds::kMaxDomainId));
@@ -140,8 +141,11 @@ int run_monitor(int argc, char** argv, int first) {
   const bool events = args.has("--events");
   const bool agents = args.has("--agents");
   const bool verbose = args.has("--verbose");
+  const std::string security = args.text_or("--security", "");
   args.finish();
   dds::set_log_identity("isac monitor", verbose);
+  // DDS Security from the identity folder (or $ISAC_DDS_SECURITY); a missing file is named.
+  if (!security.empty()) dds::set_security_dir(security);
   Printer printer(uav, field, count);
   dds::DdsHealth health;
   dds::CountingReaderListener state_listener(health, "isac/state reader",

@@ -29,7 +29,9 @@ const Subcommand kSubcommands[] = {
      "                   [--config FILE]  (threads: default every core)",
      isac::cli::run_bench},
 #ifdef ISAC_WITH_DDS
-    {"monitor", "isac monitor [--domain N] [--uav ID] [--field NAME] [--count N] [--events] [--agents] [--statistics]",
+    {"monitor",
+     "isac monitor [--domain N] [--uav ID] [--field NAME] [--count N] [--events] [--agents] [--statistics]\n"
+     "               [--security DIR]",
      isac::cli::run_monitor},
 #endif
 #ifdef ISAC_HAVE_TORCH
