@@ -6,6 +6,7 @@
 #include <cstring>
 #include <memory>
 #include <random>
+#include <sstream>
 #include <stdexcept>
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
@@ -124,8 +125,47 @@ fdds::DomainParticipantQos participant_qos(const std::string& name, bool statist
   if (statistics) {
     qos.properties().properties().emplace_back("fastdds.statistics", kStatisticsTopics);
   }
+  apply_transport_choice(qos, transport_choice());
   if (const std::string dir = security_dir(); !dir.empty()) apply_security(qos, dir);
   return qos;
+}
+
+TransportChoice transport_choice() {
+  const char* env = std::getenv("ISAC_DDS_TRANSPORT");
+  const std::string text = env ? env : "";
+  TransportChoice c;
+  if (text.empty() || text == "loopback") return c;
+  const auto fail = [&] {
+    throw std::runtime_error("ISAC_DDS_TRANSPORT = " + text +
+                             ": expected loopback, udp, or udp:ADDRESS[,ADDRESS...] (IPv4 addresses of this host)");
+  };
+  if (text == "udp") {
+    c.kind = TransportChoice::Kind::kUdp;
+    return c;
+  }
+  if (text.rfind("udp:", 0) != 0 || text.size() == 4) fail();
+  c.kind = TransportChoice::Kind::kUdp;
+  std::stringstream list(text.substr(4));
+  for (std::string a; std::getline(list, a, ',');) {
+    int parts = 0;
+    std::stringstream octets(a);
+    for (std::string o; std::getline(octets, o, '.'); ++parts) {
+      if (o.empty() || o.size() > 3 || o.find_first_not_of("0123456789") != std::string::npos || std::stoi(o) > 255)
+        fail();
+    }
+    if (parts != 4) fail();
+    c.whitelist.push_back(a);
+  }
+  return c;
+}
+
+void apply_transport_choice(fdds::DomainParticipantQos& qos, const TransportChoice& choice) {
+  if (choice.kind == TransportChoice::Kind::kLoopback) return;
+  qos.transport().use_builtin_transports = false;
+  qos.transport().user_transports.clear();
+  auto udp = std::make_shared<frtps::UDPv4TransportDescriptor>();
+  udp->interfaceWhiteList = choice.whitelist;
+  qos.transport().user_transports.push_back(udp);
 }
 
 Participant::Participant(const ParticipantOptions& options) {

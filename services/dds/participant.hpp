@@ -48,6 +48,24 @@ bool is_loopback_only(const eprosima::fastdds::dds::DomainParticipantQos& qos, s
 // a process's first participant on.
 eprosima::fastdds::dds::DomainParticipantQos participant_qos(const std::string& name, bool statistics);
 
+// The transports a deployment chose with ISAC_DDS_TRANSPORT: `loopback` (the default: UDPv4 on
+// 127.0.0.1 and shared memory, or the loaded XML profile's), `udp` (UDPv4 on every interface,
+// no shared memory: containers, several hosts) or `udp:ADDR[,ADDR...]` (UDPv4 on those
+// interfaces only). Discovery is then multicast on those interfaces, or a Fast DDS discovery
+// server when ROS_DISCOVERY_SERVER is set (Fast DDS reads it itself).
+struct TransportChoice {
+  enum class Kind { kLoopback, kUdp };
+  Kind kind = Kind::kLoopback;
+  // kUdp: the interface addresses (empty = every interface).
+  std::vector<std::string> whitelist;
+};
+
+// ISAC_DDS_TRANSPORT parsed; throws std::runtime_error naming the variable for anything else.
+TransportChoice transport_choice();
+
+// Replaces the transports of `qos` by `choice`'s (nothing for kLoopback).
+void apply_transport_choice(eprosima::fastdds::dds::DomainParticipantQos& qos, const TransportChoice& choice);
+
 // How to create a Participant.
 struct ParticipantOptions {
   // DDS domain id in [0, kMaxDomainId].
