@@ -9,6 +9,8 @@
 #include <stdexcept>
 
 #include "services/api/http_util.hpp"
+#include "services/api/job_control.hpp"
+#include "services/api/job_routes.hpp"
 #include "services/api/problem.hpp"
 #include "services/cli/validated_config.hpp"
 #include "services/sim/config.hpp"
@@ -128,6 +130,10 @@ const std::vector<Route>& routes() {
       {"/api/v1/runs", {"GET"}},
       {"/api/v1/metrics", {"GET"}},
       {"/api/v1/openapi.json", {"GET"}},
+      {"/api/v1/training", {"GET", "POST"}},
+      {"/api/v1/training/{id}", {"GET", "DELETE"}},
+      {"/api/v1/evaluations", {"POST"}},
+      {"/api/v1/evaluations/{id}", {"GET"}},
   };
   return kRoutes;
 }
@@ -185,7 +191,8 @@ std::string read_token_file(const std::string& path) {
   return token;
 }
 
-nlohmann::json metrics_json(const TwinMetrics& m, const std::map<std::pair<std::string, int>, uint64_t>& requests) {
+nlohmann::json metrics_json(const TwinMetrics& m, const std::map<std::pair<std::string, int>, uint64_t>& requests,
+                            const JobMetrics* jobs) {
   nlohmann::json counters = nlohmann::json::object();
   for (const CounterValue& c : m.counters) counters[c.name] = c.value;
   nlohmann::json buckets = nlohmann::json::array();
@@ -214,10 +221,18 @@ nlohmann::json metrics_json(const TwinMetrics& m, const std::map<std::pair<std::
                       {"efficiency", m.last_step->efficiency}};
   }
   if (m.last_episode) j["last_episode"] = to_json(*m.last_episode);
+  if (jobs) {
+    nlohmann::json by_state = nlohmann::json::object();
+    for (const auto& [state, count] : jobs->training_by_state) by_state[state] = count;
+    j["training"] = {{"jobs", by_state},
+                     {"running_epoch", jobs->running_epoch ? nlohmann::json(*jobs->running_epoch) : nullptr},
+                     {"running_coverage", jobs->running_coverage ? nlohmann::json(*jobs->running_coverage) : nullptr}};
+  }
   return j;
 }
 
-std::string metrics_text(const TwinMetrics& m, const std::map<std::pair<std::string, int>, uint64_t>& requests) {
+std::string metrics_text(const TwinMetrics& m, const std::map<std::pair<std::string, int>, uint64_t>& requests,
+                         const JobMetrics* jobs) {
   std::ostringstream out;
   const StepMetrics step = m.last_step.value_or(StepMetrics{});
   single_metric(out, "isac_step_coverage_ratio", "gauge", "Coverage after the last step (fraction of targets).",
@@ -253,6 +268,17 @@ std::string metrics_text(const TwinMetrics& m, const std::map<std::pair<std::str
          "# TYPE isac_http_requests_total counter\n";
   for (const auto& [key, count] : requests) {
     out << "isac_http_requests_total{route=\"" << key.first << "\",status=\"" << key.second << "\"} " << count << '\n';
+  }
+  if (jobs) {
+    out << "# HELP isac_training_jobs Training jobs, by state.\n# TYPE isac_training_jobs gauge\n";
+    for (const auto& [state, count] : jobs->training_by_state) {
+      out << "isac_training_jobs{state=\"" << state << "\"} " << count << '\n';
+    }
+    single_metric(out, "isac_training_epoch", "gauge", "Epochs the running training job finished (0 when none runs).",
+                  static_cast<double>(jobs->running_epoch.value_or(0)));
+    single_metric(out, "isac_training_coverage_ratio", "gauge",
+                  "Mean coverage of the running training job's last epoch (0 when none runs).",
+                  jobs->running_coverage.value_or(0.0));
   }
   return out.str();
 }
@@ -318,7 +344,9 @@ struct ApiServer::Handlers {
     if (path == "/livez") return answer_json(res, {{"status", "alive"}});
     if (path == "/readyz") return readyz(res);
     if (path == "/metrics") {
-      res.set_content(metrics_text(s.twin_.metrics(), s.request_counts()), "text/plain; version=0.0.4; charset=utf-8");
+      const std::optional<JobMetrics> jobs = job_metrics();
+      res.set_content(metrics_text(s.twin_.metrics(), s.request_counts(), jobs ? &*jobs : nullptr),
+                      "text/plain; version=0.0.4; charset=utf-8");
       return;
     }
     if (path == "/api/v1/status") return answer_json(res, status_json(s.twin_.status()));
@@ -335,9 +363,19 @@ struct ApiServer::Handlers {
       for (const RunRecord& r : s.history_.runs()) runs.push_back(to_json(r));
       return answer_json(res, {{"runs", runs}});
     }
-    if (path == "/api/v1/metrics") return answer_json(res, metrics_json(s.twin_.metrics(), s.request_counts()));
+    if (path == "/api/v1/metrics") {
+      const std::optional<JobMetrics> jobs = job_metrics();
+      return answer_json(res, metrics_json(s.twin_.metrics(), s.request_counts(), jobs ? &*jobs : nullptr));
+    }
+    if (is_job_route(path)) return serve_job_route(s.parts_.jobs, path, method, req, res);
     if (path == "/api/v1/openapi.json") return answer_json(res, openapi_document());
     answer_problem(res, {500, "", "route " + path + " has no handler", "", ""});
+  }
+
+  // The jobs' metrics when the twin runs jobs.
+  std::optional<JobMetrics> job_metrics() const {
+    if (!s.parts_.jobs) return std::nullopt;
+    return s.parts_.jobs->job_metrics();
   }
 
   static nlohmann::json status_json(const TwinStatus& st) {

@@ -52,6 +52,7 @@ const nlohmann::json& openapi_document();
 
 // The API's optional parts, each declared in its own header and owned by the program.
 class JobControl;
+struct JobMetrics;
 class EventHub;
 class PolicyControl;
 
@@ -97,11 +98,12 @@ class ApiServer {
   std::map<std::pair<std::string, int>, uint64_t> counts_;
 };
 
-// The metrics as JSON (GET /api/v1/metrics).
-nlohmann::json metrics_json(const TwinMetrics& metrics,
-                            const std::map<std::pair<std::string, int>, uint64_t>& requests);
+// The metrics as JSON (GET /api/v1/metrics); `jobs` adds the training jobs' (when the twin runs jobs).
+nlohmann::json metrics_json(const TwinMetrics& metrics, const std::map<std::pair<std::string, int>, uint64_t>& requests,
+                            const JobMetrics* jobs = nullptr);
 // The metrics in the Prometheus text format 0.0.4 (GET /metrics).
-std::string metrics_text(const TwinMetrics& metrics, const std::map<std::pair<std::string, int>, uint64_t>& requests);
+std::string metrics_text(const TwinMetrics& metrics, const std::map<std::pair<std::string, int>, uint64_t>& requests,
+                         const JobMetrics* jobs = nullptr);
 
 // Parses a POST /api/v1/control body (already JSON); throws sim::ConfigError naming the field.
 Command parse_command(const nlohmann::json& body);

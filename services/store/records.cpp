@@ -175,6 +175,33 @@ void from_json(const json& j, TrainingCurvePoint& p) {
   p.stats = j.value("stats", json::object());
 }
 
+void to_json(json& j, const Evaluation& e) {
+  j = json{{"id", e.id},
+           {"state", job_state_name(e.state)},
+           {"request", e.request},
+           {"config", e.config},
+           {"pid", optional_json(e.pid)},
+           {"created_at", e.created_at},
+           {"started_at", optional_json(e.started_at)},
+           {"ended_at", optional_json(e.ended_at)},
+           {"error", optional_json(e.error)},
+           {"result", e.result ? *e.result : json(nullptr)}};
+}
+
+void from_json(const json& j, Evaluation& e) {
+  e.id = j.at("id").get<int64_t>();
+  e.state = job_state_from_name(j.at("state").get<std::string>());
+  e.request = j.value("request", json::object());
+  e.config = j.value("config", json::object());
+  e.pid =
+      j.contains("pid") && !j.at("pid").is_null() ? std::optional<int64_t>(j.at("pid").get<int64_t>()) : std::nullopt;
+  e.created_at = j.value("created_at", std::string());
+  e.started_at = optional_string(j, "started_at");
+  e.ended_at = optional_string(j, "ended_at");
+  e.error = optional_string(j, "error");
+  e.result = j.contains("result") && !j.at("result").is_null() ? std::optional<json>(j.at("result")) : std::nullopt;
+}
+
 void to_json(json& j, const ScenarioChange& c) {
   j = json{{"id", c.id}, {"at", c.at}, {"config", c.config}, {"source", c.source}};
 }

@@ -1,5 +1,5 @@
 // Store records: the plain structs that services/store keeps (runs, episodes, training jobs,
-// training curve points, scenario changes) and their JSON form. uint64 ids and seeds are
+// training curve points, evaluations, scenario changes) and their JSON form. uint64 ids and seeds are
 // written to JSON as decimal strings (exact in every JSON reader, JavaScript included) and read
 // back from a string or a number. Times are ISO-8601 UTC text with milliseconds, set by the
 // store at the write ("2026-12-14T23:17:23.123Z").
@@ -111,6 +111,43 @@ struct TrainingCurvePoint {
   nlohmann::json stats = nlohmann::json::object();
 };
 
+// What an evaluation job is asked to do (create_evaluation's argument).
+struct NewEvaluation {
+  // The request as the API took it: policy, episodes, seed, comm, power (a JSON object).
+  nlohmann::json request = nlohmann::json::object();
+  // The scenario config it evaluates on (the twin's when it was asked).
+  nlohmann::json config = nlohmann::json::object();
+};
+
+// One evaluation job (an `isac eval --json` child process of the twin). Its states are a
+// training job's (JobState) and move the same way.
+struct Evaluation {
+  // Assigned by create_evaluation, increasing from 1.
+  int64_t id = 0;
+  JobState state = JobState::kQueued;
+  // What it was asked and the scenario it runs on.
+  nlohmann::json request = nlohmann::json::object();
+  nlohmann::json config = nlohmann::json::object();
+  // The child's pid once known.
+  std::optional<int64_t> pid;
+  // When it was created, started running and reached a terminal state.
+  std::string created_at;
+  std::optional<std::string> started_at, ended_at;
+  // Why it failed, and what `isac eval --json` printed when it finished (a JSON object).
+  std::optional<std::string> error;
+  std::optional<nlohmann::json> result;
+};
+
+// A state change of an evaluation (update_evaluation's argument); unset fields keep their value.
+struct EvaluationUpdate {
+  // The new state.
+  JobState state = JobState::kRunning;
+  // The child's pid, the failure, the result.
+  std::optional<int64_t> pid;
+  std::optional<std::string> error;
+  std::optional<nlohmann::json> result;
+};
+
 // One change of the scenario made through the API.
 struct ScenarioChange {
   // Assigned by the store, increasing from 1.
@@ -132,6 +169,8 @@ void to_json(nlohmann::json& j, const TrainingJob& t);
 void from_json(const nlohmann::json& j, TrainingJob& t);
 void to_json(nlohmann::json& j, const TrainingCurvePoint& p);
 void from_json(const nlohmann::json& j, TrainingCurvePoint& p);
+void to_json(nlohmann::json& j, const Evaluation& e);
+void from_json(const nlohmann::json& j, Evaluation& e);
 void to_json(nlohmann::json& j, const ScenarioChange& c);
 void from_json(const nlohmann::json& j, ScenarioChange& c);
 

@@ -210,6 +210,21 @@ CREATE TABLE training_curve (
   PRIMARY KEY (job_id, epoch)
 );
 )sql",
+    // 2 -> 3: evaluation jobs and their results.
+    R"sql(
+CREATE TABLE evaluations (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  state TEXT NOT NULL CHECK (state IN ('queued', 'running', 'finished', 'failed', 'cancelled')),
+  request TEXT NOT NULL,
+  config TEXT NOT NULL,
+  pid INTEGER,
+  created_at TEXT NOT NULL,
+  started_at TEXT,
+  ended_at TEXT,
+  error TEXT,
+  result TEXT
+);
+)sql",
 };
 
 // One integer PRAGMA's value.
@@ -343,6 +358,35 @@ TrainingJob read_job(const Statement& s, const std::string& file, const std::str
   t.error = s.optional_text(10);
   t.checkpoint = s.optional_text(11);
   return t;
+}
+
+// The columns every evaluation read selects, in Evaluation's order.
+constexpr const char* kEvaluationColumns =
+    "id, state, request, config, pid, created_at, started_at, ended_at, error, result";
+
+Evaluation read_evaluation(const Statement& s, const std::string& file, const std::string& op) {
+  Evaluation e;
+  e.id = s.int64(0);
+  try {
+    e.state = job_state_from_name(s.text(1));
+  } catch (const std::invalid_argument& error) {
+    throw StoreError(failure(file, op, error.what()));
+  }
+  e.request = s.json_value(2);
+  e.config = s.json_value(3);
+  e.pid = s.optional_int64(4);
+  e.created_at = s.text(5);
+  e.started_at = s.optional_text(6);
+  e.ended_at = s.optional_text(7);
+  e.error = s.optional_text(8);
+  if (!s.is_null(9)) e.result = s.json_value(9);
+  return e;
+}
+
+// Whether a job or an evaluation may move from `from` to `to` (see update_job_state).
+bool allowed_transition(JobState from, JobState to) {
+  return (from == JobState::kQueued && to != JobState::kQueued && to != JobState::kFinished) ||
+         (from == JobState::kRunning && to != JobState::kQueued);
 }
 
 // SQL's LIMIT/OFFSET for a limit of 0 meaning all.
@@ -547,9 +591,7 @@ TrainingJob Store::update_job_state(int64_t id, const JobUpdate& update) {
   Statement read(db_, file, op, select);
   if (!read.bind(1, id).step()) throw StoreNotFound(failure(file, op, "no job " + std::to_string(id)));
   const JobState from = read_job(read, file, op).state, to = update.state;
-  const bool allowed = (from == JobState::kQueued && to != JobState::kQueued && to != JobState::kFinished) ||
-                       (from == JobState::kRunning && to != JobState::kQueued);
-  if (!allowed) {
+  if (!allowed_transition(from, to)) {
     throw StoreConflict(
         failure(file, op,
                 "job " + std::to_string(id) + " is " + job_state_name(from) + ": cannot become " + job_state_name(to)));
@@ -630,6 +672,73 @@ std::vector<TrainingCurvePoint> Store::curve(int64_t job_id) {
     points.push_back(std::move(p));
   }
   return points;
+}
+
+Evaluation Store::create_evaluation(const NewEvaluation& evaluation) {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string(), op = "create_evaluation";
+  Transaction tx(db_, file, op);
+  Statement insert(
+      db_, file, op,
+      std::string("INSERT INTO evaluations (state, request, config, created_at) VALUES ('queued', ?, ?, ") + kNowSql +
+          ")");
+  insert.bind(1, evaluation.request.dump()).bind(2, evaluation.config.dump()).run();
+  const int64_t id = sqlite3_last_insert_rowid(db_);
+  Statement read(db_, file, op, std::string("SELECT ") + kEvaluationColumns + " FROM evaluations WHERE id = ?");
+  read.bind(1, id).step();
+  Evaluation stored = read_evaluation(read, file, op);
+  tx.commit();
+  return stored;
+}
+
+Evaluation Store::update_evaluation(int64_t id, const EvaluationUpdate& update) {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string(), op = "update_evaluation";
+  Transaction tx(db_, file, op);
+  const std::string select = std::string("SELECT ") + kEvaluationColumns + " FROM evaluations WHERE id = ?";
+  Statement read(db_, file, op, select);
+  if (!read.bind(1, id).step()) throw StoreNotFound(failure(file, op, "no evaluation " + std::to_string(id)));
+  const JobState from = read_evaluation(read, file, op).state, to = update.state;
+  if (!allowed_transition(from, to)) {
+    throw StoreConflict(failure(
+        file, op,
+        "evaluation " + std::to_string(id) + " is " + job_state_name(from) + ": cannot become " + job_state_name(to)));
+  }
+  const std::string now = kNowSql;
+  Statement write(db_, file, op,
+                  "UPDATE evaluations SET state = ?, pid = COALESCE(?, pid), error = COALESCE(?, error), "
+                  "result = COALESCE(?, result), started_at = CASE WHEN ? = 'running' THEN "
+                  "COALESCE(started_at, " +
+                      now + ") ELSE started_at END, ended_at = CASE WHEN ? THEN " + now +
+                      " ELSE ended_at END WHERE id = ?");
+  const std::optional<std::string> result =
+      update.result ? std::optional<std::string>(update.result->dump()) : std::nullopt;
+  write.bind(1, job_state_name(to)).bind(2, update.pid).bind(3, update.error).bind(4, result);
+  write.bind(5, job_state_name(to)).bind(6, int64_t{job_state_is_terminal(to)}).bind(7, id).run();
+  Statement again(db_, file, op, select);
+  again.bind(1, id).step();
+  Evaluation stored = read_evaluation(again, file, op);
+  tx.commit();
+  return stored;
+}
+
+std::optional<Evaluation> Store::get_evaluation(int64_t id) {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string();
+  Statement s(db_, file, "get_evaluation",
+              std::string("SELECT ") + kEvaluationColumns + " FROM evaluations WHERE id = ?");
+  if (!s.bind(1, id).step()) return std::nullopt;
+  return read_evaluation(s, file, "get_evaluation");
+}
+
+std::vector<Evaluation> Store::list_evaluations() {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string();
+  Statement s(db_, file, "list_evaluations",
+              std::string("SELECT ") + kEvaluationColumns + " FROM evaluations ORDER BY id DESC");
+  std::vector<Evaluation> evaluations;
+  while (s.step()) evaluations.push_back(read_evaluation(s, file, "list_evaluations"));
+  return evaluations;
 }
 
 ScenarioChange Store::record_scenario_change(const json& config, const std::string& source) {

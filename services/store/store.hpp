@@ -1,10 +1,10 @@
 // The store: isac-twin's embedded SQLite database DIR/isac.sqlite (`--data DIR`, default
-// runs/twin). Keeps runs, episodes with their results, training jobs with their curves and the
-// API's scenario changes. WAL journal, synchronous=FULL, foreign keys on, a busy timeout; the
-// schema version is PRAGMA user_version: an older known version is migrated in one transaction
-// at open, a newer or unknown one refused. Every mutating call is one committed transaction
-// before it returns; every call is thread-safe (one connection behind a mutex). SQL appears
-// only in services/store. docs/store.md describes the schema and the durability.
+// runs/twin). Keeps runs, episodes with their results, training jobs with their curves,
+// evaluation jobs with their results and the API's scenario changes. WAL journal, synchronous=FULL, foreign keys on, a
+// busy timeout; the schema version is PRAGMA user_version: an older known version is migrated in one transaction at
+// open, a newer or unknown one refused. Every mutating call is one committed transaction before it returns; every call
+// is thread-safe (one connection behind a mutex). SQL appears only in services/store. docs/store.md describes the
+// schema and the durability.
 #pragma once
 
 #include <cstdint>
@@ -25,7 +25,7 @@ struct sqlite3;
 namespace isac::store {
 
 // The schema version this build writes (PRAGMA user_version).
-inline constexpr int kSchemaVersion = 2;
+inline constexpr int kSchemaVersion = 3;
 // The file's PRAGMA application_id ("ISAC"): tells an isac-twin store from another database.
 inline constexpr int kApplicationId = 0x49534143;
 // The database file's name inside the data folder.
@@ -117,6 +117,16 @@ class Store {
   void add_curve_point(const TrainingCurvePoint& point);
   // Job `job_id`'s curve in epoch order.
   std::vector<TrainingCurvePoint> curve(int64_t job_id);
+
+  // Creates a queued evaluation (id assigned, created_at now).
+  Evaluation create_evaluation(const NewEvaluation& evaluation);
+  // Moves evaluation `id` to update.state, setting the given fields, with the transitions of
+  // update_job_state; throws StoreNotFound for an unknown one, StoreConflict for another change.
+  Evaluation update_evaluation(int64_t id, const EvaluationUpdate& update);
+  // Evaluation `id`, if stored.
+  std::optional<Evaluation> get_evaluation(int64_t id);
+  // Every evaluation, newest first.
+  std::vector<Evaluation> list_evaluations();
 
   // Records the scenario config after a change (id assigned, at now).
   ScenarioChange record_scenario_change(const nlohmann::json& config, const std::string& source);

@@ -1,7 +1,7 @@
-// The schema's life: a v1 database (made here with the v1 schema as shipped) is migrated to v2
-// with its rows kept; a migration that fails leaves the v1 database as it was; a newer schema, an
-// unknown one, another application's database and a file that is not a database are refused,
-// naming the file.
+// The schema's life: a v1 database (made here with the v1 schema as shipped) is migrated to the
+// current version with its rows kept, and so is a v2 one (v3 added the evaluations); a migration that fails leaves the
+// v1 database as it was; a newer schema, an unknown one, another application's database and a file that is not a
+// database are refused, naming the file.
 #include <fstream>
 #include <limits>
 
@@ -106,7 +106,7 @@ TEST(StoreSchema, MigratesAVersion1StoreKeepingItsRows) {
   const uint64_t run = std::numeric_limits<uint64_t>::max();
   {
     auto store = Store::open(dir.path());
-    EXPECT_EQ(raw_int(store->file(), "PRAGMA user_version"), 2);
+    EXPECT_EQ(raw_int(store->file(), "PRAGMA user_version"), kSchemaVersion);
     std::vector<store::Run> runs = store->list_runs();
     ASSERT_EQ(runs.size(), 1u);
     EXPECT_EQ(runs[0].id, run);
@@ -133,6 +133,71 @@ TEST(StoreSchema, MigratesAVersion1StoreKeepingItsRows) {
   EXPECT_EQ(Store::open(dir.path())->list_episodes({run, 0, 0}).total, 3);
 }
 
+// What version 2 of the store added to v1, exactly as shipped (frozen here on purpose).
+constexpr const char* kV2Additions = R"sql(
+ALTER TABLE episodes ADD COLUMN missed_actions INTEGER NOT NULL DEFAULT 0;
+CREATE TABLE training_jobs (id INTEGER PRIMARY KEY AUTOINCREMENT,
+  state TEXT NOT NULL CHECK (state IN ('queued', 'running', 'finished', 'failed', 'cancelled')),
+  config_overrides TEXT NOT NULL, epochs INTEGER NOT NULL, seed TEXT NOT NULL, out_dir TEXT NOT NULL, pid INTEGER,
+  created_at TEXT NOT NULL, started_at TEXT, ended_at TEXT, error TEXT, checkpoint TEXT);
+CREATE TABLE training_curve (job_id INTEGER NOT NULL REFERENCES training_jobs(id), epoch INTEGER NOT NULL,
+  coverage REAL NOT NULL, discounted_reward REAL NOT NULL, efficiency REAL NOT NULL, stats TEXT NOT NULL,
+  PRIMARY KEY (job_id, epoch));
+)sql";
+
+TEST(StoreSchema, MigratesAVersion2StoreKeepingItsJobsAndAddingEvaluations) {
+  TestDir dir;
+  make_v1_store(dir.path());
+  raw_sql(dir.path() / "isac.sqlite",
+          std::string(kV2Additions) +
+              "PRAGMA user_version = 2;"
+              "INSERT INTO training_jobs (state, config_overrides, epochs, seed, out_dir, pid, created_at, started_at) "
+              "VALUES ('running', '{\"train\":{\"epochs\":3}}', 3, '9', 'runs/j1', 4242, "
+              "'2026-01-01T00:00:00.000Z', '2026-01-01T00:00:01.000Z');"
+              "INSERT INTO training_curve VALUES (1, 1, 0.25, -3.5, 0.5, '{\"epoch\":1}');");
+  {
+    auto store = Store::open(dir.path());
+    EXPECT_EQ(raw_int(store->file(), "PRAGMA user_version"), 3);
+    const std::optional<TrainingJob> job = store->get_job(1);
+    ASSERT_TRUE(job.has_value());
+    EXPECT_EQ(job->state, JobState::kRunning);
+    EXPECT_EQ(job->seed, 9u);
+    EXPECT_EQ(job->pid, 4242);
+    EXPECT_EQ(job->config_overrides, (json{{"train", {{"epochs", 3}}}}));
+    ASSERT_EQ(store->curve(1).size(), 1u);
+    EXPECT_EQ(store->curve(1)[0].discounted_reward, -3.5);
+    EXPECT_EQ(store->list_episodes({}).total, 2);
+    // The table v3 added works.
+    const json request = {{"policy", "greedy"}, {"episodes", 2}};
+    const Evaluation created = store->create_evaluation({request, json{{"num_uavs", 3}}});
+    EXPECT_EQ(created.id, 1);
+    EXPECT_EQ(created.state, JobState::kQueued);
+    store->update_evaluation(created.id, {JobState::kRunning, 77, std::nullopt, std::nullopt});
+    store->update_evaluation(created.id, {JobState::kFinished, std::nullopt, std::nullopt, json{{"coverage", 0.5}}});
+  }
+  auto again = Store::open(dir.path());
+  const std::optional<Evaluation> evaluation = again->get_evaluation(1);
+  ASSERT_TRUE(evaluation.has_value());
+  EXPECT_EQ(evaluation->state, JobState::kFinished);
+  EXPECT_EQ(evaluation->request["policy"], "greedy");
+  EXPECT_EQ(evaluation->pid, 77);
+  EXPECT_EQ(evaluation->result, (json{{"coverage", 0.5}}));
+  EXPECT_TRUE(evaluation->ended_at.has_value());
+}
+
+TEST(StoreSchema, AFailingMigrationLeavesTheVersion2StoreUntouched) {
+  TestDir dir;
+  make_v1_store(dir.path());
+  // A v2 store that already has a table named like v3's: the migration fails.
+  raw_sql(dir.path() / "isac.sqlite",
+          std::string(kV2Additions) + "CREATE TABLE evaluations (x INTEGER); PRAGMA user_version = 2;");
+  const std::string error = open_error(dir.path());
+  EXPECT_NE(error.find((dir.path() / "isac.sqlite").string() + ": migrate schema 2 -> 3: "), std::string::npos)
+      << error;
+  EXPECT_EQ(raw_int(dir.path() / "isac.sqlite", "PRAGMA user_version"), 2);
+  EXPECT_EQ(raw_int(dir.path() / "isac.sqlite", "SELECT COUNT(*) FROM episodes"), 2);
+}
+
 TEST(StoreSchema, AFailingMigrationLeavesTheVersion1StoreUntouched) {
   TestDir dir;
   // A v1 store that already has a table named like one of v2's: the migration fails half-way.
@@ -154,7 +219,7 @@ TEST(StoreSchema, RefusesANewerSchemaNamingTheFile) {
   raw_sql(dir.path() / "isac.sqlite",
           "CREATE TABLE future (x INTEGER); PRAGMA application_id = 1230192963; PRAGMA user_version = 7;");
   EXPECT_EQ(open_error(dir.path()), (dir.path() / "isac.sqlite").string() +
-                                        ": schema version 7 is newer than this isac-twin (2); use a newer build or "
+                                        ": schema version 7 is newer than this isac-twin (3); use a newer build or "
                                         "another --data");
   // Refused means untouched.
   EXPECT_EQ(raw_int(dir.path() / "isac.sqlite", "PRAGMA user_version"), 7);
@@ -166,7 +231,7 @@ TEST(StoreSchema, RefusesAnUnknownSchemaVersion) {
   raw_sql(dir.path() / "isac.sqlite",
           "CREATE TABLE t (x INTEGER); PRAGMA application_id = 1230192963; PRAGMA user_version = -3;");
   EXPECT_EQ(open_error(dir.path()), (dir.path() / "isac.sqlite").string() +
-                                        ": schema version -3 is unknown to this isac-twin (2); use another --data");
+                                        ": schema version -3 is unknown to this isac-twin (3); use another --data");
 }
 
 TEST(StoreSchema, RefusesAnotherApplicationsDatabase) {
