@@ -3,7 +3,9 @@
 // whatever agents join and prints the same JSON summary as `isac eval --json`. With --http
 // HOST:PORT it serves the HTTP/JSON API (docs/api.md); a scenario PUT there starts a new run
 // with that scenario at the next episode; runs, finished episodes and accepted scenario PUTs are
-// then kept in the store --data DIR (default runs/twin), so they outlive a restart.
+// then kept in the store --data DIR (default runs/twin), so they outlive a restart, and
+// training and evaluation jobs run as `isac` child processes (services/jobs; on a clean stop
+// their children get SIGTERM and the jobs stay running in the store, so a restart resumes them).
 // docs/twin.md describes the contract.
 #include <iostream>
 #include <memory>
@@ -17,6 +19,7 @@
 #include "services/dds/json.hpp"
 #include "services/dds/participant.hpp"
 #include "services/dds/stop_signal.hpp"
+#include "services/jobs/job_runner.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/episode_stats.hpp"
 #include "services/store/store.hpp"
@@ -104,6 +107,19 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     api.set_scenario_recorder(
         [&store](const nlohmann::json& scenario) { store->record_scenario_change(scenario, "api"); });
   }
+  // With --http, the training and evaluation jobs on the store (started with the server).
+  std::unique_ptr<isac::jobs::JobRunner> jobs;
+  if (store) {
+    isac::jobs::JobRunnerOptions jo;
+    jo.data_dir = data_dir;
+    jo.isac_program = isac::jobs::default_isac_program();
+    // The twin's scenario now; before the first run attaches, the one it starts with.
+    jo.scenario = [&api, first = config_document] {
+      nlohmann::json now = api.scenario();
+      return now.is_object() ? now : first;
+    };
+    jobs = std::make_unique<isac::jobs::JobRunner>(*store, jo);
+  }
   std::unique_ptr<isac::api::ApiServer> server;
   // Printed once the first run takes commands.
   std::string http_line;
@@ -116,7 +132,10 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
           "warning: --http " + ao.host +
           " is not loopback and no --api-token-file is set: anyone who reaches it can control the twin");
     }
-    server = std::make_unique<isac::api::ApiServer>(api, history, ao);
+    isac::api::ApiParts parts;
+    parts.jobs = jobs.get();
+    server = std::make_unique<isac::api::ApiServer>(api, history, ao, parts);
+    jobs->start();
     http_line = "HTTP API on " + server->url() + (ao.token.empty() ? "" : " (mutating routes need the token)");
     o.keep_state = true;
     o.on_episode = [&api](const isac::twin::FinishedEpisode& e) { api.record(e); };
@@ -152,6 +171,8 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     isac::dds::log_line("starting a new run with the scenario put over HTTP");
   }
   if (server) server->stop();
+  // A clean stop: the children end, their jobs stay running in the store (a restart resumes them).
+  if (jobs) jobs->stop();
   if (summary) {
     std::cout << isac::sim::summarize_episodes(label, results).dump() << std::endl;
   }
