@@ -7,6 +7,13 @@ target_link_libraries(api_tests PRIVATE isac_api GTest::gtest_main)
 isac_project_target(api_tests)
 gtest_discover_tests(api_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 
+# The job routes with a real JobRunner and a fake `isac` script (tests/jobs/fake_isac.hpp).
+add_executable(api_job_tests job_routes_test.cpp)
+target_compile_definitions(api_job_tests PRIVATE ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}")
+target_link_libraries(api_job_tests PRIVATE isac_api isac_jobs GTest::gtest_main)
+isac_project_target(api_job_tests)
+gtest_discover_tests(api_job_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+
 if(ISAC_WITH_DDS)
   # End to end: a real isac-twin --http with a scripted isac-agent on a reserved DDS domain.
   add_executable(api_twin_tests twin_http_test.cpp)

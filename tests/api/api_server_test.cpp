@@ -366,6 +366,8 @@ TEST_F(ApiServerTest, OpenApiListsEveryRouteAndEveryListedRouteAnswers) {
   twin.st.mode = isac::api::Mode::kPaused;
   for (const std::string& entry : listed) {
     const std::string method = entry.substr(0, entry.find(' ')), path = entry.substr(entry.find(' ') + 1);
+    // The job routes need a JobControl: tests/api/job_routes_test.cpp walks them.
+    if (path.rfind("/api/v1/training", 0) == 0 || path.rfind("/api/v1/evaluations", 0) == 0) continue;
     httplib::Result res = method == "GET"    ? client->Get(path.c_str())
                           : method == "POST" ? post(path, R"({"command": "pause"})")
                                              : client->Put(path.c_str(), twin.scenario().dump(), "application/json");
