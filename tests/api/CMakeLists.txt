@@ -25,4 +25,16 @@ if(ISAC_WITH_DDS)
   add_dependencies(api_twin_tests isac-twin isac-agent)
   isac_project_target(api_twin_tests)
   gtest_discover_tests(api_twin_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 240)
+  if(ISAC_WITH_TORCH)
+    # Jobs end to end: a real isac-twin --http running the real isac train and isac eval.
+    add_executable(api_twin_jobs_tests twin_jobs_test.cpp)
+    target_compile_definitions(api_twin_jobs_tests PRIVATE
+      ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
+      ISAC_TWIN_EXE="$<TARGET_FILE:isac-twin>"
+      ISAC_AGENT_EXE="$<TARGET_FILE:isac-agent>")
+    target_link_libraries(api_twin_jobs_tests PRIVATE isac_api isac_dds isac_scripted isac_test_support GTest::gtest_main)
+    add_dependencies(api_twin_jobs_tests isac-twin isac-agent isac)
+    isac_project_target(api_twin_jobs_tests)
+    gtest_discover_tests(api_twin_jobs_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 240)
+  endif()
 endif()
