@@ -48,12 +48,14 @@ struct TrainingRequest {
 
 // One point of a training curve: one finished epoch's means.
 struct CurvePoint {
+  // The 1-based epoch and its mean coverage, discounted reward and efficiency.
   int64_t epoch = 0;
   double coverage = 0, discounted_reward = 0, efficiency = 0;
 };
 
 // GET /api/v1/training/{id}: one training job.
 struct TrainingView {
+  // The job's id (its URL is training_url(id)).
   int64_t id = 0;
   // queued, running, finished, failed, cancelled.
   std::string state;
@@ -87,6 +89,7 @@ struct EvaluationRequest {
 
 // GET /api/v1/evaluations/{id}: one evaluation.
 struct EvaluationView {
+  // The evaluation's id (its URL is evaluation_url(id)).
   int64_t id = 0;
   // queued, running, finished, failed.
   std::string state;

@@ -92,35 +92,44 @@ class JobRunner : public api::JobControl {
  private:
   // The running training child.
   struct RunningJob {
+    // The job, its child and the epochs it was asked for.
     int64_t id = 0;
     pid_t pid = 0;
     int64_t epochs = 0;
     // Last epoch stored in the curve and its mean coverage.
     int64_t last_epoch = 0;
     std::optional<double> last_coverage;
+    // Whether the store has the job's checkpoint path.
     bool checkpoint_recorded = false;
   };
   // The running evaluation child.
   struct RunningEvaluation {
+    // The evaluation and its child.
     int64_t id = 0;
     pid_t pid = 0;
   };
   // A cancelled child being ended: SIGTERM sent at `since`, SIGKILL after the grace.
   struct EndingChild {
+    // The child and when it got SIGTERM.
     pid_t pid = 0;
     std::chrono::steady_clock::time_point since;
   };
 
+  // The worker thread's loop: a tick every poll interval until stop().
   void worker();
   // One look at the children; returns the training jobs that changed (under mu_).
   std::vector<int64_t> tick_locked();
+  // Follows the running child (progress, exit) and stores what it did.
   void follow_training_locked(std::vector<int64_t>& changed);
   void follow_evaluation_locked();
+  // Starts the next job: one to resume first, else the oldest queued.
   void start_next_training_locked(std::vector<int64_t>& changed);
   void start_next_evaluation_locked();
   // Adds the curve points of log.jsonl beyond the last stored one; true when it added any.
   bool read_progress_locked(RunningJob& job);
+  // Calls the progress listener with each job's JSON (not under mu_).
   void notify(const std::vector<int64_t>& ids);
+  // A stored job or evaluation as the API sees it.
   api::TrainingView view(const store::TrainingJob& job);
   api::EvaluationView view(const store::Evaluation& evaluation) const;
   // The checked, canonical checkpoint path of an evaluation's policy; throws sim::ConfigError.
@@ -128,11 +137,14 @@ class JobRunner : public api::JobControl {
 
   store::Store& store_;
   const JobRunnerOptions options_;
+  // Set by set_progress_listener.
   std::function<void(const nlohmann::json&)> listener_;
+  // Guards everything below; the worker waits on wake_.
   std::mutex mu_;
   std::condition_variable wake_;
   bool started_ = false, stopping_ = false;
   std::thread thread_;
+  // The running children, and the cancelled ones being ended.
   std::optional<RunningJob> training_;
   std::optional<RunningEvaluation> evaluation_;
   std::vector<EndingChild> ending_;

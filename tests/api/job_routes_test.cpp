@@ -343,6 +343,7 @@ TEST_F(JobRoutesTest, EvaluationRunsAndBadPoliciesAre400) {
   expect_bad(path, R"({"policy": "greedy", "power": 1})", "power");
   expect_bad(path, R"({"policy": "greedy", "power": "max"})", "power");
   expect_bad(path, R"({"policy": "greedy", "json": true})", "json");
+  checked(post(path, R"({"policy": ")" + std::string(100 * 1024, 'x') + "\"}"), "post", path, 413);
   EXPECT_EQ(store->list_evaluations().size(), 1u) << "no refused request stored an evaluation";
 }
 

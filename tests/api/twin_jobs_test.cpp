@@ -3,7 +3,8 @@
 // is watched to finished and its checkpoint exists; a long one is cancelled by DELETE and its
 // child ends; a third runs while the twin is SIGKILLed (its child ends with it), and after a
 // restart on the same --data it is resumed from its checkpoint (`isac train --resume` in its
-// log) and finishes with every epoch in its curve once; an evaluation returns isac eval's JSON.
+// log) and finishes with every epoch in its curve once; evaluations (a scripted policy, and the
+// small job's checkpoint) return isac eval's JSON.
 // No wall-clock time is asserted: waits only bound a hang.
 #include <httplib.h>
 
@@ -115,6 +116,7 @@ TEST(TwinJobsTest, TrainFinishCancelAndResumeAfterAKilledTwinWithTheRealIsac) {
   ASSERT_TRUE(now["checkpoint"].is_string());
   EXPECT_TRUE(fs::is_regular_file(now["checkpoint"].get<std::string>()));
   EXPECT_GT(fs::file_size(now["checkpoint"].get<std::string>()), 0u);
+  const std::string small_checkpoint = now["checkpoint"];
 
   // A long job, cancelled while it runs: its child ends.
   const json long_job =
@@ -146,6 +148,19 @@ TEST(TwinJobsTest, TrainFinishCancelAndResumeAfterAKilledTwinWithTheRealIsac) {
   ASSERT_EQ(now["state"], "finished") << now.dump();
   EXPECT_EQ(now["result"]["policy"], "greedy");
   EXPECT_EQ(now["result"]["episodes"], 2);
+  // The small job's checkpoint (in the data folder) evaluated as a learned policy.
+  const json learned = post_json(*client, "/api/v1/evaluations",
+                                 {{"policy", small_checkpoint}, {"episodes", 1}, {"comm", "none"}, {"power", "max"}});
+  ASSERT_TRUE(learned.is_object());
+  ASSERT_TRUE(eventually([&] {
+    now = get_json(*client, learned["url"]);
+    return now.is_object() && (now["state"] == "finished" || now["state"] == "failed");
+  })) << now.dump();
+  ASSERT_EQ(now["state"], "finished") << now.dump();
+  EXPECT_EQ(now["result"]["policy"], "marl");
+  EXPECT_EQ(now["result"]["comm"], "none");
+  EXPECT_EQ(now["result"]["power"], "max");
+  EXPECT_EQ(now["result"]["checkpoint"], fs::canonical(small_checkpoint).string());
 
   // A job running when the twin is SIGKILLed: its child ends with the twin; a restart resumes it.
   const json resumed = post_json(*client, "/api/v1/training", {{"config", small_training(50, 20)}, {"epochs", 40}});
