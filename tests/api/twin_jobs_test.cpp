@@ -8,6 +8,7 @@
 // No wall-clock time is asserted: waits only bound a hang.
 #include <httplib.h>
 
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <cstdlib>
@@ -39,7 +40,8 @@ bool eventually(Pred done, std::chrono::milliseconds limit = 60s) {
 
 // Whether a process whose command line contains `needle` runs (zombies do not count).
 bool process_runs_with(const std::string& needle) {
-  for (const fs::directory_entry& e : fs::directory_iterator("/proc")) {
+  std::error_code ec;
+  for (const fs::directory_entry& e : fs::directory_iterator("/proc", ec)) {
     const std::string name = e.path().filename();
     if (name.find_first_not_of("0123456789") != std::string::npos) continue;
     std::string cmd = tt::read_file(e.path() / "cmdline");

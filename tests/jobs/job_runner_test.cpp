@@ -138,7 +138,9 @@ TEST_F(JobRunnerTest, RunsQueuedJobsOneAtATimeWithCurveAndCheckpoint) {
   EXPECT_EQ(b.state, "queued");
   bool both_running = false;
   ASSERT_TRUE(eventually([&] {
-    const std::string sa = r.training(a.id).state, sb = r.training(b.id).state;
+    // B first: once B runs, A (read after) must have finished, as it did before B started.
+    const std::string sb = r.training(b.id).state;
+    const std::string sa = r.training(a.id).state;
     both_running = both_running || (sa == "running" && sb == "running");
     if (sb == "running") {
       EXPECT_EQ(sa, "finished");
