@@ -543,6 +543,7 @@ api::TrainingView JobRunner::cancel_training(int64_t id) {
 std::string JobRunner::checked_checkpoint(const std::string& policy) const {
   const std::string expected =
       ": expected one of random, greedy, lawnmower, or a checkpoint file in models/ or the data folder";
+  if (policy.find('\0') != std::string::npos) throw sim::ConfigError("policy = (a text with a NUL byte)" + expected);
   const fs::path path(policy);
   for (const fs::path& part : path) {
     if (part == "..") throw sim::ConfigError("policy = \"" + policy.substr(0, 200) + "\"" + expected + " (no ..)");

@@ -334,6 +334,8 @@ TEST_F(JobRoutesTest, EvaluationRunsAndBadPoliciesAre400) {
   expect_bad(path, R"({"policy": "../x.pt"})", "policy");
   expect_bad(path, R"({"policy": "models/../../etc/passwd"})", "policy");
   expect_bad(path, R"({"policy": "/etc/passwd"})", "policy");
+  std::ofstream(root / "models" / "a.pt") << "weights";
+  expect_bad(path, json{{"policy", (root / "models" / "a.pt").string() + std::string(1, '\0') + "x"}}.dump(), "policy");
   expect_bad(path, R"({"policy": "greedy", "episodes": 0})", "episodes");
   expect_bad(path, R"({"policy": "greedy", "episodes": 1e9})", "episodes");
   expect_bad(path, R"({"policy": "greedy", "episodes": 18446744073709551616})", "episodes");
