@@ -3,7 +3,9 @@
 // whatever agents join and prints the same JSON summary as `isac eval --json`. With --http
 // HOST:PORT it serves the HTTP/JSON API (docs/api.md); a scenario PUT there starts a new run
 // with that scenario at the next episode; runs, finished episodes and accepted scenario PUTs are
-// then kept in the store --data DIR (default runs/twin), so they outlive a restart.
+// then kept in the store --data DIR (default runs/twin), so they outlive a restart, and
+// training and evaluation jobs run as `isac` child processes (services/jobs; on a clean stop
+// their children get SIGTERM and the jobs stay running in the store, so a restart resumes them).
 // docs/twin.md describes the contract.
 #include <iostream>
 #include <memory>
@@ -18,6 +20,7 @@
 #include "services/dds/participant.hpp"
 #include "services/dds/security.hpp"
 #include "services/dds/stop_signal.hpp"
+#include "services/jobs/job_runner.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/episode_stats.hpp"
 #include "services/store/store.hpp"
@@ -116,6 +119,20 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
         [&store](const nlohmann::json& scenario) { store->record_scenario_change(scenario, "api"); });
   }
   std::unique_ptr<isac::twin::TwinPolicy> policy;
+  // With --http, the training and evaluation jobs on the store (started with the server).
+  std::unique_ptr<isac::jobs::JobRunner> jobs;
+  if (store) {
+    isac::jobs::JobRunnerOptions jo;
+    jo.data_dir = data_dir;
+    jo.isac_program = isac::jobs::default_isac_program();
+    jo.checkpoint_folders = {models_arg.empty() ? "models" : models_arg};
+    // The twin's scenario now; before the first run attaches, the one it starts with.
+    jo.scenario = [&api, first = config_document] {
+      nlohmann::json now = api.scenario();
+      return now.is_object() ? now : first;
+    };
+    jobs = std::make_unique<isac::jobs::JobRunner>(*store, jo);
+  }
   std::unique_ptr<isac::api::ApiServer> server;
   // Printed once the first run takes commands.
   std::string http_line;
@@ -131,11 +148,27 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     isac::twin::TwinPolicyOptions po;
     po.models_dir = models_arg.empty() ? "models" : models_arg;
     po.data_dir = data_dir;
-    po.isac_program = isac::twin::find_isac_program();
+    po.isac_program = isac::jobs::default_isac_program();
     policy = std::make_unique<isac::twin::TwinPolicy>(api, po);
+    // Activations are stored before they are offered; the newest is offered again after a restart.
+    policy->set_recorder([&store](const isac::api::PolicyActivation& a, const std::string& path) {
+      store->record_policy_activation({0, "", a.checkpoint, path, a.sha256, a.run_id, a.from_episode});
+    });
+    if (const auto stored = store->latest_policy_activation()) {
+      std::string why;
+      if (auto checkpoint = policy->reload(stored->checkpoint, stored->sha256, why)) {
+        isac::dds::log_line("offering again policy " + stored->checkpoint + " (activated " + stored->at + ")");
+        api.restore_policy(std::move(checkpoint));
+      } else {
+        isac::dds::log_line("warning: not offering again policy " + stored->checkpoint + " (activated " + stored->at +
+                            "): " + why);
+      }
+    }
     isac::api::ApiParts parts;
+    parts.jobs = jobs.get();
     parts.policy = policy.get();
     server = std::make_unique<isac::api::ApiServer>(api, history, ao, parts);
+    jobs->start();
     http_line = "HTTP API on " + server->url() + (ao.token.empty() ? "" : " (mutating routes need the token)");
     o.keep_state = true;
     o.on_episode = [&api](const isac::twin::FinishedEpisode& e) { api.record(e); };
@@ -160,6 +193,16 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     api.detach();
     results.insert(results.end(), played.begin(), played.end());
     isac::dds::log_line("counters " + isac::dds::to_json(twin.counters()).dump());
+    const isac::twin::TwinTimings timings = twin.timings();
+    if (timings.step_latency_ms.count() > 0) {
+      const auto& h = timings.step_latency_ms;
+      isac::dds::log_line("step latency " + nlohmann::json{{"steps", h.count()},
+                                                           {"p50_ms", h.quantile_ms(0.5)},
+                                                           {"p90_ms", h.quantile_ms(0.9)},
+                                                           {"p99_ms", h.quantile_ms(0.99)},
+                                                           {"mean_ms", h.mean_ms()}}
+                                                .dump());
+    }
     if (!server || signals.stopped() || api.stop_requested()) break;
     if (o.episodes > 0 && static_cast<long>(results.size()) >= o.episodes) break;
     std::optional<nlohmann::json> pending = api.take_pending_scenario();
@@ -173,6 +216,8 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     isac::dds::log_line("starting a new run with the scenario put over HTTP");
   }
   if (server) server->stop();
+  // A clean stop: the children end, their jobs stay running in the store (a restart resumes them).
+  if (jobs) jobs->stop();
   if (summary) {
     std::cout << isac::sim::summarize_episodes(label, results).dump() << std::endl;
   }

@@ -696,7 +696,7 @@ struct Twin::Impl {
   std::set<std::string> refusing;
   // The checkpoint offered on isac/policy (null: none), the episode it plays from, whether
   // the agents confirmed it, and every agent's last status (who confirmed).
-  std::shared_ptr<const PolicyCheckpoint> policy;
+  std::shared_ptr<const PolicyCheckpoint> policy = options.policy;
   uint32_t policy_from_episode = 0;
   bool policy_confirmed = false;
   PolicyConfirmations confirmations;

@@ -120,6 +120,11 @@ std::optional<std::pair<uint64_t, uint32_t>> TwinApi::offer_policy(std::shared_p
   return std::make_pair(twin_->run_id(), from);
 }
 
+void TwinApi::restore_policy(std::shared_ptr<const PolicyCheckpoint> checkpoint) {
+  std::lock_guard<std::mutex> lock(mu_);
+  policy_ = std::move(checkpoint);
+}
+
 std::shared_ptr<const PolicyCheckpoint> TwinApi::active_policy() const {
   std::lock_guard<std::mutex> lock(mu_);
   return policy_;

@@ -43,6 +43,9 @@ class TwinApi : public api::TwinControl {
   std::optional<std::pair<uint64_t, uint32_t>> offer_policy(std::shared_ptr<const PolicyCheckpoint> checkpoint);
   // The checkpoint offered last (null: none), which a new run offers from its first episode.
   std::shared_ptr<const PolicyCheckpoint> active_policy() const;
+  // Makes `checkpoint` the active one without offering it now (a restarted twin's stored
+  // activation: the next run offers it from its first episode).
+  void restore_policy(std::shared_ptr<const PolicyCheckpoint> checkpoint);
   // Called with every scenario a PUT has validated, before the PUT is accepted (a store keeps
   // it); a throw refuses nothing but fails the PUT, so no 2xx names an unrecorded change.
   void set_scenario_recorder(std::function<void(const nlohmann::json&)> recorder);

@@ -120,19 +120,6 @@ std::optional<int64_t> job_of(const fs::path& relative) {
 
 }  // namespace
 
-std::string find_isac_program() {
-  if (const char* bin = std::getenv("ISAC_BIN"); bin && *bin) return bin;
-  std::error_code ec;
-  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
-  if (ec) return "";
-  for (const fs::path& candidate : {self.parent_path() / "isac", self.parent_path() / "../../tools/isac/isac"}) {
-    if (fs::is_regular_file(candidate, ec) && ::access(candidate.c_str(), X_OK) == 0) {
-      return fs::weakly_canonical(candidate).string();
-    }
-  }
-  return "";
-}
-
 TwinPolicy::TwinPolicy(TwinApi& api, TwinPolicyOptions options) : api_(api), options_(std::move(options)) {}
 
 std::string TwinPolicy::id_of(const fs::path& file) const {
@@ -240,18 +227,55 @@ std::variant<api::PolicyActivation, api::Refusal> TwinPolicy::activate(const std
   compare("message_size", model.message_size);
   compare("num_powers", model.num_powers);
   if (!misfit.empty()) return api::Refusal{"checkpoint " + reference + " does not fit the scenario: " + misfit};
-  auto checkpoint = std::make_shared<PolicyCheckpoint>();
-  checkpoint->name = id_of(file);
-  {
-    std::ifstream in(file, std::ios::binary);
-    checkpoint->bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-    if (!in.eof() && in.fail()) return api::Refusal{"cannot read " + file.string()};
-  }
-  checkpoint->sha256 = digest::sha256_hex(std::span<const uint8_t>(checkpoint->bytes.data(), checkpoint->bytes.size()));
+  std::shared_ptr<PolicyCheckpoint> checkpoint = read_checkpoint(file);
+  if (!checkpoint) return api::Refusal{"cannot read " + file.string()};
   const std::string sha = checkpoint->sha256, name = checkpoint->name;
+  // Recorded first: the offer goes out only once the store has it.
+  const api::TwinStatus now = api_.status();
+  api::PolicyActivation activation{name, sha, now.run_id, static_cast<uint32_t>(now.episode + 1)};
+  if (recorder_) recorder_(activation, file.string());
   const auto offered = api_.offer_policy(std::move(checkpoint));
   if (!offered) return api::Refusal{"no run is live to play it"};
-  return api::PolicyActivation{name, sha, offered->first, offered->second};
+  activation.run_id = offered->first;
+  activation.from_episode = offered->second;
+  return activation;
+}
+
+std::shared_ptr<PolicyCheckpoint> TwinPolicy::read_checkpoint(const fs::path& file) const {
+  auto checkpoint = std::make_shared<PolicyCheckpoint>();
+  checkpoint->name = id_of(file);
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return nullptr;
+  checkpoint->bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  if (in.bad()) return nullptr;
+  checkpoint->sha256 = digest::sha256_hex(std::span<const uint8_t>(checkpoint->bytes.data(), checkpoint->bytes.size()));
+  return checkpoint;
+}
+
+void TwinPolicy::set_recorder(std::function<void(const api::PolicyActivation&, const std::string&)> recorder) {
+  recorder_ = std::move(recorder);
+}
+
+std::shared_ptr<const PolicyCheckpoint> TwinPolicy::reload(const std::string& reference, const std::string& sha256,
+                                                           std::string& why) const {
+  fs::path file;
+  try {
+    file = resolve(reference);
+  } catch (const std::exception& e) {
+    why = e.what();
+    return nullptr;
+  }
+  std::shared_ptr<PolicyCheckpoint> checkpoint = read_checkpoint(file);
+  if (!checkpoint) {
+    why = "cannot read " + file.string();
+    return nullptr;
+  }
+  if (checkpoint->sha256 != sha256) {
+    why = file.string() + " changed since it was activated (SHA-256 " + checkpoint->sha256.substr(0, 12) + ", was " +
+          sha256.substr(0, 12) + ")";
+    return nullptr;
+  }
+  return checkpoint;
 }
 
 }  // namespace isac::twin

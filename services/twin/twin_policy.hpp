@@ -8,7 +8,9 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <variant>
@@ -25,13 +27,9 @@ struct TwinPolicyOptions {
   std::filesystem::path models_dir = "models";
   // The store's data folder (isac-twin --data).
   std::filesystem::path data_dir = "runs/twin";
-  // The `isac` program (checkpoint inspection).
+  // The `isac` program (checkpoint inspection; jobs::default_isac_program()).
   std::string isac_program;
 };
-
-// The `isac` program beside this one: $ISAC_BIN when set, else `isac` in this executable's
-// folder, else the build tree's tools/isac/isac relative to services/twin; empty when none.
-std::string find_isac_program();
 
 class TwinPolicy : public api::PolicyControl {
  public:
@@ -40,6 +38,14 @@ class TwinPolicy : public api::PolicyControl {
 
   std::vector<api::CheckpointInfo> checkpoints() const override;
   std::variant<api::PolicyActivation, api::Refusal> activate(const std::string& reference) override;
+
+  // Called with every accepted activation before it is offered (a store keeps it); a throw
+  // fails the POST, so no 2xx names an unrecorded activation.
+  void set_recorder(std::function<void(const api::PolicyActivation&, const std::string& path)> recorder);
+  // The checkpoint `reference` names, read whole, when it is still in the folders with SHA-256
+  // `sha256` (what a restarted twin offers again); else null with `why` saying what changed.
+  std::shared_ptr<const PolicyCheckpoint> reload(const std::string& reference, const std::string& sha256,
+                                                 std::string& why) const;
 
   // The file a reference names, confined to the two folders; throws sim::ConfigError naming
   // "checkpoint" when it lies outside them, std::out_of_range when it does not exist.
@@ -51,8 +57,12 @@ class TwinPolicy : public api::PolicyControl {
   // A file's SHA-256, cached by path, size and modification time.
   std::string sha256_of(const std::filesystem::path& file) const;
 
+  // The file read whole as a checkpoint named by its id, with its SHA-256.
+  std::shared_ptr<PolicyCheckpoint> read_checkpoint(const std::filesystem::path& file) const;
+
   TwinApi& api_;
   const TwinPolicyOptions options_;
+  std::function<void(const api::PolicyActivation&, const std::string&)> recorder_;
   mutable std::mutex mu_;
   // SHA-256 cache: path -> (size, mtime ticks, digest).
   mutable std::map<std::string, std::tuple<uintmax_t, int64_t, std::string>> digests_;

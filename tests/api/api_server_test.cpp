@@ -422,6 +422,8 @@ TEST_F(ApiServerTest, OpenApiListsEveryRouteAndEveryListedRouteAnswers) {
   };
   for (const std::string& entry : listed) {
     const std::string method = entry.substr(0, entry.find(' ')), path = entry.substr(entry.find(' ') + 1);
+    // The job routes need a JobControl: tests/api/job_routes_test.cpp walks them.
+    if (path.rfind("/api/v1/training", 0) == 0 || path.rfind("/api/v1/evaluations", 0) == 0) continue;
     // A path with {id} segments is asked for id 1.
     const std::string concrete = std::regex_replace(path, std::regex("\\{[a-z_]+\\}"), "1");
     const auto body = bodies.find(entry);

@@ -19,31 +19,16 @@
 #include "agents/scripted/swarm_runner.hpp"
 #include "services/sim/config.hpp"
 #include "services/store/store.hpp"
-#include "tests/twin/twin_test_util.hpp"
+#include "tests/api/twin_http_util.hpp"
 
 namespace {
 
 using namespace std::chrono_literals;
+using isac::twin::testing::eventually;
+using isac::twin::testing::get_json;
 using isac::twin::testing::Process;
+using isac::twin::testing::wait_for_http_port;
 using nlohmann::json;
-
-// Polls `done` every 20 ms for up to `limit`; true when it held.
-template <class Pred>
-bool eventually(Pred done, std::chrono::milliseconds limit = 60s) {
-  const auto until = std::chrono::steady_clock::now() + limit;
-  while (std::chrono::steady_clock::now() < until) {
-    if (done()) return true;
-    std::this_thread::sleep_for(20ms);
-  }
-  return done();
-}
-
-// The JSON body of GET `path` (null when the request failed or was not 200).
-json get_json(httplib::Client& client, const std::string& path) {
-  auto r = client.Get(path.c_str());
-  if (!r || r->status != 200) return nullptr;
-  return json::parse(r->body);
-}
 
 TEST(TwinHttpTest, PauseStepResetResumeStopOverHttp) {
   const std::string domain = std::to_string(isac::twin::testing::random_domain());
@@ -119,20 +104,6 @@ TEST(TwinHttpTest, PauseStepResetResumeStopOverHttp) {
     EXPECT_EQ(got["efficiency"].get<double>(), want.efficiency);
   }
   EXPECT_EQ(twin->err().find("episode 0: coverage"), std::string::npos) << "episode 0 was reset, not finished";
-}
-
-// The port of the twin's "HTTP API on" line, once it is logged (0 when it never is).
-int wait_for_http_port(const isac::twin::testing::Process& twin) {
-  std::smatch url;
-  const std::regex url_line("HTTP API on http://127\\.0\\.0\\.1:([0-9]+)");
-  std::string err;
-  if (!eventually([&] {
-        err = twin.err();
-        return std::regex_search(err, url, url_line);
-      })) {
-    return 0;
-  }
-  return std::stoi(url[1].str());
 }
 
 // A twin SIGKILLed after episodes and a scenario PUT were acknowledged over HTTP: restarted on

@@ -8,6 +8,7 @@
 #include <httplib.h>
 
 #include <chrono>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -18,39 +19,15 @@
 #include "agents/scripted/swarm_runner.hpp"
 #include "services/digest/sha256.hpp"
 #include "services/sim/config.hpp"
-#include "tests/twin/twin_test_util.hpp"
+#include "tests/api/twin_http_util.hpp"
 
 namespace {
 
 using namespace std::chrono_literals;
 using isac::twin::testing::Process;
+using isac::twin::testing::wait_for_http_port;
 using nlohmann::json;
 namespace fs = std::filesystem;
-
-// Polls `done` every 20 ms for up to `limit`; true when it held.
-template <class Pred>
-bool eventually(Pred done, std::chrono::milliseconds limit = 60s) {
-  const auto until = std::chrono::steady_clock::now() + limit;
-  while (std::chrono::steady_clock::now() < until) {
-    if (done()) return true;
-    std::this_thread::sleep_for(20ms);
-  }
-  return done();
-}
-
-// The port of a twin's "HTTP API on http://127.0.0.1:PORT" line (0 when it never came).
-int api_port(Process& twin) {
-  std::smatch url;
-  const std::regex url_line("HTTP API on http://127\\.0\\.0\\.1:([0-9]+)");
-  std::string err;
-  if (!eventually([&] {
-        err = twin.err();
-        return std::regex_search(err, url, url_line);
-      })) {
-    return 0;
-  }
-  return std::stoi(url[1].str());
-}
 
 // A models folder of the test holding a copy of the shipped checkpoint.
 std::string models_folder() {
@@ -70,12 +47,14 @@ TEST(TwinPolicyTest, ActivatedCheckpointPlaysFromTheNextEpisodeOnEveryAgent) {
                                                "3", "--http", "127.0.0.1:0", "--paused", "--models", models, "--data",
                                                isac::twin::testing::temp_path("data"), "--deadline-ms", "10000",
                                                "--join-timeout-ms", "60000"});
-  const int port = api_port(*twin);
+  const int port = wait_for_http_port(*twin);
   ASSERT_GT(port, 0) << twin->err();
   httplib::Client client("127.0.0.1", port);
 
+  // Activation asks `isac checkpoint` (LibTorch start-up): allow a slow machine.
+  client.set_read_timeout(120, 0);
   auto r = client.Post("/api/v1/policy", R"({"checkpoint": "models/paper.pt"})", "application/json");
-  ASSERT_TRUE(r);
+  ASSERT_TRUE(r) << httplib::to_string(r.error()) << "\n" << twin->err();
   ASSERT_EQ(r->status, 202) << r->body;
   const json accepted = json::parse(r->body);
   const std::string sha = isac::digest::sha256_file_hex(models + "/paper.pt");
@@ -122,6 +101,59 @@ TEST(TwinPolicyTest, ActivatedCheckpointPlaysFromTheNextEpisodeOnEveryAgent) {
   EXPECT_NE(summary["per_episode"][1], greedy["per_episode"][1]) << "the switch must show";
 }
 
+TEST(TwinPolicyTest, AnAcknowledgedActivationSurvivesASigkilledTwin) {
+  const std::string config = isac::twin::testing::write_config({{"episode", {{"max_steps", 10}}}});
+  const std::string domain = std::to_string(isac::twin::testing::random_domain());
+  const std::string models = models_folder(), data = isac::twin::testing::temp_path("data");
+  const std::vector<std::string> twin_args = {"--config", config,
+                                              "--domain", domain,
+                                              "--seed",   "5",
+                                              "--http",   "127.0.0.1:0",
+                                              "--paused", "--models",
+                                              models,     "--data",
+                                              data,       "--deadline-ms",
+                                              "10000",    "--join-timeout-ms",
+                                              "60000"};
+  {
+    auto twin = isac::twin::testing::start_twin(twin_args);
+    const int port = wait_for_http_port(*twin);
+    ASSERT_GT(port, 0) << twin->err();
+    httplib::Client client("127.0.0.1", port);
+    client.set_read_timeout(120, 0);
+    auto r = client.Post("/api/v1/policy", R"({"checkpoint": "models/paper.pt"})", "application/json");
+    ASSERT_TRUE(r) << twin->err();
+    ASSERT_EQ(r->status, 202) << r->body;
+    twin->kill(SIGKILL);
+    twin->wait(30s);
+  }
+  // Restarted on the same --data: the activation is offered again from the new run's first episode.
+  auto agent =
+      isac::twin::testing::start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain, "--once"});
+  std::vector<std::string> args = twin_args;
+  args.insert(args.end(), {"--episodes", "2"});
+  auto twin = isac::twin::testing::start_twin(args);
+  const int port = wait_for_http_port(*twin);
+  ASSERT_GT(port, 0) << twin->err();
+  EXPECT_NE(twin->err().find("offering again policy models/paper.pt"), std::string::npos) << twin->err();
+  httplib::Client client("127.0.0.1", port);
+  auto r = client.Get("/api/v1/status");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(json::parse(r->body)["policy"], "models/paper.pt") << r->body;
+  EXPECT_EQ(json::parse(r->body)["policy_from_episode"], 0) << r->body;
+  r = client.Post("/api/v1/control", R"({"command": "start"})", "application/json");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(twin->wait(180s), 0) << twin->err();
+  EXPECT_EQ(agent->wait(30s), 0) << agent->err();
+  EXPECT_NE(agent->err().find("playing policy models/paper.pt from episode 0"), std::string::npos) << agent->err();
+  Process eval(
+      ISAC_CLI_EXE,
+      {"eval", "--policy", models + "/paper.pt", "--config", config, "--episodes", "2", "--seed", "5", "--json"},
+      "eval");
+  ASSERT_EQ(eval.wait(120s), 0) << eval.err();
+  EXPECT_EQ(isac::twin::testing::twin_summary(twin->out())["per_episode"],
+            isac::twin::testing::twin_summary(eval.out())["per_episode"]);
+}
+
 TEST(TwinPolicyTest, MisfitsNonCheckpointsAndPathsOutsideTheFoldersAreRefused) {
   // 8-value messages: the shipped checkpoint (24) does not fit.
   const std::string config = isac::twin::testing::write_config({{"comm", {{"message_size", 8}}}});
@@ -131,9 +163,10 @@ TEST(TwinPolicyTest, MisfitsNonCheckpointsAndPathsOutsideTheFoldersAreRefused) {
   const std::string data = isac::twin::testing::temp_path("data");
   auto twin = isac::twin::testing::start_twin({"--config", config, "--domain", domain, "--http", "127.0.0.1:0",
                                                "--paused", "--models", models, "--data", data});
-  const int port = api_port(*twin);
+  const int port = wait_for_http_port(*twin);
   ASSERT_GT(port, 0) << twin->err();
   httplib::Client client("127.0.0.1", port);
+  client.set_read_timeout(120, 0);
   const auto activate = [&](const json& reference) {
     auto r = client.Post("/api/v1/policy", json{{"checkpoint", reference}}.dump(), "application/json");
     return r ? std::make_pair(r->status, json::parse(r->body)) : std::make_pair(-1, json());

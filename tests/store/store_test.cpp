@@ -261,5 +261,26 @@ TEST(Store, ScenarioChangesRoundTripNewestFirst) {
   EXPECT_EQ(store->list_changes(1).size(), 1u);
 }
 
+TEST(Store, PolicyActivationsRoundTripTheNewestWithUint64RunIds) {
+  TestDir dir;
+  {
+    auto store = Store::open(dir.path());
+    EXPECT_FALSE(store->latest_policy_activation());
+    store->record_policy_activation({0, "", "models/a.pt", "/m/a.pt", std::string(64, 'a'), 7, 1});
+    const PolicyActivation second = store->record_policy_activation(
+        {0, "", "jobs/3", "/d/jobs/3/run/checkpoint.pt", std::string(64, 'b'), 18446744073709551615ULL, 4});
+    EXPECT_EQ(second.id, 2);
+    EXPECT_FALSE(second.at.empty());
+  }
+  auto store = Store::open(dir.path());
+  const auto latest = store->latest_policy_activation();
+  ASSERT_TRUE(latest);
+  EXPECT_EQ(latest->checkpoint, "jobs/3");
+  EXPECT_EQ(latest->path, "/d/jobs/3/run/checkpoint.pt");
+  EXPECT_EQ(latest->sha256, std::string(64, 'b'));
+  EXPECT_EQ(latest->run_id, 18446744073709551615ULL);
+  EXPECT_EQ(latest->from_episode, 4);
+}
+
 }  // namespace
 }  // namespace isac::store
