@@ -10,6 +10,7 @@
 
 #include "services/api/http_util.hpp"
 #include "services/api/problem.hpp"
+#include "services/api/stream_routes.hpp"
 #include "services/cli/validated_config.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/json_reader.hpp"
@@ -127,6 +128,7 @@ const std::vector<Route>& routes() {
       {"/api/v1/episodes", {"GET"}},
       {"/api/v1/runs", {"GET"}},
       {"/api/v1/metrics", {"GET"}},
+      {"/api/v1/stream", {"GET"}},
       {"/api/v1/openapi.json", {"GET"}},
   };
   return kRoutes;
@@ -260,6 +262,8 @@ std::string metrics_text(const TwinMetrics& m, const std::map<std::pair<std::str
 // The route handlers (one object so they share the server's references).
 struct ApiServer::Handlers {
   ApiServer& s;
+  // Clients streaming now (GET /api/v1/stream).
+  StreamClientCount stream_clients = std::make_shared<std::atomic<int>>(0);
 
   // Dispatches one request: 404 / 405 / 401, then the route.
   void dispatch(const httplib::Request& req, httplib::Response& res) {
@@ -276,7 +280,8 @@ struct ApiServer::Handlers {
                 ""});
       return;
     }
-    if (method != "GET" && !s.options_.token.empty()) {
+    // The stream carries the live state: with a token set it needs the token too.
+    if ((method != "GET" || route->path == std::string("/api/v1/stream")) && !s.options_.token.empty()) {
       const std::string auth = req.get_header_value("Authorization");
       const std::string prefix = "Bearer ";
       if (auth.rfind(prefix, 0) != 0 || !same_secret(auth.substr(prefix.size()), s.options_.token)) {
@@ -337,6 +342,12 @@ struct ApiServer::Handlers {
     }
     if (path == "/api/v1/metrics") return answer_json(res, metrics_json(s.twin_.metrics(), s.request_counts()));
     if (path == "/api/v1/openapi.json") return answer_json(res, openapi_document());
+    if (path == "/api/v1/stream") {
+      StreamSettings settings;
+      settings.max_clients = s.options_.stream_clients;
+      settings.keep_alive = std::chrono::milliseconds(s.options_.stream_keep_alive_ms);
+      return serve_stream(s.parts_.events, stream_clients, settings, req, res);
+    }
     answer_problem(res, {500, "", "route " + path + " has no handler", "", ""});
   }
 

@@ -39,12 +39,17 @@ struct ApiOptions {
   // Address and port to bind (port 0 = a free one).
   std::string host = "127.0.0.1";
   int port = 0;
-  // Bearer token mutating routes require; empty = none required.
+  // Bearer token mutating routes and the stream require; empty = none required.
   std::string token;
   // Largest request body (bytes); larger ones get 413.
   size_t body_limit_bytes = 1 << 20;
-  // Threads serving requests.
-  int threads = 8;
+  // Most clients of GET /api/v1/stream at once (each holds a thread); more get 503.
+  int stream_clients = 64;
+  // Threads serving connections: every stream client holds one, so this is stream_clients
+  // plus the threads left for other requests.
+  int threads = 64 + 16;
+  // A stream sends a keep-alive comment after this long without an event (ms).
+  int stream_keep_alive_ms = 15000;
 };
 
 // The OpenAPI document the server serves at /api/v1/openapi.json (docs/openapi.json).

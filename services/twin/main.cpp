@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 
+#include "services/api/event_hub.hpp"
 #include "services/api/server.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
@@ -104,6 +105,8 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     api.set_scenario_recorder(
         [&store](const nlohmann::json& scenario) { store->record_scenario_change(scenario, "api"); });
   }
+  // The live events of GET /api/v1/stream (with --http).
+  std::unique_ptr<isac::api::EventHub> events;
   std::unique_ptr<isac::api::ApiServer> server;
   // Printed once the first run takes commands.
   std::string http_line;
@@ -116,10 +119,15 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
           "warning: --http " + ao.host +
           " is not loopback and no --api-token-file is set: anyone who reaches it can control the twin");
     }
-    server = std::make_unique<isac::api::ApiServer>(api, history, ao);
+    events = std::make_unique<isac::api::EventHub>();
+    api.set_events(events.get());
+    isac::api::ApiParts parts;
+    parts.events = events.get();
+    server = std::make_unique<isac::api::ApiServer>(api, history, ao, parts);
     http_line = "HTTP API on " + server->url() + (ao.token.empty() ? "" : " (mutating routes need the token)");
     o.keep_state = true;
     o.on_episode = [&api](const isac::twin::FinishedEpisode& e) { api.record(e); };
+    o.on_state = [&api](const std::shared_ptr<const isac::msg::ScenarioState>& s) { api.publish_state(s); };
   }
   const bool summary = o.episodes > 0;
   std::vector<isac::sim::EpisodeResult> results;
@@ -151,6 +159,8 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     o.start_paused = twin.snapshot().paused;
     isac::dds::log_line("starting a new run with the scenario put over HTTP");
   }
+  // Streams end with the hub (a clean end of their bodies), then the server stops.
+  if (events) events->close();
   if (server) server->stop();
   if (summary) {
     std::cout << isac::sim::summarize_episodes(label, results).dump() << std::endl;

@@ -384,10 +384,13 @@ struct Twin::Impl {
     frame.counters(totals);
     state_writer->write(&frame);
     std::shared_ptr<const isac::msg::ScenarioState> copy;
-    if (options.keep_state) copy = std::make_shared<const isac::msg::ScenarioState>(frame);
-    std::lock_guard<std::mutex> lock(mu);
-    published_step = static_cast<uint32_t>(state.step[0]);
-    if (copy) latest_state = std::move(copy);
+    if (options.keep_state || options.on_state) copy = std::make_shared<const isac::msg::ScenarioState>(frame);
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      published_step = static_cast<uint32_t>(state.step[0]);
+      if (options.keep_state) latest_state = copy;
+    }
+    if (options.on_state) options.on_state(copy);
   }
 
   isac::msg::TwinCounters snapshot_counters() const {

@@ -96,6 +96,9 @@ struct TwinOptions {
   bool keep_state = false;
   // Called from run()'s thread after each finished episode (e.g. to record it).
   std::function<void(const FinishedEpisode&)> on_episode;
+  // Called from run()'s thread after each published isac/state sample (every reset and step)
+  // with a copy of it (the one snapshot() serves with keep_state); it must not wait on anything.
+  std::function<void(const std::shared_ptr<const isac::msg::ScenarioState>&)> on_state;
 };
 
 // What the twin measured since it started, in fixed memory: per step, observations

@@ -61,8 +61,16 @@ void TwinApi::record(const FinishedEpisode& e) {
   r.missed_actions = e.missed_actions;
   r.finished_at = api::utc_now_rfc3339();
   history_.add_episode(r);
+  if (events_) events_->publish("episode", api::to_json(r));
   std::lock_guard<std::mutex> lock(mu_);
   last_episode_ = r;
+}
+
+void TwinApi::set_events(api::EventHub* events) { events_ = events; }
+
+void TwinApi::publish_state(const std::shared_ptr<const isac::msg::ScenarioState>& state) {
+  if (!events_ || !state) return;
+  events_->publish_lazy(api::EventHub::kStateType, [state] { return dds::to_json(*state).dump(); });
 }
 
 std::optional<nlohmann::json> TwinApi::take_pending_scenario() {

@@ -11,6 +11,7 @@
 #include <optional>
 #include <string>
 
+#include "services/api/event_hub.hpp"
 #include "services/api/run_history.hpp"
 #include "services/api/twin_control.hpp"
 #include "services/twin/twin.hpp"
@@ -27,8 +28,14 @@ class TwinApi : public api::TwinControl {
   void attach(Twin* twin, const nlohmann::json& config, uint64_t seed);
   // Marks the live run ended in the history and detaches it.
   void detach();
-  // The options' on_episode for a twin attached here: records the episode.
+  // Makes `events` (or none) receive the live events: a state per published state, an
+  // episode per recorded one. Set before any twin is attached; `events` outlives this object.
+  void set_events(api::EventHub* events);
+  // The options' on_episode for a twin attached here: records the episode (and publishes it).
   void record(const FinishedEpisode& episode);
+  // The options' on_state for a twin attached here: hands the state to the events, whose
+  // JSON is made by the first stream reader that needs it (the loop does not serialize).
+  void publish_state(const std::shared_ptr<const isac::msg::ScenarioState>& state);
   // Takes the scenario queued by a PUT, if any.
   std::optional<nlohmann::json> take_pending_scenario();
   // The seed of a reset that ended the run for a queued scenario, if any (taken once).
@@ -61,6 +68,8 @@ class TwinApi : public api::TwinControl {
   std::optional<uint64_t> reset_seed_;
   bool stop_ = false;
   std::function<void(const nlohmann::json&)> scenario_recorder_;
+  // Where live events go (none: nowhere); set before the loop runs, read without the lock.
+  api::EventHub* events_ = nullptr;
 };
 
 }  // namespace isac::twin

@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include "services/api/event_hub.hpp"
 #include "services/api/problem.hpp"
 #include "services/api/server.hpp"
 #include "services/sim/json_reader.hpp"
@@ -73,7 +74,9 @@ class ApiServerTest : public ::testing::Test {
     isac::api::ApiOptions o;
     o.token = token;
     o.body_limit_bytes = limit;
-    server = std::make_unique<isac::api::ApiServer>(twin, history, o);
+    isac::api::ApiParts parts;
+    parts.events = &events;
+    server = std::make_unique<isac::api::ApiServer>(twin, history, o, parts);
     client = std::make_unique<httplib::Client>("127.0.0.1", server->port());
   }
   void SetUp() override { start(); }
@@ -101,6 +104,7 @@ class ApiServerTest : public ::testing::Test {
 
   FakeTwin twin;
   isac::api::MemoryRunHistory history;
+  isac::api::EventHub events;
   std::unique_ptr<isac::api::ApiServer> server;
   std::unique_ptr<httplib::Client> client;
 };
@@ -366,6 +370,23 @@ TEST_F(ApiServerTest, OpenApiListsEveryRouteAndEveryListedRouteAnswers) {
   twin.st.mode = isac::api::Mode::kPaused;
   for (const std::string& entry : listed) {
     const std::string method = entry.substr(0, entry.find(' ')), path = entry.substr(entry.find(' ') + 1);
+    if (path == "/api/v1/stream") {
+      // An endless body: its status and content type, then the client leaves.
+      int status = 0;
+      std::string type;
+      client->Get(
+          path.c_str(),
+          [&](const httplib::Response& head) {
+            status = head.status;
+            type = head.get_header_value("Content-Type");
+            return false;
+          },
+          [](const char*, size_t) { return false; });
+      EXPECT_EQ(status, 200) << entry;
+      EXPECT_EQ(type, "text/event-stream") << entry;
+      EXPECT_TRUE(doc["paths"][path]["get"]["responses"].contains(std::to_string(status))) << entry;
+      continue;
+    }
     httplib::Result res = method == "GET"    ? client->Get(path.c_str())
                           : method == "POST" ? post(path, R"({"command": "pause"})")
                                              : client->Put(path.c_str(), twin.scenario().dump(), "application/json");
