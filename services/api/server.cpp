@@ -8,6 +8,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <sys/socket.h>
+
 #include "services/api/http_util.hpp"
 #include "services/api/problem.hpp"
 #include "services/api/stream_routes.hpp"
@@ -23,6 +25,19 @@ namespace {
 constexpr uint64_t kMaxSeed = 9223372036854775807ULL;
 // Most steps one step command may ask for, and most episodes one page lists.
 constexpr uint64_t kMaxSteps = 1000000, kMaxPageLimit = 10000;
+
+// Connections the listening socket queues before they are accepted (64 stream clients may
+// connect at once).
+constexpr int kListenBacklog = 256;
+
+// httplib::Server whose listening socket's backlog can be raised: httplib 0.11.4 listens with
+// a backlog of 5, so clients connecting at once beyond it wait for SYN retries (1 s, 3 s, ...);
+// a second listen() on the bound socket sets a new backlog (Linux).
+class BacklogServer : public httplib::Server {
+ public:
+  // Sets the backlog of the bound socket; false when listen() refuses.
+  bool raise_backlog(int backlog) { return ::listen(svr_sock_, backlog) == 0; }
+};
 
 // Whether `path` is an instance of route path `pattern`, whose "{name}" segments match one
 // non-empty segment each ("/api/v1/training/{id}" matches "/api/v1/training/7").
@@ -430,7 +445,7 @@ ApiServer::ApiServer(TwinControl& twin, const RunHistory& history, const ApiOpti
       history_(history),
       options_(options),
       parts_(parts),
-      server_(std::make_unique<httplib::Server>()),
+      server_(std::make_unique<BacklogServer>()),
       handlers_(std::make_unique<Handlers>(Handlers{*this})) {
   httplib::Server& svr = *server_;
   const int threads = std::max(1, options_.threads);
@@ -472,6 +487,10 @@ ApiServer::ApiServer(TwinControl& twin, const RunHistory& history, const ApiOpti
   if (port_ <= 0) {
     throw std::runtime_error("--http " + options_.host + ":" + std::to_string(options_.port) +
                              ": cannot listen there (address in use or not this machine's)");
+  }
+  if (!static_cast<BacklogServer&>(svr).raise_backlog(kListenBacklog)) {
+    throw std::runtime_error("--http " + options_.host + ":" + std::to_string(port_) +
+                             ": cannot set the listen backlog to " + std::to_string(kListenBacklog));
   }
   thread_ = std::thread([this] { server_->listen_after_bind(); });
 }

@@ -70,8 +70,13 @@ void serve_stream(EventHub* hub, const StreamClientCount& clients, const StreamS
   if (!hub) return answer_problem(res, {503, "", "the live event stream is not part of this server", "", ""});
   std::optional<uint64_t> last_event_id;
   if (req.has_header("Last-Event-ID")) {
-    last_event_id =
-        unsigned_param(req.get_header_value("Last-Event-ID"), "Last-Event-ID", 0, std::numeric_limits<uint64_t>::max());
+    const std::string text = req.get_header_value("Last-Event-ID");
+    try {
+      last_event_id = unsigned_param(text, "Last-Event-ID", 0, std::numeric_limits<uint64_t>::max());
+    } catch (const std::exception& e) {
+      return answer_problem(res, {400, "invalid header", e.what(), "Last-Event-ID",
+                                  "an event id: an integer in [0, 18446744073709551615]"});
+    }
   }
   if (clients->fetch_add(1) >= settings.max_clients) {
     clients->fetch_sub(1);
