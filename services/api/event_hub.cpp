@@ -98,8 +98,8 @@ EventBatch EventHub::next(EventCursor& c, std::chrono::milliseconds timeout) {
   std::unique_lock<std::mutex> lock(mu_);
   cv_.wait_for(lock, timeout, [&] { return closed_ || has_news(c); });
   EventBatch batch;
+  // A closed hub still hands out what the reader has not had (the twin's last events).
   batch.closed = closed_;
-  if (closed_) return batch;
   const uint64_t oldest = oldest_ring_seq();
   if (c.lost_unknown || c.next_ring_seq < oldest) {
     batch.gap = EventGap{c.last_id, std::nullopt};

@@ -79,7 +79,7 @@ struct EventBatch {
   std::optional<EventGap> gap;
   // The events, in increasing id order.
   std::vector<Event> events;
-  // Whether the hub was closed (readers should end).
+  // Whether the hub was closed (readers should end after these events).
   bool closed = false;
 };
 
@@ -112,7 +112,8 @@ class EventHub {
   // advances the cursor. An empty batch: the timeout came first.
   EventBatch next(EventCursor& cursor, std::chrono::milliseconds timeout);
 
-  // Wakes every waiting reader and makes every later next() return at once, closed.
+  // Wakes every waiting reader and makes every later next() return at once, closed (with the
+  // events the reader has not had yet).
   void close();
   // Whether close() was called.
   bool closed() const;

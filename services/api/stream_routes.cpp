@@ -49,12 +49,13 @@ struct StreamClient {
       greeted = true;
     }
     const EventBatch batch = hub.next(cursor, out.empty() ? settings.poll : std::chrono::milliseconds(0));
+    out += sse_text(batch);
     if (batch.closed) {
+      // The hub's last events, then the end of the body.
       if (!out.empty() && !sink.write(out.data(), out.size())) return false;
       sink.done();
       return true;
     }
-    out += sse_text(batch);
     const auto now = std::chrono::steady_clock::now();
     if (out.empty() && now - last_write >= settings.keep_alive) out = ": keep-alive\n\n";
     if (out.empty()) return true;

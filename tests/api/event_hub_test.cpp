@@ -192,8 +192,9 @@ TEST(EventHubTest, PublishingNeverWaitsOnAReaderStuckInItsEvent) {
   reader.join();
 }
 
-TEST(EventHubTest, CloseWakesWaitingReadersAndLaterReadsReturnAtOnce) {
+TEST(EventHubTest, CloseWakesWaitingReadersAndLaterReadsReturnAtOnceWithWhatIsLeft) {
   EventHub hub;
+  auto behind = hub.cursor();
   std::vector<std::thread> readers;
   std::atomic<int> woken_closed{0};
   std::atomic<int> waiting{0};
@@ -213,6 +214,12 @@ TEST(EventHubTest, CloseWakesWaitingReadersAndLaterReadsReturnAtOnce) {
   EXPECT_TRUE(hub.closed());
   auto cursor = hub.cursor();
   EXPECT_TRUE(hub.next(cursor, kForever).closed);
+  // A reader behind the last events still gets them, with the close.
+  hub.publish("episode", {{"episode", 9}});
+  const EventBatch last = hub.next(behind, kForever);
+  EXPECT_TRUE(last.closed);
+  EXPECT_EQ(ids(last), (std::vector<uint64_t>{1}));
+  EXPECT_TRUE(hub.next(behind, kForever).events.empty());
 }
 
 TEST(EventHubTest, RingCapacityZeroIsRefused) { EXPECT_THROW(EventHub hub(0), std::invalid_argument); }

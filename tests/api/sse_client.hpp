@@ -5,6 +5,7 @@
 
 #include <httplib.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -70,9 +71,13 @@ class SseParser {
 // Reads GET `path` of 127.0.0.1:`port` as a stream until stop() or the server ends it.
 class SseStream {
  public:
-  SseStream(int port, httplib::Headers headers = {}, std::string path = "/api/v1/stream") : client_("127.0.0.1", port) {
+  // What a stream keeps of each event (e.g. a few fields of a large state); keeps it whole by default.
+  using Shrink = std::function<void(SseEvent&)>;
+
+  SseStream(int port, httplib::Headers headers = {}, Shrink shrink = nullptr, std::string path = "/api/v1/stream")
+      : client_("127.0.0.1", port) {
     client_.set_read_timeout(std::chrono::seconds(300));
-    thread_ = std::thread([this, headers = std::move(headers), path = std::move(path)] {
+    thread_ = std::thread([this, headers = std::move(headers), shrink = std::move(shrink), path = std::move(path)] {
       SseParser parser;
       auto result = client_.Get(
           path.c_str(), headers,
@@ -86,8 +91,12 @@ class SseStream {
           [&](const char* data, size_t size) {
             std::vector<SseEvent> got;
             parser.feed(data, size, got);
+            if (shrink) {
+              for (SseEvent& e : got) shrink(e);
+            }
             std::lock_guard<std::mutex> lock(mu_);
-            body_.append(data, size);
+            // The start of the body (an error answer's whole problem document).
+            if (body_.size() < kBodyKept) body_.append(data, std::min(size, kBodyKept - body_.size()));
             events_.insert(events_.end(), got.begin(), got.end());
             cv_.notify_all();
             return !stopping_;
@@ -146,7 +155,7 @@ class SseStream {
     }
     return of;
   }
-  // The whole body so far (an error answer's problem document, or the stream's text).
+  // The body's first kBodyKept bytes (an error answer's problem document, or the stream's start).
   std::string body() const {
     std::lock_guard<std::mutex> lock(mu_);
     return body_;
@@ -162,6 +171,8 @@ class SseStream {
   }
 
  private:
+  // Bytes of the body kept for body().
+  static constexpr size_t kBodyKept = 64 * 1024;
   httplib::Client client_;
   mutable std::mutex mu_;
   std::condition_variable cv_;
