@@ -13,3 +13,14 @@ if(TARGET isac_twin_core AND TARGET isac-agent)
   add_dependencies(twin_latency isac-agent)
   isac_project_target(twin_latency)
 endif()
+
+# api_bench: the twin's HTTP API under wrk and 64 stream clients while the twin steps with M
+# agent processes, and the twin's step latency in each phase (needs wrk at run time).
+if(TARGET isac_twin_api AND TARGET isac-agent)
+  add_executable(api_bench api_bench.cpp)
+  target_compile_definitions(api_bench PRIVATE
+    ISAC_AGENT_EXE="$<TARGET_FILE:isac-agent>")
+  target_link_libraries(api_bench PRIVATE isac_twin_api isac_scripted isac_cli isac_test_support)
+  add_dependencies(api_bench isac-agent)
+  isac_project_target(api_bench)
+endif()

@@ -10,7 +10,9 @@
 
 #include <sys/socket.h>
 
+#include "services/api/event_hub.hpp"
 #include "services/api/http_util.hpp"
+#include "services/api/nice_pool.hpp"
 #include "services/api/problem.hpp"
 #include "services/api/stream_routes.hpp"
 #include "services/cli/validated_config.hpp"
@@ -25,6 +27,9 @@ namespace {
 constexpr uint64_t kMaxSeed = 9223372036854775807ULL;
 // Most steps one step command may ask for, and most episodes one page lists.
 constexpr uint64_t kMaxSteps = 1000000, kMaxPageLimit = 10000;
+
+// Requests one kept-alive connection may carry before the server closes it.
+constexpr size_t kKeepAliveMaxRequests = 100000;
 
 // Connections the listening socket queues before they are accepted (64 stream clients may
 // connect at once).
@@ -345,6 +350,12 @@ struct ApiServer::Handlers {
     if (path == "/api/v1/scenario") return method == "GET" ? get_scenario(res) : put_scenario(req, res);
     if (path == "/api/v1/control") return control(req, res);
     if (path == "/api/v1/state") {
+      // With an event hub: the newest state event's text (the twin's last published state,
+      // serialized once per step for every reader and stream), not a JSON dump per request.
+      if (const auto text = s.parts_.events ? s.parts_.events->newest_state() : nullptr) {
+        res.set_content(text->text(), "application/json");
+        return;
+      }
       const nlohmann::json state = s.twin_.state_json();
       if (state.is_null()) return answer_problem(res, {503, "", "no state published yet", "", ""});
       return answer_json(res, state);
@@ -361,6 +372,7 @@ struct ApiServer::Handlers {
       StreamSettings settings;
       settings.max_clients = s.options_.stream_clients;
       settings.keep_alive = std::chrono::milliseconds(s.options_.stream_keep_alive_ms);
+      settings.min_interval = std::chrono::milliseconds(s.options_.stream_min_interval_ms);
       return serve_stream(s.parts_.events, stream_clients, settings, req, res);
     }
     answer_problem(res, {500, "", "route " + path + " has no handler", "", ""});
@@ -449,8 +461,13 @@ ApiServer::ApiServer(TwinControl& twin, const RunHistory& history, const ApiOpti
       handlers_(std::make_unique<Handlers>(Handlers{*this})) {
   httplib::Server& svr = *server_;
   const int threads = std::max(1, options_.threads);
-  svr.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
+  const int nice = std::clamp(options_.thread_nice, 0, 19);
+  svr.new_task_queue = [threads, nice] { return new NicePool(static_cast<size_t>(threads), nice); };
   svr.set_payload_max_length(options_.body_limit_bytes);
+  // An answer's header and body go out at once (Nagle held the body for the client's delayed
+  // ACK: 40 ms per request), and a client keeps its connection for many requests.
+  svr.set_tcp_nodelay(true);
+  svr.set_keep_alive_max_count(kKeepAliveMaxRequests);
   const auto handle = [this](const httplib::Request& req, httplib::Response& res) { handlers_->dispatch(req, res); };
   svr.Get(".*", handle);
   svr.Post(".*", handle);

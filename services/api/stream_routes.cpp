@@ -2,6 +2,7 @@
 
 #include <limits>
 #include <string>
+#include <thread>
 
 #include "services/api/http_util.hpp"
 #include "services/api/problem.hpp"
@@ -43,6 +44,9 @@ struct StreamClient {
   // httplib's chunked provider: called again and again on the handler's thread until it
   // returns false (the client is gone) or calls done (the hub closed).
   bool provide(httplib::DataSink& sink) {
+    const auto since_write = std::chrono::steady_clock::now() - last_write;
+    if (greeted && since_write < settings.min_interval)
+      std::this_thread::sleep_for(settings.min_interval - since_write);
     std::string out;
     if (!greeted) {
       out = "retry: " + std::to_string(settings.retry.count()) + "\n\n";

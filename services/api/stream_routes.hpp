@@ -1,7 +1,9 @@
 // The live stream route, GET /api/v1/stream: server-sent events (text/event-stream) read from
 // an EventHub. Each client gets `retry:` once, then `id:`, `event:` and `data:` lines per
-// event (a state per step, episodes, training progress), an `event: dropped` (no id) when the
-// hub's ring overtook it, and a `: keep-alive` comment when nothing was sent for a while. A
+// event (a state per step, at most one write per client every few ms: a faster twin's
+// clients get the newest state of each interval), episodes, training progress), an `event:
+// dropped` (no id) when the hub's ring overtook it, and a `: keep-alive` comment when nothing
+// was sent for a while. A
 // Last-Event-ID header resumes after that id. The handler's pool thread waits on the hub with
 // a short timeout, so a server stop ends every stream; clients beyond the limit get 503.
 // Internal to services/api (it includes httplib.h).
@@ -23,6 +25,11 @@ struct StreamSettings {
   int max_clients = 64;
   // A comment is sent after this long without an event.
   std::chrono::milliseconds keep_alive{15000};
+  // Shortest time between two writes to one client: a twin stepping faster than this sends a
+  // client the newest state of each such interval (states between are skipped, as for a slow
+  // client; other events wait for the next write). Readers are then mostly not waiting on
+  // the hub, so the twin's publish wakes few threads.
+  std::chrono::milliseconds min_interval{10};
   // Longest wait on the hub before the handler looks at the server again (stop).
   std::chrono::milliseconds poll{200};
   // The reconnection delay the stream tells clients (SSE `retry:`).

@@ -1,13 +1,13 @@
 # isac_twin_core: the lockstep twin on Fast DDS (uses sim, the DDS contract of idl/): the
 # answer table, fixed-memory timing histograms, input checks;
-# isac_twin_api: the live twin behind the HTTP API (services/api's TwinControl) and its run
-# history in the SQLite store (services/store);
+# isac_twin_api: the live twin behind the HTTP API (services/api's TwinControl), its run
+# history in the SQLite store (services/store) and the state's JSON text;
 # isac-twin: its command line.
 add_library(isac_twin_core STATIC twin.cpp answers.cpp histogram.cpp validate.cpp)
 target_link_libraries(isac_twin_core PUBLIC isac_sim isac_dds isac_wire)
 isac_project_target(isac_twin_core)
 
-add_library(isac_twin_api STATIC twin_api.cpp store_history.cpp)
+add_library(isac_twin_api STATIC twin_api.cpp store_history.cpp state_json.cpp)
 target_link_libraries(isac_twin_api PUBLIC isac_twin_core isac_api isac_store)
 isac_project_target(isac_twin_api)
 

@@ -2,6 +2,7 @@
 
 #include "services/dds/counters.hpp"
 #include "services/dds/json.hpp"
+#include "services/twin/state_json.hpp"
 
 namespace isac::twin {
 
@@ -70,7 +71,7 @@ void TwinApi::set_events(api::EventHub* events) { events_ = events; }
 
 void TwinApi::publish_state(const std::shared_ptr<const isac::msg::ScenarioState>& state) {
   if (!events_ || !state) return;
-  events_->publish_lazy(api::EventHub::kStateType, [state] { return dds::to_json(*state).dump(); });
+  events_->publish_lazy(api::EventHub::kStateType, [state] { return state_json_text(*state); });
 }
 
 std::optional<nlohmann::json> TwinApi::take_pending_scenario() {

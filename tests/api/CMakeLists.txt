@@ -19,13 +19,14 @@ if(ISAC_WITH_DDS)
   isac_project_target(api_twin_tests)
   gtest_discover_tests(api_twin_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 240)
 
-  # A real isac-twin --http under 64 stream clients, readers and control commands.
-  add_executable(api_twin_stream_tests twin_stream_test.cpp)
+  # A real isac-twin --http under 64 stream clients, readers and control commands; the state's
+  # JSON text against dds::to_json.
+  add_executable(api_twin_stream_tests twin_stream_test.cpp state_json_test.cpp)
   target_compile_definitions(api_twin_stream_tests PRIVATE
     ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
     ISAC_TWIN_EXE="$<TARGET_FILE:isac-twin>"
     ISAC_AGENT_EXE="$<TARGET_FILE:isac-agent>")
-  target_link_libraries(api_twin_stream_tests PRIVATE isac_api isac_dds isac_scripted isac_test_support GTest::gtest_main)
+  target_link_libraries(api_twin_stream_tests PRIVATE isac_twin_api isac_wire isac_scripted isac_test_support GTest::gtest_main)
   add_dependencies(api_twin_stream_tests isac-twin isac-agent)
   isac_project_target(api_twin_stream_tests)
   gtest_discover_tests(api_twin_stream_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 400)
