@@ -90,21 +90,14 @@ class StreamLoad {
       Client* raw = c.get();
       raw->thread = std::thread([raw] {
         raw->http.set_read_timeout(std::chrono::seconds(300));
-        raw->http.Get(
-            "/api/v1/stream",
-            [raw](const httplib::Response& head) {
-              raw->status = head.status;
-              return true;
-            },
-            [raw](const char* data, size_t size) {
-              // Events arrive whole (one write each), so counting per chunk counts them all.
-              const std::string_view text(data, size);
-              for (size_t at = text.find("event: state"); at != std::string_view::npos;
-                   at = text.find("event: state", at + 1)) {
-                ++raw->states;
-              }
-              return !raw->stopping;
-            });
+        // Like an EventSource: a 503 (the slots of the previous phase's clients not yet
+        // freed) is retried after a second, until the stream is served or the load stops.
+        while (!raw->stopping) {
+          raw->status = 0;
+          streams_once(*raw);
+          if (raw->status != 503) break;
+          for (int i = 0; i < 100 && !raw->stopping; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        }
       });
       clients_.push_back(std::move(c));
     }
@@ -142,6 +135,25 @@ class StreamLoad {
     std::atomic<uint64_t> states{0};
     std::atomic<bool> stopping{false};
   };
+  // One GET /api/v1/stream of `c`, until the server ends it or the client stops.
+  static void streams_once(Client& c) {
+    c.http.Get(
+        "/api/v1/stream",
+        [&c](const httplib::Response& head) {
+          c.status = head.status;
+          return true;
+        },
+        [&c](const char* data, size_t size) {
+          // Events arrive whole (one write each), so counting per chunk counts them all.
+          const std::string_view text(data, size);
+          for (size_t at = text.find("event: state"); at != std::string_view::npos;
+               at = text.find("event: state", at + 1)) {
+            ++c.states;
+          }
+          return !c.stopping;
+        });
+  }
+
   std::vector<std::unique_ptr<Client>> clients_;
 };
 
@@ -172,6 +184,36 @@ WrkResult parse_wrk(const std::string& text) {
   return r;
 }
 
+// What handing one state to an EventHub costs the twin's loop (us per publish_lazy, mean
+// over `publishes`), with `readers` threads reading the hub meanwhile.
+double hub_publish_us(int readers, int publishes) {
+  isac::api::EventHub hub;
+  std::atomic<bool> done{false};
+  std::vector<std::thread> threads;
+  for (int i = 0; i < readers; ++i) {
+    threads.emplace_back([&] {
+      auto cursor = hub.cursor();
+      while (!done) {
+        const auto batch = hub.next(cursor, std::chrono::milliseconds(50));
+        // A stream client then writes for a while (the server's minimum interval).
+        if (!batch.events.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+    });
+  }
+  const auto state = std::make_shared<const std::string>(20000, 'x');
+  double total_us = 0;
+  for (int i = 0; i < publishes; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    hub.publish_lazy(isac::api::EventHub::kStateType, [state] { return *state; });
+    total_us += std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+    // At the twin's pace (a step every ~0.5 ms).
+    std::this_thread::sleep_for(std::chrono::microseconds(500));
+  }
+  done = true;
+  for (auto& t : threads) t.join();
+  return total_us / publishes;
+}
+
 // How a phase loads the API.
 struct Phase {
   std::string name;
@@ -188,8 +230,6 @@ struct Settings {
   std::string wrk = "/usr/bin/wrk";
   std::string path = "/api/v1/state";
   std::string policy = "greedy";
-  // ApiOptions::thread_nice.
-  int http_nice = isac::api::ApiOptions{}.thread_nice;
   // Nice value wrk runs at (0 = as the bench).
   int wrk_nice = 0;
   // ApiOptions::stream_min_interval_ms.
@@ -231,7 +271,7 @@ json run_phase(const Phase& phase, const Settings& s, const isac::twin::Twin& tw
   if (phase.streams > 0) {
     streams = std::make_unique<StreamLoad>(port, phase.streams);
     // Let every client connect and get going before measuring.
-    for (int i = 0; i < 500 && streams->streaming() < phase.streams; ++i) {
+    for (int i = 0; i < 1500 && streams->streaming() < phase.streams; ++i) {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
@@ -291,12 +331,12 @@ int main(int argc, char** argv) {
   isac::dds::StopSignal signals([&forward](int) { forward.stop(); });
   const char* const usage =
       "api_bench [--agents M] [--phase-s S] [--streams N] [--wrk-threads T] [--wrk-connections C] [--wrk PATH]\n"
-      "          [--path /api/v1/state] [--policy NAME] [--http-nice N] [--wrk-nice N]\n"
+      "          [--path /api/v1/state] [--policy NAME] [--wrk-nice N]\n"
       "          [--stream-min-interval-ms T] [--config FILE] [--json]";
   return isac::cli::run_with_exit_codes("api_bench", usage, [&] {
     isac::cli::Args args(argc, argv, 1,
                          {"--config", "--agents", "--phase-s", "--streams", "--wrk-threads", "--wrk-connections",
-                          "--wrk", "--path", "--policy", "--http-nice", "--stream-min-interval-ms", "--wrk-nice"},
+                          "--wrk", "--path", "--policy", "--stream-min-interval-ms", "--wrk-nice"},
                          {"--json"});
     Settings s;
     const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
@@ -308,7 +348,6 @@ int main(int argc, char** argv) {
     s.wrk = args.text_or("--wrk", s.wrk);
     s.path = args.text_or("--path", s.path);
     s.policy = args.text_or("--policy", s.policy);
-    s.http_nice = static_cast<int>(args.integer_or("--http-nice", s.http_nice, 0, 19));
     s.wrk_nice = static_cast<int>(args.integer_or("--wrk-nice", 0, 0, 19));
     s.stream_min_interval_ms =
         static_cast<int>(args.integer_or("--stream-min-interval-ms", s.stream_min_interval_ms, 0, 10000));
@@ -334,7 +373,6 @@ int main(int argc, char** argv) {
     isac::api::ApiParts parts;
     parts.events = &events;
     isac::api::ApiOptions ao;
-    ao.thread_nice = s.http_nice;
     ao.stream_min_interval_ms = s.stream_min_interval_ms;
     isac::api::ApiServer server(api, history, ao, parts);
     const int domain = isac::test_support::reserve_dds_domain(1, 200);
@@ -381,6 +419,14 @@ int main(int argc, char** argv) {
           std::printf("state JSON: %zu bytes; dds::to_json + dump %.1f us, state_json_text %.1f us\n\n", bytes,
                       us(t1 - t0), us(t2 - t1));
         }
+      }
+      // What the loop pays to hand a state to the hub (its on_state), without and with 64 readers.
+      const double publish_alone_us = hub_publish_us(0, 2000), publish_64_us = hub_publish_us(s.streams, 2000);
+      serialize_row["hub_publish_us"] = publish_alone_us;
+      serialize_row["hub_publish_with_readers_us"] = publish_64_us;
+      if (!as_json) {
+        std::printf("hub publish (the loop's on_state): %.2f us alone, %.2f us with %d readers\n\n", publish_alone_us,
+                    publish_64_us, s.streams);
       }
       const std::vector<Phase> phases = {{"unloaded", false, 0},
                                          {"wrk " + s.path, true, 0},
@@ -431,7 +477,6 @@ int main(int argc, char** argv) {
                         {"agents", s.agents},
                         {"wrk_threads", s.wrk_threads},
                         {"wrk_connections", s.wrk_connections},
-                        {"http_nice", s.http_nice},
                         {"wrk_nice", s.wrk_nice},
                         {"stream_min_interval_ms", s.stream_min_interval_ms},
                         {"missed_actions", c.missed_actions()},

@@ -12,7 +12,6 @@
 
 #include "services/api/event_hub.hpp"
 #include "services/api/http_util.hpp"
-#include "services/api/nice_pool.hpp"
 #include "services/api/problem.hpp"
 #include "services/api/stream_routes.hpp"
 #include "services/cli/validated_config.hpp"
@@ -461,8 +460,7 @@ ApiServer::ApiServer(TwinControl& twin, const RunHistory& history, const ApiOpti
       handlers_(std::make_unique<Handlers>(Handlers{*this})) {
   httplib::Server& svr = *server_;
   const int threads = std::max(1, options_.threads);
-  const int nice = std::clamp(options_.thread_nice, 0, 19);
-  svr.new_task_queue = [threads, nice] { return new NicePool(static_cast<size_t>(threads), nice); };
+  svr.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
   svr.set_payload_max_length(options_.body_limit_bytes);
   // An answer's header and body go out at once (Nagle held the body for the client's delayed
   // ACK: 40 ms per request), and a client keeps its connection for many requests.

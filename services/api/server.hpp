@@ -51,11 +51,8 @@ struct ApiOptions {
   // A stream sends a keep-alive comment after this long without an event (ms).
   int stream_keep_alive_ms = 15000;
   // Shortest time between two writes to one stream client (ms): a twin stepping faster sends
-  // each client the newest state of each interval.
-  int stream_min_interval_ms = 10;
-  // CPU priority (nice, 0..19) of the threads serving connections: above 0 the twin's loop
-  // and the agents get a busy machine's CPU first (clients wait, streams skip states).
-  int thread_nice = 10;
+  // each client the newest state of each interval (at most 50 a second by default).
+  int stream_min_interval_ms = 20;
 };
 
 // The OpenAPI document the server serves at /api/v1/openapi.json (docs/openapi.json).

@@ -29,7 +29,7 @@ struct StreamSettings {
   // client the newest state of each such interval (states between are skipped, as for a slow
   // client; other events wait for the next write). Readers are then mostly not waiting on
   // the hub, so the twin's publish wakes few threads.
-  std::chrono::milliseconds min_interval{10};
+  std::chrono::milliseconds min_interval{20};
   // Longest wait on the hub before the handler looks at the server again (stop).
   std::chrono::milliseconds poll{200};
   // The reconnection delay the stream tells clients (SSE `retry:`).
