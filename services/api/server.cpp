@@ -369,7 +369,8 @@ struct ApiServer::Handlers {
     if (path == "/api/v1/openapi.json") return answer_json(res, openapi_document());
     if (path == "/api/v1/stream") {
       StreamSettings settings;
-      settings.max_clients = s.options_.stream_clients;
+      // Streams never take every thread: at least one is left for other requests.
+      settings.max_clients = std::min(s.options_.stream_clients, std::max(1, s.options_.threads) - 1);
       settings.keep_alive = std::chrono::milliseconds(s.options_.stream_keep_alive_ms);
       settings.min_interval = std::chrono::milliseconds(s.options_.stream_min_interval_ms);
       return serve_stream(s.parts_.events, stream_clients, settings, req, res);

@@ -43,7 +43,8 @@ struct ApiOptions {
   std::string token;
   // Largest request body (bytes); larger ones get 413.
   size_t body_limit_bytes = 1 << 20;
-  // Most clients of GET /api/v1/stream at once (each holds a thread); more get 503.
+  // Most clients of GET /api/v1/stream at once (each holds a thread; at most threads - 1);
+  // more get 503.
   int stream_clients = 64;
   // Threads serving connections: every stream client holds one, so this is stream_clients
   // plus the threads left for other requests.

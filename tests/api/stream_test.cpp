@@ -2,7 +2,8 @@
 // order (a new client first gets the newest state); Last-Event-ID resumes (a malformed one is
 // a 400 naming it); keep-alive comments while nothing happens; the token when one is set;
 // 64 clients stream at once and a 65th gets 503 problem+json while other routes still answer;
-// the hub's close ends every stream cleanly and a server stop ends them too; no hub: 503.
+// HEAD takes no slot; streams always leave a thread for other requests; the hub's close ends
+// every stream cleanly and a server stop ends them too; no hub: 503.
 #include <httplib.h>
 
 #include <memory>
@@ -202,6 +203,41 @@ TEST_F(StreamTest, SixtyFourClientsStreamAndTheSixtyFifthGets503WhileOtherRoutes
     if (!admitted) std::this_thread::sleep_for(10ms);
   }
   EXPECT_TRUE(admitted);
+}
+
+TEST_F(StreamTest, HeadAnswersTheStreamsHeadersAndTakesNoSlot) {
+  isac::api::ApiOptions o;
+  o.stream_clients = 2;
+  start(o);
+  httplib::Client client("127.0.0.1", port());
+  for (int i = 0; i < 10; ++i) {
+    auto r = client.Head("/api/v1/stream");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 200);
+    EXPECT_EQ(r->get_header_value("Content-Type"), "text/event-stream");
+  }
+  SseStream first(port()), second(port());
+  EXPECT_EQ(first.wait_status(), 200);
+  EXPECT_EQ(second.wait_status(), 200);
+  auto r = client.Get("/api/v1/stream");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 503) << "the limit of 2 holds once two stream";
+}
+
+TEST_F(StreamTest, StreamsLeaveAThreadForOtherRequests) {
+  isac::api::ApiOptions o;
+  o.threads = 3;
+  start(o);
+  SseStream first(port()), second(port());
+  EXPECT_EQ(first.wait_status(), 200);
+  EXPECT_EQ(second.wait_status(), 200);
+  httplib::Client client("127.0.0.1", port());
+  auto r = client.Get("/api/v1/stream");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 503);
+  r = client.Get("/livez");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
 }
 
 TEST_F(StreamTest, HubCloseEndsEveryStreamCleanlyAndServerStopEndsTheRest) {
