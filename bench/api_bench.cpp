@@ -5,9 +5,12 @@
 // GET /api/v1/state, 64 stream clients on GET /api/v1/stream (threads of this process),
 // both together, and nothing again. Per phase it prints the twin's step latency
 // (observations published -> last answer in; p50/p99 from the twin's histogram, as
-// bench/twin_latency) and steps per second, and wrk's requests per second, errors and
-// latency. Needs wrk (Debian package wrk 4.1.0: `apt-get install wrk`). Speed only: never
-// part of the test suite.
+// bench/twin_latency), steps per second, the CPU (cores) of the twin's process, the agents
+// and wrk, and wrk's requests per second, errors and latency; first, what a state costs to
+// serialize and what handing it to the hub costs the loop. --wrk-nice N runs wrk at a lower
+// priority (a load generator that yields the CPU to the twin, as clients on other machines
+// would). Needs wrk (Debian's wrk 4.1.0: `scripts/setup --bench` or `apt-get install wrk`).
+// Speed only: never part of the test suite. docs/api.md has the figures.
 #include <httplib.h>
 #include <signal.h>
 #include <unistd.h>

@@ -124,7 +124,8 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     isac::api::ApiParts parts;
     parts.events = events.get();
     server = std::make_unique<isac::api::ApiServer>(api, history, ao, parts);
-    http_line = "HTTP API on " + server->url() + (ao.token.empty() ? "" : " (mutating routes need the token)");
+    http_line =
+        "HTTP API on " + server->url() + (ao.token.empty() ? "" : " (mutating routes and the stream need the token)");
     o.keep_state = true;
     o.on_episode = [&api](const isac::twin::FinishedEpisode& e) { api.record(e); };
     o.on_state = [&api](const std::shared_ptr<const isac::msg::ScenarioState>& s) { api.publish_state(s); };
