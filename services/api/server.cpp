@@ -8,11 +8,15 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <sys/socket.h>
+
+#include "services/api/event_hub.hpp"
 #include "services/api/http_util.hpp"
 #include "services/api/job_control.hpp"
 #include "services/api/job_routes.hpp"
 #include "services/api/policy_routes.hpp"
 #include "services/api/problem.hpp"
+#include "services/api/stream_routes.hpp"
 #include "services/cli/validated_config.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/json_reader.hpp"
@@ -25,6 +29,22 @@ namespace {
 constexpr uint64_t kMaxSeed = 9223372036854775807ULL;
 // Most steps one step command may ask for, and most episodes one page lists.
 constexpr uint64_t kMaxSteps = 1000000, kMaxPageLimit = 10000;
+
+// Requests one kept-alive connection may carry before the server closes it.
+constexpr size_t kKeepAliveMaxRequests = 100000;
+
+// Connections the listening socket queues before they are accepted (64 stream clients may
+// connect at once).
+constexpr int kListenBacklog = 256;
+
+// httplib::Server whose listening socket's backlog can be raised: httplib 0.11.4 listens with
+// a backlog of 5, so clients connecting at once beyond it wait for SYN retries (1 s, 3 s, ...);
+// a second listen() on the bound socket sets a new backlog (Linux).
+class BacklogServer : public httplib::Server {
+ public:
+  // Sets the backlog of the bound socket; false when listen() refuses.
+  bool raise_backlog(int backlog) { return ::listen(svr_sock_, backlog) == 0; }
+};
 
 // Whether `path` is an instance of route path `pattern`, whose "{name}" segments match one
 // non-empty segment each ("/api/v1/training/{id}" matches "/api/v1/training/7").
@@ -130,6 +150,7 @@ const std::vector<Route>& routes() {
       {"/api/v1/episodes", {"GET"}},
       {"/api/v1/runs", {"GET"}},
       {"/api/v1/metrics", {"GET"}},
+      {"/api/v1/stream", {"GET"}},
       {"/api/v1/openapi.json", {"GET"}},
       {"/api/v1/checkpoints", {"GET"}},
       {"/api/v1/policy", {"POST"}},
@@ -289,6 +310,8 @@ std::string metrics_text(const TwinMetrics& m, const std::map<std::pair<std::str
 // The route handlers (one object so they share the server's references).
 struct ApiServer::Handlers {
   ApiServer& s;
+  // Clients streaming now (GET /api/v1/stream).
+  StreamClientCount stream_clients = std::make_shared<std::atomic<int>>(0);
 
   // Dispatches one request: 404 / 405 / 401, then the route.
   void dispatch(const httplib::Request& req, httplib::Response& res) {
@@ -305,7 +328,8 @@ struct ApiServer::Handlers {
                 ""});
       return;
     }
-    if (method != "GET" && !s.options_.token.empty()) {
+    // The stream carries the live state: with a token set it needs the token too.
+    if ((method != "GET" || route->path == std::string("/api/v1/stream")) && !s.options_.token.empty()) {
       const std::string auth = req.get_header_value("Authorization");
       const std::string prefix = "Bearer ";
       if (auth.rfind(prefix, 0) != 0 || !same_secret(auth.substr(prefix.size()), s.options_.token)) {
@@ -356,6 +380,12 @@ struct ApiServer::Handlers {
     if (path == "/api/v1/scenario") return method == "GET" ? get_scenario(res) : put_scenario(req, res);
     if (path == "/api/v1/control") return control(req, res);
     if (path == "/api/v1/state") {
+      // With an event hub: the newest state event's text (the twin's last published state,
+      // serialized once per step for every reader and stream), not a JSON dump per request.
+      if (const auto text = s.parts_.events ? s.parts_.events->newest_state() : nullptr) {
+        res.set_content(text->text(), "application/json");
+        return;
+      }
       const nlohmann::json state = s.twin_.state_json();
       if (state.is_null()) return answer_problem(res, {503, "", "no state published yet", "", ""});
       return answer_json(res, state);
@@ -376,6 +406,14 @@ struct ApiServer::Handlers {
       if (!s.parts_.policy) return answer_problem(res, {503, "", "this twin serves no checkpoints", "", ""});
       return path == "/api/v1/checkpoints" ? serve_checkpoints(*s.parts_.policy, res)
                                            : serve_policy(*s.parts_.policy, req, res);
+    }
+    if (path == "/api/v1/stream") {
+      StreamSettings settings;
+      // Streams never take every thread: at least one is left for other requests.
+      settings.max_clients = std::min(s.options_.stream_clients, std::max(1, s.options_.threads) - 1);
+      settings.keep_alive = std::chrono::milliseconds(s.options_.stream_keep_alive_ms);
+      settings.min_interval = std::chrono::milliseconds(s.options_.stream_min_interval_ms);
+      return serve_stream(s.parts_.events, stream_clients, settings, req, res);
     }
     answer_problem(res, {500, "", "route " + path + " has no handler", "", ""});
   }
@@ -469,12 +507,16 @@ ApiServer::ApiServer(TwinControl& twin, const RunHistory& history, const ApiOpti
       history_(history),
       options_(options),
       parts_(parts),
-      server_(std::make_unique<httplib::Server>()),
+      server_(std::make_unique<BacklogServer>()),
       handlers_(std::make_unique<Handlers>(Handlers{*this})) {
   httplib::Server& svr = *server_;
   const int threads = std::max(1, options_.threads);
   svr.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
   svr.set_payload_max_length(options_.body_limit_bytes);
+  // An answer's header and body go out at once (Nagle held the body for the client's delayed
+  // ACK: 40 ms per request), and a client keeps its connection for many requests.
+  svr.set_tcp_nodelay(true);
+  svr.set_keep_alive_max_count(kKeepAliveMaxRequests);
   const auto handle = [this](const httplib::Request& req, httplib::Response& res) { handlers_->dispatch(req, res); };
   svr.Get(".*", handle);
   svr.Post(".*", handle);
@@ -511,6 +553,10 @@ ApiServer::ApiServer(TwinControl& twin, const RunHistory& history, const ApiOpti
   if (port_ <= 0) {
     throw std::runtime_error("--http " + options_.host + ":" + std::to_string(options_.port) +
                              ": cannot listen there (address in use or not this machine's)");
+  }
+  if (!static_cast<BacklogServer&>(svr).raise_backlog(kListenBacklog)) {
+    throw std::runtime_error("--http " + options_.host + ":" + std::to_string(port_) +
+                             ": cannot set the listen backlog to " + std::to_string(kListenBacklog));
   }
   thread_ = std::thread([this] { server_->listen_after_bind(); });
 }

@@ -11,6 +11,7 @@
 #include <memory>
 #include <string>
 
+#include "services/api/event_hub.hpp"
 #include "services/api/server.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
@@ -133,6 +134,8 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     };
     jobs = std::make_unique<isac::jobs::JobRunner>(*store, jo);
   }
+  // The live events of GET /api/v1/stream (with --http).
+  std::unique_ptr<isac::api::EventHub> events;
   std::unique_ptr<isac::api::ApiServer> server;
   // Printed once the first run takes commands.
   std::string http_line;
@@ -164,14 +167,21 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
                             "): " + why);
       }
     }
+    events = std::make_unique<isac::api::EventHub>();
+    api.set_events(events.get());
+    // Job progress goes out on the stream as `event: training`.
+    jobs->set_progress_listener([hub = events.get()](const nlohmann::json& job) { hub->publish("training", job); });
     isac::api::ApiParts parts;
+    parts.events = events.get();
     parts.jobs = jobs.get();
     parts.policy = policy.get();
     server = std::make_unique<isac::api::ApiServer>(api, history, ao, parts);
     jobs->start();
-    http_line = "HTTP API on " + server->url() + (ao.token.empty() ? "" : " (mutating routes need the token)");
+    http_line =
+        "HTTP API on " + server->url() + (ao.token.empty() ? "" : " (mutating routes and the stream need the token)");
     o.keep_state = true;
     o.on_episode = [&api](const isac::twin::FinishedEpisode& e) { api.record(e); };
+    o.on_state = [&api](const std::shared_ptr<const isac::msg::ScenarioState>& s) { api.publish_state(s); };
   }
   const bool summary = o.episodes > 0;
   std::vector<isac::sim::EpisodeResult> results;
@@ -215,6 +225,8 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     o.start_paused = twin.snapshot().paused;
     isac::dds::log_line("starting a new run with the scenario put over HTTP");
   }
+  // Streams end with the hub (a clean end of their bodies), then the server stops.
+  if (events) events->close();
   if (server) server->stop();
   // A clean stop: the children end, their jobs stay running in the store (a restart resumes them).
   if (jobs) jobs->stop();

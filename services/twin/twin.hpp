@@ -108,6 +108,9 @@ struct TwinOptions {
   // Longest wait at the start of an episode for the agents to confirm an offered checkpoint
   // (ms); after it the episode starts anyway and the log names the UAVs not confirmed.
   int policy_wait_ms = 30000;
+  // Called from run()'s thread after each published isac/state sample (every reset and step)
+  // with a copy of it (the one snapshot() serves with keep_state); it must not wait on anything.
+  std::function<void(const std::shared_ptr<const isac::msg::ScenarioState>&)> on_state;
 };
 
 // What the twin measured since it started, in fixed memory: per step, observations

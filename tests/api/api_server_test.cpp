@@ -12,6 +12,7 @@
 
 #include <gtest/gtest.h>
 
+#include "services/api/event_hub.hpp"
 #include "services/api/policy_control.hpp"
 #include "services/api/problem.hpp"
 #include "services/api/server.hpp"
@@ -110,6 +111,7 @@ class ApiServerTest : public ::testing::Test {
     o.body_limit_bytes = limit;
     isac::api::ApiParts parts;
     parts.policy = &policy;
+    parts.events = &events;
     server = std::make_unique<isac::api::ApiServer>(twin, history, o, parts);
     client = std::make_unique<httplib::Client>("127.0.0.1", server->port());
   }
@@ -151,6 +153,7 @@ class ApiServerTest : public ::testing::Test {
   FakeTwin twin;
   FakePolicy policy;
   isac::api::MemoryRunHistory history;
+  isac::api::EventHub events;
   std::unique_ptr<isac::api::ApiServer> server;
   std::unique_ptr<httplib::Client> client;
 };
@@ -424,6 +427,23 @@ TEST_F(ApiServerTest, OpenApiListsEveryRouteAndEveryListedRouteAnswers) {
     const std::string method = entry.substr(0, entry.find(' ')), path = entry.substr(entry.find(' ') + 1);
     // The job routes need a JobControl: tests/api/job_routes_test.cpp walks them.
     if (path.rfind("/api/v1/training", 0) == 0 || path.rfind("/api/v1/evaluations", 0) == 0) continue;
+    if (path == "/api/v1/stream") {
+      // An endless body: its status and content type, then the client leaves.
+      int status = 0;
+      std::string type;
+      client->Get(
+          path.c_str(),
+          [&](const httplib::Response& head) {
+            status = head.status;
+            type = head.get_header_value("Content-Type");
+            return false;
+          },
+          [](const char*, size_t) { return false; });
+      EXPECT_EQ(status, 200) << entry;
+      EXPECT_EQ(type, "text/event-stream") << entry;
+      EXPECT_TRUE(doc["paths"][path]["get"]["responses"].contains(std::to_string(status))) << entry;
+      continue;
+    }
     // A path with {id} segments is asked for id 1.
     const std::string concrete = std::regex_replace(path, std::regex("\\{[a-z_]+\\}"), "1");
     const auto body = bodies.find(entry);
