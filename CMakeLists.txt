@@ -57,9 +57,17 @@ if(ISAC_WITH_DDS)
   add_subdirectory(agents/uav)
 endif()
 add_subdirectory(tools/isac)
+# The web dashboard (web/, docs/dashboard.md): bundled into web/dist by npm when node and npm
+# are there (tests/web runs it in Chromium); isac-twin --http serves that folder at / by default.
+set(ISAC_WEB_DIST_DIR "${CMAKE_SOURCE_DIR}/web/dist")
+add_subdirectory(web)
+if(TARGET isac-twin)
+  target_compile_definitions(isac-twin PRIVATE ISAC_WEB_DIST_DIR="${ISAC_WEB_DIST_DIR}")
+endif()
 if(ISAC_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 if(ISAC_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
+

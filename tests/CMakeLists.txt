@@ -16,6 +16,7 @@ endif()
 if(ISAC_WITH_DDS)
   add_subdirectory(twin)
 endif()
+add_subdirectory(web)
 
 # Every C++ source matches .clang-format (scripts/format --check).
 add_test(NAME SourceFormat.MatchesClangFormat COMMAND ${CMAKE_SOURCE_DIR}/scripts/format --check)

@@ -11,6 +11,8 @@
 #include "services/api/http_util.hpp"
 #include "services/api/policy_routes.hpp"
 #include "services/api/problem.hpp"
+#include "services/api/scenario_catalog.hpp"
+#include "services/api/static_files.hpp"
 #include "services/cli/validated_config.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/json_reader.hpp"
@@ -123,6 +125,7 @@ const std::vector<Route>& routes() {
       {"/metrics", {"GET"}},
       {"/api/v1/status", {"GET"}},
       {"/api/v1/scenario", {"GET", "PUT"}},
+      {"/api/v1/scenarios", {"GET"}},
       {"/api/v1/control", {"POST"}},
       {"/api/v1/state", {"GET"}},
       {"/api/v1/episodes", {"GET"}},
@@ -267,6 +270,10 @@ struct ApiServer::Handlers {
   // Dispatches one request: 404 / 405 / 401, then the route.
   void dispatch(const httplib::Request& req, httplib::Response& res) {
     const Route* route = find_route(req.path);
+    if (!route && !s.options_.web_dir.empty() && (req.method == "GET" || req.method == "HEAD") &&
+        is_static_path(req.path)) {
+      return StaticFiles(s.options_.web_dir).serve(req, res);
+    }
     if (!route) {
       answer_problem(res, {404, "", "no route " + req.path + " (see /api/v1/openapi.json)", "", ""});
       return;
@@ -326,6 +333,7 @@ struct ApiServer::Handlers {
     }
     if (path == "/api/v1/status") return answer_json(res, status_json(s.twin_.status()));
     if (path == "/api/v1/scenario") return method == "GET" ? get_scenario(res) : put_scenario(req, res);
+    if (path == "/api/v1/scenarios") return answer_json(res, scenario_catalog(s.options_.scenarios_dir));
     if (path == "/api/v1/control") return control(req, res);
     if (path == "/api/v1/state") {
       const nlohmann::json state = s.twin_.state_json();

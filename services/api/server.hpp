@@ -45,6 +45,10 @@ struct ApiOptions {
   size_t body_limit_bytes = 1 << 20;
   // Threads serving requests.
   int threads = 8;
+  // The dashboard bundle served at / (static_files.hpp); empty = none (every page path is a 404).
+  std::string web_dir;
+  // The config folder GET /api/v1/scenarios lists; empty = the one cli::config_dir() finds.
+  std::string scenarios_dir;
 };
 
 // The OpenAPI document the server serves at /api/v1/openapi.json (docs/openapi.json).

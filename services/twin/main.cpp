@@ -5,6 +5,7 @@
 // with that scenario at the next episode; runs, finished episodes and accepted scenario PUTs are
 // then kept in the store --data DIR (default runs/twin), so they outlive a restart.
 // docs/twin.md describes the contract.
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -30,7 +31,14 @@ namespace {
 const char* const kUsage =
     "isac-twin [--config FILE] [--domain N] [--seed S] [--episodes N] [--deadline-ms D] [--realtime]\n"
     "          [--join-timeout-ms T] [--resend-ms T] [--label NAME] [--discovery-ms T] [--statistics]\n"
-    "          [--http HOST:PORT] [--api-token-file FILE] [--data DIR] [--models DIR] [--paused] [--verbose]";
+    "          [--http HOST:PORT] [--api-token-file FILE] [--data DIR] [--models DIR] [--web DIR] [--paused]\n"
+    "          [--verbose]";
+
+// The dashboard bundle --web serves by default: the checkout's web/dist (the build's bundle).
+#ifndef ISAC_WEB_DIST_DIR
+#define ISAC_WEB_DIST_DIR "web/dist"
+#endif
+const char* const kDefaultWebDir = ISAC_WEB_DIST_DIR;
 
 // The data folder with --http when --data is not given.
 const char* const kDefaultDataDir = "runs/twin";
@@ -53,10 +61,11 @@ isac::api::ApiOptions http_options(const std::string& text) {
 
 int run(int argc, char** argv, const isac::dds::StopSignal& signals,
         isac::dds::StopForwarder<isac::twin::Twin>& forward) {
-  isac::cli::Args args(argc, argv, 1,
-                       {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms",
-                        "--resend-ms", "--label", "--discovery-ms", "--http", "--api-token-file", "--data", "--models"},
-                       {"--realtime", "--statistics", "--verbose", "--paused"});
+  isac::cli::Args args(
+      argc, argv, 1,
+      {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms", "--resend-ms", "--label",
+       "--discovery-ms", "--http", "--api-token-file", "--data", "--models", "--web"},
+      {"--realtime", "--statistics", "--verbose", "--paused"});
   isac::twin::TwinOptions o;
   const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
   o.domain = static_cast<int>(args.integer_or("--domain", 0, 0, isac::dds::kMaxDomainId));
@@ -77,6 +86,7 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   const bool data_given = !data_arg.empty();
   const std::string data_dir = data_given ? data_arg : kDefaultDataDir;
   const std::string models_arg = args.text_or("--models", "");
+  const std::string web_arg = args.text_or("--web", "");
   o.label = label;
   args.finish();
   isac::dds::set_log_identity("isac-twin", verbose);
@@ -86,6 +96,9 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   }
   if (http.empty() && !models_arg.empty()) {
     throw isac::cli::UsageError("--models = " + models_arg + ": needs --http (only the API activates checkpoints)");
+  }
+  if (http.empty() && !web_arg.empty()) {
+    throw isac::cli::UsageError("--web = " + web_arg + ": needs --http (the dashboard is served by the API)");
   }
   if (http.empty() && data_given) {
     throw isac::cli::UsageError("--data = " + data_dir + ": needs --http (only the API's history is stored)");
@@ -116,6 +129,7 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   if (!http.empty()) {
     isac::api::ApiOptions ao = http_options(http);
     if (!token_file.empty()) ao.token = isac::api::read_token_file(token_file);
+    ao.web_dir = web_arg.empty() ? kDefaultWebDir : web_arg;
     const bool loopback = ao.host == "127.0.0.1" || ao.host == "localhost" || ao.host == "::1";
     if (!loopback && ao.token.empty()) {
       isac::dds::log_line(
@@ -131,6 +145,11 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     parts.policy = policy.get();
     server = std::make_unique<isac::api::ApiServer>(api, history, ao, parts);
     http_line = "HTTP API on " + server->url() + (ao.token.empty() ? "" : " (mutating routes need the token)");
+    std::error_code web_error;
+    isac::dds::log_line(std::filesystem::is_regular_file(ao.web_dir + "/index.html", web_error)
+                            ? "dashboard at " + server->url() + "/ (from " + ao.web_dir + ")"
+                            : "no dashboard: " + ao.web_dir +
+                                  " has no index.html (build it with scripts/build, which needs node and npm)");
     o.keep_state = true;
     o.on_episode = [&api](const isac::twin::FinishedEpisode& e) { api.record(e); };
   }

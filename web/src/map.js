@@ -1,0 +1,357 @@
+// The live map on a canvas: base stations, targets (size by RCS; colour sensed now / sensed
+// before / never), UAVs with trails, heading and power ring, the bistatic links each UAV senses
+// (BS -> target -> UAV, recomputed from the scenario's sensing model as services/sim/sensing.cpp
+// does), and the inter-UAV radio links by status (decoded / detected / lost: Okabe-Ito colours
+// and dash styles, so not red-green alone). Draws at most once per animation frame, and only
+// when a new state came in or the pointer moved; records each draw's duration (frameTimes).
+
+// Colour-blind-safe palette (Okabe & Ito).
+export const colors = {
+  bs: '#000000',
+  uav: '#0072B2',
+  targetNow: '#E69F00',
+  targetEver: '#56B4E9',
+  targetNever: '#BBBBBB',
+  bistatic: '#CC79A7',
+  decoded: '#009E73',
+  detected: '#E69F00',
+  lost: '#D55E00',
+  trail: 'rgba(0, 114, 178, 0.35)',
+};
+// Dash pattern of each link status (px).
+const dashes = { decoded: [], detected: [7, 4], lost: [2, 4] };
+// Status code (sim::LinkStatus) -> name.
+const statusName = { 1: 'decoded', 0: 'detected', '-1': 'lost' };
+// Positions kept per UAV trail.
+const trailLength = 40;
+// Draw durations kept (ms).
+const frameSamples = 2000;
+
+// 10 log10 of the sensing constant c^2 / ((4 pi)^3 f^2).
+function sensingConstantDb(carrierHz) {
+  const c = 299792458.0;
+  const fourPi = 4 * Math.PI;
+  return 10 * Math.log10((c * c) / (fourPi * fourPi * fourPi * carrierHz * carrierHz));
+}
+
+function dist(a, b) {
+  const dx = a.x_m - b.x_m, dy = a.y_m - b.y_m, dz = a.z_m - b.z_m;
+  return Math.sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+// The sensed bistatic links of `state` under `config`: per UAV its best q_max (BS, target)
+// pairs with SNR >= threshold, as [{uav, bs, target, snr_db}].
+export function sensedLinks(state, config) {
+  if (!config || !config.sensing || !config.uav) return [];
+  const s = config.sensing;
+  const budget = s.bs_tx_power_dbm + s.bs_gain_dbi + config.uav.gain_dbi - s.noise_dbm + sensingConstantDb(s.carrier_hz);
+  const minD = s.min_distance_m || 1;
+  const qMax = config.uav.q_max;
+  const out = [];
+  const bss = state.base_stations, targets = state.targets;
+  const bsLeg = bss.map((b) => targets.map((t) => Math.max(dist(b.position, t.position), minD)));
+  for (const u of state.uavs) {
+    const picked = [];
+    targets.forEach((t, ti) => {
+      if (!t.sensed_now || t.rcs_dbsm === null) return;
+      const leg = Math.max(dist(t.position, u.position), minD);
+      bss.forEach((b, bi) => {
+        const snr = budget + t.rcs_dbsm - 20 * Math.log10(bsLeg[bi][ti] * leg);
+        if (snr >= s.threshold_db) picked.push({ uav: u.id, bs: bi, target: ti, snr_db: snr });
+      });
+    });
+    picked.sort((a, b) => b.snr_db - a.snr_db);
+    out.push(...picked.slice(0, qMax));
+  }
+  return out;
+}
+
+export class LiveMap {
+  constructor(canvas, tooltip, onPick) {
+    this.canvas = canvas;
+    this.tooltip = tooltip;
+    this.onPick = onPick;
+    this.ctx = canvas.getContext('2d');
+    this.state = null;
+    this.config = null;
+    this.bistatic = [];
+    this.trails = new Map();
+    this.trailEpisode = null;
+    this.layers = { bistatic: true, decoded: true, detected: true, lost: false };
+    this.hover = null;
+    this.pinned = null;
+    this.dirty = true;
+    this.frameTimes = [];
+    this.frames = 0;
+    canvas.addEventListener('mousemove', (e) => this.pointer(e, false));
+    canvas.addEventListener('mouseleave', () => {
+      this.hover = null;
+      this.tooltip.hidden = true;
+      this.dirty = true;
+    });
+    canvas.addEventListener('click', (e) => this.pointer(e, true));
+    new ResizeObserver(() => this.resize()).observe(canvas);
+    this.resize();
+    const loop = () => {
+      if (this.dirty) this.draw();
+      requestAnimationFrame(loop);
+    };
+    requestAnimationFrame(loop);
+  }
+
+  setConfig(config) {
+    this.config = config;
+    this.dirty = true;
+  }
+
+  setLayer(name, on) {
+    this.layers[name] = on;
+    this.dirty = true;
+  }
+
+  // A new state: trails grow (reset at each new episode), the sensed links are recomputed.
+  update(state) {
+    const episodeKey = `${state.run_id}/${state.episode}`;
+    if (episodeKey !== this.trailEpisode) {
+      this.trails.clear();
+      this.trailEpisode = episodeKey;
+    }
+    for (const u of state.uavs) {
+      let trail = this.trails.get(u.id);
+      if (!trail) this.trails.set(u.id, (trail = []));
+      const last = trail[trail.length - 1];
+      if (!last || last.x_m !== u.position.x_m || last.y_m !== u.position.y_m) trail.push(u.position);
+      if (trail.length > trailLength) trail.shift();
+    }
+    this.state = state;
+    this.bistatic = this.layers.bistatic ? sensedLinks(state, this.config) : [];
+    this.dirty = true;
+  }
+
+  resize() {
+    const rect = this.canvas.getBoundingClientRect();
+    const ratio = window.devicePixelRatio || 1;
+    this.canvas.width = Math.max(1, Math.round(rect.width * ratio));
+    this.canvas.height = Math.max(1, Math.round(rect.height * ratio));
+    this.ratio = ratio;
+    this.dirty = true;
+  }
+
+  // Area metres -> canvas pixels (y up).
+  transform() {
+    const w = this.config?.area?.width_m || 1000, h = this.config?.area?.height_m || 1000;
+    const pad = 12 * this.ratio;
+    const scale = Math.min((this.canvas.width - 2 * pad) / w, (this.canvas.height - 2 * pad) / h);
+    const ox = (this.canvas.width - scale * w) / 2, oy = (this.canvas.height + scale * h) / 2;
+    return { scale, w, h, x: (p) => ox + p.x_m * scale, y: (p) => oy - p.y_m * scale, ox, oy };
+  }
+
+  targetRadius(t) {
+    const rcs = t.rcs_dbsm === null ? -30 : t.rcs_dbsm;
+    return Math.min(7, Math.max(1.5, 2 + (rcs + 25) / 5)) * this.ratio;
+  }
+
+  draw() {
+    const t0 = performance.now();
+    this.dirty = false;
+    const ctx = this.ctx, st = this.state, r = this.ratio;
+    const T = this.transform();
+    ctx.setTransform(1, 0, 0, 1, 0, 0);
+    ctx.clearRect(0, 0, this.canvas.width, this.canvas.height);
+    ctx.fillStyle = '#fafafa';
+    ctx.fillRect(T.ox, T.oy - T.h * T.scale, T.w * T.scale, T.h * T.scale);
+    ctx.strokeStyle = '#ccc';
+    ctx.lineWidth = r;
+    ctx.strokeRect(T.ox, T.oy - T.h * T.scale, T.w * T.scale, T.h * T.scale);
+    if (!st) return this.record(t0);
+    const uavById = new Map(st.uavs.map((u) => [u.id, u]));
+    // Bistatic links (under everything else).
+    if (this.layers.bistatic && this.bistatic.length) {
+      ctx.strokeStyle = colors.bistatic;
+      ctx.globalAlpha = 0.45;
+      ctx.lineWidth = r;
+      ctx.setLineDash([]);
+      ctx.beginPath();
+      for (const l of this.bistatic) {
+        const b = st.base_stations[l.bs]?.position, tg = st.targets[l.target]?.position, u = uavById.get(l.uav)?.position;
+        if (!b || !tg || !u) continue;
+        ctx.moveTo(T.x(b), T.y(b));
+        ctx.lineTo(T.x(tg), T.y(tg));
+        ctx.lineTo(T.x(u), T.y(u));
+      }
+      ctx.stroke();
+      ctx.globalAlpha = 1;
+    }
+    // Inter-UAV links: each directed link drawn from its sender to the midpoint.
+    for (const name of ['lost', 'detected', 'decoded']) {
+      if (!this.layers[name]) continue;
+      ctx.strokeStyle = colors[name];
+      ctx.lineWidth = (name === 'lost' ? 1 : 1.6) * r;
+      ctx.setLineDash(dashes[name].map((d) => d * r));
+      ctx.globalAlpha = name === 'lost' ? 0.5 : 0.85;
+      ctx.beginPath();
+      for (const l of st.links) {
+        if (statusName[l.status] !== name) continue;
+        const a = uavById.get(l.tx)?.position, b = uavById.get(l.rx)?.position;
+        if (!a || !b) continue;
+        ctx.moveTo(T.x(a), T.y(a));
+        ctx.lineTo((T.x(a) + T.x(b)) / 2, (T.y(a) + T.y(b)) / 2);
+      }
+      ctx.stroke();
+    }
+    ctx.setLineDash([]);
+    ctx.globalAlpha = 1;
+    // Targets, by sensed now / before / never.
+    for (const [color, pick] of [
+      [colors.targetNever, (t) => !t.covered && !t.sensed_now],
+      [colors.targetEver, (t) => t.covered && !t.sensed_now],
+      [colors.targetNow, (t) => t.sensed_now],
+    ]) {
+      ctx.fillStyle = color;
+      ctx.beginPath();
+      for (const t of st.targets) {
+        if (!pick(t)) continue;
+        const x = T.x(t.position), y = T.y(t.position), rad = this.targetRadius(t);
+        ctx.moveTo(x + rad, y);
+        ctx.arc(x, y, rad, 0, 2 * Math.PI);
+      }
+      ctx.fill();
+    }
+    // Base stations: squares.
+    ctx.fillStyle = colors.bs;
+    for (const b of st.base_stations) {
+      const s = 5 * r;
+      ctx.fillRect(T.x(b.position) - s, T.y(b.position) - s, 2 * s, 2 * s);
+    }
+    // UAV trails, then the UAVs: a heading triangle and a ring whose width is the power level.
+    ctx.strokeStyle = colors.trail;
+    ctx.lineWidth = 1.5 * r;
+    for (const trail of this.trails.values()) {
+      if (trail.length < 2) continue;
+      ctx.beginPath();
+      ctx.moveTo(T.x(trail[0]), T.y(trail[0]));
+      for (const p of trail) ctx.lineTo(T.x(p), T.y(p));
+      ctx.stroke();
+    }
+    const levels = this.config?.uav?.power_levels_dbm?.length || 4;
+    for (const u of st.uavs) {
+      const x = T.x(u.position), y = T.y(u.position);
+      const trail = this.trails.get(u.id) || [];
+      let heading = -Math.PI / 2;
+      if (trail.length >= 2) {
+        const a = trail[trail.length - 2], b = trail[trail.length - 1];
+        heading = Math.atan2(-(b.y_m - a.y_m), b.x_m - a.x_m);
+      }
+      const size = 7 * r;
+      ctx.save();
+      ctx.translate(x, y);
+      ctx.rotate(heading);
+      ctx.fillStyle = u.agent_answered ? colors.uav : '#777';
+      ctx.beginPath();
+      ctx.moveTo(size, 0);
+      ctx.lineTo(-size * 0.7, size * 0.6);
+      ctx.lineTo(-size * 0.7, -size * 0.6);
+      ctx.closePath();
+      ctx.fill();
+      ctx.restore();
+      if (u.transmitting) {
+        ctx.strokeStyle = colors.uav;
+        ctx.lineWidth = (1 + (3 * (u.power_index + 1)) / levels) * r;
+        ctx.beginPath();
+        ctx.arc(x, y, size + 4 * r, 0, 2 * Math.PI);
+        ctx.stroke();
+      }
+      ctx.fillStyle = '#222';
+      ctx.font = `${10 * r}px sans-serif`;
+      ctx.fillText(String(u.id), x + size + 5 * r, y - size);
+    }
+    const sel = this.pinned || this.hover;
+    if (sel) {
+      ctx.strokeStyle = '#000';
+      ctx.lineWidth = 2 * r;
+      ctx.beginPath();
+      ctx.arc(sel.px, sel.py, 11 * r, 0, 2 * Math.PI);
+      ctx.stroke();
+    }
+    this.record(t0);
+  }
+
+  record(t0) {
+    this.frames++;
+    this.frameTimes.push(performance.now() - t0);
+    if (this.frameTimes.length > frameSamples) this.frameTimes.shift();
+  }
+
+  // The UAV, target or base station nearest the pointer (within 12 px), or null.
+  pick(e) {
+    const st = this.state;
+    if (!st) return null;
+    const rect = this.canvas.getBoundingClientRect();
+    const px = (e.clientX - rect.left) * this.ratio, py = (e.clientY - rect.top) * this.ratio;
+    const T = this.transform();
+    let best = null, bestD = 12 * this.ratio;
+    const consider = (kind, item) => {
+      const x = T.x(item.position), y = T.y(item.position);
+      const d = Math.hypot(x - px, y - py);
+      if (d < bestD) {
+        bestD = d;
+        best = { kind, item, px: x, py: y };
+      }
+    };
+    st.uavs.forEach((u) => consider('uav', u));
+    st.base_stations.forEach((b) => consider('bs', b));
+    st.targets.forEach((t) => consider('target', t));
+    return best;
+  }
+
+  pointer(e, click) {
+    const hit = this.pick(e);
+    if (click) this.pinned = hit;
+    else this.hover = hit;
+    this.dirty = true;
+    if (!hit) {
+      this.tooltip.hidden = true;
+      if (click) this.onPick(null);
+      return;
+    }
+    const text = this.describe(hit);
+    this.tooltip.textContent = text;
+    this.tooltip.hidden = false;
+    this.tooltip.style.left = `${hit.px / this.ratio + 14}px`;
+    this.tooltip.style.top = `${hit.py / this.ratio + 14}px`;
+    if (click) this.onPick(hit, text);
+  }
+
+  // The numbers of a picked item, as text.
+  describe(hit) {
+    const st = this.state, it = hit.item;
+    const fmt = (v, d = 1) => (v === null || v === undefined ? '–' : Number(v).toFixed(d));
+    if (hit.kind === 'uav') {
+      const sensed = this.bistatic.filter((l) => l.uav === it.id);
+      const out = st.links.filter((l) => l.tx === it.id);
+      const inc = st.links.filter((l) => l.rx === it.id);
+      const sinrs = inc.filter((l) => l.sinr_db !== null).map((l) => `${l.tx}→${fmt(l.sinr_db)} dB (${statusName[l.status]})`);
+      return [
+        `UAV ${it.id} at (${fmt(it.position.x_m, 0)}, ${fmt(it.position.y_m, 0)}) m`,
+        `power ${it.transmitting ? `level ${it.power_index}, ${fmt(it.tx_power_dbm)} dBm` : 'silent'}`,
+        `senses ${it.sensed_count} links` + (sensed.length ? `, best SNR ${fmt(sensed[0].snr_db)} dB` : ''),
+        `sends to ${out.length}: ${out.filter((l) => l.status === 1).length} decoded`,
+        `SINR in: ${sinrs.slice(0, 6).join(', ') || '–'}`,
+        `agent ${it.agent_answered ? 'answered' : 'missed'}`,
+      ].join('\n');
+    }
+    if (hit.kind === 'target') {
+      const idx = st.targets.indexOf(it);
+      const links = this.bistatic.filter((l) => l.target === idx);
+      return [
+        `target ${it.id} (${this.config?.targets?.models?.[it.rcs_model]?.name ?? `model ${it.rcs_model}`})`,
+        `RCS ${fmt(it.rcs_dbsm)} dBsm`,
+        `sensed ${it.sensed_now ? 'now' : it.covered ? 'before' : 'never'}`,
+        links.length ? `SNR ${links.map((l) => `UAV ${l.uav} via BS ${l.bs}: ${fmt(l.snr_db)} dB`).join(', ')}` : '',
+      ]
+        .filter(Boolean)
+        .join('\n');
+    }
+    return `base station ${it.id} at (${fmt(it.position.x_m, 0)}, ${fmt(it.position.y_m, 0)}, ${fmt(it.position.z_m, 0)}) m`;
+  }
+}
