@@ -8,7 +8,7 @@ const palette = ['#0072B2', '#E69F00', '#009E73', '#CC79A7', '#D55E00', '#56B4E9
 
 export class StreamChart {
   // `series`: [{label, scale: 'y' | 'r'}]; x is `xLabel`; `maxPoints` bounds the columns.
-  constructor(el, xLabel, series, { maxPoints = 5000, rightLabel = '' } = {}) {
+  constructor(el, xLabel, series, { maxPoints = 5000, rightLabel = '', height = 160 } = {}) {
     this.el = el;
     this.maxPoints = maxPoints;
     this.data = [[], ...series.map(() => [])];
@@ -19,7 +19,7 @@ export class StreamChart {
     this.plot = new uPlot(
       {
         width: width(),
-        height: 180,
+        height,
         scales: { x: { time: false } },
         axes,
         series: [{ label: xLabel }, ...series.map((s, i) => ({ label: s.label, scale: s.scale || 'y', stroke: palette[i % palette.length], width: 1.5 }))],
@@ -28,7 +28,7 @@ export class StreamChart {
       this.data,
       el,
     );
-    new ResizeObserver(() => this.plot.setSize({ width: width(), height: 180 })).observe(el);
+    new ResizeObserver(() => this.plot.setSize({ width: width(), height })).observe(el);
   }
 
   // Appends one point (x, then a value per series).

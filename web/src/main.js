@@ -75,14 +75,14 @@ const stepChart = new StreamChart($('chart-step'), 'step', [
   { label: 'instant coverage' },
   { label: 'efficiency' },
   { label: 'reward', scale: 'r' },
-], { rightLabel: 'reward' });
+], { rightLabel: 'reward', height: 170 });
 const historyChart = new StreamChart($('chart-history'), 'episode', [
   { label: 'coverage' },
   { label: 'instant coverage' },
   { label: 'efficiency' },
   { label: 'discounted reward', scale: 'r' },
-], { rightLabel: 'reward' });
-const latencyChart = new StreamChart($('chart-latency'), 'step (run)', [{ label: 'latency ms' }], { maxPoints: 3000 });
+], { rightLabel: 'reward', height: 130 });
+const latencyChart = new StreamChart($('chart-latency'), 'step (run)', [{ label: 'latency ms' }], { maxPoints: 3000, height: 130 });
 const trainingChart = new StreamChart($('chart-training'), 'epoch', [
   { label: 'coverage' },
   { label: 'efficiency' },

@@ -16,7 +16,7 @@ export const colors = {
   decoded: '#009E73',
   detected: '#E69F00',
   lost: '#D55E00',
-  trail: 'rgba(0, 114, 178, 0.35)',
+  trail: 'rgba(40, 40, 40, 0.4)',
 };
 // Dash pattern of each link status (px).
 const dashes = { decoded: [], detected: [7, 4], lost: [2, 4] };

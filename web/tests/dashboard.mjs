@@ -139,15 +139,19 @@ try {
   check(!!before && !!after, 'the UAVs moved on the map (positions of the drawn state changed)');
   check(await page.evaluate(() => window.__isac.map.frames > 1), 'the map was drawn more than once');
 
-  // Step 3 while paused.
+  // Step 3 while paused: the run's step count (GET /api/v1/metrics) grows by exactly 3.
+  const stepsBefore = (await api(url, 'GET', '/api/v1/metrics')).json.steps;
   await page.fill('#step-n', '3');
   await page.click('#btn-step');
-  const stepped = await eventually(async () => {
-    const s = await status(url);
-    return s.step === paused.step + 3 || s.episode !== paused.episode ? s : null;
+  const stepsAfter = await eventually(async () => {
+    const n = (await api(url, 'GET', '/api/v1/metrics')).json.steps;
+    return n >= stepsBefore + 3 ? n : null;
   });
-  check(!!stepped && (stepped.step === paused.step + 3 || stepped.episode !== paused.episode), `Step 3: the API's step went from ${paused.step} to ${stepped?.step}`);
-  check(await eventually(async () => Number(await page.textContent('#h-step')) === stepped.step), 'Step 3: the header shows the new step');
+  await sleep(500);
+  const stepped = await status(url);
+  check(stepsAfter === stepsBefore + 3 && (await api(url, 'GET', '/api/v1/metrics')).json.steps === stepsBefore + 3,
+    `Step 3: the API's step count went from ${stepsBefore} to ${stepsAfter} and stays (mode ${stepped.mode})`);
+  check(await eventually(async () => Number(await page.textContent('#h-step')) === stepped.step), `Step 3: the header shows step ${stepped.step}`);
   check((await page.textContent('#control-msg')).includes('accepted: step 3'), 'Step 3: the page says it was accepted');
 
   // Resume: running again, steps advance; then pause for the reset.
