@@ -372,6 +372,14 @@ const checkpoints = {
     try {
       const list = await get('/api/v1/checkpoints');
       body.innerHTML = '';
+      // The comparison evaluates a checkpoint by its path (as isac eval takes it).
+      const choice = $('cmp-policy');
+      const chosen = choice.value;
+      choice.innerHTML = '';
+      for (const c of list.checkpoints) choice.add(new Option(c.id, c.path));
+      const preferred = list.checkpoints.find((c) => c.path === chosen) || list.checkpoints.find((c) => c.active) ||
+        list.checkpoints.find((c) => c.id === 'models/paper.pt');
+      if (preferred) choice.value = preferred.path;
       for (const c of list.checkpoints) {
         const row = body.insertRow();
         row.dataset.id = c.id;
@@ -429,7 +437,9 @@ const comparison = {
   },
   async run() {
     const episodes = Number($('cmp-episodes').value), seed = Number($('cmp-seed').value);
-    this.rows = comparisonRows($('cmp-policy').value.trim());
+    const checkpoint = $('cmp-policy').value;
+    if (!checkpoint) return say('cmp-msg', 'no checkpoint to evaluate (GET /api/v1/checkpoints lists none)', true);
+    this.rows = comparisonRows(checkpoint);
     say('cmp-msg', 'queued…');
     for (const r of this.rows) {
       const body = { policy: r.policy, episodes, seed };

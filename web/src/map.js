@@ -3,7 +3,8 @@
 // (BS -> target -> UAV, recomputed from the scenario's sensing model as services/sim/sensing.cpp
 // does), and the inter-UAV radio links by status (decoded / detected / lost: Okabe-Ito colours
 // and dash styles, so not red-green alone). Draws at most once per animation frame, and only
-// when a new state came in or the pointer moved; records each draw's duration (frameTimes).
+// when a new state came in or the pointer moved; records each draw's duration (frameTimes) and
+// the time between draws (frameIntervals).
 
 // Colour-blind-safe palette (Okabe & Ito).
 export const colors = {
@@ -82,6 +83,7 @@ export class LiveMap {
     this.pinned = null;
     this.dirty = true;
     this.frameTimes = [];
+    this.frameIntervals = [];
     this.frames = 0;
     canvas.addEventListener('mousemove', (e) => this.pointer(e, false));
     canvas.addEventListener('mouseleave', () => {
@@ -101,11 +103,13 @@ export class LiveMap {
 
   setConfig(config) {
     this.config = config;
+    this.bistaticFor = null;
     this.dirty = true;
   }
 
   setLayer(name, on) {
     this.layers[name] = on;
+    this.bistaticFor = null;
     this.dirty = true;
   }
 
@@ -124,7 +128,8 @@ export class LiveMap {
       if (trail.length > trailLength) trail.shift();
     }
     this.state = state;
-    this.bistatic = this.layers.bistatic ? sensedLinks(state, this.config) : [];
+    // Recomputed at the next draw only (states can come faster than frames).
+    this.bistaticFor = null;
     this.dirty = true;
   }
 
@@ -164,6 +169,10 @@ export class LiveMap {
     ctx.lineWidth = r;
     ctx.strokeRect(T.ox, T.oy - T.h * T.scale, T.w * T.scale, T.h * T.scale);
     if (!st) return this.record(t0);
+    if (this.bistaticFor !== st) {
+      this.bistatic = this.layers.bistatic ? sensedLinks(st, this.config) : [];
+      this.bistaticFor = st;
+    }
     const uavById = new Map(st.uavs.map((u) => [u.id, u]));
     // Bistatic links (under everything else).
     if (this.layers.bistatic && this.bistatic.length) {
@@ -276,10 +285,15 @@ export class LiveMap {
     this.record(t0);
   }
 
+  // Keeps the draw's duration and the time since the previous draw (ms).
   record(t0) {
+    const now = performance.now();
     this.frames++;
-    this.frameTimes.push(performance.now() - t0);
+    this.frameTimes.push(now - t0);
+    if (this.lastDraw !== undefined) this.frameIntervals.push(now - this.lastDraw);
+    this.lastDraw = now;
     if (this.frameTimes.length > frameSamples) this.frameTimes.shift();
+    if (this.frameIntervals.length > frameSamples) this.frameIntervals.shift();
   }
 
   // The UAV, target or base station nearest the pointer (within 12 px), or null.

@@ -17,6 +17,10 @@ export class LiveFeed {
     this.lastStep = null;
     this.pollTimer = null;
     this.stopped = false;
+    this.pendingState = null;
+    this.stateScheduled = false;
+    // States read from the stream (shown or not).
+    this.received = 0;
   }
 
   start() {
@@ -58,14 +62,41 @@ export class LiveFeed {
     for (;;) {
       const { value, done } = await reader.read();
       if (done) return;
+      // Only the new text is searched for block ends (a state of q = 1000 is ~170 kB).
+      const searchFrom = Math.max(0, buffer.length - 1);
       buffer += decoder.decode(value, { stream: true });
-      let end;
-      while ((end = buffer.indexOf('\n\n')) >= 0) {
-        const block = buffer.slice(0, end);
-        buffer = buffer.slice(end + 2);
-        this.block(block);
+      let start = 0, end = buffer.indexOf('\n\n', searchFrom);
+      while (end >= 0) {
+        this.block(buffer.slice(start, end));
+        start = end + 2;
+        end = buffer.indexOf('\n\n', start);
       }
+      if (start > 0) buffer = buffer.slice(start);
     }
+  }
+
+  // States are parsed and handed on once per animation frame, the newest only: the stream
+  // already drops states for a slow client, and the page never parses one it cannot show.
+  deliverState(data) {
+    this.pendingState = data;
+    if (this.stateScheduled) return;
+    this.stateScheduled = true;
+    const run = () => {
+      this.stateScheduled = false;
+      const text = this.pendingState;
+      this.pendingState = null;
+      if (text === null) return;
+      let parsed;
+      try {
+        parsed = JSON.parse(text);
+      } catch {
+        return;
+      }
+      this.onEvent('state', parsed, text);
+    };
+    // A hidden tab gets no animation frames: a timer then.
+    if (document.hidden) setTimeout(run, 100);
+    else requestAnimationFrame(run);
   }
 
   block(block) {
@@ -81,6 +112,10 @@ export class LiveFeed {
     }
     if (id !== null) this.lastId = id;
     if (!data) return;
+    if (event === 'state') {
+      this.received++;
+      return this.deliverState(data);
+    }
     let parsed;
     try {
       parsed = JSON.parse(data);

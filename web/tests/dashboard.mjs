@@ -51,7 +51,7 @@ async function eventually(probe, timeoutMs = 20000, everyMs = 100) {
 const children = [];
 // Starts `exe args`, keeping its stderr; killed at the end.
 function start(exe, args) {
-  const child = spawn(exe, args, { stdio: ['ignore', 'pipe', 'pipe'] });
+  const child = spawn(exe, args, { cwd: sourceDir, stdio: ['ignore', 'pipe', 'pipe'] });
   child.err = '';
   child.stderr.on('data', (d) => (child.err += d.toString()));
   child.stdout.on('data', () => {});
@@ -235,6 +235,23 @@ try {
       check(await eventually(async () => (await page.textContent('#ckpt-msg')).includes('plays'), 10000), 'the page says the swarm plays it');
     }
   }
+  // ---- comparison: a short evaluation of every row (the jobs routes) ----
+  const evaluation = await api(url, 'POST', '/api/v1/evaluations', {});
+  if (evaluation.status === 404 || evaluation.status === 503) {
+    console.log(`SKIP comparison part: POST /api/v1/evaluations answers ${evaluation.status} on this build`);
+  } else {
+    await page.fill('#cmp-episodes', '1');
+    await page.click('#cmp-run');
+    const rows = await eventually(async () => {
+      const states = await page.$$eval('#cmp-table tbody tr td:last-child', (tds) => tds.map((td) => td.textContent));
+      return states.length === 7 && states.every((t) => t === 'finished' || t === 'failed' || t.includes('error')) ? states : null;
+    }, 300000, 500);
+    const table = await page.$$eval('#cmp-table tbody tr', (trs) => trs.map((tr) => [...tr.cells].map((c) => c.textContent)));
+    console.log(`comparison table: ${JSON.stringify(table)}`);
+    check(!!rows && rows.every((t) => t === 'finished'), `every comparison row finished (${rows})`);
+    check(table.length === 7 && table.every((r) => r[3] !== '–'), 'every comparison row shows a coverage');
+    await page.screenshot({ path: join(artifactDir, 'dashboard-comparison.png'), fullPage: true });
+  }
   const unexpected = consoleErrors.filter((e) => {
     if (!e.text.startsWith('Failed to load resource')) return true;
     // The deliberate 400 of the bad parameter, and routes this build does not have (yet).
@@ -256,22 +273,25 @@ try {
   await eventually(async () => bigPage.evaluate(() => window.__isac.app.states > 5), 30000);
   await bigPage.evaluate(() => {
     window.__isac.map.frameTimes.length = 0;
-    window.__isac.mark = { states: window.__isac.app.states, frames: window.__isac.map.frames, t: performance.now() };
+    window.__isac.map.frameIntervals.length = 0;
+    window.__isac.mark = { received: window.__isac.feed.received, states: window.__isac.app.states, frames: window.__isac.map.frames, t: performance.now() };
   });
-  const s1 = await status(bigUrl);
+  const m1 = (await api(bigUrl, 'GET', '/api/v1/metrics')).json;
   await sleep(10000);
   const m = await bigPage.evaluate(() => {
     const i = window.__isac;
-    return { times: i.map.frameTimes.slice(), states: i.app.states - i.mark.states, frames: i.map.frames - i.mark.frames, s: (performance.now() - i.mark.t) / 1000, feed: i.feed.mode };
+    return { times: i.map.frameTimes.slice(), intervals: i.map.frameIntervals.slice(), states: i.app.states - i.mark.states, received: i.feed.received - i.mark.received, frames: i.map.frames - i.mark.frames, s: (performance.now() - i.mark.t) / 1000, feed: i.feed.mode };
   });
-  const s2 = await status(bigUrl);
+  const m2 = (await api(bigUrl, 'GET', '/api/v1/metrics')).json;
   await bigPage.screenshot({ path: join(artifactDir, 'dashboard-m20-q1000.png') });
-  const twinSteps = s2.episode === s1.episode ? s2.step - s1.step : null;
+  const twinSteps = m2.steps - m1.steps;
   const report = {
     uavs: 20, targets: 1000, feed: m.feed, seconds: Number(m.s.toFixed(2)),
-    map_draws: m.frames, states_received: m.states, twin_steps: twinSteps,
+    map_draws: m.frames, states_received: m.received, states_shown: m.states, twin_steps: twinSteps,
     draw_ms_p50: Number(percentile(m.times, 50)?.toFixed(3)), draw_ms_p95: Number(percentile(m.times, 95)?.toFixed(3)),
     draw_ms_max: Number(Math.max(...m.times).toFixed(3)),
+    between_draws_ms_p50: Number(percentile(m.intervals, 50)?.toFixed(1)),
+    between_draws_ms_p95: Number(percentile(m.intervals, 95)?.toFixed(1)),
   };
   writeFileSync(join(artifactDir, 'frame_times.json'), JSON.stringify(report, null, 2) + '\n');
   console.log(`frame times at M = 20, q = 1000: ${JSON.stringify(report)}`);
