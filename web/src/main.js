@@ -505,9 +505,10 @@ training.probe();
 checkpoints.load();
 comparison.restore();
 setInterval(refreshStatus, 1000);
+// A running job is asked for every half second (the stream's training events come sooner).
+setInterval(() => training.tick(), 500);
 setInterval(() => {
   followScenario();
-  training.tick();
   comparison.tick();
   if (feed.mode !== 'stream') loadEpisodes();
 }, 1000);

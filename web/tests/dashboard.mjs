@@ -66,10 +66,29 @@ async function startTwin(name, config, extra = []) {
   writeFileSync(configPath, JSON.stringify(config));
   const twin = start(twinExe, ['--config', configPath, '--domain', domain, '--http', '127.0.0.1:0', '--data', join(tmp, `${name}-data`),
     '--web', webDir, '--models', join(sourceDir, 'models'), '--deadline-ms', '10000', '--join-timeout-ms', '60000', ...extra]);
-  start(agentExe, ['--policy', 'greedy', '--uav', uavs, '--domain', domain, '--config', configPath]);
+  const agent = start(agentExe, ['--policy', 'greedy', '--uav', uavs, '--domain', domain, '--config', configPath]);
   const url = await eventually(() => /HTTP API on (http:\/\/127\.0\.0\.1:\d+)/.exec(twin.err)?.[1], 30000);
   if (!url) throw new Error(`${name}: isac-twin never logged its URL:\n${twin.err}`);
-  return { twin, url };
+  return { twin, agent, url };
+}
+
+// Resolves when `child` has exited (SIGKILL after `ms`).
+async function exited(child, ms) {
+  if (child.exitCode !== null || child.signalCode !== null) return;
+  const done = new Promise((r) => child.once('exit', r));
+  const timer = setTimeout(() => child.kill('SIGKILL'), ms);
+  await done;
+  clearTimeout(timer);
+}
+
+// Stops a twin of startTwin (the stop command, then its exit) and its agent, so the next twin
+// has the domain to itself.
+async function stopTwin(t, token = '') {
+  const headers = { 'Content-Type': 'application/json', ...(token ? { Authorization: `Bearer ${token}` } : {}) };
+  await fetch(t.url + '/api/v1/control', { method: 'POST', headers, body: '{"command":"stop"}' }).catch(() => {});
+  await exited(t.twin, 15000);
+  t.agent.kill('SIGTERM');
+  await exited(t.agent, 10000);
 }
 
 async function api(url, method, path, body) {
@@ -104,7 +123,8 @@ const browser = await chromium.launch({
 let exitCode = 0;
 try {
   // ---- 1. the page against a paused twin of the paper scenario ----
-  const { url } = await startTwin('paper', paper, ['--paused', '--seed', '5']);
+  const paperTwin = await startTwin('paper', paper, ['--paused', '--seed', '5']);
+  const { url } = paperTwin;
   const context = await browser.newContext({ viewport: { width: 1280, height: 800 } });
   const page = await context.newPage();
   const consoleErrors = [];
@@ -208,8 +228,10 @@ try {
     console.log(`SKIP training part: GET /api/v1/training answers ${trainingList.status} on this build (the jobs routes of issue 10 are not merged); the page says: "${await page.textContent('#tr-msg')}"`);
     check((await page.textContent('#tr-msg')).includes('not available'), 'training unavailable: the page says so');
   } else {
-    await page.fill('#tr-epochs', '3');
-    await page.fill('#tr-config', JSON.stringify({ train: { episodes_per_epoch: 5, batch_episodes: 5 } }));
+    // Epochs long enough (25 episodes) that the page sees the curve between them.
+    const epochs = 4;
+    await page.fill('#tr-epochs', String(epochs));
+    await page.fill('#tr-config', JSON.stringify({ train: { episodes_per_epoch: 25, batch_episodes: 5 } }));
     await page.click('#tr-start');
     const sizes = [];
     const finished = await eventually(async () => {
@@ -219,7 +241,9 @@ try {
     }, 400000, 200);
     check(finished === 'finished', `the training job finished (${finished}: ${await page.textContent('#tr-job')})`);
     const grew = sizes.filter((n, i) => i > 0 && n > sizes[i - 1]).length;
-    check(grew >= 2 && sizes[sizes.length - 1] === 3, `the curve grew point by point (sizes seen: ${[...new Set(sizes)].join(', ')})`);
+    const intermediate = sizes.some((n) => n > 0 && n < epochs);
+    check(grew >= 2 && intermediate && sizes[sizes.length - 1] === epochs,
+      `the curve grew while the job ran (sizes seen: ${[...new Set(sizes)].join(', ')})`);
     await page.screenshot({ path: join(artifactDir, 'dashboard-training.png'), fullPage: true });
     const job = JSON.parse(await page.evaluate(() => JSON.stringify(window.__isac.training?.job || null)) || 'null');
     const ckpts = (await api(url, 'GET', '/api/v1/checkpoints')).json?.checkpoints || [];
@@ -260,14 +284,42 @@ try {
   });
   check(unexpected.length === 0, `no console errors (${unexpected.map((e) => `${e.text} ${e.url}`).join(' | ') || 'none'}; ${consoleErrors.length - unexpected.length} expected resource errors)`);
   await context.close();
-  await api(url, 'POST', '/api/v1/control', { command: 'stop' });
+  await stopTwin(paperTwin);
+
+  // ---- token: a twin with --api-token-file refuses the page's commands until the token is given ----
+  const tokenPath = join(tmp, 'token');
+  writeFileSync(tokenPath, 'web-test-t0ken\n');
+  const tokenTwin = await startTwin('token', paper, ['--paused', '--api-token-file', tokenPath]);
+  const tokenUrl = tokenTwin.url;
+  const tokenPage = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  const tokenErrors = [];
+  tokenPage.on('pageerror', (e) => tokenErrors.push(e.message));
+  await tokenPage.goto(tokenUrl + '/');
+  await eventually(async () => (await tokenPage.textContent('#h-mode')) === 'paused');
+  await tokenPage.click('#btn-start');
+  check(await eventually(async () => (await tokenPage.textContent('#control-msg')).includes('HTTP 401'), 5000),
+    `without the token Start shows the 401 ("${await tokenPage.textContent('#control-msg')}")`);
+  check((await status(tokenUrl)).mode === 'paused', 'without the token the twin stays paused');
+  await tokenPage.fill('#token', 'web-test-t0ken');
+  await tokenPage.click('#token-save');
+  await tokenPage.click('#btn-start');
+  check(await eventually(async () => (await status(tokenUrl)).mode === 'running'), 'with the token Start runs the twin');
+  const stored = await tokenPage.evaluate(() => ({ session: sessionStorage.getItem('isac-api-token'), local: JSON.stringify(localStorage), cookie: document.cookie }));
+  check(stored.session === 'web-test-t0ken' && !stored.local.includes('t0ken') && !stored.cookie.includes('t0ken'),
+    'the token is kept in sessionStorage only');
+  check(await eventually(async () => ['live', 'polling'].includes(await tokenPage.textContent('#h-feed')), 10000),
+    `with the token the page gets states (feed ${await tokenPage.textContent('#h-feed')})`);
+  check(tokenErrors.length === 0, `no page errors with a token (${tokenErrors.join(' | ')})`);
+  await tokenPage.close();
+  await stopTwin(tokenTwin, 'web-test-t0ken');
 
   // ---- 3. frame time at M = 20, q = 1000, the twin at full pace ----
   const big = structuredClone(paper);
   big.uav.count = 20;
   big.targets.count = 1000;
   big.episode.max_steps = 1000;
-  const { url: bigUrl } = await startTwin('m20-q1000', big, ['--seed', '3']);
+  const bigTwin = await startTwin('m20-q1000', big, ['--seed', '3']);
+  const bigUrl = bigTwin.url;
   const bigPage = await browser.newPage({ viewport: { width: 1280, height: 800 } });
   await bigPage.goto(bigUrl + '/');
   await eventually(async () => bigPage.evaluate(() => window.__isac.app.states > 5), 30000);
@@ -296,7 +348,7 @@ try {
   writeFileSync(join(artifactDir, 'frame_times.json'), JSON.stringify(report, null, 2) + '\n');
   console.log(`frame times at M = 20, q = 1000: ${JSON.stringify(report)}`);
   check(m.frames > 10, `the map kept drawing at M = 20, q = 1000 (${m.frames} draws in ${report.seconds} s)`);
-  await api(bigUrl, 'POST', '/api/v1/control', { command: 'stop' });
+  await stopTwin(bigTwin);
 } catch (e) {
   console.log(`FAIL ${e.stack || e}`);
   failures.push(String(e));
