@@ -168,6 +168,7 @@ TEST(CommandLine, TwinHttpOptionsWithoutHttpOrMalformedExitTwo) {
       {std::string(ISAC_TWIN_BIN) + " --paused", "--paused: needs --http"},
       {std::string(ISAC_TWIN_BIN) + " --api-token-file /tmp/none", "--api-token-file: needs --http"},
       {std::string(ISAC_TWIN_BIN) + " --data /tmp/none", "needs --http"},
+      {std::string(ISAC_TWIN_BIN) + " --web /tmp/none", "--web = /tmp/none: needs --http"},
       {std::string(ISAC_TWIN_BIN) + " --http 127.0.0.1:99999", "--http = 127.0.0.1:99999: expected HOST:PORT"},
       {std::string(ISAC_TWIN_BIN) + " --http nowhere", "--http = nowhere: expected HOST:PORT"},
   };
