@@ -18,6 +18,7 @@ if(ISAC_WITH_DDS)
   add_subdirectory(twin)
   add_subdirectory(deploy)
 endif()
+add_subdirectory(web)
 
 # Every C++ source matches .clang-format (scripts/format --check).
 add_test(NAME SourceFormat.MatchesClangFormat COMMAND ${CMAKE_SOURCE_DIR}/scripts/format --check)

@@ -54,6 +54,10 @@ struct ApiOptions {
   // Shortest time between two writes to one stream client (ms): a twin stepping faster sends
   // each client the newest state of each interval (at most 50 a second by default).
   int stream_min_interval_ms = 20;
+  // The dashboard bundle served at / (static_files.hpp); empty = none (every page path is a 404).
+  std::string web_dir;
+  // The config folder GET /api/v1/scenarios lists; empty = the one cli::config_dir() finds.
+  std::string scenarios_dir;
 };
 
 // The OpenAPI document the server serves at /api/v1/openapi.json (docs/openapi.json).

@@ -7,6 +7,7 @@
 // training and evaluation jobs run as `isac` child processes (services/jobs; on a clean stop
 // their children get SIGTERM and the jobs stay running in the store, so a restart resumes them).
 // docs/twin.md describes the contract.
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <string>
@@ -35,8 +36,14 @@ namespace {
 const char* const kUsage =
     "isac-twin [--config FILE] [--domain N] [--seed S] [--episodes N] [--deadline-ms D] [--realtime]\n"
     "          [--join-timeout-ms T] [--resend-ms T] [--label NAME] [--discovery-ms T] [--statistics]\n"
-    "          [--http HOST:PORT] [--api-token-file FILE] [--data DIR] [--models DIR] [--paused]\n"
+    "          [--http HOST:PORT] [--api-token-file FILE] [--data DIR] [--models DIR] [--web DIR] [--paused]\n"
     "          [--security DIR] [--verbose]";
+
+// The dashboard bundle --web serves by default: the checkout's web/dist (the build's bundle).
+#ifndef ISAC_WEB_DIST_DIR
+#define ISAC_WEB_DIST_DIR "web/dist"
+#endif
+const char* const kDefaultWebDir = ISAC_WEB_DIST_DIR;
 
 // The data folder with --http when --data is not given.
 const char* const kDefaultDataDir = "runs/twin";
@@ -62,7 +69,7 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   isac::cli::Args args(
       argc, argv, 1,
       {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms", "--resend-ms", "--label",
-       "--discovery-ms", "--http", "--api-token-file", "--data", "--models", "--security"},
+       "--discovery-ms", "--http", "--api-token-file", "--data", "--models", "--security", "--web"},
       {"--realtime", "--statistics", "--verbose", "--paused"});
   isac::twin::TwinOptions o;
   const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
@@ -85,6 +92,7 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   const std::string data_dir = data_given ? data_arg : kDefaultDataDir;
   const std::string models_arg = args.text_or("--models", "");
   const std::string security = args.text_or("--security", "");
+  const std::string web_arg = args.text_or("--web", "");
   o.label = label;
   args.finish();
   isac::dds::set_log_identity("isac-twin", verbose);
@@ -96,6 +104,9 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   }
   if (http.empty() && !models_arg.empty()) {
     throw isac::cli::UsageError("--models = " + models_arg + ": needs --http (only the API activates checkpoints)");
+  }
+  if (http.empty() && !web_arg.empty()) {
+    throw isac::cli::UsageError("--web = " + web_arg + ": needs --http (the dashboard is served by the API)");
   }
   if (http.empty() && data_given) {
     throw isac::cli::UsageError("--data = " + data_dir + ": needs --http (only the API's history is stored)");
@@ -142,6 +153,7 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   if (!http.empty()) {
     isac::api::ApiOptions ao = http_options(http);
     if (!token_file.empty()) ao.token = isac::api::read_token_file(token_file);
+    ao.web_dir = web_arg.empty() ? kDefaultWebDir : web_arg;
     const bool loopback = ao.host == "127.0.0.1" || ao.host == "localhost" || ao.host == "::1";
     if (!loopback && ao.token.empty()) {
       isac::dds::log_line(
@@ -179,6 +191,11 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     jobs->start();
     http_line =
         "HTTP API on " + server->url() + (ao.token.empty() ? "" : " (mutating routes and the stream need the token)");
+    std::error_code web_error;
+    isac::dds::log_line(std::filesystem::is_regular_file(ao.web_dir + "/index.html", web_error)
+                            ? "dashboard at " + server->url() + "/ (from " + ao.web_dir + ")"
+                            : "no dashboard: " + ao.web_dir +
+                                  " has no index.html (build it with scripts/build, which needs node and npm)");
     o.keep_state = true;
     o.on_episode = [&api](const isac::twin::FinishedEpisode& e) { api.record(e); };
     o.on_state = [&api](const std::shared_ptr<const isac::msg::ScenarioState>& s) { api.publish_state(s); };

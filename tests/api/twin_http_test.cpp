@@ -7,6 +7,9 @@
 // wall-clock time is asserted: waits only bound a hang.
 #include <httplib.h>
 
+#include <atomic>
+#include <mutex>
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <filesystem>
@@ -182,6 +185,76 @@ TEST(TwinHttpTest, KilledTwinKeepsAcknowledgedEpisodesAndScenarioInItsStore) {
   ASSERT_TRUE(change.has_value());
   EXPECT_EQ(change->config, scenario);
   EXPECT_EQ(change->source, "api");
+}
+
+// A twin SIGKILLed in the middle of a burst of scenario PUTs, pause/resume commands and reads
+// while it steps: restarted on the same --data, its store holds every PUT that was answered
+// 202 (in the order answered) and every episode the API listed before the kill.
+TEST(TwinHttpTest, KilledMidBurstKeepsEveryAcknowledgedChangeAndEpisode) {
+  const std::string domain = std::to_string(isac::twin::testing::random_domain());
+  const std::string data = isac::twin::testing::temp_path("data");
+  const std::string config_path = isac::twin::testing::write_config({{"episode", {{"max_steps", 10}}}});
+  auto agent = isac::twin::testing::start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain});
+  auto twin = isac::twin::testing::start_twin({"--config", config_path, "--domain", domain, "--http", "127.0.0.1:0",
+                                               "--deadline-ms", "10000", "--join-timeout-ms", "60000", "--data",
+                                               data});
+  const int port = wait_for_http_port(*twin);
+  ASSERT_NE(port, 0) << twin->err();
+  httplib::Client reader("127.0.0.1", port);
+  ASSERT_TRUE(eventually([&] { return get_json(reader, "/api/v1/episodes").value("total", 0) >= 1; }, 120s))
+      << twin->err();
+  const json base = get_json(reader, "/api/v1/scenario")["config"];
+  ASSERT_TRUE(base.is_object());
+  // The burst: scenario PUTs (max_steps 10..), each followed by a pause and a resume.
+  std::mutex mu;
+  std::vector<json> acknowledged;
+  std::atomic<bool> stop{false};
+  std::thread burst([&] {
+    httplib::Client client("127.0.0.1", port);
+    for (int k = 0; !stop; ++k) {
+      json scenario = base;
+      scenario["episode"]["max_steps"] = 10 + k % 7;
+      auto put = client.Put("/api/v1/scenario", scenario.dump(), "application/json");
+      if (put && put->status == 202) {
+        std::lock_guard<std::mutex> lock(mu);
+        acknowledged.push_back(scenario);
+      }
+      client.Post("/api/v1/control", R"({"command": "pause"})", "application/json");
+      client.Post("/api/v1/control", R"({"command": "resume"})", "application/json");
+    }
+  });
+  json listed = nullptr;
+  ASSERT_TRUE(eventually([&] {
+    listed = get_json(reader, "/api/v1/episodes?limit=10000");
+    std::lock_guard<std::mutex> lock(mu);
+    return acknowledged.size() >= 20 && listed.value("total", 0) >= 2;
+  }, 120s)) << twin->err();
+  twin->kill(SIGKILL);
+  stop = true;
+  burst.join();
+  twin->wait(60s);
+  agent->kill(SIGTERM);
+  agent->wait(30s);
+
+  const std::unique_ptr<isac::store::Store> store = isac::store::Store::open(data);
+  std::vector<isac::store::ScenarioChange> changes = store->list_changes();
+  std::reverse(changes.begin(), changes.end());  // oldest first
+  // Every acknowledged PUT is stored, in the order acknowledged (a PUT the kill cut short may
+  // be stored unacknowledged after them).
+  ASSERT_GE(changes.size(), acknowledged.size());
+  for (size_t i = 0; i < acknowledged.size(); ++i) {
+    EXPECT_EQ(changes[i].config, acknowledged[i]) << "acknowledged PUT " << i << " is not the stored change " << i;
+  }
+  const isac::store::EpisodePage stored = store->list_episodes({});
+  for (const json& want : listed["episodes"]) {
+    bool match = false;
+    for (const isac::store::Episode& got : stored.episodes) {
+      match = match || (isac::store::u64_text(got.run_id) == want["run_id"].dump() &&
+                        got.episode == want["episode"].get<int64_t>() &&
+                        got.result.coverage == want["coverage"].get<double>());
+    }
+    EXPECT_TRUE(match) << "listed episode missing from the store: " << want.dump();
+  }
 }
 
 // A --data folder whose isac.sqlite is not a database: the twin exits 1 naming the file.
