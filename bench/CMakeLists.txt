@@ -13,3 +13,9 @@ if(TARGET isac_twin_core AND TARGET isac-agent)
   add_dependencies(twin_latency isac-agent)
   isac_project_target(twin_latency)
 endif()
+
+# sim_sweep: the world model's cost table over M x q with the time per part and the fitted
+# exponents (docs/scale.md). Not a Google Benchmark: it caps the time per cell.
+add_executable(sim_sweep sim_sweep.cpp)
+target_link_libraries(sim_sweep PRIVATE isac_sim isac_cli)
+isac_project_target(sim_sweep)

@@ -62,7 +62,7 @@ struct UavActor::Core : RowCore {
 BatchActor::BatchActor(const Policy& policy, const sim::Model& model, int num_envs, CommMode comm, PowerMode power)
     : num_envs_(num_envs),
       num_uavs_(model.num_uavs),
-      slots_(model.num_uavs - 1),
+      slots_(model.num_message_slots),
       message_size_(model.message_size),
       num_powers_(model.num_powers),
       obs_size_(model.obs_size),
@@ -104,7 +104,7 @@ void BatchActor::act(const sim::BatchState& state, sim::BatchActions& actions, i
     const size_t per_rx = static_cast<size_t>(slots_) * sim::adapted_size_of(s);
     for (int e = 0; e < num_envs_; ++e) {
       const float* prev = has_previous_[e] ? &previous_messages_[static_cast<size_t>(e) * M * s] : nullptr;
-      for (int m = 0; m < M; ++m) apply_comm_mode(comm_, M, m, s, prev, &adapted_[(e * M + m) * per_rx]);
+      for (int m = 0; m < M; ++m) apply_comm_mode(comm_, slots_, s, prev, &adapted_[(e * M + m) * per_rx]);
     }
   }
   core_->forward(&state.obs[row0 * obs_size_], adapted_.data(), logits_.data(), messages_.data());
@@ -127,9 +127,9 @@ void BatchActor::act(const sim::BatchState& state, sim::BatchActions& actions, i
   std::fill(has_previous_.begin(), has_previous_.end(), 1);
 }
 
-UavActor::UavActor(const Policy& policy, int num_uavs, PowerMode power)
+UavActor::UavActor(const Policy& policy, int num_uavs, PowerMode power, int num_slots)
     : num_powers_(policy.config().num_powers), message_size_(policy.config().message_size), power_(power) {
-  core_ = std::make_unique<Core>(policy.impl()->network, 1, num_uavs - 1);
+  core_ = std::make_unique<Core>(policy.impl()->network, 1, num_slots >= 0 ? num_slots : num_uavs - 1);
   logits_.assign(head_width(num_powers_), 0.0f);
   message_.assign(message_size_, 0.0f);
 }

@@ -107,8 +107,8 @@ struct UavDecision {
 // One UAV's controller (batch 1): what an agent process runs.
 class UavActor {
  public:
-  // For a swarm of `num_uavs` UAVs (so M - 1 message slots).
-  UavActor(const Policy& policy, int num_uavs, PowerMode power = PowerMode::kLearned);
+  // For a swarm of `num_uavs` UAVs with `num_slots` message slots (-1: M - 1, the twin's).
+  UavActor(const Policy& policy, int num_uavs, PowerMode power = PowerMode::kLearned, int num_slots = -1);
   ~UavActor();
   UavActor(const UavActor&) = delete;
   UavActor& operator=(const UavActor&) = delete;

@@ -80,16 +80,14 @@ std::string comm_mode_name(CommMode mode) {
 
 std::string power_mode_name(PowerMode mode) { return mode == PowerMode::kMax ? "max" : "learned"; }
 
-void apply_comm_mode(CommMode mode, int num_uavs, int receiver, int message_size, const float* previous_messages,
-                     float* adapted) {
+void apply_comm_mode(CommMode mode, int num_slots, int message_size, const float* previous_messages, float* adapted) {
   if (mode == CommMode::kChannel) return;
   if (mode == CommMode::kPerfect && previous_messages == nullptr) return;
   const int as = sim::adapted_size_of(message_size);
   const int status = sim::adapted_status_offset(message_size), sender = sim::adapted_sender_offset(message_size);
-  int slot = 0;
-  for (int j = 0; j < num_uavs; ++j) {
-    if (j == receiver) continue;
-    float* a = adapted + static_cast<size_t>(slot++) * as;
+  for (int slot = 0; slot < num_slots; ++slot) {
+    float* a = adapted + static_cast<size_t>(slot) * as;
+    const int j = static_cast<int>(a[sender]);
     if (mode == CommMode::kNone) {
       std::fill(a, a + message_size, 0.0f);
       a[status] = static_cast<float>(sim::LinkStatus::kLost);

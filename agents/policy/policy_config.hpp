@@ -83,12 +83,11 @@ PowerMode parse_power_mode(const std::string& name);
 std::string comm_mode_name(CommMode mode);
 std::string power_mode_name(PowerMode mode);
 
-// Rewrites the adapted messages of one receiver (`slots` = M - 1 entries of s + 2 floats,
-// senders j != receiver in order) for `mode`. `previous_messages` holds the M messages
+// Rewrites the adapted messages of one receiver (`num_slots` entries of s + 2 floats, each
+// naming its sender: model.num_message_slots) for `mode`. `previous_messages` holds the M messages
 // [uav][s] sent at the previous step, or is null before the first step (then kPerfect
 // leaves the world's "nothing sent yet" messages alone).
-void apply_comm_mode(CommMode mode, int num_uavs, int receiver, int message_size, const float* previous_messages,
-                     float* adapted);
+void apply_comm_mode(CommMode mode, int num_slots, int message_size, const float* previous_messages, float* adapted);
 
 // Softmax of `n` logits, in double (the same on every platform for the same logits).
 void softmax(const float* logits, int n, double* probs);

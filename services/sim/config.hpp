@@ -112,6 +112,10 @@ struct CommConfig {
   double attenuation_near_db = 95, attenuation_far_db = 110, near_fraction = 0.05;
   // Message dimension s.
   int message_size = 24;
+  // Each UAV's input keeps only this many received messages, the strongest by SINR (decoded
+  // or detected before lost); 0 keeps all M - 1 (the paper). Fixes the message slots at
+  // min(n, M - 1).
+  int max_received_messages = 0;
 };
 
 struct ObservationConfig {

@@ -16,11 +16,12 @@ ConfigParam number(std::string key, double min, double max, double& (*member)(Co
   return p;
 }
 
-// An integer row (always required).
-ConfigParam integer(std::string key, int min, int max, int& (*member)(Config&)) {
+// An integer row.
+ConfigParam integer(std::string key, int min, int max, int& (*member)(Config&), bool required = true) {
   ConfigParam p;
   p.key = std::move(key);
   p.kind = ParamKind::kInteger;
+  p.required = required;
   p.min = min;
   p.max = max;
   p.integer = member;
@@ -125,6 +126,9 @@ std::vector<ConfigParam> make_table() {
       number("comm.attenuation_far_db", 0, 500, [](Config& c) -> double& { return c.comm.attenuation_far_db; }),
       number("comm.near_fraction", 0, 1, [](Config& c) -> double& { return c.comm.near_fraction; }),
       integer("comm.message_size", 1, 4096, [](Config& c) -> int& { return c.comm.message_size; }),
+      integer(
+          "comm.max_received_messages", 0, kMaxUavCount - 1,
+          [](Config& c) -> int& { return c.comm.max_received_messages; }, kOptional),
       number("observation.snr_scale_db", 1e-3, 1e4, [](Config& c) -> double& { return c.observation.snr_scale_db; }),
       choice(
           "reward.mode", {"db_sum", "db_above_threshold", "linear_snr", "sensed_count", "new_targets"},

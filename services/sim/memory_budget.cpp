@@ -43,11 +43,11 @@ double batch_state_bytes(const Model& model, int num_envs) {
   per_env += K * q * element_bytes(s.bs_target_gain);
   per_env += M * qm * (element_bytes(s.sensed_link) + element_bytes(s.sensed_snr_db));
   per_env += M * (element_bytes(s.sensed_count) + element_bytes(s.tx_power_dbm) + element_bytes(s.transmits));
-  per_env += M * M *
-             (element_bytes(s.sinr_db) + element_bytes(s.shadowing_db) + element_bytes(s.link_status) +
-              element_bytes(s.scratch_rx_mw));
+  per_env += M * M * (element_bytes(s.sinr_db) + element_bytes(s.shadowing_db) + element_bytes(s.link_status));
+  per_env += static_cast<double>(radio_scratch_doubles(model.num_uavs)) * element_bytes(s.scratch_rx_mw);
   per_env += M * model.obs_size * element_bytes(s.obs);
-  per_env += M * (M > 0 ? M - 1 : 0) * model.adapted_size * element_bytes(s.adapted);
+  per_env += M * model.num_message_slots * model.adapted_size * element_bytes(s.adapted);
+  if (model.num_message_slots < model.num_uavs - 1) per_env += M * element_bytes(s.scratch_senders);
   per_env += element_bytes(s.metrics);
   per_env += (K * q + 2 * q + qm) * element_bytes(s.scratch_snr);
   per_env += M * (element_bytes(a.move) + element_bytes(a.power) + model.message_size * element_bytes(a.message));

@@ -1,5 +1,6 @@
 #include "services/sim/radio.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
@@ -48,13 +49,35 @@ RadioModel make_radio_model(const CommConfig& comm, int num_uavs, double min_dis
   r.comm = comm;
   r.min_distance_m = min_distance_m;
   r.noise_mw = std::pow(10.0, comm.noise_dbm / 10.0);
+  r.near_gain = std::pow(10.0, -comm.attenuation_near_db / 10.0);
+  r.far_gain = std::pow(10.0, -comm.attenuation_far_db / 10.0);
   r.attenuation_gain.resize(static_cast<size_t>(num_uavs) * num_uavs);
   for (int a = 0; a < num_uavs; ++a) {
     for (int b = 0; b < num_uavs; ++b) {
       r.attenuation_gain[a * num_uavs + b] = std::pow(10.0, -attenuation_db(comm, a, b, num_uavs) / 10.0);
     }
   }
+  const int table_size = static_cast<int>(comm.attenuation_db.size());
+  const auto is_near = [&](int a, int b) {
+    const double fa = channel_carrier_hz(comm, a, num_uavs), fb = channel_carrier_hz(comm, b, num_uavs);
+    return std::abs(fa - fb) / fa <= comm.near_fraction;
+  };
+  for (int m = 0; m < num_uavs; ++m) {
+    const int begin = std::max(0, m - table_size + 1), end = std::min(num_uavs, m + table_size);
+    int near_begin = begin, near_end = end;
+    while (near_begin > 0 && is_near(m, near_begin - 1)) --near_begin;
+    while (near_end < num_uavs && is_near(m, near_end)) ++near_end;
+    r.table_begin.push_back(begin);
+    r.table_end.push_back(end);
+    r.near_begin.push_back(near_begin);
+    r.near_end.push_back(near_end);
+  }
   return r;
+}
+
+size_t radio_scratch_doubles(int num_uavs) {
+  const size_t M = static_cast<size_t>(num_uavs);
+  return M * M + 2 * (M + 1);
 }
 
 void evaluate_radio(const RadioModel& radio, const double* uav_xyz, const double* tx_power_dbm,
@@ -62,42 +85,58 @@ void evaluate_radio(const RadioModel& radio, const double* uav_xyz, const double
                     LinkStatus* status) {
   const int M = radio.num_uavs;
   const double min_d = radio.min_distance_m;
+  const CommConfig& comm = radio.comm;
   constexpr double kLn10Over10 = 0.23025850929940458;
   // Received power in dBm at j from l, kept in sinr_db's slot [l*M+j] for the moment, and
-  // in mW (0 for silent transmitters) at rx_mw[j*M+l].
-  for (int l = 0; l < M; ++l) {
-    for (int j = 0; j < M; ++j) {
-      if (j == l) {
-        rx_mw_scratch[j * M + l] = 0;
-        continue;
-      }
+  // in mW (0 for silent transmitters) at rx_mw[j*M+l]. The distance and its path loss are
+  // the same both ways (the same operands give the same bits), so each pair is done once.
+  for (int j = 0; j < M; ++j) {
+    rx_mw_scratch[j * M + j] = 0;
+    for (int l = j + 1; l < M; ++l) {
       const double dx = uav_xyz[3 * l] - uav_xyz[3 * j];
       const double dy = uav_xyz[3 * l + 1] - uav_xyz[3 * j + 1];
       const double dz = uav_xyz[3 * l + 2] - uav_xyz[3 * j + 2];
       const double d = std::max(std::sqrt(dx * dx + dy * dy + dz * dz), min_d);
-      const double rx_dbm =
-          tx_power_dbm[l] + 2 * radio.comm.antenna_gain_dbi - path_loss_db(radio.comm, d, shadowing_db[l * M + j]);
-      sinr_db[l * M + j] = rx_dbm;
-      rx_mw_scratch[j * M + l] = transmits[l] ? std::exp(rx_dbm * kLn10Over10) : 0.0;
+      const double mean_loss_db = comm.path_loss_intercept_db + comm.path_loss_slope_db * std::log10(d);
+      const double rx_from_l_dbm =
+          tx_power_dbm[l] + 2 * comm.antenna_gain_dbi - (mean_loss_db + shadowing_db[l * M + j]);
+      const double rx_from_j_dbm =
+          tx_power_dbm[j] + 2 * comm.antenna_gain_dbi - (mean_loss_db + shadowing_db[j * M + l]);
+      sinr_db[l * M + j] = rx_from_l_dbm;
+      sinr_db[j * M + l] = rx_from_j_dbm;
+      rx_mw_scratch[j * M + l] = transmits[l] ? std::exp(rx_from_l_dbm * kLn10Over10) : 0.0;
+      rx_mw_scratch[l * M + j] = transmits[j] ? std::exp(rx_from_j_dbm * kLn10Over10) : 0.0;
     }
   }
-  for (int m = 0; m < M; ++m) {
-    const double* att = &radio.attenuation_gain[m * M];
-    for (int j = 0; j < M; ++j) {
-      if (j == m) continue;
+  // prefix[i] = sum of rx[l] for l < i, suffix[i] = sum for l >= i, of one receiver's row.
+  double* prefix = rx_mw_scratch + static_cast<size_t>(M) * M;
+  double* suffix = prefix + M + 1;
+  for (int j = 0; j < M; ++j) {
+    const double* rx = &rx_mw_scratch[j * M];
+    prefix[0] = 0;
+    for (int l = 0; l < M; ++l) prefix[l + 1] = prefix[l] + rx[l];
+    suffix[M] = 0;
+    for (int l = M - 1; l >= 0; --l) suffix[l] = suffix[l + 1] + rx[l];
+    for (int m = 0; m < M; ++m) {
+      if (m == j) continue;
       if (!transmits[m]) {
         sinr_db[m * M + j] = -std::numeric_limits<double>::infinity();
         status[m * M + j] = LinkStatus::kLost;
         continue;
       }
-      const double* rx = &rx_mw_scratch[j * M];
-      double interference_mw = 0;
       // rx[j] is 0 (the receiver does not hear itself); the wanted signal m is skipped.
-      for (int l = 0; l < m; ++l) interference_mw += rx[l] * att[l];
-      for (int l = m + 1; l < M; ++l) interference_mw += rx[l] * att[l];
+      const double* att = &radio.attenuation_gain[static_cast<size_t>(m) * M];
+      const int table_begin = radio.table_begin[m], table_end = radio.table_end[m];
+      const int near_begin = radio.near_begin[m], near_end = radio.near_end[m];
+      double interference_mw = 0;
+      for (int l = table_begin; l < m; ++l) interference_mw += rx[l] * att[l];
+      for (int l = m + 1; l < table_end; ++l) interference_mw += rx[l] * att[l];
+      interference_mw +=
+          radio.near_gain * ((prefix[table_begin] - prefix[near_begin]) + (suffix[table_end] - suffix[near_end]));
+      interference_mw += radio.far_gain * (prefix[near_begin] + suffix[near_end]);
       const double sinr = sinr_db[m * M + j] - 10.0 * std::log10(interference_mw + radio.noise_mw);
       sinr_db[m * M + j] = sinr;
-      status[m * M + j] = link_status(radio.comm, sinr);
+      status[m * M + j] = link_status(comm, sinr);
     }
   }
 }

@@ -35,6 +35,14 @@ struct RadioModel {
   int num_uavs = 0;
   // 10^(-T(C_a, C_b)/10), row a = channel of the message, column b = interferer.
   std::vector<double> attenuation_gain;
+  // Channel-distance classes of message channel m: interferers l in [table_begin[m],
+  // table_end[m]) are within the table's reach (|m - l| < table size) and weighed one by one;
+  // [near_begin[m], table_begin[m]) and [table_end[m], near_end[m]) take the 5 % rule's near
+  // gain, the rest (below near_begin[m], from near_end[m] on) the far gain. Both near runs are
+  // contiguous because |f_m - f_l| / f_m grows with |m - l| in floating point too.
+  std::vector<int> table_begin, table_end, near_begin, near_end;
+  // 10^(-attenuation_near_db/10) and 10^(-attenuation_far_db/10).
+  double near_gain = 0, far_gain = 0;
   // Noise power in mW.
   double noise_mw = 0;
   // Distances below this are floored (m).
@@ -46,11 +54,18 @@ struct RadioModel {
 // Builds the tables for `num_uavs` UAVs.
 RadioModel make_radio_model(const CommConfig& comm, int num_uavs, double min_distance_m);
 
+// Doubles of scratch evaluate_radio needs for `num_uavs` UAVs: M * M received powers and
+// the prefix and suffix sums of one receiver's row (M + 1 each).
+size_t radio_scratch_doubles(int num_uavs);
+
 // Evaluates every ordered pair (tx m -> rx j), m != j. Inputs: positions (x, y, z per UAV),
 // transmit power in dBm and whether each UAV transmits, shadowing in dB per ordered pair at
 // [m * M + j]. Outputs at [m * M + j]: SINR in dB (-inf when m is silent) and status (lost
-// when m is silent); diagonal entries are left untouched. `rx_mw_scratch` holds M * M doubles.
-// Interference at j for m's message: sum over l not in {m, j} of P_r^{j,l} T(C_m, C_l), in mW.
+// when m is silent); diagonal entries are left untouched. `rx_mw_scratch` holds
+// radio_scratch_doubles(M) doubles.
+// Interference at j for m's message: sum over l not in {m, j} of P_r^{j,l} T(C_m, C_l), in mW,
+// summed by channel-distance class (RadioModel): O(M^2 + M^2 * table size) per call, not
+// O(M^3); equal to the pair-by-pair sum up to rounding.
 void evaluate_radio(const RadioModel& radio, const double* uav_xyz, const double* tx_power_dbm,
                     const uint8_t* transmits, const double* shadowing_db, double* rx_mw_scratch, double* sinr_db,
                     LinkStatus* status);

@@ -170,7 +170,8 @@ nlohmann::json evaluate_snapshot(const nlohmann::json& input, const Config& defa
   for (auto t : target_sensed) covered += t;
 
   const RadioModel radio = make_radio_model(comm, M, 0.0);
-  std::vector<double> xyz, power, shadow(static_cast<size_t>(M) * M, 0.0), rx(shadow.size()), sinr(shadow.size());
+  std::vector<double> xyz, power, shadow(static_cast<size_t>(M) * M, 0.0), rx(radio_scratch_doubles(M)),
+      sinr(shadow.size());
   std::vector<uint8_t> transmits(M, 1);
   std::vector<LinkStatus> status(shadow.size(), LinkStatus::kLost);
   for (const auto& u : uavs) {

@@ -15,10 +15,15 @@ struct ThroughputResult {
   double seconds = 0;
   // env_steps / seconds.
   double env_steps_per_s = 0;
+  // With a profile: seconds drawing the random actions and resetting finished episodes.
+  double actions_s = 0, resets_s = 0;
 };
 
-// Steps `num_envs` environments `steps` times on the calling thread.
-ThroughputResult measure_step_throughput(const Model& model, int num_envs, int steps, uint64_t seed);
+// Steps `num_envs` environments `steps` times on the calling thread. With `profile`, each
+// part of each step is timed into it (clock reads add to `seconds`), and the actions and
+// resets into the result.
+ThroughputResult measure_step_throughput(const Model& model, int num_envs, int steps, uint64_t seed,
+                                         StepProfile* profile = nullptr);
 
 // Random actions for every UAV of a batch, drawn from `rng`.
 void randomize_actions(const Model& model, BatchActions& actions, Rng& rng);

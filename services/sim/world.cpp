@@ -1,6 +1,7 @@
 #include "services/sim/world.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -165,24 +166,55 @@ void build_observations(const Model& model, BatchState& s, int env) {
   }
 }
 
-// Builds the adapted messages every receiver sees from the messages of this step.
+// Writes one adapted message: the sender's message when decoded, else noise; its status and sender.
+void write_adapted(const Model& model, Rng& rng, const float* messages, int env, int sender, LinkStatus st, float* a) {
+  const int sz = model.message_size;
+  if (st == LinkStatus::kDecoded && messages != nullptr) {
+    std::copy(messages + idx(env, model.num_uavs, sender) * sz, messages + idx(env, model.num_uavs, sender) * sz + sz,
+              a);
+  } else {
+    for (int c = 0; c < sz; ++c) a[c] = static_cast<float>(rng.normal());
+  }
+  a[adapted_status_offset(sz)] = static_cast<float>(static_cast<int>(st));
+  a[adapted_sender_offset(sz)] = static_cast<float>(sender);
+}
+
+// Builds the adapted messages every receiver sees from the messages of this step: all M - 1
+// senders in order, or the num_message_slots strongest by SINR (ties: lower sender first).
 void build_adapted_messages(const Model& model, BatchState& s, int env, const float* messages) {
-  const int M = model.num_uavs, sz = model.message_size, as = model.adapted_size;
+  const int M = model.num_uavs, as = model.adapted_size, slots = model.num_message_slots;
   Rng& rng = s.rng[env];
   const LinkStatus* status = &s.link_status[idx(env, M * M, 0)];
+  if (slots == M - 1) {
+    for (int j = 0; j < M; ++j) {
+      int slot = 0;
+      for (int m = 0; m < M; ++m) {
+        if (m == j) continue;
+        write_adapted(model, rng, messages, env, m, status[m * M + j],
+                      &s.adapted[(idx(env, M, j) * slots + slot++) * as]);
+      }
+    }
+    return;
+  }
+  const double* sinr = &s.sinr_db[idx(env, M * M, 0)];
+  int* ranked = &s.scratch_senders[idx(env, M, 0)];
   for (int j = 0; j < M; ++j) {
-    int slot = 0;
+    // The best `slots` senders by (SINR descending, sender ascending), kept sorted.
+    int n = 0;
     for (int m = 0; m < M; ++m) {
       if (m == j) continue;
-      float* a = &s.adapted[(idx(env, M, j) * (M - 1) + slot++) * as];
-      const LinkStatus st = status[m * M + j];
-      if (st == LinkStatus::kDecoded && messages != nullptr) {
-        std::copy(messages + idx(env, M, m) * sz, messages + idx(env, M, m) * sz + sz, a);
-      } else {
-        for (int c = 0; c < sz; ++c) a[c] = static_cast<float>(rng.normal());
+      const double v = sinr[m * M + j];
+      if (n == slots && !(v > sinr[ranked[n - 1] * M + j])) continue;
+      int p = n < slots ? n++ : slots - 1;
+      while (p > 0 && v > sinr[ranked[p - 1] * M + j]) {
+        ranked[p] = ranked[p - 1];
+        --p;
       }
-      a[adapted_status_offset(sz)] = static_cast<float>(static_cast<int>(st));
-      a[adapted_sender_offset(sz)] = static_cast<float>(m);
+      ranked[p] = m;
+    }
+    for (int slot = 0; slot < slots; ++slot) {
+      const int m = ranked[slot];
+      write_adapted(model, rng, messages, env, m, status[m * M + j], &s.adapted[(idx(env, M, j) * slots + slot) * as]);
     }
   }
 }
@@ -228,6 +260,10 @@ Model make_model(const Config& config) {
   m.num_powers = static_cast<int>(config.uav.power_levels_dbm.size());
   m.obs_size = obs_entry_offset(m.q_max);
   m.adapted_size = adapted_size_of(m.message_size);
+  m.num_message_slots = std::max(m.num_uavs - 1, 0);
+  if (config.comm.max_received_messages > 0) {
+    m.num_message_slots = std::min(m.num_message_slots, config.comm.max_received_messages);
+  }
   m.sensing_budget_db = sensing_budget_db(config.sensing, config.uav.gain_dbi);
   m.threshold_lin = db_to_lin(config.sensing.threshold_db);
   const double step = config.uav.speed_mps * config.episode.step_s;
@@ -269,10 +305,11 @@ BatchState make_batch_state(const Model& model, int num_envs) {
   s.shadowing_db.assign(N * M * M, 0);
   s.link_status.assign(N * M * M, LinkStatus::kLost);
   s.obs.assign(N * M * model.obs_size, 0.0f);
-  s.adapted.assign(N * M * (M > 0 ? M - 1 : 0) * model.adapted_size, 0.0f);
+  s.adapted.assign(N * M * model.num_message_slots * model.adapted_size, 0.0f);
   s.metrics.assign(N, StepMetrics{});
   s.scratch_snr.assign(N * (K * q + 2 * q + qm), 0);
-  s.scratch_rx_mw.assign(N * M * M, 0);
+  s.scratch_rx_mw.assign(N * radio_scratch_doubles(model.num_uavs), 0);
+  s.scratch_senders.assign(static_cast<int>(model.num_message_slots) < model.num_uavs - 1 ? N * M : 0, 0);
   return s;
 }
 
@@ -338,7 +375,40 @@ void reset_all(const Model& model, BatchState& state, uint64_t seed) {
   for (int e = 0; e < state.num_envs; ++e) reset_env(model, state, e, episode_world_seed(seed, e));
 }
 
-void step_env(const Model& model, BatchState& s, const BatchActions& actions, int env) {
+namespace {
+
+// Seconds since the last lap, added to one part of a StepProfile; no-op (no clock read)
+// when not timed.
+template <bool kTimed>
+class PartTimer {
+ public:
+  PartTimer() {
+    if constexpr (kTimed) last_ = std::chrono::steady_clock::now();
+  }
+  // Adds the time since the last lap to `part_s`.
+  void lap([[maybe_unused]] double& part_s) {
+    if constexpr (kTimed) {
+      const auto now = std::chrono::steady_clock::now();
+      part_s += std::chrono::duration<double>(now - last_).count();
+      last_ = now;
+    }
+  }
+
+ private:
+  std::chrono::steady_clock::time_point last_{};
+};
+
+// step_env, its parts timed into `profile` when kTimed.
+template <bool kTimed>
+void step_env_parts(const Model& model, BatchState& s, const BatchActions& actions, int env,
+                    [[maybe_unused]] StepProfile* profile) {
+  PartTimer<kTimed> timer;
+  [[maybe_unused]] double unused_s = 0;
+  double& move_s = kTimed ? profile->move_s : unused_s;
+  double& sensing_s = kTimed ? profile->sensing_s : unused_s;
+  double& radio_s = kTimed ? profile->radio_s : unused_s;
+  double& messages_s = kTimed ? profile->messages_s : unused_s;
+  double& observations_s = kTimed ? profile->observations_s : unused_s;
   check_actions(model, actions, s.num_envs);
   if (s.done[env]) return;
   const Config& c = model.config;
@@ -364,9 +434,11 @@ void step_env(const Model& model, BatchState& s, const BatchActions& actions, in
     u[1] = std::clamp(u[1] + model.move_dy_m[mv], 0.0, c.area.height_m);
   }
   if (c.targets.motion == TargetMotion::kRandomWaypoint) move_targets(model, s, env);
+  timer.lap(move_s);
   // 2. Sense.
   StepMetrics metrics;
   sense(model, s, env, metrics);
+  timer.lap(sensing_s);
   // 3. Radio: every UAV that chose a power transmits its message.
   double* shadow = &s.shadowing_db[idx(env, M * M, 0)];
   for (int m = 0; m < M; ++m) {
@@ -379,7 +451,7 @@ void step_env(const Model& model, BatchState& s, const BatchActions& actions, in
     }
   }
   evaluate_radio(model.radio, &s.uav_xyz[idx(env, M, 0) * 3], &s.tx_power_dbm[idx(env, M, 0)],
-                 &s.transmits[idx(env, M, 0)], shadow, &s.scratch_rx_mw[idx(env, M * M, 0)],
+                 &s.transmits[idx(env, M, 0)], shadow, &s.scratch_rx_mw[env * radio_scratch_doubles(M)],
                  &s.sinr_db[idx(env, M * M, 0)], &s.link_status[idx(env, M * M, 0)]);
   for (int m = 0; m < M; ++m) {
     if (!s.transmits[idx(env, M, m)]) continue;
@@ -399,11 +471,26 @@ void step_env(const Model& model, BatchState& s, const BatchActions& actions, in
       }
     }
   }
+  timer.lap(radio_s);
   // 4. What each UAV will see next.
   build_adapted_messages(model, s, env, actions.message.data());
+  timer.lap(messages_s);
   build_observations(model, s, env);
+  timer.lap(observations_s);
+  if constexpr (kTimed) ++profile->env_steps;
   s.metrics[env] = metrics;
   s.done[env] = ++s.step[env] >= c.episode.max_steps;
+}
+
+}  // namespace
+
+void step_env(const Model& model, BatchState& s, const BatchActions& actions, int env) {
+  step_env_parts<false>(model, s, actions, env, nullptr);
+}
+
+void step_env_profiled(const Model& model, BatchState& s, const BatchActions& actions, int env, StepProfile& profile) {
+  if (s.done[env]) return;
+  step_env_parts<true>(model, s, actions, env, &profile);
 }
 
 void step(const Model& model, BatchState& state, const BatchActions& actions) {

@@ -64,6 +64,9 @@ struct Model {
   int obs_size = 0;
   // Length of one adapted message: s + 2 (message, status, sender index).
   int adapted_size = 0;
+  // Adapted messages per receiver: M - 1, or comm.max_received_messages when that is set
+  // and smaller (then the strongest by SINR, in rank order).
+  int num_message_slots = 0;
   // Distance-independent sensing budget without RCS, dB.
   double sensing_budget_db = 0;
   // Sensing threshold, linear.
@@ -138,7 +141,8 @@ struct BatchState {
 
   // Observation of each UAV [env][uav][obs_size].
   std::vector<float> obs;
-  // Adapted messages at each receiver [env][rx][slot][s + 2], slots = senders j != rx in order.
+  // Adapted messages at each receiver [env][rx][slot][s + 2]: model.num_message_slots slots,
+  // the senders j != rx in order, or (comm.max_received_messages) the strongest in rank order.
   std::vector<float> adapted;
   // Metrics of the last step (or of the reset) per environment.
   std::vector<StepMetrics> metrics;
@@ -146,6 +150,8 @@ struct BatchState {
   // Scratch, per environment (so that step_env may run on several environments at once).
   std::vector<double> scratch_snr;
   std::vector<double> scratch_rx_mw;
+  // Senders ranked by SINR at one receiver [env][M] (only with comm.max_received_messages).
+  std::vector<int> scratch_senders;
 };
 
 // Allocates every buffer of a batch of `num_envs` environments; first refuses (ConfigError,
@@ -178,6 +184,26 @@ void step(const Model& model, BatchState& state, const BatchActions& actions);
 // Advances one environment by one step (what step() does for each environment). Calls on
 // different environments touch disjoint parts of `state` and may run concurrently.
 void step_env(const Model& model, BatchState& state, const BatchActions& actions, int env);
+
+// Seconds spent in each part of step_env, summed over the env-steps it was passed to.
+struct StepProfile {
+  // Action checks and the UAVs' (and moving targets') moves.
+  double move_s = 0;
+  // RCS draws, the sensing links, the resolution limit and the sensing metrics.
+  double sensing_s = 0;
+  // Shadowing draws, SINR and status of every ordered pair, the message metrics.
+  double radio_s = 0;
+  // The adapted messages (the noise of those not decoded).
+  double messages_s = 0;
+  // The observations.
+  double observations_s = 0;
+  // Env-steps timed.
+  long env_steps = 0;
+};
+
+// step_env with each part timed into `profile` (the bench path; step_env has no timers).
+void step_env_profiled(const Model& model, BatchState& state, const BatchActions& actions, int env,
+                       StepProfile& profile);
 
 // Reward of one UAV's sensed links' SNRs (dB) under a link-summing `mode`, with the sensing
 // threshold; 0 for kNewTargets, which is a team quantity (StepMetrics::new_targets).

@@ -61,7 +61,7 @@ struct Trainer::Impl {
         net->parameters(), torch::optim::RMSpropOptions(tc.learning_rate).alpha(tc.rmsprop_alpha).eps(tc.rmsprop_eps));
     const size_t R = static_cast<size_t>(E) * M;
     obs_buf.assign(static_cast<size_t>(T) * R * policy.config().input_size(), 0.0f);
-    adapted_buf.assign(static_cast<size_t>(T) * R * (M - 1) * model.adapted_size, 0.0f);
+    adapted_buf.assign(static_cast<size_t>(T) * R * model.num_message_slots * model.adapted_size, 0.0f);
     move_buf.assign(static_cast<size_t>(T) * R, 0);
     power_buf.assign(static_cast<size_t>(T) * R, 0);
     reward_buf.assign(static_cast<size_t>(T) * R, 0.0f);
@@ -132,7 +132,7 @@ struct Trainer::Impl {
   // Records the adapted messages the actor saw at step t and the actions it took.
   void record_actions(int t, int e0, int e1, const policy::BatchActor& actor) {
     const size_t R = rows(), r0 = static_cast<size_t>(e0) * M, r1 = static_cast<size_t>(e1) * M;
-    const size_t per_row_adapted = static_cast<size_t>(M - 1) * model.adapted_size;
+    const size_t per_row_adapted = static_cast<size_t>(model.num_message_slots) * model.adapted_size;
     std::memcpy(&adapted_buf[(t * R + r0) * per_row_adapted], actor.last_adapted().data(),
                 sizeof(float) * (r1 - r0) * per_row_adapted);
     for (size_t r = r0; r < r1; ++r) {
@@ -190,7 +190,8 @@ struct Trainer::Impl {
     const int64_t R = static_cast<int64_t>(rows()), P = model.num_powers, TR = T * R;
     const int64_t in = static_cast<int64_t>(policy.config().input_size());
     const torch::Tensor obs = torch::from_blob(obs_buf.data(), {T, R, in});
-    const torch::Tensor adapted = torch::from_blob(adapted_buf.data(), {T, R, M - 1, model.adapted_size});
+    const torch::Tensor adapted =
+        torch::from_blob(adapted_buf.data(), {T, R, model.num_message_slots, model.adapted_size});
     const torch::Tensor moves = torch::from_blob(move_buf.data(), {TR, 1}, torch::kLong);
     const torch::Tensor powers = torch::from_blob(power_buf.data(), {TR, 1}, torch::kLong);
     torch::Tensor returns = torch::from_blob(return_buf.data(), {TR});
@@ -424,7 +425,7 @@ TrainBench bench_training(sim::Config config, int envs, int updates, uint64_t se
   b.env_steps_per_s = b.seconds > 0 ? b.env_steps / b.seconds : 0;
   // One UAV's decision at batch 1.
   const sim::Model model = sim::make_model(config);
-  policy::UavActor uav(trainer.policy(), model.num_uavs);
+  policy::UavActor uav(trainer.policy(), model.num_uavs, policy::PowerMode::kLearned, model.num_message_slots);
   sim::BatchState state = sim::make_batch_state(model, 1);
   sim::reset_env(model, state, 0, sim::episode_world_seed(seed, 0));
   uav.reset(seed, 0, 0);

@@ -36,15 +36,22 @@ TEST(PolicyConfig, ValidatesTheSection) {
 }
 
 TEST(CommMode, NoneZeroesAndPerfectDecodes) {
-  const int M = 3, s = 2;
-  std::vector<float> adapted(2 * sim::adapted_size_of(s), 7.0f);
+  const int slots = 2, s = 2;
+  // Receiver 1's slots as the world writes them: senders 0 and 2, each naming its sender.
+  std::vector<float> adapted(slots * sim::adapted_size_of(s), 7.0f);
+  adapted[sim::adapted_sender_offset(s)] = 0;
+  adapted[sim::adapted_size_of(s) + sim::adapted_sender_offset(s)] = 2;
   const std::vector<float> prev = {1, 2, 3, 4, 5, 6};  // uav 0: 1 2, uav 1: 3 4, uav 2: 5 6
-  apply_comm_mode(CommMode::kNone, M, 1, s, prev.data(), adapted.data());
+  apply_comm_mode(CommMode::kNone, slots, s, prev.data(), adapted.data());
   EXPECT_EQ(adapted, (std::vector<float>{0, 0, -1, 0, 0, 0, -1, 2}));
-  apply_comm_mode(CommMode::kPerfect, M, 1, s, prev.data(), adapted.data());
+  apply_comm_mode(CommMode::kPerfect, slots, s, prev.data(), adapted.data());
   EXPECT_EQ(adapted, (std::vector<float>{1, 2, 1, 0, 5, 6, 1, 2}));
+  // Slots in rank order (max_received_messages): the sender field, not the slot, decides.
+  std::vector<float> ranked{9, 9, 0, 2, 9, 9, 0, 0};
+  apply_comm_mode(CommMode::kPerfect, slots, s, prev.data(), ranked.data());
+  EXPECT_EQ(ranked, (std::vector<float>{5, 6, 1, 2, 1, 2, 1, 0}));
   std::vector<float> untouched(adapted);
-  apply_comm_mode(CommMode::kPerfect, M, 1, s, nullptr, adapted.data());
+  apply_comm_mode(CommMode::kPerfect, slots, s, nullptr, adapted.data());
   EXPECT_EQ(adapted, untouched);
   EXPECT_EQ(parse_comm_mode("none"), CommMode::kNone);
   EXPECT_THROW(parse_comm_mode("radio"), std::invalid_argument);

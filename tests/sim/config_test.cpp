@@ -95,6 +95,20 @@ TEST(Config, OutOfRangeNamesTheRange) {
   doc["comm"]["antenna_gain_dbi"] = 100;
   const auto gain = error_of(doc);
   EXPECT_NE(gain.find("comm.antenna_gain_dbi = 100 is out of range [-30, 60]"), std::string::npos) << gain;
+  doc = paper_json();
+  doc["comm"]["max_received_messages"] = -1;
+  const auto kept = error_of(doc);
+  EXPECT_NE(kept.find("comm.max_received_messages = -1 is out of range [0, 999]"), std::string::npos) << kept;
+}
+
+TEST(ConfigParams, MaxReceivedMessagesIsOptionalAndKeepsAllByDefault) {
+  auto doc = paper_json();
+  ASSERT_FALSE(doc["comm"].contains("max_received_messages"));
+  EXPECT_EQ(parse_config(doc).comm.max_received_messages, 0);
+  doc["comm"]["max_received_messages"] = 3;
+  EXPECT_EQ(parse_config(doc).comm.max_received_messages, 3);
+  doc["comm"]["max_received_messages"] = 2.5;
+  EXPECT_THROW(parse_config(doc), ConfigError);
 }
 
 TEST(Config, ThresholdOrderIsChecked) {

@@ -1,10 +1,12 @@
 #include "services/sim/radio.hpp"
 
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "services/sim/rng.hpp"
 #include "tests/sim/test_util.hpp"
 
 namespace isac::sim {
@@ -68,7 +70,7 @@ TEST(Radio, TwoUavsNoInterference) {
   const RadioModel r = make_radio_model(c, 2, 1.0);
   const std::vector<double> xyz{0, 0, 25, 100, 0, 25}, power{20, 20}, shadow(4, 0);
   const std::vector<uint8_t> tx{1, 1};
-  std::vector<double> rx(4), sinr(4);
+  std::vector<double> rx(radio_scratch_doubles(2)), sinr(4);
   std::vector<LinkStatus> st(4);
   evaluate_radio(r, xyz.data(), power.data(), tx.data(), shadow.data(), rx.data(), sinr.data(), st.data());
   // 20 - (68.08 + 45) - (-99) = 5.92 dB.
@@ -84,7 +86,7 @@ TEST(Radio, AntennaGainsCountAtBothEnds) {
   const RadioModel r = make_radio_model(c, 2, 1.0);
   const std::vector<double> xyz{0, 0, 25, 1000, 0, 25}, power{0, 0}, shadow(4, 0);
   const std::vector<uint8_t> tx{1, 1};
-  std::vector<double> rx(4), sinr(4);
+  std::vector<double> rx(radio_scratch_doubles(2)), sinr(4);
   std::vector<LinkStatus> st(4);
   evaluate_radio(r, xyz.data(), power.data(), tx.data(), shadow.data(), rx.data(), sinr.data(), st.data());
   // 0 + 22 - (68.08 + 67.5) - (-99) = -14.58 dB: lost at 1 km and 0 dBm even with the gains.
@@ -102,7 +104,7 @@ TEST(Radio, InterferenceInTheLinearDomain) {
   shadow[0 * 3 + 1] = 1.5;   // ordered pair 0 -> 1
   shadow[2 * 3 + 1] = -2.0;  // ordered pair 2 -> 1
   const std::vector<uint8_t> tx{1, 1, 1};
-  std::vector<double> rx(9), sinr(9);
+  std::vector<double> rx(radio_scratch_doubles(3)), sinr(9);
   std::vector<LinkStatus> st(9);
   evaluate_radio(r, xyz.data(), power.data(), tx.data(), shadow.data(), rx.data(), sinr.data(), st.data());
   const double pr_01 = 30 - (68.08 + 22.5 * std::log10(200.0) + 1.5);
@@ -124,7 +126,7 @@ TEST(Radio, MorePowerNeverHurtsOwnLink) {
   const RadioModel r = make_radio_model(c, 4, 1.0);
   const std::vector<double> xyz{0, 0, 25, 300, 0, 25, 300, 300, 25, 0, 300, 25}, shadow(16, 0);
   const std::vector<uint8_t> tx(4, 1);
-  std::vector<double> rx(16), lo(16), hi(16);
+  std::vector<double> rx(radio_scratch_doubles(4)), lo(16), hi(16);
   std::vector<LinkStatus> st(16);
   std::vector<double> p_lo{0, 20, 20, 20}, p_hi{30, 20, 20, 20};
   evaluate_radio(r, xyz.data(), p_lo.data(), tx.data(), shadow.data(), rx.data(), lo.data(), st.data());
@@ -132,6 +134,104 @@ TEST(Radio, MorePowerNeverHurtsOwnLink) {
   for (int j = 1; j < 4; ++j) EXPECT_NEAR(hi[0 * 4 + j] - lo[0 * 4 + j], 30, 1e-9);
   // ...and raises the interference others see.
   EXPECT_LT(hi[1 * 4 + 2], lo[1 * 4 + 2]);
+}
+
+// SINR of m -> j summed pair by pair with attenuation_db (the O(M^3) definition).
+double reference_sinr_db(const CommConfig& c, const std::vector<double>& xyz, const std::vector<double>& power_dbm,
+                         const std::vector<uint8_t>& transmits, const std::vector<double>& shadow, int M, int m,
+                         int j) {
+  const auto rx_dbm = [&](int from, int to) {
+    const double dx = xyz[3 * from] - xyz[3 * to], dy = xyz[3 * from + 1] - xyz[3 * to + 1],
+                 dz = xyz[3 * from + 2] - xyz[3 * to + 2];
+    const double d = std::max(std::sqrt(dx * dx + dy * dy + dz * dz), 1.0);
+    return power_dbm[from] + 2 * c.antenna_gain_dbi - path_loss_db(c, d, shadow[from * M + to]);
+  };
+  double interference_mw = 0;
+  for (int l = 0; l < M; ++l) {
+    if (l == m || l == j || !transmits[l]) continue;
+    interference_mw += std::pow(10.0, (rx_dbm(l, j) - attenuation_db(c, m, l, M)) / 10);
+  }
+  return rx_dbm(m, j) - 10 * std::log10(interference_mw + std::pow(10.0, c.noise_dbm / 10));
+}
+
+TEST(Radio, ClassSumsEqualThePairByPairSum) {
+  // Swarm sizes, bandwidths (how far the 5 % rule's near class reaches) and table lengths
+  // that put every class boundary inside, at and beyond the swarm.
+  struct Case {
+    int num_uavs;
+    double bandwidth_hz;
+    std::vector<double> table_db;
+  };
+  const std::vector<Case> cases{{7, 2.16e9, {0, 20, 40, 50, 60}},
+                                {30, 2.16e9, {0, 20, 40, 50, 60}},
+                                {200, 2.16e9, {0, 20, 40, 50, 60}},
+                                {200, 30e9, {0, 20, 40, 50, 60}},
+                                {60, 2.16e9, {0}},
+                                {40, 2.16e9, std::vector<double>(50, 30.0)},
+                                {120, 5e9, {0, 3, 7}}};
+  Rng rng(11);
+  double max_abs_db = 0;
+  int checked = 0;
+  for (const Case& k : cases) {
+    CommConfig c = testing::paper_config().comm;
+    c.bandwidth_hz = k.bandwidth_hz;
+    c.attenuation_db = k.table_db;
+    const int M = k.num_uavs;
+    const RadioModel r = make_radio_model(c, M, 1.0);
+    std::vector<double> xyz, power, shadow(static_cast<size_t>(M) * M);
+    std::vector<uint8_t> transmits;
+    for (int m = 0; m < M; ++m) {
+      xyz.insert(xyz.end(), {rng.uniform(0, 1000), rng.uniform(0, 1000), 25});
+      power.push_back(rng.uniform(0, 30));
+      transmits.push_back(rng.uniform() < 0.8);
+      if (!transmits.back()) power.back() = -std::numeric_limits<double>::infinity();
+    }
+    for (auto& v : shadow) v = 3.56 * rng.normal();
+    std::vector<double> scratch(radio_scratch_doubles(M)), sinr(shadow.size());
+    std::vector<LinkStatus> status(shadow.size());
+    evaluate_radio(r, xyz.data(), power.data(), transmits.data(), shadow.data(), scratch.data(), sinr.data(),
+                   status.data());
+    for (int m = 0; m < M; ++m) {
+      for (int j = 0; j < M; ++j) {
+        if (j == m) continue;
+        if (!transmits[m]) {
+          EXPECT_TRUE(std::isinf(sinr[m * M + j]));
+          EXPECT_EQ(status[m * M + j], LinkStatus::kLost);
+          continue;
+        }
+        const double expected = reference_sinr_db(c, xyz, power, transmits, shadow, M, m, j);
+        ASSERT_NEAR(sinr[m * M + j], expected, 1e-9 * std::max(1.0, std::abs(expected)))
+            << "M = " << M << ", bandwidth " << k.bandwidth_hz << ", link " << m << " -> " << j;
+        EXPECT_EQ(status[m * M + j], link_status(c, expected));
+        max_abs_db = std::max(max_abs_db, std::abs(sinr[m * M + j] - expected));
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 50000);
+  RecordProperty("max_abs_sinr_difference_db", std::to_string(max_abs_db));
+}
+
+TEST(Radio, ClassesMatchTheAttenuationTable) {
+  CommConfig c = testing::paper_config().comm;
+  for (const double bandwidth_hz : {2.16e9, 30e9, 200e9}) {
+    c.bandwidth_hz = bandwidth_hz;
+    const int M = 300;
+    const RadioModel r = make_radio_model(c, M, 1.0);
+    for (int m = 0; m < M; ++m) {
+      for (int l = 0; l < M; ++l) {
+        const double expected = r.attenuation_gain[m * M + l];
+        double by_class = r.far_gain;
+        if (l >= r.table_begin[m] && l < r.table_end[m]) {
+          by_class = expected;  // weighed one by one
+          EXPECT_LT(std::abs(m - l), static_cast<int>(c.attenuation_db.size()));
+        } else if (l >= r.near_begin[m] && l < r.near_end[m]) {
+          by_class = r.near_gain;
+        }
+        ASSERT_EQ(by_class, expected) << "bandwidth " << bandwidth_hz << ", channels " << m << ", " << l;
+      }
+    }
+  }
 }
 
 }  // namespace

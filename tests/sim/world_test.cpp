@@ -1,9 +1,11 @@
 #include "services/sim/world.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -314,6 +316,95 @@ TEST(World, RandomWaypointTargetsMoveAtTheirSpeed) {
     EXPECT_LE(s.target_xyz[3 * i], 1000);
   }
   EXPECT_NE(before, s.target_xyz);
+}
+
+TEST(World, ProfiledStepEqualsTheStep) {
+  // The bench's timed step changes nothing but the profile.
+  const Model model = paper_model();
+  BatchState plain = make_batch_state(model, 2), timed = make_batch_state(model, 2);
+  BatchActions a = make_batch_actions(model, 2);
+  reset_all(model, plain, 5);
+  reset_all(model, timed, 5);
+  Rng rng(6);
+  StepProfile profile;
+  for (int t = 0; t < 30; ++t) {
+    randomize_actions(model, a, rng);
+    step(model, plain, a);
+    for (int e = 0; e < 2; ++e) step_env_profiled(model, timed, a, e, profile);
+  }
+  EXPECT_EQ(plain.obs, timed.obs);
+  EXPECT_EQ(plain.adapted, timed.adapted);
+  EXPECT_EQ(plain.sinr_db, timed.sinr_db);
+  for (int e = 0; e < 2; ++e) EXPECT_EQ(plain.metrics[e].reward, timed.metrics[e].reward);
+  EXPECT_EQ(profile.env_steps, 60);
+  EXPECT_GT(profile.sensing_s + profile.radio_s + profile.messages_s + profile.observations_s, 0.0);
+}
+
+TEST(World, StrongestReceivedMessagesKeepTheBestBySinr) {
+  Config config = testing::paper_config();
+  config.uav.count = 8;
+  config.comm.max_received_messages = 3;
+  const Model model = make_model(config);
+  ASSERT_EQ(model.num_message_slots, 3);
+  const int M = model.num_uavs, s = model.message_size, as = model.adapted_size;
+  BatchState state = make_batch_state(model, 1);
+  EXPECT_EQ(state.adapted.size(), static_cast<size_t>(M) * 3 * as);
+  BatchActions a = make_batch_actions(model, 1);
+  reset_all(model, state, 21);
+  // Before any message: the first three senders, nothing received.
+  for (int j = 0; j < M; ++j) {
+    int expected_sender = j == 0 ? 1 : 0;
+    for (int slot = 0; slot < 3; ++slot, ++expected_sender) {
+      if (expected_sender == j) ++expected_sender;
+      const float* e = &state.adapted[(j * 3 + slot) * as];
+      EXPECT_EQ(e[adapted_sender_offset(s)], expected_sender);
+      EXPECT_EQ(e[adapted_status_offset(s)], static_cast<float>(LinkStatus::kLost));
+    }
+  }
+  Rng rng(22);
+  int decoded_slots = 0, silent_senders_kept = 0;
+  for (int t = 0; t < 40; ++t) {
+    randomize_actions(model, a, rng);
+    for (int m = 0; m < M; ++m) a.power[m] = (t + m) % 3 == 0 ? kSilentPower : a.power[m];
+    step(model, state, a);
+    for (int j = 0; j < M; ++j) {
+      // The kept senders in rank order, each at least as strong as every sender left out.
+      std::vector<int> kept;
+      for (int slot = 0; slot < 3; ++slot) {
+        const float* e = &state.adapted[(j * 3 + slot) * as];
+        const int m = static_cast<int>(e[adapted_sender_offset(s)]);
+        ASSERT_NE(m, j);
+        const LinkStatus st = state.link_status[m * M + j];
+        EXPECT_EQ(e[adapted_status_offset(s)], static_cast<float>(st));
+        if (st == LinkStatus::kDecoded) {
+          ++decoded_slots;
+          for (int c = 0; c < s; ++c) EXPECT_EQ(e[c], a.message[m * s + c]);
+        }
+        silent_senders_kept += !state.transmits[m];
+        if (!kept.empty()) {
+          EXPECT_GE(state.sinr_db[kept.back() * M + j], state.sinr_db[m * M + j]);
+        }
+        kept.push_back(m);
+      }
+      for (int m = 0; m < M; ++m) {
+        if (m == j || std::find(kept.begin(), kept.end(), m) != kept.end()) continue;
+        EXPECT_LE(state.sinr_db[m * M + j], state.sinr_db[kept.back() * M + j]) << "sender " << m << " left out";
+      }
+    }
+  }
+  EXPECT_GT(decoded_slots, 100);
+  // Silent senders (SINR -inf) come last: with 2-3 of 8 silent, 3 slots never need one.
+  EXPECT_EQ(silent_senders_kept, 0);
+}
+
+TEST(World, MaxReceivedMessagesAtOrAboveTheSwarmKeepsTheFullLayout) {
+  // n >= M - 1 is the paper's layout, bit for bit, with the same draws.
+  Config config = testing::paper_config();
+  const BatchState all = run_episode(make_model(config), 2, 8, 9);
+  config.comm.max_received_messages = config.uav.count - 1;
+  const BatchState same = run_episode(make_model(config), 2, 8, 9);
+  EXPECT_EQ(all.adapted, same.adapted);
+  EXPECT_EQ(all.obs, same.obs);
 }
 
 }  // namespace

@@ -571,5 +571,24 @@ TEST(Trainer, AgentCreditSplitsTheTeamReward) {
   }
 }
 
+TEST(Trainer, StrongestReceivedMessagesTrainWithFixedSlots) {
+  // comm.max_received_messages = 1 of M - 1 = 2: the network sees one message slot per UAV,
+  // trains, and every comm mode (the curriculum's perfect and none) reads the slot's sender.
+  nlohmann::json d = toy_document();
+  d["comm"]["max_received_messages"] = 1;
+  d["train"]["comm_perfect_epochs"] = 1;
+  Trainer t(sim::parse_config(d), 5);
+  const std::vector<float> before = t.flat_parameters();
+  for (int u = 0; u < 3; ++u) {
+    const EpochStats s = t.run_update();
+    EXPECT_TRUE(std::isfinite(s.total_loss)) << "update " << u;
+  }
+  EXPECT_NE(t.flat_parameters(), before);
+  // The same run again gives the same weights: the slot choice is deterministic.
+  Trainer again(sim::parse_config(d), 5);
+  for (int u = 0; u < 3; ++u) again.run_update();
+  EXPECT_EQ(again.flat_parameters(), t.flat_parameters());
+}
+
 }  // namespace
 }  // namespace isac::train

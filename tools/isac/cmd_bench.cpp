@@ -1,4 +1,5 @@
-// isac bench sim: env-steps per second of the world model on one thread.
+// isac bench sim: env-steps per second of the world model on one thread, and the time per
+// part of the step (sensing, radio, messages, observations) from a second, timed run.
 #include <cstdio>
 #include <iostream>
 
@@ -34,23 +35,42 @@ int run_bench(int argc, char** argv, int first) {
   args.finish();
   const sim::Model model = sim::make_model(config);
   const auto r = sim::measure_step_throughput(model, envs, steps, 1);
-  const nlohmann::json out = {{"benchmark", "sim"},
-                              {"envs", envs},
-                              {"uavs", model.num_uavs},
-                              {"base_stations", model.num_bs},
-                              {"targets", model.num_targets},
-                              {"steps", steps},
-                              {"env_steps", r.env_steps},
-                              {"seconds", r.seconds},
-                              {"env_steps_per_s", r.env_steps_per_s},
-                              {"us_per_env_step", r.env_steps ? 1e6 * r.seconds / r.env_steps : 0},
-                              {"threads", 1}};
+  // A second, timed run of the same steps for the parts (its clock reads are not in `r`).
+  sim::StepProfile profile;
+  const auto timed = sim::measure_step_throughput(model, envs, steps, 1, &profile);
+  const double per_step_us = timed.env_steps > 0 ? 1e6 / static_cast<double>(timed.env_steps) : 0;
+  const nlohmann::json parts = {{"move", profile.move_s * per_step_us},
+                                {"sensing", profile.sensing_s * per_step_us},
+                                {"radio", profile.radio_s * per_step_us},
+                                {"messages", profile.messages_s * per_step_us},
+                                {"observations", profile.observations_s * per_step_us},
+                                {"actions", timed.actions_s * per_step_us},
+                                {"resets", timed.resets_s * per_step_us}};
+  nlohmann::json out = {{"benchmark", "sim"},
+                        {"envs", envs},
+                        {"uavs", model.num_uavs},
+                        {"base_stations", model.num_bs},
+                        {"targets", model.num_targets},
+                        {"steps", steps},
+                        {"env_steps", r.env_steps},
+                        {"seconds", r.seconds},
+                        {"env_steps_per_s", r.env_steps_per_s},
+                        {"us_per_env_step", r.env_steps ? 1e6 * r.seconds / r.env_steps : 0},
+                        {"threads", 1}};
+  // Microseconds per env-step in each part of the step, and in the bench's own actions and resets.
+  out["parts_us_per_env_step"] = parts;
   if (json) {
     std::cout << out.dump() << "\n";
   } else {
     std::printf("sim: M=%d K=%d q=%d, %d envs x %d steps on 1 thread: %.0f env-steps/s (%.2f us each)\n",
                 model.num_uavs, model.num_bs, model.num_targets, envs, steps, r.env_steps_per_s,
                 out["us_per_env_step"].get<double>());
+    std::printf(
+        "  us per env-step: move %.2f, sensing %.2f, radio %.2f, messages %.2f, observations %.2f"
+        " (bench: actions %.2f, resets %.2f)\n",
+        parts["move"].get<double>(), parts["sensing"].get<double>(), parts["radio"].get<double>(),
+        parts["messages"].get<double>(), parts["observations"].get<double>(), parts["actions"].get<double>(),
+        parts["resets"].get<double>());
   }
   return 0;
 }
