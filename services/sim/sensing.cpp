@@ -72,37 +72,28 @@ int select_sensed_links_factored(const double* bs_target, const double* best_bs_
   // so the index is compared explicitly on ties.
   int n = 0;
   double cutoff = threshold;  // while n < q_max: the threshold; then the worst kept SNR
-  constexpr int kBlock = 16;
-  for (int block = 0; block < num_targets; block += kBlock) {
-    const int block_end = std::min(block + kBlock, num_targets);
-    // Branch-free test of a block first: most blocks hold no target that can make the cut
-    // (the cutoff only rises, so a target below it now stays below it).
-    int candidates = 0;
-    for (int i = block; i < block_end; ++i) candidates += best_bs_target[i] * leg[i] < cutoff ? 0 : 1;
-    if (candidates == 0) continue;
-    for (int i = block; i < block_end; ++i) {
-      const double li = leg[i];
-      if (best_bs_target[i] * li < cutoff) continue;
-      for (int k = 0; k < num_bs; ++k) {
-        const int l = k * num_targets + i;
-        const double v = bs_target[l] * li;
-        if (v < cutoff) continue;
-        int p;
-        if (n < q_max) {
-          p = n++;
-        } else {
-          if (v == cutoff && l > sensed_out[q_max - 1]) continue;
-          p = q_max - 1;
-        }
-        while (p > 0 && (v > sensed_snr_out[p - 1] || (v == sensed_snr_out[p - 1] && l < sensed_out[p - 1]))) {
-          sensed_out[p] = sensed_out[p - 1];
-          sensed_snr_out[p] = sensed_snr_out[p - 1];
-          --p;
-        }
-        sensed_out[p] = l;
-        sensed_snr_out[p] = v;
-        if (n == q_max) cutoff = sensed_snr_out[q_max - 1];
+  for (int i = 0; i < num_targets; ++i) {
+    const double li = leg[i];
+    if (best_bs_target[i] * li < cutoff) continue;
+    for (int k = 0; k < num_bs; ++k) {
+      const int l = k * num_targets + i;
+      const double v = bs_target[l] * li;
+      if (v < cutoff) continue;
+      int p;
+      if (n < q_max) {
+        p = n++;
+      } else {
+        if (v == cutoff && l > sensed_out[q_max - 1]) continue;
+        p = q_max - 1;
       }
+      while (p > 0 && (v > sensed_snr_out[p - 1] || (v == sensed_snr_out[p - 1] && l < sensed_out[p - 1]))) {
+        sensed_out[p] = sensed_out[p - 1];
+        sensed_snr_out[p] = sensed_snr_out[p - 1];
+        --p;
+      }
+      sensed_out[p] = l;
+      sensed_snr_out[p] = v;
+      if (n == q_max) cutoff = sensed_snr_out[q_max - 1];
     }
   }
   return n;
