@@ -8,6 +8,7 @@
 #include <string>
 
 #include "services/sim/memory_budget.hpp"
+#include "services/sim/normal_fill.hpp"
 #include "services/sim/sensing.hpp"
 
 namespace isac::sim {
@@ -173,7 +174,7 @@ void write_adapted(const Model& model, Rng& rng, const float* messages, int env,
     std::copy(messages + idx(env, model.num_uavs, sender) * sz, messages + idx(env, model.num_uavs, sender) * sz + sz,
               a);
   } else {
-    for (int c = 0; c < sz; ++c) a[c] = static_cast<float>(rng.normal());
+    fill_normal(rng, a, sz);
   }
   a[adapted_status_offset(sz)] = static_cast<float>(static_cast<int>(st));
   a[adapted_sender_offset(sz)] = static_cast<float>(sender);

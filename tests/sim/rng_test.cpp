@@ -1,8 +1,11 @@
 #include "services/sim/rng.hpp"
 
 #include <cmath>
+#include <vector>
 
 #include <gtest/gtest.h>
+
+#include "services/sim/normal_fill.hpp"
 
 namespace isac::sim {
 namespace {
@@ -58,6 +61,23 @@ TEST(Rng, StateRoundTrip) {
   Rng b;
   b.set_state(st);
   EXPECT_EQ(x, b.normal());
+}
+
+TEST(Rng, FillNormalGivesTheDrawsOfNormal) {
+  // In message-sized chunks, as the world draws them: the same floats and the same state
+  // afterwards, through fast path, wedges and tail (|x| beyond the base layer's edge 3.4426).
+  Rng bulk(77), single(77);
+  std::vector<float> chunk(24);
+  int tail_draws = 0;
+  for (int c = 0; c < 20000; ++c) {
+    fill_normal(bulk, chunk.data(), static_cast<int>(chunk.size()));
+    for (float v : chunk) {
+      ASSERT_EQ(v, static_cast<float>(single.normal())) << "chunk " << c;
+      tail_draws += std::abs(v) > 3.4426f;
+    }
+  }
+  EXPECT_EQ(bulk.state(), single.state());
+  EXPECT_GT(tail_draws, 50);
 }
 
 }  // namespace
