@@ -7,13 +7,13 @@
 // wall-clock time is asserted: waits only bound a hang.
 #include <httplib.h>
 
-#include <atomic>
-#include <mutex>
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <regex>
 #include <thread>
 
@@ -196,8 +196,7 @@ TEST(TwinHttpTest, KilledMidBurstKeepsEveryAcknowledgedChangeAndEpisode) {
   const std::string config_path = isac::twin::testing::write_config({{"episode", {{"max_steps", 10}}}});
   auto agent = isac::twin::testing::start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain});
   auto twin = isac::twin::testing::start_twin({"--config", config_path, "--domain", domain, "--http", "127.0.0.1:0",
-                                               "--deadline-ms", "10000", "--join-timeout-ms", "60000", "--data",
-                                               data});
+                                               "--deadline-ms", "10000", "--join-timeout-ms", "60000", "--data", data});
   const int port = wait_for_http_port(*twin);
   ASSERT_NE(port, 0) << twin->err();
   httplib::Client reader("127.0.0.1", port);
@@ -224,11 +223,14 @@ TEST(TwinHttpTest, KilledMidBurstKeepsEveryAcknowledgedChangeAndEpisode) {
     }
   });
   json listed = nullptr;
-  ASSERT_TRUE(eventually([&] {
-    listed = get_json(reader, "/api/v1/episodes?limit=10000");
-    std::lock_guard<std::mutex> lock(mu);
-    return acknowledged.size() >= 20 && listed.value("total", 0) >= 2;
-  }, 120s)) << twin->err();
+  ASSERT_TRUE(eventually(
+      [&] {
+        listed = get_json(reader, "/api/v1/episodes?limit=10000");
+        std::lock_guard<std::mutex> lock(mu);
+        return acknowledged.size() >= 20 && listed.value("total", 0) >= 2;
+      },
+      120s))
+      << twin->err();
   twin->kill(SIGKILL);
   stop = true;
   burst.join();
@@ -249,9 +251,9 @@ TEST(TwinHttpTest, KilledMidBurstKeepsEveryAcknowledgedChangeAndEpisode) {
   for (const json& want : listed["episodes"]) {
     bool match = false;
     for (const isac::store::Episode& got : stored.episodes) {
-      match = match || (isac::store::u64_text(got.run_id) == want["run_id"].dump() &&
-                        got.episode == want["episode"].get<int64_t>() &&
-                        got.result.coverage == want["coverage"].get<double>());
+      match = match ||
+              (isac::store::u64_text(got.run_id) == want["run_id"].dump() &&
+               got.episode == want["episode"].get<int64_t>() && got.result.coverage == want["coverage"].get<double>());
     }
     EXPECT_TRUE(match) << "listed episode missing from the store: " << want.dump();
   }
