@@ -21,7 +21,7 @@
 #include "agents/scripted/swarm_runner.hpp"
 #include "services/sim/config.hpp"
 #include "tests/api/sse_client.hpp"
-#include "tests/twin/twin_test_util.hpp"
+#include "tests/api/twin_http_util.hpp"
 
 namespace {
 
@@ -38,37 +38,13 @@ constexpr int kReaders = 4, kEpisodes = 3;
 // The run seed.
 constexpr uint64_t kSeed = 7;
 
-// Polls `done` every 20 ms for up to `limit`; true when it held.
+// eventually() waits 120 s here by default (64 clients on a loaded machine).
 template <class Pred>
 bool eventually(Pred done, std::chrono::milliseconds limit = 120s) {
-  const auto until = std::chrono::steady_clock::now() + limit;
-  while (std::chrono::steady_clock::now() < until) {
-    if (done()) return true;
-    std::this_thread::sleep_for(20ms);
-  }
-  return done();
+  return isac::twin::testing::eventually(done, limit);
 }
-
-// The JSON body of GET `path` (null when the request failed or was not 200).
-json get_json(httplib::Client& client, const std::string& path) {
-  auto r = client.Get(path.c_str());
-  if (!r || r->status != 200) return nullptr;
-  return json::parse(r->body);
-}
-
-// The port of the twin's "HTTP API on" line, once it is logged (0 when it never is).
-int wait_for_http_port(const Process& twin) {
-  std::smatch url;
-  const std::regex url_line("HTTP API on http://127\\.0\\.0\\.1:([0-9]+)");
-  std::string err;
-  if (!eventually([&] {
-        err = twin.err();
-        return std::regex_search(err, url, url_line);
-      })) {
-    return 0;
-  }
-  return std::stoi(url[1].str());
-}
+using isac::twin::testing::get_json;
+using isac::twin::testing::wait_for_http_port;
 
 // Keeps a state event's episode and step only (a state is kilobytes; 64 clients keep hundreds).
 void keep_episode_and_step(SseEvent& e) {

@@ -141,7 +141,11 @@ TEST(AgentFaultTest, MisfitCheckpointIsRefusedOncePerRunAndShownByTwinAndMonitor
   ASSERT_EQ(twin->wait(150s), 0) << twin->err();
   // The statuses are durable: a monitor started now still sees both agents'.
   Process monitor(ISAC_CLI_EXE, {"monitor", "--domain", domain, "--agents", "--count", "2"}, "monitor");
-  ASSERT_EQ(monitor.wait(60s), 0) << monitor.err();
+  ASSERT_EQ(monitor.wait(60s), 0) << "monitor stdout:\n"
+                                  << monitor.out() << "\nmonitor stderr:\n"
+                                  << monitor.err() << "\nmisfit agent:\n"
+                                  << misfit->err() << "\nother agent:\n"
+                                  << others->err();
   misfit->kill(SIGTERM);
   others->kill(SIGTERM);
   EXPECT_EQ(misfit->wait(30s), 0);
