@@ -37,11 +37,19 @@ std::unique_ptr<LoadedPolicyOffer> load_policy_offer(const isac::msg::PolicyOffe
   loaded->model = std::make_unique<sim::Model>(model);
   BackendSpec spec;
   spec.checkpoint = file.string();
+  // The backend holds the weights in memory: the file goes once it is read (or refused).
+  const auto remove_file = [&] {
+    std::error_code ec;
+    fs::remove(file, ec);
+    fs::remove(dir, ec);  // only when empty
+  };
   try {
     loaded->backend = make_policy_backend(spec, *loaded->model);
   } catch (const std::exception& e) {
+    remove_file();
     throw std::runtime_error(what + ": " + e.what());
   }
+  remove_file();
   return loaded;
 }
 

@@ -1,7 +1,8 @@
 // Policy offer loader: turns an isac/policy offer (a checkpoint's bytes and SHA-256, from the
 // twin) into a policy backend an agent can switch to: it checks the SHA-256, writes the bytes
-// to a private file (TMPDIR/isac-agent-<pid>/<sha256>.pt), builds the scenario's model and the
-// backend, and says why when it cannot (digest mismatch, not a checkpoint, does not fit).
+// to a private file (TMPDIR/isac-agent-<pid>/<sha256>.pt, removed once read), builds the
+// scenario's model and the backend, and says why when it cannot (digest mismatch, not a
+// checkpoint, does not fit).
 #pragma once
 
 #include <cstdint>

@@ -143,7 +143,7 @@ TransportChoice transport_choice() {
     c.kind = TransportChoice::Kind::kUdp;
     return c;
   }
-  if (text.rfind("udp:", 0) != 0 || text.size() == 4) fail();
+  if (text.rfind("udp:", 0) != 0 || text.size() == 4 || text.back() == ',') fail();
   c.kind = TransportChoice::Kind::kUdp;
   std::stringstream list(text.substr(4));
   for (std::string a; std::getline(list, a, ',');) {

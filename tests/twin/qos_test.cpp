@@ -47,6 +47,43 @@ TEST(QosTest, BuiltinTransportsOrOtherInterfacesAreNotLoopbackOnly) {
   EXPECT_FALSE(is_loopback_only(none, &why));
 }
 
+// ISAC_DDS_TRANSPORT: loopback by default, UDP on every interface or on the given addresses
+// (no shared memory), and a bad value names the variable.
+TEST(QosTest, TransportChoiceFromTheEnvironment) {
+  const auto udp_of = [](const fdds::DomainParticipantQos& qos) {
+    EXPECT_FALSE(qos.transport().use_builtin_transports);
+    EXPECT_EQ(qos.transport().user_transports.size(), 1u);
+    return std::dynamic_pointer_cast<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(
+        qos.transport().user_transports.front());
+  };
+  ::unsetenv("ISAC_DDS_TRANSPORT");
+  EXPECT_EQ(transport_choice().kind, TransportChoice::Kind::kLoopback);
+  ::setenv("ISAC_DDS_TRANSPORT", "loopback", 1);
+  EXPECT_EQ(transport_choice().kind, TransportChoice::Kind::kLoopback);
+  ::setenv("ISAC_DDS_TRANSPORT", "udp", 1);
+  fdds::DomainParticipantQos qos = default_participant_qos("t");
+  apply_transport_choice(qos, transport_choice());
+  auto udp = udp_of(qos);
+  ASSERT_TRUE(udp);
+  EXPECT_TRUE(udp->interfaceWhiteList.empty());
+  ::setenv("ISAC_DDS_TRANSPORT", "udp:10.0.0.2,192.168.1.7", 1);
+  qos = default_participant_qos("t");
+  apply_transport_choice(qos, transport_choice());
+  udp = udp_of(qos);
+  ASSERT_TRUE(udp);
+  EXPECT_EQ(udp->interfaceWhiteList, (std::vector<std::string>{"10.0.0.2", "192.168.1.7"}));
+  for (const char* bad : {"tcp", "udp:", "udp:10.0.0", "udp:10.0.0.256", "udp:a.b.c.d", "udp:10.0.0.1,"}) {
+    ::setenv("ISAC_DDS_TRANSPORT", bad, 1);
+    try {
+      transport_choice();
+      ADD_FAILURE() << bad << ": accepted";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("ISAC_DDS_TRANSPORT = " + std::string(bad)), std::string::npos) << e.what();
+    }
+  }
+  ::unsetenv("ISAC_DDS_TRANSPORT");
+}
+
 TEST(QosTest, XmlParticipantProfileIsLoopbackOnlyAndMatchesTheCode) {
   load_profiles();
   fdds::DomainParticipantQos xml;
