@@ -234,10 +234,15 @@ try {
     await page.fill('#tr-config', JSON.stringify({ train: { episodes_per_epoch: 25, batch_episodes: 5 } }));
     await page.click('#tr-start');
     const sizes = [];
+    // The curve's size and the job's state read in one evaluation: the final update (last
+    // points and 'finished' together) cannot fall between two reads.
     const finished = await eventually(async () => {
-      sizes.push(await page.evaluate(() => window.__isac.charts.trainingChart.points()));
-      const state = await page.getAttribute('#tr-job', 'data-state');
-      return state === 'finished' || state === 'failed' || state === 'cancelled' ? state : null;
+      const seen = await page.evaluate(() => ({
+        points: window.__isac.charts.trainingChart.points(),
+        state: document.querySelector('#tr-job').dataset.state,
+      }));
+      sizes.push(seen.points);
+      return seen.state === 'finished' || seen.state === 'failed' || seen.state === 'cancelled' ? seen.state : null;
     }, 400000, 200);
     check(finished === 'finished', `the training job finished (${finished}: ${await page.textContent('#tr-job')})`);
     const grew = sizes.filter((n, i) => i > 0 && n > sizes[i - 1]).length;
