@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tests/support/eventually.hpp"
 #include "tests/twin/twin_test_util.hpp"
 
 namespace isac::twin::testing {
@@ -19,12 +20,7 @@ namespace isac::twin::testing {
 // Polls `done` every 20 ms for up to `limit`; true when it held.
 template <class Pred>
 bool eventually(Pred done, std::chrono::milliseconds limit = std::chrono::seconds(60)) {
-  const auto until = std::chrono::steady_clock::now() + limit;
-  while (std::chrono::steady_clock::now() < until) {
-    if (done()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return done();
+  return isac::test_support::eventually(done, limit, std::chrono::milliseconds(20));
 }
 
 // The port of the twin's "HTTP API on http://127.0.0.1:PORT" line, once it is logged (0 when

@@ -24,6 +24,7 @@
 #include "services/sim/config.hpp"
 #include "services/sim/json_reader.hpp"
 #include "tests/jobs/fake_isac.hpp"
+#include "tests/support/eventually.hpp"
 
 namespace isac::jobs {
 namespace {
@@ -35,12 +36,7 @@ using nlohmann::json;
 // Polls `done` every 10 ms for up to `limit`; true when it held.
 template <class Pred>
 bool eventually(Pred done, std::chrono::milliseconds limit = 30s) {
-  const auto until = std::chrono::steady_clock::now() + limit;
-  while (std::chrono::steady_clock::now() < until) {
-    if (done()) return true;
-    std::this_thread::sleep_for(10ms);
-  }
-  return done();
+  return isac::test_support::eventually(done, limit, std::chrono::milliseconds(10));
 }
 
 // A whole file ("" when missing).
