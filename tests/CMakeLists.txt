@@ -19,6 +19,8 @@ if(ISAC_WITH_DDS)
   add_subdirectory(deploy)
 endif()
 add_subdirectory(web)
+# docker/: the container files' cheap checks (scripts/test-containers is the full test).
+add_subdirectory(containers)
 
 # Every C++ source matches .clang-format (scripts/format --check).
 add_test(NAME SourceFormat.MatchesClangFormat COMMAND ${CMAKE_SOURCE_DIR}/scripts/format --check)
