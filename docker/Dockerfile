@@ -6,7 +6,7 @@
 # fastdds-tools (the `fastdds discovery` server), the programs, config/, models/ and the
 # dashboard bundle, and runs as the non-root user `isac`. docs/deploy.md, "Containers".
 #
-#   podman --runtime runc build -f docker/Dockerfile -t isac-twin .
+#   podman --runtime runc build -f docker/Dockerfile -t localhost/isac-twin .
 #   docker build -f docker/Dockerfile --build-arg BASE_IMAGE=debian:bookworm -t isac-twin .
 #
 # BASE_IMAGE: a Debian bookworm image; localhost/bookworm-base is the debootstrapped one that
@@ -30,7 +30,12 @@ COPY services /src/services
 COPY tools /src/tools
 COPY web /src/web
 WORKDIR /src
-RUN ISAC_BUILD_JOBS=${BUILD_JOBS} scripts/build -DISAC_BUILD_TESTS=OFF -DISAC_BUILD_BENCH=OFF
+# npm ci (the dashboard's packages) needs the registry over HTTPS; behind a proxy with its own
+# CA, give that CA bundle as the build secret extra_ca (--secret id=extra_ca,src=FILE): it is
+# trusted for this step only and never stored in the image.
+RUN --mount=type=secret,id=extra_ca \
+    if [ -s /run/secrets/extra_ca ]; then export NODE_EXTRA_CA_CERTS=/run/secrets/extra_ca; fi \
+    && ISAC_BUILD_JOBS=${BUILD_JOBS} scripts/build -DISAC_BUILD_TESTS=OFF -DISAC_BUILD_BENCH=OFF
 COPY docker/stage-runtime docker/entrypoint /src/docker/
 RUN docker/stage-runtime /stage
 

@@ -208,6 +208,12 @@ fdds::Topic* Participant::topic(Channel channel) {
   auto it = topics_.find(static_cast<int>(channel));
   if (it != topics_.end()) return it->second;
   fdds::TypeSupport type = type_of(channel);
+  // With a discovery server (Fast DDS's ROS_DISCOVERY_SERVER), the endpoints announce no
+  // TypeObject: Debian's fast-discovery-server 2.9.1 crashes (SIGSEGV in
+  // TypeObjectFactory::get_sequence_identifier) on the first one it receives from these types.
+  // The TypeInformation is still announced and the local registration (content filters) is
+  // unchanged; without the variable nothing changes.
+  if (const char* server = std::getenv("ROS_DISCOVERY_SERVER"); server && *server) type->auto_fill_type_object(false);
   if (type.register_type(participant_) != RC::RETCODE_OK) {
     throw std::runtime_error(std::string("cannot register the type of ") + topic_name(channel));
   }
