@@ -7,8 +7,13 @@ if(NOT ISAC_WITH_TORCH)
   return()
 endif()
 # isac_train: A2C training of the shared policy, its logs and checkpoints, and the training
-# runs of `isac figures` (LibTorch in trainer.cpp only; every other file is Torch-free).
+# runs of `isac figures`, and data-parallel training over c10d's Gloo (LibTorch in trainer.cpp
+# and distributed.cpp only, c10d in distributed.cpp only; every other file is Torch-free).
 find_package(Torch REQUIRED)
-add_library(isac_train epoch_stats.cpp reward_shaping.cpp returns.cpp run.cpp trainer.cpp figures.cpp)
-target_link_libraries(isac_train PUBLIC isac_train_config isac_policy isac_sim isac_scripted PRIVATE isac_report torch Threads::Threads)
+add_library(isac_train epoch_stats.cpp reward_shaping.cpp returns.cpp run.cpp trainer.cpp figures.cpp
+                       dist_options.cpp distributed.cpp)
+# Debian's libtorch declares ProcessGroupGloo behind USE_C10D_GLOO; its header needs libgloo-dev's.
+set_source_files_properties(distributed.cpp PROPERTIES COMPILE_DEFINITIONS USE_C10D_GLOO)
+target_link_libraries(isac_train PUBLIC isac_train_config isac_policy isac_sim isac_scripted PRIVATE isac_report torch
+                                                                                                     Threads::Threads)
 isac_project_target(isac_train)

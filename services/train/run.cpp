@@ -2,6 +2,9 @@
 // process: run_training holds an exclusive flock on DIR/.lock for the run's life (the kernel
 // releases it on any exit, SIGKILL included), so a second `--resume DIR`, or a second `--out
 // DIR` racing to create the run, refuses before touching any run file, naming the holder.
+// In a data-parallel run only rank 0 takes the lock and writes; it sends the run's start (the
+// config and a checkpoint of the starting state, or why it could not start) to the other
+// ranks, which train from it and write nothing.
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -117,15 +120,73 @@ class RunLock {
 
 }  // namespace
 
-int run_training(const RunOptions& o) {
+namespace {
+
+// A file of this process in the temporary folder, removed when this goes.
+class TempFile {
+ public:
+  explicit TempFile(const std::string& tag)
+      : path_(fs::temp_directory_path() / ("isac-" + tag + "-" + std::to_string(getpid()) + ".pt")) {}
+  ~TempFile() {
+    std::error_code ignored;
+    fs::remove(path_, ignored);
+  }
+  TempFile(const TempFile&) = delete;
+  TempFile& operator=(const TempFile&) = delete;
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+// The scenario document of a trainer with its train and policy sections in force.
+nlohmann::json config_document(const sim::Config& config) {
+  nlohmann::json document = config.source;
+  document["train"] = config.train;
+  document["policy"] = config.policy;
+  return document;
+}
+
+// Rank 0's start message: a JSON line ({"config": ...} or {"error": "..."}), then the
+// checkpoint's bytes.
+void send_start(Collective& collective, const nlohmann::json& head, const std::string& checkpoint_bytes) {
+  std::string message = head.dump() + "\n" + checkpoint_bytes;
+  collective.broadcast(message);
+}
+
+// A rank other than 0: waits for rank 0's start, trains from it, writes nothing.
+int follow_run(const RunOptions& o) {
+  std::string message;
+  o.collective->broadcast(message);
+  const size_t newline = message.find('\n');
+  const nlohmann::json head = nlohmann::json::parse(message.substr(0, newline));
+  const std::string who = "rank " + std::to_string(o.collective->rank());
+  if (head.contains("error")) {
+    throw std::runtime_error(who + ": rank 0 could not start the run: " + head.at("error").get<std::string>());
+  }
+  if (o.on_config) o.on_config(sim::parse_config(head.at("config")));
+  std::unique_ptr<Trainer> trainer;
+  {
+    const TempFile start("start-rank" + std::to_string(o.collective->rank()));
+    std::ofstream(start.path(), std::ios::binary) << message.substr(newline + 1);
+    trainer = Trainer::resume(start.path().string(), o.collective);
+  }
+  int run = 0;
+  while (trainer->epoch() < trainer->target_epochs()) {
+    trainer->run_epoch();
+    ++run;
+  }
+  return run;
+}
+
+// Locks the run folder and builds (or resumes) the run's trainer, writing the new run's files.
+void start_run(const RunOptions& o, std::unique_ptr<RunLock>& lock, std::unique_ptr<Trainer>& trainer) {
   const fs::path dir(o.out_dir);
   const std::string ckpt = checkpoint_path(o.out_dir);
   // A folder to resume must exist (Trainer::resume names the missing checkpoint otherwise).
-  std::unique_ptr<RunLock> lock;
   if (!o.resume || fs::is_directory(dir)) lock = std::make_unique<RunLock>(dir);
-  std::unique_ptr<Trainer> trainer;
   if (o.resume) {
-    trainer = Trainer::resume(ckpt);
+    trainer = Trainer::resume(ckpt, o.collective);
     truncate_log(dir / "log.csv", trainer->epoch(), true);
     truncate_log(dir / "log.jsonl", trainer->epoch(), false);
   } else {
@@ -135,13 +196,39 @@ int run_training(const RunOptions& o) {
     }
     const sim::Config config = sim::load_config(o.config_path);
     parse_train_config(config, o.config_path);  // errors name the file
-    trainer = std::make_unique<Trainer>(config, o.seed);
+    trainer = std::make_unique<Trainer>(config, o.seed, o.collective);
     std::ofstream(dir / "config.json") << config.source.dump(2) << "\n";
     std::ofstream(dir / "log.csv") << epoch_stats_csv_header() << "\n";
     std::ofstream(dir / "log.jsonl");
   }
   if (o.epochs > 0) trainer->set_target_epochs(o.epochs);
   if (!o.resume) trainer->save_checkpoint(ckpt);  // epoch 0, so that --resume works at once
+}
+
+}  // namespace
+
+void refuse_run(Collective& collective, const std::string& why) { send_start(collective, {{"error", why}}, ""); }
+
+int run_training(const RunOptions& o) {
+  const bool distributed = o.collective != nullptr && o.collective->world_size() > 1;
+  if (distributed && o.collective->rank() != 0) return follow_run(o);
+  const fs::path dir(o.out_dir);
+  const std::string ckpt = checkpoint_path(o.out_dir);
+  std::unique_ptr<RunLock> lock;
+  std::unique_ptr<Trainer> trainer;
+  try {
+    start_run(o, lock, trainer);
+  } catch (const std::exception& e) {
+    if (distributed) refuse_run(*o.collective, e.what());
+    throw;
+  }
+  if (distributed) {
+    const TempFile start("start-rank0");
+    trainer->save_checkpoint(start.path().string());
+    std::ifstream in(start.path(), std::ios::binary);
+    send_start(*o.collective, {{"config", config_document(trainer->config())}},
+               std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()));
+  }
   std::ofstream csv(dir / "log.csv", std::ios::app), jsonl(dir / "log.jsonl", std::ios::app);
   int run = 0;
   double seconds = 0;

@@ -3,6 +3,7 @@
 #include "services/train/trainer.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -33,10 +34,25 @@ constexpr int kMoves = sim::kNumMoves;
 // Seed of the initial weights of a run.
 uint64_t init_seed(uint64_t seed) { return sim::derive_seed(seed, 0, 0, 0x1417); }
 
+// Rank r's first episode of a batch of `batch` episodes split over `ranks` (r = ranks: the end).
+int shard_begin(int batch, int r, int ranks) { return static_cast<int>(static_cast<int64_t>(batch) * r / ranks); }
+
+// The episodes per update of this rank (the whole batch without a collective); the batch must
+// give every rank one.
+int local_episodes(const TrainConfig& tc, const Collective* collective) {
+  if (collective == nullptr) return tc.batch_episodes;
+  const int ranks = collective->world_size(), r = collective->rank();
+  if (tc.batch_episodes < ranks) {
+    throw sim::ConfigError("train.batch_episodes = " + std::to_string(tc.batch_episodes) +
+                           ": expected at least the world size " + std::to_string(ranks) + " (one episode per rank)");
+  }
+  return shard_begin(tc.batch_episodes, r + 1, ranks) - shard_begin(tc.batch_episodes, r, ranks);
+}
+
 }  // namespace
 
 struct Trainer::Impl {
-  Impl(const sim::Config& cfg, uint64_t run_seed)
+  Impl(const sim::Config& cfg, uint64_t run_seed, Collective* group)
       : config(cfg),
         model(sim::make_model(cfg)),
         tc(parse_train_config(cfg)),
@@ -45,7 +61,10 @@ struct Trainer::Impl {
         init_generator(policy::make_init_generator(init_seed(run_seed))),
         policy(policy::make_fresh_policy(cfg, init_generator)),
         net(policy.impl()->network),
-        E(tc.batch_episodes),
+        collective(group != nullptr && group->world_size() > 1 ? group : nullptr),
+        B(tc.batch_episodes),
+        first_episode(collective ? shard_begin(B, collective->rank(), collective->world_size()) : 0),
+        E(local_episodes(tc, collective)),
         M(model.num_uavs),
         T(cfg.episode.max_steps),
         state(sim::make_batch_state(model, E)),
@@ -86,8 +105,9 @@ struct Trainer::Impl {
             std::vector<sim::EpisodeAccumulator>& acc) {
     const bool call_hook = e0 == 0 && e1 == E;
     for (int e = e0; e < e1; ++e) {
-      sim::reset_env(model, state, e, sim::episode_world_seed(seed, episodes_done + e));
-      actor.reset_env(e - e0, seed, episodes_done + e);
+      const uint64_t episode = episodes_done + first_episode + e;  // the index in the whole batch
+      sim::reset_env(model, state, e, sim::episode_world_seed(seed, episode));
+      actor.reset_env(e - e0, seed, episode);
       shaper.reset_env(e, state);
     }
     const double comm_bonus = comm_bonus_now();
@@ -171,7 +191,7 @@ struct Trainer::Impl {
       for (auto& w : workers) w.join();
       if (failure) std::rethrow_exception(failure);
     }
-    episodes_done += E;
+    episodes_done += B;
     return acc;
   }
 
@@ -212,12 +232,12 @@ struct Trainer::Impl {
     const torch::Tensor advantage = returns - value;
     const double agents = M;
     torch::Tensor weight = gae.defined() ? gae : advantage.detach();
-    if (tc.normalize_advantage) weight = (weight - weight.mean()) / (weight.std() + 1e-8);
+    if (tc.normalize_advantage) weight = (weight - batch_mean(weight)) / (batch_std(weight) + 1e-8);
     Losses l;
     if (split_comm()) {
       torch::Tensor w_pow = torch::from_blob(comm_buf.data(), {TR}).clone();
-      w_pow = w_pow - w_pow.mean();
-      if (tc.normalize_advantage) w_pow = w_pow / (w_pow.std() + 1e-8);
+      w_pow = w_pow - batch_mean(w_pow);
+      if (tc.normalize_advantage) w_pow = w_pow / (batch_std(w_pow) + 1e-8);
       l.policy = -(logp_mov_a * weight + logp_pow_a * w_pow * tc.comm_bonus_power_weight).mean() * agents;
     } else {
       l.policy = -((logp_mov_a + logp_pow_a) * weight).mean() * agents;
@@ -229,11 +249,56 @@ struct Trainer::Impl {
     return l;
   }
 
-  // Backward and one optimiser step after optional clipping; the gradient norm before
-  // clipping (0 when clipping is off).
+  // The whole batch's count, sum and sum of squares of a (detached) tensor, summed over the ranks.
+  std::array<double, 3> batch_moments(const torch::Tensor& x) const {
+    const torch::Tensor d = x.detach().to(torch::kFloat64);
+    std::array<double, 3> m{static_cast<double>(d.numel()), d.sum().item<double>(), (d * d).sum().item<double>()};
+    collective->all_reduce_sum(m.data(), m.size());
+    return m;
+  }
+
+  // The mean of `x` over the whole batch (all ranks' rows); Torch's mean in one process.
+  torch::Tensor batch_mean(const torch::Tensor& x) const {
+    if (!collective) return x.mean();
+    const std::array<double, 3> m = batch_moments(x);
+    return torch::tensor(static_cast<float>(m[1] / m[0]));
+  }
+
+  // The standard deviation (n - 1 in the denominator, as Torch's) over the whole batch.
+  torch::Tensor batch_std(const torch::Tensor& x) const {
+    if (!collective) return x.std();
+    const std::array<double, 3> m = batch_moments(x);
+    const double variance = m[0] > 1 ? std::max(0.0, (m[2] - m[1] * m[1] / m[0]) / (m[0] - 1)) : NAN;
+    return torch::tensor(static_cast<float>(std::sqrt(variance)));
+  }
+
+  // Sums every rank's gradients, each weighted by its share of the batch's episodes, so that
+  // every rank holds the gradient of the whole batch's loss; the milliseconds it took.
+  double all_reduce_gradients() {
+    std::vector<torch::Tensor> grads;
+    for (auto& p : net->parameters()) {
+      if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
+      grads.push_back(p.grad().view(-1));
+    }
+    torch::Tensor flat = torch::cat(grads) * (static_cast<double>(E) / B);
+    const auto t0 = Clock::now();
+    collective->all_reduce_sum(flat.data_ptr<float>(), static_cast<size_t>(flat.numel()));
+    const double ms = 1e3 * seconds_since(t0);
+    int64_t offset = 0;
+    for (auto& p : net->parameters()) {
+      const int64_t n = p.numel();
+      p.mutable_grad().copy_(flat.narrow(0, offset, n).view_as(p));
+      offset += n;
+    }
+    return ms;
+  }
+
+  // Backward, the gradients summed over the ranks, and one optimiser step after optional
+  // clipping; the gradient norm before clipping (0 when clipping is off).
   double step(const torch::Tensor& loss) {
     optimizer->zero_grad();
     loss.backward();
+    if (collective) allreduce_ms = all_reduce_gradients();
     double grad_norm = 0;
     if (tc.grad_clip_norm > 0) grad_norm = torch::nn::utils::clip_grad_norm_(net->parameters(), tc.grad_clip_norm);
     optimizer->step();
@@ -260,6 +325,23 @@ struct Trainer::Impl {
     return st;
   }
 
+  // Makes one rank's stats of an update the whole batch's: means weighted by each rank's share
+  // of the episodes, counts summed (the gradient norm is already the whole batch's).
+  void reduce_stats(EpochStats& st) const {
+    const double share = static_cast<double>(E) / B;
+    std::array<double*, 8> means{&st.coverage,    &st.instant_coverage, &st.discounted_reward, &st.efficiency,
+                                 &st.policy_loss, &st.value_loss,       &st.entropy,           &st.total_loss};
+    std::array<double, 10> sums{};
+    for (size_t i = 0; i < means.size(); ++i) sums[i] = *means[i] * share;
+    sums[8] = st.episodes;
+    sums[9] = static_cast<double>(st.env_steps);
+    collective->all_reduce_sum(sums.data(), sums.size());
+    for (size_t i = 0; i < means.size(); ++i) *means[i] = sums[i];
+    st.episodes = static_cast<int>(std::lround(sums[8]));
+    st.env_steps = std::lround(sums[9]);
+    st.allreduce_ms = allreduce_ms;
+  }
+
   // One batch: rollout without autograd, returns, then one batched forward + backward + step.
   EpochStats update() {
     const auto t0 = Clock::now();
@@ -274,6 +356,7 @@ struct Trainer::Impl {
     const double update_seconds = seconds_since(t1);
     EpochStats st = update_stats(l, acc);
     st.grad_norm = grad_norm;
+    if (collective) reduce_stats(st);
     st.rollout_seconds = std::chrono::duration<double>(t1 - t0).count();
     st.update_seconds = update_seconds;
     st.seconds = seconds_since(t0);
@@ -306,7 +389,14 @@ struct Trainer::Impl {
   policy::Policy policy;
   policy::Network net;
   std::unique_ptr<torch::optim::RMSprop> optimizer;
+  // The ranks of a data-parallel run (nullptr in one process, or with one rank).
+  Collective* collective;
+  // The whole batch's episodes per update, and this rank's first of them.
+  int B, first_episode;
+  // This rank's environments, UAVs and steps per episode.
   int E, M, T;
+  // Milliseconds of the last gradient all-reduce.
+  double allreduce_ms = 0;
   sim::BatchState state;
   sim::BatchActions actions;
   // Rollout parts (threads), their actors and scratch; a whole-batch actor for the reward hook.
@@ -326,11 +416,12 @@ struct Trainer::Impl {
   std::vector<int64_t> move_buf, power_buf;
 };
 
-Trainer::Trainer(const sim::Config& config, uint64_t seed) : impl_(std::make_unique<Impl>(config, seed)) {}
+Trainer::Trainer(const sim::Config& config, uint64_t seed, Collective* collective)
+    : impl_(std::make_unique<Impl>(config, seed, collective)) {}
 Trainer::Trainer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Trainer::~Trainer() = default;
 
-std::unique_ptr<Trainer> Trainer::resume(const std::string& path) {
+std::unique_ptr<Trainer> Trainer::resume(const std::string& path, Collective* collective) {
   const policy::CheckpointReader reader(path);
   const nlohmann::json& meta = reader.meta();
   constexpr uint64_t kAnyUint64 = std::numeric_limits<uint64_t>::max();
@@ -340,7 +431,7 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& path) {
   const uint64_t episodes_done = policy::checkpoint_integer(meta, path, "meta", "episodes_done", 0, kAnyUint64);
   std::unique_ptr<Impl> impl;
   try {
-    impl = std::make_unique<Impl>(sim::parse_config(meta.at("config")), seed);
+    impl = std::make_unique<Impl>(sim::parse_config(meta.at("config")), seed, collective);
   } catch (const sim::ConfigError& e) {
     throw sim::ConfigError(path + ": config: " + e.what());
   }

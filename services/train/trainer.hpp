@@ -6,6 +6,10 @@
 // G_t the discounted return of the scaled team reward. An epoch is episodes_per_epoch
 // episodes. Episode e of a run seeded with `seed` is played with the world seed
 // episode_world_seed(seed, e) and the agent seeds agent_seed(seed, e, m).
+// Data-parallel (a Collective of N ranks): rank r plays its contiguous share of each batch's
+// episodes (the same episode indices, hence seeds, as one process playing the whole batch),
+// the gradients are summed weighted by each rank's share, every rank takes the same step, and
+// each update's stats are the whole batch's.
 #pragma once
 
 #include <cstdint>
@@ -18,6 +22,7 @@
 #include "agents/policy/policy.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/world.hpp"
+#include "services/train/distributed.hpp"
 #include "services/train/epoch_stats.hpp"
 #include "services/train/train_config.hpp"
 
@@ -26,10 +31,11 @@ namespace isac::train {
 // A training run in memory.
 class Trainer {
  public:
-  // A fresh run of `config` seeded with `seed`.
-  Trainer(const sim::Config& config, uint64_t seed);
-  // Continues the run saved in `checkpoint_path`.
-  static std::unique_ptr<Trainer> resume(const std::string& checkpoint_path);
+  // A fresh run of `config` seeded with `seed`; one rank of a data-parallel run when
+  // `collective` has more than one rank (it must outlive the trainer).
+  Trainer(const sim::Config& config, uint64_t seed, Collective* collective = nullptr);
+  // Continues the run saved in `checkpoint_path` (on the ranks of `collective`, if given).
+  static std::unique_ptr<Trainer> resume(const std::string& checkpoint_path, Collective* collective = nullptr);
   ~Trainer();
   Trainer(const Trainer&) = delete;
   Trainer& operator=(const Trainer&) = delete;
@@ -92,12 +98,23 @@ struct RunOptions {
   int epochs = 0;
   // Continue the run in out_dir from its checkpoint.
   bool resume = false;
-  // Called after each epoch's checkpoint with the stats and the estimated seconds left.
+  // Called after each epoch's checkpoint with the stats and the estimated seconds left (rank 0 only).
   std::function<void(const EpochStats&, int target_epochs, double eta_s)> on_epoch;
+  // The ranks of a data-parallel run (nullptr: this process alone). Rank 0 owns out_dir (lock,
+  // logs, checkpoints) and sends the run's start (its checkpoint) to the others, which write
+  // nothing to out_dir and ignore config_path, seed, epochs and resume.
+  Collective* collective = nullptr;
+  // Called on the ranks other than 0 with the run's config once rank 0 has sent it, before
+  // their trainer is built (for the process-wide settings).
+  std::function<void(const sim::Config&)> on_config;
 };
 
 // Runs (or resumes) training, logging and checkpointing every epoch; returns epochs run now.
 int run_training(const RunOptions& options);
+
+// On rank 0 of a data-parallel run that fails before run_training: tells the other ranks,
+// which are waiting for its start, why (they throw std::runtime_error naming it).
+void refuse_run(Collective& collective, const std::string& why);
 
 // Path of the checkpoint inside a run folder.
 std::string checkpoint_path(const std::string& out_dir);

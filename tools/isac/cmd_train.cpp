@@ -1,9 +1,13 @@
-// isac train: A2C training with a progress line per epoch, logs and checkpoints in --out;
+// isac train: A2C training with a progress line per epoch, logs and checkpoints in --out, in
+// one process or as one rank of a data-parallel run (--world-size, --rank, --master);
 // isac bench train: env-steps/s of the whole training loop. Built only with LibTorch.
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <optional>
+#include <stdexcept>
 #include <thread>
 
 #include "agents/policy/policy.hpp"
@@ -11,6 +15,7 @@
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
 #include "services/cli/validated_config.hpp"
+#include "services/train/distributed.hpp"
 #include "services/train/trainer.hpp"
 #include "tools/isac/commands.hpp"
 
@@ -28,13 +33,29 @@ std::string format_eta(double seconds) {
 }  // namespace
 
 int run_train(int argc, char** argv, int first) {
-  Args args(argc, argv, first, {"--config", "--out", "--seed", "--epochs", "--resume"});
+  Args args(argc, argv, first,
+            {"--config", "--out", "--seed", "--epochs", "--resume", "--world-size", "--rank", "--master",
+             "--dist-timeout-s"});
   const std::string resume_dir = args.text_or("--resume", "");
   std::string out_dir = args.text_or("--out", resume_dir);
   const std::string config_path = args.text_or("--config", default_config_path());
   const long seed = args.integer_or("--seed", 1, 0, 9223372036854775807L);
   const long epochs = args.integer_or("--epochs", 0, 1, 1000000);
+  const auto optional = [&](const char* flag) -> std::optional<std::string> {
+    const std::string absent(1, '\0');  // no command-line argument holds a NUL
+    const std::string value = args.text_or(flag, absent);
+    return value == absent ? std::nullopt : std::optional<std::string>(value);
+  };
+  const auto world_size = optional("--world-size"), rank = optional("--rank"), master = optional("--master"),
+             timeout_s = optional("--dist-timeout-s");
   args.finish();
+  train::DistOptions dist;
+  try {
+    dist = train::resolve_dist_options(world_size, rank, master, timeout_s,
+                                       [](const char* name) { return std::getenv(name); });
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
   if (out_dir.empty()) throw UsageError("--out is required");
   if (!resume_dir.empty() &&
       std::filesystem::weakly_canonical(out_dir) != std::filesystem::weakly_canonical(resume_dir)) {
@@ -46,13 +67,32 @@ int run_train(int argc, char** argv, int first) {
   o.seed = static_cast<uint64_t>(seed);
   o.epochs = static_cast<int>(epochs);
   o.resume = !resume_dir.empty();
-  // The process-wide settings of the run's config (a resumed run's is in its checkpoint); a
-  // fresh run's whole config is validated first.
-  const sim::Config run_config =
-      o.resume ? sim::parse_config(policy::Policy::load(train::checkpoint_path(out_dir)).trained_config())
-               : load_validated_config(config_path);
-  const train::TrainConfig tc = train::parse_train_config(run_config);
-  policy::apply_training_settings(tc.torch_threads, tc.threads);
+  // The ranks of a data-parallel run meet first, so that rank 0's failures reach the others.
+  std::unique_ptr<train::Collective> collective;
+  if (dist.world_size > 1) collective = train::connect_collective(dist);
+  o.collective = collective.get();
+  const auto apply_settings = [](const sim::Config& run_config) {
+    const train::TrainConfig tc = train::parse_train_config(run_config);
+    policy::apply_training_settings(tc.torch_threads, tc.threads);
+  };
+  if (dist.rank != 0) {
+    // The run (config, state, epochs) comes from rank 0; this rank writes nothing.
+    o.on_config = apply_settings;
+    const int run = train::run_training(o);
+    std::printf("rank %d of %d: trained %d epoch(s)\n", dist.rank, dist.world_size, run);
+    return 0;
+  }
+  try {
+    // The process-wide settings of the run's config (a resumed run's is in its checkpoint); a
+    // fresh run's whole config is validated first.
+    const sim::Config run_config =
+        o.resume ? sim::parse_config(policy::Policy::load(train::checkpoint_path(out_dir)).trained_config())
+                 : load_validated_config(config_path);
+    apply_settings(run_config);
+  } catch (const std::exception& e) {
+    if (collective) train::refuse_run(*collective, e.what());
+    throw;
+  }
   o.on_epoch = [](const train::EpochStats& s, int target, double eta_s) {
     std::printf(
         "epoch %4d/%d  coverage %5.1f %%  instant %5.1f %%  reward %9.2f  efficiency %5.1f %%  "

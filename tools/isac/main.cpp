@@ -35,7 +35,11 @@ const Subcommand kSubcommands[] = {
      isac::cli::run_monitor},
 #endif
 #ifdef ISAC_HAVE_TORCH
-    {"train", "isac train --config FILE --out DIR [--seed N] [--epochs N] [--resume DIR]", isac::cli::run_train},
+    {"train",
+     "isac train --config FILE --out DIR [--seed N] [--epochs N] [--resume DIR]\n"
+     "             [--world-size N --rank R --master HOST:PORT] [--dist-timeout-s S]\n"
+     "             (defaults: WORLD_SIZE, RANK, MASTER_ADDR, MASTER_PORT; docs/scale.md)",
+     isac::cli::run_train},
     {"checkpoint", "isac checkpoint FILE [--config FILE] [--json]", isac::cli::run_checkpoint},
     {"figures",
      "isac figures --out DIR [--config FILE] [--epochs N] [--seeds N] [--episodes-per-epoch N] "
