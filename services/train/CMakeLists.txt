@@ -13,6 +13,10 @@ find_package(Torch REQUIRED)
 add_library(isac_train epoch_stats.cpp reward_shaping.cpp returns.cpp run.cpp trainer.cpp figures.cpp
                        dist_options.cpp distributed.cpp)
 # Debian's libtorch declares ProcessGroupGloo behind USE_C10D_GLOO; its header needs libgloo-dev's.
+find_path(ISAC_GLOO_INCLUDE_DIR gloo/rendezvous/store.h)
+if(NOT ISAC_GLOO_INCLUDE_DIR)
+  message(FATAL_ERROR "gloo/rendezvous/store.h not found: install libgloo-dev (scripts/setup) for data-parallel training")
+endif()
 set_source_files_properties(distributed.cpp PROPERTIES COMPILE_DEFINITIONS USE_C10D_GLOO)
 target_link_libraries(isac_train PUBLIC isac_train_config isac_policy isac_sim isac_scripted PRIVATE isac_report torch
                                                                                                      Threads::Threads)

@@ -30,6 +30,7 @@ const std::vector<EpochStatsField>& epoch_stats_fields() {
       {"update_seconds", &S::update_seconds, "%.4f", C::kSum},
       {"env_steps_per_s", &S::env_steps_per_s, "%.1f", C::kEpoch},
       {"allreduce_ms", &S::allreduce_ms, "%.3f", C::kMean},
+      {"allreduce_wait_ms", &S::allreduce_wait_ms, "%.3f", C::kMean},
   };
   return fields;
 }

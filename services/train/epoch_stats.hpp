@@ -26,8 +26,9 @@ struct EpochStats {
   long env_steps = 0;
   // Wall time of the whole, of the rollouts and of the updates (s), and the throughput.
   double seconds = 0, rollout_seconds = 0, update_seconds = 0, env_steps_per_s = 0;
-  // Mean milliseconds of an update's gradient all-reduce over the ranks (0 in one process).
-  double allreduce_ms = 0;
+  // Mean milliseconds per update of the gradient all-reduce over the ranks, and of waiting
+  // before it for the slowest rank to finish its rollout and backward (0 in one process).
+  double allreduce_ms = 0, allreduce_wait_ms = 0;
 };
 
 // How an epoch's value of a field comes from its updates' values.

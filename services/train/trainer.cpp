@@ -273,8 +273,14 @@ struct Trainer::Impl {
   }
 
   // Sums every rank's gradients, each weighted by its share of the batch's episodes, so that
-  // every rank holds the gradient of the whole batch's loss; the milliseconds it took.
-  double all_reduce_gradients() {
+  // every rank holds the gradient of the whole batch's loss. First waits for every rank to be
+  // ready (a one-number all-reduce), so that allreduce_ms is the transfer and
+  // allreduce_wait_ms the wait for the slowest rank.
+  void all_reduce_gradients() {
+    const auto wait0 = Clock::now();
+    double ready = 1;
+    collective->all_reduce_sum(&ready, 1);
+    allreduce_wait_ms = 1e3 * seconds_since(wait0);
     std::vector<torch::Tensor> grads;
     for (auto& p : net->parameters()) {
       if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
@@ -283,14 +289,13 @@ struct Trainer::Impl {
     torch::Tensor flat = torch::cat(grads) * (static_cast<double>(E) / B);
     const auto t0 = Clock::now();
     collective->all_reduce_sum(flat.data_ptr<float>(), static_cast<size_t>(flat.numel()));
-    const double ms = 1e3 * seconds_since(t0);
+    allreduce_ms = 1e3 * seconds_since(t0);
     int64_t offset = 0;
     for (auto& p : net->parameters()) {
       const int64_t n = p.numel();
       p.mutable_grad().copy_(flat.narrow(0, offset, n).view_as(p));
       offset += n;
     }
-    return ms;
   }
 
   // Backward, the gradients summed over the ranks, and one optimiser step after optional
@@ -298,7 +303,7 @@ struct Trainer::Impl {
   double step(const torch::Tensor& loss) {
     optimizer->zero_grad();
     loss.backward();
-    if (collective) allreduce_ms = all_reduce_gradients();
+    if (collective) all_reduce_gradients();
     double grad_norm = 0;
     if (tc.grad_clip_norm > 0) grad_norm = torch::nn::utils::clip_grad_norm_(net->parameters(), tc.grad_clip_norm);
     optimizer->step();
@@ -340,6 +345,7 @@ struct Trainer::Impl {
     st.episodes = static_cast<int>(std::lround(sums[8]));
     st.env_steps = std::lround(sums[9]);
     st.allreduce_ms = allreduce_ms;
+    st.allreduce_wait_ms = allreduce_wait_ms;
   }
 
   // One batch: rollout without autograd, returns, then one batched forward + backward + step.
@@ -395,8 +401,8 @@ struct Trainer::Impl {
   int B, first_episode;
   // This rank's environments, UAVs and steps per episode.
   int E, M, T;
-  // Milliseconds of the last gradient all-reduce.
-  double allreduce_ms = 0;
+  // Milliseconds of the last gradient all-reduce, and of waiting for every rank before it.
+  double allreduce_ms = 0, allreduce_wait_ms = 0;
   sim::BatchState state;
   sim::BatchActions actions;
   // Rollout parts (threads), their actors and scratch; a whole-batch actor for the reward hook.

@@ -37,10 +37,11 @@ namespace {
 namespace fs = std::filesystem;
 using policy::testing::toy_document;
 
-// Largest |a_i - b_i| between two runs' parameters after a few updates that we accept as
-// the same run: float sums in another order (the halves' gradients added by the all-reduce)
-// amplified by RMSProp's division by the gradients' running RMS.
-constexpr float kParameterTolerance = 1e-5f;
+// Largest |a_i - b_i| between two runs' parameters after 4 updates that we accept as the same
+// run: float sums in another order (the halves' gradients added by the all-reduce) amplified by
+// RMSProp's division by the gradients' running RMS. Observed: 3.0e-8 (even split) and 4.1e-8
+// (uneven, standardised); both ranks seeding the same episodes instead gave 0.04.
+constexpr float kParameterTolerance = 1e-6f;
 
 // resolve_dist_options with the environment `env`.
 DistOptions resolve(const std::optional<std::string>& world_size, const std::optional<std::string>& rank,
@@ -212,6 +213,15 @@ std::vector<double> logged_coverage(const std::string& out) {
   return coverage;
 }
 
+TEST(DistributedTrain, OneRankIsThePlainRunBitForBit) {
+  const Scratch s("isac_dist_one_rank");
+  const std::vector<std::string> args{"--config", s.config(toy_document()), "--epochs", "2", "--seed", "3"};
+  ASSERT_EQ(run_ranks(args, s.dir + "/plain", 0, s.dir + "/plain"), std::vector<int>{0});
+  ASSERT_EQ(run_ranks(args, s.dir + "/one", 1, s.dir + "/one"), std::vector<int>{0});
+  EXPECT_EQ(parameters_of(s.dir + "/one"), parameters_of(s.dir + "/plain"));
+  EXPECT_EQ(logged_coverage(s.dir + "/one"), logged_coverage(s.dir + "/plain"));
+}
+
 // A key of the last line of a run's log.jsonl.
 double last_logged(const std::string& out, const std::string& key) {
   std::ifstream in(out + "/log.jsonl");
@@ -220,15 +230,6 @@ double last_logged(const std::string& out, const std::string& key) {
     if (!line.empty()) last = line;
   }
   return nlohmann::json::parse(last).at(key).get<double>();
-}
-
-TEST(DistributedTrain, OneRankIsThePlainRunBitForBit) {
-  const Scratch s("isac_dist_one_rank");
-  const std::vector<std::string> args{"--config", s.config(toy_document()), "--epochs", "2", "--seed", "3"};
-  ASSERT_EQ(run_ranks(args, s.dir + "/plain", 0, s.dir + "/plain"), std::vector<int>{0});
-  ASSERT_EQ(run_ranks(args, s.dir + "/one", 1, s.dir + "/one"), std::vector<int>{0});
-  EXPECT_EQ(parameters_of(s.dir + "/one"), parameters_of(s.dir + "/plain"));
-  EXPECT_EQ(logged_coverage(s.dir + "/one"), logged_coverage(s.dir + "/plain"));
 }
 
 // Trains `document` for 2 epochs (4 updates of the toy's batch) in one process and in 2 ranks,
@@ -251,6 +252,10 @@ void expect_two_ranks_equal_one_process(const nlohmann::json& document, const st
   ASSERT_EQ(c1.size(), 2u);
   ASSERT_EQ(c2.size(), 2u);
   for (size_t e = 0; e < c1.size(); ++e) EXPECT_NEAR(c1[e], c2[e], 1e-9) << "epoch " << e + 1;
+  EXPECT_EQ(last_logged(s.dir + "/two", "episodes"), document["train"]["episodes_per_epoch"].get<double>());
+  EXPECT_EQ(last_logged(s.dir + "/two", "env_steps"), last_logged(s.dir + "/one", "env_steps"));
+  EXPECT_NEAR(last_logged(s.dir + "/two", "value_loss"), last_logged(s.dir + "/one", "value_loss"),
+              1e-5 * std::fabs(last_logged(s.dir + "/one", "value_loss")));
   // The all-reduce time is logged per epoch (0 in one process).
   EXPECT_GT(last_logged(s.dir + "/two", "allreduce_ms"), 0.0);
   EXPECT_EQ(last_logged(s.dir + "/one", "allreduce_ms"), 0.0);
