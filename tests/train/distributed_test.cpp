@@ -2,8 +2,9 @@
 // processes: the options and their environment defaults; one rank equal to a plain run bit for
 // bit; 2 ranks with half the batch each equal to one process with the whole batch (within a
 // float tolerance, also with batch-wide advantage standardisation and an uneven split); a
-// killed rank ending the other with a clear error; --resume of a 2-rank run; and 2 ranks in two
-// network namespaces the test makes (root only, else skipped).
+// killed rank ending the other with a clear error; --resume of a 2-rank run; scripts/train-
+// distributed (N ranks, the first failure, SIGTERM forwarded); and 2 ranks in two network
+// namespaces the test makes (root only, else skipped).
 #include "services/train/distributed.hpp"
 
 #include <fcntl.h>
@@ -25,6 +26,7 @@
 
 #include <gtest/gtest.h>
 #include <netinet/in.h>
+#include <sys/file.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 
@@ -372,6 +374,59 @@ TEST(DistributedTrain, BadOptionsAreUsageErrors) {
   EXPECT_NE(read_text(s.dir + "/a.log").find("--rank = \"2\": expected a rank in [0, 1]"), std::string::npos)
       << read_text(s.dir + "/a.log");
   EXPECT_FALSE(fs::exists(s.dir + "/run"));
+}
+
+// `scripts/train-distributed N args...` with this build's isac; argv.
+std::vector<std::string> launcher_argv(int n, const std::vector<std::string>& args) {
+  std::vector<std::string> argv{"/usr/bin/env", std::string("ISAC=") + ISAC_BINARY, "bash",
+                                std::string(ISAC_DOCS_DIR) + "/../scripts/train-distributed", std::to_string(n)};
+  argv.insert(argv.end(), args.begin(), args.end());
+  return argv;
+}
+
+// Whether another process holds the run lock of `out` (rank 0 alive).
+bool run_lock_held(const std::string& out) {
+  const int fd = ::open((out + "/.lock").c_str(), O_RDWR | O_CLOEXEC);
+  if (fd < 0) return false;
+  const bool held = ::flock(fd, LOCK_EX | LOCK_NB) != 0;
+  ::close(fd);
+  return held;
+}
+
+TEST(TrainDistributedScript, StartsNRanksAndExitsWithTheFirstFailure) {
+  const Scratch s("isac_dist_script");
+  const std::string config = s.config(toy_document());
+  const std::vector<std::string> args{"--config", config, "--out", s.dir + "/run", "--epochs", "2", "--seed", "11"};
+  ASSERT_EQ(wait_exit(spawn(launcher_argv(2, args), s.dir + "/a.log")), 0) << read_text(s.dir + "/a.log");
+  ASSERT_EQ(run_ranks({"--config", config, "--epochs", "2", "--seed", "11"}, s.dir + "/one", 0, s.dir + "/one"),
+            std::vector<int>{0});
+  EXPECT_LE(max_abs_difference(parameters_of(s.dir + "/run"), parameters_of(s.dir + "/one")), kParameterTolerance);
+  // The folder now holds a run: rank 0 refuses (exit 1), and so does the launcher.
+  EXPECT_EQ(wait_exit(spawn(launcher_argv(2, args), s.dir + "/b.log")), 1);
+  EXPECT_NE(read_text(s.dir + "/b.log").find("already holds a run"), std::string::npos) << read_text(s.dir + "/b.log");
+  EXPECT_EQ(wait_exit(spawn(launcher_argv(0, args), s.dir + "/c.log")), 2);
+}
+
+TEST(TrainDistributedScript, ForwardsSigtermToEveryRank) {
+  const Scratch s("isac_dist_script_term");
+  nlohmann::json d = toy_document();
+  d["train"]["episodes_per_epoch"] = 24;
+  const std::string out = s.dir + "/run";
+  const pid_t launcher =
+      spawn(launcher_argv(2, {"--config", s.config(d), "--out", out, "--epochs", "100000"}), s.dir + "/a.log");
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (logged_coverage(out).empty() && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_FALSE(logged_coverage(out).empty()) << read_text(s.dir + "/a.log");
+  ASSERT_TRUE(run_lock_held(out));
+  ASSERT_EQ(kill(launcher, SIGTERM), 0);
+  int code = 0;
+  const bool ended = ends_within(launcher, std::chrono::seconds(120), code);
+  if (!ended) kill(launcher, SIGKILL);
+  ASSERT_TRUE(ended) << "the launcher still runs after SIGTERM";
+  EXPECT_EQ(code, 128 + SIGTERM) << read_text(s.dir + "/a.log");  // the first rank's status: killed by SIGTERM
+  EXPECT_FALSE(run_lock_held(out)) << "rank 0 still runs";
 }
 
 // Runs a shell command quietly; its exit status.
