@@ -348,6 +348,40 @@ void expect_a_killed_rank_ends_the_other(int victim, const std::string& name) {
       << log;
 }
 
+TEST(DistributedTrain, AStoppedRankEndsTheOthersAtTheTimeout) {
+  const Scratch s("isac_dist_stop");
+  nlohmann::json d = toy_document();
+  d["train"]["episodes_per_epoch"] = 24;
+  const std::string config = s.config(d), master = "127.0.0.1:" + std::to_string(free_port());
+  std::vector<pid_t> pids;
+  for (int r = 0; r < 2; ++r) {
+    pids.push_back(spawn(train_argv({"--config", config, "--out", s.dir + "/run" + (r == 0 ? "" : ".rank1"), "--epochs",
+                                     "100000", "--dist-timeout-s", "3"},
+                                    2, r, master),
+                         s.dir + "/rank" + std::to_string(r) + ".log"));
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (logged_coverage(s.dir + "/run").empty() && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_FALSE(logged_coverage(s.dir + "/run").empty()) << read_text(s.dir + "/rank0.log");
+  // Rank 1 hangs (its connections stay open): only the timeout can end rank 0.
+  ASSERT_EQ(kill(pids[1], SIGSTOP), 0);
+  int code = 0;
+  const bool ended = ends_within(pids[0], std::chrono::seconds(120), code);
+  kill(pids[1], SIGKILL);
+  wait_exit(pids[1]);
+  if (!ended) {
+    kill(pids[0], SIGKILL);
+    wait_exit(pids[0]);
+  }
+  ASSERT_TRUE(ended) << "rank 0 still runs with rank 1 stopped";
+  EXPECT_EQ(code, 1);
+  const std::string log = read_text(s.dir + "/rank0.log");
+  EXPECT_NE(log.find("rank 0 of 2: an all-reduce failed"), std::string::npos) << log;
+  EXPECT_NE(log.find("nothing came within --dist-timeout-s 3)"), std::string::npos) << log;
+}
+
 TEST(DistributedTrain, AKilledRankEndsTheOthersWithAClearError) {
   expect_a_killed_rank_ends_the_other(1, "isac_dist_kill1");
   expect_a_killed_rank_ends_the_other(0, "isac_dist_kill0");
