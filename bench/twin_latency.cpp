@@ -1,6 +1,7 @@
 // twin_latency: the lockstep step latency of the DDS twin, observations published -> every
 // action back, with M isac-agent processes on loopback (one UAV each unless
-// --uavs-per-agent), for each M of --agents (default 5,20,50). The twin runs in this
+// --uavs-per-agent), for each M of --agents (default 5,20,50); with --uavs, each UAV count of
+// it split into contiguous ranges (--uav LOW-HIGH) over each process count of --agents. The twin runs in this
 // process (isac_twin_core); the agents are the real isac-agent binary with a scripted
 // policy or a checkpoint (--policy FILE.pt), so the number includes their inference. Prints p50/p90/p99 per M
 // (from the twin's fixed-bucket histograms: within about 1.2 % of the exact nearest-rank value), plus
@@ -84,10 +85,24 @@ CpuMark mark(const isac::twin::Twin& twin, const std::vector<pid_t>& agents) {
   return m;
 }
 
-nlohmann::json measure(const nlohmann::json& base, int agents, int per_agent, int steps, const std::string& policy,
+// The --uav argument of each of `agents` processes sharing `uavs` UAVs: contiguous ranges
+// ("0-33", "34-66", "67-99"), the first ones one UAV longer when they do not divide evenly.
+std::vector<std::string> split_uavs(int uavs, int agents) {
+  std::vector<std::string> ranges;
+  int first = 0;
+  for (int a = 0; a < agents; ++a) {
+    const int count = uavs / agents + (a < uavs % agents ? 1 : 0);
+    const int last = first + count - 1;
+    ranges.push_back(count == 1 ? std::to_string(first) : std::to_string(first) + "-" + std::to_string(last));
+    first = last + 1;
+  }
+  return ranges;
+}
+
+// One cell: `agents` processes serving `uavs` UAVs (split_uavs) for `steps` steps.
+nlohmann::json measure(const nlohmann::json& base, int agents, int uavs, int steps, const std::string& policy,
                        int domain, const std::string& log, isac::dds::StopForwarder<isac::twin::Twin>& forward) {
   nlohmann::json doc = base;
-  const int uavs = agents * per_agent;
   doc["uav"]["count"] = uavs;
   const int max_steps = std::min(steps, 100);
   doc["episode"]["max_steps"] = max_steps;
@@ -100,14 +115,10 @@ nlohmann::json measure(const nlohmann::json& base, int agents, int per_agent, in
   o.join_timeout_ms = 120000;
   isac::twin::Twin twin(model, o);
   std::vector<pid_t> pids;
-  for (int a = 0; a < agents; ++a) {
-    std::string ids;
-    for (int k = 0; k < per_agent; ++k) {
-      if (k) ids += ',';
-      ids += std::to_string(a * per_agent + k);
-    }
-    // A policy name ending in ".pt" is a checkpoint: the learned swarm's inference is timed.
-    const bool learned = policy.size() > 3 && policy.compare(policy.size() - 3, 3, ".pt") == 0;
+  // A policy name ending in ".pt" is a checkpoint: the learned swarm's inference is timed.
+  const bool learned = policy.size() > 3 && policy.compare(policy.size() - 3, 3, ".pt") == 0;
+  const std::vector<std::string> ranges = split_uavs(uavs, agents);
+  for (const std::string& ids : ranges) {
     pids.push_back(spawn_agent(
         {learned ? "--checkpoint" : "--policy", policy, "--uav", ids, "--domain", std::to_string(domain), "--once"},
         log));
@@ -141,6 +152,7 @@ nlohmann::json measure(const nlohmann::json& base, int agents, int per_agent, in
   const auto c = twin.counters();
   return {{"agents", agents},
           {"uavs", uavs},
+          {"uav_ranges", ranges},
           {"policy", policy},
           {"steps_measured", lat.count()},
           {"p50_ms", lat.quantile_ms(0.5)},
@@ -157,20 +169,46 @@ nlohmann::json measure(const nlohmann::json& base, int agents, int per_agent, in
           {"counters", isac::dds::to_json(c)}};
 }
 
+// The comma-separated positive integers of `flag` ("5,20,50").
+std::vector<int> positive_list(const std::string& flag, const std::string& list) {
+  std::vector<int> values;
+  std::stringstream in(list);
+  for (std::string item; std::getline(in, item, ',');) {
+    size_t used = 0;
+    int v = 0;
+    try {
+      v = std::stoi(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (item.empty() || used != item.size() || v < 1) {
+      throw isac::cli::UsageError(flag + " = \"" + list + "\": expected a comma-separated list of positive integers");
+    }
+    values.push_back(v);
+  }
+  if (values.empty()) {
+    throw isac::cli::UsageError(flag + " = \"" + list + "\": expected a comma-separated list of positive integers");
+  }
+  return values;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   isac::dds::StopForwarder<isac::twin::Twin> forward;
   isac::dds::StopSignal signals([&forward](int) { forward.stop(); });
   const char* const usage =
-      "twin_latency [--agents 5,20,50] [--uavs-per-agent K] [--steps N] [--policy NAME|CHECKPOINT.pt] "
-      "[--config FILE] [--security PKI] [--json]";
+      "twin_latency [--agents 5,20,50] [--uavs-per-agent K | --uavs 20,50,100] [--steps N]\n"
+      "             [--policy NAME|CHECKPOINT.pt] [--config FILE] [--security PKI] [--json]";
   return isac::cli::run_with_exit_codes("twin_latency", usage, [&] {
     isac::cli::Args args(argc, argv, 1,
-                         {"--config", "--policy", "--agents", "--steps", "--uavs-per-agent", "--security"}, {"--json"});
+                         {"--config", "--policy", "--agents", "--steps", "--uavs-per-agent", "--uavs", "--security"},
+                         {"--json"});
     const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
     const std::string list = args.text_or("--agents", "5,20,50");
     const int per_agent = static_cast<int>(args.integer_or("--uavs-per-agent", 1, 1, 100));
+    const bool per_agent_given = !args.text_or("--uavs-per-agent", "").empty();
+    const std::string uav_list = args.text_or("--uavs", "");
     const int steps = static_cast<int>(args.integer_or("--steps", 500, 20, 1000000));
     const std::string policy = args.text_or("--policy", "greedy");
     const bool json = args.has("--json");
@@ -183,35 +221,41 @@ int main(int argc, char** argv) {
                                   isac::scripted::scripted_policy_list("a checkpoint file (.pt)"));
     isac::dds::set_log_identity("twin_latency", false);
     const nlohmann::json base = isac::cli::load_validated_config(config_path).source;
-    std::vector<int> counts;
-    std::stringstream in(list);
-    for (std::string item; std::getline(in, item, ',');) {
-      size_t used = 0;
-      int m = 0;
-      try {
-        m = std::stoi(item, &used);
-      } catch (const std::exception&) {
-        used = 0;
+    const std::vector<int> counts = positive_list("--agents", list);
+    // --uavs: M UAVs split over each --agents process count; otherwise --agents UAV-serving
+    // processes of --uavs-per-agent UAVs each.
+    if (!uav_list.empty() && per_agent_given) throw isac::cli::UsageError("give --uavs or --uavs-per-agent, not both");
+    std::vector<std::pair<int, int>> cells;  // (UAVs, processes)
+    if (uav_list.empty()) {
+      for (int a : counts) cells.emplace_back(a * per_agent, a);
+    } else {
+      for (int m : positive_list("--uavs", uav_list)) {
+        if (m < 2 || m > isac::sim::kMaxUavCount) {
+          throw isac::cli::UsageError("--uavs " + std::to_string(m) + ": expected a UAV count from 2 to " +
+                                      std::to_string(isac::sim::kMaxUavCount));
+        }
+        for (int a : counts) {
+          if (a > m) {
+            throw isac::cli::UsageError("--agents " + std::to_string(a) + ": expected at most --uavs " +
+                                        std::to_string(m) + " processes (each serves at least one UAV)");
+          }
+          cells.emplace_back(m, a);
+        }
       }
-      if (item.empty() || used != item.size() || m < 1) {
-        throw isac::cli::UsageError("--agents = \"" + list +
-                                    "\": expected a comma-separated list of positive integers");
-      }
-      counts.push_back(m);
     }
     const std::string log = "/tmp/twin_latency_agents_" + std::to_string(getpid()) + ".log";
     nlohmann::json rows = nlohmann::json::array();
-    for (int m : counts) {
+    for (const auto& [uavs, agents] : cells) {
       if (signals.stopped()) break;
       const int domain = isac::test_support::reserve_dds_domain(1, 200);
-      const auto row = measure(base, m, per_agent, steps, policy, domain, log, forward);
+      const auto row = measure(base, agents, uavs, steps, policy, domain, log, forward);
       rows.push_back(row);
       if (!json) {
         std::printf(
-            "M=%3d agents (%3d UAVs, %s): step latency p50 %.3f ms  p90 %.3f ms  p99 %.3f ms  max %.3f ms"
+            "%3d agent processes (%3d UAVs, %s): step latency p50 %.3f ms  p90 %.3f ms  p99 %.3f ms  max %.3f ms"
             "  (%d steps; twin writes observations %.3f ms, world step %.3f ms p50; CPU per step: twin %.2f ms,"
             " agents %.2f ms; missed %llu)\n",
-            m, row["uavs"].get<int>(), policy.c_str(), row["p50_ms"].get<double>(), row["p90_ms"].get<double>(),
+            agents, uavs, policy.c_str(), row["p50_ms"].get<double>(), row["p90_ms"].get<double>(),
             row["p99_ms"].get<double>(), row["max_ms"].get<double>(), row["steps_measured"].get<int>(),
             row["publish_observations_p50_ms"].get<double>(), row["world_step_p50_ms"].get<double>(),
             row["twin_cpu_ms_per_step"].get<double>(), row["agents_cpu_ms_per_step"].get<double>(),

@@ -58,6 +58,9 @@ struct BatchActor::Core : RowCore {
 struct UavActor::Core : RowCore {
   using RowCore::RowCore;
 };
+struct UavGroupActor::Core : RowCore {
+  using RowCore::RowCore;
+};
 
 BatchActor::BatchActor(const Policy& policy, const sim::Model& model, int num_envs, CommMode comm, PowerMode power)
     : num_envs_(num_envs),
@@ -155,6 +158,103 @@ UavDecision UavActor::act(const float* obs, const float* adapted) {
   d.power = power_ == PowerMode::kMax ? num_powers_ - 1 : pw;
   d.message = message_;
   return d;
+}
+
+UavGroupActor::UavGroupActor(const Policy& policy, int num_uavs, PowerMode power, int num_slots)
+    : num_powers_(policy.config().num_powers),
+      message_size_(policy.config().message_size),
+      obs_size_(policy.config().obs_size),
+      slots_(num_slots >= 0 ? num_slots : num_uavs - 1),
+      adapted_size_(sim::adapted_size_of(policy.config().message_size)),
+      power_(power) {
+  core_ = std::make_unique<Core>(policy.impl()->network, 0, slots_);
+}
+
+UavGroupActor::~UavGroupActor() = default;
+
+void UavGroupActor::reset(uint64_t seed, uint64_t episode, int uav) {
+  auto [it, added] = row_of_.try_emplace(uav, static_cast<int>(row_uav_.size()));
+  if (added) {
+    // One more row: the others keep their states.
+    torch::InferenceMode guard;
+    const int64_t old_rows = core_->rows;
+    auto grown = std::make_unique<Core>(core_->net, old_rows + 1, slots_);
+    grown->states.obs_h.narrow(0, 0, old_rows).copy_(core_->states.obs_h);
+    grown->states.obs_c.narrow(0, 0, old_rows).copy_(core_->states.obs_c);
+    if (slots_ > 0) {
+      grown->states.msg_h.narrow(0, 0, old_rows * slots_).copy_(core_->states.msg_h);
+      grown->states.msg_c.narrow(0, 0, old_rows * slots_).copy_(core_->states.msg_c);
+    }
+    std::copy(core_->previous_move.begin(), core_->previous_move.end(), grown->previous_move.begin());
+    core_ = std::move(grown);
+    row_uav_.push_back(uav);
+    rngs_.emplace_back();
+    logits_.assign(row_uav_.size() * head_width(num_powers_), 0.0f);
+    messages_.assign(row_uav_.size() * message_size_, 0.0f);
+  }
+  core_->reset_rows(it->second, 1);
+  rngs_[it->second].reseed(sim::agent_seed(seed, episode, uav));
+}
+
+void UavGroupActor::act(std::span<const int> uavs, const float* obs, const float* adapted,
+                        std::vector<UavDecision>& decisions) {
+  const int rows = static_cast<int>(row_uav_.size()), width = head_width(num_powers_);
+  const size_t per_uav = static_cast<size_t>(slots_) * adapted_size_;
+  std::vector<int> row(uavs.size());
+  for (size_t i = 0; i < uavs.size(); ++i) {
+    auto it = row_of_.find(uavs[i]);
+    if (it == row_of_.end())
+      throw std::logic_error("UavGroupActor::act before reset for UAV " + std::to_string(uavs[i]));
+    row[i] = it->second;
+  }
+  const bool in_row_order = std::equal(uavs.begin(), uavs.end(), row_uav_.begin(), row_uav_.end());
+  if (in_row_order) {
+    core_->forward(obs, adapted, logits_.data(), messages_.data());
+  } else {
+    // Some rows absent or reordered: inputs go to their rows, the absent rows' states are
+    // restored after the forward (rare: a UAV whose observation did not come this step).
+    torch::InferenceMode guard;
+    obs_rows_.assign(static_cast<size_t>(rows) * obs_size_, 0.0f);
+    adapted_rows_.assign(static_cast<size_t>(rows) * per_uav, 0.0f);
+    std::vector<uint8_t> present(rows, 0);
+    for (size_t i = 0; i < uavs.size(); ++i) {
+      if (present[row[i]])
+        throw std::invalid_argument("UavGroupActor::act: UAV " + std::to_string(uavs[i]) + " given twice");
+      present[row[i]] = 1;
+      std::copy(obs + i * obs_size_, obs + (i + 1) * obs_size_, &obs_rows_[static_cast<size_t>(row[i]) * obs_size_]);
+      std::copy(adapted + i * per_uav, adapted + (i + 1) * per_uav, &adapted_rows_[row[i] * per_uav]);
+    }
+    const LstmStates saved{core_->states.obs_h.clone(), core_->states.obs_c.clone(),
+                           slots_ > 0 ? core_->states.msg_h.clone() : torch::Tensor(),
+                           slots_ > 0 ? core_->states.msg_c.clone() : torch::Tensor()};
+    core_->forward(obs_rows_.data(), adapted_rows_.data(), logits_.data(), messages_.data());
+    for (int r = 0; r < rows; ++r) {
+      if (present[r]) continue;
+      core_->states.obs_h.narrow(0, r, 1).copy_(saved.obs_h.narrow(0, r, 1));
+      core_->states.obs_c.narrow(0, r, 1).copy_(saved.obs_c.narrow(0, r, 1));
+      if (slots_ > 0) {
+        core_->states.msg_h.narrow(0, r * slots_, slots_).copy_(saved.msg_h.narrow(0, r * slots_, slots_));
+        core_->states.msg_c.narrow(0, r * slots_, slots_).copy_(saved.msg_c.narrow(0, r * slots_, slots_));
+      }
+    }
+  }
+  decisions.resize(uavs.size());
+  for (size_t i = 0; i < uavs.size(); ++i) {
+    const int r = row[i];
+    const float* lg = &logits_[static_cast<size_t>(r) * width];
+    UavDecision& d = decisions[i];
+    d.move_probs.assign(sim::kNumMoves, 0.0);
+    d.power_probs.assign(num_powers_, 0.0);
+    softmax(lg, sim::kNumMoves, d.move_probs.data());
+    softmax(lg + kHeadPowerOffset, num_powers_, d.power_probs.data());
+    d.value = lg[head_value_offset(num_powers_)];
+    d.move = sample_categorical(d.move_probs.data(), sim::kNumMoves, rngs_[r]);
+    core_->previous_move[r] = d.move;
+    const int pw = sample_categorical(d.power_probs.data(), num_powers_, rngs_[r]);
+    d.power = power_ == PowerMode::kMax ? num_powers_ - 1 : pw;
+    const float* msg = &messages_[static_cast<size_t>(r) * message_size_];
+    d.message.assign(msg, msg + message_size_);
+  }
 }
 
 }  // namespace isac::policy

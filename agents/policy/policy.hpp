@@ -9,7 +9,9 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -127,6 +129,41 @@ class UavActor {
   sim::Rng rng_;
   // Per-step buffers: head logits and the outgoing message.
   std::vector<float> logits_, message_;
+};
+
+// The controllers of several UAVs of one agent process, advanced by one forward over all of
+// them per step (an agent serving a range of UAVs). Each UAV has its own row: LSTM states,
+// previous move and generator, so it decides as a UavActor would from the same inputs and
+// seeds (the batched products may round the last float bits differently from batch 1).
+class UavGroupActor {
+ public:
+  // For a swarm of `num_uavs` UAVs with `num_slots` message slots (-1: M - 1, the twin's).
+  UavGroupActor(const Policy& policy, int num_uavs, PowerMode power = PowerMode::kLearned, int num_slots = -1);
+  ~UavGroupActor();
+  UavGroupActor(const UavGroupActor&) = delete;
+  UavGroupActor& operator=(const UavGroupActor&) = delete;
+  // Starts an episode for UAV `uav` (a UAV not seen before gets a row): zero states, no
+  // previous move, generator seeded agent_seed(seed, episode, uav).
+  void reset(uint64_t seed, uint64_t episode, int uav);
+  // Decides for the distinct UAVs `uavs` (each reset before): uavs[i]'s observation at
+  // obs + i * obs_size, its adapted messages at adapted + i * slots * (s + 2); writes
+  // decisions[i]. One forward over all rows; rows not in `uavs` keep their states.
+  void act(std::span<const int> uavs, const float* obs, const float* adapted, std::vector<UavDecision>& decisions);
+  // UAVs with a row, in row order.
+  const std::vector<int>& uavs() const { return row_uav_; }
+
+ private:
+  // The network and the LSTM states of the rows.
+  struct Core;
+  std::unique_ptr<Core> core_;
+  int num_powers_, message_size_, obs_size_, slots_, adapted_size_;
+  PowerMode power_;
+  // Row of each UAV, UAV of each row, and each row's generator.
+  std::map<int, int> row_of_;
+  std::vector<int> row_uav_;
+  std::vector<sim::Rng> rngs_;
+  // Inputs in row order (when `uavs` is not every row in order), head logits, messages.
+  std::vector<float> obs_rows_, adapted_rows_, logits_, messages_;
 };
 
 // Called after each finished episode with (episode index, its result).

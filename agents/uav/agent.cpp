@@ -28,28 +28,59 @@ namespace isac::uav {
 namespace fdds = eprosima::fastdds::dds;
 using RC = eprosima::fastrtps::types::ReturnCode_t;
 
+namespace {
+
+// An item of --uav as error messages name it ("" shown as a pair of quotes).
+std::string quoted_item(const std::string& item) { return item.empty() ? "\"\"" : item; }
+
+// The id `text` (one end of an item), or -1 when it is not a decimal integer in [0, kMaxUavCount).
+int uav_id_of(const std::string& text) {
+  if (text.empty() || text.size() > 4 ||
+      !std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; }))
+    return -1;
+  const int id = std::stoi(text);
+  return id < sim::kMaxUavCount ? id : -1;
+}
+
+}  // namespace
+
 std::vector<int> parse_uav_ids(const std::string& text) {
+  const std::string max_id = std::to_string(sim::kMaxUavCount - 1);
   std::vector<int> ids;
   std::set<int> seen;
   std::stringstream in(text);
   std::string item;
+  bool any = false;
   while (std::getline(in, item, ',')) {
-    size_t used = 0;
-    int id = -1;
-    try {
-      id = std::stoi(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
+    any = true;
+    const size_t dash = item.find('-');
+    int low = -1, high = -1;
+    if (dash == std::string::npos) {
+      low = high = uav_id_of(item);
+      if (low < 0) {
+        throw std::invalid_argument(quoted_item(item) + ": expected an id from 0 to " + max_id +
+                                    " (a scenario has at most " + std::to_string(sim::kMaxUavCount) +
+                                    " UAVs) or a range LOW-HIGH");
+      }
+    } else {
+      low = uav_id_of(item.substr(0, dash));
+      high = uav_id_of(item.substr(dash + 1));
+      if (low < 0 || high < 0) {
+        throw std::invalid_argument(quoted_item(item) + ": expected LOW-HIGH with ids from 0 to " + max_id);
+      }
+      if (low > high) throw std::invalid_argument(item + ": expected LOW-HIGH with LOW <= HIGH");
     }
-    if (item.empty() || used != item.size() || id < 0) {
-      throw std::invalid_argument("UAV id = \"" + item + "\": expected a non-negative integer");
+    for (int id = low; id <= high; ++id) {
+      if (!seen.insert(id).second) {
+        throw std::invalid_argument(item + ": UAV id = " + std::to_string(id) +
+                                    ": expected distinct ids (given twice)");
+      }
+      ids.push_back(id);
     }
-    if (!seen.insert(id).second) {
-      throw std::invalid_argument("UAV id = " + std::to_string(id) + ": expected distinct ids (given twice)");
-    }
-    ids.push_back(id);
   }
-  if (ids.empty()) throw std::invalid_argument("UAV ids = \"" + text + "\": expected at least one id");
+  if (!any || (!text.empty() && text.back() == ',')) {
+    throw std::invalid_argument(quoted_item(text) + ": expected ID[,ID...] with ids or ranges LOW-HIGH");
+  }
   return ids;
 }
 
@@ -72,6 +103,31 @@ std::string id_list(const std::vector<int>& ids) {
   for (int id : ids) {
     if (!text.empty()) text += ' ';
     text += std::to_string(id);
+  }
+  return text;
+}
+
+// One served UAV's observation in the open step's batch.
+struct BatchSlot {
+  bool present = false;
+  std::vector<float> observation, adapted;
+};
+
+// "0,1,5" and "0-49,60" (runs of three or more consecutive ids as ranges): the served ids
+// in the participant's and the agent's name.
+std::string compact_id_list(const std::vector<int>& ids) {
+  std::string text;
+  for (size_t i = 0; i < ids.size();) {
+    size_t j = i;
+    while (j + 1 < ids.size() && ids[j + 1] == ids[j] + 1) ++j;
+    if (!text.empty()) text += ',';
+    if (j - i >= 2) {
+      text += std::to_string(ids[i]) + "-" + std::to_string(ids[j]);
+      i = j + 1;
+    } else {
+      text += std::to_string(ids[i]);
+      ++i;
+    }
   }
   return text;
 }
@@ -113,12 +169,7 @@ struct Agent::Impl {
     dds::ParticipantOptions po;
     po.domain = options.domain;
     po.fresh_participant_id = true;  // a restarted or reopened agent gets a new shared-memory port
-    std::string ids;
-    for (int id : options.uav_ids) {
-      if (!ids.empty()) ids += ',';
-      ids += std::to_string(id);
-    }
-    po.name = "isac-agent[" + ids + "]";
+    po.name = "isac-agent[" + compact_id_list(options.uav_ids) + "]";
     agent_name = po.name + " pid " + std::to_string(::getpid());
     po.statistics = options.statistics;
     auto p = std::make_unique<dds::Participant>(po);
@@ -164,6 +215,7 @@ struct Agent::Impl {
       message_writer = action_writer = status_writer = nullptr;
       observation_reader = nullptr;
       pending.clear();
+      drop_batch();
       old = std::move(participant);
     }
     open_participant();
@@ -261,6 +313,7 @@ struct Agent::Impl {
   // Plays the loaded offer from now on when `obs` is of its run and episode (mu held).
   void switch_to_offer_at(const isac::msg::Observation& obs) {
     if (!offered || offered->run_id != obs.run_id() || obs.episode() < offered->from_episode) return;
+    answer_batch();  // with the policy its observations were reset for
     playing = std::move(offered);
     backend = std::move(playing->backend);
     active = playing->model.get();
@@ -346,6 +399,11 @@ struct Agent::Impl {
     status_reason = status_reason.empty() ? reason : status_reason + "; " + reason;
     dropped.push_back(uav);
     publish_status();
+    if (auto it = batch_slots.find(uav); it != batch_slots.end() && it->second.present) {
+      it->second.present = false;
+      --batch_count;
+    }
+    if (batch_count > 0 && batch_count >= expected_batch_size()) answer_batch();
   }
 
   // Publishes that this agent serves the current run, once per run (mu held).
@@ -477,6 +535,14 @@ struct Agent::Impl {
       ++counters.rejected_observations;
       return;
     }
+    // One answer per step for all served UAVs: a batch that a later step (or run) overtakes
+    // is answered as it is; an observation of a step the batch has passed is not.
+    const dds::WireStep at{obs.run_id(), obs.episode(), obs.step()};
+    if (before_batch(at)) {
+      ++counters.stale_observations;
+      return;
+    }
+    if (after_batch(at)) answer_batch();
     bool entered = false;
     try {
       entered = enter_run(obs.run_id());
@@ -511,18 +577,76 @@ struct Agent::Impl {
       ++counters.stale_observations;
       return;
     }
-    dds::read_adapted(m, obs, adapted);
-    decision.message.assign(m.message_size, 0.0f);
-    backend->act(uav, std::span<const float>(obs.values().data(), obs.values().size()),
-                 std::span<const float>(adapted.data(), adapted.size()), decision);
-    t.last_step = obs.step();
-    // The message first: the twin waits for it when the action transmits.
-    const dds::WireStep at{obs.run_id(), obs.episode(), obs.step()};
-    dds::fill_message(uav, at, decision.message, message);
-    message_writer->write(&message);
-    dds::fill_action(uav, at, decision.move, decision.power, action);
-    action_writer->write(&action);
-    ++counters.answered;
+    BatchSlot& slot = batch_slots[uav];
+    if (slot.present) {
+      // A copy of an observation already in the batch (the twin re-sent it).
+      ++counters.stale_observations;
+      return;
+    }
+    slot.present = true;
+    slot.observation.assign(obs.values().begin(), obs.values().end());
+    dds::read_adapted(m, obs, slot.adapted);
+    batch_at = {obs.run_id(), obs.episode(), obs.step()};
+    ++batch_count;
+    if (batch_count >= expected_batch_size()) answer_batch();
+  }
+
+  // UAVs whose observations make a step's batch complete: the served ids the scenario has (mu held).
+  size_t expected_batch_size() const {
+    if (!active) return served.size();
+    return static_cast<size_t>(
+        std::count_if(served.begin(), served.end(), [&](int id) { return id < active->num_uavs; }));
+  }
+
+  // Whether `at` is a later step than the open batch's (or of another run): then the batch
+  // will not complete and is answered as it is (mu held).
+  bool after_batch(const dds::WireStep& at) const {
+    if (batch_count == 0) return false;
+    if (at.run_id != batch_at.run_id) return true;
+    return at.episode != batch_at.episode ? at.episode > batch_at.episode : at.step > batch_at.step;
+  }
+
+  // Whether `at` is an earlier step of the open batch's run (an observation the twin has
+  // moved past while the batch waits): it is not answered (mu held).
+  bool before_batch(const dds::WireStep& at) const {
+    if (batch_count == 0 || at.run_id != batch_at.run_id) return false;
+    return at.episode != batch_at.episode ? at.episode < batch_at.episode : at.step < batch_at.step;
+  }
+
+  // Decides for every UAV in the batch with one backend call (one forward of the learned
+  // policy) and writes each one's message, then its action (mu held).
+  void answer_batch() {
+    if (batch_count == 0) return;
+    batch_ids.clear();
+    batch_observations.clear();
+    batch_adapted.clear();
+    for (auto& [uav, slot] : batch_slots) {
+      if (!slot.present) continue;
+      batch_ids.push_back(uav);
+      batch_observations.insert(batch_observations.end(), slot.observation.begin(), slot.observation.end());
+      batch_adapted.insert(batch_adapted.end(), slot.adapted.begin(), slot.adapted.end());
+      slot.present = false;
+    }
+    batch_count = 0;
+    backend->act_batch(batch_ids, batch_observations, batch_adapted, decisions);
+    for (size_t i = 0; i < batch_ids.size(); ++i) {
+      const int uav = batch_ids[i];
+      tracks[uav].last_step = batch_at.step;
+      // The message first: the twin waits for it when the action transmits.
+      dds::fill_message(uav, batch_at, decisions[i].message, message);
+      message_writer->write(&message);
+      dds::fill_action(uav, batch_at, decisions[i].move, decisions[i].power, action);
+      action_writer->write(&action);
+      ++counters.answered;
+    }
+    ++counters.batches;
+  }
+
+  // Forgets the open batch without answering it (the participant is reopened: the twin's
+  // durable observations come again) (mu held).
+  void drop_batch() {
+    for (auto& [uav, slot] : batch_slots) slot.present = false;
+    batch_count = 0;
   }
 
   // Whether a twin's observation writer is matched but nothing arrived for kSilentReopen
@@ -580,8 +704,14 @@ struct Agent::Impl {
   std::deque<uint64_t> scenario_order;
   std::map<int, isac::msg::Observation> pending;
   std::map<int, UavTrack> tracks;
-  std::vector<float> adapted;
-  UavDecision decision;
+  // The open step's batch: per served UAV its observation and adapted messages (storage
+  // reused), how many are in, and the step; then the contiguous inputs and the decisions.
+  std::map<int, BatchSlot> batch_slots;
+  size_t batch_count = 0;
+  dds::WireStep batch_at;
+  std::vector<int> batch_ids;
+  std::vector<float> batch_observations, batch_adapted;
+  std::vector<UavDecision> decisions;
   isac::msg::Message message;
   isac::msg::Action action;
 

@@ -1,7 +1,9 @@
 // Agent: one or more UAVs served over DDS. It finds the twin with no configuration (DDS
 // discovery on the loopback default), learns the scenario from isac/scenario (or --config),
 // takes the observations of its UAVs only (a content-filtered reader on isac/observation),
-// and answers each with a message (isac/message) and an action (isac/action). It resets a
+// and, once every served UAV's observation of a step is in, decides for all of them with one
+// backend call (one forward of the learned policy) and answers each with a message
+// (isac/message) and an action (isac/action). It resets a
 // UAV's controller when the observation's run or episode changes, seeding it with
 // sim::agent_seed(seed, episode, uav), so a DDS episode equals the in-process one; a twin
 // that restarts is a new run and is served the same way. It serves one run at a time: an
@@ -41,6 +43,9 @@ struct AgentOptions {
 struct AgentCounters {
   // Steps answered, all UAVs together.
   uint64_t answered = 0;
+  // Backend calls that answered them: one per step with all served UAVs' observations in
+  // (more when a step's batch was overtaken before it was complete).
+  uint64_t batches = 0;
   // Episode starts (UAV resets), all UAVs together.
   uint64_t resets = 0;
   // Twin runs joined.
@@ -87,8 +92,9 @@ class Agent {
   std::unique_ptr<Impl> impl_;
 };
 
-// Parses "0,2,5" into UAV ids; throws std::invalid_argument for an empty, negative,
-// malformed or repeated id.
+// Parses "0,2,5", ranges "0-49" and mixes "0-9,20,30-39" into UAV ids in the given order;
+// throws std::invalid_argument naming the bad item ("5-2: expected LOW-HIGH with LOW <= HIGH")
+// for an empty, malformed, reversed, repeated or too large id (ids 0 .. sim::kMaxUavCount - 1).
 std::vector<int> parse_uav_ids(const std::string& text);
 
 }  // namespace isac::uav

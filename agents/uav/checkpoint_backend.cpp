@@ -1,7 +1,7 @@
-// The learned policy as an isac-agent backend: one policy::UavActor (batch 1, no autograd)
-// per served UAV, each with its own LSTM state and a generator seeded agent_seed(seed,
-// episode, uav), exactly as the in-process BatchActor seeds them.
-#include <map>
+// The learned policy as an isac-agent backend: one policy::UavGroupActor over the served
+// UAVs (one row each: its LSTM state, cleared in reset, and a generator seeded
+// agent_seed(seed, episode, uav), exactly as the in-process BatchActor seeds them), so an
+// agent's UAVs are decided by one forward per step (act_batch).
 #include <memory>
 #include <stdexcept>
 
@@ -15,32 +15,37 @@ namespace {
 class CheckpointBackend : public PolicyBackend {
  public:
   CheckpointBackend(const std::string& checkpoint, const sim::Model& model)
-      : checkpoint_(checkpoint), model_(model), policy_(policy::Policy::load(checkpoint)) {
+      : checkpoint_(checkpoint),
+        policy_(policy::Policy::load(checkpoint)),
+        group_(policy_, model.num_uavs, policy::PowerMode::kLearned, model.num_message_slots) {
     policy_.check_compatible(model);
   }
   std::string name() const override { return checkpoint_; }
   void reset(const std::vector<int>& uav_ids, uint64_t episode, uint64_t seed) override {
-    for (int id : uav_ids) {
-      auto& actor = actors_[id];
-      if (!actor) actor = std::make_unique<policy::UavActor>(policy_, model_.num_uavs);
-      actor->reset(seed, episode, id);
-    }
+    for (int id : uav_ids) group_.reset(seed, episode, id);
   }
   void act(int uav_id, std::span<const float> observation, std::span<const float> adapted,
            UavDecision& decision) override {
-    auto it = actors_.find(uav_id);
-    if (it == actors_.end()) throw std::logic_error("act before reset for UAV " + std::to_string(uav_id));
-    const policy::UavDecision d = it->second->act(observation.data(), adapted.data());
-    decision.move = d.move;
-    decision.power = d.power;
-    decision.message = d.message;
+    std::vector<UavDecision> one;
+    act_batch(std::span<const int>(&uav_id, 1), observation, adapted, one);
+    decision = std::move(one[0]);
+  }
+  void act_batch(std::span<const int> uav_ids, std::span<const float> observations, std::span<const float> adapted,
+                 std::vector<UavDecision>& decisions) override {
+    group_.act(uav_ids, observations.data(), adapted.data(), decided_);
+    decisions.resize(uav_ids.size());
+    for (size_t i = 0; i < uav_ids.size(); ++i) {
+      decisions[i].move = decided_[i].move;
+      decisions[i].power = decided_[i].power;
+      decisions[i].message.assign(decided_[i].message.begin(), decided_[i].message.end());
+    }
   }
 
  private:
   std::string checkpoint_;
-  const sim::Model& model_;
   policy::Policy policy_;
-  std::map<int, std::unique_ptr<policy::UavActor>> actors_;
+  policy::UavGroupActor group_;
+  std::vector<policy::UavDecision> decided_;
 };
 
 }  // namespace

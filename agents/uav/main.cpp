@@ -18,7 +18,7 @@
 namespace {
 
 const std::string kUsage = "isac-agent (--policy " + isac::scripted::scripted_policy_choices() +
-                           " | --checkpoint FILE) --uav ID[,ID...] [--domain N]\n"
+                           " | --checkpoint FILE) --uav ID|LOW-HIGH[,...] [--domain N]\n"
                            "           [--config FILE] [--security DIR] [--once] [--statistics] [--verbose]";
 
 int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forward) {
@@ -48,14 +48,7 @@ int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forwa
   try {
     o.uav_ids = isac::uav::parse_uav_ids(uavs);
   } catch (const std::invalid_argument& e) {
-    throw isac::cli::UsageError(std::string("--uav: ") + e.what());
-  }
-  for (int id : o.uav_ids) {
-    if (id >= isac::sim::kMaxUavCount) {
-      throw isac::cli::UsageError("--uav " + std::to_string(id) + ": expected an id from 0 to " +
-                                  std::to_string(isac::sim::kMaxUavCount - 1) + " (a scenario has at most " +
-                                  std::to_string(isac::sim::kMaxUavCount) + " UAVs)");
-    }
+    throw isac::cli::UsageError(std::string("--uav ") + e.what());
   }
   // The whole --config file (policy and train sections too), before any DDS endpoint exists.
   if (!o.config_path.empty()) isac::cli::load_validated_config(o.config_path);
@@ -72,7 +65,8 @@ int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forwa
                       " observations; " + std::to_string(c.dds_faults) + " DDS faults; participant reopened " +
                       std::to_string(c.reopened) + " time(s), " + std::to_string(c.reopened_silent) +
                       " more after silence; " + std::to_string(c.foreign_observations) +
-                      " observations of other runs ignored");
+                      " observations of other runs ignored; " + std::to_string(c.batches) +
+                      " decision batch(es) (one per step with all served UAVs in)");
   // With --once, a run in which a given UAV went unserved is a failure.
   return o.once && c.unserved_runs > 0 ? 1 : 0;
 }

@@ -10,6 +10,18 @@
 
 namespace isac::uav {
 
+void PolicyBackend::act_batch(std::span<const int> uav_ids, std::span<const float> observations,
+                              std::span<const float> adapted, std::vector<UavDecision>& decisions) {
+  const size_t n = uav_ids.size();
+  decisions.resize(n);
+  if (n == 0) return;
+  const size_t obs_size = observations.size() / n, adapted_size = adapted.size() / n;
+  for (size_t i = 0; i < n; ++i) {
+    act(uav_ids[i], observations.subspan(i * obs_size, obs_size), adapted.subspan(i * adapted_size, adapted_size),
+        decisions[i]);
+  }
+}
+
 namespace {
 
 // The scripted baselines: one controller per UAV, seeded per episode like the in-process runner.

@@ -2,7 +2,8 @@
 // the learned policy (agents/policy, LibTorch) plugs in beside the scripted baselines. A
 // backend sees exactly what the in-process world model gives a policy: the UAV's observation
 // (Model::obs_size floats) and its adapted messages in the world's layout, M-1 slots of
-// message_size values followed by status and sender index (sim::BatchState::adapted).
+// message_size values followed by status and sender index (sim::BatchState::adapted); an
+// agent serving several UAVs hands them over together (act_batch), one call per step.
 #pragma once
 
 #include <cstdint>
@@ -37,6 +38,12 @@ class PolicyBackend {
   // Decides for `uav_id` (reset before) from its observation and adapted messages.
   virtual void act(int uav_id, std::span<const float> observation, std::span<const float> adapted,
                    UavDecision& decision) = 0;
+  // Decides for the distinct UAVs `uav_ids` (each reset before) at once: uav_ids[i]'s
+  // observation is the i-th obs_size block of `observations`, its adapted messages the i-th
+  // block of `adapted` (num_message_slots slots each); writes decisions[i]. The default calls
+  // act() per UAV (the scripted backends); the learned one runs one forward over them.
+  virtual void act_batch(std::span<const int> uav_ids, std::span<const float> observations,
+                         std::span<const float> adapted, std::vector<UavDecision>& decisions);
 };
 
 // Which backend to build.

@@ -10,7 +10,7 @@ namespace isac::dds {
 
 void fill_observation(const sim::Model& model, const sim::BatchState& state, int uav, const WireStep& at, uint64_t seed,
                       isac::msg::Observation& out) {
-  const int M = model.num_uavs, s = model.message_size, as = model.adapted_size;
+  const int M = model.num_uavs, s = model.message_size, as = model.adapted_size, slots = model.num_message_slots;
   out.uav_id(uav);
   out.run_id(at.run_id);
   out.episode(at.episode);
@@ -18,9 +18,9 @@ void fill_observation(const sim::Model& model, const sim::BatchState& state, int
   out.seed(seed);
   const float* obs = &state.obs[static_cast<size_t>(uav) * model.obs_size];
   out.values().assign(obs, obs + model.obs_size);
-  out.messages().resize(M - 1);
-  for (int slot = 0; slot < M - 1; ++slot) {
-    const float* a = &state.adapted[(static_cast<size_t>(uav) * (M - 1) + slot) * as];
+  out.messages().resize(slots);
+  for (int slot = 0; slot < slots; ++slot) {
+    const float* a = &state.adapted[(static_cast<size_t>(uav) * slots + slot) * as];
     auto& am = out.messages()[slot];
     const int sender = static_cast<int>(a[sim::adapted_sender_offset(s)]);
     am.sender(sender);
@@ -40,9 +40,10 @@ std::string observation_misfit(const sim::Model& model, const isac::msg::Observa
     return "values size = " + std::to_string(obs.values().size()) + ": expected " + std::to_string(model.obs_size) +
            " (obs_size)";
   }
-  if (static_cast<int>(obs.messages().size()) != M - 1) {
-    return "messages size = " + std::to_string(obs.messages().size()) + ": expected " + std::to_string(M - 1) +
-           " (num_uavs - 1)";
+  if (static_cast<int>(obs.messages().size()) != model.num_message_slots) {
+    return "messages size = " + std::to_string(obs.messages().size()) + ": expected " +
+           std::to_string(model.num_message_slots) +
+           (model.num_message_slots == M - 1 ? " (num_uavs - 1)" : " (comm.max_received_messages)");
   }
   for (size_t i = 0; i < obs.messages().size(); ++i) {
     const size_t n = obs.messages()[i].values().size();
@@ -55,9 +56,9 @@ std::string observation_misfit(const sim::Model& model, const isac::msg::Observa
 }
 
 void read_adapted(const sim::Model& model, const isac::msg::Observation& obs, std::vector<float>& adapted) {
-  const int M = model.num_uavs, s = model.message_size;
-  adapted.resize(static_cast<size_t>(M - 1) * model.adapted_size);
-  for (int slot = 0; slot < M - 1; ++slot) {
+  const int slots = model.num_message_slots, s = model.message_size;
+  adapted.resize(static_cast<size_t>(slots) * model.adapted_size);
+  for (int slot = 0; slot < slots; ++slot) {
     const auto& a = obs.messages()[slot];
     float* dst = &adapted[static_cast<size_t>(slot) * model.adapted_size];
     std::copy(a.values().begin(), a.values().end(), dst);

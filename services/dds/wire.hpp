@@ -24,7 +24,8 @@ struct WireStep {
 };
 
 // Writes UAV `uav`'s observation of environment 0 of `state` into `out`: its obs_size values
-// and the M-1 adapted messages it received (sender, status, SINR at `uav`, message_size
+// and the Model::num_message_slots adapted messages it received (M-1, or the strongest
+// comm.max_received_messages in rank order) (sender, status, SINR at `uav`, message_size
 // values). Reuses `out`'s storage when it already has the sizes.
 void fill_observation(const sim::Model& model, const sim::BatchState& state, int uav, const WireStep& at, uint64_t seed,
                       isac::msg::Observation& out);
@@ -33,7 +34,7 @@ void fill_observation(const sim::Model& model, const sim::BatchState& state, int
 std::string observation_misfit(const sim::Model& model, const isac::msg::Observation& obs);
 
 // The adapted messages of a fitting observation in the world model's layout:
-// [(M-1) slots][adapted_size] (values, then status and sender at adapted_*_offset).
+// [num_message_slots][adapted_size] (values, then status and sender at adapted_*_offset).
 void read_adapted(const sim::Model& model, const isac::msg::Observation& obs, std::vector<float>& adapted);
 
 // UAV `uav`'s action sample for step `at`.

@@ -2,6 +2,8 @@
 // actors' determinism and agreement, and whole episodes.
 #include "agents/policy/policy.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <numeric>
 
 #include <gtest/gtest.h>
@@ -154,6 +156,128 @@ TEST_P(UavActorTest, ReproducesTheBatchedSwarm) {
 }
 
 INSTANTIATE_TEST_SUITE_P(PreviousMove, UavActorTest, ::testing::Bool());
+
+// Largest |a - b| over two probability vectors.
+double max_abs_diff(const std::vector<double>& a, const double* b) {
+  double d = 0;
+  for (size_t i = 0; i < a.size(); ++i) d = std::max(d, std::abs(a[i] - b[i]));
+  return d;
+}
+
+class UavGroupActorTest : public ::testing::TestWithParam<int> {};
+
+TEST_P(UavGroupActorTest, OneForwardDecidesAsTheBatchedSwarmAndAsUavActors) {
+  // What an agent serving all UAVs does: one group over the swarm, its rows made in another
+  // order than the ids (the order observations arrive), acting for the ids in ascending order.
+  // Parameter: comm.max_received_messages (0 = all M - 1 slots).
+  nlohmann::json doc = testing::toy_document();
+  doc["uav"]["count"] = 6;
+  doc["policy"]["previous_move"] = true;
+  if (GetParam() > 0) doc["comm"]["max_received_messages"] = GetParam();
+  const sim::Model model = sim::make_model(sim::parse_config(doc));
+  const Policy policy(model.config, 21);
+  const int M = model.num_uavs, seed = 5, episode = 2;
+  sim::BatchState state = sim::make_batch_state(model, 1);
+  sim::BatchActions actions = sim::make_batch_actions(model, 1);
+  BatchActor swarm(policy, model, 1);
+  UavGroupActor group(policy, M, PowerMode::kLearned, model.num_message_slots);
+  std::vector<std::unique_ptr<UavActor>> single;
+  for (int m : {3, 0, 5, 1, 4, 2}) group.reset(seed, episode, m);
+  EXPECT_EQ(group.uavs(), (std::vector<int>{3, 0, 5, 1, 4, 2}));
+  for (int m = 0; m < M; ++m) {
+    single.push_back(std::make_unique<UavActor>(policy, M, PowerMode::kLearned, model.num_message_slots));
+    single.back()->reset(seed, episode, m);
+  }
+  sim::reset_env(model, state, 0, sim::episode_world_seed(seed, episode));
+  swarm.reset_env(0, seed, episode);
+  std::vector<int> ids(M);
+  std::iota(ids.begin(), ids.end(), 0);
+  const size_t per_rx = static_cast<size_t>(model.num_message_slots) * model.adapted_size;
+  std::vector<UavDecision> d;
+  double to_swarm = 0, to_single = 0;
+  int same = 0, total = 0;
+  while (!state.done[0]) {
+    group.act(ids, state.obs.data(), state.adapted.data(), d);
+    swarm.act(state, actions);
+    ASSERT_EQ(d.size(), static_cast<size_t>(M));
+    for (int m = 0; m < M; ++m) {
+      const UavDecision one = single[m]->act(&state.obs[m * model.obs_size], &state.adapted[m * per_rx]);
+      to_swarm = std::max(to_swarm, max_abs_diff(d[m].move_probs, &swarm.last_move_probs()[sim::kNumMoves * m]));
+      to_single = std::max(to_single, max_abs_diff(d[m].move_probs, one.move_probs.data()));
+      same += d[m].move == actions.move[m] && d[m].power == actions.power[m] && d[m].move == one.move &&
+              d[m].power == one.power;
+      for (int i = 0; i < model.message_size; ++i) {
+        EXPECT_NEAR(d[m].message[i], actions.message[m * model.message_size + i], 1e-5);
+      }
+      ++total;
+    }
+    sim::step(model, state, actions);
+  }
+  EXPECT_EQ(same, total);
+  EXPECT_EQ(total, M * 20);
+  // Not bit for bit: a row's last float bits depend on where the matrix kernels place it
+  // (measured: move probabilities within 3e-11 of the swarm's, the same draws).
+  EXPECT_LT(to_swarm, 1e-9);
+  EXPECT_LT(to_single, 1e-5);
+}
+
+INSTANTIATE_TEST_SUITE_P(MessageSlots, UavGroupActorTest, ::testing::Values(0, 2));
+
+TEST(UavGroupActor, AUavLeftOutOfAStepKeepsItsState) {
+  // Group {0, 1, 2} acting for {0, 2} then {1} then all must decide as groups {0, 2} and {1}
+  // that only ever see their own UAVs.
+  const sim::Model model = sim::make_model(testing::toy_config());
+  const Policy policy(model.config, 23);
+  const int seed = 3, episode = 1;
+  UavGroupActor all(policy, 3), pair(policy, 3), one(policy, 3);
+  for (int m : {0, 1, 2}) all.reset(seed, episode, m);
+  for (int m : {0, 2}) pair.reset(seed, episode, m);
+  one.reset(seed, episode, 1);
+  sim::BatchState state = sim::make_batch_state(model, 1);
+  sim::BatchActions actions = sim::make_batch_actions(model, 1);
+  sim::reset_env(model, state, 0, sim::episode_world_seed(seed, episode));
+  const size_t per_rx = static_cast<size_t>(model.num_message_slots) * model.adapted_size;
+  auto inputs = [&](const std::vector<int>& uavs, std::vector<float>& obs, std::vector<float>& adapted) {
+    obs.clear();
+    adapted.clear();
+    for (int m : uavs) {
+      obs.insert(obs.end(), &state.obs[m * model.obs_size], &state.obs[(m + 1) * model.obs_size]);
+      adapted.insert(adapted.end(), &state.adapted[m * per_rx], &state.adapted[(m + 1) * per_rx]);
+    }
+  };
+  std::vector<float> obs, adapted;
+  std::vector<UavDecision> a, b;
+  const std::vector<std::vector<int>> steps = {{0, 2}, {1}, {0, 1, 2}, {2, 0}, {0, 1, 2}};
+  for (const auto& uavs : steps) {
+    inputs(uavs, obs, adapted);
+    all.act(uavs, obs.data(), adapted.data(), a);
+    const bool of_pair = uavs.size() != 1;
+    std::vector<int> others;
+    for (int m : uavs) {
+      if (m != 1) others.push_back(m);
+    }
+    std::vector<UavDecision> from_pair, from_one;
+    if (!others.empty()) {
+      inputs(others, obs, adapted);
+      pair.act(others, obs.data(), adapted.data(), from_pair);
+    }
+    if (!of_pair || uavs.size() == 3) {
+      inputs({1}, obs, adapted);
+      one.act(std::vector<int>{1}, obs.data(), adapted.data(), from_one);
+    }
+    size_t k = 0;
+    for (size_t i = 0; i < uavs.size(); ++i) {
+      const UavDecision& want = uavs[i] == 1 ? from_one[0] : from_pair[k++];
+      EXPECT_EQ(a[i].move, want.move) << "UAV " << uavs[i];
+      EXPECT_EQ(a[i].power, want.power) << "UAV " << uavs[i];
+      EXPECT_LT(max_abs_diff(a[i].move_probs, want.move_probs.data()), 1e-5) << "UAV " << uavs[i];
+      actions.move[uavs[i]] = a[i].move;
+      actions.power[uavs[i]] = a[i].power;
+    }
+    sim::step(model, state, actions);
+  }
+  EXPECT_THROW(all.act(std::vector<int>{7}, obs.data(), adapted.data(), a), std::logic_error);
+}
 
 TEST(PolicyConfig, PreviousMoveInput) {
   nlohmann::json doc = testing::toy_document();

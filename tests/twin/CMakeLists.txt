@@ -21,3 +21,15 @@ if(TARGET isac_policy)
 endif()
 isac_project_target(twin_tests)
 gtest_discover_tests(twin_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
+
+# The agent's batch without DDS: --uav ranges and the backends' act_batch against per-UAV calls.
+add_executable(agent_batch_tests agent_batch_test.cpp)
+target_compile_definitions(agent_batch_tests PRIVATE
+  ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
+  ISAC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_link_libraries(agent_batch_tests PRIVATE isac_uav_core GTest::gtest_main)
+if(TARGET isac_policy)
+  target_compile_definitions(agent_batch_tests PRIVATE ISAC_TEST_WITH_POLICY=1)
+endif()
+isac_project_target(agent_batch_tests)
+gtest_discover_tests(agent_batch_tests DISCOVERY_TIMEOUT 60)

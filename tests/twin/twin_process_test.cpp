@@ -92,6 +92,21 @@ TEST(TwinEquivalenceTest, SameEpisodesWithTheXmlProfilesLoaded) {
   EXPECT_EQ(counters["incompatible_qos"], 0);
 }
 
+TEST(TwinEquivalenceTest, UavRangesWithTheStrongestMessagesOnlyEqualInProcess) {
+  // Agents given ranges and mixes (--uav 0-4, 5,6-7), each answering its UAVs once per step,
+  // and comm.max_received_messages = 3: observations carry the 3 strongest messages, as in process.
+  const std::string config = testing::write_config(
+      {{"uav", {{"count", 8}}}, {"episode", {{"max_steps", 30}}}, {"comm", {{"max_received_messages", 3}}}});
+  nlohmann::json counters;
+  const auto dds = run_over_dds(config, "random", {"0-4", "5,6-7"}, 2, 17, &counters);
+  const auto ref = in_process(config, "random", 2, 17);
+  ASSERT_TRUE(dds.is_object()) << dds;
+  EXPECT_EQ(dds, ref) << "over DDS:   " << dds.dump() << "\nin process: " << ref.dump();
+  EXPECT_GT(ref["per_episode"][0]["transmitted"].get<long>(), 0);
+  EXPECT_EQ(counters["missed_actions"], 0);
+  EXPECT_EQ(counters["accepted_actions"], 2 * 30 * 8);
+}
+
 #ifdef ISAC_TEST_WITH_POLICY
 TEST(TwinEquivalenceTest, CheckpointPolicyOverDdsEqualsIsacEval) {
   // A (briefly) trained checkpoint, served by two agent processes, against `isac eval`.
@@ -119,6 +134,35 @@ TEST(TwinEquivalenceTest, CheckpointPolicyOverDdsEqualsIsacEval) {
   for (const char* key :
        {"episodes", "coverage_mean", "coverage_std", "discounted_reward_mean", "efficiency_mean", "per_episode"}) {
     EXPECT_EQ(dds[key], ref[key]) << key << "\nover DDS:   " << dds.dump() << "\nin process: " << ref.dump();
+  }
+}
+
+TEST(TwinEquivalenceTest, OneAgentServingEveryUavWithTheShippedCheckpointEqualsIsacEval) {
+  // One process for all UAVs (--uav 0-4): one batched forward per step. Also with
+  // comm.max_received_messages = 2 (the network takes any slot count).
+  const std::string checkpoint = std::string(ISAC_SOURCE_DIR) + "/models/paper.pt";
+  for (const std::string& config :
+       {testing::paper_config_path(), testing::write_config({{"comm", {{"max_received_messages", 2}}}})}) {
+    Process eval(ISAC_CLI_EXE,
+                 {"eval", "--policy", checkpoint, "--config", config, "--episodes", "2", "--seed", "13", "--json"},
+                 "eval");
+    ASSERT_EQ(eval.wait(300s), 0) << eval.err();
+    const auto ref = nlohmann::json::parse(eval.out());
+    const std::string domain = std::to_string(random_domain());
+    auto agent = start_agent({"--checkpoint", checkpoint, "--uav", "0-4", "--domain", domain, "--once"});
+    auto twin = start_twin({"--config", config, "--domain", domain, "--episodes", "2", "--seed", "13", "--deadline-ms",
+                            "10000", "--join-timeout-ms", "60000"});
+    ASSERT_EQ(twin->wait(150s), 0) << twin->err();
+    EXPECT_EQ(agent->wait(20s), 0) << agent->err();
+    // One decision batch per step: 2 episodes of 100 steps.
+    EXPECT_NE(agent->err().find("; 200 decision batch(es)"), std::string::npos) << agent->err();
+    const auto dds = twin_summary(twin->out());
+    ASSERT_TRUE(dds.is_object()) << twin->out();
+    for (const char* key :
+         {"episodes", "coverage_mean", "coverage_std", "discounted_reward_mean", "efficiency_mean", "per_episode"}) {
+      EXPECT_EQ(dds[key], ref[key]) << config << ": " << key << "\nover DDS:   " << dds.dump()
+                                    << "\nin process: " << ref.dump();
+    }
   }
 }
 #endif
@@ -347,7 +391,11 @@ TEST(TwinCliTest, BadUsageExitsTwo) {
   EXPECT_EQ(agent->wait(30s), 2) << agent->err();
   auto no_uav = start_agent({"--policy", "greedy", "--uav", "1,1"});
   EXPECT_EQ(no_uav->wait(30s), 2) << no_uav->err();
-  EXPECT_NE(no_uav->err().find("UAV id = 1: expected distinct ids"), std::string::npos) << no_uav->err();
+  EXPECT_NE(no_uav->err().find("--uav 1: UAV id = 1: expected distinct ids"), std::string::npos) << no_uav->err();
+  auto reversed = start_agent({"--policy", "greedy", "--uav", "0-3,5-2"});
+  EXPECT_EQ(reversed->wait(30s), 2) << reversed->err();
+  EXPECT_NE(reversed->err().find("--uav 5-2: expected LOW-HIGH with LOW <= HIGH"), std::string::npos)
+      << reversed->err();
   auto checkpoint = start_agent({"--checkpoint", "model.pt", "--uav", "0", "--domain", "3"});
   EXPECT_EQ(checkpoint->wait(30s), 1) << checkpoint->err();
   // Without the policy library the agent says so; with it, the unreadable file is named.
