@@ -30,3 +30,11 @@ endif()
 add_executable(sim_sweep sim_sweep.cpp)
 target_link_libraries(sim_sweep PRIVATE isac_sim isac_cli)
 isac_project_target(sim_sweep)
+
+# uav_decision: an agent's decision time per UAV with the learned policy, per-UAV forwards
+# against one forward over the agent's UAVs (docs/scale.md). Needs the policy library.
+if(TARGET isac_policy)
+  add_executable(uav_decision uav_decision.cpp)
+  target_link_libraries(uav_decision PRIVATE isac_policy isac_cli)
+  isac_project_target(uav_decision)
+endif()

@@ -144,6 +144,20 @@ nlohmann::json measure(const nlohmann::json& base, int agents, int uavs, int ste
     ::kill(p, SIGTERM);
     waitpid(p, nullptr, 0);
   }
+  // The agents' exit lines: "..., N decision batch(es) (...), U us per batch" (all steps).
+  double decide_us_sum = 0;
+  int decide_reports = 0;
+  {
+    std::ifstream in(log);
+    for (std::string line; std::getline(in, line);) {
+      const auto end = line.rfind(" us per batch");
+      if (end == std::string::npos) continue;
+      const auto start = line.rfind(", ", end);
+      if (start == std::string::npos) continue;
+      decide_us_sum += std::stod(line.substr(start + 2, end - start - 2));
+      ++decide_reports;
+    }
+  }
 
   // Quantiles at bucket resolution (isac::twin::DurationHistogram, within about 1.2 %).
   const auto lat = last.timings.step_latency_ms.since(first.timings.step_latency_ms);
@@ -164,6 +178,7 @@ nlohmann::json measure(const nlohmann::json& base, int agents, int uavs, int ste
           {"world_step_p50_ms", world.quantile_ms(0.5)},
           {"twin_cpu_ms_per_step", (last.twin_ms - first.twin_ms) / steady_steps},
           {"agents_cpu_ms_per_step", (last.agents_ms - first.agents_ms) / steady_steps},
+          {"agent_decision_ms_per_step", decide_reports > 0 ? decide_us_sum / decide_reports / 1000.0 : -1.0},
           {"missed_actions", c.missed_actions()},
           {"rejected", c.rejected_actions() + c.rejected_messages()},
           {"counters", isac::dds::to_json(c)}};
@@ -248,17 +263,20 @@ int main(int argc, char** argv) {
     for (const auto& [uavs, agents] : cells) {
       if (signals.stopped()) break;
       const int domain = isac::test_support::reserve_dds_domain(1, 200);
-      const auto row = measure(base, agents, uavs, steps, policy, domain, log, forward);
+      const std::string cell_log = log + "." + std::to_string(rows.size());
+      std::remove(cell_log.c_str());
+      const auto row = measure(base, agents, uavs, steps, policy, domain, cell_log, forward);
       rows.push_back(row);
       if (!json) {
         std::printf(
             "%3d agent processes (%3d UAVs, %s): step latency p50 %.3f ms  p90 %.3f ms  p99 %.3f ms  max %.3f ms"
             "  (%d steps; twin writes observations %.3f ms, world step %.3f ms p50; CPU per step: twin %.2f ms,"
-            " agents %.2f ms; missed %llu)\n",
+            " agents %.2f ms; decision %.3f ms per agent; missed %llu)\n",
             agents, uavs, policy.c_str(), row["p50_ms"].get<double>(), row["p90_ms"].get<double>(),
             row["p99_ms"].get<double>(), row["max_ms"].get<double>(), row["steps_measured"].get<int>(),
             row["publish_observations_p50_ms"].get<double>(), row["world_step_p50_ms"].get<double>(),
             row["twin_cpu_ms_per_step"].get<double>(), row["agents_cpu_ms_per_step"].get<double>(),
+            row["agent_decision_ms_per_step"].get<double>(),
             static_cast<unsigned long long>(row["missed_actions"].get<uint64_t>()));
         std::fflush(stdout);
       }

@@ -628,7 +628,11 @@ struct Agent::Impl {
       slot.present = false;
     }
     batch_count = 0;
+    const auto decide_started = std::chrono::steady_clock::now();
     backend->act_batch(batch_ids, batch_observations, batch_adapted, decisions);
+    counters.decide_ns += static_cast<uint64_t>(
+        std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - decide_started)
+            .count());
     for (size_t i = 0; i < batch_ids.size(); ++i) {
       const int uav = batch_ids[i];
       tracks[uav].last_step = batch_at.step;

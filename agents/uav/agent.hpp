@@ -46,6 +46,8 @@ struct AgentCounters {
   // Backend calls that answered them: one per step with all served UAVs' observations in
   // (more when a step's batch was overtaken before it was complete).
   uint64_t batches = 0;
+  // Time spent in those backend calls (the policy's decisions), ns.
+  uint64_t decide_ns = 0;
   // Episode starts (UAV resets), all UAVs together.
   uint64_t resets = 0;
   // Twin runs joined.

@@ -66,7 +66,8 @@ int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forwa
                       std::to_string(c.reopened) + " time(s), " + std::to_string(c.reopened_silent) +
                       " more after silence; " + std::to_string(c.foreign_observations) +
                       " observations of other runs ignored; " + std::to_string(c.batches) +
-                      " decision batch(es) (one per step with all served UAVs in)");
+                      " decision batch(es) (one per step with all served UAVs in), " +
+                      std::to_string(c.batches > 0 ? c.decide_ns / 1000 / c.batches : 0) + " us per batch");
   // With --once, a run in which a given UAV went unserved is a failure.
   return o.once && c.unserved_runs > 0 ? 1 : 0;
 }

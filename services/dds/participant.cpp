@@ -177,6 +177,15 @@ Participant::Participant(const ParticipantOptions& options) {
   registerisacTypes();
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   auto qos = participant_qos(options.name, options.statistics);
+  if (options.shm_segment_bytes > 0) {
+    for (auto& t : qos.transport().user_transports) {
+      auto shm = std::dynamic_pointer_cast<frtps::SharedMemTransportDescriptor>(t);
+      if (!shm || shm->segment_size() >= options.shm_segment_bytes) continue;
+      auto larger = std::make_shared<frtps::SharedMemTransportDescriptor>(*shm);
+      larger->segment_size(options.shm_segment_bytes);
+      t = larger;
+    }
+  }
   if (options.fresh_participant_id) {
     // Not a model draw: a transport port choice, so not from the seeded generators.
     static std::mt19937 rng(std::random_device{}() ^ static_cast<uint32_t>(::getpid()));

@@ -80,6 +80,11 @@ struct ParticipantOptions {
   // recreate while the peers keep writing into their old mapping (Fast DDS 2.9.1,
   // eProsima/Fast-DDS#5053): the twin and the agents use it.
   bool fresh_participant_id = false;
+  // Shared-memory segment this participant's samples are written into, at least (bytes; 0 =
+  // the transport's, Fast DDS's 512 KiB unless a profile says otherwise). A burst that does
+  // not fit is dropped there and repaired by the next heartbeat (100 ms): the twin sizes it
+  // for one step's observations and state (measured at M = 100: 88 ms steps with 512 KiB).
+  uint32_t shm_segment_bytes = 0;
 };
 
 // The range of fresh participant ids: every port of an id up to 119 stays in its domain's

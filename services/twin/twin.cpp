@@ -73,6 +73,21 @@ struct AnswerCounts {
   LastSequences& last_sequence;
 };
 
+// The twin's shared-memory segment: room for four steps' samples (M observations and the
+// state with its M(M-1) links; CDR sizes, rounded up), at least Fast DDS's 512 KiB. Samples are
+// released once every reader has taken them; one that does not fit is dropped there and
+// repaired only by the next heartbeat (100 ms).
+uint32_t shm_segment_bytes(const sim::Model& model) {
+  const uint64_t M = static_cast<uint64_t>(model.num_uavs);
+  const uint64_t message_bytes = 24 + 4 * static_cast<uint64_t>(model.message_size);
+  const uint64_t observation_bytes =
+      64 + 4 * static_cast<uint64_t>(model.obs_size) + static_cast<uint64_t>(model.num_message_slots) * message_bytes;
+  const uint64_t state_bytes = 512 + M * 72 + static_cast<uint64_t>(model.num_targets) * 64 +
+                               static_cast<uint64_t>(model.num_bs) * 32 + M * (M - 1) * 24;
+  const uint64_t bytes = 4 * (M * observation_bytes + state_bytes);
+  return static_cast<uint32_t>(std::clamp<uint64_t>(bytes, 512 * 1024, uint64_t{1} << 30));
+}
+
 // "run 12 (label dds, seed 7)": a scenario's run, for log lines and errors.
 std::string describe_run(const isac::msg::ScenarioInfo& info) {
   return "run " + std::to_string(info.run_id()) + " (label " + (info.label().empty() ? "?" : info.label()) + ", seed " +
@@ -108,6 +123,7 @@ struct Twin::Impl {
     po.name = options.name;
     po.statistics = options.statistics;
     po.fresh_participant_id = true;  // a restarted twin gets a new shared-memory port
+    po.shm_segment_bytes = shm_segment_bytes(model);
     participant = std::make_unique<dds::Participant>(po);
     // First the scenario reader: the durable scenario of a twin already on the domain arrives
     // during run()'s discovery window.
