@@ -1,6 +1,7 @@
 #include "services/sim/config.hpp"
 
 #include <functional>
+#include <sstream>
 
 #include "services/sim/config_params.hpp"
 
@@ -40,7 +41,27 @@ void read_target_models(JsonReader& r, Config& c) {
   for (auto& t : c.targets.models) t.share /= share_sum;
 }
 
+// Refuses a targets.area_m that is not a rectangle inside the scenario's area.
+void check_target_area(const Config& c) {
+  const auto& a = c.targets.area_m;
+  if (a.empty()) return;
+  const bool inside =
+      0 <= a[0] && a[0] < a[2] && a[2] <= c.area.width_m && 0 <= a[1] && a[1] < a[3] && a[3] <= c.area.height_m;
+  if (inside) return;
+  std::ostringstream out;
+  out << "targets.area_m = [" << a[0] << ", " << a[1] << ", " << a[2] << ", " << a[3]
+      << "]: expected [x_min, y_min, x_max, y_max] with 0 <= x_min < x_max <= area.width_m (" << c.area.width_m
+      << ") and 0 <= y_min < y_max <= area.height_m (" << c.area.height_m << ")";
+  throw ConfigError(out.str());
+}
+
 }  // namespace
+
+TargetArea target_area(const Config& config) {
+  const auto& a = config.targets.area_m;
+  if (a.size() == 4) return {a[0], a[1], a[2], a[3]};
+  return {0, 0, config.area.width_m, config.area.height_m};
+}
 
 std::string reward_mode_name(RewardMode mode) {
   switch (mode) {
@@ -75,6 +96,7 @@ Config parse_config(const nlohmann::json& document) {
     c.base_stations.push_back(p);
   }
   read_section(root, "targets", c, [&](JsonReader& r) { read_target_models(r, c); });
+  check_target_area(c);
   read_section(root, "comm", c);
   for (const char* optional : {"observation", "reward", "baselines"}) {
     if (root.has(optional)) read_section(root, optional, c);

@@ -90,8 +90,20 @@ struct TargetsConfig {
   int count = 100;
   double altitude_min_m = 10, altitude_max_m = 60;
   TargetMotion motion = TargetMotion::kStatic;
-  double speed_mps = 5;
+  // Random waypoint: the speed of each leg, uniform in [speed_min_mps, speed_max_mps]
+  // (targets.speed_mps: [min, max], or one number for a fixed speed).
+  double speed_min_mps = 5, speed_max_mps = 5;
+  // Random waypoint: the pause at each waypoint, uniform in [pause_min_s, pause_max_s].
+  double pause_min_s = 0, pause_max_s = 0;
+  // Where targets are placed and move, [x_min, y_min, x_max, y_max] (m), inside the scenario's
+  // area; empty means the whole area.
+  std::vector<double> area_m;
   std::vector<TargetModel> models;
+};
+
+// A rectangle of the plane (m): where targets are placed and move.
+struct TargetArea {
+  double x_min_m = 0, y_min_m = 0, x_max_m = 0, y_max_m = 0;
 };
 
 struct CommConfig {
@@ -160,6 +172,8 @@ struct Config {
 Config parse_config(const nlohmann::json& document);
 // Reads and validates a config file; throws ConfigError (also for unreadable or malformed files).
 Config load_config(const std::string& path);
+// The rectangle targets are placed in and move in: targets.area_m, else the whole area.
+TargetArea target_area(const Config& config);
 // Name of a reward mode as written in config files.
 std::string reward_mode_name(RewardMode mode);
 

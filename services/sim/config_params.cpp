@@ -28,12 +28,13 @@ ConfigParam integer(std::string key, int min, int max, int& (*member)(Config&), 
   return p;
 }
 
-// A number-list row (always required).
+// A number-list row.
 ConfigParam number_list(std::string key, double min, double max, size_t min_length, size_t max_length,
-                        std::vector<double>& (*member)(Config&)) {
+                        std::vector<double>& (*member)(Config&), bool required = true) {
   ConfigParam p;
   p.key = std::move(key);
   p.kind = ParamKind::kNumberList;
+  p.required = required;
   p.min = min;
   p.max = max;
   p.min_length = min_length;
@@ -42,18 +43,27 @@ ConfigParam number_list(std::string key, double min, double max, size_t min_leng
   return p;
 }
 
-// An ordered-pair row setting two members (always required).
+// An ordered-pair row setting two members.
 ConfigParam ordered_pair(std::string key, double min, double max, bool strict, std::string form,
-                         double& (*low)(Config&), double& (*high)(Config&)) {
+                         double& (*low)(Config&), double& (*high)(Config&), bool required = true) {
   ConfigParam p;
   p.key = std::move(key);
   p.kind = ParamKind::kOrderedPair;
+  p.required = required;
   p.min = min;
   p.max = max;
   p.strict_order = strict;
   p.order_form = std::move(form);
   p.number = low;
   p.pair_high = high;
+  return p;
+}
+
+// An optional ordered pair [low, high] that may also be written as one number v ([v, v]).
+ConfigParam pair_or_number(std::string key, double min, double max, double& (*low)(Config&), double& (*high)(Config&)) {
+  ConfigParam p =
+      ordered_pair(std::move(key), min, max, false, "[min, max] with min <= max, or one number", low, high, false);
+  p.pair_from_number = true;
   return p;
 }
 
@@ -105,8 +115,16 @@ std::vector<ConfigParam> make_table() {
       choice(
           "targets.motion", {"static", "random_waypoint"},
           [](Config& c, int i) { c.targets.motion = static_cast<TargetMotion>(i); }, kOptional),
-      number(
-          "targets.speed_mps", 0, 1000, [](Config& c) -> double& { return c.targets.speed_mps; }, kOptional),
+      pair_or_number(
+          "targets.speed_mps", 1e-3, 1000, [](Config& c) -> double& { return c.targets.speed_min_mps; },
+          [](Config& c) -> double& { return c.targets.speed_max_mps; }),
+      ordered_pair(
+          "targets.pause_s", 0, 1e6, false, "[min, max] with min <= max",
+          [](Config& c) -> double& { return c.targets.pause_min_s; },
+          [](Config& c) -> double& { return c.targets.pause_max_s; }, kOptional),
+      number_list(
+          "targets.area_m", 0, 1e6, 4, 4, [](Config& c) -> std::vector<double>& { return c.targets.area_m; },
+          kOptional),
       number("comm.carrier_hz", 1e6, 1e13, [](Config& c) -> double& { return c.comm.carrier_hz; }),
       number("comm.bandwidth_hz", 0, 1e12, [](Config& c) -> double& { return c.comm.bandwidth_hz; }),
       number("comm.noise_dbm", -250, 50, [](Config& c) -> double& { return c.comm.noise_dbm; }),
@@ -175,6 +193,10 @@ void read_config_param(const ConfigParam& param, JsonReader& reader, const std::
       param.numbers(config) = reader.numbers(field, param.min, param.max, param.min_length, param.max_length);
       return;
     case ParamKind::kOrderedPair: {
+      if (param.pair_from_number && reader.has(field) && reader.raw(field).is_number()) {
+        param.number(config) = param.pair_high(config) = reader.number(field, param.min, param.max);
+        return;
+      }
       const auto pair = reader.numbers(field, param.min, param.max, 2, 2);
       if (param.strict_order ? !(pair[0] < pair[1]) : pair[0] > pair[1]) {
         throw ConfigError(reader.key_path(field) + ": expected " + param.order_form);

@@ -22,7 +22,8 @@ enum class ParamKind {
   kInteger,
   // An array of numbers, each in [min, max], of min_length to max_length entries.
   kNumberList,
-  // Two numbers [low, high], each in [min, max], low below high (or equal unless strict).
+  // Two numbers [low, high], each in [min, max], low below high (or equal unless strict);
+  // with pair_from_number also one number v, meaning [v, v].
   kOrderedPair,
   // One name of `choices`.
   kChoice,
@@ -44,6 +45,8 @@ struct ConfigParam {
   // error message names ("[g1, g2] with g1 < g2").
   bool strict_order = false;
   std::string order_form;
+  // True when a pair may also be written as one number v, read as [v, v].
+  bool pair_from_number = false;
   // Allowed names of a choice, in the order of the enum values they select.
   std::vector<std::string> choices;
   // The member it sets, by kind: a number (the low end of a pair), an integer, a list, the

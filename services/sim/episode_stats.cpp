@@ -35,6 +35,10 @@ MeanStd mean_std(const std::vector<double>& values) {
   return s;
 }
 
+double standard_error(const MeanStd& spread, size_t count) {
+  return count > 1 ? spread.std / std::sqrt(static_cast<double>(count - 1)) : 0.0;
+}
+
 nlohmann::json summarize_episodes(const std::string& policy, const std::vector<EpisodeResult>& episodes) {
   std::vector<double> coverage, reward, efficiency, instant, db_sum;
   nlohmann::json rows = nlohmann::json::array();
@@ -55,16 +59,20 @@ nlohmann::json summarize_episodes(const std::string& policy, const std::vector<E
                     {"lost", e.lost},
                     {"steps", e.steps}});
   }
-  const auto c = mean_std(coverage), r = mean_std(reward), f = mean_std(efficiency);
+  const auto c = mean_std(coverage), r = mean_std(reward), f = mean_std(efficiency), i = mean_std(instant);
+  const size_t n = episodes.size();
   return {{"policy", policy},
-          {"episodes", episodes.size()},
+          {"episodes", n},
           {"coverage_mean", c.mean},
           {"coverage_std", c.std},
+          {"coverage_stderr", standard_error(c, n)},
           {"discounted_reward_mean", r.mean},
           {"discounted_reward_std", r.std},
           {"efficiency_mean", f.mean},
           {"efficiency_std", f.std},
-          {"instant_coverage_mean", mean_std(instant).mean},
+          {"instant_coverage_mean", i.mean},
+          {"instant_coverage_std", i.std},
+          {"instant_coverage_stderr", standard_error(i, n)},
           {"reward_db_sum_mean", mean_std(db_sum).mean},
           {"per_episode", rows}};
 }

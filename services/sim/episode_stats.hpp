@@ -52,8 +52,14 @@ struct MeanStd {
 };
 MeanStd mean_std(const std::vector<double>& values);
 
-// The summary object: policy, episodes, coverage_mean/std, discounted_reward_mean/std,
-// efficiency_mean/std, instant_coverage_mean, reward_db_sum_mean, and per-episode rows.
+// Standard error of the mean of `count` values whose population spread is `spread`:
+// the sample standard deviation over sqrt(count), i.e. std / sqrt(count - 1); 0 below 2 values.
+double standard_error(const MeanStd& spread, size_t count);
+
+// The summary object: policy, episodes, coverage_mean/std/stderr, discounted_reward_mean/std,
+// efficiency_mean/std, instant_coverage_mean/std/stderr, reward_db_sum_mean, and per-episode
+// rows. coverage is the share of targets sensed at least once in the episode;
+// instant_coverage the share sensed in each step, averaged over the episode's steps.
 nlohmann::json summarize_episodes(const std::string& policy, const std::vector<EpisodeResult>& episodes);
 
 }  // namespace isac::sim

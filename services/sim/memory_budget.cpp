@@ -38,6 +38,9 @@ double batch_state_bytes(const Model& model, int num_envs) {
   double per_env = element_bytes(s.step) + element_bytes(s.done) + element_bytes(s.rng);
   per_env += M * 3 * element_bytes(s.uav_xyz);
   per_env += q * 3 * element_bytes(s.target_xyz) + q * 2 * element_bytes(s.target_waypoint_xy);
+  if (model.targets_move) {
+    per_env += q * (element_bytes(s.target_speed_mps) + element_bytes(s.target_pause_s) + element_bytes(s.target_rng));
+  }
   per_env += q * (element_bytes(s.target_model) + element_bytes(s.target_rcs_dbsm) + element_bytes(s.covered) +
                   element_bytes(s.target_sensed_now));
   per_env += K * q * element_bytes(s.bs_target_gain);

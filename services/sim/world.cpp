@@ -39,27 +39,63 @@ void update_bs_target_gain(const Model& model, BatchState& s, int env) {
   }
 }
 
-// Moves targets one step along their random waypoints.
-void move_targets(const Model& model, BatchState& s, int env) {
-  const auto& tc = model.config.targets;
-  const int q = model.num_targets;
-  const double step_m = tc.speed_mps * model.config.episode.step_s;
-  Rng& rng = s.rng[env];
-  for (int i = 0; i < q; ++i) {
-    double* p = &s.target_xyz[idx(env, q, i) * 3];
-    double* w = &s.target_waypoint_xy[idx(env, q, i) * 2];
-    const double dx = w[0] - p[0], dy = w[1] - p[1];
-    const double d = std::sqrt(dx * dx + dy * dy);
-    if (d <= step_m) {
-      p[0] = w[0];
-      p[1] = w[1];
-      w[0] = rng.uniform(0, model.config.area.width_m);
-      w[1] = rng.uniform(0, model.config.area.height_m);
-    } else {
-      p[0] += dx / d * step_m;
-      p[1] += dy / d * step_m;
+// Most legs one target may finish within one step; only reached if waypoints coincide with
+// positions (zero-length legs), which a continuous draw makes practically impossible.
+constexpr int kMaxLegsPerStep = 64;
+
+// Starts target i's next random-waypoint leg: a waypoint uniform in the target area, then a
+// speed uniform in targets.speed_mps, both from the target's own generator.
+void start_leg(const Model& model, BatchState& s, size_t i) {
+  const TargetArea& area = model.target_area;
+  const TargetsConfig& tc = model.config.targets;
+  Rng& rng = s.target_rng[i];
+  double* w = &s.target_waypoint_xy[i * 2];
+  w[0] = rng.uniform(area.x_min_m, area.x_max_m);
+  w[1] = rng.uniform(area.y_min_m, area.y_max_m);
+  s.target_speed_mps[i] = rng.uniform(tc.speed_min_mps, tc.speed_max_mps);
+  s.target_pause_s[i] = 0;
+}
+
+// Advances target i by `step_s` seconds of random waypoint: it flies straight at its leg's
+// speed to its waypoint, waits a pause drawn in targets.pause_s there, then starts a new leg;
+// time left over after an arrival or a pause is spent on what follows, within the same step.
+// The altitude stays as placed.
+void advance_target(const Model& model, BatchState& s, size_t i, double step_s) {
+  const TargetsConfig& tc = model.config.targets;
+  double* p = &s.target_xyz[i * 3];
+  const double* w = &s.target_waypoint_xy[i * 2];
+  double left_s = step_s;
+  for (int legs = 0; left_s > 0 && legs < kMaxLegsPerStep; ++legs) {
+    double& pause_s = s.target_pause_s[i];
+    if (pause_s > 0) {
+      const double wait_s = std::min(pause_s, left_s);
+      pause_s -= wait_s;
+      left_s -= wait_s;
+      if (pause_s > 0) return;
+      start_leg(model, s, i);
+      continue;
     }
+    const double speed_mps = s.target_speed_mps[i];
+    const double dx = w[0] - p[0], dy = w[1] - p[1];
+    const double d_m = std::sqrt(dx * dx + dy * dy), reach_m = speed_mps * left_s;
+    if (d_m > reach_m) {
+      p[0] += dx / d_m * reach_m;
+      p[1] += dy / d_m * reach_m;
+      return;
+    }
+    p[0] = w[0];
+    p[1] = w[1];
+    left_s -= d_m / speed_mps;
+    pause_s = s.target_rng[i].uniform(tc.pause_min_s, tc.pause_max_s);
+    if (!(pause_s > 0)) start_leg(model, s, i);
   }
+}
+
+// Moves every target of one environment one step (episode.step_s) along its random waypoints,
+// then recomputes the environment's (BS, target) gains.
+void move_targets(const Model& model, BatchState& s, int env) {
+  const int q = model.num_targets;
+  for (int i = 0; i < q; ++i) advance_target(model, s, idx(env, q, i), model.config.episode.step_s);
   update_bs_target_gain(model, s, env);
 }
 
@@ -277,6 +313,8 @@ Model make_model(const Config& config) {
   double acc = 0;
   for (const auto& t : config.targets.models) m.model_cumulative_share.push_back(acc += t.share);
   m.model_cumulative_share.back() = 1.0;
+  m.target_area = target_area(config);
+  m.targets_move = config.targets.motion == TargetMotion::kRandomWaypoint;
   return m;
 }
 
@@ -292,6 +330,10 @@ BatchState make_batch_state(const Model& model, int num_envs) {
   s.uav_xyz.assign(N * M * 3, 0);
   s.target_xyz.assign(N * q * 3, 0);
   s.target_waypoint_xy.assign(N * q * 2, 0);
+  const size_t moving = model.targets_move ? N * q : 0;
+  s.target_speed_mps.assign(moving, 0);
+  s.target_pause_s.assign(moving, 0);
+  s.target_rng.resize(moving);
   s.target_model.assign(N * q, 0);
   s.target_rcs_dbsm.assign(N * q, 0);
   s.bs_target_gain.assign(N * K * q, 0);
@@ -330,18 +372,24 @@ void reset_env(const Model& model, BatchState& s, int env, uint64_t episode_seed
   rng.reseed(episode_seed);
   s.step[env] = 0;
   s.done[env] = 0;
+  const TargetArea& area = model.target_area;
   for (int i = 0; i < q; ++i) {
     double* p = &s.target_xyz[idx(env, q, i) * 3];
-    p[0] = rng.uniform(0, c.area.width_m);
-    p[1] = rng.uniform(0, c.area.height_m);
+    p[0] = rng.uniform(area.x_min_m, area.x_max_m);
+    p[1] = rng.uniform(area.y_min_m, area.y_max_m);
     p[2] = rng.uniform(c.targets.altitude_min_m, c.targets.altitude_max_m);
     const double u = rng.uniform();
     int tm = 0;
     while (u >= model.model_cumulative_share[tm]) ++tm;
     s.target_model[idx(env, q, i)] = tm;
-    double* w = &s.target_waypoint_xy[idx(env, q, i) * 2];
-    w[0] = rng.uniform(0, c.area.width_m);
-    w[1] = rng.uniform(0, c.area.height_m);
+    // Two draws the world stream has always made here (an earlier layout's waypoint), kept so
+    // that static episodes stay bit-identical; waypoints come from the targets' own generators.
+    rng.uniform();
+    rng.uniform();
+    if (model.targets_move) {
+      s.target_rng[idx(env, q, i)].reseed(target_motion_seed(episode_seed, i));
+      start_leg(model, s, idx(env, q, i));
+    }
   }
   for (int m = 0; m < M; ++m) {
     double* u = &s.uav_xyz[idx(env, M, m) * 3];
@@ -434,7 +482,7 @@ void step_env_parts(const Model& model, BatchState& s, const BatchActions& actio
     u[0] = std::clamp(u[0] + model.move_dx_m[mv], 0.0, c.area.width_m);
     u[1] = std::clamp(u[1] + model.move_dy_m[mv], 0.0, c.area.height_m);
   }
-  if (c.targets.motion == TargetMotion::kRandomWaypoint) move_targets(model, s, env);
+  if (model.targets_move) move_targets(model, s, env);
   timer.lap(move_s);
   // 2. Sense.
   StepMetrics metrics;

@@ -54,6 +54,13 @@ inline uint64_t agent_seed(uint64_t seed, uint64_t episode, uint64_t uav) {
   return derive_seed(seed, episode, uav, 0xA0);
 }
 
+// Seed of target `target`'s own motion generator (random waypoint) in the episode whose
+// world generator is seeded `episode_seed`: targets move without drawing from the world's
+// stream, so static and moving episodes share every other draw.
+inline uint64_t target_motion_seed(uint64_t episode_seed, uint64_t target) {
+  return derive_seed(episode_seed, target, 0, 0x7A);
+}
+
 // Immutable, derived parameters of one scenario.
 struct Model {
   // The validated config it was built from.
@@ -77,6 +84,10 @@ struct Model {
   RadioModel radio;
   // Cumulative shares of the target models, for drawing a model per target.
   std::vector<double> model_cumulative_share;
+  // Where targets are placed and move (targets.area_m, else the whole area).
+  TargetArea target_area;
+  // True when targets move (targets.motion = random_waypoint).
+  bool targets_move = false;
 };
 
 // Builds the derived model of a config.
@@ -114,6 +125,11 @@ struct BatchState {
   std::vector<double> uav_xyz;
   // Target positions [env][target][x, y, z] (m) and random-waypoint goals [env][target][x, y].
   std::vector<double> target_xyz, target_waypoint_xy;
+  // Random waypoint only (empty for static targets), [env][target]: the speed of the current
+  // leg (m/s), the pause still to wait at the waypoint reached (s), and each target's own
+  // generator (seeded with target_motion_seed at reset).
+  std::vector<double> target_speed_mps, target_pause_s;
+  std::vector<Rng> target_rng;
   // Target model index [env][target].
   std::vector<int> target_model;
   // Target RCS drawn this step [env][target] (dBsm).
@@ -187,7 +203,7 @@ void step_env(const Model& model, BatchState& state, const BatchActions& actions
 
 // Seconds spent in each part of step_env, summed over the env-steps it was passed to.
 struct StepProfile {
-  // Action checks and the UAVs' (and moving targets') moves.
+  // Action checks, the UAVs' moves, and the moving targets' moves with their BS-target gains.
   double move_s = 0;
   // RCS draws, the sensing links, the resolution limit and the sensing metrics.
   double sensing_s = 0;

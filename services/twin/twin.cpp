@@ -625,8 +625,9 @@ struct Twin::Impl {
             {run_id, episode, run_seed, sim::episode_world_seed(run_seed, episode), r, missed_in_episode});
       }
       dds::log_line("episode " + std::to_string(episode) + ": coverage " + std::to_string(r.coverage) +
-                    ", discounted reward " + std::to_string(r.discounted_reward) + ", missed " +
-                    std::to_string(missed_in_episode) + " UAV-steps");
+                    ", instant coverage " + std::to_string(r.instant_coverage_mean) + ", discounted reward " +
+                    std::to_string(r.discounted_reward) + ", missed " + std::to_string(missed_in_episode) +
+                    " UAV-steps");
     }
     publish_episode_event(isac::msg::RUN_FINISHED, static_cast<uint32_t>(results.size()), nullptr, 0);
     episode_writer->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(0, 500000000u));

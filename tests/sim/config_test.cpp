@@ -172,6 +172,10 @@ TEST(ConfigParams, EachKeySetsItsOwnMember) {
     if (p.kind == ParamKind::kNumber || p.kind == ParamKind::kInteger) {
       expected = {paper.at(p.key)[0] == mid ? p.min : mid};
       value = expected[0];
+    } else if (p.key == "targets.area_m") {
+      // Four values, a rectangle inside the paper's 1000 m x 1000 m area.
+      expected = {100, 200, 300, 400};
+      value = expected;
     } else {
       expected = {p.min, p.max};
       value = expected;
@@ -212,7 +216,11 @@ TEST(ConfigParams, OptionalKeysAndSectionsKeepTheDefaults) {
   EXPECT_EQ(c.uav.start, defaults.uav.start);
   EXPECT_EQ(c.sensing.min_distance_m, defaults.sensing.min_distance_m);
   EXPECT_EQ(c.targets.motion, defaults.targets.motion);
-  EXPECT_EQ(c.targets.speed_mps, defaults.targets.speed_mps);
+  EXPECT_EQ(c.targets.speed_min_mps, defaults.targets.speed_min_mps);
+  EXPECT_EQ(c.targets.speed_max_mps, defaults.targets.speed_max_mps);
+  EXPECT_EQ(c.targets.pause_min_s, defaults.targets.pause_min_s);
+  EXPECT_EQ(c.targets.pause_max_s, defaults.targets.pause_max_s);
+  EXPECT_TRUE(c.targets.area_m.empty());
   EXPECT_EQ(c.comm.antenna_gain_dbi, 0);
   EXPECT_EQ(c.observation.snr_scale_db, defaults.observation.snr_scale_db);
   EXPECT_EQ(c.reward.mode, RewardMode::kDbAboveThreshold);
@@ -242,6 +250,85 @@ TEST(Config, DuplicateKeyInAFileIsRejected) {
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find(path + ": duplicate key \"width_m\" in area"), std::string::npos) << e.what();
   }
+}
+
+TEST(ConfigParams, TargetMotionKeysReadRangesAndFixedSpeeds) {
+  auto doc = paper_json();
+  doc["targets"]["motion"] = "random_waypoint";
+  doc["targets"]["speed_mps"] = {5, 15};
+  doc["targets"]["pause_s"] = {0, 10};
+  doc["targets"]["area_m"] = {100, 200, 900, 800};
+  Config c = parse_config(doc);
+  EXPECT_EQ(c.targets.speed_min_mps, 5);
+  EXPECT_EQ(c.targets.speed_max_mps, 15);
+  EXPECT_EQ(c.targets.pause_min_s, 0);
+  EXPECT_EQ(c.targets.pause_max_s, 10);
+  const TargetArea a = target_area(c);
+  EXPECT_EQ(a.x_min_m, 100);
+  EXPECT_EQ(a.y_min_m, 200);
+  EXPECT_EQ(a.x_max_m, 900);
+  EXPECT_EQ(a.y_max_m, 800);
+  // One number is a fixed speed (the shipped configs' "speed_mps": 5).
+  doc["targets"]["speed_mps"] = 7;
+  c = parse_config(doc);
+  EXPECT_EQ(c.targets.speed_min_mps, 7);
+  EXPECT_EQ(c.targets.speed_max_mps, 7);
+  // Without targets.area_m the targets fly in the whole area.
+  doc["targets"].erase("area_m");
+  const TargetArea whole = target_area(parse_config(doc));
+  EXPECT_EQ(whole.x_min_m, 0);
+  EXPECT_EQ(whole.y_min_m, 0);
+  EXPECT_EQ(whole.x_max_m, 1000);
+  EXPECT_EQ(whole.y_max_m, 1000);
+}
+
+TEST(ConfigParams, BadTargetMotionValuesNameTheKeyAndTheRange) {
+  const auto error_with = [](const char* key, const json& value) {
+    auto doc = paper_json();
+    doc["targets"]["motion"] = "random_waypoint";
+    doc["targets"][key] = value;
+    return error_of(doc);
+  };
+  EXPECT_NE(error_with("speed_mps", json{15, 5}).find("targets.speed_mps: expected [min, max] with min <= max"),
+            std::string::npos)
+      << error_with("speed_mps", json{15, 5});
+  EXPECT_NE(error_with("speed_mps", 0).find("targets.speed_mps = 0 is out of range [0.001, 1000]"), std::string::npos)
+      << error_with("speed_mps", 0);
+  EXPECT_NE(error_with("speed_mps", json{1, 2, 3}).find("targets.speed_mps"), std::string::npos);
+  EXPECT_NE(error_with("pause_s", json{-1, 3}).find("targets.pause_s"), std::string::npos)
+      << error_with("pause_s", json{-1, 3});
+  EXPECT_NE(error_with("pause_s", json{4, 3}).find("targets.pause_s: expected [min, max] with min <= max"),
+            std::string::npos)
+      << error_with("pause_s", json{4, 3});
+  const std::string outside = error_with("area_m", json{0, 0, 1200, 500});
+  EXPECT_NE(outside.find("targets.area_m = [0, 0, 1200, 500]: expected [x_min, y_min, x_max, y_max] with 0 <= "
+                         "x_min < x_max <= area.width_m (1000) and 0 <= y_min < y_max <= area.height_m (1000)"),
+            std::string::npos)
+      << outside;
+  EXPECT_NE(error_with("area_m", json{500, 0, 400, 500}).find("targets.area_m = [500, 0, 400, 500]"),
+            std::string::npos);
+  EXPECT_NE(error_with("area_m", json{0, 0, 500}).find("targets.area_m"), std::string::npos);
+}
+
+TEST(Config, MovingScenarioIsThePaperWithRandomWaypointTargets) {
+  const Config paper = testing::paper_config();
+  const Config moving = load_config(std::string(ISAC_CONFIG_DIR) + "/moving.json");
+  EXPECT_EQ(moving.targets.motion, TargetMotion::kRandomWaypoint);
+  EXPECT_EQ(moving.targets.speed_min_mps, 5);
+  EXPECT_EQ(moving.targets.speed_max_mps, 15);
+  EXPECT_EQ(moving.targets.pause_min_s, 0);
+  EXPECT_EQ(moving.targets.pause_max_s, 10);
+  // Everything else is the paper's scenario.
+  auto a = moving.source, b = paper.source;
+  a.erase("targets");
+  b.erase("targets");
+  EXPECT_EQ(a, b);
+  auto ta = moving.source["targets"], tb = paper.source["targets"];
+  for (const char* key : {"motion", "speed_mps", "pause_s"}) {
+    ta.erase(key);
+    tb.erase(key);
+  }
+  EXPECT_EQ(ta, tb);
 }
 
 }  // namespace

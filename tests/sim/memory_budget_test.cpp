@@ -22,11 +22,12 @@ double held(const Vector& v) {
 // Bytes of every array of a batch, summed from the allocated vectors themselves.
 double allocated_bytes(const BatchState& s, const BatchActions& a) {
   return held(s.step) + held(s.done) + held(s.rng) + held(s.uav_xyz) + held(s.target_xyz) + held(s.target_waypoint_xy) +
-         held(s.target_model) + held(s.target_rcs_dbsm) + held(s.bs_target_gain) + held(s.covered) +
-         held(s.sensed_link) + held(s.sensed_snr_db) + held(s.sensed_count) + held(s.target_sensed_now) +
-         held(s.tx_power_dbm) + held(s.transmits) + held(s.sinr_db) + held(s.shadowing_db) + held(s.link_status) +
-         held(s.obs) + held(s.adapted) + held(s.metrics) + held(s.scratch_snr) + held(s.scratch_rx_mw) +
-         held(s.scratch_senders) + held(a.move) + held(a.power) + held(a.message);
+         held(s.target_speed_mps) + held(s.target_pause_s) + held(s.target_rng) + held(s.target_model) +
+         held(s.target_rcs_dbsm) + held(s.bs_target_gain) + held(s.covered) + held(s.sensed_link) +
+         held(s.sensed_snr_db) + held(s.sensed_count) + held(s.target_sensed_now) + held(s.tx_power_dbm) +
+         held(s.transmits) + held(s.sinr_db) + held(s.shadowing_db) + held(s.link_status) + held(s.obs) +
+         held(s.adapted) + held(s.metrics) + held(s.scratch_snr) + held(s.scratch_rx_mw) + held(s.scratch_senders) +
+         held(a.move) + held(a.power) + held(a.message);
 }
 
 TEST(MemoryBudget, CountsEveryArrayOfTheBatch) {
@@ -35,15 +36,20 @@ TEST(MemoryBudget, CountsEveryArrayOfTheBatch) {
   config.uav.q_max = 3;
   config.targets.count = 41;
   config.comm.message_size = 5;
-  // All M - 1 messages per receiver, and the 2 strongest (ranking scratch, fewer slots).
-  for (int max_received : {0, 2}) {
-    config.comm.max_received_messages = max_received;
-    const Model model = make_model(config);
-    for (int envs : {1, 3}) {
-      const BatchState s = make_batch_state(model, envs);
-      const BatchActions a = make_batch_actions(model, envs);
-      EXPECT_EQ(batch_state_bytes(model, envs), allocated_bytes(s, a))
-          << envs << " environments, max_received_messages " << max_received;
+  // All M - 1 messages per receiver, and the 2 strongest (ranking scratch, fewer slots);
+  // static targets, and moving ones (their leg state and generators).
+  for (const TargetMotion motion : {TargetMotion::kStatic, TargetMotion::kRandomWaypoint}) {
+    config.targets.motion = motion;
+    for (int max_received : {0, 2}) {
+      config.comm.max_received_messages = max_received;
+      const Model model = make_model(config);
+      for (int envs : {1, 3}) {
+        const BatchState s = make_batch_state(model, envs);
+        const BatchActions a = make_batch_actions(model, envs);
+        EXPECT_EQ(batch_state_bytes(model, envs), allocated_bytes(s, a))
+            << envs << " environments, max_received_messages " << max_received << ", motion "
+            << static_cast<int>(motion);
+      }
     }
   }
 }

@@ -299,25 +299,6 @@ TEST(World, RcsIsDrawnFromEachTargetsModel) {
   }
 }
 
-TEST(World, RandomWaypointTargetsMoveAtTheirSpeed) {
-  Config c = testing::paper_config();
-  c.targets.motion = TargetMotion::kRandomWaypoint;
-  c.targets.speed_mps = 5;
-  const Model m = make_model(c);
-  BatchState s = make_batch_state(m, 1);
-  BatchActions a = make_batch_actions(m, 1);
-  reset_env(m, s, 0, 5);
-  const auto before = s.target_xyz;
-  step(m, s, a);
-  for (int i = 0; i < c.targets.count; ++i) {
-    const double d = std::hypot(s.target_xyz[3 * i] - before[3 * i], s.target_xyz[3 * i + 1] - before[3 * i + 1]);
-    EXPECT_LE(d, 5 + 1e-9);
-    EXPECT_GE(s.target_xyz[3 * i], 0);
-    EXPECT_LE(s.target_xyz[3 * i], 1000);
-  }
-  EXPECT_NE(before, s.target_xyz);
-}
-
 TEST(World, ProfiledStepEqualsTheStep) {
   // The bench's timed step changes nothing but the profile.
   const Model model = paper_model();

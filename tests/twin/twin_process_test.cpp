@@ -80,6 +80,26 @@ TEST(TwinEquivalenceTest, LawnmowerWithAReorderedUavSplitEqualsInProcess) {
   EXPECT_EQ(dds, in_process(config, "lawnmower", 1, 3));
 }
 
+TEST(TwinEquivalenceTest, MovingTargetsOverDdsEqualInProcess) {
+  // config/moving.json's targets: the twin moves them as isac eval does, and its summary
+  // carries the instantaneous coverage (mean, spread, standard error) beside coverage.
+  const std::string config = testing::write_config(
+      {{"episode", {{"max_steps", 40}}},
+       {"targets", {{"motion", "random_waypoint"}, {"speed_mps", {5, 15}}, {"pause_s", {0, 10}}}}});
+  const auto dds = run_over_dds(config, "greedy", {"0,1,2", "3,4"}, 2, 13, nullptr);
+  const auto ref = in_process(config, "greedy", 2, 13);
+  ASSERT_TRUE(dds.is_object()) << dds;
+  EXPECT_EQ(dds, ref) << "over DDS:   " << dds.dump() << "\nin process: " << ref.dump();
+  for (const char* key :
+       {"instant_coverage_mean", "instant_coverage_std", "instant_coverage_stderr", "coverage_stderr"}) {
+    EXPECT_TRUE(dds.contains(key)) << key;
+  }
+  EXPECT_GT(dds["instant_coverage_mean"].get<double>(), 0);
+  // The targets moved: the same seeds with static targets give other episodes.
+  const std::string still = testing::write_config({{"episode", {{"max_steps", 40}}}});
+  EXPECT_NE(in_process(still, "greedy", 2, 13)["per_episode"], ref["per_episode"]);
+}
+
 TEST(TwinEquivalenceTest, SameEpisodesWithTheXmlProfilesLoaded) {
   // Twin and agents read config/qos/isac.xml (FASTRTPS_DEFAULT_PROFILES_FILE) instead of the code defaults.
   const std::string profiles = std::string(ISAC_CONFIG_DIR) + "/qos/isac.xml";

@@ -1,5 +1,6 @@
 // The dashboard in headless Chromium (playwright-core, Debian's /usr/bin/chromium) against a
-// real isac-twin --http with a greedy isac-agent: no console errors; the UAVs move on the map;
+// real isac-twin --http with a greedy isac-agent: no console errors; the UAVs and the moving targets
+// (config/moving.json) move on the map;
 // start, pause, step, resume and reset do what they say, on the page and through the API; a
 // bad parameter shows the API's message next to its field; a short training job's curve grows
 // and its checkpoint is activated (skipped, saying so, while /api/v1/training answers 404);
@@ -114,6 +115,8 @@ function percentile(values, p) {
 }
 
 const paper = JSON.parse(readFileSync(join(sourceDir, 'config', 'paper.json'), 'utf8'));
+// The paper's scenario with random-waypoint targets: the first twin's, so the map must show them moving.
+const moving = JSON.parse(readFileSync(join(sourceDir, 'config', 'moving.json'), 'utf8'));
 const browser = await chromium.launch({
   executablePath: chromiumPath,
   headless: true,
@@ -122,8 +125,8 @@ const browser = await chromium.launch({
 });
 let exitCode = 0;
 try {
-  // ---- 1. the page against a paused twin of the paper scenario ----
-  const paperTwin = await startTwin('paper', paper, ['--paused', '--seed', '5']);
+  // ---- 1. the page against a paused twin of the paper scenario with moving targets ----
+  const paperTwin = await startTwin('moving', moving, ['--paused', '--seed', '5']);
   const { url } = paperTwin;
   const context = await browser.newContext({ viewport: { width: 1280, height: 800 } });
   const page = await context.newPage();
@@ -144,6 +147,7 @@ try {
     return s.step >= 3 || s.episode > 0 ? s : null;
   });
   const before = await page.evaluate(() => window.__isac.map.state?.uavs.map((u) => u.position));
+  const targetsBefore = await page.evaluate(() => window.__isac.map.state?.targets.map((t) => t.position));
   await eventually(async () => (await status(url)).step !== s0.step, 5000);
   await page.click('#btn-pause');
   check(await eventually(async () => (await status(url)).mode === 'paused'), 'Pause: the API reports paused');
@@ -157,6 +161,12 @@ try {
     return p && JSON.stringify(p) !== JSON.stringify(before) ? p : null;
   });
   check(!!before && !!after, 'the UAVs moved on the map (positions of the drawn state changed)');
+  const targetsAfter = await eventually(async () => {
+    const p = await page.evaluate(() => window.__isac.map.state?.targets.map((t) => t.position));
+    return p && JSON.stringify(p) !== JSON.stringify(targetsBefore) ? p : null;
+  });
+  check(!!targetsBefore && targetsBefore.length === moving.targets.count && !!targetsAfter,
+    'the moving targets moved on the map (target positions of the drawn state changed)');
   check(await page.evaluate(() => window.__isac.map.frames > 1), 'the map was drawn more than once');
 
   // Step 3 while paused: the run's step count (GET /api/v1/metrics) grows by exactly 3.
