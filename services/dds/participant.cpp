@@ -126,6 +126,7 @@ fdds::DomainParticipantQos participant_qos(const std::string& name, bool statist
     qos.properties().properties().emplace_back("fastdds.statistics", kStatisticsTopics);
   }
   apply_transport_choice(qos, transport_choice());
+  heartbeat_choice_ms();  // a bad ISAC_DDS_HEARTBEAT_MS is refused before the participant joins
   if (const std::string dir = security_dir(); !dir.empty()) apply_security(qos, dir);
   return qos;
 }

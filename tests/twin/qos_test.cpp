@@ -152,6 +152,52 @@ TEST(QosTest, XmlEndpointProfilesMatchTheCodeDefaults) {
   }
 }
 
+// ISAC_DDS_HEARTBEAT_MS: unset, the writers created keep the profiles' 100 ms heartbeat; set,
+// every reliable writer a Participant creates (twin, agents and monitor all use it) has that
+// period and zero NACK delays, every reliable reader a zero heartbeat response delay, also
+// over a loaded XML profile; best-effort endpoints are untouched; bad values are refused.
+TEST(QosTest, HeartbeatChoiceFromTheEnvironmentIsAppliedToReliableEndpoints) {
+  load_profiles();
+  const auto ms = [](const eprosima::fastrtps::Duration_t& d) { return d.seconds * 1000.0 + d.nanosec / 1e6; };
+  ::unsetenv("ISAC_DDS_HEARTBEAT_MS");
+  EXPECT_EQ(heartbeat_choice_ms(), 0);
+  Participant p(ParticipantOptions{isac::twin::testing::random_domain(), "isac-heartbeat-test", false});
+  for (const int period_ms : {0, 10, 2500}) {
+    if (period_ms > 0) ::setenv("ISAC_DDS_HEARTBEAT_MS", std::to_string(period_ms).c_str(), 1);
+    for (const Channel c : {Channel::kObservation, Channel::kAction, Channel::kState}) {
+      fdds::DataWriter* w = p.writer(c, nullptr, {uav_partition(period_ms)});
+      fdds::DataReader* r = p.reader(c, nullptr, {uav_partition(period_ms)});
+      const fdds::DataWriterQos wq = w->get_qos();
+      const fdds::DataReaderQos rq = r->get_qos();
+      const std::string what = std::string(topic_name(c)) + " with ISAC_DDS_HEARTBEAT_MS " + std::to_string(period_ms);
+      if (!channel_spec(c).reliable) {
+        EXPECT_EQ(wq.reliability().kind, fdds::BEST_EFFORT_RELIABILITY_QOS) << what;
+        EXPECT_EQ(wq.reliable_writer_qos().times, default_writer_qos(c).reliable_writer_qos().times) << what;
+        continue;
+      }
+      EXPECT_DOUBLE_EQ(ms(wq.reliable_writer_qos().times.heartbeatPeriod), period_ms > 0 ? period_ms : kHeartbeatPeriodMs)
+          << what;
+      EXPECT_DOUBLE_EQ(ms(wq.reliable_writer_qos().times.nackResponseDelay), 0.0) << what;
+      EXPECT_DOUBLE_EQ(ms(wq.reliable_writer_qos().times.nackSupressionDuration), 0.0) << what;
+      EXPECT_DOUBLE_EQ(ms(rq.reliable_reader_qos().times.heartbeatResponseDelay), 0.0) << what;
+    }
+  }
+  for (const char* bad : {"0", "10001", "-5", "10ms", "1e3", " 10", "999999999999"}) {
+    ::setenv("ISAC_DDS_HEARTBEAT_MS", bad, 1);
+    try {
+      heartbeat_choice_ms();
+      ADD_FAILURE() << bad << ": accepted";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("ISAC_DDS_HEARTBEAT_MS = " + std::string(bad) + ": expected"),
+                std::string::npos)
+          << e.what();
+      EXPECT_NE(std::string(e.what()).find("[1, 10000]"), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(participant_qos("t", false), std::runtime_error) << bad;
+  }
+  ::unsetenv("ISAC_DDS_HEARTBEAT_MS");
+}
+
 TEST(QosTest, TheStateIsBestEffortAndObservationsReliableKeepLastOne) {
   EXPECT_EQ(default_writer_qos(Channel::kState).reliability().kind, fdds::BEST_EFFORT_RELIABILITY_QOS);
   EXPECT_EQ(default_writer_qos(Channel::kState).history().depth, 1);
