@@ -11,6 +11,7 @@
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 
@@ -127,6 +128,7 @@ fdds::DomainParticipantQos participant_qos(const std::string& name, bool statist
   }
   apply_transport_choice(qos, transport_choice());
   heartbeat_choice_ms();  // a bad ISAC_DDS_HEARTBEAT_MS is refused before the participant joins
+  apply_discovery_server(qos);
   if (const std::string dir = security_dir(); !dir.empty()) apply_security(qos, dir);
   return qos;
 }
@@ -169,6 +171,21 @@ void apply_transport_choice(fdds::DomainParticipantQos& qos, const TransportChoi
   qos.transport().user_transports.push_back(udp);
 }
 
+void apply_discovery_server(fdds::DomainParticipantQos& qos) {
+  const char* env = std::getenv(frtps::DEFAULT_ROS2_MASTER_URI);
+  const std::string text = env ? env : "";
+  auto& discovery = qos.wire_protocol().builtin.discovery_config;
+  if (text.empty() || discovery.discoveryProtocol != eprosima::fastrtps::rtps::DiscoveryProtocol::SIMPLE) return;
+  frtps::RemoteServerList_t servers;
+  if (!frtps::load_environment_server_info(text, servers) || servers.empty()) {
+    throw std::runtime_error(std::string(frtps::DEFAULT_ROS2_MASTER_URI) + " = " + text +
+                             ": expected ADDRESS:PORT[;ADDRESS:PORT...] (the discovery servers, the i-th started "
+                             "with `fastdds discovery -i i`)");
+  }
+  discovery.discoveryProtocol = eprosima::fastrtps::rtps::DiscoveryProtocol::CLIENT;
+  discovery.m_DiscoveryServers = servers;
+}
+
 Participant::Participant(const ParticipantOptions& options) {
   if (options.domain < 0 || options.domain > kMaxDomainId) {
     throw std::runtime_error("domain = " + std::to_string(options.domain) + ": expected a DDS domain id in [0, " +
@@ -184,6 +201,8 @@ Participant::Participant(const ParticipantOptions& options) {
     std::uniform_int_distribution<int> pick(kFirstFreshParticipantId, kLastFreshParticipantId);
     qos.wire_protocol().participant_id = pick(rng);
   }
+  discovery_client_ = qos.wire_protocol().builtin.discovery_config.discoveryProtocol ==
+                      eprosima::fastrtps::rtps::DiscoveryProtocol::CLIENT;
   participant_ = factory->create_participant(options.domain, qos);
   if (!participant_ && options.fresh_participant_id) {
     qos.wire_protocol().participant_id = -1;  // fall back to Fast DDS's choice
@@ -209,6 +228,11 @@ fdds::Topic* Participant::topic(Channel channel) {
   auto it = topics_.find(static_cast<int>(channel));
   if (it != topics_.end()) return it->second;
   fdds::TypeSupport type = type_of(channel);
+  if (discovery_client_) {
+    // fast-discovery-server 2.9.1 crashes on our type objects (see apply_discovery_server).
+    type->auto_fill_type_object(false);
+    type->auto_fill_type_information(false);
+  }
   if (type.register_type(participant_) != RC::RETCODE_OK) {
     throw std::runtime_error(std::string("cannot register the type of ") + topic_name(channel));
   }

@@ -66,6 +66,17 @@ TransportChoice transport_choice();
 // Replaces the transports of `qos` by `choice`'s (nothing for kLoopback).
 void apply_transport_choice(eprosima::fastdds::dds::DomainParticipantQos& qos, const TransportChoice& choice);
 
+// Fast DDS's ROS_DISCOVERY_SERVER ("ADDR:PORT[;ADDR:PORT...]", the i-th entry the server of
+// `fastdds discovery -i i`). Fast DDS 2.9.1 reads it itself for participants with simple
+// discovery; it is applied here explicitly so that a bad value is refused naming the variable
+// and a Participant knows it is a client. When set and `qos` uses simple discovery, `qos`
+// becomes a discovery CLIENT of those servers (no multicast discovery; `isac monitor` is such
+// a client too); unset or empty: nothing changes. A client's topics announce no TypeObject /
+// TypeInformation: Debian's fast-discovery-server 2.9.1 crashes (SIGSEGV in
+// TypeObjectFactory, building a dynamic type of a sequence) on the first endpoint of ours that
+// carries them (measured); local DDS-SQL filters still have the types.
+void apply_discovery_server(eprosima::fastdds::dds::DomainParticipantQos& qos);
+
 // How to create a Participant.
 struct ParticipantOptions {
   // DDS domain id in [0, kMaxDomainId].
@@ -122,6 +133,8 @@ class Participant {
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
   std::map<int, eprosima::fastdds::dds::Topic*> topics_;
+  // A discovery-server client (apply_discovery_server): its topics announce no type objects.
+  bool discovery_client_ = false;
   std::map<std::string, eprosima::fastdds::dds::Publisher*> partitioned_publishers_;
   std::map<std::string, eprosima::fastdds::dds::Subscriber*> partitioned_subscribers_;
 

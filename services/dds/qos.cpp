@@ -83,7 +83,8 @@ int heartbeat_choice_ms() {
 void apply_heartbeat(fdds::DataWriterQos& qos, int period_ms) {
   if (qos.reliability().kind != fdds::RELIABLE_RELIABILITY_QOS) return;
   auto& times = qos.reliable_writer_qos().times;
-  times.heartbeatPeriod = eprosima::fastrtps::Duration_t(period_ms / 1000, static_cast<uint32_t>(period_ms % 1000) * 1000000u);
+  times.heartbeatPeriod =
+      eprosima::fastrtps::Duration_t(period_ms / 1000, static_cast<uint32_t>(period_ms % 1000) * 1000000u);
   times.nackResponseDelay = eprosima::fastrtps::Duration_t(0, 0u);
   times.nackSupressionDuration = eprosima::fastrtps::Duration_t(0, 0u);
 }

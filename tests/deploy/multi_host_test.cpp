@@ -12,9 +12,10 @@
 // asserted. Needs root, `ip` and `iptables`; skipped otherwise.
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
-#include <cstdio>
 #include <csignal>
+#include <cstdio>
 #include <cstdlib>
 #include <functional>
 #include <sstream>
@@ -124,9 +125,12 @@ struct Flight {
 
 // Plays `episodes` episodes of `config` with seed `seed` across the hosts (twin in host 1,
 // agents for UAVs 0-2 in host 2 and 3-4 in host 3), every program with the extra environment
-// `env`; expects clean exits and no missed action.
+// `env` (the twin also `twin_env`, later entries winning); expects clean exits and no missed
+// action.
 Flight fly(const Hosts& hosts, const std::string& domain, const std::string& config, int episodes, int seed,
-           const Env& env = {}) {
+           const Env& env = {}, const Env& twin_env = {}) {
+  Env for_twin = env;
+  for_twin.insert(for_twin.end(), twin_env.begin(), twin_env.end());
   auto first = start_in(hosts, 2, ISAC_AGENT_EXE,
                         {"--policy", "greedy", "--uav", "0,1,2", "--domain", domain, "--once"}, "agent_a", env);
   auto second = start_in(hosts, 3, ISAC_AGENT_EXE, {"--policy", "greedy", "--uav", "3,4", "--domain", domain, "--once"},
@@ -134,7 +138,7 @@ Flight fly(const Hosts& hosts, const std::string& domain, const std::string& con
   auto twin = start_in(hosts, 1, ISAC_TWIN_EXE,
                        {"--config", config, "--domain", domain, "--episodes", std::to_string(episodes), "--seed",
                         std::to_string(seed), "--deadline-ms", "10000", "--join-timeout-ms", "60000"},
-                       "twin", env);
+                       "twin", for_twin);
   EXPECT_EQ(twin->wait(300s), 0) << twin->err();
   EXPECT_EQ(first->wait(30s), 0) << first->err();
   EXPECT_EQ(second->wait(30s), 0) << second->err();
@@ -235,6 +239,7 @@ TEST(MultiHostTest, AFiveSecondLinkCutIsHoveredOverCountedAndRecoveredFrom) {
   const int max_steps = 64;
   const std::string config = testing::write_config({{"episode", {{"max_steps", max_steps}, {"step_s", 0.25}}}});
   auto monitor = start_in(hosts, 1, ISAC_CLI_EXE, {"monitor", "--domain", domain}, "monitor");
+  std::this_thread::sleep_for(1s);  // not needed for correctness: the monitor then sees more steps
   auto first = start_in(hosts, 2, ISAC_AGENT_EXE,
                         {"--policy", "greedy", "--uav", "0,1,2", "--domain", domain, "--once"}, "agent_a");
   auto second = start_in(hosts, 3, ISAC_AGENT_EXE, {"--policy", "greedy", "--uav", "3,4", "--domain", domain, "--once"},
@@ -262,7 +267,7 @@ TEST(MultiHostTest, AFiveSecondLinkCutIsHoveredOverCountedAndRecoveredFrom) {
   poll_until([] { return false; }, 5s);
   for (const std::string& rule : cut) ASSERT_EQ(hosts.in(Hosts::host(3), "iptables -D " + rule), 0);
   const auto restored_at = std::chrono::steady_clock::now();
-  poll_until([&] { return seen.size() >= static_cast<size_t>(max_steps); }, 120s);
+  poll_until([&] { return !seen.empty() && seen.back().state.value("step", -1) >= max_steps; }, 120s);
   ASSERT_EQ(twin->wait(60s), 0) << twin->err();
   EXPECT_EQ(first->wait(30s), 0) << first->err();
   EXPECT_EQ(second->wait(30s), 0) << second->err();
@@ -273,8 +278,22 @@ TEST(MultiHostTest, AFiveSecondLinkCutIsHoveredOverCountedAndRecoveredFrom) {
   EXPECT_EQ(summary.value("episodes", -1), 1) << summary.dump();
   EXPECT_EQ(counters.value("steps", -1), max_steps) << counters.dump();
 
-  // Every step's state was seen (the monitor shares the twin's host: no loss there).
-  ASSERT_EQ(seen.size(), static_cast<size_t>(max_steps)) << monitor->out();
+  // The steps' states (the episode's reset state, step 0, left out): from the first one the
+  // monitor saw (it may join a few steps late) every step up to the last, each once (the
+  // monitor shares the twin's host: no loss there), long before the cut.
+  seen.erase(
+      std::remove_if(seen.begin(), seen.end(), [](const SeenState& s) { return s.state.value("step", -1) == 0; }),
+      seen.end());
+  ASSERT_FALSE(seen.empty());
+  const int first_step = seen.front().state.value("step", -1);
+  for (size_t i = 0; i < seen.size(); ++i) {
+    ASSERT_EQ(seen[i].state.value("step", -1), first_step + static_cast<int>(i)) << "a step's state was not seen";
+  }
+  ASSERT_EQ(seen.back().state.value("step", -1), max_steps);
+  // UAV-steps missed before the first state seen (none: the cut came later).
+  const nlohmann::json& first_state = seen.front().state;
+  EXPECT_EQ(first_state["counters"].value("missed_actions", -1) - first_state["metrics"].value("missed_actions", -1),
+            0);
   int missed_sum = 0, missed_steps = 0, missed_before_cut = 0;
   int recovered = -1;  // index of the first on-time step seen after the restore
   std::vector<int> late_after_recovery;
@@ -296,6 +315,7 @@ TEST(MultiHostTest, AFiveSecondLinkCutIsHoveredOverCountedAndRecoveredFrom) {
   EXPECT_EQ(missed_before_cut, 0);
   // The cut outlasts many 250 ms steps: UAVs 3 and 4 miss at least one whole step.
   EXPECT_GE(missed_sum, 2);
+  // The twin's total is exactly the UAV-steps its states showed as missed.
   EXPECT_EQ(counters.value("missed_actions", -1), missed_sum) << counters.dump();
   ASSERT_GE(recovered, 0) << "no on-time step after the restore";
   EXPECT_TRUE(late_after_recovery.empty()) << "late steps after the recovery: " << nlohmann::json(late_after_recovery);
@@ -310,7 +330,7 @@ TEST(MultiHostTest, AFiveSecondLinkCutIsHoveredOverCountedAndRecoveredFrom) {
 // With multicast dropped in every host (iptables, 224.0.0.0/4 in and out), the twin and the
 // agents never meet on their own (the twin hears no action); with a Fast DDS discovery server
 // (`fastdds discovery`, in the twin's host) and ROS_DISCOVERY_SERVER set for every program
-// they fly as in-process, and `isac monitor` (another client) sees the state.
+// they fly as in-process, and `isac monitor` (another client) sees the run's events.
 TEST(MultiHostTest, WithMulticastBlockedTheyMeetThroughADiscoveryServer) {
   if (!can_make_namespaces()) GTEST_SKIP() << "needs root, ip and iptables to make network namespaces";
   if (sh("command -v fastdds") != 0) GTEST_SKIP() << "needs fastdds (Debian's fastdds-tools)";
@@ -325,10 +345,10 @@ TEST(MultiHostTest, WithMulticastBlockedTheyMeetThroughADiscoveryServer) {
   const std::string config = testing::write_config({{"episode", {{"max_steps", 30}}}});
   {
     // No server: nobody is discovered, every UAV-step is missed.
-    auto first = start_in(hosts, 2, ISAC_AGENT_EXE, {"--policy", "greedy", "--uav", "0,1,2", "--domain", domain},
-                          "agent_a");
-    auto second = start_in(hosts, 3, ISAC_AGENT_EXE, {"--policy", "greedy", "--uav", "3,4", "--domain", domain},
-                           "agent_b");
+    auto first =
+        start_in(hosts, 2, ISAC_AGENT_EXE, {"--policy", "greedy", "--uav", "0,1,2", "--domain", domain}, "agent_a");
+    auto second =
+        start_in(hosts, 3, ISAC_AGENT_EXE, {"--policy", "greedy", "--uav", "3,4", "--domain", domain}, "agent_b");
     auto twin = start_in(hosts, 1, ISAC_TWIN_EXE,
                          {"--config", config, "--domain", domain, "--episodes", "1", "--seed", "9", "--deadline-ms",
                           "100", "--join-timeout-ms", "5000"},
@@ -339,18 +359,29 @@ TEST(MultiHostTest, WithMulticastBlockedTheyMeetThroughADiscoveryServer) {
     EXPECT_EQ(counters.value("missed_actions", -1), 5 * 30) << counters.dump();
   }
   const std::string server = hosts.address(1) + ":11811";
-  auto discovery = start_in(hosts, 1, "/usr/bin/fastdds", {"discovery", "-i", "0", "-l", hosts.address(1), "-p", "11811"},
-                            "discovery");
+  auto discovery = start_in(hosts, 1, "/usr/bin/fastdds",
+                            {"discovery", "-i", "0", "-l", hosts.address(1), "-p", "11811"}, "discovery");
+  for (int i = 0; i < 100 && hosts.in(Hosts::host(1), "sh -c 'ss -lun | grep -q :11811'") != 0; ++i) {
+    std::this_thread::sleep_for(100ms);  // until the server listens (the clients would retry anyway)
+  }
   const Env client = {"ROS_DISCOVERY_SERVER=" + server};
-  auto monitor = start_in(hosts, 2, ISAC_CLI_EXE, {"monitor", "--domain", domain, "--count", "3", "--field", "step"},
-                          "monitor", client);
-  const Flight f = fly(hosts, domain, config, 2, 9, client);
+  // The monitor (another client, in an agent's host) prints the run's episode events: durable,
+  // so they reach it whenever it matches the twin; the state stream is volatile and this
+  // 60-step run can be over before the monitor has matched.
+  auto monitor =
+      start_in(hosts, 2, ISAC_CLI_EXE, {"monitor", "--domain", domain, "--events", "--count", "3", "--field", "step"},
+               "monitor", client);
+  // The twin shares its host with the server, which sends to local participants on 127.0.0.1
+  // (Fast DDS turns a local address into loopback when loopback is allowed to it): the twin
+  // listens on every interface of its host (measured: with udp:<its address> only, the server
+  // answered into 127.0.0.1 and the twin never matched the agents).
+  const Flight f = fly(hosts, domain, config, 2, 9, client, {"ISAC_DDS_TRANSPORT=udp"});
   EXPECT_EQ(f.summary, testing::in_process(config, "greedy", 2, 9));
-  EXPECT_EQ(monitor->wait(30s), 0) << monitor->err();
+  EXPECT_EQ(monitor->wait(30s), 0) << monitor->err() << monitor->out() << discovery->out() << discovery->err();
   std::stringstream lines(monitor->out());
   int count = 0;
-  for (std::string line; std::getline(lines, line);) count += line.find("\"step\"") != std::string::npos;
-  EXPECT_EQ(count, 3) << monitor->out();
+  for (std::string line; std::getline(lines, line);) count += line.find("\"episode_started\"") != std::string::npos;
+  EXPECT_GE(count, 1) << monitor->out();
   std::printf("through the discovery server %s: step latency %s\n", server.c_str(), f.latency.dump().c_str());
   discovery->kill(SIGINT);
   discovery->wait(5s);

@@ -175,7 +175,8 @@ TEST(QosTest, HeartbeatChoiceFromTheEnvironmentIsAppliedToReliableEndpoints) {
         EXPECT_EQ(wq.reliable_writer_qos().times, default_writer_qos(c).reliable_writer_qos().times) << what;
         continue;
       }
-      EXPECT_DOUBLE_EQ(ms(wq.reliable_writer_qos().times.heartbeatPeriod), period_ms > 0 ? period_ms : kHeartbeatPeriodMs)
+      EXPECT_DOUBLE_EQ(ms(wq.reliable_writer_qos().times.heartbeatPeriod),
+                       period_ms > 0 ? period_ms : kHeartbeatPeriodMs)
           << what;
       EXPECT_DOUBLE_EQ(ms(wq.reliable_writer_qos().times.nackResponseDelay), 0.0) << what;
       EXPECT_DOUBLE_EQ(ms(wq.reliable_writer_qos().times.nackSupressionDuration), 0.0) << what;
