@@ -179,24 +179,26 @@ TEST(MultiHostTest, TwinAndAgentsOnThreeHostsFlyAsInProcessAlsoWith20PercentLoss
               lossy.latency.dump().c_str());
 }
 
-// 50 % loss without the option, and 0, 20 and 50 % with a 10 ms heartbeat
+// 0, 20 and 50 % loss, each with the default heartbeat (100 ms) and with a 10 ms one
 // (ISAC_DDS_HEARTBEAT_MS=10 for the twin and the agents): every run still equals the
-// in-process one (the 10 s deadline is never reached); the latencies are printed.
-TEST(MultiHostTest, At50PercentLossAndWithA10MsHeartbeatTheyStillFlyAsInProcess) {
+// in-process one (the 10 s deadline is never reached); the latencies are printed (the table
+// of docs/deploy.md). About 3-4 minutes on 2 busy cores: a CTest of its own.
+TEST(MultiHostTest, At0To50PercentLossWithAndWithoutA10MsHeartbeatTheyFlyAsInProcess) {
   if (!can_make_namespaces()) GTEST_SKIP() << "needs root, ip and iptables to make network namespaces";
   const int domain = testing::random_domain();
   Hosts hosts(domain);
   ASSERT_TRUE(hosts.ok()) << "could not make the namespaces and the bridge";
-  const std::string config = testing::write_config({{"episode", {{"max_steps", 30}}}});
-  const nlohmann::json expected = testing::in_process(config, "greedy", 2, 9);
+  // One episode of 100 steps: the run's first step, which waits for the agents to be
+  // discovered, is then above the p99 (99th of 100 steps).
+  const std::string config = testing::write_config({{"episode", {{"max_steps", 100}}}});
+  const nlohmann::json expected = testing::in_process(config, "greedy", 1, 9);
   const Env heartbeat = {"ISAC_DDS_HEARTBEAT_MS=10"};
   std::string report;
   for (const int percent : {0, 20, 50}) {
     remove_loss(hosts);
     if (percent > 0) add_loss(hosts, percent);
     for (const bool with_heartbeat : {false, true}) {
-      if (!with_heartbeat && percent < 50) continue;  // the test above measures those
-      const Flight f = fly(hosts, std::to_string(domain), config, 2, 9, with_heartbeat ? heartbeat : Env{});
+      const Flight f = fly(hosts, std::to_string(domain), config, 1, 9, with_heartbeat ? heartbeat : Env{});
       EXPECT_EQ(f.summary, expected) << percent << " % loss, heartbeat option " << with_heartbeat;
       report += "\n  " + std::to_string(percent) + " % loss, " +
                 (with_heartbeat ? "ISAC_DDS_HEARTBEAT_MS=10" : "default heartbeat (100 ms)") + ": " + f.latency.dump() +
