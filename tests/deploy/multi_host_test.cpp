@@ -182,7 +182,7 @@ TEST(MultiHostTest, TwinAndAgentsOnThreeHostsFlyAsInProcessAlsoWith20PercentLoss
 // 0, 20 and 50 % loss, each with the default heartbeat (100 ms) and with a 10 ms one
 // (ISAC_DDS_HEARTBEAT_MS=10 for the twin and the agents): every run still equals the
 // in-process one (the 10 s deadline is never reached); the latencies are printed (the table
-// of docs/deploy.md). About 3-4 minutes on 2 busy cores: a CTest of its own.
+// of docs/deploy.md). About 2 minutes on 2 busy cores (125 s measured): a CTest of its own.
 TEST(MultiHostTest, At0To50PercentLossWithAndWithoutA10MsHeartbeatTheyFlyAsInProcess) {
   if (!can_make_namespaces()) GTEST_SKIP() << "needs root, ip and iptables to make network namespaces";
   const int domain = testing::random_domain();

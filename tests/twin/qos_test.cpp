@@ -4,6 +4,7 @@
 #include "services/dds/qos.hpp"
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <gtest/gtest.h>
@@ -197,6 +198,39 @@ TEST(QosTest, HeartbeatChoiceFromTheEnvironmentIsAppliedToReliableEndpoints) {
     EXPECT_THROW(participant_qos("t", false), std::runtime_error) << bad;
   }
   ::unsetenv("ISAC_DDS_HEARTBEAT_MS");
+}
+
+// ROS_DISCOVERY_SERVER: unset, simple discovery; set, the participant QoS is a discovery
+// CLIENT of the listed servers (the i-th entry with server id i's GUID prefix); a value that
+// does not parse is refused naming the variable.
+TEST(QosTest, DiscoveryServerFromTheEnvironmentMakesAClient) {
+  using eprosima::fastrtps::rtps::DiscoveryProtocol;
+  ::unsetenv("ROS_DISCOVERY_SERVER");
+  fdds::DomainParticipantQos qos = default_participant_qos("t");
+  apply_discovery_server(qos);
+  EXPECT_EQ(qos.wire_protocol().builtin.discovery_config.discoveryProtocol, DiscoveryProtocol::SIMPLE);
+  ::setenv("ROS_DISCOVERY_SERVER", "10.0.0.1:11811;10.0.0.2:11900", 1);
+  qos = default_participant_qos("t");
+  apply_discovery_server(qos);
+  const auto& discovery = qos.wire_protocol().builtin.discovery_config;
+  EXPECT_EQ(discovery.discoveryProtocol, DiscoveryProtocol::CLIENT);
+  ASSERT_EQ(discovery.m_DiscoveryServers.size(), 2u);
+  const auto& first = discovery.m_DiscoveryServers.front();
+  ASSERT_FALSE(first.metatrafficUnicastLocatorList.empty());
+  EXPECT_EQ(first.metatrafficUnicastLocatorList.begin()->port, 11811u);
+  eprosima::fastrtps::rtps::GuidPrefix_t server0;
+  ASSERT_TRUE(eprosima::fastrtps::rtps::get_server_client_default_guidPrefix(0, server0));
+  EXPECT_EQ(first.guidPrefix, server0);
+  ::setenv("ROS_DISCOVERY_SERVER", "not an address:port", 1);
+  qos = default_participant_qos("t");
+  try {
+    apply_discovery_server(qos);
+    ADD_FAILURE() << "a bad ROS_DISCOVERY_SERVER was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("ROS_DISCOVERY_SERVER = not an address:port: expected"), std::string::npos)
+        << e.what();
+  }
+  ::unsetenv("ROS_DISCOVERY_SERVER");
 }
 
 TEST(QosTest, TheStateIsBestEffortAndObservationsReliableKeepLastOne) {
