@@ -4,6 +4,7 @@
 #include "services/dds/qos.hpp"
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <gtest/gtest.h>
@@ -150,6 +151,86 @@ TEST(QosTest, XmlEndpointProfilesMatchTheCodeDefaults) {
               cr.reliable_reader_qos().times.heartbeatResponseDelay)
         << reader_profile_name(c);
   }
+}
+
+// ISAC_DDS_HEARTBEAT_MS: unset, the writers created keep the profiles' 100 ms heartbeat; set,
+// every reliable writer a Participant creates (twin, agents and monitor all use it) has that
+// period and zero NACK delays, every reliable reader a zero heartbeat response delay, also
+// over a loaded XML profile; best-effort endpoints are untouched; bad values are refused.
+TEST(QosTest, HeartbeatChoiceFromTheEnvironmentIsAppliedToReliableEndpoints) {
+  load_profiles();
+  const auto ms = [](const eprosima::fastrtps::Duration_t& d) { return d.seconds * 1000.0 + d.nanosec / 1e6; };
+  ::unsetenv("ISAC_DDS_HEARTBEAT_MS");
+  EXPECT_EQ(heartbeat_choice_ms(), 0);
+  Participant p(ParticipantOptions{isac::twin::testing::random_domain(), "isac-heartbeat-test", false});
+  for (const int period_ms : {0, 10, 2500}) {
+    if (period_ms > 0) ::setenv("ISAC_DDS_HEARTBEAT_MS", std::to_string(period_ms).c_str(), 1);
+    for (const Channel c : {Channel::kObservation, Channel::kAction, Channel::kState}) {
+      fdds::DataWriter* w = p.writer(c, nullptr, {uav_partition(period_ms)});
+      fdds::DataReader* r = p.reader(c, nullptr, {uav_partition(period_ms)});
+      const fdds::DataWriterQos wq = w->get_qos();
+      const fdds::DataReaderQos rq = r->get_qos();
+      const std::string what = std::string(topic_name(c)) + " with ISAC_DDS_HEARTBEAT_MS " + std::to_string(period_ms);
+      if (!channel_spec(c).reliable) {
+        EXPECT_EQ(wq.reliability().kind, fdds::BEST_EFFORT_RELIABILITY_QOS) << what;
+        EXPECT_EQ(wq.reliable_writer_qos().times, default_writer_qos(c).reliable_writer_qos().times) << what;
+        continue;
+      }
+      EXPECT_DOUBLE_EQ(ms(wq.reliable_writer_qos().times.heartbeatPeriod),
+                       period_ms > 0 ? period_ms : kHeartbeatPeriodMs)
+          << what;
+      EXPECT_DOUBLE_EQ(ms(wq.reliable_writer_qos().times.nackResponseDelay), 0.0) << what;
+      EXPECT_DOUBLE_EQ(ms(wq.reliable_writer_qos().times.nackSupressionDuration), 0.0) << what;
+      EXPECT_DOUBLE_EQ(ms(rq.reliable_reader_qos().times.heartbeatResponseDelay), 0.0) << what;
+    }
+  }
+  for (const char* bad : {"0", "10001", "-5", "10ms", "1e3", " 10", "999999999999"}) {
+    ::setenv("ISAC_DDS_HEARTBEAT_MS", bad, 1);
+    try {
+      heartbeat_choice_ms();
+      ADD_FAILURE() << bad << ": accepted";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("ISAC_DDS_HEARTBEAT_MS = " + std::string(bad) + ": expected"),
+                std::string::npos)
+          << e.what();
+      EXPECT_NE(std::string(e.what()).find("[1, 10000]"), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(participant_qos("t", false), std::runtime_error) << bad;
+  }
+  ::unsetenv("ISAC_DDS_HEARTBEAT_MS");
+}
+
+// ROS_DISCOVERY_SERVER: unset, simple discovery; set, the participant QoS is a discovery
+// CLIENT of the listed servers (the i-th entry with server id i's GUID prefix); a value that
+// does not parse is refused naming the variable.
+TEST(QosTest, DiscoveryServerFromTheEnvironmentMakesAClient) {
+  using eprosima::fastrtps::rtps::DiscoveryProtocol;
+  ::unsetenv("ROS_DISCOVERY_SERVER");
+  fdds::DomainParticipantQos qos = default_participant_qos("t");
+  apply_discovery_server(qos);
+  EXPECT_EQ(qos.wire_protocol().builtin.discovery_config.discoveryProtocol, DiscoveryProtocol::SIMPLE);
+  ::setenv("ROS_DISCOVERY_SERVER", "10.0.0.1:11811;10.0.0.2:11900", 1);
+  qos = default_participant_qos("t");
+  apply_discovery_server(qos);
+  const auto& discovery = qos.wire_protocol().builtin.discovery_config;
+  EXPECT_EQ(discovery.discoveryProtocol, DiscoveryProtocol::CLIENT);
+  ASSERT_EQ(discovery.m_DiscoveryServers.size(), 2u);
+  const auto& first = discovery.m_DiscoveryServers.front();
+  ASSERT_FALSE(first.metatrafficUnicastLocatorList.empty());
+  EXPECT_EQ(first.metatrafficUnicastLocatorList.begin()->port, 11811u);
+  eprosima::fastrtps::rtps::GuidPrefix_t server0;
+  ASSERT_TRUE(eprosima::fastrtps::rtps::get_server_client_default_guidPrefix(0, server0));
+  EXPECT_EQ(first.guidPrefix, server0);
+  ::setenv("ROS_DISCOVERY_SERVER", "not an address:port", 1);
+  qos = default_participant_qos("t");
+  try {
+    apply_discovery_server(qos);
+    ADD_FAILURE() << "a bad ROS_DISCOVERY_SERVER was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("ROS_DISCOVERY_SERVER = not an address:port: expected"), std::string::npos)
+        << e.what();
+  }
+  ::unsetenv("ROS_DISCOVERY_SERVER");
 }
 
 TEST(QosTest, TheStateIsBestEffortAndObservationsReliableKeepLastOne) {
