@@ -45,10 +45,19 @@ inline int random_domain() { return test_support::reserve_dds_domain(1, 200); }
 // Two distinct random domains.
 inline std::pair<int, int> two_random_domains() { return {random_domain(), random_domain()}; }
 
-// A unique path in the test temp folder.
+// A unique path in the test temp folder. The pid alone repeats (pids wrap at pid_max, 32768
+// here, and earlier tests' folders stay in TempDir: a twin's --data folder reused that way held
+// an earlier process's run), so a random tag drawn once per process is part of the name.
 inline std::string temp_path(const std::string& stem) {
   static int counter = 0;
-  return ::testing::TempDir() + "/" + stem + "_" + std::to_string(getpid()) + "_" + std::to_string(++counter);
+  static const std::string process_tag = [] {
+    std::random_device device;
+    std::ostringstream tag;
+    tag << std::hex << device() << device();
+    return tag.str();
+  }();
+  return ::testing::TempDir() + "/" + stem + "_" + std::to_string(getpid()) + "_" + process_tag + "_" +
+         std::to_string(++counter);
 }
 
 // Writes the paper scenario with `patch` merged into it (JSON merge patch); returns its path.
