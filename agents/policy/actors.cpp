@@ -15,12 +15,15 @@ struct RowCore {
     torch::InferenceMode guard;
     states = this->net->zero_states(rows, slots);
     previous_move.assign(rows, -1);
+    step.assign(rows, 0);
+    uav.assign(rows, 0);
     input.assign(static_cast<size_t>(rows) * this->net->config().input_size(), 0.0f);
   }
-  // Zeroes rows [first, first + count) (states, and no previous move).
+  // Zeroes rows [first, first + count) (states, no previous move, step 0).
   void reset_rows(int64_t first, int64_t count) {
     torch::InferenceMode guard;
     std::fill(previous_move.begin() + first, previous_move.begin() + first + count, -1);
+    std::fill(step.begin() + first, step.begin() + first + count, 0);
     states.obs_h.narrow(0, first, count).zero_();
     states.obs_c.narrow(0, first, count).zero_();
     if (slots > 0) {
@@ -29,13 +32,15 @@ struct RowCore {
     }
   }
   // obs [rows][obs_size], adapted [rows][slots][adapted_size_of(s)] -> logits [rows][head_width(P)],
-  // message [rows][s].
+  // message [rows][s]; every row's step advances by one.
   void forward(const float* obs, const float* adapted, float* logits, float* message) {
     torch::InferenceMode guard;
     const PolicyConfig& c = net->config();
     const int in = c.input_size();
     for (int64_t r = 0; r < rows; ++r) {
-      write_input_row(c, obs + r * c.obs_size, previous_move[r], &input[static_cast<size_t>(r) * in]);
+      write_input_row(c, obs + r * c.obs_size, InputContext{previous_move[r], step[r], uav[r]},
+                      &input[static_cast<size_t>(r) * in]);
+      ++step[r];
     }
     net->step_raw(input.data(), adapted, static_cast<int>(rows), static_cast<int>(slots),
                   states.obs_h.data_ptr<float>(), states.obs_c.data_ptr<float>(),
@@ -45,8 +50,9 @@ struct RowCore {
   Network net;
   int64_t rows, slots;
   LstmStates states;
-  // Each row's previous move (-1 at the episode start) and the encoder input of the last step.
-  std::vector<int> previous_move;
+  // Each row's previous move (-1 at the episode start), episode step, UAV index, and the
+  // encoder input of the last step.
+  std::vector<int> previous_move, step, uav;
   std::vector<float> input;
   // Work buffers of NetworkImpl::step_raw.
   std::vector<float> scratch;
@@ -74,6 +80,7 @@ BatchActor::BatchActor(const Policy& policy, const sim::Model& model, int num_en
   policy.check_compatible(model);
   const int rows = num_envs * num_uavs_;
   core_ = std::make_unique<Core>(policy.impl()->network, rows, slots_);
+  for (int r = 0; r < rows; ++r) core_->uav[r] = r % num_uavs_;
   rngs_.resize(rows);
   has_previous_.assign(num_envs, 0);
   adapted_.assign(static_cast<size_t>(rows) * slots_ * model.adapted_size, 0.0f);
@@ -141,6 +148,7 @@ UavActor::~UavActor() = default;
 
 void UavActor::reset(uint64_t seed, uint64_t episode, int uav) {
   core_->reset_rows(0, 1);
+  core_->uav[0] = uav;
   rng_.reseed(sim::agent_seed(seed, episode, uav));
 }
 
@@ -186,6 +194,9 @@ void UavGroupActor::reset(uint64_t seed, uint64_t episode, int uav) {
       grown->states.msg_c.narrow(0, 0, old_rows * slots_).copy_(core_->states.msg_c);
     }
     std::copy(core_->previous_move.begin(), core_->previous_move.end(), grown->previous_move.begin());
+    std::copy(core_->step.begin(), core_->step.end(), grown->step.begin());
+    std::copy(core_->uav.begin(), core_->uav.end(), grown->uav.begin());
+    grown->uav[old_rows] = uav;
     core_ = std::move(grown);
     row_uav_.push_back(uav);
     rngs_.emplace_back();
@@ -230,6 +241,7 @@ void UavGroupActor::act(std::span<const int> uavs, const float* obs, const float
     core_->forward(obs_rows_.data(), adapted_rows_.data(), logits_.data(), messages_.data());
     for (int r = 0; r < rows; ++r) {
       if (present[r]) continue;
+      --core_->step[r];
       core_->states.obs_h.narrow(0, r, 1).copy_(saved.obs_h.narrow(0, r, 1));
       core_->states.obs_c.narrow(0, r, 1).copy_(saved.obs_c.narrow(0, r, 1));
       if (slots_ > 0) {

@@ -100,6 +100,14 @@ PolicyConfig CheckpointReader::policy_config() const {
     }
     c.previous_move = p.at("previous_move").get<bool>();
   }
+  // Inputs added later: absent in older checkpoints, which have neither.
+  if (p.contains("step_fraction_steps")) c.step_fraction_steps = policy_size(p, path_, "step_fraction_steps", 0);
+  if (p.contains("uav_index")) {
+    if (!p.at("uav_index").is_boolean()) {
+      throw std::runtime_error(path_ + ": policy.uav_index = " + p.at("uav_index").dump() + ": expected true or false");
+    }
+    c.uav_index = p.at("uav_index").get<bool>();
+  }
   return c;
 }
 
@@ -169,6 +177,7 @@ void Policy::check_compatible(const sim::Model& model) const {
   compare("obs_size", c.obs_size, model.obs_size);
   compare("message_size", c.message_size, model.message_size);
   compare("num_powers", c.num_powers, model.num_powers);
+  if (c.uav_index) compare("num_uavs (with policy.uav_index)", c.num_uavs, model.num_uavs);
   if (!mismatches.empty()) {
     throw std::invalid_argument((impl_->source.empty() ? std::string("fresh policy") : impl_->source) + ": " +
                                 mismatches);

@@ -30,27 +30,46 @@ PolicyConfig parse_policy_config(const sim::Config& config) {
                            ": must divide comm.message_size = " + std::to_string(p.message_size));
   }
   p.decoder_hidden = r.integer_or("decoder_hidden", 64, 1, 4096);
-  if (r.has("previous_move")) {
-    const nlohmann::json& v = r.raw("previous_move");
-    if (!v.is_boolean()) throw sim::ConfigError("policy.previous_move: expected true or false");
-    p.previous_move = v.get<bool>();
-  }
+  const auto flag = [&r](const char* key) {
+    if (!r.has(key)) return false;
+    const nlohmann::json& v = r.raw(key);
+    if (!v.is_boolean()) throw sim::ConfigError(std::string("policy.") + key + ": expected true or false");
+    return v.get<bool>();
+  };
+  p.previous_move = flag("previous_move");
+  p.step_fraction_steps = flag("step_fraction") ? config.episode.max_steps : 0;
+  p.uav_index = flag("uav_index");
   r.finish();
   return p;
 }
 
 nlohmann::json policy_config_json(const PolicyConfig& c) {
-  return {{"obs_size", c.obs_size},          {"message_size", c.message_size}, {"num_powers", c.num_powers},
-          {"num_uavs", c.num_uavs},          {"heads", c.num_heads},           {"decoder_hidden", c.decoder_hidden},
-          {"previous_move", c.previous_move}};
+  nlohmann::json out = {
+      {"obs_size", c.obs_size},          {"message_size", c.message_size}, {"num_powers", c.num_powers},
+      {"num_uavs", c.num_uavs},          {"heads", c.num_heads},           {"decoder_hidden", c.decoder_hidden},
+      {"previous_move", c.previous_move}};
+  // The later inputs only when on, so that checkpoints without them keep their old meta.
+  if (c.step_fraction_steps > 0) out["step_fraction_steps"] = c.step_fraction_steps;
+  if (c.uav_index) out["uav_index"] = true;
+  return out;
 }
 
-void write_input_row(const PolicyConfig& c, const float* obs, int previous_move, float* out) {
+void write_input_row(const PolicyConfig& c, const float* obs, const InputContext& context, float* out) {
   std::copy(obs, obs + c.obs_size, out);
-  if (!c.previous_move) return;
-  float* onehot = out + c.obs_size;
-  std::fill(onehot, onehot + PolicyConfig::kPreviousMoveSize, 0.0f);
-  if (previous_move >= 0 && previous_move < PolicyConfig::kPreviousMoveSize) onehot[previous_move] = 1.0f;
+  float* next = out + c.obs_size;
+  if (c.previous_move) {
+    std::fill(next, next + PolicyConfig::kPreviousMoveSize, 0.0f);
+    const int move = context.previous_move;
+    if (move >= 0 && move < PolicyConfig::kPreviousMoveSize) next[move] = 1.0f;
+    next += PolicyConfig::kPreviousMoveSize;
+  }
+  if (c.step_fraction_steps > 0) {
+    *next++ = static_cast<float>(std::min(1.0, static_cast<double>(context.step) / c.step_fraction_steps));
+  }
+  if (c.uav_index) {
+    std::fill(next, next + c.num_uavs, 0.0f);
+    if (context.uav >= 0 && context.uav < c.num_uavs) next[context.uav] = 1.0f;
+  }
 }
 
 CommMode parse_comm_mode(const std::string& name) {

@@ -31,9 +31,27 @@ struct PolicyConfig {
   // Whether the observation encoder also gets the UAV's previous move (one-hot, 8 floats;
   // all zero at the first step). Off in the paper's network.
   bool previous_move = false;
+  // Steps of an episode when the encoder also gets the step fraction t / episode_steps (one
+  // float, policy.step_fraction); 0: off (the paper's network).
+  int step_fraction_steps = 0;
+  // Whether the encoder also gets the one-hot of the UAV's index (num_uavs floats,
+  // policy.uav_index): the agent id of shared-parameter MARL. Off in the paper's network;
+  // a policy with it drives swarms of num_uavs UAVs only.
+  bool uav_index = false;
   // Length of the observation encoder's input.
-  int input_size() const { return obs_size + (previous_move ? kPreviousMoveSize : 0); }
+  int input_size() const {
+    return obs_size + (previous_move ? kPreviousMoveSize : 0) + (step_fraction_steps > 0 ? 1 : 0) +
+           (uav_index ? num_uavs : 0);
+  }
   static constexpr int kPreviousMoveSize = sim::kNumMoves;
+};
+
+// What a row's encoder input holds besides the observation: the UAV's previous move (-1:
+// none), the episode step it acts in (0 at the first) and its index in the swarm.
+struct InputContext {
+  int previous_move = -1;
+  int step = 0;
+  int uav = 0;
 };
 
 // Layout of the fused head output of a row, [moves | powers | value]: where the power logits
@@ -42,15 +60,18 @@ inline constexpr int kHeadPowerOffset = sim::kNumMoves;
 inline constexpr int head_value_offset(int num_powers) { return kHeadPowerOffset + num_powers; }
 inline constexpr int head_width(int num_powers) { return head_value_offset(num_powers) + 1; }
 
-// Writes one row of the observation encoder's input: the observation (obs_size floats),
-// then, with config.previous_move, the one-hot of `previous_move` (-1: none, all zero).
-void write_input_row(const PolicyConfig& config, const float* obs, int previous_move, float* out);
+// Writes one row of the observation encoder's input: the observation (obs_size floats), then
+// with config.previous_move the one-hot of the previous move (-1: none, all zero), with
+// step_fraction_steps > 0 the step fraction min(1, step / step_fraction_steps), with uav_index
+// the one-hot of the UAV's index.
+void write_input_row(const PolicyConfig& config, const float* obs, const InputContext& context, float* out);
 
 // Default head count: the largest divisor of s that is <= M + 1 (the paper's M + 1 heads
 // whenever M + 1 divides s, e.g. 6 heads for s = 24, M = 5).
 int default_num_heads(int message_size, int num_uavs);
 
-// Reads and validates config.policy (keys: heads, decoder_hidden, previous_move; unknown keys rejected)
+// Reads and validates config.policy (keys: heads, decoder_hidden, previous_move, step_fraction,
+// uav_index; unknown keys rejected)
 // against the scenario; throws sim::ConfigError naming the key.
 PolicyConfig parse_policy_config(const sim::Config& config);
 

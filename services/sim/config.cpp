@@ -75,6 +75,8 @@ std::string reward_mode_name(RewardMode mode) {
       return "sensed_count";
     case RewardMode::kNewTargets:
       return "new_targets";
+    case RewardMode::kSensedTargets:
+      return "sensed_targets";
   }
   return "?";
 }

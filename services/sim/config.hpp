@@ -44,6 +44,8 @@ enum class RewardMode {
   kSensedCount,
   // Number of targets sensed for the first time in the episode (the coverage gain).
   kNewTargets,
+  // Number of distinct targets sensed this step (instantaneous coverage times q).
+  kSensedTargets,
 };
 
 // How UAVs are placed at episode start.

@@ -149,7 +149,8 @@ std::vector<ConfigParam> make_table() {
           [](Config& c) -> int& { return c.comm.max_received_messages; }, kOptional),
       number("observation.snr_scale_db", 1e-3, 1e4, [](Config& c) -> double& { return c.observation.snr_scale_db; }),
       choice(
-          "reward.mode", {"db_sum", "db_above_threshold", "linear_snr", "sensed_count", "new_targets"},
+          "reward.mode",
+          {"db_sum", "db_above_threshold", "linear_snr", "sensed_count", "new_targets", "sensed_targets"},
           [](Config& c, int i) { c.reward.mode = static_cast<RewardMode>(i); }, true),
       number(
           "reward.discount", 0, 1, [](Config& c) -> double& { return c.reward.discount; }, kOptional),

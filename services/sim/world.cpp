@@ -161,7 +161,16 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
     covered_count += covered[i];
   }
   metrics.new_targets = new_targets;
-  metrics.reward = model.config.reward.mode == RewardMode::kNewTargets ? new_targets : reward;
+  switch (model.config.reward.mode) {
+    case RewardMode::kNewTargets:
+      metrics.reward = new_targets;
+      break;
+    case RewardMode::kSensedTargets:
+      metrics.reward = now_count;
+      break;
+    default:
+      metrics.reward = reward;
+  }
   metrics.reward_db_sum = reward_db_sum;
   metrics.sensed_links = sensed_total;
   metrics.instant_coverage = static_cast<double>(now_count) / q;
@@ -281,6 +290,7 @@ double reward_of(RewardMode mode, const double* snr_db, int count, double thresh
       r = count;
       break;
     case RewardMode::kNewTargets:
+    case RewardMode::kSensedTargets:
       break;
   }
   return r;

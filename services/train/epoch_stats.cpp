@@ -31,6 +31,8 @@ const std::vector<EpochStatsField>& epoch_stats_fields() {
       {"env_steps_per_s", &S::env_steps_per_s, "%.1f", C::kEpoch},
       {"allreduce_ms", &S::allreduce_ms, "%.3f", C::kMean},
       {"allreduce_wait_ms", &S::allreduce_wait_ms, "%.3f", C::kMean},
+      {"imitation_loss", &S::imitation_loss, "%.6g", C::kMean},
+      {"teacher_agreement", &S::teacher_agreement, "%.6f", C::kMean},
   };
   return fields;
 }

@@ -29,6 +29,9 @@ struct EpochStats {
   // Mean milliseconds per update of the gradient all-reduce over the ranks, and of waiting
   // before it for the slowest rank to finish its rollout and backward (0 in one process).
   double allreduce_ms = 0, allreduce_wait_ms = 0;
+  // With a teacher (train.imitation): the mean cross-entropy of the policy's move head to
+  // the teacher's moves (nats), and the share of sampled moves equal to the teacher's.
+  double imitation_loss = 0, teacher_agreement = 0;
 };
 
 // How an epoch's value of a field comes from its updates' values.

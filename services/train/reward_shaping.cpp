@@ -24,14 +24,14 @@ void credit_new_targets(int num_uavs, int num_targets, int q_max, const uint8_t*
   for (int m = 0; m < num_uavs; ++m) {
     for (int k = 0; k < sensed_count[m]; ++k) {
       const int target = sensed_link[static_cast<size_t>(m) * q_max + k] % num_targets;
-      if (covered_before[target] == 0) ++sensed_by[target];
+      if (covered_before == nullptr || covered_before[target] == 0) ++sensed_by[target];
     }
   }
   for (int m = 0; m < num_uavs; ++m) {
     double share = 0;
     for (int k = 0; k < sensed_count[m]; ++k) {
       const int target = sensed_link[static_cast<size_t>(m) * q_max + k] % num_targets;
-      if (covered_before[target] == 0) share += 1.0 / sensed_by[target];
+      if (covered_before == nullptr || covered_before[target] == 0) share += 1.0 / sensed_by[target];
     }
     row[m] = static_cast<float>(share);
   }
@@ -94,6 +94,7 @@ RewardShaper::RewardShaper(const sim::Config& config, const sim::Model& model, c
       q_max_(model.q_max),
       agent_credit_(train.credit == Credit::kAgent),
       count_new_(config.reward.mode == sim::RewardMode::kNewTargets),
+      count_sensed_(config.reward.mode == sim::RewardMode::kSensedTargets),
       comm_to_team_(train.credit == Credit::kTeam || train.comm_bonus_team),
       novelty_bonus_(train.novelty_bonus),
       grid_(config.area.width_m, config.area.height_m, train.novelty_cell_m, train.novelty_bonus > 0 ? num_envs : 0) {}
@@ -107,6 +108,10 @@ void RewardShaper::shape(int env, const sim::BatchState& state, const uint8_t* c
   const size_t u0 = static_cast<size_t>(env) * num_uavs_;
   if (!agent_credit_) {
     credit_team(state.metrics[env].reward, num_uavs_, row);
+  } else if (count_sensed_) {
+    // Every target sensed this step, shared among the UAVs that sensed it.
+    credit_new_targets(num_uavs_, num_targets_, q_max_, nullptr, &state.sensed_link[u0 * q_max_],
+                       &state.sensed_count[u0], sensed_by, row);
   } else if (!count_new_) {
     credit_own_links(mode_, num_uavs_, q_max_, &state.sensed_snr_db[u0 * q_max_], &state.sensed_count[u0],
                      threshold_db_, row);

@@ -25,7 +25,8 @@ void credit_own_links(sim::RewardMode mode, int num_uavs, int q_max, const doubl
 // Agent credit for new_targets: UAV m gets 1/k for every target not covered before the step
 // (covered_before [target]) that it and k - 1 other UAVs sensed in this step (sensed_link
 // [uav][q_max] as bs * q + target, sensed_count [uav]). `sensed_by` is scratch of
-// num_targets counters. The shares sum to the number of newly covered targets.
+// num_targets counters. The shares sum to the number of newly covered targets. With
+// covered_before null every sensed target counts (the sensed_targets reward).
 void credit_new_targets(int num_uavs, int num_targets, int q_max, const uint8_t* covered_before, const int* sensed_link,
                         const int* sensed_count, std::vector<int>& sensed_by, float* row);
 
@@ -81,7 +82,7 @@ class RewardShaper {
   sim::RewardMode mode_;
   double threshold_db_;
   int num_uavs_, num_targets_, q_max_;
-  bool agent_credit_, count_new_, comm_to_team_;
+  bool agent_credit_, count_new_, count_sensed_, comm_to_team_;
   double novelty_bonus_;
   NoveltyGrid grid_;
 };

@@ -14,6 +14,10 @@ namespace {
 // Config names of the optimisers, credit modes and the comm modes heard while training.
 const std::vector<std::pair<Optimizer, std::string>> kOptimizerNames{{Optimizer::kRmsprop, "rmsprop"}};
 const std::vector<std::pair<Credit, std::string>> kCreditNames{{Credit::kTeam, "team"}, {Credit::kAgent, "agent"}};
+const std::vector<std::pair<Algorithm, std::string>> kAlgorithmNames{{Algorithm::kA2c, "a2c"},
+                                                                     {Algorithm::kPpo, "ppo"}};
+const std::vector<std::pair<Imitation, std::string>> kImitationNames{
+    {Imitation::kNone, "none"}, {Imitation::kLawnmower, "lawnmower"}, {Imitation::kGreedy, "greedy"}};
 std::vector<std::pair<policy::CommMode, std::string>> comm_names() {
   std::vector<std::pair<policy::CommMode, std::string>> names;
   for (const policy::CommMode m : {policy::CommMode::kChannel, policy::CommMode::kPerfect, policy::CommMode::kNone}) {
@@ -172,6 +176,8 @@ std::string default_text(const nlohmann::json& v) {
 
 std::string optimizer_name(Optimizer optimizer) { return name_of(kOptimizerNames, optimizer); }
 std::string credit_name(Credit credit) { return name_of(kCreditNames, credit); }
+std::string algorithm_name(Algorithm algorithm) { return name_of(kAlgorithmNames, algorithm); }
+std::string imitation_name(Imitation imitation) { return name_of(kImitationNames, imitation); }
 
 const std::vector<TrainOption>& train_options() {
   using C = TrainConfig;
@@ -230,6 +236,17 @@ const std::vector<TrainOption>& train_options() {
       integer("torch_threads", &C::torch_threads, 1, 256, "threads",
               "Torch intra-op threads (its element-wise operators; 2 made the loop slower here: 20.5–22.1k vs "
               "23.7–25.0k env-steps/s)"),
+      choice("algorithm", &C::algorithm, kAlgorithmNames,
+             "`\"a2c\"`: one gradient step per batch (the paper); `\"ppo\"`: the clipped surrogate, "
+             "`ppo_epochs` steps per batch with the advantages of the first"),
+      integer("ppo_epochs", &C::ppo_epochs, 1, 100, "passes", "PPO: optimiser steps over each batch"),
+      number("ppo_clip", &C::ppo_clip, 0.01, 1, "", "PPO: the probability ratio is clipped to [1 − ε, 1 + ε]"),
+      choice("imitation", &C::imitation, kImitationNames,
+             "a scripted teacher whose move on the policy's own state (DAgger) is added as a cross-entropy term; "
+             "`\"none\"`: the paper's loss"),
+      number("imitation_coef", &C::imitation_coef, 0, 1e6, "", "weight of that term (per agent, as the policy term)"),
+      integer("imitation_epochs", &C::imitation_epochs, 0, 1000000, "epochs",
+              "the teacher's term applies in the first N epochs (derived from the epoch counter: resume-safe)"),
   };
   return options;
 }

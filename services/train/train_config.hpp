@@ -23,9 +23,20 @@ enum class Optimizer { kRmsprop };
 // Who is credited with the world's reward (see train_options() "credit").
 enum class Credit { kTeam, kAgent };
 
-// Config name of each optimiser and credit mode ("rmsprop"; "team", "agent").
+// The policy-gradient objective: the paper's A2C, or PPO's clipped surrogate over several
+// passes of each batch (Schulman et al. 2017).
+enum class Algorithm { kA2c, kPpo };
+
+// The scripted teacher whose moves the policy is also trained to imitate (a cross-entropy
+// term on the policy's own states, as in DAgger), or none (the paper).
+enum class Imitation { kNone, kLawnmower, kGreedy };
+
+// Config name of each optimiser, credit mode, algorithm and teacher ("rmsprop"; "team",
+// "agent"; "a2c", "ppo"; "none", "lawnmower", "greedy": the scripted policy's name).
 std::string optimizer_name(Optimizer optimizer);
 std::string credit_name(Credit credit);
+std::string algorithm_name(Algorithm algorithm);
+std::string imitation_name(Imitation imitation);
 
 // The validated "train" section; every field is described in train_options().
 struct TrainConfig {
@@ -81,6 +92,14 @@ struct TrainConfig {
   int torch_threads = 1;
   // Threads of the rollout (capped at batch_episodes).
   int rollout_threads = 1;
+  // The objective, and PPO's passes over each batch and clipping range of the ratio.
+  Algorithm algorithm = Algorithm::kA2c;
+  int ppo_epochs = 4;
+  double ppo_clip = 0.2;
+  // The teacher, the weight of its cross-entropy term and the epochs it applies in (the first N).
+  Imitation imitation = Imitation::kNone;
+  double imitation_coef = 1;
+  int imitation_epochs = 1000000;
 };
 
 // One option of the train section: everything the parser, the JSON writer and the docs know.

@@ -16,6 +16,7 @@
 #include "agents/policy/checkpoint.hpp"
 #include "agents/policy/network.hpp"
 #include "agents/policy/policy_impl.hpp"
+#include "agents/scripted/scripted.hpp"
 #include "services/sim/episode_stats.hpp"
 #include "services/sim/world.hpp"
 #include "services/train/returns.hpp"
@@ -88,7 +89,15 @@ struct Trainer::Impl {
     step_rewards.assign(R, 0.0f);
     comm_buf.assign(static_cast<size_t>(T) * R, 0.0f);
     covered_before.assign(state.covered.size(), 0);
+    if (tc.imitation != Imitation::kNone) {
+      for (size_t r = 0; r < R; ++r)
+        teachers.push_back(scripted::make_scripted_policy(imitation_name(tc.imitation), model));
+      teacher_buf.assign(static_cast<size_t>(T) * R, 0);
+    }
   }
+
+  // Whether the teacher's term applies this epoch (from the epoch counter: resume-safe).
+  bool imitating() const { return tc.imitation != Imitation::kNone && epoch < tc.imitation_epochs; }
 
   // The communication bonus in force this epoch (0 before train.comm_bonus_start_epoch; from
   // the epoch counter, so a resumed run gets the same).
@@ -109,10 +118,20 @@ struct Trainer::Impl {
       sim::reset_env(model, state, e, sim::episode_world_seed(seed, episode));
       actor.reset_env(e - e0, seed, episode);
       shaper.reset_env(e, state);
+      if (imitating()) {
+        for (int m = 0; m < M; ++m)
+          teachers[static_cast<size_t>(e) * M + m]->reset(m, sim::agent_seed(seed, episode, m));
+      }
     }
     const double comm_bonus = comm_bonus_now();
     for (int t = 0; t < T; ++t) {
       record_inputs(t, e0, e1);
+      if (imitating()) {
+        // The teacher's move on the policy's own state (DAgger's label).
+        for (size_t r = static_cast<size_t>(e0) * M; r < static_cast<size_t>(e1) * M; ++r) {
+          teacher_buf[t * rows() + r] = teachers[r]->act(&state.obs[r * model.obs_size]).move;
+        }
+      }
       actor.act(state, actions, e0);
       record_actions(t, e0, e1, actor);
       if (shaper.needs_covered_before()) {
@@ -144,8 +163,9 @@ struct Trainer::Impl {
     const policy::PolicyConfig& pc = policy.config();
     const size_t R = rows(), in = pc.input_size();
     for (size_t r = static_cast<size_t>(e0) * M; r < static_cast<size_t>(e1) * M; ++r) {
-      policy::write_input_row(pc, &state.obs[r * model.obs_size],
-                              t > 0 ? static_cast<int>(move_buf[(t - 1) * R + r]) : -1, &obs_buf[(t * R + r) * in]);
+      const policy::InputContext context{t > 0 ? static_cast<int>(move_buf[(t - 1) * R + r]) : -1, t,
+                                         static_cast<int>(r % M)};
+      policy::write_input_row(pc, &state.obs[r * model.obs_size], context, &obs_buf[(t * R + r) * in]);
     }
   }
 
@@ -198,14 +218,47 @@ struct Trainer::Impl {
   // Whether the comm bonus of this epoch trains the power head apart (comm_buf).
   bool split_comm() const { return comm_bonus_now() > 0 && tc.comm_bonus_power_only; }
 
-  // The loss terms of one recomputation of the whole rollout with autograd.
+  // The loss terms of one recomputation of the whole rollout with autograd (imitation:
+  // undefined without a teacher this epoch).
   struct Losses {
-    torch::Tensor policy, value, entropy, total;
+    torch::Tensor policy, value, entropy, total, imitation;
   };
 
+  // What PPO keeps from its first pass over a batch: the rollout policy's log-probabilities
+  // of the taken actions, the policy term's weights and the value targets.
+  struct PpoBatch {
+    torch::Tensor old_logp_mov, old_logp_pow, weight, w_pow, returns;
+  };
+
+  // The policy term: A2C's -log pi * weight, or PPO's clipped surrogate against `ppo`'s old
+  // log-probabilities; the move and power heads share one ratio unless the power head has
+  // its own weights (w_pow defined).
+  torch::Tensor policy_term(const torch::Tensor& logp_mov_a, const torch::Tensor& logp_pow_a,
+                            const torch::Tensor& weight, const torch::Tensor& w_pow, const PpoBatch* ppo) const {
+    const double agents = M;
+    if (ppo == nullptr) {
+      if (w_pow.defined())
+        return -(logp_mov_a * weight + logp_pow_a * w_pow * tc.comm_bonus_power_weight).mean() * agents;
+      return -((logp_mov_a + logp_pow_a) * weight).mean() * agents;
+    }
+    const double lo = 1 - tc.ppo_clip, hi = 1 + tc.ppo_clip;
+    const auto surrogate = [&](const torch::Tensor& ratio, const torch::Tensor& w) {
+      return torch::min(ratio * w, torch::clamp(ratio, lo, hi) * w);
+    };
+    if (w_pow.defined()) {
+      return -(surrogate(torch::exp(logp_mov_a - ppo->old_logp_mov), weight) +
+               surrogate(torch::exp(logp_pow_a - ppo->old_logp_pow), w_pow) * tc.comm_bonus_power_weight)
+                  .mean() *
+             agents;
+    }
+    const torch::Tensor ratio = torch::exp(logp_mov_a + logp_pow_a - ppo->old_logp_mov - ppo->old_logp_pow);
+    return -surrogate(ratio, weight).mean() * agents;
+  }
+
   // Forward over the rollout, advantages (Monte-Carlo or GAE) and the paper's loss
-  // (1/T') sum over agents and steps, i.e. a mean over rows times M.
-  Losses losses() {
+  // (1/T') sum over agents and steps, i.e. a mean over rows times M. With PPO, `ppo` holds
+  // the batch's first pass: empty on the first call, which fills it.
+  Losses losses(PpoBatch* ppo = nullptr) {
     const double gamma = config.reward.discount;
     const int64_t R = static_cast<int64_t>(rows()), P = model.num_powers, TR = T * R;
     const int64_t in = static_cast<int64_t>(policy.config().input_size());
@@ -221,8 +274,11 @@ struct Trainer::Impl {
     const torch::Tensor value = out.logits.select(1, kMoves + P);
     const torch::Tensor logp_mov_a = logp_mov.gather(1, moves).squeeze(1),
                         logp_pow_a = logp_pow.gather(1, powers).squeeze(1);
+    const bool first_pass = ppo == nullptr || !ppo->weight.defined();
     torch::Tensor gae;
-    if (tc.gae_lambda < 1.0) {
+    if (!first_pass) {
+      returns = ppo->returns;
+    } else if (tc.gae_lambda < 1.0) {
       // GAE over the detached values; the value target becomes A_t + V_t.
       const torch::Tensor v = value.detach().contiguous();
       gae = torch::empty({TR});
@@ -231,21 +287,37 @@ struct Trainer::Impl {
     }
     const torch::Tensor advantage = returns - value;
     const double agents = M;
-    torch::Tensor weight = gae.defined() ? gae : advantage.detach();
-    if (tc.normalize_advantage) weight = (weight - batch_mean(weight)) / (batch_std(weight) + 1e-8);
-    Losses l;
-    if (split_comm()) {
-      torch::Tensor w_pow = torch::from_blob(comm_buf.data(), {TR}).clone();
-      w_pow = w_pow - batch_mean(w_pow);
-      if (tc.normalize_advantage) w_pow = w_pow / (batch_std(w_pow) + 1e-8);
-      l.policy = -(logp_mov_a * weight + logp_pow_a * w_pow * tc.comm_bonus_power_weight).mean() * agents;
+    torch::Tensor weight, w_pow;
+    if (first_pass) {
+      weight = gae.defined() ? gae : advantage.detach();
+      if (tc.normalize_advantage) weight = (weight - batch_mean(weight)) / (batch_std(weight) + 1e-8);
+      if (split_comm()) {
+        w_pow = torch::from_blob(comm_buf.data(), {TR}).clone();
+        w_pow = w_pow - batch_mean(w_pow);
+        if (tc.normalize_advantage) w_pow = w_pow / (batch_std(w_pow) + 1e-8);
+      }
     } else {
-      l.policy = -((logp_mov_a + logp_pow_a) * weight).mean() * agents;
+      weight = ppo->weight;
+      w_pow = ppo->w_pow;
     }
+    Losses l;
+    if (ppo != nullptr && first_pass) {
+      ppo->old_logp_mov = logp_mov_a.detach().clone();
+      ppo->old_logp_pow = logp_pow_a.detach().clone();
+      ppo->weight = weight.detach();
+      ppo->w_pow = w_pow.defined() ? w_pow.detach() : w_pow;
+      ppo->returns = returns.detach().clone();
+    }
+    l.policy = policy_term(logp_mov_a, logp_pow_a, weight, w_pow, ppo);
     l.value = advantage.pow(2).mean() * agents;
     l.entropy = -((logp_mov.exp() * logp_mov).sum(1) + (logp_pow.exp() * logp_pow).sum(1)).mean();
     l.total = l.policy + tc.value_coef * l.value;
     if (tc.entropy_coef != 0) l.total = l.total - tc.entropy_coef * agents * l.entropy;
+    if (imitating()) {
+      const torch::Tensor teacher = torch::from_blob(teacher_buf.data(), {TR, 1}, torch::kLong);
+      l.imitation = -logp_mov.gather(1, teacher).mean();
+      l.total = l.total + tc.imitation_coef * agents * l.imitation;
+    }
     return l;
   }
 
@@ -320,6 +392,12 @@ struct Trainer::Impl {
     st.value_loss = l.value.item<double>();
     st.entropy = l.entropy.item<double>();
     st.total_loss = l.total.item<double>();
+    if (l.imitation.defined()) {
+      st.imitation_loss = l.imitation.item<double>();
+      size_t same = 0;
+      for (size_t i = 0; i < teacher_buf.size(); ++i) same += teacher_buf[i] == move_buf[i];
+      st.teacher_agreement = static_cast<double>(same) / static_cast<double>(teacher_buf.size());
+    }
     for (const auto& a : acc) {
       const sim::EpisodeResult r = a.result();
       st.coverage += r.coverage / E;
@@ -334,16 +412,17 @@ struct Trainer::Impl {
   // of the episodes, counts summed (the gradient norm is already the whole batch's).
   void reduce_stats(EpochStats& st) const {
     const double share = static_cast<double>(E) / B;
-    std::array<double*, 8> means{&st.coverage,    &st.instant_coverage, &st.discounted_reward, &st.efficiency,
-                                 &st.policy_loss, &st.value_loss,       &st.entropy,           &st.total_loss};
-    std::array<double, 10> sums{};
+    std::array<double*, 10> means{&st.coverage,       &st.instant_coverage, &st.discounted_reward, &st.efficiency,
+                                  &st.policy_loss,    &st.value_loss,       &st.entropy,           &st.total_loss,
+                                  &st.imitation_loss, &st.teacher_agreement};
+    std::array<double, 12> sums{};
     for (size_t i = 0; i < means.size(); ++i) sums[i] = *means[i] * share;
-    sums[8] = st.episodes;
-    sums[9] = static_cast<double>(st.env_steps);
+    sums[10] = st.episodes;
+    sums[11] = static_cast<double>(st.env_steps);
     collective->all_reduce_sum(sums.data(), sums.size());
     for (size_t i = 0; i < means.size(); ++i) *means[i] = sums[i];
-    st.episodes = static_cast<int>(std::lround(sums[8]));
-    st.env_steps = std::lround(sums[9]);
+    st.episodes = static_cast<int>(std::lround(sums[10]));
+    st.env_steps = std::lround(sums[11]);
     st.allreduce_ms = allreduce_ms;
     st.allreduce_wait_ms = allreduce_wait_ms;
   }
@@ -357,8 +436,21 @@ struct Trainer::Impl {
     // The (scaled) communication bonus' returns, in place.
     if (split_comm()) discounted_returns(comm_buf.data(), T, rows(), gamma, tc.reward_scale, comm_buf.data());
     const auto t1 = Clock::now();
-    const Losses l = losses();
-    const double grad_norm = step(l.total);
+    double grad_norm = 0;
+    Losses l;
+    if (tc.algorithm == Algorithm::kPpo) {
+      // The first pass keeps the rollout policy's log-probabilities and the advantages; the
+      // stats are of that pass (the same loss A2C would report).
+      PpoBatch batch;
+      for (int k = 0; k < tc.ppo_epochs; ++k) {
+        const Losses pass = losses(&batch);
+        if (k == 0) l = pass;
+        grad_norm = step(pass.total);
+      }
+    } else {
+      l = losses();
+      grad_norm = step(l.total);
+    }
     const double update_seconds = seconds_since(t1);
     EpochStats st = update_stats(l, acc);
     st.grad_norm = grad_norm;
@@ -420,6 +512,9 @@ struct Trainer::Impl {
   std::vector<uint8_t> covered_before;
   RewardOverride reward_override;
   std::vector<int64_t> move_buf, power_buf;
+  // The teacher of each (env, uav) row and its moves per (step, env, uav) (train.imitation).
+  std::vector<std::unique_ptr<scripted::ScriptedPolicy>> teachers;
+  std::vector<int64_t> teacher_buf;
 };
 
 Trainer::Trainer(const sim::Config& config, uint64_t seed, Collective* collective)

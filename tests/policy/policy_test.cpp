@@ -118,12 +118,14 @@ class UavActorTest : public ::testing::TestWithParam<bool> {};
 
 TEST_P(UavActorTest, ReproducesTheBatchedSwarm) {
   // What an agent process does: one UavActor per UAV, fed that UAV's inputs (with and
-  // without the previous-move input, which each actor keeps itself).
+  // without the previous-move, step-fraction and UAV-index inputs, which each actor keeps itself).
   nlohmann::json doc = testing::toy_document();
   doc["policy"]["previous_move"] = GetParam();
+  doc["policy"]["step_fraction"] = GetParam();
+  doc["policy"]["uav_index"] = GetParam();
   const sim::Model model = sim::make_model(sim::parse_config(doc));
   const Policy policy(model.config, 12);
-  EXPECT_EQ(policy.config().input_size(), model.obs_size + (GetParam() ? 8 : 0));
+  EXPECT_EQ(policy.config().input_size(), model.obs_size + (GetParam() ? 8 + 1 + model.num_uavs : 0));
   const int M = model.num_uavs, seed = 9, episode = 4;
   sim::BatchState state = sim::make_batch_state(model, 1);
   sim::BatchActions actions = sim::make_batch_actions(model, 1);
@@ -155,7 +157,7 @@ TEST_P(UavActorTest, ReproducesTheBatchedSwarm) {
   EXPECT_EQ(same, total);
 }
 
-INSTANTIATE_TEST_SUITE_P(PreviousMove, UavActorTest, ::testing::Bool());
+INSTANTIATE_TEST_SUITE_P(ExtraInputs, UavActorTest, ::testing::Bool());
 
 // Largest |a - b| over two probability vectors.
 double max_abs_diff(const std::vector<double>& a, const double* b) {
@@ -288,12 +290,54 @@ TEST(PolicyConfig, PreviousMoveInput) {
   const PolicyConfig c = parse_policy_config(sim::parse_config(doc));
   ASSERT_TRUE(c.previous_move);
   std::vector<float> obs(c.obs_size, 0.5f), row(c.input_size(), -1.0f);
-  write_input_row(c, obs.data(), 3, row.data());
+  write_input_row(c, obs.data(), InputContext{3, 0, 0}, row.data());
   for (int i = 0; i < c.obs_size; ++i) EXPECT_EQ(row[i], 0.5f);
   for (int i = 0; i < 8; ++i) EXPECT_EQ(row[c.obs_size + i], i == 3 ? 1.0f : 0.0f);
-  write_input_row(c, obs.data(), -1, row.data());
+  write_input_row(c, obs.data(), InputContext{}, row.data());
   for (int i = 0; i < 8; ++i) EXPECT_EQ(row[c.obs_size + i], 0.0f);
   EXPECT_EQ(policy_config_json(c).at("previous_move"), true);
+}
+
+TEST(PolicyConfig, StepFractionAndUavIndexInputs) {
+  nlohmann::json doc = testing::toy_document();
+  const PolicyConfig plain = parse_policy_config(sim::parse_config(doc));
+  EXPECT_EQ(plain.step_fraction_steps, 0);
+  EXPECT_FALSE(plain.uav_index);
+  EXPECT_FALSE(policy_config_json(plain).contains("step_fraction_steps"));  // old checkpoints' meta
+  for (const char* key : {"step_fraction", "uav_index"}) {
+    nlohmann::json bad = doc;
+    bad["policy"][key] = "yes";
+    try {
+      parse_policy_config(sim::parse_config(bad));
+      ADD_FAILURE() << key << " accepted a string";
+    } catch (const sim::ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(std::string("policy.") + key + ": expected true or false"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  doc["policy"]["step_fraction"] = true;
+  doc["policy"]["uav_index"] = true;
+  const sim::Config config = sim::parse_config(doc);
+  const PolicyConfig c = parse_policy_config(config);
+  const int M = config.uav.count, T = config.episode.max_steps;
+  ASSERT_EQ(c.step_fraction_steps, T);
+  ASSERT_EQ(c.input_size(), c.obs_size + 1 + M);
+  std::vector<float> obs(c.obs_size, 0.5f), row(c.input_size(), -1.0f);
+  write_input_row(c, obs.data(), InputContext{-1, T / 2, M - 1}, row.data());
+  for (int i = 0; i < c.obs_size; ++i) EXPECT_EQ(row[i], 0.5f);
+  EXPECT_FLOAT_EQ(row[c.obs_size], static_cast<float>(T / 2) / T);
+  for (int m = 0; m < M; ++m) EXPECT_EQ(row[c.obs_size + 1 + m], m == M - 1 ? 1.0f : 0.0f);
+  write_input_row(c, obs.data(), InputContext{-1, 10 * T, 0}, row.data());
+  EXPECT_EQ(row[c.obs_size], 1.0f);  // clamped past the end
+  EXPECT_EQ(policy_config_json(c).at("step_fraction_steps"), T);
+  EXPECT_EQ(policy_config_json(c).at("uav_index"), true);
+  // A policy with the UAV index drives its own swarm size only.
+  const Policy policy(config, 3);
+  nlohmann::json other = doc;
+  other["uav"]["count"] = M + 1;
+  EXPECT_THROW(policy.check_compatible(sim::make_model(sim::parse_config(other))), std::invalid_argument);
+  EXPECT_NO_THROW(policy.check_compatible(sim::make_model(config)));
 }
 
 TEST(RunPolicyEpisodes, IsDeterministicAndIndependentOfTheBatchWidth) {

@@ -61,10 +61,10 @@ TEST(EpochStats, HeaderRowAndJsonFollowTheTable) {
       epoch_stats_csv_header(),
       "epoch,episodes,updates,coverage,instant_coverage,discounted_reward,efficiency,policy_loss,value_loss,"
       "entropy,total_loss,grad_norm,env_steps,seconds,rollout_seconds,update_seconds,env_steps_per_s,allreduce_ms,"
-      "allreduce_wait_ms");
+      "allreduce_wait_ms,imitation_loss,teacher_agreement");
   EXPECT_EQ(epoch_stats_csv_row(sample_stats()),
             "7,48,3,0.812500,0.250000,1234.500000,0.500000,-0.125,2.5,3.75,0.0625,1.5,4800,2.2500,1.5000,0.7500,"
-            "2133.5,0.000,0.000");
+            "2133.5,0.000,0.000,0,0.000000");
 }
 
 TEST(EpochStats, RowAndJsonReadBack) {

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iterator>
 #include <string>
 #include <thread>
@@ -551,7 +552,7 @@ TEST(Trainer, PowerOnlyCommBonusStaysOutOfTheReward) {
 
 TEST(Trainer, AgentCreditSplitsTheTeamReward) {
   // The per-UAV shares sum to the team reward, for new_targets and for a per-link mode.
-  for (const std::string mode : {"new_targets", "db_above_threshold"}) {
+  for (const std::string mode : {"new_targets", "db_above_threshold", "sensed_targets"}) {
     nlohmann::json d = toy_document();
     d["reward"]["mode"] = mode;
     d["train"]["credit"] = "agent";
@@ -563,6 +564,9 @@ TEST(Trainer, AgentCreditSplitsTheTeamReward) {
         double sum = 0;
         for (size_t m = 0; m < M; ++m) sum += r[e * M + m];
         EXPECT_NEAR(sum, s.metrics[e].reward, 1e-3 * (1 + std::abs(s.metrics[e].reward))) << mode;
+        if (mode == "sensed_targets") {  // the team reward is the step's distinct sensed targets
+          EXPECT_DOUBLE_EQ(s.metrics[e].reward, s.metrics[e].instant_coverage * t.config().targets.count);
+        }
       }
       ++steps;
     });
@@ -588,6 +592,133 @@ TEST(Trainer, StrongestReceivedMessagesTrainWithFixedSlots) {
   Trainer again(sim::parse_config(d), 5);
   for (int u = 0; u < 3; ++u) again.run_update();
   EXPECT_EQ(again.flat_parameters(), t.flat_parameters());
+}
+
+// Share of the wanted moves in the last of `updates` updates (and in the first, in *first),
+// when a UAV earns 1 for the move wanted(uav, step) (agent credit).
+double wanted_move_share(nlohmann::json d, int updates, const std::function<int(int uav, int step)>& wanted,
+                         double* first) {
+  d["train"]["learning_rate"] = 3e-3;
+  d["train"]["credit"] = "agent";
+  d["train"]["reward_scale"] = 1.0;
+  d["train"]["normalize_advantage"] = true;
+  Trainer t(sim::parse_config(d), 11);
+  const size_t M = static_cast<size_t>(t.config().uav.count);
+  double right = 0, total = 0;
+  t.set_reward_override([&](int step, const sim::BatchState&, const sim::BatchActions& a, std::vector<float>& r) {
+    for (size_t i = 0; i < r.size(); ++i) {
+      r[i] = a.move[i] == wanted(static_cast<int>(i % M), step) ? 1.0f : 0.0f;
+      right += r[i];
+      total += 1;
+    }
+  });
+  double share = 0;
+  for (int u = 0; u < updates; ++u) {
+    right = total = 0;
+    t.run_update();
+    if (u == 0) *first = right / total;
+    share = right / total;
+  }
+  return share;
+}
+
+TEST(Trainer, StepFractionAndUavIndexInputsReachActingAndTheUpdate) {
+  // "UAV m: move m" is learnable only from the UAV-index input, "move 0 in the first half of
+  // the episode, move 4 in the second" only from the step fraction; both must be seen alike
+  // by the actor and by the update's recomputation.
+  nlohmann::json d = toy_document();
+  const int T = d["episode"]["max_steps"].get<int>();
+  d["policy"]["uav_index"] = true;
+  double first = 0;
+  double last = wanted_move_share(
+      d, 80, [](int uav, int) { return uav; }, &first);
+  EXPECT_NEAR(first, 1.0 / 8, 0.08);
+  EXPECT_GT(last, 0.5) << "UAV index: share of the wanted move " << first << " -> " << last;
+  d["policy"].erase("uav_index");
+  d["policy"]["step_fraction"] = true;
+  last = wanted_move_share(
+      d, 80, [T](int, int step) { return 2 * step < T ? 0 : 4; }, &first);
+  EXPECT_NEAR(first, 1.0 / 8, 0.08);
+  EXPECT_GT(last, 0.5) << "step fraction: share of the wanted move " << first << " -> " << last;
+}
+
+TEST(Trainer, ImitationTeachesTheTeachersMovesOnThePolicysOwnStates) {
+  // The lawnmower's moves on the policy's own states: the cross-entropy falls and the sampled
+  // moves agree more and more with the teacher's (a flipped sign would drive them apart).
+  nlohmann::json d = toy_document();
+  d["policy"]["uav_index"] = true;
+  d["comm"]["message_size"] = 64;
+  d["train"]["learning_rate"] = 3e-3;
+  d["train"]["imitation"] = "lawnmower";
+  d["train"]["imitation_epochs"] = 1000;
+  Trainer t(sim::parse_config(d), 11);
+  std::vector<EpochStats> stats;
+  for (int u = 0; u < 300; ++u) stats.push_back(t.run_update());
+  double agreement = 0, loss = 0;
+  for (int u = 280; u < 300; ++u) {
+    agreement += stats[u].teacher_agreement / 20;
+    loss += stats[u].imitation_loss / 20;
+  }
+  EXPECT_NEAR(stats.front().teacher_agreement, 1.0 / 8, 0.08);
+  EXPECT_NEAR(stats.front().imitation_loss, std::log(8.0), 0.1);
+  EXPECT_GT(agreement, 0.2);  // chance: 1/8
+  EXPECT_LT(loss, 0.8 * stats.front().imitation_loss);
+  // Past imitation_epochs the term is off: the stats say so and the update is the plain one.
+  d["train"]["imitation_epochs"] = 0;
+  Trainer off(sim::parse_config(d), 11);
+  const EpochStats s = off.run_update();
+  EXPECT_EQ(s.teacher_agreement, 0);
+  EXPECT_EQ(s.imitation_loss, 0);
+  d["train"].erase("imitation");
+  d["train"].erase("imitation_epochs");
+  Trainer plain(sim::parse_config(d), 11);
+  plain.run_update();
+  EXPECT_EQ(plain.flat_parameters(), off.flat_parameters());
+}
+
+TEST(Trainer, PpoWithOnePassIsA2cAndClippedPassesLearn) {
+  nlohmann::json d = toy_document();
+  d["train"]["learning_rate"] = 1e-3;
+  Trainer a2c(sim::parse_config(d), 5);
+  d["train"]["algorithm"] = "ppo";
+  d["train"]["ppo_epochs"] = 1;
+  Trainer one_pass(sim::parse_config(d), 5);
+  for (int u = 0; u < 3; ++u) {
+    a2c.run_update();
+    one_pass.run_update();
+  }
+  const std::vector<float> x = a2c.flat_parameters(), y = one_pass.flat_parameters();
+  ASSERT_EQ(x.size(), y.size());
+  float max_diff = 0;
+  for (size_t i = 0; i < x.size(); ++i) max_diff = std::max(max_diff, std::abs(x[i] - y[i]));
+  EXPECT_LT(max_diff, 1e-6);
+  // Four clipped passes per batch: another update, which still learns a rewarded move.
+  d["train"]["ppo_epochs"] = 4;
+  Trainer four(sim::parse_config(d), 5);
+  four.run_update();
+  EXPECT_NE(four.flat_parameters(), one_pass.flat_parameters());
+  const std::vector<double> share = move0_share_when_rewarded(d, 30, "agent");
+  EXPECT_NEAR(share.front(), 1.0 / 8, 0.08);
+  EXPECT_GT(share.back(), 0.5);
+}
+
+TEST(TrainConfig, AlgorithmAndImitationOptionsAreValidated) {
+  const auto rejected = [](const char* key, nlohmann::json value) {
+    nlohmann::json d = toy_document();
+    d["train"][key] = value;
+    try {
+      parse_train_config(sim::parse_config(d));
+    } catch (const sim::ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(rejected("algorithm", "sac"), "train.algorithm = \"sac\": expected one of \"a2c\", \"ppo\"");
+  EXPECT_EQ(rejected("ppo_epochs", 0), "train.ppo_epochs = 0: expected an integer in [1, 100]");
+  EXPECT_EQ(rejected("ppo_clip", 2), "train.ppo_clip = 2: expected a number in [0.01, 1]");
+  EXPECT_EQ(rejected("imitation", "random"),
+            "train.imitation = \"random\": expected one of \"none\", \"lawnmower\", \"greedy\"");
+  EXPECT_EQ(rejected("imitation_coef", -1), "train.imitation_coef = -1: expected a number in [0, 1e6]");
 }
 
 }  // namespace
