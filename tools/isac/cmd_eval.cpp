@@ -78,10 +78,11 @@ int run_eval(int argc, char** argv, int first) {
     std::cout << summary.dump() << "\n";
   } else {
     std::printf(
-        "%s over %ld episodes: coverage %.1f ± %.1f %%, discounted reward %.2f ± %.2f, "
-        "efficiency %.1f ± %.1f %%\n",
+        "%s over %ld episodes: coverage %.1f ± %.1f %%, instant coverage %.1f ± %.1f %%, discounted reward "
+        "%.2f ± %.2f, efficiency %.1f ± %.1f %%\n",
         name.c_str(), episodes, 100 * summary["coverage_mean"].get<double>(),
-        100 * summary["coverage_std"].get<double>(), summary["discounted_reward_mean"].get<double>(),
+        100 * summary["coverage_std"].get<double>(), 100 * summary["instant_coverage_mean"].get<double>(),
+        100 * summary["instant_coverage_std"].get<double>(), summary["discounted_reward_mean"].get<double>(),
         summary["discounted_reward_std"].get<double>(), 100 * summary["efficiency_mean"].get<double>(),
         100 * summary["efficiency_std"].get<double>());
   }
