@@ -137,6 +137,8 @@ void BatchActor::act(const sim::BatchState& state, sim::BatchActions& actions, i
   std::fill(has_previous_.begin(), has_previous_.end(), 1);
 }
 
+void BatchActor::set_previous_move(int row, int move) { core_->previous_move.at(row) = move; }
+
 UavActor::UavActor(const Policy& policy, int num_uavs, PowerMode power, int num_slots)
     : num_powers_(policy.config().num_powers), message_size_(policy.config().message_size), power_(power) {
   core_ = std::make_unique<Core>(policy.impl()->network, 1, num_slots >= 0 ? num_slots : num_uavs - 1);

@@ -69,6 +69,9 @@ class BatchActor {
 
   // What the network hears from the next act() on (the training curriculum switches it).
   void set_comm(CommMode comm) { comm_ = comm; }
+  // Overrides the previous move of row `row` (env × M + uav of this actor) after act(): the
+  // move that was flown when it is not the sampled one (a teacher's, in behaviour cloning).
+  void set_previous_move(int row, int move);
   // Adapted messages given to the network at the last act() (after the comm mode),
   // [env][uav][M - 1][adapted_size_of(s)].
   const std::vector<float>& last_adapted() const { return adapted_; }

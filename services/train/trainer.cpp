@@ -133,6 +133,13 @@ struct Trainer::Impl {
         }
       }
       actor.act(state, actions, e0);
+      if (imitating() && tc.imitation_teacher_flies) {
+        // Behaviour cloning: the teacher's moves are flown (and recorded as the moves taken).
+        for (size_t r = static_cast<size_t>(e0) * M; r < static_cast<size_t>(e1) * M; ++r) {
+          actions.move[r] = static_cast<int>(teacher_buf[t * rows() + r]);
+          actor.set_previous_move(static_cast<int>(r - static_cast<size_t>(e0) * M), actions.move[r]);
+        }
+      }
       record_actions(t, e0, e1, actor);
       if (shaper.needs_covered_before()) {
         const int q = model.num_targets;
@@ -309,6 +316,8 @@ struct Trainer::Impl {
       ppo->returns = returns.detach().clone();
     }
     l.policy = policy_term(logp_mov_a, logp_pow_a, weight, w_pow, ppo);
+    // Flown by the teacher: the taken moves are not the policy's, so no policy-gradient term.
+    if (imitating() && tc.imitation_teacher_flies) l.policy = l.policy * 0.0;
     l.value = advantage.pow(2).mean() * agents;
     l.entropy = -((logp_mov.exp() * logp_mov).sum(1) + (logp_pow.exp() * logp_pow).sum(1)).mean();
     l.total = l.policy + tc.value_coef * l.value;

@@ -20,6 +20,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include "agents/scripted/swarm_runner.hpp"
 #include "services/sim/json_reader.hpp"
 #include "services/train/trainer.hpp"
 #include "tests/policy/policy_test_util.hpp"
@@ -674,6 +675,36 @@ TEST(Trainer, ImitationTeachesTheTeachersMovesOnThePolicysOwnStates) {
   Trainer plain(sim::parse_config(d), 11);
   plain.run_update();
   EXPECT_EQ(plain.flat_parameters(), off.flat_parameters());
+}
+
+TEST(Trainer, BehaviourCloningFliesTheTeacher) {
+  // With imitation_teacher_flies the swarm flies the lawnmower: its coverage is the scripted
+  // lawnmower's on the same episodes, and the policy's moves are cloned from it.
+  nlohmann::json d = toy_document();
+  d["policy"]["uav_index"] = true;
+  d["comm"]["message_size"] = 64;
+  d["train"]["learning_rate"] = 3e-3;
+  d["train"]["imitation"] = "lawnmower";
+  d["train"]["imitation_teacher_flies"] = true;
+  const sim::Config config = sim::parse_config(d);
+  Trainer t(config, 11);
+  const int B = t.train_config().batch_episodes;
+  const sim::Model model = sim::make_model(config);
+  std::vector<EpochStats> stats;
+  double teacher_coverage = 0;
+  for (int u = 0; u < 100; ++u) {
+    stats.push_back(t.run_update());
+    EXPECT_EQ(stats.back().teacher_agreement, 1.0);  // the flown moves are the teacher's
+  }
+  // The same episodes flown by the scripted lawnmower: the same coverage but for the targets'
+  // RCS draws, which share the world's stream with the radio (the policy's powers differ).
+  const auto lawnmower = scripted::run_scripted_episodes(model, "lawnmower", 100 * B, 11);
+  for (const auto& r : lawnmower) teacher_coverage += r.coverage / lawnmower.size();
+  double coverage = 0;
+  for (const EpochStats& s : stats) coverage += s.coverage / stats.size();
+  EXPECT_NEAR(coverage, teacher_coverage, 0.02);
+  EXPECT_NEAR(stats.front().imitation_loss, std::log(8.0), 0.1);
+  EXPECT_LT(stats.back().imitation_loss, 0.8 * stats.front().imitation_loss);
 }
 
 TEST(Trainer, PpoWithOnePassIsA2cAndClippedPassesLearn) {
