@@ -247,9 +247,9 @@ const std::vector<TrainOption>& train_options() {
       number("imitation_coef", &C::imitation_coef, 0, 1e6, "", "weight of that term (per agent, as the policy term)"),
       integer("imitation_epochs", &C::imitation_epochs, 0, 1000000, "epochs",
               "the teacher's term applies in the first N epochs (derived from the epoch counter: resume-safe)"),
-      flag("imitation_teacher_flies", &C::imitation_teacher_flies,
-           "while imitating, the teacher's moves are flown (behaviour cloning on its trajectories, no "
-           "policy-gradient term) instead of the policy's (DAgger)"),
+      integer("imitation_teacher_epochs", &C::imitation_teacher_epochs, 0, 1000000, "epochs",
+              "the first N epochs fly the teacher's moves (behaviour cloning on its trajectories, no "
+              "policy-gradient term); the other imitation epochs fly the policy's (DAgger)"),
   };
   return options;
 }

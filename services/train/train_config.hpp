@@ -100,9 +100,10 @@ struct TrainConfig {
   Imitation imitation = Imitation::kNone;
   double imitation_coef = 1;
   int imitation_epochs = 1000000;
-  // Who flies while imitating: the policy (DAgger: the teacher labels the policy's states) or
-  // the teacher (behaviour cloning on the teacher's own trajectories; no policy-gradient term).
-  bool imitation_teacher_flies = false;
+  // The first N epochs of imitation fly the teacher (behaviour cloning on its own trajectories,
+  // no policy-gradient term); later imitation epochs fly the policy (DAgger: the teacher
+  // labels the policy's states).
+  int imitation_teacher_epochs = 0;
 };
 
 // One option of the train section: everything the parser, the JSON writer and the docs know.

@@ -99,6 +99,9 @@ struct Trainer::Impl {
   // Whether the teacher's term applies this epoch (from the epoch counter: resume-safe).
   bool imitating() const { return tc.imitation != Imitation::kNone && epoch < tc.imitation_epochs; }
 
+  // Whether the teacher's moves are flown this epoch (behaviour cloning).
+  bool teacher_flies() const { return imitating() && epoch < tc.imitation_teacher_epochs; }
+
   // The communication bonus in force this epoch (0 before train.comm_bonus_start_epoch; from
   // the epoch counter, so a resumed run gets the same).
   double comm_bonus_now() const { return epoch >= tc.comm_bonus_start_epoch ? tc.comm_bonus : 0.0; }
@@ -133,7 +136,7 @@ struct Trainer::Impl {
         }
       }
       actor.act(state, actions, e0);
-      if (imitating() && tc.imitation_teacher_flies) {
+      if (teacher_flies()) {
         // Behaviour cloning: the teacher's moves are flown (and recorded as the moves taken).
         for (size_t r = static_cast<size_t>(e0) * M; r < static_cast<size_t>(e1) * M; ++r) {
           actions.move[r] = static_cast<int>(teacher_buf[t * rows() + r]);
@@ -317,7 +320,7 @@ struct Trainer::Impl {
     }
     l.policy = policy_term(logp_mov_a, logp_pow_a, weight, w_pow, ppo);
     // Flown by the teacher: the taken moves are not the policy's, so no policy-gradient term.
-    if (imitating() && tc.imitation_teacher_flies) l.policy = l.policy * 0.0;
+    if (teacher_flies()) l.policy = l.policy * 0.0;
     l.value = advantage.pow(2).mean() * agents;
     l.entropy = -((logp_mov.exp() * logp_mov).sum(1) + (logp_pow.exp() * logp_pow).sum(1)).mean();
     l.total = l.policy + tc.value_coef * l.value;

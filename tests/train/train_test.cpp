@@ -678,14 +678,14 @@ TEST(Trainer, ImitationTeachesTheTeachersMovesOnThePolicysOwnStates) {
 }
 
 TEST(Trainer, BehaviourCloningFliesTheTeacher) {
-  // With imitation_teacher_flies the swarm flies the lawnmower: its coverage is the scripted
+  // In imitation_teacher_epochs the swarm flies the lawnmower: its coverage is the scripted
   // lawnmower's on the same episodes, and the policy's moves are cloned from it.
   nlohmann::json d = toy_document();
   d["policy"]["uav_index"] = true;
   d["comm"]["message_size"] = 64;
   d["train"]["learning_rate"] = 3e-3;
   d["train"]["imitation"] = "lawnmower";
-  d["train"]["imitation_teacher_flies"] = true;
+  d["train"]["imitation_teacher_epochs"] = 1000;
   const sim::Config config = sim::parse_config(d);
   Trainer t(config, 11);
   const int B = t.train_config().batch_episodes;
