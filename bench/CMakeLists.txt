@@ -38,3 +38,9 @@ if(TARGET isac_policy)
   target_link_libraries(uav_decision PRIVATE isac_policy isac_cli)
   isac_project_target(uav_decision)
 endif()
+
+# coverage_bounds: the lawnmower with longer episodes (the sensable ceiling), a centralised
+# sweep and a base-station hover on a scenario's episodes (docs/results.md). Not a benchmark.
+add_executable(coverage_bounds coverage_bounds.cpp)
+target_link_libraries(coverage_bounds PRIVATE isac_scripted isac_sim)
+isac_project_target(coverage_bounds)
