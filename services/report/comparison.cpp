@@ -49,6 +49,27 @@ std::vector<ComparisonRow> scripted_rows(const sim::Model& model, uint64_t first
   return rows;
 }
 
+std::vector<ScriptedLevel> scripted_levels(const sim::Model& model, uint64_t first_seed, int eval_seeds,
+                                           int eval_episodes) {
+  std::vector<ScriptedLevel> levels;
+  for (const std::string& name : scripted::scripted_policy_names()) {
+    std::vector<double> coverage, instant;
+    for (int s = 0; s < eval_seeds; ++s) {
+      const auto results =
+          scripted::run_scripted_episodes(model, name, eval_episodes, first_seed + static_cast<uint64_t>(s));
+      std::vector<double> seed_coverage, seed_instant;
+      for (const auto& e : results) {
+        seed_coverage.push_back(e.coverage);
+        seed_instant.push_back(e.instant_coverage_mean);
+      }
+      coverage.push_back(sim::mean_std(seed_coverage).mean);
+      instant.push_back(sim::mean_std(seed_instant).mean);
+    }
+    levels.push_back({name, sim::mean_std(coverage).mean, sim::mean_std(instant).mean});
+  }
+  return levels;
+}
+
 std::string comparison_csv(const std::vector<ComparisonRow>& rows) {
   std::ostringstream csv;
   csv << "policy";

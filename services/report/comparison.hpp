@@ -1,7 +1,8 @@
 // The comparison table (no Torch): policies evaluated on unseen seeds, per seed the mean
 // over its episodes, then the mean and std over seeds of coverage, efficiency and discounted
-// reward; the scripted baselines' rows; the table as CSV, markdown and JSON, all driven by
-// one table of its metrics.
+// reward; the scripted baselines' rows and their coverage levels (the reference lines of the
+// coverage figures); the table as CSV, markdown and JSON, all driven by one table of its
+// metrics.
 #pragma once
 
 #include <cstdint>
@@ -45,6 +46,22 @@ ComparisonRow evaluate_row(const std::string& policy, uint64_t first_seed, int e
 // The rows of the scripted baselines (random, greedy, lawnmower), eval_episodes per seed.
 std::vector<ComparisonRow> scripted_rows(const sim::Model& model, uint64_t first_seed, int eval_seeds,
                                          int eval_episodes);
+
+// A scripted baseline's coverage levels on one scenario: per evaluation seed the mean over its
+// episodes, then the mean over seeds (as in evaluate_row), of both coverage measures.
+struct ScriptedLevel {
+  // A name of scripted::scripted_policy_names().
+  std::string policy;
+  // Episode coverage (share of targets sensed at least once) and instant coverage (share
+  // sensed per step, averaged over the episode), both in [0, 1].
+  double coverage = 0, instant_coverage = 0;
+};
+
+// The levels of every scripted baseline (registry order) over seeds first_seed ..
+// first_seed + eval_seeds - 1, eval_episodes each, played by scripted::run_scripted_episodes
+// (the code path of `isac eval --policy random|greedy|lawnmower --seed S`).
+std::vector<ScriptedLevel> scripted_levels(const sim::Model& model, uint64_t first_seed, int eval_seeds,
+                                           int eval_episodes);
 
 // The table as CSV (header "policy,<metric>_mean,<metric>_std,..."), as markdown under the
 // heading "policy (<scenario>)", and as a JSON array of row objects.

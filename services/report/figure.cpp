@@ -31,6 +31,7 @@ std::string figure_csv(const Figure& f) {
   std::ostringstream out;
   out << "epoch";
   for (const auto& l : f.labels) out << "," << l << "_mean," << l << "_min," << l << "_max";
+  for (const auto& r : f.references) out << "," << r.label;
   out << "\n";
   size_t epochs = 0;
   for (const auto& b : f.bands) epochs = std::max(epochs, b.mean.size());
@@ -43,6 +44,7 @@ std::string figure_csv(const Figure& f) {
         out << ",,,";
       }
     }
+    for (const auto& r : f.references) out << "," << r.value;
     out << "\n";
   }
   return out.str();
@@ -62,6 +64,15 @@ std::string figure_gnuplot_script(const Figure& f) {
     g << (i ? ", " : "") << "'" << f.stem << ".csv' every ::1 using 1:" << mean_column + 1 << ":" << mean_column + 2
       << " with filledcurves lc " << i + 1 << " notitle, '" << f.stem << ".csv' every ::1 using 1:" << mean_column
       << " with lines lw 2 lc " << i + 1 << " title '" << f.labels[i] << "'";
+  }
+  for (size_t j = 0; j < f.references.size(); ++j) {
+    const Reference& r = f.references[j];
+    // Reference columns follow the three columns of every curve.
+    const size_t column = 2 + 3 * f.labels.size() + j;
+    std::string title = r.label;
+    std::replace(title.begin(), title.end(), '_', ' ');
+    g << (f.labels.empty() && j == 0 ? "" : ", ") << "'" << f.stem << ".csv' every ::1 using 1:" << column
+      << " with lines lw 1.5 dt " << r.dash_type << " lc " << r.curve + 1 << " title '" << title << "'";
   }
   g << "\n";
   return g.str();
@@ -86,7 +97,12 @@ nlohmann::json write_figure(const std::string& dir, const Figure& f, bool plot) 
                            {"final_max", b.max.back()},
                            {"best_mean", *std::max_element(b.mean.begin(), b.mean.end())}};
   }
-  return {{"csv", f.stem + ".csv"}, {"png", png ? f.stem + ".png" : ""}, {"curves", finals}};
+  nlohmann::json references = nlohmann::json::object();
+  for (const auto& r : f.references) references[r.label] = r.value;
+  nlohmann::json entry = {
+      {"csv", f.stem + ".csv"}, {"png", png ? f.stem + ".png" : ""}, {"curves", finals}, {"references", references}};
+  if (!f.measure.empty()) entry["measure"] = f.measure;
+  return entry;
 }
 
 }  // namespace isac::report

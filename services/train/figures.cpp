@@ -1,6 +1,6 @@
-// Torch-free orchestration of `isac figures`: the training runs in worker threads through
-// train::Trainer and the trained policies' evaluation episodes; the figures, the baselines
-// and the comparison table come from isac_report.
+// Torch-free orchestration of `isac figures`: the training runs (static and moving targets)
+// in worker threads through train::Trainer and the trained policies' evaluation episodes;
+// the figures, the baselines' reference levels and the comparison table come from isac_report.
 #include "services/train/figures.hpp"
 
 #include <algorithm>
@@ -30,15 +30,40 @@ namespace {
 namespace fs = std::filesystem;
 
 // Evaluation seeds start far from the training seeds 1..seeds.
-constexpr uint64_t kFirstEvalSeed = 100001;
+constexpr uint64_t kFirstEvalSeed = kFiguresFirstEvalSeed;
+
+// The UAV count of Figure 1, of the moving-target figures and of the comparison.
+constexpr int kFigureUavs = 5;
+
+// What the coverage figures measure (summary.json's "measure"; the titles say it too).
+constexpr const char* kEpisodeCoverageMeasure =
+    "coverage: share of targets sensed at least once in the episode; curves: mean over training seeds of the "
+    "epoch's training episodes, band min-max over seeds; dashed: scripted baselines on the evaluation seeds";
+constexpr const char* kInstantCoverageMeasure =
+    "instant_coverage: share of targets sensed per step, averaged over the episode's steps; curves: mean over "
+    "training seeds of the epoch's training episodes, band min-max over seeds; dashed: scripted baselines on the "
+    "evaluation seeds";
+
+// The base scenario and, when asked for, the moving-target one (null otherwise).
+struct Scenarios {
+  nlohmann::json base, moving;
+};
 
 struct RunSpec {
   int num_uavs = 5, num_targets = 100, seed = 1;
-  std::string name() const {
-    std::string n = "M";  // appended piecewise: GCC 12 warns (-Wrestrict) on "M" + std::to_string(..)
+  // On the moving-target scenario.
+  bool moving = false;
+  // The scenario's name: "M5_q100", or "moving_M5_q100".
+  std::string scenario() const {
+    std::string n = moving ? "moving_M" : "M";  // appended piecewise: GCC 12 warns (-Wrestrict) on "M" + ..
     n += std::to_string(num_uavs);
     n += "_q";
     n += std::to_string(num_targets);
+    return n;
+  }
+  // The run's name: the scenario's and the seed, "M5_q100_s1".
+  std::string name() const {
+    std::string n = scenario();
     n += "_s";
     n += std::to_string(seed);
     return n;
@@ -50,8 +75,18 @@ struct RunResult {
   std::string checkpoint;
 };
 
-sim::Config run_config(const nlohmann::json& base, const RunSpec& r, const FiguresOptions& o) {
-  return sim::parse_config(figures_run_document(base, r.num_uavs, r.num_targets, o));
+nlohmann::json run_document(const Scenarios& scenarios, const RunSpec& r, const FiguresOptions& o) {
+  return figures_run_document(r.moving ? scenarios.moving : scenarios.base, r.num_uavs, r.num_targets, o);
+}
+
+sim::Config run_config(const Scenarios& scenarios, const RunSpec& r, const FiguresOptions& o) {
+  return sim::parse_config(run_document(scenarios, r, o));
+}
+
+// The target count of the moving-target runs: the moving targets section's count, else 100.
+int moving_target_count(const Scenarios& scenarios) {
+  const nlohmann::json& t = scenarios.moving["targets"];
+  return t.contains("count") && t["count"].is_number_integer() ? t["count"].get<int>() : 100;
 }
 
 }  // namespace
@@ -78,6 +113,22 @@ nlohmann::json figures_run_document(const nlohmann::json& base, int num_uavs, in
   return doc;
 }
 
+nlohmann::json moving_scenario_document(const nlohmann::json& base, const std::string& moving_config_path) {
+  const nlohmann::json moving = sim::read_json_file(moving_config_path);
+  if (!moving.is_object() || !moving.contains("targets") || !moving["targets"].is_object()) {
+    throw sim::ConfigError(moving_config_path +
+                           ": targets: expected an object (the moving-target scenario's targets section)");
+  }
+  nlohmann::json doc = base;
+  doc["targets"] = moving["targets"];
+  try {
+    sim::parse_config(doc);
+  } catch (const sim::ConfigError& e) {
+    throw sim::ConfigError(moving_config_path + " (its targets on the base scenario): " + e.what());
+  }
+  return doc;
+}
+
 namespace {
 
 // Per run, the values of one statistic per epoch, times `scale`.
@@ -91,28 +142,30 @@ std::vector<std::vector<double>> curves_of(const std::vector<const RunResult*>& 
   return curves;
 }
 
-// Every distinct (M, q, seed) of the figures: Figure 1's and Figure 2's curves share M = 5, q = 100.
-std::vector<RunSpec> run_specs(const FiguresOptions& o) {
+// Every distinct (M, q, seed) of the figures: Figure 1's and Figure 2's curves share M = 5,
+// q = 100; the moving-target runs (Figures 4 and 5) come last.
+std::vector<RunSpec> run_specs(const Scenarios& scenarios, const FiguresOptions& o) {
   std::vector<RunSpec> specs;
-  auto add = [&](int M, int q) {
+  auto add = [&](int M, int q, bool moving) {
     for (int s = 1; s <= o.seeds; ++s) {
-      RunSpec r{M, q, s};
+      RunSpec r{M, q, s, moving};
       bool seen = false;
       for (const auto& x : specs) seen = seen || x.name() == r.name();
       if (!seen) specs.push_back(r);
     }
   };
-  for (int q : o.q_values) add(5, q);
-  for (int M : o.m_values) add(M, 100);
+  for (int q : o.q_values) add(kFigureUavs, q, false);
+  for (int M : o.m_values) add(M, 100, false);
+  if (!scenarios.moving.is_null()) add(kFigureUavs, moving_target_count(scenarios), true);
   return specs;
 }
 
 // One training run: its epochs (`on_epoch` called after each), then its checkpoint and
 // log.csv under <out>/runs/<name>.
-RunResult train_run(const nlohmann::json& base, const RunSpec& spec, const FiguresOptions& o,
+RunResult train_run(const Scenarios& scenarios, const RunSpec& spec, const FiguresOptions& o,
                     const std::function<void(const EpochStats&)>& on_epoch) {
   RunResult result;
-  Trainer trainer(run_config(base, spec, o), static_cast<uint64_t>(spec.seed));
+  Trainer trainer(run_config(scenarios, spec, o), static_cast<uint64_t>(spec.seed));
   for (int e = 0; e < o.epochs; ++e) {
     result.epochs.push_back(trainer.run_epoch());
     on_epoch(result.epochs.back());
@@ -128,7 +181,7 @@ RunResult train_run(const nlohmann::json& base, const RunSpec& spec, const Figur
 }
 
 // Every run, o.jobs at a time; the first failure is rethrown once all have stopped.
-std::vector<RunResult> train_runs(const nlohmann::json& base, const std::vector<RunSpec>& specs,
+std::vector<RunResult> train_runs(const Scenarios& scenarios, const std::vector<RunSpec>& specs,
                                   const FiguresOptions& o, std::chrono::steady_clock::time_point t0) {
   std::vector<RunResult> results(specs.size());
   std::atomic<size_t> next{0};
@@ -143,14 +196,16 @@ std::vector<RunResult> train_runs(const nlohmann::json& base, const std::vector<
         const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         char line[256];
         std::snprintf(line, sizeof line,
-                      "[%3ld%%] %-12s epoch %3d/%d  coverage %5.1f %%  reward %9.2f  efficiency %5.1f %%  ETA %4.0f s",
+                      "[%3ld%%] %-12s epoch %3d/%d  coverage %5.1f %%  instant %5.1f %%  reward %9.2f  efficiency "
+                      "%5.1f %%  ETA %4.0f s",
                       100 * d / total_epochs, specs[i].name().c_str(), s.epoch, o.epochs, 100 * s.coverage,
-                      s.discounted_reward, 100 * s.efficiency, elapsed / d * (total_epochs - d));
+                      100 * s.instant_coverage, s.discounted_reward, 100 * s.efficiency,
+                      elapsed / d * (total_epochs - d));
         std::lock_guard<std::mutex> lock(io);
         if (o.progress) o.progress(line);
       };
       try {
-        results[i] = train_run(base, specs[i], o, progress);
+        results[i] = train_run(scenarios, specs[i], o, progress);
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> lock(io);
         errors.push_back(specs[i].name() + ": " + e.what());
@@ -165,33 +220,106 @@ std::vector<RunResult> train_runs(const nlohmann::json& base, const std::vector<
   return results;
 }
 
-// The finished runs, looked up by (M, q).
+// The finished runs, looked up by (M, q, moving).
 struct Runs {
   const std::vector<RunSpec>& specs;
   const std::vector<RunResult>& results;
-  // Every seed's run of M UAVs and q targets.
-  std::vector<const RunResult*> of(int M, int q) const {
+  // Every seed's run of M UAVs and q targets (on the moving-target scenario with `moving`).
+  std::vector<const RunResult*> of(int M, int q, bool moving = false) const {
     std::vector<const RunResult*> out;
     for (size_t i = 0; i < specs.size(); ++i) {
-      if (specs[i].num_uavs == M && specs[i].num_targets == q) out.push_back(&results[i]);
+      if (specs[i].num_uavs == M && specs[i].num_targets == q && specs[i].moving == moving) {
+        out.push_back(&results[i]);
+      }
     }
     return out;
   }
 };
 
-// The three figures; their summary entries go to summary["figure1" .. "figure3"].
-void write_figures(const Runs& runs, const FiguresOptions& o, nlohmann::json& summary) {
+// The scripted baselines' levels per scenario name (RunSpec::scenario()).
+using ReferenceLevels = std::map<std::string, std::vector<report::ScriptedLevel>>;
+
+// The levels of every scenario a coverage figure draws (Figure 1's q at M = 5, the moving
+// one), on the evaluation seeds; each scenario written to <out>/scenarios/<scenario>.json
+// and one progress line per scenario.
+ReferenceLevels reference_levels(const Scenarios& scenarios, const FiguresOptions& o) {
+  std::vector<RunSpec> scenario_specs;
+  for (int q : o.q_values) scenario_specs.push_back({kFigureUavs, q, 1, false});
+  if (!scenarios.moving.is_null()) scenario_specs.push_back({kFigureUavs, moving_target_count(scenarios), 1, true});
+  ReferenceLevels levels;
+  fs::create_directories(fs::path(o.out_dir) / "scenarios");
+  for (const RunSpec& r : scenario_specs) {
+    // The scenario as a file: `isac eval --config <out>/scenarios/<scenario>.json --policy
+    // lawnmower --seed 100001 --episodes <eval_episodes>` plays the first seed's episodes.
+    const nlohmann::json document = run_document(scenarios, r, o);
+    std::ofstream(fs::path(o.out_dir) / "scenarios" / (r.scenario() + ".json")) << document.dump(2) << "\n";
+    const sim::Model model = sim::make_model(sim::parse_config(document));
+    levels[r.scenario()] = report::scripted_levels(model, kFirstEvalSeed, o.eval_seeds, o.eval_episodes);
+    if (!o.progress) continue;
+    std::string line = "reference " + r.scenario() + " (coverage / instant coverage, seeds " +
+                       std::to_string(kFirstEvalSeed) + ".." +
+                       std::to_string(kFirstEvalSeed + static_cast<uint64_t>(o.eval_seeds) - 1) + " x " +
+                       std::to_string(o.eval_episodes) + " episodes):";
+    for (const auto& l : levels[r.scenario()]) {
+      char cell[96];
+      std::snprintf(cell, sizeof cell, " %s %.2f %% / %.2f %%", l.policy.c_str(), 100 * l.coverage,
+                    100 * l.instant_coverage);
+      line += cell;
+    }
+    o.progress(line);
+  }
+  return levels;
+}
+
+// The reference lines of curve `curve` (label prefix `label`) from one scenario's levels, in percent.
+void add_references(report::Figure& figure, const std::string& label, int curve,
+                    const std::vector<report::ScriptedLevel>& levels, double report::ScriptedLevel::*measure) {
+  int dash = 2;
+  for (const auto& l : levels) figure.references.push_back({label + "_" + l.policy, 100 * (l.*measure), curve, dash++});
+}
+
+// A figure with its texts and no curves yet.
+report::Figure empty_figure(const std::string& stem, const std::string& title, const std::string& ylabel,
+                            const std::string& measure) {
+  report::Figure f;
+  f.stem = stem;
+  f.title = title;
+  f.ylabel = ylabel;
+  f.measure = measure;
+  return f;
+}
+
+// "random_waypoint, 5-15 m/s, pauses 0-10 s" (or "static") for the moving figures' titles.
+std::string motion_text(const nlohmann::json& moving_scenario) {
+  const sim::Config c = sim::parse_config(moving_scenario);
+  if (c.targets.motion == sim::TargetMotion::kStatic) return "static";
+  char text[128];
+  std::snprintf(text, sizeof text, "random_waypoint, %g-%g m/s, pauses %g-%g s", c.targets.speed_min_mps,
+                c.targets.speed_max_mps, c.targets.pause_min_s, c.targets.pause_max_s);
+  return text;
+}
+
+// The figures; their summary entries go to summary["figure1" .. "figure5"] (4 and 5 with a
+// moving-target scenario).
+void write_figures(const Scenarios& scenarios, const Runs& runs, const ReferenceLevels& levels, const FiguresOptions& o,
+                   nlohmann::json& summary) {
   const bool plot = report::gnuplot_available();
-  report::Figure coverage{"fig1_coverage", "Targets covered vs epoch (M = 5)", "coverage (%)", {}, {}};
+  report::Figure coverage = empty_figure(
+      "fig1_coverage", "Episode coverage (targets sensed at least once) vs epoch (M = 5); dashed: scripted baselines",
+      "episode coverage (%)", kEpisodeCoverageMeasure);
   for (int q : o.q_values) {
     coverage.labels.push_back("q");
     coverage.labels.back() += std::to_string(q);
-    coverage.bands.push_back(report::band_of(curves_of(runs.of(5, q), &EpochStats::coverage, 100)));
+    coverage.bands.push_back(report::band_of(curves_of(runs.of(kFigureUavs, q), &EpochStats::coverage, 100)));
+    const RunSpec scenario{kFigureUavs, q, 1, false};
+    add_references(coverage, coverage.labels.back(), static_cast<int>(coverage.labels.size()) - 1,
+                   levels.at(scenario.scenario()), &report::ScriptedLevel::coverage);
   }
   summary["figure1"] = report::write_figure(o.out_dir, coverage, plot);
-  report::Figure reward{"fig2_reward", "Discounted cumulative reward vs epoch (q = 100)", "discounted reward", {}, {}};
-  report::Figure efficiency{
-      "fig3_efficiency", "Messages decoded (SINR >= Gamma_2) vs epoch (q = 100)", "efficiency (%)", {}, {}};
+  report::Figure reward =
+      empty_figure("fig2_reward", "Discounted cumulative reward vs epoch (q = 100)", "discounted reward", "");
+  report::Figure efficiency =
+      empty_figure("fig3_efficiency", "Messages decoded (SINR >= Gamma_2) vs epoch (q = 100)", "efficiency (%)", "");
   for (int M : o.m_values) {
     reward.labels.push_back("M");
     reward.labels.back() += std::to_string(M);
@@ -201,14 +329,53 @@ void write_figures(const Runs& runs, const FiguresOptions& o, nlohmann::json& su
   efficiency.labels = reward.labels;
   summary["figure2"] = report::write_figure(o.out_dir, reward, plot);
   summary["figure3"] = report::write_figure(o.out_dir, efficiency, plot);
+  if (scenarios.moving.is_null()) return;
+  const RunSpec moving{kFigureUavs, moving_target_count(scenarios), 1, true};
+  const auto moving_runs = runs.of(moving.num_uavs, moving.num_targets, true);
+  const std::string where = "Moving targets (" + motion_text(scenarios.moving) +
+                            ", M = " + std::to_string(moving.num_uavs) + ", q = " + std::to_string(moving.num_targets) +
+                            "): ";
+  report::Figure moving_coverage =
+      empty_figure("fig4_moving_coverage", where + "episode coverage (sensed at least once) vs epoch",
+                   "episode coverage (%)", kEpisodeCoverageMeasure);
+  report::Figure moving_instant =
+      empty_figure("fig5_moving_instant_coverage", where + "instant coverage (sensed per step, averaged) vs epoch",
+                   "instant coverage (%)", kInstantCoverageMeasure);
+  moving_coverage.labels = moving_instant.labels = {"moving"};
+  moving_coverage.bands.push_back(report::band_of(curves_of(moving_runs, &EpochStats::coverage, 100)));
+  moving_instant.bands.push_back(report::band_of(curves_of(moving_runs, &EpochStats::instant_coverage, 100)));
+  add_references(moving_coverage, "moving", 0, levels.at(moving.scenario()), &report::ScriptedLevel::coverage);
+  add_references(moving_instant, "moving", 0, levels.at(moving.scenario()), &report::ScriptedLevel::instant_coverage);
+  summary["figure4"] = report::write_figure(o.out_dir, moving_coverage, plot);
+  summary["figure5"] = report::write_figure(o.out_dir, moving_instant, plot);
+  summary["moving"] = {{"config", o.moving_config_path},
+                       {"scenario", moving.scenario()},
+                       {"motion", motion_text(scenarios.moving)},
+                       {"coverage", summary["figure4"]["curves"]["moving"]},
+                       {"instant_coverage", summary["figure5"]["curves"]["moving"]}};
+}
+
+// summary["reference_levels"]: the evaluation seeds and, per scenario and baseline, both
+// coverage measures (fractions in [0, 1]).
+nlohmann::json reference_levels_json(const ReferenceLevels& levels, const FiguresOptions& o) {
+  nlohmann::json scenarios = nlohmann::json::object();
+  for (const auto& [scenario, rows] : levels) {
+    for (const auto& l : rows) {
+      scenarios[scenario][l.policy] = {{"coverage", l.coverage}, {"instant_coverage", l.instant_coverage}};
+    }
+  }
+  return {{"first_seed", kFirstEvalSeed},
+          {"seeds", o.eval_seeds},
+          {"episodes_per_seed", o.eval_episodes},
+          {"scenarios", scenarios}};
 }
 
 // The comparison at M = 5, q = 100: every trained seed's policy (with each ablation) and
 // the scripted baselines, evaluated on unseen seeds; comparison.csv/.md and the summary.
-void write_comparison(const nlohmann::json& base, const Runs& runs, const FiguresOptions& o, nlohmann::json& summary) {
-  const auto paper_runs = runs.of(5, 100);
+void write_comparison(const Scenarios& scenarios, const Runs& runs, const FiguresOptions& o, nlohmann::json& summary) {
+  const auto paper_runs = runs.of(kFigureUavs, 100);
   if (paper_runs.empty()) return;
-  const sim::Model model = sim::make_model(run_config(base, {5, 100, 1}, o));
+  const sim::Model model = sim::make_model(run_config(scenarios, {kFigureUavs, 100, 1, false}, o));
   std::vector<policy::Policy> policies;
   for (const auto* r : paper_runs) policies.push_back(policy::Policy::load(r->checkpoint));
   // Every trained policy's episodes of one seed.
@@ -251,28 +418,43 @@ void write_comparison(const nlohmann::json& base, const Runs& runs, const Figure
 nlohmann::json run_figures(const FiguresOptions& o) {
   if (o.epochs < 1) throw sim::ConfigError("epochs = " + std::to_string(o.epochs) + ": expected at least 1");
   if (o.seeds < 1) throw sim::ConfigError("seeds = " + std::to_string(o.seeds) + ": expected at least 1");
-  fs::create_directories(fs::path(o.out_dir) / "runs");
-  const nlohmann::json base = sim::read_json_file(o.config_path);
-  const std::vector<RunSpec> specs = run_specs(o);
-  // The scenario and every run's train section are validated before any work; errors name the file.
+  if (o.eval_seeds < 1) {
+    throw sim::ConfigError("eval_seeds = " + std::to_string(o.eval_seeds) + ": expected at least 1");
+  }
+  if (o.eval_episodes < 1) {
+    throw sim::ConfigError("eval_episodes = " + std::to_string(o.eval_episodes) + ": expected at least 1");
+  }
+  Scenarios scenarios;
+  scenarios.base = sim::read_json_file(o.config_path);
+  // The scenarios and every run's train section are validated before any work; errors name the file.
   try {
-    sim::parse_config(base);
+    sim::parse_config(scenarios.base);
   } catch (const sim::ConfigError& e) {
     throw sim::ConfigError(o.config_path + ": " + e.what());
   }
+  if (!o.moving_config_path.empty()) {
+    scenarios.moving = moving_scenario_document(scenarios.base, o.moving_config_path);
+  }
+  const std::vector<RunSpec> specs = run_specs(scenarios, o);
   for (const auto& r : specs) {
     try {
-      parse_train_config(run_config(base, r, o));
+      parse_train_config(run_config(scenarios, r, o));
     } catch (const sim::ConfigError& e) {
-      throw sim::ConfigError(o.config_path + " (run " + r.name() + "): " + e.what());
+      throw sim::ConfigError((r.moving ? o.moving_config_path + " on " : std::string()) + o.config_path + " (run " +
+                             r.name() + "): " + e.what());
     }
   }
+  fs::create_directories(fs::path(o.out_dir) / "runs");
   const auto t0 = std::chrono::steady_clock::now();
-  const std::vector<RunResult> results = train_runs(base, specs, o, t0);
+  const ReferenceLevels levels = reference_levels(scenarios, o);
+  const std::vector<RunResult> results = train_runs(scenarios, specs, o, t0);
   const Runs runs{specs, results};
-  nlohmann::json summary = {{"epochs", o.epochs}, {"seeds", o.seeds}};
-  write_figures(runs, o, summary);
-  write_comparison(base, runs, o, summary);
+  nlohmann::json summary = {{"epochs", o.epochs},
+                            {"seeds", o.seeds},
+                            {"band", "mean over training seeds, band min-max over seeds"},
+                            {"reference_levels", reference_levels_json(levels, o)}};
+  write_figures(scenarios, runs, levels, o, summary);
+  write_comparison(scenarios, runs, o, summary);
   summary["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::ofstream(o.out_dir + "/summary.json") << summary.dump(2) << "\n";
   return summary;

@@ -1,5 +1,6 @@
-// The report module on hand-worked data: bands over runs, the figure CSV and gnuplot script,
-// evaluation rows over seeds, and the comparison table's CSV, markdown and JSON columns.
+// The report module on hand-worked data: bands over runs, the figure CSV and gnuplot script
+// (reference lines included), evaluation rows over seeds, the scripted baselines' levels,
+// and the comparison table's CSV, markdown and JSON columns.
 #include <unistd.h>
 
 #include <filesystem>
@@ -8,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include "agents/scripted/scripted.hpp"
+#include "agents/scripted/swarm_runner.hpp"
 #include "services/report/comparison.hpp"
 #include "services/report/figure.hpp"
 #include "services/sim/config.hpp"
@@ -24,7 +27,7 @@ TEST(Figure, BandIsMeanMinMaxOverRunsAsLongAsTheShortest) {
 }
 
 TEST(Figure, CsvHasThreeColumnsPerCurveAndBlanksPastAShortCurve) {
-  Figure f{"fig", "title", "y", {"a", "b"}, {band_of({{1, 2}}), band_of({{5}})}};
+  Figure f{"fig", "title", "y", {"a", "b"}, {band_of({{1, 2}}), band_of({{5}})}, {}, ""};
   EXPECT_EQ(figure_csv(f), "epoch,a_mean,a_min,a_max,b_mean,b_min,b_max\n1,1,1,1,5,5,5\n2,2,2,2,,,\n");
   // The script reads curve b's band from columns 6:7 and its mean from column 5.
   const std::string script = figure_gnuplot_script(f);
@@ -36,7 +39,7 @@ TEST(Figure, CsvHasThreeColumnsPerCurveAndBlanksPastAShortCurve) {
 TEST(Figure, WriteFigureSummarisesTheFinalValues) {
   const std::string dir = ::testing::TempDir() + "/report_fig_" + std::to_string(::getpid());
   std::filesystem::create_directories(dir);
-  Figure f{"fig", "title", "y", {"a"}, {band_of({{1, 4, 2}, {3, 6, 4}})}};
+  Figure f{"fig", "title", "y", {"a"}, {band_of({{1, 4, 2}, {3, 6, 4}})}, {}, ""};
   const nlohmann::json j = write_figure(dir, f, false);
   EXPECT_EQ(j.at("csv"), "fig.csv");
   EXPECT_EQ(j.at("png"), "");
@@ -49,6 +52,53 @@ TEST(Figure, WriteFigureSummarisesTheFinalValues) {
   text << in.rdbuf();
   EXPECT_EQ(text.str(), figure_csv(f));
   std::filesystem::remove_all(dir);
+}
+
+TEST(Figure, ReferenceLevelsAreConstantColumnsAndDashedLinesInTheCurvesColour) {
+  Figure f{"fig", "title", "y", {"a", "b"}, {band_of({{1, 2}}), band_of({{5, 6}})}, {}, ""};
+  f.references = {{"a_lawnmower", 97.5, 0, 4}, {"b_random", 80, 1, 2}};
+  f.measure = "coverage";
+  EXPECT_EQ(figure_csv(f),
+            "epoch,a_mean,a_min,a_max,b_mean,b_min,b_max,a_lawnmower,b_random\n1,1,1,1,5,5,5,97.5,80\n"
+            "2,2,2,2,6,6,6,97.5,80\n");
+  // The references follow the 1 + 3 * 2 curve columns: 8 and 9.
+  const std::string script = figure_gnuplot_script(f);
+  EXPECT_NE(script.find("using 1:8 with lines lw 1.5 dt 4 lc 1 title 'a lawnmower'"), std::string::npos) << script;
+  EXPECT_NE(script.find("using 1:9 with lines lw 1.5 dt 2 lc 2 title 'b random'"), std::string::npos) << script;
+  const std::string dir = ::testing::TempDir() + "/report_fig_refs_" + std::to_string(::getpid());
+  std::filesystem::create_directories(dir);
+  const nlohmann::json j = write_figure(dir, f, false);
+  EXPECT_EQ(j.at("references").at("a_lawnmower"), 97.5);
+  EXPECT_EQ(j.at("references").at("b_random"), 80.0);
+  EXPECT_EQ(j.at("measure"), "coverage");
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Comparison, ScriptedLevelsAreTheMeanOverSeedsOfEachSeedsEpisodeMean) {
+  nlohmann::json d;
+  std::ifstream(std::string(ISAC_CONFIG_DIR) + "/paper.json") >> d;
+  d["episode"]["max_steps"] = 10;
+  const sim::Model model = sim::make_model(sim::parse_config(d));
+  const std::vector<ScriptedLevel> levels = scripted_levels(model, 100001, 2, 3);
+  ASSERT_EQ(levels.size(), scripted::scripted_policy_names().size());
+  for (size_t k = 0; k < levels.size(); ++k) {
+    const std::string& name = scripted::scripted_policy_names()[k];
+    EXPECT_EQ(levels[k].policy, name);
+    double coverage = 0, instant = 0;
+    for (uint64_t seed : {100001u, 100002u}) {
+      const auto episodes = scripted::run_scripted_episodes(model, name, 3, seed);
+      ASSERT_EQ(episodes.size(), 3u);
+      for (const auto& e : episodes) {
+        coverage += e.coverage / 6;
+        instant += e.instant_coverage_mean / 6;
+      }
+    }
+    EXPECT_NEAR(levels[k].coverage, coverage, 1e-12) << name;
+    EXPECT_NEAR(levels[k].instant_coverage, instant, 1e-12) << name;
+    // Ten steps of five UAVs sense some targets but (instantaneously) never all.
+    EXPECT_GT(levels[k].instant_coverage, 0.0) << name;
+    EXPECT_LT(levels[k].instant_coverage, levels[k].coverage) << name;
+  }
 }
 
 TEST(Comparison, RowIsTheMeanAndStdOverSeedsOfEachSeedsMean) {

@@ -1,16 +1,24 @@
-// isac figures at toy size: every file it promises, with the documented columns and keys.
+// isac figures at toy size: every file it promises, with the documented columns and keys;
+// the moving-target figures and the scripted reference levels against a direct evaluation
+// of the same scenario and seeds (in process and by `isac eval`); bad --moving-config files.
 #include "services/train/figures.hpp"
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <set>
+#include <sstream>
 #include <string>
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
+#include "agents/scripted/scripted.hpp"
+#include "agents/scripted/swarm_runner.hpp"
+#include "services/sim/config.hpp"
 #include "services/sim/json_reader.hpp"
 
 namespace isac::train {
@@ -32,6 +40,65 @@ int lines(const fs::path& p) {
   return n;
 }
 
+nlohmann::json read_json(const std::string& path) {
+  nlohmann::json doc;
+  std::ifstream(path) >> doc;
+  return doc;
+}
+
+// The CSV's cells of column `column` (by header name) in its data rows.
+std::vector<double> csv_column(const fs::path& p, const std::string& column) {
+  std::ifstream in(p);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> header;
+  for (std::stringstream cells(line); std::getline(cells, line, ',');) header.push_back(line);
+  const auto at = std::find(header.begin(), header.end(), column);
+  EXPECT_NE(at, header.end()) << column << " not in " << p;
+  std::vector<double> values;
+  if (at == header.end()) return values;
+  const size_t index = static_cast<size_t>(at - header.begin());
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    for (std::stringstream row(line); std::getline(row, line, ',');) cells.push_back(line);
+    values.push_back(std::stod(cells.at(index)));
+  }
+  return values;
+}
+
+// The mean over seeds first_seed.. of each seed's mean coverage and instant coverage of a
+// scripted policy, computed here without the figures' code.
+std::pair<double, double> direct_level(const sim::Model& model, const std::string& policy, uint64_t first_seed,
+                                       int seeds, int episodes) {
+  double coverage = 0, instant = 0;
+  for (int s = 0; s < seeds; ++s) {
+    const auto results = scripted::run_scripted_episodes(model, policy, episodes, first_seed + s);
+    double c = 0, i = 0;
+    for (const auto& r : results) {
+      c += r.coverage;
+      i += r.instant_coverage_mean;
+    }
+    coverage += c / episodes;
+    instant += i / episodes;
+  }
+  return {coverage / seeds, instant / seeds};
+}
+
+// The model of `doc` with M UAVs and q targets.
+sim::Model model_of(nlohmann::json doc, int num_uavs, int num_targets) {
+  doc["uav"]["count"] = num_uavs;
+  doc["targets"]["count"] = num_targets;
+  return sim::make_model(sim::parse_config(doc));
+}
+
+// Exit status and stderr+stdout of a shell command.
+std::pair<int, std::string> run_shell(const std::string& command, const std::string& log) {
+  const int status = std::system((command + " > " + log + " 2>&1").c_str());
+  std::ifstream in(log);
+  const std::string output((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+}
+
 TEST(Figures, WritesTheFiguresTheTableAndTheSummary) {
   FiguresOptions o;
   o.config_path = std::string(ISAC_CONFIG_DIR) + "/paper.json";
@@ -47,17 +114,48 @@ TEST(Figures, WritesTheFiguresTheTableAndTheSummary) {
   o.progress = [&](const std::string&) { ++progress_lines; };
   const auto summary = run_figures(o);
   const fs::path dir(o.out_dir);
-  // Runs: (5, 25), (5, 100), (3, 100), two seeds each, two epochs each.
-  EXPECT_EQ(progress_lines, 3 * 2 * 2);
-  EXPECT_EQ(first_line(dir / "fig1_coverage.csv"), "epoch,q25_mean,q25_min,q25_max,q100_mean,q100_min,q100_max");
+  // Runs: (5, 25), (5, 100), (3, 100), two seeds each, two epochs each; one line per
+  // scenario of Figure 1's reference levels (q = 25, 100).
+  EXPECT_EQ(progress_lines, 3 * 2 * 2 + 2);
+  EXPECT_EQ(first_line(dir / "fig1_coverage.csv"),
+            "epoch,q25_mean,q25_min,q25_max,q100_mean,q100_min,q100_max,q25_random,q25_greedy,q25_lawnmower,"
+            "q100_random,q100_greedy,q100_lawnmower");
   EXPECT_EQ(lines(dir / "fig1_coverage.csv"), 1 + 2);
   EXPECT_EQ(first_line(dir / "fig2_reward.csv"), "epoch,M3_mean,M3_min,M3_max,M5_mean,M5_min,M5_max");
   EXPECT_TRUE(fs::exists(dir / "fig3_efficiency.csv"));
+  // Without a moving-target scenario, no moving figures.
+  EXPECT_FALSE(fs::exists(dir / "fig4_moving_coverage.csv"));
+  EXPECT_FALSE(summary.contains("figure4"));
   if (std::system("command -v gnuplot >/dev/null 2>&1") == 0) {
     for (const char* png : {"fig1_coverage.png", "fig2_reward.png", "fig3_efficiency.png"}) {
       EXPECT_GT(fs::file_size(dir / png), 1000u) << png;
     }
+    std::ifstream gp(dir / "fig1_coverage.gp");
+    const std::string script((std::istreambuf_iterator<char>(gp)), std::istreambuf_iterator<char>());
+    // q100's lawnmower level: column 1 + 3 * 2 + 6, dashed, in q100's colour.
+    EXPECT_NE(script.find("using 1:13 with lines lw 1.5 dt 4 lc 2 title 'q100 lawnmower'"), std::string::npos)
+        << script;
   }
+  // Figure 1's reference levels are those of a direct evaluation of the same scenario on the
+  // same evaluation seeds, in the summary (fractions) and in every CSV row (percent).
+  nlohmann::json paper = read_json(o.config_path);
+  for (int q : {25, 100}) {
+    const sim::Model model = model_of(paper, 5, q);
+    // Built piecewise: GCC 12 warns (-Wrestrict) on "literal" + std::to_string(..).
+    const std::string q_text = std::to_string(q), scenario = std::string("M5_q") + q_text;
+    for (const std::string& policy : scripted::scripted_policy_names()) {
+      const auto [coverage, instant] = direct_level(model, policy, kFiguresFirstEvalSeed, 2, 1);
+      const auto& level = summary["reference_levels"]["scenarios"][scenario][policy];
+      EXPECT_NEAR(level["coverage"].get<double>(), coverage, 1e-12) << scenario << " " << policy;
+      EXPECT_NEAR(level["instant_coverage"].get<double>(), instant, 1e-12) << scenario << " " << policy;
+      for (double cell : csv_column(dir / "fig1_coverage.csv", std::string("q") + q_text + "_" + policy)) {
+        EXPECT_NEAR(cell, 100 * coverage, 1e-3) << scenario << " " << policy;
+      }
+    }
+  }
+  EXPECT_EQ(summary["reference_levels"]["first_seed"], kFiguresFirstEvalSeed);
+  EXPECT_EQ(summary["figure1"]["references"].size(), 2u * 3u);
+  EXPECT_NE(summary["figure1"]["measure"].get<std::string>().find("sensed at least once"), std::string::npos);
   EXPECT_TRUE(fs::exists(dir / "runs/M5_q100_s2/checkpoint.pt"));
   EXPECT_EQ(lines(dir / "comparison.csv"), 1 + 7);
   ASSERT_TRUE(summary.contains("comparison"));
@@ -79,6 +177,154 @@ TEST(Figures, WritesTheFiguresTheTableAndTheSummary) {
   EXPECT_GE(q100["final_max"].get<double>(), q100["final_mean"].get<double>());
   fs::remove_all(dir);
 }
+
+TEST(Figures, TheMovingTargetScenarioHasItsFiguresAndTheBaselinesOfItsOwnTargets) {
+  FiguresOptions o;
+  o.config_path = std::string(ISAC_CONFIG_DIR) + "/paper.json";
+  o.moving_config_path = std::string(ISAC_CONFIG_DIR) + "/moving.json";
+  o.out_dir = ::testing::TempDir() + "/figures_moving_" + std::to_string(::getpid());
+  o.epochs = 2;
+  o.seeds = 2;
+  o.episodes_per_epoch = 5;
+  o.q_values = {100};
+  o.m_values = {};
+  o.eval_seeds = 2;
+  o.eval_episodes = 2;
+  std::vector<std::string> progress;
+  o.progress = [&](const std::string& line) { progress.push_back(line); };
+  const auto summary = run_figures(o);
+  const fs::path dir(o.out_dir);
+  // Runs: (5, 100) static and moving, two seeds, two epochs each; two reference lines.
+  EXPECT_EQ(progress.size(), 2u * 2u * 2u + 2u);
+  EXPECT_TRUE(fs::exists(dir / "runs/moving_M5_q100_s2/checkpoint.pt"));
+  for (const char* csv : {"fig4_moving_coverage.csv", "fig5_moving_instant_coverage.csv"}) {
+    EXPECT_EQ(first_line(dir / csv),
+              "epoch,moving_mean,moving_min,moving_max,moving_random,moving_greedy,moving_lawnmower")
+        << csv;
+    EXPECT_EQ(lines(dir / csv), 1 + 2) << csv;
+  }
+  if (std::system("command -v gnuplot >/dev/null 2>&1") == 0) {
+    for (const char* png : {"fig4_moving_coverage.png", "fig5_moving_instant_coverage.png"}) {
+      EXPECT_GT(fs::file_size(dir / png), 1000u) << png;
+    }
+  }
+  // The scenario written for `isac eval` is the base one with moving.json's targets.
+  const nlohmann::json moving_targets = read_json(o.moving_config_path)["targets"];
+  const nlohmann::json scenario_doc = read_json((dir / "scenarios/moving_M5_q100.json").string());
+  EXPECT_EQ(scenario_doc["targets"], moving_targets);
+  EXPECT_EQ(scenario_doc["area"], read_json(o.config_path)["area"]);
+  // The reference levels are a direct evaluation of paper.json with moving.json's targets on
+  // the evaluation seeds, and differ from the static scenario's (the targets do move).
+  nlohmann::json moving_doc = read_json(o.config_path);
+  moving_doc["targets"] = moving_targets;
+  const sim::Model moving_model = model_of(moving_doc, 5, 100);
+  const auto& levels = summary["reference_levels"]["scenarios"];
+  for (const std::string& policy : scripted::scripted_policy_names()) {
+    const auto [coverage, instant] = direct_level(moving_model, policy, kFiguresFirstEvalSeed, 2, 2);
+    const auto& level = levels["moving_M5_q100"][policy];
+    EXPECT_NEAR(level["coverage"].get<double>(), coverage, 1e-12) << policy;
+    EXPECT_NEAR(level["instant_coverage"].get<double>(), instant, 1e-12) << policy;
+    EXPECT_NE(level["instant_coverage"].get<double>(), levels["M5_q100"][policy]["instant_coverage"].get<double>())
+        << policy;
+    for (double cell : csv_column(dir / "fig4_moving_coverage.csv", "moving_" + policy)) {
+      EXPECT_NEAR(cell, 100 * coverage, 1e-3) << policy;
+    }
+    for (double cell : csv_column(dir / "fig5_moving_instant_coverage.csv", "moving_" + policy)) {
+      EXPECT_NEAR(cell, 100 * instant, 1e-3) << policy;
+    }
+  }
+  // `isac eval --policy lawnmower` on the written scenario, one call per evaluation seed, gives
+  // the same level.
+  double eval_coverage = 0, eval_instant = 0;
+  for (uint64_t seed : {kFiguresFirstEvalSeed, kFiguresFirstEvalSeed + 1}) {
+    const auto [status, output] =
+        run_shell(std::string(ISAC_BINARY) + " eval --policy lawnmower --episodes 2 --json" + " --seed " +
+                      std::to_string(seed) + " --config " + (dir / "scenarios/moving_M5_q100.json").string(),
+                  (dir / "eval.log").string());
+    ASSERT_EQ(status, 0) << output;
+    const auto eval = nlohmann::json::parse(output);
+    eval_coverage += eval["coverage_mean"].get<double>() / 2;
+    eval_instant += eval["instant_coverage_mean"].get<double>() / 2;
+  }
+  EXPECT_NEAR(levels["moving_M5_q100"]["lawnmower"]["coverage"].get<double>(), eval_coverage, 1e-12);
+  EXPECT_NEAR(levels["moving_M5_q100"]["lawnmower"]["instant_coverage"].get<double>(), eval_instant, 1e-12);
+  // The summary's moving entry: the final values of both curves, with their band, and the measures.
+  ASSERT_TRUE(summary.contains("moving"));
+  EXPECT_EQ(summary["moving"]["config"], o.moving_config_path);
+  for (const char* measure : {"coverage", "instant_coverage"}) {
+    const auto& final_values = summary["moving"][measure];
+    EXPECT_LE(final_values["final_min"].get<double>(), final_values["final_mean"].get<double>()) << measure;
+    EXPECT_GE(final_values["final_max"].get<double>(), final_values["final_mean"].get<double>()) << measure;
+    EXPECT_GT(final_values["final_mean"].get<double>(), 0.0) << measure;
+  }
+  EXPECT_EQ(summary["moving"]["instant_coverage"], summary["figure5"]["curves"]["moving"]);
+  EXPECT_NE(summary["figure5"]["measure"].get<std::string>().find("instant_coverage: share of targets sensed per step"),
+            std::string::npos);
+  fs::remove_all(dir);
+}
+
+// run_figures with moving.json replaced by `moving_file`; expects a sim::ConfigError before
+// any training and returns its message.
+std::string moving_config_error(const std::string& moving_file) {
+  FiguresOptions o;
+  o.config_path = std::string(ISAC_CONFIG_DIR) + "/paper.json";
+  o.moving_config_path = moving_file;
+  o.out_dir = ::testing::TempDir() + "/figures_bad_moving_" + std::to_string(::getpid());
+  o.q_values = {25};
+  o.m_values = {};
+  o.seeds = 1;
+  int progress_lines = 0;
+  o.progress = [&](const std::string&) { ++progress_lines; };
+  std::string message;
+  try {
+    run_figures(o);
+    ADD_FAILURE() << moving_file << " accepted";
+  } catch (const sim::ConfigError& e) {
+    message = e.what();
+  }
+  EXPECT_EQ(progress_lines, 0) << moving_file;
+  EXPECT_FALSE(fs::exists(o.out_dir + "/runs")) << moving_file;
+  fs::remove_all(o.out_dir);
+  return message;
+}
+
+TEST(Figures, AMissingOrInvalidMovingConfigNamesTheFileBeforeTraining) {
+  const std::string dir = ::testing::TempDir() + "/figures_moving_files_" + std::to_string(::getpid());
+  fs::create_directories(dir);
+  const std::string missing = dir + "/missing.json";
+  EXPECT_EQ(moving_config_error(missing).rfind(missing + ": cannot open file", 0), 0u) << moving_config_error(missing);
+  const std::string no_targets = dir + "/no_targets.json";
+  std::ofstream(no_targets) << R"({"area": {"width_m": 1000}})";
+  EXPECT_EQ(moving_config_error(no_targets),
+            no_targets + ": targets: expected an object (the moving-target scenario's targets section)");
+  nlohmann::json moving = read_json(std::string(ISAC_CONFIG_DIR) + "/moving.json");
+  moving["targets"]["motion"] = "teleport";
+  const std::string bad_motion = dir + "/bad_motion.json";
+  std::ofstream(bad_motion) << moving.dump();
+  const std::string message = moving_config_error(bad_motion);
+  EXPECT_EQ(message.rfind(bad_motion + " (its targets on the base scenario): targets.motion", 0), 0u) << message;
+  EXPECT_NE(message.find("random_waypoint"), std::string::npos) << message;
+  const std::string not_json = dir + "/not_json.json";
+  std::ofstream(not_json) << "{ targets";
+  EXPECT_EQ(moving_config_error(not_json).rfind(not_json + ":", 0), 0u) << moving_config_error(not_json);
+  fs::remove_all(dir);
+}
+
+TEST(Figures, IsacFiguresRefusesAMissingMovingConfigNamingIt) {
+  const std::string dir = ::testing::TempDir() + "/figures_cli_moving_" + std::to_string(::getpid());
+  fs::create_directories(dir);
+  const std::string missing = dir + "/nowhere/moving.json";
+  const auto [status, output] =
+      run_shell(std::string(ISAC_BINARY) + " figures --quick --epochs 1 --seeds 1 --out " + dir + "/out" +
+                    " --config " + ISAC_CONFIG_DIR + "/paper.json --moving-config " + missing,
+                dir + "/figures.log");
+  EXPECT_EQ(status, 1) << output;
+  EXPECT_NE(output.find(missing + ": cannot open file"), std::string::npos) << output;
+  EXPECT_EQ(output.find("epoch"), std::string::npos) << output;
+  fs::remove_all(dir);
+}
+
+TEST(Figures, FiveTrainingSeedsByDefault) { EXPECT_EQ(FiguresOptions{}.seeds, 5); }
 
 TEST(Figures, AShorterRunKeepsTheScheduleInProportion) {
   nlohmann::json base;

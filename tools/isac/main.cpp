@@ -42,8 +42,8 @@ const Subcommand kSubcommands[] = {
      isac::cli::run_train},
     {"checkpoint", "isac checkpoint FILE [--config FILE] [--json]", isac::cli::run_checkpoint},
     {"figures",
-     "isac figures --out DIR [--config FILE] [--epochs N] [--seeds N] [--episodes-per-epoch N] "
-     "[--eval-seeds N] [--eval-episodes N] [--jobs N] [--quick]",
+     "isac figures --out DIR [--config FILE] [--moving-config FILE] [--epochs N] [--seeds N]\n"
+     "             [--episodes-per-epoch N] [--eval-seeds N] [--eval-episodes N] [--jobs N] [--quick]",
      isac::cli::run_figures},
 #endif
 };
