@@ -14,6 +14,7 @@ const std::vector<ComparisonMetric>& comparison_metrics() {
   using E = sim::EpisodeResult;
   static const std::vector<ComparisonMetric> metrics{
       {"coverage", "coverage %", &R::coverage, &E::coverage, true},
+      {"instant_coverage", "instant coverage %", &R::instant_coverage, &E::instant_coverage_mean, true},
       {"efficiency", "efficiency %", &R::efficiency, &E::efficiency, true},
       {"discounted_reward", "discounted reward", &R::discounted_reward, &E::discounted_reward, false},
   };

@@ -1,6 +1,6 @@
 // The comparison table (no Torch): policies evaluated on unseen seeds, per seed the mean
-// over its episodes, then the mean and std over seeds of coverage, efficiency and discounted
-// reward; the scripted baselines' rows and their coverage levels (the reference lines of the
+// over its episodes, then the mean and std over seeds of coverage, instant coverage,
+// efficiency and discounted reward; the scripted baselines' rows and their coverage levels (the reference lines of the
 // coverage figures); the table as CSV, markdown and JSON, all driven by one table of its
 // metrics.
 #pragma once
@@ -21,6 +21,8 @@ namespace isac::report {
 struct ComparisonRow {
   std::string policy;
   sim::MeanStd coverage, efficiency, discounted_reward;
+  // Share of targets sensed per step, averaged over the episode (EpisodeResult::instant_coverage_mean).
+  sim::MeanStd instant_coverage;
 };
 
 // One metric column of the table.

@@ -289,13 +289,19 @@ report::Figure empty_figure(const std::string& stem, const std::string& title, c
   return f;
 }
 
-// "random_waypoint, 5-15 m/s, pauses 0-10 s" (or "static") for the moving figures' titles.
-std::string motion_text(const nlohmann::json& moving_scenario) {
+// The moving targets' motion: "random_waypoint, 5-15 m/s, pauses 0-10 s" (or "static") for
+// the summary; with `for_title`, "random waypoint 5-15 m/s" (gnuplot's enhanced text would
+// set the letter after an underscore as a subscript).
+std::string motion_text(const nlohmann::json& moving_scenario, bool for_title = false) {
   const sim::Config c = sim::parse_config(moving_scenario);
   if (c.targets.motion == sim::TargetMotion::kStatic) return "static";
   char text[128];
-  std::snprintf(text, sizeof text, "random_waypoint, %g-%g m/s, pauses %g-%g s", c.targets.speed_min_mps,
-                c.targets.speed_max_mps, c.targets.pause_min_s, c.targets.pause_max_s);
+  if (for_title) {
+    std::snprintf(text, sizeof text, "random waypoint %g-%g m/s", c.targets.speed_min_mps, c.targets.speed_max_mps);
+  } else {
+    std::snprintf(text, sizeof text, "random_waypoint, %g-%g m/s, pauses %g-%g s", c.targets.speed_min_mps,
+                  c.targets.speed_max_mps, c.targets.pause_min_s, c.targets.pause_max_s);
+  }
   return text;
 }
 
@@ -304,9 +310,9 @@ std::string motion_text(const nlohmann::json& moving_scenario) {
 void write_figures(const Scenarios& scenarios, const Runs& runs, const ReferenceLevels& levels, const FiguresOptions& o,
                    nlohmann::json& summary) {
   const bool plot = report::gnuplot_available();
-  report::Figure coverage = empty_figure(
-      "fig1_coverage", "Episode coverage (targets sensed at least once) vs epoch (M = 5); dashed: scripted baselines",
-      "episode coverage (%)", kEpisodeCoverageMeasure);
+  report::Figure coverage =
+      empty_figure("fig1_coverage", "Episode coverage vs epoch (M = 5); dashed: scripted baselines",
+                   "episode coverage (% of targets sensed at least once)", kEpisodeCoverageMeasure);
   for (int q : o.q_values) {
     coverage.labels.push_back("q");
     coverage.labels.back() += std::to_string(q);
@@ -332,15 +338,15 @@ void write_figures(const Scenarios& scenarios, const Runs& runs, const Reference
   if (scenarios.moving.is_null()) return;
   const RunSpec moving{kFigureUavs, moving_target_count(scenarios), 1, true};
   const auto moving_runs = runs.of(moving.num_uavs, moving.num_targets, true);
-  const std::string where = "Moving targets (" + motion_text(scenarios.moving) +
-                            ", M = " + std::to_string(moving.num_uavs) + ", q = " + std::to_string(moving.num_targets) +
-                            "): ";
+  const std::string where = " vs epoch (M = " + std::to_string(moving.num_uavs) +
+                            ", q = " + std::to_string(moving.num_targets) + "; " + motion_text(scenarios.moving, true) +
+                            ")";
   report::Figure moving_coverage =
-      empty_figure("fig4_moving_coverage", where + "episode coverage (sensed at least once) vs epoch",
-                   "episode coverage (%)", kEpisodeCoverageMeasure);
+      empty_figure("fig4_moving_coverage", "Moving targets: episode coverage" + where,
+                   "episode coverage (% of targets sensed at least once)", kEpisodeCoverageMeasure);
   report::Figure moving_instant =
-      empty_figure("fig5_moving_instant_coverage", where + "instant coverage (sensed per step, averaged) vs epoch",
-                   "instant coverage (%)", kInstantCoverageMeasure);
+      empty_figure("fig5_moving_instant_coverage", "Moving targets: instant coverage" + where,
+                   "instant coverage (% sensed per step, averaged)", kInstantCoverageMeasure);
   moving_coverage.labels = moving_instant.labels = {"moving"};
   moving_coverage.bands.push_back(report::band_of(curves_of(moving_runs, &EpochStats::coverage, 100)));
   moving_instant.bands.push_back(report::band_of(curves_of(moving_runs, &EpochStats::instant_coverage, 100)));
@@ -370,12 +376,14 @@ nlohmann::json reference_levels_json(const ReferenceLevels& levels, const Figure
           {"scenarios", scenarios}};
 }
 
-// The comparison at M = 5, q = 100: every trained seed's policy (with each ablation) and
-// the scripted baselines, evaluated on unseen seeds; comparison.csv/.md and the summary.
-void write_comparison(const Scenarios& scenarios, const Runs& runs, const FiguresOptions& o, nlohmann::json& summary) {
-  const auto paper_runs = runs.of(kFigureUavs, 100);
+// The comparison on one scenario (`spec`'s M and q, static or moving): every trained seed's
+// policy (with each ablation) and the scripted baselines, evaluated on unseen seeds;
+// <stem>.csv/.md under the heading `heading`, and summary[stem].
+void write_comparison(const Scenarios& scenarios, const Runs& runs, const RunSpec& spec, const std::string& stem,
+                      const std::string& heading, const FiguresOptions& o, nlohmann::json& summary) {
+  const auto paper_runs = runs.of(spec.num_uavs, spec.num_targets, spec.moving);
   if (paper_runs.empty()) return;
-  const sim::Model model = sim::make_model(run_config(scenarios, {kFigureUavs, 100, 1, false}, o));
+  const sim::Model model = sim::make_model(run_config(scenarios, spec, o));
   std::vector<policy::Policy> policies;
   for (const auto* r : paper_runs) policies.push_back(policy::Policy::load(r->checkpoint));
   // Every trained policy's episodes of one seed.
@@ -404,9 +412,9 @@ void write_comparison(const Scenarios& scenarios, const Runs& runs, const Figure
   for (auto& row : report::scripted_rows(model, kFirstEvalSeed, o.eval_seeds, o.eval_episodes)) {
     table.push_back(std::move(row));
   }
-  std::ofstream(o.out_dir + "/comparison.csv") << report::comparison_csv(table);
-  std::ofstream(o.out_dir + "/comparison.md") << report::comparison_markdown(table, "M = 5, q = 100");
-  summary["comparison"] = report::comparison_json(table);
+  std::ofstream(o.out_dir + "/" + stem + ".csv") << report::comparison_csv(table);
+  std::ofstream(o.out_dir + "/" + stem + ".md") << report::comparison_markdown(table, heading);
+  summary[stem] = report::comparison_json(table);
   summary["eval"] = {{"seeds", o.eval_seeds},
                      {"episodes_per_seed", o.eval_episodes},
                      {"first_seed", kFirstEvalSeed},
@@ -454,7 +462,12 @@ nlohmann::json run_figures(const FiguresOptions& o) {
                             {"band", "mean over training seeds, band min-max over seeds"},
                             {"reference_levels", reference_levels_json(levels, o)}};
   write_figures(scenarios, runs, levels, o, summary);
-  write_comparison(scenarios, runs, o, summary);
+  write_comparison(scenarios, runs, {kFigureUavs, 100, 1, false}, "comparison", "M = 5, q = 100", o, summary);
+  if (!scenarios.moving.is_null()) {
+    const RunSpec moving{kFigureUavs, moving_target_count(scenarios), 1, true};
+    write_comparison(scenarios, runs, moving, "comparison_moving",
+                     "moving targets, M = 5, q = " + std::to_string(moving.num_targets), o, summary);
+  }
   summary["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::ofstream(o.out_dir + "/summary.json") << summary.dump(2) << "\n";
   return summary;

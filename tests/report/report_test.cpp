@@ -110,6 +110,7 @@ TEST(Comparison, RowIsTheMeanAndStdOverSeedsOfEachSeedsMean) {
     for (size_t i = 0; i < out.size(); ++i) {
       out[i].coverage = seed == 10 ? 0.2 + 0.2 * static_cast<double>(i) : 0.5;
       out[i].efficiency = 0.25;
+      out[i].instant_coverage_mean = seed == 10 ? 0.1 : 0.2;
       out[i].discounted_reward = static_cast<double>(seed);
     }
     return out;
@@ -118,19 +119,22 @@ TEST(Comparison, RowIsTheMeanAndStdOverSeedsOfEachSeedsMean) {
   EXPECT_EQ(row.policy, "p");
   EXPECT_DOUBLE_EQ(row.coverage.mean, 0.4);
   EXPECT_DOUBLE_EQ(row.efficiency.mean, 0.25);
+  EXPECT_DOUBLE_EQ(row.instant_coverage.mean, 0.15);
+  EXPECT_DOUBLE_EQ(row.instant_coverage.std, 0.05);
   EXPECT_DOUBLE_EQ(row.efficiency.std, 0.0);
   EXPECT_DOUBLE_EQ(row.discounted_reward.mean, 10.5);
   EXPECT_GT(row.coverage.std, 0.0);
 }
 
 TEST(Comparison, CsvMarkdownAndJsonHaveTheMetricColumns) {
-  const std::vector<ComparisonRow> rows{{"greedy", {0.5, 0.25}, {0.125, 0}, {100, 2}}};
-  EXPECT_EQ(comparison_csv(rows),
-            "policy,coverage_mean,coverage_std,efficiency_mean,efficiency_std,discounted_reward_mean,"
-            "discounted_reward_std\n\"greedy\",0.5,0.25,0.125,0,100,2\n");
+  const std::vector<ComparisonRow> rows{{"greedy", {0.5, 0.25}, {0.125, 0}, {100, 2}, {0.25, 0.0625}}};
+  EXPECT_EQ(
+      comparison_csv(rows),
+      "policy,coverage_mean,coverage_std,instant_coverage_mean,instant_coverage_std,efficiency_mean,"
+      "efficiency_std,discounted_reward_mean,discounted_reward_std\n\"greedy\",0.5,0.25,0.25,0.0625,0.125,0,100,2\n");
   EXPECT_EQ(comparison_markdown(rows, "M = 5, q = 100"),
-            "| policy (M = 5, q = 100) | coverage % | efficiency % | discounted reward |\n|---|---|---|---|\n"
-            "| greedy | 50.0 ± 25.0 | 12.5 ± 0.0 | 100.0 ± 2.0 |\n");
+            "| policy (M = 5, q = 100) | coverage % | instant coverage % | efficiency % | discounted reward |\n"
+            "|---|---|---|---|---|\n| greedy | 50.0 ± 25.0 | 25.0 ± 6.2 | 12.5 ± 0.0 | 100.0 ± 2.0 |\n");
   const nlohmann::json j = comparison_json(rows);
   ASSERT_EQ(j.size(), 1u);
   EXPECT_EQ(j[0].at("policy"), "greedy");

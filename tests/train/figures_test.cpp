@@ -258,6 +258,18 @@ TEST(Figures, TheMovingTargetScenarioHasItsFiguresAndTheBaselinesOfItsOwnTargets
     EXPECT_GT(final_values["final_mean"].get<double>(), 0.0) << measure;
   }
   EXPECT_EQ(summary["moving"]["instant_coverage"], summary["figure5"]["curves"]["moving"]);
+  // The comparison on the moving targets: the trained moving policies and the baselines, whose
+  // rows are the reference levels (the same seeds and episodes).
+  EXPECT_EQ(lines(dir / "comparison_moving.csv"), 1 + 7);
+  EXPECT_EQ(first_line(dir / "comparison_moving.md").rfind("| policy (moving targets, M = 5, q = 100) |", 0), 0u);
+  ASSERT_EQ(summary["comparison_moving"].size(), 7u);
+  for (const auto& row : summary["comparison_moving"]) {
+    const std::string policy = row["policy"].get<std::string>();
+    if (!scripted::is_scripted_policy(policy)) continue;
+    EXPECT_NEAR(row["coverage_mean"].get<double>(), levels["moving_M5_q100"][policy]["coverage"].get<double>(), 1e-12);
+    EXPECT_NEAR(row["instant_coverage_mean"].get<double>(),
+                levels["moving_M5_q100"][policy]["instant_coverage"].get<double>(), 1e-12);
+  }
   EXPECT_NE(summary["figure5"]["measure"].get<std::string>().find("instant_coverage: share of targets sensed per step"),
             std::string::npos);
   fs::remove_all(dir);
