@@ -1,8 +1,8 @@
 // The comparison table (no Torch): policies evaluated on unseen seeds, per seed the mean
 // over its episodes, then the mean and std over seeds of coverage, instant coverage,
-// efficiency and discounted reward; the scripted baselines' rows and their coverage levels (the reference lines of the
-// coverage figures); the table as CSV, markdown and JSON, all driven by one table of its
-// metrics.
+// efficiency and discounted reward; the scripted baselines' rows and their coverage levels
+// (the reference lines of the coverage figures); the table as CSV, markdown and JSON, all
+// driven by one table of its metrics.
 #pragma once
 
 #include <cstdint>

@@ -47,7 +47,7 @@ int run_figures(int argc, char** argv, int first) {
   const auto summary = train::run_figures(o);
   std::printf(
       "figures written to %s in %.0f s (summary.json, fig1_coverage, fig2_reward, fig3_efficiency, "
-      "fig4_moving_coverage, fig5_moving_instant_coverage, comparison.md)\n",
+      "fig4_moving_coverage, fig5_moving_instant_coverage, comparison.md, comparison_moving.md)\n",
       o.out_dir.c_str(), summary["seconds"].get<double>());
   return 0;
 }
