@@ -127,9 +127,9 @@ void BatchActor::act(const sim::BatchState& state, sim::BatchActions& actions, i
     softmax(lg, sim::kNumMoves, pm);
     softmax(lg + kHeadPowerOffset, P, pp);
     values_[r] = lg[head_value_offset(P)];
-    move_out[r] = sample_categorical(pm, sim::kNumMoves, rngs_[r]);
+    move_out[r] = choose_action(pm, sim::kNumMoves, rngs_[r], actions_);
     core_->previous_move[r] = move_out[r];
-    const int pw = sample_categorical(pp, P, rngs_[r]);
+    const int pw = choose_action(pp, P, rngs_[r], actions_);
     power_out[r] = power_ == PowerMode::kMax ? P - 1 : pw;
   }
   std::copy(messages_.begin(), messages_.end(), actions.message.begin() + static_cast<std::ptrdiff_t>(row0 * s));
@@ -162,9 +162,9 @@ UavDecision UavActor::act(const float* obs, const float* adapted) {
   softmax(logits_.data(), sim::kNumMoves, d.move_probs.data());
   softmax(logits_.data() + kHeadPowerOffset, num_powers_, d.power_probs.data());
   d.value = logits_[head_value_offset(num_powers_)];
-  d.move = sample_categorical(d.move_probs.data(), sim::kNumMoves, rng_);
+  d.move = choose_action(d.move_probs.data(), sim::kNumMoves, rng_, actions_);
   core_->previous_move[0] = d.move;
-  const int pw = sample_categorical(d.power_probs.data(), num_powers_, rng_);
+  const int pw = choose_action(d.power_probs.data(), num_powers_, rng_, actions_);
   d.power = power_ == PowerMode::kMax ? num_powers_ - 1 : pw;
   d.message = message_;
   return d;
@@ -262,9 +262,9 @@ void UavGroupActor::act(std::span<const int> uavs, const float* obs, const float
     softmax(lg, sim::kNumMoves, d.move_probs.data());
     softmax(lg + kHeadPowerOffset, num_powers_, d.power_probs.data());
     d.value = lg[head_value_offset(num_powers_)];
-    d.move = sample_categorical(d.move_probs.data(), sim::kNumMoves, rngs_[r]);
+    d.move = choose_action(d.move_probs.data(), sim::kNumMoves, rngs_[r], actions_);
     core_->previous_move[r] = d.move;
-    const int pw = sample_categorical(d.power_probs.data(), num_powers_, rngs_[r]);
+    const int pw = choose_action(d.power_probs.data(), num_powers_, rngs_[r], actions_);
     d.power = power_ == PowerMode::kMax ? num_powers_ - 1 : pw;
     const float* msg = &messages_[static_cast<size_t>(r) * message_size_];
     d.message.assign(msg, msg + message_size_);

@@ -69,6 +69,8 @@ class BatchActor {
 
   // What the network hears from the next act() on (the training curriculum switches it).
   void set_comm(CommMode comm) { comm_ = comm; }
+  // How actions are taken from the next act() on (default: sampled).
+  void set_action_mode(ActionMode mode) { actions_ = mode; }
   // Overrides the previous move of row `row` (env × M + uav of this actor) after act(): the
   // move that was flown when it is not the sampled one (a teacher's, in behaviour cloning).
   void set_previous_move(int row, int move);
@@ -88,6 +90,7 @@ class BatchActor {
   int num_envs_, num_uavs_, slots_, message_size_, num_powers_, obs_size_;
   CommMode comm_;
   PowerMode power_;
+  ActionMode actions_ = ActionMode::kSampled;
   // One sampling generator per UAV row.
   std::vector<sim::Rng> rngs_;
   // Whether each environment has sent messages this episode (for CommMode::kPerfect).
@@ -121,6 +124,8 @@ class UavActor {
   void reset(uint64_t seed, uint64_t episode, int uav);
   // Decides from the UAV's observation (obs_size floats) and adapted messages ((M - 1)(s + 2) floats).
   UavDecision act(const float* obs, const float* adapted);
+  // How actions are taken from the next act() on (default: sampled).
+  void set_action_mode(ActionMode mode) { actions_ = mode; }
 
  private:
   // The network and this UAV's LSTM states.
@@ -128,6 +133,7 @@ class UavActor {
   std::unique_ptr<Core> core_;
   int num_powers_, message_size_;
   PowerMode power_;
+  ActionMode actions_ = ActionMode::kSampled;
   // This UAV's sampling generator.
   sim::Rng rng_;
   // Per-step buffers: head logits and the outgoing message.
@@ -152,6 +158,8 @@ class UavGroupActor {
   // obs + i * obs_size, its adapted messages at adapted + i * slots * (s + 2); writes
   // decisions[i]. One forward over all rows; rows not in `uavs` keep their states.
   void act(std::span<const int> uavs, const float* obs, const float* adapted, std::vector<UavDecision>& decisions);
+  // How actions are taken from the next act() on (default: sampled).
+  void set_action_mode(ActionMode mode) { actions_ = mode; }
   // UAVs with a row, in row order.
   const std::vector<int>& uavs() const { return row_uav_; }
 
@@ -161,6 +169,7 @@ class UavGroupActor {
   std::unique_ptr<Core> core_;
   int num_powers_, message_size_, obs_size_, slots_, adapted_size_;
   PowerMode power_;
+  ActionMode actions_ = ActionMode::kSampled;
   // Row of each UAV, UAV of each row, and each row's generator.
   std::map<int, int> row_of_;
   std::vector<int> row_uav_;
@@ -177,6 +186,7 @@ using EpisodeCallback = std::function<void(int, const sim::EpisodeResult&)>;
 // and agent seeds agent_seed(seed, e, m).
 std::vector<sim::EpisodeResult> run_policy_episodes(const sim::Model& model, const Policy& policy, CommMode comm,
                                                     PowerMode power, int episodes, uint64_t seed, int max_envs = 16,
-                                                    const EpisodeCallback& on_episode = {});
+                                                    const EpisodeCallback& on_episode = {},
+                                                    ActionMode actions = ActionMode::kSampled);
 
 }  // namespace isac::policy

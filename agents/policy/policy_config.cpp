@@ -99,6 +99,20 @@ std::string comm_mode_name(CommMode mode) {
 
 std::string power_mode_name(PowerMode mode) { return mode == PowerMode::kMax ? "max" : "learned"; }
 
+ActionMode parse_action_mode(const std::string& name) {
+  if (name == "sampled") return ActionMode::kSampled;
+  if (name == "argmax") return ActionMode::kArgmax;
+  throw std::invalid_argument("action mode \"" + name + "\": expected sampled or argmax");
+}
+
+std::string action_mode_name(ActionMode mode) { return mode == ActionMode::kArgmax ? "argmax" : "sampled"; }
+
+int choose_action(const double* probs, int n, sim::Rng& rng, ActionMode mode) {
+  const int drawn = sample_categorical(probs, n, rng);
+  if (mode == ActionMode::kSampled) return drawn;
+  return static_cast<int>(std::max_element(probs, probs + n) - probs);
+}
+
 void apply_comm_mode(CommMode mode, int num_slots, int message_size, const float* previous_messages, float* adapted) {
   if (mode == CommMode::kChannel) return;
   if (mode == CommMode::kPerfect && previous_messages == nullptr) return;

@@ -96,6 +96,23 @@ enum class PowerMode {
   kMax,
 };
 
+// How an action is taken from the heads' probabilities.
+enum class ActionMode {
+  // Drawn from them (the paper, and the default everywhere).
+  kSampled,
+  // The most probable (deterministic execution); the draws are still made, so the generators
+  // stay in step with a sampling run.
+  kArgmax,
+};
+
+// "sampled" | "argmax"; throws std::invalid_argument otherwise.
+ActionMode parse_action_mode(const std::string& name);
+std::string action_mode_name(ActionMode mode);
+
+// One draw from `probs` with `rng` (always made), and the action `mode` takes: that draw, or
+// the most probable index (the lowest on ties).
+int choose_action(const double* probs, int n, sim::Rng& rng, ActionMode mode);
+
 // "channel" | "none" | "perfect"; throws std::invalid_argument otherwise.
 CommMode parse_comm_mode(const std::string& name);
 // "learned" | "max"; throws std::invalid_argument otherwise.

@@ -283,7 +283,7 @@ struct Agent::Impl {
     std::unique_ptr<LoadedPolicyOffer> loaded;
     std::string error;
     try {
-      loaded = load_policy_offer(offer, *scenario);
+      loaded = load_policy_offer(offer, *scenario, options.backend.actions);
     } catch (const std::exception& e) {
       error = e.what();
     }

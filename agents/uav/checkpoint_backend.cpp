@@ -14,11 +14,12 @@ namespace {
 
 class CheckpointBackend : public PolicyBackend {
  public:
-  CheckpointBackend(const std::string& checkpoint, const sim::Model& model)
+  CheckpointBackend(const std::string& checkpoint, const sim::Model& model, policy::ActionMode actions)
       : checkpoint_(checkpoint),
         policy_(policy::Policy::load(checkpoint)),
         group_(policy_, model.num_uavs, policy::PowerMode::kLearned, model.num_message_slots) {
     policy_.check_compatible(model);
+    group_.set_action_mode(actions);
   }
   std::string name() const override { return checkpoint_; }
   void reset(const std::vector<int>& uav_ids, uint64_t episode, uint64_t seed) override {
@@ -50,8 +51,9 @@ class CheckpointBackend : public PolicyBackend {
 
 }  // namespace
 
-std::unique_ptr<PolicyBackend> make_checkpoint_backend(const std::string& checkpoint, const sim::Model& model) {
-  return std::make_unique<CheckpointBackend>(checkpoint, model);
+std::unique_ptr<PolicyBackend> make_checkpoint_backend(const std::string& checkpoint, const sim::Model& model,
+                                                       const std::string& actions) {
+  return std::make_unique<CheckpointBackend>(checkpoint, model, policy::parse_action_mode(actions));
 }
 
 }  // namespace isac::uav

@@ -19,14 +19,17 @@ namespace {
 
 const std::string kUsage = "isac-agent (--policy " + isac::scripted::scripted_policy_choices() +
                            " | --checkpoint FILE) --uav ID|LOW-HIGH[,...] [--domain N]\n"
-                           "           [--config FILE] [--security DIR] [--once] [--statistics] [--verbose]";
+                           "           [--actions sampled|argmax] [--config FILE] [--security DIR] [--once]\n"
+                           "           [--statistics] [--verbose]";
 
 int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forward) {
-  isac::cli::Args args(argc, argv, 1, {"--policy", "--checkpoint", "--domain", "--uav", "--config", "--security"},
+  isac::cli::Args args(argc, argv, 1,
+                       {"--policy", "--checkpoint", "--domain", "--uav", "--config", "--security", "--actions"},
                        {"--once", "--statistics", "--verbose"});
   isac::uav::AgentOptions o;
   o.backend.policy = args.text_or("--policy", "");
   o.backend.checkpoint = args.text_or("--checkpoint", "");
+  o.backend.actions = args.text_or("--actions", "sampled");
   o.domain = static_cast<int>(args.integer_or("--domain", 0, 0, isac::dds::kMaxDomainId));
   const std::string uavs = args.text("--uav");
   o.config_path = args.text_or("--config", "");
@@ -39,6 +42,12 @@ int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forwa
   if (!security.empty()) isac::dds::set_security_dir(security);
   if (o.backend.policy.empty() == o.backend.checkpoint.empty()) {
     throw isac::cli::UsageError("give exactly one of --policy and --checkpoint");
+  }
+  if (o.backend.actions != "sampled" && o.backend.actions != "argmax") {
+    throw isac::cli::UsageError("--actions \"" + o.backend.actions + "\": expected sampled or argmax");
+  }
+  if (o.backend.checkpoint.empty() && o.backend.actions != "sampled") {
+    throw isac::cli::UsageError("--actions applies to a learned policy (--checkpoint FILE) only");
   }
   if (o.backend.checkpoint.empty()) {
     if (!isac::scripted::is_scripted_policy(o.backend.policy))

@@ -80,7 +80,7 @@ void validate_backend_spec(const BackendSpec& spec) {
 std::unique_ptr<PolicyBackend> make_policy_backend(const BackendSpec& spec, const sim::Model& model) {
   validate_backend_spec(spec);
 #ifdef ISAC_AGENT_WITH_POLICY
-  if (!spec.checkpoint.empty()) return make_checkpoint_backend(spec.checkpoint, model);
+  if (!spec.checkpoint.empty()) return make_checkpoint_backend(spec.checkpoint, model, spec.actions);
 #endif
   return std::make_unique<ScriptedBackend>(spec.policy, model);
 }

@@ -52,6 +52,8 @@ struct BackendSpec {
   std::string policy;
   // Checkpoint of the learned policy; needs the policy library (see make_policy_backend).
   std::string checkpoint;
+  // How the learned policy takes its actions: "sampled" (the default) or "argmax".
+  std::string actions = "sampled";
 };
 
 // Builds a backend for `model` (which must outlive it). Throws std::invalid_argument for an
@@ -65,7 +67,8 @@ void validate_backend_spec(const BackendSpec& spec);
 
 #ifdef ISAC_AGENT_WITH_POLICY
 // The learned policy from a checkpoint (agents/uav/checkpoint_backend.cpp).
-std::unique_ptr<PolicyBackend> make_checkpoint_backend(const std::string& checkpoint, const sim::Model& model);
+std::unique_ptr<PolicyBackend> make_checkpoint_backend(const std::string& checkpoint, const sim::Model& model,
+                                                       const std::string& actions = "sampled");
 #endif
 
 }  // namespace isac::uav

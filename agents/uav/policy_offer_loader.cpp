@@ -13,7 +13,8 @@ namespace isac::uav {
 
 namespace fs = std::filesystem;
 
-std::unique_ptr<LoadedPolicyOffer> load_policy_offer(const isac::msg::PolicyOffer& offer, const sim::Model& model) {
+std::unique_ptr<LoadedPolicyOffer> load_policy_offer(const isac::msg::PolicyOffer& offer, const sim::Model& model,
+                                                     const std::string& actions) {
   const std::string what = "policy offer " + offer.name();
   const std::string digest = digest::sha256_hex(std::span<const uint8_t>(offer.bytes().data(), offer.bytes().size()));
   if (digest != offer.sha256()) {
@@ -37,6 +38,7 @@ std::unique_ptr<LoadedPolicyOffer> load_policy_offer(const isac::msg::PolicyOffe
   loaded->model = std::make_unique<sim::Model>(model);
   BackendSpec spec;
   spec.checkpoint = file.string();
+  spec.actions = actions;
   // The backend holds the weights in memory: the file goes once it is read (or refused).
   const auto remove_file = [&] {
     std::error_code ec;

@@ -28,6 +28,8 @@ struct LoadedPolicyOffer {
 
 // Loads `offer` for the scenario `model` (copied); throws std::runtime_error saying why it
 // cannot be played ("policy offer NAME: SHA-256 of the bytes is X, the offer says Y", ...).
-std::unique_ptr<LoadedPolicyOffer> load_policy_offer(const isac::msg::PolicyOffer& offer, const sim::Model& model);
+// The policy takes its actions as `actions` says (the agent's --actions).
+std::unique_ptr<LoadedPolicyOffer> load_policy_offer(const isac::msg::PolicyOffer& offer, const sim::Model& model,
+                                                     const std::string& actions = "sampled");
 
 }  // namespace isac::uav

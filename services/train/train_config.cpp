@@ -250,6 +250,11 @@ const std::vector<TrainOption>& train_options() {
       integer("imitation_teacher_epochs", &C::imitation_teacher_epochs, 0, 1000000, "epochs",
               "the first N epochs fly the teacher's moves (behaviour cloning on its trajectories, no "
               "policy-gradient term); the other imitation epochs fly the policy's (DAgger)"),
+      number("imitation_rl_weight", &C::imitation_rl_weight, 0, 1, "",
+             "weight of the policy-gradient term in the DAgger epochs (0: pure DAgger, the policy learns only from "
+             "the teacher)"),
+      number("imitation_learning_rate", &C::imitation_learning_rate, 0, 1, "",
+             "learning rate of the imitation epochs, `learning_rate` after them (0: `learning_rate` throughout)"),
   };
   return options;
 }

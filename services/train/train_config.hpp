@@ -104,6 +104,10 @@ struct TrainConfig {
   // no policy-gradient term); later imitation epochs fly the policy (DAgger: the teacher
   // labels the policy's states).
   int imitation_teacher_epochs = 0;
+  // Weight of the policy-gradient term in the DAgger epochs (0: pure DAgger).
+  double imitation_rl_weight = 1;
+  // Learning rate of the imitation epochs (0: learning_rate).
+  double imitation_learning_rate = 0;
 };
 
 // One option of the train section: everything the parser, the JSON writer and the docs know.

@@ -320,7 +320,11 @@ struct Trainer::Impl {
     }
     l.policy = policy_term(logp_mov_a, logp_pow_a, weight, w_pow, ppo);
     // Flown by the teacher: the taken moves are not the policy's, so no policy-gradient term.
-    if (teacher_flies()) l.policy = l.policy * 0.0;
+    if (teacher_flies()) {
+      l.policy = l.policy * 0.0;
+    } else if (imitating() && tc.imitation_rl_weight != 1) {
+      l.policy = l.policy * tc.imitation_rl_weight;
+    }
     l.value = advantage.pow(2).mean() * agents;
     l.entropy = -((logp_mov.exp() * logp_mov).sum(1) + (logp_pow.exp() * logp_pow).sum(1)).mean();
     l.total = l.policy + tc.value_coef * l.value;
@@ -439,9 +443,17 @@ struct Trainer::Impl {
     st.allreduce_wait_ms = allreduce_wait_ms;
   }
 
+  // The learning rate of this epoch (train.imitation_learning_rate while imitating).
+  double learning_rate_now() const {
+    return imitating() && tc.imitation_learning_rate > 0 ? tc.imitation_learning_rate : tc.learning_rate;
+  }
+
   // One batch: rollout without autograd, returns, then one batched forward + backward + step.
   EpochStats update() {
     const auto t0 = Clock::now();
+    for (auto& group : optimizer->param_groups()) {
+      static_cast<torch::optim::RMSpropOptions&>(group.options()).lr(learning_rate_now());
+    }
     const std::vector<sim::EpisodeAccumulator> acc = play_batch();
     const double gamma = config.reward.discount;
     discounted_returns(reward_buf.data(), T, rows(), gamma, 1.0, return_buf.data());

@@ -107,6 +107,37 @@ TEST(BatchActor, SameSeedSameActionsOtherSeedOthers) {
   EXPECT_NE(a, c);
 }
 
+TEST(BatchActor, ArgmaxTakesTheMostProbableActionsAndKeepsTheDrawsInStep) {
+  const double probs[4] = {0.1, 0.4, 0.4, 0.1};
+  sim::Rng a(3), b(3);
+  EXPECT_EQ(choose_action(probs, 4, a, ActionMode::kArgmax), 1);  // the lowest of a tie
+  sample_categorical(probs, 4, b);
+  EXPECT_EQ(a.uniform(), b.uniform());  // the draw was made
+  EXPECT_EQ(parse_action_mode("argmax"), ActionMode::kArgmax);
+  EXPECT_EQ(action_mode_name(ActionMode::kSampled), "sampled");
+  EXPECT_THROW(parse_action_mode("greedy"), std::invalid_argument);
+  const sim::Model model = sim::make_model(testing::toy_config());
+  const Policy policy(model.config, 11);
+  sim::BatchState state = sim::make_batch_state(model, 2);
+  sim::BatchActions actions = sim::make_batch_actions(model, 2);
+  BatchActor actor(policy, model, 2);
+  actor.set_action_mode(ActionMode::kArgmax);
+  sim::reset_env(model, state, 0, 1);
+  sim::reset_env(model, state, 1, 2);
+  actor.reset_env(0, 5, 0);
+  actor.reset_env(1, 5, 1);
+  for (int t = 0; t < 5; ++t) {
+    actor.act(state, actions);
+    for (int r = 0; r < 2 * model.num_uavs; ++r) {
+      const double* pm = &actor.last_move_probs()[static_cast<size_t>(r) * sim::kNumMoves];
+      ASSERT_EQ(actions.move[r], std::max_element(pm, pm + sim::kNumMoves) - pm);
+      const double* pp = &actor.last_power_probs()[static_cast<size_t>(r) * model.num_powers];
+      ASSERT_EQ(actions.power[r], std::max_element(pp, pp + model.num_powers) - pp);
+    }
+    sim::step(model, state, actions);
+  }
+}
+
 TEST(BatchActor, MaxPowerAlwaysPicksTheHighestLevel) {
   const sim::Model model = sim::make_model(testing::toy_config());
   const Policy policy(model.config, 11);

@@ -386,8 +386,29 @@ TEST(IsacEval, PlaysACheckpointWithEveryAblation) {
       }
       EXPECT_GE(j.at("coverage_mean").get<double>(), 0.0);
       EXPECT_LE(j.at("efficiency_mean").get<double>(), 1.0);
+      EXPECT_EQ(j.at("actions"), "sampled");
     }
   }
+  // Deterministic execution: reported, and other episodes than sampling's.
+  const std::string sampled = dir + "/sampled.json", argmax = dir + "/argmax.json";
+  ASSERT_EQ(wait_exit(spawn_isac({"eval", "--config", config, "--policy", dir + "/checkpoint.pt", "--episodes", "3",
+                                  "--seed", "9", "--json"},
+                                 sampled)),
+            0);
+  ASSERT_EQ(wait_exit(spawn_isac({"eval", "--config", config, "--policy", dir + "/checkpoint.pt", "--actions", "argmax",
+                                  "--episodes", "3", "--seed", "9", "--json"},
+                                 argmax)),
+            0);
+  std::ifstream sampled_in(sampled), argmax_in(argmax);
+  const nlohmann::json js = nlohmann::json::parse(sampled_in), ja = nlohmann::json::parse(argmax_in);
+  EXPECT_EQ(ja.at("actions"), "argmax");
+  EXPECT_NE(ja.at("discounted_reward_mean"), js.at("discounted_reward_mean"));
+  EXPECT_NE(wait_exit(spawn_isac({"eval", "--config", config, "--policy", "lawnmower", "--actions", "argmax"},
+                                 dir + "/refused.txt")),
+            0);
+  EXPECT_NE(wait_exit(spawn_isac({"eval", "--config", config, "--policy", dir + "/checkpoint.pt", "--actions", "best"},
+                                 dir + "/refused.txt")),
+            0);
   fs::remove_all(dir);
 }
 

@@ -20,19 +20,24 @@
 namespace isac::cli {
 
 int run_eval(int argc, char** argv, int first) {
-  Args args(argc, argv, first, {"--config", "--policy", "--episodes", "--seed", "--comm", "--power"}, {"--json"});
+  Args args(argc, argv, first, {"--config", "--policy", "--episodes", "--seed", "--comm", "--power", "--actions"},
+            {"--json"});
   const std::string config_path = args.text_or("--config", default_config_path());
   const std::string policy = args.text("--policy");
   const long episodes = args.integer_or("--episodes", 5, 1, 1000000);
   const long seed = args.integer_or("--seed", 1, 0, 9223372036854775807L);
   const std::string comm = args.text_or("--comm", "channel");
   const std::string power = args.text_or("--power", "learned");
+  const std::string actions = args.text_or("--actions", "sampled");
   const bool json = args.has("--json");
   args.finish();
   if (comm != "channel" && comm != "none" && comm != "perfect") {
     throw UsageError("--comm \"" + comm + "\": expected channel, none or perfect");
   }
   if (power != "learned" && power != "max") throw UsageError("--power \"" + power + "\": expected learned or max");
+  if (actions != "sampled" && actions != "argmax") {
+    throw UsageError("--actions \"" + actions + "\": expected sampled or argmax");
+  }
   const bool known = scripted::is_scripted_policy(policy);
   const auto progress = [&](int e, const sim::EpisodeResult& r) {
     if (json) return;
@@ -47,8 +52,8 @@ int run_eval(int argc, char** argv, int first) {
   std::vector<sim::EpisodeResult> results;
   std::string name = policy;
   if (known) {
-    if (comm != "channel" || power != "learned") {
-      throw UsageError("--comm and --power apply to a learned policy (--policy CHECKPOINT) only");
+    if (comm != "channel" || power != "learned" || actions != "sampled") {
+      throw UsageError("--comm, --power and --actions apply to a learned policy (--policy CHECKPOINT) only");
     }
     results = scripted::run_scripted_episodes(model, policy, static_cast<int>(episodes), static_cast<uint64_t>(seed),
                                               16, progress);
@@ -59,9 +64,9 @@ int run_eval(int argc, char** argv, int first) {
     }
     policy::keep_freed_memory();
     const policy::Policy learned = policy::Policy::load(policy);
-    results =
-        policy::run_policy_episodes(model, learned, policy::parse_comm_mode(comm), policy::parse_power_mode(power),
-                                    static_cast<int>(episodes), static_cast<uint64_t>(seed), 16, progress);
+    results = policy::run_policy_episodes(
+        model, learned, policy::parse_comm_mode(comm), policy::parse_power_mode(power), static_cast<int>(episodes),
+        static_cast<uint64_t>(seed), 16, progress, policy::parse_action_mode(actions));
     name = "marl";
 #else
     throw UsageError("--policy \"" + policy + "\": expected " + scripted::scripted_policy_list() +
@@ -73,6 +78,7 @@ int run_eval(int argc, char** argv, int first) {
     summary["checkpoint"] = policy;
     summary["comm"] = comm;
     summary["power"] = power;
+    summary["actions"] = actions;
   }
   if (json) {
     std::cout << summary.dump() << "\n";

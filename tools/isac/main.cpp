@@ -21,7 +21,7 @@ const Subcommand kSubcommands[] = {
     {"eval",
      "isac eval --policy " + isac::scripted::scripted_policy_choices() +
          "|CHECKPOINT [--comm channel|none|perfect] "
-         "[--power learned|max] [--config FILE] [--episodes N] [--seed S] [--json]",
+         "[--power learned|max] [--actions sampled|argmax] [--config FILE] [--episodes N] [--seed S] [--json]",
      isac::cli::run_eval},
     {"bench",
      "isac bench sim [--envs N] [--uavs M] [--targets q] [--steps S] [--json] [--config FILE]\n"
