@@ -159,17 +159,23 @@ TEST(TwinEquivalenceTest, CheckpointPolicyOverDdsEqualsIsacEval) {
 
 TEST(TwinEquivalenceTest, OneAgentServingEveryUavWithTheShippedCheckpointEqualsIsacEval) {
   // One process for all UAVs (--uav 0-4): one batched forward per step. Also with
-  // comm.max_received_messages = 2 (the network takes any slot count).
+  // comm.max_received_messages = 2 (the network takes any slot count), and with
+  // deterministic actions (--actions argmax on both sides).
   const std::string checkpoint = std::string(ISAC_SOURCE_DIR) + "/models/paper.pt";
-  for (const std::string& config :
-       {testing::paper_config_path(), testing::write_config({{"comm", {{"max_received_messages", 2}}}})}) {
+  const std::vector<std::pair<std::string, std::string>> cases{
+      {testing::paper_config_path(), "sampled"},
+      {testing::write_config({{"comm", {{"max_received_messages", 2}}}}), "sampled"},
+      {testing::paper_config_path(), "argmax"}};
+  for (const auto& [config, actions] : cases) {
     Process eval(ISAC_CLI_EXE,
-                 {"eval", "--policy", checkpoint, "--config", config, "--episodes", "2", "--seed", "13", "--json"},
+                 {"eval", "--policy", checkpoint, "--config", config, "--episodes", "2", "--seed", "13", "--actions",
+                  actions, "--json"},
                  "eval");
     ASSERT_EQ(eval.wait(300s), 0) << eval.err();
     const auto ref = nlohmann::json::parse(eval.out());
     const std::string domain = std::to_string(random_domain());
-    auto agent = start_agent({"--checkpoint", checkpoint, "--uav", "0-4", "--domain", domain, "--once"});
+    auto agent =
+        start_agent({"--checkpoint", checkpoint, "--uav", "0-4", "--domain", domain, "--once", "--actions", actions});
     auto twin = start_twin({"--config", config, "--domain", domain, "--episodes", "2", "--seed", "13", "--deadline-ms",
                             "10000", "--join-timeout-ms", "60000"});
     ASSERT_EQ(twin->wait(150s), 0) << twin->err();
@@ -180,7 +186,7 @@ TEST(TwinEquivalenceTest, OneAgentServingEveryUavWithTheShippedCheckpointEqualsI
     ASSERT_TRUE(dds.is_object()) << twin->out();
     for (const char* key :
          {"episodes", "coverage_mean", "coverage_std", "discounted_reward_mean", "efficiency_mean", "per_episode"}) {
-      EXPECT_EQ(dds[key], ref[key]) << config << ": " << key << "\nover DDS:   " << dds.dump()
+      EXPECT_EQ(dds[key], ref[key]) << config << ", " << actions << ": " << key << "\nover DDS:   " << dds.dump()
                                     << "\nin process: " << ref.dump();
     }
   }
