@@ -137,5 +137,30 @@ TEST(TrainConfig, ModeNames) {
   EXPECT_EQ(optimizer_name(Optimizer::kRmsprop), "rmsprop");
 }
 
+TEST(TrainConfig, ImitationConfigIsTheTunedRecipeWithBehaviourCloningFirst) {
+  // config/paper_imitation.json: the best learned swarm of docs/learning.md ("BC then A2C");
+  // the tuned scenario and recipe with the sweep inputs and 400 epochs of cloning first.
+  nlohmann::json tuned, imitation;
+  std::ifstream(std::string(ISAC_CONFIG_DIR) + "/paper_tuned.json") >> tuned;
+  std::ifstream(std::string(ISAC_CONFIG_DIR) + "/paper_imitation.json") >> imitation;
+  const TrainConfig t = parse_train_config(sim::parse_config(imitation));
+  EXPECT_EQ(t.imitation, Imitation::kLawnmower);
+  EXPECT_EQ(t.imitation_teacher_epochs, 400);
+  EXPECT_EQ(t.imitation_epochs, 400);
+  EXPECT_EQ(t.imitation_learning_rate, 1e-3);
+  EXPECT_EQ(t.learning_rate, 3e-4);
+  EXPECT_EQ(t.entropy_coef, 1e-3);
+  EXPECT_EQ(imitation["policy"]["uav_index"], true);
+  EXPECT_EQ(imitation["policy"]["step_fraction"], true);
+  for (const char* key :
+       {"imitation", "imitation_teacher_epochs", "imitation_epochs", "imitation_learning_rate", "entropy_coef"}) {
+    imitation["train"].erase(key);
+    tuned["train"].erase(key);
+  }
+  imitation["policy"].erase("uav_index");
+  imitation["policy"].erase("step_fraction");
+  EXPECT_EQ(imitation, tuned);
+}
+
 }  // namespace
 }  // namespace isac::train
