@@ -77,7 +77,9 @@ class GreedyPolicy : public ScriptedPolicy {
 
 class LawnmowerPolicy : public ScriptedPolicy {
  public:
-  explicit LawnmowerPolicy(const Model& model) : model_(model) {}
+  // `replanning`: a waypoint also counts as reached once the UAV is past it along its leg
+  // (the teacher of imitation, which must answer from states the sweep never visits).
+  explicit LawnmowerPolicy(const Model& model, bool replanning = false) : model_(model), replanning_(replanning) {}
   void reset(int uav_id, uint64_t) override {
     const double w = model_.config.area.width_m, h = model_.config.area.height_m;
     const double spacing = model_.config.baselines.lawnmower_lane_spacing_m;
@@ -95,15 +97,18 @@ class LawnmowerPolicy : public ScriptedPolicy {
     }
     next_ = 0;
     direction_ = 1;
+    started_ = false;
   }
   Decision act(const float* o) override {
     const double x = o[sim::kObsOwnX] * model_.config.area.width_m, y = o[sim::kObsOwnY] * model_.config.area.height_m;
     const double step = model_.config.uav.speed_mps * model_.config.episode.step_s;
+    if (!started_) start_ = {x, y};
+    started_ = true;
     Decision d;
     d.power = model_.num_powers - 1;
     for (size_t guard = 0; guard < waypoints_.size() * 2; ++guard) {
       const auto& wp = waypoints_[next_];
-      if (std::hypot(wp[0] - x, wp[1] - y) > step / 2) break;
+      if (std::hypot(wp[0] - x, wp[1] - y) > step / 2 && !(replanning_ && passed(wp, x, y))) break;
       // Reached: go on along the sweep, turning back at either end.
       const int n = static_cast<int>(waypoints_.size());
       if (next_ + direction_ < 0 || next_ + direction_ >= n) direction_ = -direction_;
@@ -115,9 +120,22 @@ class LawnmowerPolicy : public ScriptedPolicy {
   }
 
  private:
+  // Whether (x, y) lies beyond waypoint `wp` along the leg that leads to it (from the previous
+  // waypoint of the sweep, or from the start for the first).
+  bool passed(const std::array<double, 2>& wp, double x, double y) const {
+    const int previous = next_ - direction_;
+    const std::array<double, 2> from =
+        previous >= 0 && previous < static_cast<int>(waypoints_.size()) ? waypoints_[previous] : start_;
+    const double lx = wp[0] - from[0], ly = wp[1] - from[1];
+    return lx * lx + ly * ly > 0 && lx * (x - wp[0]) + ly * (y - wp[1]) >= 0;
+  }
   const Model& model_;
+  bool replanning_;
   std::vector<std::array<double, 2>> waypoints_;
   int next_ = 0, direction_ = 1;
+  // Where the episode started (the first leg's origin).
+  std::array<double, 2> start_{0, 0};
+  bool started_ = false;
 };
 
 // One registered scripted policy: its name and its factory.
@@ -168,6 +186,10 @@ std::string scripted_policy_choices() {
   std::string out;
   for (const auto& name : scripted_policy_names()) out += (out.empty() ? "" : "|") + name;
   return out;
+}
+
+std::unique_ptr<ScriptedPolicy> make_replanning_lawnmower(const Model& model) {
+  return std::make_unique<LawnmowerPolicy>(model, true);
 }
 
 std::unique_ptr<ScriptedPolicy> make_scripted_policy(const std::string& name, const Model& model) {

@@ -50,6 +50,11 @@ std::string scripted_policy_choices();
 // Builds one of scripted_policy_names(); throws std::invalid_argument naming the allowed ones otherwise.
 std::unique_ptr<ScriptedPolicy> make_scripted_policy(const std::string& name, const sim::Model& model);
 
+// The lawnmower as a teacher for imitation (not a baseline, not in the registry): the same
+// sweep, but a waypoint also counts as reached once the UAV is past it along its leg, so from
+// a state off the sweep it goes on with the sweep instead of turning back to a missed point.
+std::unique_ptr<ScriptedPolicy> make_replanning_lawnmower(const sim::Model& model);
+
 // The move among the 8 whose direction is closest to (dx, dy).
 int move_toward(const sim::Model& model, double dx, double dy);
 

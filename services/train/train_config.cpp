@@ -17,7 +17,10 @@ const std::vector<std::pair<Credit, std::string>> kCreditNames{{Credit::kTeam, "
 const std::vector<std::pair<Algorithm, std::string>> kAlgorithmNames{{Algorithm::kA2c, "a2c"},
                                                                      {Algorithm::kPpo, "ppo"}};
 const std::vector<std::pair<Imitation, std::string>> kImitationNames{
-    {Imitation::kNone, "none"}, {Imitation::kLawnmower, "lawnmower"}, {Imitation::kGreedy, "greedy"}};
+    {Imitation::kNone, "none"},
+    {Imitation::kLawnmower, "lawnmower"},
+    {Imitation::kGreedy, "greedy"},
+    {Imitation::kReplanningLawnmower, "replanning_lawnmower"}};
 std::vector<std::pair<policy::CommMode, std::string>> comm_names() {
   std::vector<std::pair<policy::CommMode, std::string>> names;
   for (const policy::CommMode m : {policy::CommMode::kChannel, policy::CommMode::kPerfect, policy::CommMode::kNone}) {

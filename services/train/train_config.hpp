@@ -29,7 +29,7 @@ enum class Algorithm { kA2c, kPpo };
 
 // The scripted teacher whose moves the policy is also trained to imitate (a cross-entropy
 // term on the policy's own states, as in DAgger), or none (the paper).
-enum class Imitation { kNone, kLawnmower, kGreedy };
+enum class Imitation { kNone, kLawnmower, kGreedy, kReplanningLawnmower };
 
 // Config name of each optimiser, credit mode, algorithm and teacher ("rmsprop"; "team",
 // "agent"; "a2c", "ppo"; "none", "lawnmower", "greedy": the scripted policy's name).

@@ -90,8 +90,11 @@ struct Trainer::Impl {
     comm_buf.assign(static_cast<size_t>(T) * R, 0.0f);
     covered_before.assign(state.covered.size(), 0);
     if (tc.imitation != Imitation::kNone) {
-      for (size_t r = 0; r < R; ++r)
-        teachers.push_back(scripted::make_scripted_policy(imitation_name(tc.imitation), model));
+      for (size_t r = 0; r < R; ++r) {
+        teachers.push_back(tc.imitation == Imitation::kReplanningLawnmower
+                               ? scripted::make_replanning_lawnmower(model)
+                               : scripted::make_scripted_policy(imitation_name(tc.imitation), model));
+      }
       teacher_buf.assign(static_cast<size_t>(T) * R, 0);
     }
   }

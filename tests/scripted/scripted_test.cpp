@@ -105,5 +105,61 @@ TEST(Scripted, LawnmowerStaysInItsStrip) {
   }
 }
 
+// The observation of a UAV at (x_m, y_m) with nothing sensed.
+std::vector<float> observation_at(const sim::Model& m, double x_m, double y_m) {
+  std::vector<float> o(m.obs_size, 0.0f);
+  o[sim::kObsOwnX] = static_cast<float>(x_m / m.config.area.width_m);
+  o[sim::kObsOwnY] = static_cast<float>(y_m / m.config.area.height_m);
+  return o;
+}
+
+TEST(Scripted, ReplanningLawnmowerGoesOnPastAMissedWaypoint) {
+  // UAV 0's sweep: (50, 50) -> (50, 950) -> (150, 950) -> ... A UAV that flew up its first
+  // lane and overshot the lane end 30 m to the side is sent back to the missed point by the
+  // baseline, and on to the next lane by the teacher.
+  const auto m = paper_model();
+  auto baseline = make_scripted_policy("lawnmower", m);
+  auto teacher = make_replanning_lawnmower(m);
+  baseline->reset(0, 0);
+  teacher->reset(0, 0);
+  for (const double y : {40.0, 50.0, 300.0, 600.0, 900.0}) {  // up the first lane, both alike
+    const auto o = observation_at(m, 50, y);
+    EXPECT_EQ(baseline->act(o.data()).move, teacher->act(o.data()).move) << y;
+  }
+  const auto past = observation_at(m, 80, 990);
+  const int back = baseline->act(past.data()).move, on = teacher->act(past.data()).move;
+  EXPECT_EQ(back, move_toward(m, 50 - 80, 950 - 990));
+  EXPECT_EQ(on, move_toward(m, 150 - 80, 950 - 990));
+  // Flown from the start it sweeps as well as the baseline.
+  const auto ref = run_scripted_episodes(m, "lawnmower", 20, 5);
+  struct Teachers : BatchController {
+    Teachers(const sim::Model& model, int n) : model(model), n(n) {
+      for (int r = 0; r < n * model.num_uavs; ++r) uavs.push_back(make_replanning_lawnmower(model));
+    }
+    void reset_env(int env, uint64_t, uint64_t) override {
+      for (int u = 0; u < model.num_uavs; ++u) uavs[env * model.num_uavs + u]->reset(u, 0);
+    }
+    void act(const sim::BatchState& s, sim::BatchActions& a) override {
+      for (int r = 0; r < n * model.num_uavs; ++r) {
+        const Decision d = uavs[r]->act(&s.obs[static_cast<size_t>(r) * model.obs_size]);
+        a.move[r] = d.move;
+        a.power[r] = d.power;
+      }
+    }
+    const sim::Model& model;
+    int n;
+    std::vector<std::unique_ptr<ScriptedPolicy>> uavs;
+  };
+  const auto replanned = run_batched_episodes(
+      m, [&](int n) { return std::make_unique<Teachers>(m, n); }, 20, 5);
+  double a = 0, b = 0;
+  for (size_t e = 0; e < ref.size(); ++e) {
+    a += ref[e].coverage / ref.size();
+    b += replanned[e].coverage / ref.size();
+  }
+  EXPECT_NEAR(b, a, 0.01);
+  EXPECT_GT(b, 0.95);
+}
+
 }  // namespace
 }  // namespace isac::scripted

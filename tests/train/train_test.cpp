@@ -769,7 +769,8 @@ TEST(TrainConfig, AlgorithmAndImitationOptionsAreValidated) {
   EXPECT_EQ(rejected("ppo_epochs", 0), "train.ppo_epochs = 0: expected an integer in [1, 100]");
   EXPECT_EQ(rejected("ppo_clip", 2), "train.ppo_clip = 2: expected a number in [0.01, 1]");
   EXPECT_EQ(rejected("imitation", "random"),
-            "train.imitation = \"random\": expected one of \"none\", \"lawnmower\", \"greedy\"");
+            "train.imitation = \"random\": expected one of \"none\", \"lawnmower\", \"greedy\", "
+            "\"replanning_lawnmower\"");
   EXPECT_EQ(rejected("imitation_coef", -1), "train.imitation_coef = -1: expected a number in [0, 1e6]");
 }
 
