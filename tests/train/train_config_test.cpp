@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "agents/policy/policy.hpp"
 #include "services/train/trainer.hpp"
 #include "tests/policy/policy_test_util.hpp"
 
@@ -160,6 +161,29 @@ TEST(TrainConfig, ImitationConfigIsTheTunedRecipeWithBehaviourCloningFirst) {
   imitation["policy"].erase("uav_index");
   imitation["policy"].erase("step_fraction");
   EXPECT_EQ(imitation, tuned);
+}
+
+TEST(TrainConfig, TheShippedImitationModelIsThatRecipesRunAndCoversMoreThanThePaperModel) {
+  // models/paper_imitation.pt: `isac train --config config/paper_imitation.json --seed 1`
+  // (docs/learning.md, "BC then A2C"); on 40 episodes never used in training it covers more
+  // than models/paper.pt (0.956 vs 0.899 over 500 in docs/results.md).
+  const std::string models = std::string(ISAC_DOCS_DIR) + "/../models";
+  nlohmann::json recipe;
+  std::ifstream(std::string(ISAC_CONFIG_DIR) + "/paper_imitation.json") >> recipe;
+  const policy::Policy imitation = policy::Policy::load(models + "/paper_imitation.pt");
+  EXPECT_EQ(imitation.trained_config()["train"], recipe["train"]);
+  EXPECT_EQ(imitation.trained_config()["policy"], recipe["policy"]);
+  const policy::Policy paper = policy::Policy::load(models + "/paper.pt");
+  const sim::Model model = sim::make_model(sim::load_config(std::string(ISAC_CONFIG_DIR) + "/paper_tuned.json"));
+  const auto coverage = [&](const policy::Policy& p) {
+    double sum = 0;
+    const auto results =
+        policy::run_policy_episodes(model, p, policy::CommMode::kChannel, policy::PowerMode::kLearned, 40, 2001);
+    for (const auto& r : results) sum += r.coverage / results.size();
+    return sum;
+  };
+  const double a = coverage(imitation), b = coverage(paper);
+  EXPECT_GT(a, b + 0.02) << "imitation " << a << ", paper " << b;
 }
 
 }  // namespace

@@ -32,7 +32,9 @@ int run_checkpoint(int argc, char** argv, int first) {
                           {"num_uavs", c.num_uavs},
                           {"num_heads", c.num_heads},
                           {"decoder_hidden", c.decoder_hidden},
-                          {"previous_move", c.previous_move}}}};
+                          {"previous_move", c.previous_move},
+                          {"step_fraction_steps", c.step_fraction_steps},
+                          {"uav_index", c.uav_index}}}};
   if (!config_path.empty()) {
     const sim::Model model = sim::make_model(load_validated_config(config_path));
     nlohmann::json misfit = nlohmann::json::array();
@@ -42,6 +44,7 @@ int run_checkpoint(int argc, char** argv, int first) {
     compare("obs_size", c.obs_size, model.obs_size);
     compare("message_size", c.message_size, model.message_size);
     compare("num_powers", c.num_powers, model.num_powers);
+    if (c.uav_index) compare("num_uavs", c.num_uavs, model.num_uavs);  // the UAV-index input's width
     out["fits"] = misfit.empty();
     out["misfit"] = misfit;
   }
