@@ -256,6 +256,9 @@ const std::vector<TrainOption>& train_options() {
       number("imitation_rl_weight", &C::imitation_rl_weight, 0, 1, "",
              "weight of the policy-gradient term in the DAgger epochs (0: pure DAgger, the policy learns only from "
              "the teacher)"),
+      number("imitation_noise", &C::imitation_noise, 0, 1, "",
+             "while the teacher flies, the probability that a UAV flies a uniformly random move instead (the "
+             "label stays the teacher's: the clone sees how to recover, as in DART)"),
       number("imitation_learning_rate", &C::imitation_learning_rate, 0, 1, "",
              "learning rate of the imitation epochs, `learning_rate` after them (0: `learning_rate` throughout)"),
   };

@@ -108,6 +108,9 @@ struct TrainConfig {
   double imitation_rl_weight = 1;
   // Learning rate of the imitation epochs (0: learning_rate).
   double imitation_learning_rate = 0;
+  // While the teacher flies: the probability that a UAV's flown move is a uniformly random one
+  // instead of the teacher's (the label stays the teacher's), so the clone sees how to recover.
+  double imitation_noise = 0;
 };
 
 // One option of the train section: everything the parser, the JSON writer and the docs know.

@@ -96,6 +96,7 @@ struct Trainer::Impl {
                                : scripted::make_scripted_policy(imitation_name(tc.imitation), model));
       }
       teacher_buf.assign(static_cast<size_t>(T) * R, 0);
+      noise_rngs.resize(E);
     }
   }
 
@@ -127,6 +128,7 @@ struct Trainer::Impl {
       if (imitating()) {
         for (int m = 0; m < M; ++m)
           teachers[static_cast<size_t>(e) * M + m]->reset(m, sim::agent_seed(seed, episode, m));
+        noise_rngs[e].reseed(sim::derive_seed(seed, episode, 0, 0xDA27));
       }
     }
     const double comm_bonus = comm_bonus_now();
@@ -143,6 +145,10 @@ struct Trainer::Impl {
         // Behaviour cloning: the teacher's moves are flown (and recorded as the moves taken).
         for (size_t r = static_cast<size_t>(e0) * M; r < static_cast<size_t>(e1) * M; ++r) {
           actions.move[r] = static_cast<int>(teacher_buf[t * rows() + r]);
+          if (tc.imitation_noise > 0) {
+            sim::Rng& noise = noise_rngs[r / M];
+            if (noise.uniform() < tc.imitation_noise) actions.move[r] = static_cast<int>(noise.below(kMoves));
+          }
           actor.set_previous_move(static_cast<int>(r - static_cast<size_t>(e0) * M), actions.move[r]);
         }
       }
@@ -542,6 +548,8 @@ struct Trainer::Impl {
   // The teacher of each (env, uav) row and its moves per (step, env, uav) (train.imitation).
   std::vector<std::unique_ptr<scripted::ScriptedPolicy>> teachers;
   std::vector<int64_t> teacher_buf;
+  // Per environment: the draws of train.imitation_noise (seeded per episode: resume-safe).
+  std::vector<sim::Rng> noise_rngs;
 };
 
 Trainer::Trainer(const sim::Config& config, uint64_t seed, Collective* collective)

@@ -726,6 +726,13 @@ TEST(Trainer, BehaviourCloningFliesTheTeacher) {
   EXPECT_NEAR(coverage, teacher_coverage, 0.02);
   EXPECT_NEAR(stats.front().imitation_loss, std::log(8.0), 0.1);
   EXPECT_LT(stats.back().imitation_loss, 0.8 * stats.front().imitation_loss);
+  // With imitation_noise the flown move is a random one that often: the flown moves agree
+  // with the labels 1 - p * 7/8 of the time.
+  d["train"]["imitation_noise"] = 0.5;
+  Trainer noisy(sim::parse_config(d), 11);
+  double agreement = 0;
+  for (int u = 0; u < 10; ++u) agreement += noisy.run_update().teacher_agreement / 10;
+  EXPECT_NEAR(agreement, 1 - 0.5 * 7 / 8, 0.03);
 }
 
 TEST(Trainer, PpoWithOnePassIsA2cAndClippedPassesLearn) {
