@@ -259,6 +259,9 @@ const std::vector<TrainOption>& train_options() {
       number("imitation_noise", &C::imitation_noise, 0, 1, "",
              "while the teacher flies, the probability that a UAV flies a uniformly random move instead (the "
              "label stays the teacher's: the clone sees how to recover, as in DART)"),
+      flag("imitation_power", &C::imitation_power,
+           "the power head imitates the teacher's power level too (the scripted teachers use the highest): a "
+           "second cross-entropy term, not in `imitation_loss`"),
       number("imitation_learning_rate", &C::imitation_learning_rate, 0, 1, "",
              "learning rate of the imitation epochs, `learning_rate` after them (0: `learning_rate` throughout)"),
   };

@@ -111,6 +111,8 @@ struct TrainConfig {
   // While the teacher flies: the probability that a UAV's flown move is a uniformly random one
   // instead of the teacher's (the label stays the teacher's), so the clone sees how to recover.
   double imitation_noise = 0;
+  // Whether the power head imitates the teacher's power too (the scripted teachers: the highest).
+  bool imitation_power = false;
 };
 
 // One option of the train section: everything the parser, the JSON writer and the docs know.

@@ -96,6 +96,7 @@ struct Trainer::Impl {
                                : scripted::make_scripted_policy(imitation_name(tc.imitation), model));
       }
       teacher_buf.assign(static_cast<size_t>(T) * R, 0);
+      teacher_power_buf.assign(static_cast<size_t>(T) * R, 0);
       noise_rngs.resize(E);
     }
   }
@@ -137,7 +138,9 @@ struct Trainer::Impl {
       if (imitating()) {
         // The teacher's move on the policy's own state (DAgger's label).
         for (size_t r = static_cast<size_t>(e0) * M; r < static_cast<size_t>(e1) * M; ++r) {
-          teacher_buf[t * rows() + r] = teachers[r]->act(&state.obs[r * model.obs_size]).move;
+          const scripted::Decision d = teachers[r]->act(&state.obs[r * model.obs_size]);
+          teacher_buf[t * rows() + r] = d.move;
+          teacher_power_buf[t * rows() + r] = d.power;
         }
       }
       actor.act(state, actions, e0);
@@ -342,6 +345,10 @@ struct Trainer::Impl {
       const torch::Tensor teacher = torch::from_blob(teacher_buf.data(), {TR, 1}, torch::kLong);
       l.imitation = -logp_mov.gather(1, teacher).mean();
       l.total = l.total + tc.imitation_coef * agents * l.imitation;
+      if (tc.imitation_power) {
+        const torch::Tensor power = torch::from_blob(teacher_power_buf.data(), {TR, 1}, torch::kLong);
+        l.total = l.total - tc.imitation_coef * agents * logp_pow.gather(1, power).mean();
+      }
     }
     return l;
   }
@@ -547,7 +554,7 @@ struct Trainer::Impl {
   std::vector<int64_t> move_buf, power_buf;
   // The teacher of each (env, uav) row and its moves per (step, env, uav) (train.imitation).
   std::vector<std::unique_ptr<scripted::ScriptedPolicy>> teachers;
-  std::vector<int64_t> teacher_buf;
+  std::vector<int64_t> teacher_buf, teacher_power_buf;
   // Per environment: the draws of train.imitation_noise (seeded per episode: resume-safe).
   std::vector<sim::Rng> noise_rngs;
 };

@@ -733,6 +733,18 @@ TEST(Trainer, BehaviourCloningFliesTheTeacher) {
   double agreement = 0;
   for (int u = 0; u < 10; ++u) agreement += noisy.run_update().teacher_agreement / 10;
   EXPECT_NEAR(agreement, 1 - 0.5 * 7 / 8, 0.03);
+  // imitation_power: the power head learns the teacher's (highest) level, so the swarm's
+  // sampled powers go to it.
+  d["train"]["imitation_noise"] = 0;
+  d["train"]["imitation_power"] = true;
+  Trainer powered(sim::parse_config(d), 11);
+  double first_eff = 0, last_eff = 0;
+  for (int u = 0; u < 100; ++u) {
+    const double eff = powered.run_update().efficiency;
+    if (u < 5) first_eff += eff / 5;
+    if (u >= 95) last_eff += eff / 5;
+  }
+  EXPECT_GT(last_eff, first_eff + 0.05) << first_eff << " -> " << last_eff;
 }
 
 TEST(Trainer, PpoWithOnePassIsA2cAndClippedPassesLearn) {
