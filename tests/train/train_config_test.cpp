@@ -138,23 +138,26 @@ TEST(TrainConfig, ModeNames) {
   EXPECT_EQ(optimizer_name(Optimizer::kRmsprop), "rmsprop");
 }
 
-TEST(TrainConfig, ImitationConfigIsTheTunedRecipeWithBehaviourCloningFirst) {
-  // config/paper_imitation.json: the best learned swarm of docs/learning.md ("BC then A2C");
-  // the tuned scenario and recipe with the sweep inputs and 400 epochs of cloning first.
+TEST(TrainConfig, ImitationConfigIsTheTunedScenarioWithNoisyBehaviourCloning) {
+  // config/paper_imitation.json: the best learned swarm of docs/learning.md ("noisy BC, power
+  // too"): the tuned scenario with the sweep inputs, cloning the replanning lawnmower for all
+  // its 1600 epochs (twice the tuned run) with half the teacher's moves replaced by random ones.
   nlohmann::json tuned, imitation;
   std::ifstream(std::string(ISAC_CONFIG_DIR) + "/paper_tuned.json") >> tuned;
   std::ifstream(std::string(ISAC_CONFIG_DIR) + "/paper_imitation.json") >> imitation;
   const TrainConfig t = parse_train_config(sim::parse_config(imitation));
-  EXPECT_EQ(t.imitation, Imitation::kLawnmower);
-  EXPECT_EQ(t.imitation_teacher_epochs, 400);
-  EXPECT_EQ(t.imitation_epochs, 400);
+  EXPECT_EQ(t.imitation, Imitation::kReplanningLawnmower);
+  EXPECT_EQ(t.epochs, 1600);
+  EXPECT_EQ(t.imitation_teacher_epochs, t.epochs);
+  EXPECT_EQ(t.imitation_epochs, t.epochs);
+  EXPECT_EQ(t.imitation_noise, 0.5);
+  EXPECT_TRUE(t.imitation_power);
   EXPECT_EQ(t.imitation_learning_rate, 1e-3);
-  EXPECT_EQ(t.learning_rate, 3e-4);
-  EXPECT_EQ(t.entropy_coef, 1e-3);
+  EXPECT_EQ(t.entropy_coef, 0);
   EXPECT_EQ(imitation["policy"]["uav_index"], true);
   EXPECT_EQ(imitation["policy"]["step_fraction"], true);
-  for (const char* key :
-       {"imitation", "imitation_teacher_epochs", "imitation_epochs", "imitation_learning_rate", "entropy_coef"}) {
+  for (const char* key : {"imitation", "imitation_teacher_epochs", "imitation_epochs", "imitation_noise",
+                          "imitation_power", "imitation_learning_rate", "entropy_coef", "epochs"}) {
     imitation["train"].erase(key);
     tuned["train"].erase(key);
   }
@@ -165,8 +168,8 @@ TEST(TrainConfig, ImitationConfigIsTheTunedRecipeWithBehaviourCloningFirst) {
 
 TEST(TrainConfig, TheShippedImitationModelIsThatRecipesRunAndCoversMoreThanThePaperModel) {
   // models/paper_imitation.pt: `isac train --config config/paper_imitation.json --seed 1`
-  // (docs/learning.md, "BC then A2C"); on 40 episodes never used in training it covers more
-  // than models/paper.pt (0.956 vs 0.899 over 500 in docs/results.md).
+  // (docs/learning.md, "noisy BC, power too"); on 40 episodes never used in training it covers
+  // more than models/paper.pt (0.988 vs 0.899 over 500 in docs/results.md).
   const std::string models = std::string(ISAC_DOCS_DIR) + "/../models";
   nlohmann::json recipe;
   std::ifstream(std::string(ISAC_CONFIG_DIR) + "/paper_imitation.json") >> recipe;

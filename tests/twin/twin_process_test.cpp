@@ -3,6 +3,7 @@
 // when restarted; a restarted twin is served again; bad input is rejected and counted; two
 // domains do not see each other. Every test uses fresh random domain ids. No wall-clock
 // time is asserted: deadlines here are generous and only bound how long a test can hang.
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -161,12 +162,15 @@ TEST(TwinEquivalenceTest, OneAgentServingEveryUavWithTheShippedCheckpointEqualsI
   // One process for all UAVs (--uav 0-4): one batched forward per step. Also with
   // comm.max_received_messages = 2 (the network takes any slot count), and with
   // deterministic actions (--actions argmax on both sides).
-  const std::string checkpoint = std::string(ISAC_SOURCE_DIR) + "/models/paper.pt";
-  const std::vector<std::pair<std::string, std::string>> cases{
-      {testing::paper_config_path(), "sampled"},
-      {testing::write_config({{"comm", {{"max_received_messages", 2}}}}), "sampled"},
-      {testing::paper_config_path(), "argmax"}};
-  for (const auto& [config, actions] : cases) {
+  // And the imitation swarm, whose inputs include each UAV's step fraction and index.
+  const std::string paper = std::string(ISAC_SOURCE_DIR) + "/models/paper.pt";
+  const std::string imitation = std::string(ISAC_SOURCE_DIR) + "/models/paper_imitation.pt";
+  const std::vector<std::array<std::string, 3>> cases{
+      {paper, testing::paper_config_path(), "sampled"},
+      {paper, testing::write_config({{"comm", {{"max_received_messages", 2}}}}), "sampled"},
+      {paper, testing::paper_config_path(), "argmax"},
+      {imitation, testing::paper_config_path(), "sampled"}};
+  for (const auto& [checkpoint, config, actions] : cases) {
     Process eval(ISAC_CLI_EXE,
                  {"eval", "--policy", checkpoint, "--config", config, "--episodes", "2", "--seed", "13", "--actions",
                   actions, "--json"},
@@ -186,8 +190,8 @@ TEST(TwinEquivalenceTest, OneAgentServingEveryUavWithTheShippedCheckpointEqualsI
     ASSERT_TRUE(dds.is_object()) << twin->out();
     for (const char* key :
          {"episodes", "coverage_mean", "coverage_std", "discounted_reward_mean", "efficiency_mean", "per_episode"}) {
-      EXPECT_EQ(dds[key], ref[key]) << config << ", " << actions << ": " << key << "\nover DDS:   " << dds.dump()
-                                    << "\nin process: " << ref.dump();
+      EXPECT_EQ(dds[key], ref[key]) << checkpoint << ", " << config << ", " << actions << ": " << key
+                                    << "\nover DDS:   " << dds.dump() << "\nin process: " << ref.dump();
     }
   }
 }
