@@ -10,7 +10,7 @@ endif()
 # runs of `isac figures`, and data-parallel training over c10d's Gloo (LibTorch in trainer.cpp
 # and distributed.cpp only, c10d in distributed.cpp only; every other file is Torch-free).
 find_package(Torch REQUIRED)
-add_library(isac_train epoch_stats.cpp reward_shaping.cpp returns.cpp run.cpp trainer.cpp figures.cpp
+add_library(isac_train epoch_stats.cpp reward_shaping.cpp returns.cpp run.cpp teacher.cpp trainer.cpp figures.cpp
                        dist_options.cpp distributed.cpp)
 # Debian's libtorch declares ProcessGroupGloo behind USE_C10D_GLOO; its header needs libgloo-dev's.
 find_path(ISAC_GLOO_INCLUDE_DIR gloo/rendezvous/store.h)

@@ -16,11 +16,11 @@
 #include "agents/policy/checkpoint.hpp"
 #include "agents/policy/network.hpp"
 #include "agents/policy/policy_impl.hpp"
-#include "agents/scripted/scripted.hpp"
 #include "services/sim/episode_stats.hpp"
 #include "services/sim/world.hpp"
 #include "services/train/returns.hpp"
 #include "services/train/reward_shaping.hpp"
+#include "services/train/teacher.hpp"
 
 namespace isac::train {
 
@@ -89,16 +89,7 @@ struct Trainer::Impl {
     step_rewards.assign(R, 0.0f);
     comm_buf.assign(static_cast<size_t>(T) * R, 0.0f);
     covered_before.assign(state.covered.size(), 0);
-    if (tc.imitation != Imitation::kNone) {
-      for (size_t r = 0; r < R; ++r) {
-        teachers.push_back(tc.imitation == Imitation::kReplanningLawnmower
-                               ? scripted::make_replanning_lawnmower(model)
-                               : scripted::make_scripted_policy(imitation_name(tc.imitation), model));
-      }
-      teacher_buf.assign(static_cast<size_t>(T) * R, 0);
-      teacher_power_buf.assign(static_cast<size_t>(T) * R, 0);
-      noise_rngs.resize(E);
-    }
+    if (tc.imitation != Imitation::kNone) teacher = std::make_unique<Teacher>(tc, model, E, T);
   }
 
   // Whether the teacher's term applies this epoch (from the epoch counter: resume-safe).
@@ -106,6 +97,13 @@ struct Trainer::Impl {
 
   // Whether the teacher's moves are flown this epoch (behaviour cloning).
   bool teacher_flies() const { return imitating() && epoch < tc.imitation_teacher_epochs; }
+
+  // The weight of the policy-gradient term this epoch: 0 while the teacher flies (the taken
+  // moves are not the policy's), imitation_rl_weight in the DAgger epochs, else 1.
+  double policy_term_weight() const {
+    if (teacher_flies()) return 0;
+    return imitating() ? tc.imitation_rl_weight : 1;
+  }
 
   // The communication bonus in force this epoch (0 before train.comm_bonus_start_epoch; from
   // the epoch counter, so a resumed run gets the same).
@@ -126,34 +124,19 @@ struct Trainer::Impl {
       sim::reset_env(model, state, e, sim::episode_world_seed(seed, episode));
       actor.reset_env(e - e0, seed, episode);
       shaper.reset_env(e, state);
-      if (imitating()) {
-        for (int m = 0; m < M; ++m)
-          teachers[static_cast<size_t>(e) * M + m]->reset(m, sim::agent_seed(seed, episode, m));
-        noise_rngs[e].reseed(sim::derive_seed(seed, episode, 0, 0xDA27));
-      }
+      if (imitating()) teacher->reset_env(e, seed, episode);
     }
     const double comm_bonus = comm_bonus_now();
     for (int t = 0; t < T; ++t) {
       record_inputs(t, e0, e1);
-      if (imitating()) {
-        // The teacher's move on the policy's own state (DAgger's label).
-        for (size_t r = static_cast<size_t>(e0) * M; r < static_cast<size_t>(e1) * M; ++r) {
-          const scripted::Decision d = teachers[r]->act(&state.obs[r * model.obs_size]);
-          teacher_buf[t * rows() + r] = d.move;
-          teacher_power_buf[t * rows() + r] = d.power;
-        }
-      }
+      const size_t r0 = static_cast<size_t>(e0) * M, r1 = static_cast<size_t>(e1) * M;
+      // The teacher's labels on the swarm's state (DAgger's, or behaviour cloning's).
+      if (imitating()) teacher->label(t, r0, r1, state);
       actor.act(state, actions, e0);
       if (teacher_flies()) {
         // Behaviour cloning: the teacher's moves are flown (and recorded as the moves taken).
-        for (size_t r = static_cast<size_t>(e0) * M; r < static_cast<size_t>(e1) * M; ++r) {
-          actions.move[r] = static_cast<int>(teacher_buf[t * rows() + r]);
-          if (tc.imitation_noise > 0) {
-            sim::Rng& noise = noise_rngs[r / M];
-            if (noise.uniform() < tc.imitation_noise) actions.move[r] = static_cast<int>(noise.below(kMoves));
-          }
-          actor.set_previous_move(static_cast<int>(r - static_cast<size_t>(e0) * M), actions.move[r]);
-        }
+        teacher->fly(t, r0, r1, actions);
+        for (size_t r = r0; r < r1; ++r) actor.set_previous_move(static_cast<int>(r - r0), actions.move[r]);
       }
       record_actions(t, e0, e1, actor);
       if (shaper.needs_covered_before()) {
@@ -331,22 +314,19 @@ struct Trainer::Impl {
       ppo->returns = returns.detach().clone();
     }
     l.policy = policy_term(logp_mov_a, logp_pow_a, weight, w_pow, ppo);
-    // Flown by the teacher: the taken moves are not the policy's, so no policy-gradient term.
-    if (teacher_flies()) {
-      l.policy = l.policy * 0.0;
-    } else if (imitating() && tc.imitation_rl_weight != 1) {
-      l.policy = l.policy * tc.imitation_rl_weight;
-    }
+    if (const double w = policy_term_weight(); w != 1) l.policy = l.policy * w;
     l.value = advantage.pow(2).mean() * agents;
     l.entropy = -((logp_mov.exp() * logp_mov).sum(1) + (logp_pow.exp() * logp_pow).sum(1)).mean();
     l.total = l.policy + tc.value_coef * l.value;
     if (tc.entropy_coef != 0) l.total = l.total - tc.entropy_coef * agents * l.entropy;
     if (imitating()) {
-      const torch::Tensor teacher = torch::from_blob(teacher_buf.data(), {TR, 1}, torch::kLong);
-      l.imitation = -logp_mov.gather(1, teacher).mean();
+      // from_blob takes a mutable pointer; the labels are only read.
+      auto& labels = const_cast<std::vector<int64_t>&>(teacher->moves());
+      l.imitation = -logp_mov.gather(1, torch::from_blob(labels.data(), {TR, 1}, torch::kLong)).mean();
       l.total = l.total + tc.imitation_coef * agents * l.imitation;
       if (tc.imitation_power) {
-        const torch::Tensor power = torch::from_blob(teacher_power_buf.data(), {TR, 1}, torch::kLong);
+        auto& power_labels = const_cast<std::vector<int64_t>&>(teacher->powers());
+        const torch::Tensor power = torch::from_blob(power_labels.data(), {TR, 1}, torch::kLong);
         l.total = l.total - tc.imitation_coef * agents * logp_pow.gather(1, power).mean();
       }
     }
@@ -426,9 +406,7 @@ struct Trainer::Impl {
     st.total_loss = l.total.item<double>();
     if (l.imitation.defined()) {
       st.imitation_loss = l.imitation.item<double>();
-      size_t same = 0;
-      for (size_t i = 0; i < teacher_buf.size(); ++i) same += teacher_buf[i] == move_buf[i];
-      st.teacher_agreement = static_cast<double>(same) / static_cast<double>(teacher_buf.size());
+      st.teacher_agreement = teacher->agreement(move_buf);
     }
     for (const auto& a : acc) {
       const sim::EpisodeResult r = a.result();
@@ -552,11 +530,8 @@ struct Trainer::Impl {
   std::vector<uint8_t> covered_before;
   RewardOverride reward_override;
   std::vector<int64_t> move_buf, power_buf;
-  // The teacher of each (env, uav) row and its moves per (step, env, uav) (train.imitation).
-  std::vector<std::unique_ptr<scripted::ScriptedPolicy>> teachers;
-  std::vector<int64_t> teacher_buf, teacher_power_buf;
-  // Per environment: the draws of train.imitation_noise (seeded per episode: resume-safe).
-  std::vector<sim::Rng> noise_rngs;
+  // The scripted teacher and its labels (train.imitation; null without one).
+  std::unique_ptr<Teacher> teacher;
 };
 
 Trainer::Trainer(const sim::Config& config, uint64_t seed, Collective* collective)
