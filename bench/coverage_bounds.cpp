@@ -6,7 +6,10 @@
 //      order) and each strip swept from its corner nearest the UAV (knows every UAV's start,
 //      so no decentralised policy is given this; an upper reference in T steps);
 //   3. base-station hover: UAV m flies to base station m mod K and stays there (the
-//      instantaneous-coverage reference: targets near a BS are lit strongest).
+//      instantaneous-coverage reference: targets near a BS are lit strongest);
+//   4. the lawnmower teachers of imitation (train.imitation replanning_lawnmower and
+//      nearest_corner_lawnmower) at the baseline's lane spacing and at one lane per strip:
+//      decentralised sweeps a learned policy can be taught.
 // Usage: coverage_bounds CONFIG [EPISODES (500)] [SEED (2001)]; one line per row with
 // coverage and instant coverage, each ± its standard error over the episodes.
 #include <algorithm>
@@ -155,6 +158,19 @@ int main(int argc, char** argv) {
       const auto make = [&](int n) { return std::make_unique<ReferenceSwarm>(model, n, hover); };
       print_row(hover ? "base-station hover" : "centralised sweep (strips by start x)",
                 scripted::run_batched_episodes(model, make, episodes, seed));
+    }
+    const double strip_m = config.area.width_m / model.num_uavs;
+    for (const bool nearest : {false, true}) {
+      for (const double spacing_m : {config.baselines.lawnmower_lane_spacing_m, strip_m}) {
+        scripted::LawnmowerTeacher sweep;
+        sweep.lane_spacing_m = spacing_m;
+        sweep.from_nearest_corner = nearest;
+        char name[96];
+        std::snprintf(name, sizeof name, "%s lawnmower, lanes %.0f m", nearest ? "nearest-corner" : "replanning",
+                      spacing_m);
+        print_row(name, scripted::run_scripted_episodes(
+                            model, [&] { return scripted::make_lawnmower_teacher(model, sweep); }, episodes, seed));
+      }
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "coverage_bounds: %s\n", e.what());

@@ -77,24 +77,17 @@ class GreedyPolicy : public ScriptedPolicy {
 
 class LawnmowerPolicy : public ScriptedPolicy {
  public:
-  // `replanning`: a waypoint also counts as reached once the UAV is past it along its leg
-  // (the teacher of imitation, which must answer from states the sweep never visits).
-  explicit LawnmowerPolicy(const Model& model, bool replanning = false) : model_(model), replanning_(replanning) {}
+  // `teacher` empty: the baseline. Otherwise the sweep of a teacher for imitation (see
+  // LawnmowerTeacher in the header).
+  explicit LawnmowerPolicy(const Model& model, const LawnmowerTeacher& teacher = {}, bool is_teacher = false)
+      : model_(model),
+        replanning_(is_teacher),
+        from_nearest_corner_(is_teacher && teacher.from_nearest_corner),
+        spacing_m_(is_teacher && teacher.lane_spacing_m > 0 ? teacher.lane_spacing_m
+                                                            : model.config.baselines.lawnmower_lane_spacing_m) {}
   void reset(int uav_id, uint64_t) override {
-    const double w = model_.config.area.width_m, h = model_.config.area.height_m;
-    const double spacing = model_.config.baselines.lawnmower_lane_spacing_m;
-    const int M = model_.num_uavs;
-    const double lo = w * uav_id / M, hi = w * (uav_id + 1) / M;
-    const int lanes = std::max(1, static_cast<int>(std::ceil((hi - lo) / spacing)));
-    const double lane_w = (hi - lo) / lanes;
-    const double y_lo = std::min(spacing / 2, h / 2), y_hi = h - y_lo;
-    waypoints_.clear();
-    for (int l = 0; l < lanes; ++l) {
-      const double x = lo + lane_w * (l + 0.5);
-      const bool up = l % 2 == 0;
-      waypoints_.push_back({x, up ? y_lo : y_hi});
-      waypoints_.push_back({x, up ? y_hi : y_lo});
-    }
+    uav_id_ = uav_id;
+    plan(false, false);
     next_ = 0;
     direction_ = 1;
     started_ = false;
@@ -102,7 +95,16 @@ class LawnmowerPolicy : public ScriptedPolicy {
   Decision act(const float* o) override {
     const double x = o[sim::kObsOwnX] * model_.config.area.width_m, y = o[sim::kObsOwnY] * model_.config.area.height_m;
     const double step = model_.config.uav.speed_mps * model_.config.episode.step_s;
-    if (!started_) start_ = {x, y};
+    if (!started_) {
+      start_ = {x, y};
+      if (from_nearest_corner_) {
+        const double w = model_.config.area.width_m, h = model_.config.area.height_m;
+        const int M = model_.num_uavs;
+        const double lo = w * uav_id_ / M, hi = w * (uav_id_ + 1) / M;
+        const double y_lo = std::min(spacing_m_ / 2, h / 2), y_hi = h - y_lo;
+        plan(std::abs(x - hi) < std::abs(x - lo), std::abs(y - y_hi) < std::abs(y - y_lo));
+      }
+    }
     started_ = true;
     Decision d;
     d.power = model_.num_powers - 1;
@@ -120,6 +122,23 @@ class LawnmowerPolicy : public ScriptedPolicy {
   }
 
  private:
+  // The sweep of the UAV's own vertical strip, lane by lane, from its left (or, `from_right`,
+  // right) lane, the first lane flown up (or, `from_top`, down).
+  void plan(bool from_right, bool from_top) {
+    const double w = model_.config.area.width_m, h = model_.config.area.height_m;
+    const int M = model_.num_uavs;
+    const double lo = w * uav_id_ / M, hi = w * (uav_id_ + 1) / M;
+    const int lanes = std::max(1, static_cast<int>(std::ceil((hi - lo) / spacing_m_)));
+    const double lane_w = (hi - lo) / lanes;
+    const double y_lo = std::min(spacing_m_ / 2, h / 2), y_hi = h - y_lo;
+    waypoints_.clear();
+    for (int l = 0; l < lanes; ++l) {
+      const double x = lo + lane_w * ((from_right ? lanes - 1 - l : l) + 0.5);
+      const bool up = (l % 2 == 0) != from_top;
+      waypoints_.push_back({x, up ? y_lo : y_hi});
+      waypoints_.push_back({x, up ? y_hi : y_lo});
+    }
+  }
   // Whether (x, y) lies beyond waypoint `wp` along the leg that leads to it (from the previous
   // waypoint of the sweep, or from the start for the first).
   bool passed(const std::array<double, 2>& wp, double x, double y) const {
@@ -130,7 +149,11 @@ class LawnmowerPolicy : public ScriptedPolicy {
     return lx * lx + ly * ly > 0 && lx * (x - wp[0]) + ly * (y - wp[1]) >= 0;
   }
   const Model& model_;
-  bool replanning_;
+  // Teacher behaviour: replanning past waypoints, the sweep from the nearest corner.
+  bool replanning_, from_nearest_corner_;
+  // Lane spacing of the sweep (m).
+  double spacing_m_;
+  int uav_id_ = 0;
   std::vector<std::array<double, 2>> waypoints_;
   int next_ = 0, direction_ = 1;
   // Where the episode started (the first leg's origin).
@@ -188,8 +211,8 @@ std::string scripted_policy_choices() {
   return out;
 }
 
-std::unique_ptr<ScriptedPolicy> make_replanning_lawnmower(const Model& model) {
-  return std::make_unique<LawnmowerPolicy>(model, true);
+std::unique_ptr<ScriptedPolicy> make_lawnmower_teacher(const Model& model, const LawnmowerTeacher& teacher) {
+  return std::make_unique<LawnmowerPolicy>(model, teacher, true);
 }
 
 std::unique_ptr<ScriptedPolicy> make_scripted_policy(const std::string& name, const Model& model) {

@@ -50,10 +50,20 @@ std::string scripted_policy_choices();
 // Builds one of scripted_policy_names(); throws std::invalid_argument naming the allowed ones otherwise.
 std::unique_ptr<ScriptedPolicy> make_scripted_policy(const std::string& name, const sim::Model& model);
 
+// How the lawnmower teacher of imitation departs from the baseline's sweep.
+struct LawnmowerTeacher {
+  // Lane spacing of the sweep (m); 0: the baseline's (baselines.lawnmower_lane_spacing_m).
+  double lane_spacing_m = 0;
+  // Start the sweep from the strip's corner nearest the UAV's first position (the baseline
+  // always starts bottom-left of its strip).
+  bool from_nearest_corner = false;
+};
+
 // The lawnmower as a teacher for imitation (not a baseline, not in the registry): the same
-// sweep, but a waypoint also counts as reached once the UAV is past it along its leg, so from
-// a state off the sweep it goes on with the sweep instead of turning back to a missed point.
-std::unique_ptr<ScriptedPolicy> make_replanning_lawnmower(const sim::Model& model);
+// sweep of the UAV's own strip, but a waypoint also counts as reached once the UAV is past it
+// along its leg, so from a state off the sweep it goes on with the sweep instead of turning back
+// to a missed point; `teacher` may change the lane spacing and the corner it starts from.
+std::unique_ptr<ScriptedPolicy> make_lawnmower_teacher(const sim::Model& model, const LawnmowerTeacher& teacher = {});
 
 // The move among the 8 whose direction is closest to (dx, dy).
 int move_toward(const sim::Model& model, double dx, double dy);

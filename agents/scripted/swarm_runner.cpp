@@ -12,8 +12,8 @@ namespace {
 // One scripted controller per (environment, UAV) row.
 class ScriptedBatch : public BatchController {
  public:
-  ScriptedBatch(const sim::Model& model, const std::string& policy, int num_envs) : model_(model) {
-    for (int i = 0; i < num_envs * model.num_uavs; ++i) controllers_.push_back(make_scripted_policy(policy, model));
+  ScriptedBatch(const sim::Model& model, const PolicyFactory& make_policy, int num_envs) : model_(model) {
+    for (int i = 0; i < num_envs * model.num_uavs; ++i) controllers_.push_back(make_policy());
   }
   void reset_env(int env, uint64_t seed, uint64_t episode) override {
     const int M = model_.num_uavs;
@@ -64,11 +64,18 @@ std::vector<sim::EpisodeResult> run_batched_episodes(const sim::Model& model, co
   return results;
 }
 
+std::vector<sim::EpisodeResult> run_scripted_episodes(const sim::Model& model, const PolicyFactory& make_policy,
+                                                      int episodes, uint64_t seed, int max_envs,
+                                                      const EpisodeCallback& on_episode) {
+  return run_batched_episodes(
+      model, [&](int num_envs) { return std::make_unique<ScriptedBatch>(model, make_policy, num_envs); }, episodes,
+      seed, max_envs, on_episode);
+}
+
 std::vector<sim::EpisodeResult> run_scripted_episodes(const sim::Model& model, const std::string& policy, int episodes,
                                                       uint64_t seed, int max_envs, const EpisodeCallback& on_episode) {
-  return run_batched_episodes(
-      model, [&](int num_envs) { return std::make_unique<ScriptedBatch>(model, policy, num_envs); }, episodes, seed,
-      max_envs, on_episode);
+  return run_scripted_episodes(
+      model, [&] { return make_scripted_policy(policy, model); }, episodes, seed, max_envs, on_episode);
 }
 
 }  // namespace isac::scripted

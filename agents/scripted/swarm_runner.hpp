@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "agents/scripted/scripted.hpp"
 #include "services/sim/episode_stats.hpp"
 #include "services/sim/world.hpp"
 
@@ -39,6 +40,15 @@ using ControllerFactory = std::function<std::unique_ptr<BatchController>(int num
 std::vector<sim::EpisodeResult> run_batched_episodes(const sim::Model& model, const ControllerFactory& make_controller,
                                                      int episodes, uint64_t seed, int max_envs = 16,
                                                      const EpisodeCallback& on_episode = {});
+
+// Makes one UAV's controller (agents/scripted/scripted.hpp).
+using PolicyFactory = std::function<std::unique_ptr<ScriptedPolicy>()>;
+
+// Runs `episodes` episodes of a swarm whose every UAV gets a controller from `make_policy`,
+// reset with its UAV index and agent seed, up to `max_envs` at a time.
+std::vector<sim::EpisodeResult> run_scripted_episodes(const sim::Model& model, const PolicyFactory& make_policy,
+                                                      int episodes, uint64_t seed, int max_envs = 16,
+                                                      const EpisodeCallback& on_episode = {});
 
 // Runs `episodes` episodes of the scripted swarm `policy`, up to `max_envs` at a time.
 std::vector<sim::EpisodeResult> run_scripted_episodes(const sim::Model& model, const std::string& policy, int episodes,

@@ -11,10 +11,14 @@ Teacher::Teacher(const TrainConfig& config, const sim::Model& model, int num_env
       moves_(static_cast<size_t>(steps) * rows_, 0),
       powers_(static_cast<size_t>(steps) * rows_, 0),
       noise_rngs_(num_envs) {
+  const bool replanning =
+      config.imitation == Imitation::kReplanningLawnmower || config.imitation == Imitation::kNearestCornerLawnmower;
+  scripted::LawnmowerTeacher sweep;
+  sweep.lane_spacing_m = config.imitation_lane_spacing_m;
+  sweep.from_nearest_corner = config.imitation == Imitation::kNearestCornerLawnmower;
   for (size_t r = 0; r < rows_; ++r) {
-    controllers_.push_back(config.imitation == Imitation::kReplanningLawnmower
-                               ? scripted::make_replanning_lawnmower(model)
-                               : scripted::make_scripted_policy(imitation_name(config.imitation), model));
+    controllers_.push_back(replanning ? scripted::make_lawnmower_teacher(model, sweep)
+                                      : scripted::make_scripted_policy(imitation_name(config.imitation), model));
   }
 }
 

@@ -20,7 +20,8 @@ const std::vector<std::pair<Imitation, std::string>> kImitationNames{
     {Imitation::kNone, "none"},
     {Imitation::kLawnmower, "lawnmower"},
     {Imitation::kGreedy, "greedy"},
-    {Imitation::kReplanningLawnmower, "replanning_lawnmower"}};
+    {Imitation::kReplanningLawnmower, "replanning_lawnmower"},
+    {Imitation::kNearestCornerLawnmower, "nearest_corner_lawnmower"}};
 std::vector<std::pair<policy::CommMode, std::string>> comm_names() {
   std::vector<std::pair<policy::CommMode, std::string>> names;
   for (const policy::CommMode m : {policy::CommMode::kChannel, policy::CommMode::kPerfect, policy::CommMode::kNone}) {
@@ -246,7 +247,9 @@ const std::vector<TrainOption>& train_options() {
       number("ppo_clip", &C::ppo_clip, 0.01, 1, "", "PPO: the probability ratio is clipped to [1 − ε, 1 + ε]"),
       choice("imitation", &C::imitation, kImitationNames,
              "a scripted teacher whose move on the policy's own state (DAgger) is added as a cross-entropy term; "
-             "`\"none\"`: the paper's loss"),
+             "`\"none\"`: the paper's loss; `\"replanning_lawnmower\"`: the lawnmower's sweep, a waypoint also "
+             "reached once passed; `\"nearest_corner_lawnmower\"`: that sweep started from the strip's corner "
+             "nearest the UAV's start"),
       number("imitation_coef", &C::imitation_coef, 0, 1e6, "", "weight of that term (per agent, as the policy term)"),
       integer("imitation_epochs", &C::imitation_epochs, 0, 1000000, "epochs",
               "the teacher's term applies in the first N epochs (derived from the epoch counter: resume-safe)"),
@@ -264,6 +267,9 @@ const std::vector<TrainOption>& train_options() {
            "second cross-entropy term, not in `imitation_loss`"),
       number("imitation_learning_rate", &C::imitation_learning_rate, 0, 1, "",
              "learning rate of the imitation epochs, `learning_rate` after them (0: `learning_rate` throughout)"),
+      number("imitation_lane_spacing_m", &C::imitation_lane_spacing_m, 0, 1e6, "m",
+             "lane spacing of the sweep of `replanning_lawnmower` and `nearest_corner_lawnmower` (0: "
+             "`baselines.lawnmower_lane_spacing_m`, the baseline's; the baseline itself never changes)"),
   };
   return options;
 }

@@ -29,7 +29,7 @@ enum class Algorithm { kA2c, kPpo };
 
 // The scripted teacher whose moves the policy is also trained to imitate (a cross-entropy
 // term on the policy's own states, as in DAgger), or none (the paper).
-enum class Imitation { kNone, kLawnmower, kGreedy, kReplanningLawnmower };
+enum class Imitation { kNone, kLawnmower, kGreedy, kReplanningLawnmower, kNearestCornerLawnmower };
 
 // Config name of each optimiser, credit mode, algorithm and teacher ("rmsprop"; "team",
 // "agent"; "a2c", "ppo"; "none", "lawnmower", "greedy": the scripted policy's name).
@@ -113,6 +113,8 @@ struct TrainConfig {
   double imitation_noise = 0;
   // Whether the power head imitates the teacher's power too (the scripted teachers: the highest).
   bool imitation_power = false;
+  // Lane spacing of the lawnmower teachers' sweep (m); 0: baselines.lawnmower_lane_spacing_m.
+  double imitation_lane_spacing_m = 0;
 };
 
 // One option of the train section: everything the parser, the JSON writer and the docs know.

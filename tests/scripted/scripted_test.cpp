@@ -119,7 +119,7 @@ TEST(Scripted, ReplanningLawnmowerGoesOnPastAMissedWaypoint) {
   // baseline, and on to the next lane by the teacher.
   const auto m = paper_model();
   auto baseline = make_scripted_policy("lawnmower", m);
-  auto teacher = make_replanning_lawnmower(m);
+  auto teacher = make_lawnmower_teacher(m);
   baseline->reset(0, 0);
   teacher->reset(0, 0);
   for (const double y : {40.0, 50.0, 300.0, 600.0, 900.0}) {  // up the first lane, both alike
@@ -132,26 +132,8 @@ TEST(Scripted, ReplanningLawnmowerGoesOnPastAMissedWaypoint) {
   EXPECT_EQ(on, move_toward(m, 150 - 80, 950 - 990));
   // Flown from the start it sweeps as well as the baseline.
   const auto ref = run_scripted_episodes(m, "lawnmower", 20, 5);
-  struct Teachers : BatchController {
-    Teachers(const sim::Model& model, int n) : model(model), n(n) {
-      for (int r = 0; r < n * model.num_uavs; ++r) uavs.push_back(make_replanning_lawnmower(model));
-    }
-    void reset_env(int env, uint64_t, uint64_t) override {
-      for (int u = 0; u < model.num_uavs; ++u) uavs[env * model.num_uavs + u]->reset(u, 0);
-    }
-    void act(const sim::BatchState& s, sim::BatchActions& a) override {
-      for (int r = 0; r < n * model.num_uavs; ++r) {
-        const Decision d = uavs[r]->act(&s.obs[static_cast<size_t>(r) * model.obs_size]);
-        a.move[r] = d.move;
-        a.power[r] = d.power;
-      }
-    }
-    const sim::Model& model;
-    int n;
-    std::vector<std::unique_ptr<ScriptedPolicy>> uavs;
-  };
-  const auto replanned = run_batched_episodes(
-      m, [&](int n) { return std::make_unique<Teachers>(m, n); }, 20, 5);
+  const auto replanned = run_scripted_episodes(
+      m, [&] { return make_lawnmower_teacher(m); }, 20, 5);
   double a = 0, b = 0;
   for (size_t e = 0; e < ref.size(); ++e) {
     a += ref[e].coverage / ref.size();
@@ -159,6 +141,47 @@ TEST(Scripted, ReplanningLawnmowerGoesOnPastAMissedWaypoint) {
   }
   EXPECT_NEAR(b, a, 0.01);
   EXPECT_GT(b, 0.95);
+}
+
+TEST(Scripted, NearestCornerTeacherStartsItsSweepFromTheNearestCornerOfItsStrip) {
+  // UAV 1's strip is x in [200, 400]; with one lane per strip (200 m) the lane is x = 300,
+  // from y = 100 to y = 900. A UAV starting at (390, 880) is nearest the top end: the teacher
+  // heads there, the baseline-corner teacher to the bottom end.
+  const auto m = paper_model();
+  LawnmowerTeacher sweep;
+  sweep.lane_spacing_m = 200;
+  auto bottom = make_lawnmower_teacher(m, sweep);
+  sweep.from_nearest_corner = true;
+  auto nearest = make_lawnmower_teacher(m, sweep);
+  bottom->reset(1, 0);
+  nearest->reset(1, 0);
+  const auto start = observation_at(m, 390, 880);
+  EXPECT_EQ(bottom->act(start.data()).move, move_toward(m, 300 - 390, 100 - 880));
+  EXPECT_EQ(nearest->act(start.data()).move, move_toward(m, 300 - 390, 900 - 880));
+  // At the top end it turns down the lane, and the power is the highest level.
+  const auto top = observation_at(m, 300, 895);
+  const Decision d = nearest->act(top.data());
+  EXPECT_EQ(d.move, move_toward(m, 0, 100 - 895));
+  EXPECT_EQ(d.power, m.num_powers - 1);
+  // A start nearer the strip's right border picks the right-most lane first at 100 m spacing.
+  sweep.lane_spacing_m = 100;
+  auto two_lanes = make_lawnmower_teacher(m, sweep);
+  two_lanes->reset(1, 0);
+  const auto right = observation_at(m, 395, 60);
+  EXPECT_EQ(two_lanes->act(right.data()).move, move_toward(m, 350 - 395, 50 - 60));
+  // On moving targets, flown from the start, it covers more than the baseline (whose corner is
+  // fixed): the reason it is a teacher.
+  const sim::Model mm = sim::make_model(sim::load_config(std::string(ISAC_CONFIG_DIR) + "/moving.json"));
+  sweep.lane_spacing_m = 200;
+  const auto base = run_scripted_episodes(mm, "lawnmower", 40, 5);
+  const auto taught = run_scripted_episodes(
+      mm, [&] { return make_lawnmower_teacher(mm, sweep); }, 40, 5);
+  double a = 0, b = 0;
+  for (size_t e = 0; e < base.size(); ++e) {
+    a += base[e].coverage / base.size();
+    b += taught[e].coverage / base.size();
+  }
+  EXPECT_GT(b, a);
 }
 
 }  // namespace

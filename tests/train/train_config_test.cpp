@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "agents/policy/policy.hpp"
+#include "agents/scripted/swarm_runner.hpp"
 #include "services/train/trainer.hpp"
 #include "tests/policy/policy_test_util.hpp"
 
@@ -187,6 +188,50 @@ TEST(TrainConfig, TheShippedImitationModelIsThatRecipesRunAndCoversMoreThanThePa
   };
   const double a = coverage(imitation), b = coverage(paper);
   EXPECT_GT(a, b + 0.02) << "imitation " << a << ", paper " << b;
+}
+
+TEST(TrainConfig, MovingImitationConfigIsTheImitationRecipeOnMovingTargetsWithTheNearestCornerTeacher) {
+  // config/moving_imitation.json: config/paper_imitation.json with config/moving.json's
+  // targets, cloning the lawnmower sweep started from the nearest corner, one lane per strip.
+  nlohmann::json imitation, moving, recipe;
+  std::ifstream(std::string(ISAC_CONFIG_DIR) + "/paper_imitation.json") >> imitation;
+  std::ifstream(std::string(ISAC_CONFIG_DIR) + "/moving.json") >> moving;
+  std::ifstream(std::string(ISAC_CONFIG_DIR) + "/moving_imitation.json") >> recipe;
+  const TrainConfig t = parse_train_config(sim::parse_config(recipe));
+  EXPECT_EQ(t.imitation, Imitation::kNearestCornerLawnmower);
+  EXPECT_EQ(t.imitation_lane_spacing_m, 200);
+  EXPECT_EQ(recipe["targets"], moving["targets"]);
+  for (const char* key : {"imitation", "imitation_lane_spacing_m"}) {
+    recipe["train"].erase(key);
+    imitation["train"].erase(key);
+  }
+  recipe.erase("targets");
+  imitation.erase("targets");
+  EXPECT_EQ(recipe, imitation);
+}
+
+TEST(TrainConfig, TheShippedMovingModelIsThatRecipesRunAndSensesMoreEachStepThanTheLawnmower) {
+  // models/moving_imitation.pt: `isac train --config config/moving_imitation.json --seed 1`;
+  // on 40 moving-target episodes never used in training its instantaneous coverage is above
+  // the lawnmower's (+1.3 ± 0.06 points over 500 in docs/results.md; the coverage gain, +0.11
+  // ± 0.04, is too small to test on 40).
+  const std::string models = std::string(ISAC_DOCS_DIR) + "/../models";
+  nlohmann::json recipe;
+  std::ifstream(std::string(ISAC_CONFIG_DIR) + "/moving_imitation.json") >> recipe;
+  const policy::Policy learned = policy::Policy::load(models + "/moving_imitation.pt");
+  EXPECT_EQ(learned.trained_config()["train"], recipe["train"]);
+  EXPECT_EQ(learned.trained_config()["policy"], recipe["policy"]);
+  EXPECT_EQ(learned.trained_config()["targets"], recipe["targets"]);
+  const sim::Model model = sim::make_model(sim::load_config(std::string(ISAC_CONFIG_DIR) + "/moving.json"));
+  double learned_instant = 0, lawnmower_instant = 0;
+  const auto results =
+      policy::run_policy_episodes(model, learned, policy::CommMode::kChannel, policy::PowerMode::kLearned, 40, 2001);
+  for (const auto& r : results) learned_instant += r.instant_coverage_mean / results.size();
+  for (const auto& r : scripted::run_scripted_episodes(model, "lawnmower", 40, 2001)) {
+    lawnmower_instant += r.instant_coverage_mean / results.size();
+  }
+  EXPECT_GT(learned_instant, lawnmower_instant + 0.005)
+      << "learned " << learned_instant << ", lawnmower " << lawnmower_instant;
 }
 
 }  // namespace

@@ -789,8 +789,10 @@ TEST(TrainConfig, AlgorithmAndImitationOptionsAreValidated) {
   EXPECT_EQ(rejected("ppo_clip", 2), "train.ppo_clip = 2: expected a number in [0.01, 1]");
   EXPECT_EQ(rejected("imitation", "random"),
             "train.imitation = \"random\": expected one of \"none\", \"lawnmower\", \"greedy\", "
-            "\"replanning_lawnmower\"");
+            "\"replanning_lawnmower\", \"nearest_corner_lawnmower\"");
   EXPECT_EQ(rejected("imitation_coef", -1), "train.imitation_coef = -1: expected a number in [0, 1e6]");
+  EXPECT_EQ(rejected("imitation_lane_spacing_m", -5),
+            "train.imitation_lane_spacing_m = -5: expected a number in [0, 1e6]");
 }
 
 }  // namespace

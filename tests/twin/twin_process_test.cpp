@@ -162,14 +162,17 @@ TEST(TwinEquivalenceTest, OneAgentServingEveryUavWithTheShippedCheckpointEqualsI
   // One process for all UAVs (--uav 0-4): one batched forward per step. Also with
   // comm.max_received_messages = 2 (the network takes any slot count), and with
   // deterministic actions (--actions argmax on both sides).
-  // And the imitation swarm, whose inputs include each UAV's step fraction and index.
+  // And the imitation swarms, whose inputs include each UAV's step fraction and index (the
+  // moving one on moving targets).
   const std::string paper = std::string(ISAC_SOURCE_DIR) + "/models/paper.pt";
   const std::string imitation = std::string(ISAC_SOURCE_DIR) + "/models/paper_imitation.pt";
+  const std::string moving = std::string(ISAC_SOURCE_DIR) + "/models/moving_imitation.pt";
   const std::vector<std::array<std::string, 3>> cases{
       {paper, testing::paper_config_path(), "sampled"},
       {paper, testing::write_config({{"comm", {{"max_received_messages", 2}}}}), "sampled"},
       {paper, testing::paper_config_path(), "argmax"},
-      {imitation, testing::paper_config_path(), "sampled"}};
+      {imitation, testing::paper_config_path(), "sampled"},
+      {moving, std::string(ISAC_CONFIG_DIR) + "/moving.json", "sampled"}};
   for (const auto& [checkpoint, config, actions] : cases) {
     Process eval(ISAC_CLI_EXE,
                  {"eval", "--policy", checkpoint, "--config", config, "--episodes", "2", "--seed", "13", "--actions",
