@@ -186,8 +186,17 @@ void JobRunner::worker() {
       notify(changed);
       lock.lock();
     }
-    wake_.wait_for(lock, options_.poll_interval, [this] { return stopping_; });
+    wake_.wait_for(lock, options_.poll_interval, [this] { return stopping_ || wake_requested_; });
+    wake_requested_ = false;
   }
+}
+
+void JobRunner::wake_worker() {
+  {
+    std::lock_guard lock(mu_);
+    wake_requested_ = true;
+  }
+  wake_.notify_all();
 }
 
 std::vector<int64_t> JobRunner::tick_locked() {
@@ -496,7 +505,7 @@ api::TrainingView JobRunner::create_training(const api::TrainingRequest& request
                                        std::string("cannot write the job's config: ") + e.what(), std::nullopt});
     }
   }
-  wake_.notify_all();
+  wake_worker();
   notify({job.id});
   return training(job.id);
 }
@@ -522,20 +531,23 @@ api::TrainingView JobRunner::cancel_training(int64_t id) {
       throw api::JobConflict("training job " + std::to_string(id) + " is " + store::job_state_name(job->state) +
                              ": only a queued or running job can be cancelled");
     }
+    const bool running = training_ && training_->id == id;
+    // Its last progress first: that may record the job's checkpoint, an update of a running job
+    // that a cancelled one refuses (the DELETE answered 500 when a checkpoint had just appeared).
+    if (running) read_progress_locked(*training_);
     try {
       store_.update_job_state(id, {store::JobState::kCancelled, std::nullopt, std::nullopt, std::nullopt});
     } catch (const store::StoreConflict& e) {
       throw api::JobConflict(e.what());
     }
     resume_jobs_.erase(id);
-    if (training_ && training_->id == id) {
-      read_progress_locked(*training_);
+    if (running) {
       signal_child(training_->pid, SIGTERM);
       ending_.push_back({training_->pid, std::chrono::steady_clock::now()});
       training_.reset();
     }
   }
-  wake_.notify_all();
+  wake_worker();
   notify({id});
   return training(id);
 }
@@ -581,7 +593,7 @@ api::EvaluationView JobRunner::create_evaluation(const api::EvaluationRequest& r
   const json stored = {
       {"policy", r.policy}, {"episodes", r.episodes}, {"seed", r.seed}, {"comm", r.comm}, {"power", r.power}};
   const store::Evaluation e = store_.create_evaluation({stored, document});
-  wake_.notify_all();
+  wake_worker();
   return view(e);
 }
 

@@ -90,6 +90,8 @@ class JobRunner : public api::JobControl {
   std::filesystem::path evaluation_dir(int64_t id) const;
 
  private:
+  // Makes the worker tick now (a job was created or cancelled), not at its next poll.
+  void wake_worker();
   // The running training child.
   struct RunningJob {
     // The job, its child and the epochs it was asked for.
@@ -143,6 +145,8 @@ class JobRunner : public api::JobControl {
   std::mutex mu_;
   std::condition_variable wake_;
   bool started_ = false, stopping_ = false;
+  // Set by wake_worker(): the worker ticks now instead of at the end of its poll interval.
+  bool wake_requested_ = false;
   std::thread thread_;
   // The running children, and the cancelled ones being ended.
   std::optional<RunningJob> training_;

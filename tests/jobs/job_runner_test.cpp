@@ -67,7 +67,7 @@ class JobRunnerTest : public ::testing::Test {
   }
 
   // A runner with the fake `f` (started).
-  JobRunner& start(const testing::FakeIsac& f = {}) {
+  JobRunner& start(const testing::FakeIsac& f = {}, std::chrono::milliseconds poll_interval = 10ms) {
     runner.reset();
     JobRunnerOptions o;
     o.data_dir = data;
@@ -75,7 +75,7 @@ class JobRunnerTest : public ::testing::Test {
     o.scenario = [] { return sim::read_json_file(std::string(ISAC_CONFIG_DIR) + "/paper.json"); };
     o.checkpoint_folders = {root / "models"};
     o.kill_grace = 5s;
-    o.poll_interval = 10ms;
+    o.poll_interval = poll_interval;
     runner = std::make_unique<JobRunner>(*store, o);
     runner->set_progress_listener([this](const json& j) {
       std::lock_guard lock(mu);
@@ -219,6 +219,32 @@ TEST_F(JobRunnerTest, EpochEtaAndMetricsWhileRunningThenCancel) {
   EXPECT_THROW(r.training(999), api::JobNotFound);
   EXPECT_FALSE(fs::exists(r.run_dir(queued)));
   EXPECT_EQ(r.job_metrics().training_by_state[4], (std::pair<std::string, uint64_t>{"cancelled", 2}));
+}
+
+TEST_F(JobRunnerTest, CancelRightAfterACheckpointAppearedCancelsAndKeepsTheCheckpoint) {
+  // The runner reads a job's progress on its ticks (an hour apart here, so it has not seen
+  // any): the cancel reads the last progress itself, which records the checkpoint that just
+  // appeared. That update of a running job used to come after the job was marked cancelled,
+  // which refused it, and the cancel (DELETE /api/v1/training/ID) failed with 500.
+  testing::FakeIsac f;
+  f.stall_after = 2;
+  JobRunner& r = start(f, std::chrono::hours(1));
+  const int64_t id = r.create_training({json::object(), 6, 1}).id;
+  const fs::path progress = r.run_dir(id) / "log.jsonl";
+  ASSERT_TRUE(eventually([&] {
+    const std::string text = read_text(progress);
+    return std::count(text.begin(), text.end(), '\n') >= 2;
+  })) << r.training(id).state
+      << "\n"
+      << read_text(r.job_log(id)) << "\n"
+      << read_text(progress);
+  EXPECT_FALSE(store->get_job(id)->checkpoint);  // not seen by a tick yet
+  const api::TrainingView v = r.cancel_training(id);
+  EXPECT_EQ(v.state, "cancelled");
+  EXPECT_EQ(v.epoch, 2);
+  EXPECT_EQ(store->get_job(id)->state, store::JobState::kCancelled);
+  ASSERT_TRUE(store->get_job(id)->checkpoint);
+  EXPECT_EQ(*store->get_job(id)->checkpoint, (r.run_dir(id) / "checkpoint.pt").string());
 }
 
 TEST_F(JobRunnerTest, AFailingChildFailsTheJobWithItsLogTail) {
