@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 namespace isac::scripted {
@@ -77,14 +78,14 @@ class GreedyPolicy : public ScriptedPolicy {
 
 class LawnmowerPolicy : public ScriptedPolicy {
  public:
-  // `teacher` empty: the baseline. Otherwise the sweep of a teacher for imitation (see
-  // LawnmowerTeacher in the header).
-  explicit LawnmowerPolicy(const Model& model, const LawnmowerTeacher& teacher = {}, bool is_teacher = false)
+  // No `teacher`: the baseline. Otherwise the sweep of a teacher for imitation (see
+  // make_lawnmower_teacher in the header).
+  explicit LawnmowerPolicy(const Model& model, const std::optional<LawnmowerTeacher>& teacher = std::nullopt)
       : model_(model),
-        replanning_(is_teacher),
-        from_nearest_corner_(is_teacher && teacher.from_nearest_corner),
-        spacing_m_(is_teacher && teacher.lane_spacing_m > 0 ? teacher.lane_spacing_m
-                                                            : model.config.baselines.lawnmower_lane_spacing_m) {}
+        replanning_(teacher.has_value()),
+        from_nearest_corner_(teacher && teacher->from_nearest_corner),
+        spacing_m_(teacher && teacher->lane_spacing_m > 0 ? teacher->lane_spacing_m
+                                                          : model.config.baselines.lawnmower_lane_spacing_m) {}
   void reset(int uav_id, uint64_t) override {
     uav_id_ = uav_id;
     plan(false, false);
@@ -212,7 +213,7 @@ std::string scripted_policy_choices() {
 }
 
 std::unique_ptr<ScriptedPolicy> make_lawnmower_teacher(const Model& model, const LawnmowerTeacher& teacher) {
-  return std::make_unique<LawnmowerPolicy>(model, teacher, true);
+  return std::make_unique<LawnmowerPolicy>(model, teacher);
 }
 
 std::unique_ptr<ScriptedPolicy> make_scripted_policy(const std::string& name, const Model& model) {
