@@ -95,16 +95,10 @@ class ReferenceSwarm : public scripted::BatchController {
       }
       const double* p = &state.uav_xyz[(static_cast<size_t>(e) * M + m) * 3];
       const double lo = w * rank / M, hi = w * (rank + 1) / M;
-      const int lanes = std::max(1, static_cast<int>(std::ceil((hi - lo) / spacing)));
-      const double lane_w = (hi - lo) / lanes, y_lo = std::min(spacing / 2, h / 2), y_hi = h - y_lo;
+      const double y_lo = std::min(spacing / 2, h / 2), y_hi = h - y_lo;
       const bool from_left = std::abs(p[0] - lo) < std::abs(p[0] - hi);
       const bool from_bottom = std::abs(p[1] - y_lo) < std::abs(p[1] - y_hi);
-      for (int l = 0; l < lanes; ++l) {
-        const double x = lo + lane_w * ((from_left ? l : lanes - 1 - l) + 0.5);
-        const bool up = (l % 2 == 0) == from_bottom;
-        route.waypoints.push_back({x, up ? y_lo : y_hi});
-        route.waypoints.push_back({x, up ? y_hi : y_lo});
-      }
+      route.waypoints = scripted::sweep_waypoints(model_, lo, hi, spacing, !from_left, !from_bottom);
     }
   }
   const sim::Model& model_;

@@ -88,7 +88,7 @@ class LawnmowerPolicy : public ScriptedPolicy {
                                                           : model.config.baselines.lawnmower_lane_spacing_m) {}
   void reset(int uav_id, uint64_t) override {
     uav_id_ = uav_id;
-    plan(false, false);
+    waypoints_ = sweep_waypoints(model_, strip_lo_m(), strip_hi_m(), spacing_m_, false, false);
     next_ = 0;
     direction_ = 1;
     started_ = false;
@@ -99,11 +99,11 @@ class LawnmowerPolicy : public ScriptedPolicy {
     if (!started_) {
       start_ = {x, y};
       if (from_nearest_corner_) {
-        const double w = model_.config.area.width_m, h = model_.config.area.height_m;
-        const int M = model_.num_uavs;
-        const double lo = w * uav_id_ / M, hi = w * (uav_id_ + 1) / M;
-        const double y_lo = std::min(spacing_m_ / 2, h / 2), y_hi = h - y_lo;
-        plan(std::abs(x - hi) < std::abs(x - lo), std::abs(y - y_hi) < std::abs(y - y_lo));
+        // The planned sweep's first lane runs from its bottom end up to its top end.
+        const double y_lo = waypoints_[0][1], y_hi = waypoints_[1][1];
+        waypoints_ = sweep_waypoints(model_, strip_lo_m(), strip_hi_m(), spacing_m_,
+                                     std::abs(x - strip_hi_m()) < std::abs(x - strip_lo_m()),
+                                     std::abs(y - y_hi) < std::abs(y - y_lo));
       }
     }
     started_ = true;
@@ -123,23 +123,9 @@ class LawnmowerPolicy : public ScriptedPolicy {
   }
 
  private:
-  // The sweep of the UAV's own vertical strip, lane by lane, from its left (or, `from_right`,
-  // right) lane, the first lane flown up (or, `from_top`, down).
-  void plan(bool from_right, bool from_top) {
-    const double w = model_.config.area.width_m, h = model_.config.area.height_m;
-    const int M = model_.num_uavs;
-    const double lo = w * uav_id_ / M, hi = w * (uav_id_ + 1) / M;
-    const int lanes = std::max(1, static_cast<int>(std::ceil((hi - lo) / spacing_m_)));
-    const double lane_w = (hi - lo) / lanes;
-    const double y_lo = std::min(spacing_m_ / 2, h / 2), y_hi = h - y_lo;
-    waypoints_.clear();
-    for (int l = 0; l < lanes; ++l) {
-      const double x = lo + lane_w * ((from_right ? lanes - 1 - l : l) + 0.5);
-      const bool up = (l % 2 == 0) != from_top;
-      waypoints_.push_back({x, up ? y_lo : y_hi});
-      waypoints_.push_back({x, up ? y_hi : y_lo});
-    }
-  }
+  // The x range of the UAV's own vertical strip (m).
+  double strip_lo_m() const { return model_.config.area.width_m * uav_id_ / model_.num_uavs; }
+  double strip_hi_m() const { return model_.config.area.width_m * (uav_id_ + 1) / model_.num_uavs; }
   // Whether (x, y) lies beyond waypoint `wp` along the leg that leads to it (from the previous
   // waypoint of the sweep, or from the start for the first).
   bool passed(const std::array<double, 2>& wp, double x, double y) const {
@@ -210,6 +196,22 @@ std::string scripted_policy_choices() {
   std::string out;
   for (const auto& name : scripted_policy_names()) out += (out.empty() ? "" : "|") + name;
   return out;
+}
+
+std::vector<std::array<double, 2>> sweep_waypoints(const Model& model, double x_lo_m, double x_hi_m,
+                                                   double lane_spacing_m, bool from_right, bool from_top) {
+  const double h = model.config.area.height_m;
+  const int lanes = std::max(1, static_cast<int>(std::ceil((x_hi_m - x_lo_m) / lane_spacing_m)));
+  const double lane_w = (x_hi_m - x_lo_m) / lanes;
+  const double y_lo = std::min(lane_spacing_m / 2, h / 2), y_hi = h - y_lo;
+  std::vector<std::array<double, 2>> waypoints;
+  for (int l = 0; l < lanes; ++l) {
+    const double x = x_lo_m + lane_w * ((from_right ? lanes - 1 - l : l) + 0.5);
+    const bool up = (l % 2 == 0) != from_top;
+    waypoints.push_back({x, up ? y_lo : y_hi});
+    waypoints.push_back({x, up ? y_hi : y_lo});
+  }
+  return waypoints;
 }
 
 std::unique_ptr<ScriptedPolicy> make_lawnmower_teacher(const Model& model, const LawnmowerTeacher& teacher) {

@@ -5,6 +5,7 @@
 // "lawnmower" (a boustrophedon sweep of its own vertical strip of the area).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -64,6 +65,14 @@ struct LawnmowerTeacher {
 // along its leg, so from a state off the sweep it goes on with the sweep instead of turning back
 // to a missed point; `teacher` may change the lane spacing and the corner it starts from.
 std::unique_ptr<ScriptedPolicy> make_lawnmower_teacher(const sim::Model& model, const LawnmowerTeacher& teacher = {});
+
+// The lawnmower's boustrophedon sweep of the vertical strip [x_lo_m, x_hi_m] of the area, as
+// waypoints (x, y) in metres: lanes at most `lane_spacing_m` apart, each running between
+// y = lane_spacing_m / 2 (at most half the height) and the far side less that; from the
+// strip's left lane (or, `from_right`, its right one), the first lane flown up (or, `from_top`,
+// down). The baseline is (false, false) on strip m = [m W / M, (m + 1) W / M].
+std::vector<std::array<double, 2>> sweep_waypoints(const sim::Model& model, double x_lo_m, double x_hi_m,
+                                                   double lane_spacing_m, bool from_right, bool from_top);
 
 // The move among the 8 whose direction is closest to (dx, dy).
 int move_toward(const sim::Model& model, double dx, double dy);
