@@ -101,7 +101,8 @@ std::vector<std::string> split_uavs(int uavs, int agents) {
 
 // One cell: `agents` processes serving `uavs` UAVs (split_uavs) for `steps` steps.
 nlohmann::json measure(const nlohmann::json& base, int agents, int uavs, int steps, const std::string& policy,
-                       int domain, const std::string& log, isac::dds::StopForwarder<isac::twin::Twin>& forward) {
+                       bool batched, int domain, const std::string& log,
+                       isac::dds::StopForwarder<isac::twin::Twin>& forward) {
   nlohmann::json doc = base;
   doc["uav"]["count"] = uavs;
   const int max_steps = std::min(steps, 100);
@@ -113,6 +114,7 @@ nlohmann::json measure(const nlohmann::json& base, int agents, int uavs, int ste
   o.episodes = (steps + max_steps - 1) / max_steps;
   o.deadline_ms = 10000;
   o.join_timeout_ms = 120000;
+  o.batched_samples = batched;
   isac::twin::Twin twin(model, o);
   std::vector<pid_t> pids;
   // A policy name ending in ".pt" is a checkpoint: the learned swarm's inference is timed.
@@ -168,6 +170,7 @@ nlohmann::json measure(const nlohmann::json& base, int agents, int uavs, int ste
           {"uavs", uavs},
           {"uav_ranges", ranges},
           {"policy", policy},
+          {"batched_samples", batched},
           {"steps_measured", lat.count()},
           {"p50_ms", lat.quantile_ms(0.5)},
           {"p90_ms", lat.quantile_ms(0.9)},
@@ -214,11 +217,11 @@ int main(int argc, char** argv) {
   isac::dds::StopSignal signals([&forward](int) { forward.stop(); });
   const char* const usage =
       "twin_latency [--agents 5,20,50] [--uavs-per-agent K | --uavs 20,50,100] [--steps N]\n"
-      "             [--policy NAME|CHECKPOINT.pt] [--config FILE] [--security PKI] [--json]";
+      "             [--policy NAME|CHECKPOINT.pt] [--config FILE] [--security PKI] [--batched] [--json]";
   return isac::cli::run_with_exit_codes("twin_latency", usage, [&] {
     isac::cli::Args args(argc, argv, 1,
                          {"--config", "--policy", "--agents", "--steps", "--uavs-per-agent", "--uavs", "--security"},
-                         {"--json"});
+                         {"--json", "--batched"});
     const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
     const std::string list = args.text_or("--agents", "5,20,50");
     const int per_agent = static_cast<int>(args.integer_or("--uavs-per-agent", 1, 1, 100));
@@ -227,6 +230,8 @@ int main(int argc, char** argv) {
     const int steps = static_cast<int>(args.integer_or("--steps", 500, 20, 1000000));
     const std::string policy = args.text_or("--policy", "greedy");
     const bool json = args.has("--json");
+    // The twin's batched samples (isac-twin --batched): one observation sample per step.
+    const bool batched = args.has("--batched");
     // DDS Security: a folder of scripts/make-dds-pki (the twin uses PKI/twin, agents PKI/agent).
     security_pki = args.text_or("--security", "");
     args.finish();
@@ -265,18 +270,18 @@ int main(int argc, char** argv) {
       const int domain = isac::test_support::reserve_dds_domain(1, 200);
       const std::string cell_log = log + "." + std::to_string(rows.size());
       std::remove(cell_log.c_str());
-      const auto row = measure(base, agents, uavs, steps, policy, domain, cell_log, forward);
+      const auto row = measure(base, agents, uavs, steps, policy, batched, domain, cell_log, forward);
       rows.push_back(row);
       if (!json) {
         std::printf(
-            "%3d agent processes (%3d UAVs, %s): step latency p50 %.3f ms  p90 %.3f ms  p99 %.3f ms  max %.3f ms"
+            "%3d agent processes (%3d UAVs, %s%s): step latency p50 %.3f ms  p90 %.3f ms  p99 %.3f ms  max %.3f ms"
             "  (%d steps; twin writes observations %.3f ms, world step %.3f ms p50; CPU per step: twin %.2f ms,"
             " agents %.2f ms; decision %.3f ms per agent; missed %llu)\n",
-            agents, uavs, policy.c_str(), row["p50_ms"].get<double>(), row["p90_ms"].get<double>(),
-            row["p99_ms"].get<double>(), row["max_ms"].get<double>(), row["steps_measured"].get<int>(),
-            row["publish_observations_p50_ms"].get<double>(), row["world_step_p50_ms"].get<double>(),
-            row["twin_cpu_ms_per_step"].get<double>(), row["agents_cpu_ms_per_step"].get<double>(),
-            row["agent_decision_ms_per_step"].get<double>(),
+            agents, uavs, policy.c_str(), batched ? ", batched" : "", row["p50_ms"].get<double>(),
+            row["p90_ms"].get<double>(), row["p99_ms"].get<double>(), row["max_ms"].get<double>(),
+            row["steps_measured"].get<int>(), row["publish_observations_p50_ms"].get<double>(),
+            row["world_step_p50_ms"].get<double>(), row["twin_cpu_ms_per_step"].get<double>(),
+            row["agents_cpu_ms_per_step"].get<double>(), row["agent_decision_ms_per_step"].get<double>(),
             static_cast<unsigned long long>(row["missed_actions"].get<uint64_t>()));
         std::fflush(stdout);
       }

@@ -10,6 +10,7 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <random>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -151,7 +152,10 @@ struct Agent::Impl {
         scenario_listener(health, "isac/scenario reader", [this](fdds::DataReader* r) { on_scenario(r); }),
         observation_listener(health, "isac/observation reader", [this](fdds::DataReader* r) { on_observations(r); }),
         episode_listener(health, "isac/episode reader", [this](fdds::DataReader* r) { on_episode(r); }),
-        policy_listener(health, "isac/policy reader", [this](fdds::DataReader* r) { on_policy(r); }) {
+        policy_listener(health, "isac/policy reader", [this](fdds::DataReader* r) { on_policy(r); }),
+        answer_batch_listener(health, "isac/answer_batch writer"),
+        observation_batch_listener(health, "isac/observation_batch reader",
+                                   [this](fdds::DataReader* r) { on_observation_batches(r); }) {
     if (options.uav_ids.empty()) throw std::invalid_argument("uav_ids = (none): expected at least one UAV id");
     validate_backend_spec(options.backend);
     if (!options.config_path.empty()) {
@@ -176,12 +180,23 @@ struct Agent::Impl {
     fdds::DataWriter* mw = p->writer(dds::Channel::kMessage, &message_listener);
     fdds::DataWriter* aw = p->writer(dds::Channel::kAction, &action_listener);
     fdds::DataWriter* sw = p->writer(dds::Channel::kAgentStatus, &status_listener);
+    // The batched topics of a --batched twin; DDS Security permissions made before they
+    // existed refuse them, and then this agent serves per-UAV samples only.
+    fdds::DataWriter* bw = nullptr;
+    std::string batched_refused;
+    try {
+      bw = p->writer(dds::Channel::kAnswerBatch, &answer_batch_listener);
+    } catch (const std::exception& e) {
+      batched_refused = e.what();
+    }
     {
       // The writers first: a callback of the readers below may answer at once.
       std::lock_guard<std::mutex> lock(mu);
       message_writer = mw;
       action_writer = aw;
       status_writer = sw;
+      answer_batch_writer = bw;
+      answer_batch_sample.agent_key(std::random_device{}() * 0x100000000ull + std::random_device{}());
       participant_prefix = dds::guid_prefix_text(*p->get());
       reopening = false;
       publish_status();
@@ -193,9 +208,22 @@ struct Agent::Impl {
     std::vector<std::string> partitions;
     for (int id : options.uav_ids) partitions.push_back(dds::uav_partition(id));
     fdds::DataReader* obs_reader = p->reader(dds::Channel::kObservation, &observation_listener, partitions);
+    // A twin with --batched writes every UAV's observations as one sample per step instead.
+    fdds::DataReader* batch_reader = nullptr;
+    if (bw) {
+      try {
+        batch_reader = p->reader(dds::Channel::kObservationBatch, &observation_batch_listener);
+      } catch (const std::exception& e) {
+        batched_refused = e.what();
+      }
+    }
+    if (!batched_refused.empty()) {
+      dds::log_line("warning: " + batched_refused + "; a --batched twin cannot be served, per-UAV twins can");
+    }
     std::lock_guard<std::mutex> lock(mu);
     participant = std::move(p);
     observation_reader = obs_reader;
+    observation_batch_reader = batch_reader;
     last_observation = std::chrono::steady_clock::now();
   }
 
@@ -212,9 +240,10 @@ struct Agent::Impl {
     std::unique_ptr<dds::Participant> old;
     {
       std::lock_guard<std::mutex> lock(mu);
-      message_writer = action_writer = status_writer = nullptr;
-      observation_reader = nullptr;
+      message_writer = action_writer = status_writer = answer_batch_writer = nullptr;
+      observation_reader = observation_batch_reader = nullptr;
       pending.clear();
+      pending_batch.reset();
       drop_batch();
       old = std::move(participant);
     }
@@ -243,6 +272,10 @@ struct Agent::Impl {
       auto waiting = std::move(pending);
       pending.clear();
       for (auto& [uav, obs] : waiting) handle(obs);
+      if (auto batch = std::move(pending_batch)) {
+        pending_batch.reset();
+        handle_batch(*batch);
+      }
     }
     // An offer that came before its run's scenario.
     std::optional<isac::msg::PolicyOffer> offer;
@@ -310,16 +343,16 @@ struct Agent::Impl {
     return options.backend.checkpoint.empty() ? options.backend.policy : options.backend.checkpoint;
   }
 
-  // Plays the loaded offer from now on when `obs` is of its run and episode (mu held).
-  void switch_to_offer_at(const isac::msg::Observation& obs) {
-    if (!offered || offered->run_id != obs.run_id() || obs.episode() < offered->from_episode) return;
+  // Plays the loaded offer from now on when step `at` is of its run and episode (mu held).
+  void switch_to_offer_at(const dds::WireStep& at) {
+    if (!offered || offered->run_id != at.run_id || at.episode < offered->from_episode) return;
     answer_batch();  // with the policy its observations were reset for
     playing = std::move(offered);
     backend = std::move(playing->backend);
     active = playing->model.get();
     tracks.clear();
-    dds::log_line("run " + std::to_string(obs.run_id()) + ": playing policy " + playing->name + " from episode " +
-                  std::to_string(obs.episode()));
+    dds::log_line("run " + std::to_string(at.run_id) + ": playing policy " + playing->name + " from episode " +
+                  std::to_string(at.episode));
   }
 
   void on_observations(fdds::DataReader* reader) {
@@ -330,10 +363,27 @@ struct Agent::Impl {
       if (!si.valid_data) continue;
       std::lock_guard<std::mutex> lock(mu);
       last_observation = std::chrono::steady_clock::now();
-      if (reopening || of_a_foreign_run(obs) || !from_known_twin(si.sample_identity.writer_guid().guidPrefix)) {
+      if (reopening || of_a_foreign_run(obs.run_id()) ||
+          !from_known_twin(si.sample_identity.writer_guid().guidPrefix)) {
         continue;
       }
       handle(obs);
+    }
+  }
+
+  // Takes a --batched twin's observation batches (every UAV's observations of a step).
+  void on_observation_batches(fdds::DataReader* reader) {
+    thread_local isac::msg::ObservationBatch batch;
+    fdds::SampleInfo si;
+    while (reader->take_next_sample(&batch, &si) == RC::RETCODE_OK) {
+      if (!si.valid_data) continue;
+      std::lock_guard<std::mutex> lock(mu);
+      last_observation = std::chrono::steady_clock::now();
+      if (reopening || of_a_foreign_run(batch.run_id()) ||
+          !from_known_twin(si.sample_identity.writer_guid().guidPrefix)) {
+        continue;
+      }
+      handle_batch(batch);
     }
   }
 
@@ -341,18 +391,17 @@ struct Agent::Impl {
   // (neither finished nor silent for kRunSilence): then it is counted and not served, and its
   // twin is not taken as known (so switching to it later reopens the participant as for a
   // restarted twin). An observation of the served run marks the run as heard (mu held).
-  bool of_a_foreign_run(const isac::msg::Observation& obs) {
+  bool of_a_foreign_run(uint64_t run_id) {
     const auto now = std::chrono::steady_clock::now();
     if (current_run == 0) return false;
-    if (obs.run_id() == current_run) {
+    if (run_id == current_run) {
       current_run_heard = now;
       return false;
     }
     if (current_run_finished || now - current_run_heard >= kRunSilence) return false;
     if (++counters.foreign_observations <= 20 || counters.foreign_observations % 1000 == 0) {
-      dds::log_line("observation of run " + std::to_string(obs.run_id()) +
-                    " (another twin?) ignored while serving run " + std::to_string(current_run) + " (" +
-                    std::to_string(counters.foreign_observations) + " so far)");
+      dds::log_line("observation of run " + std::to_string(run_id) + " (another twin?) ignored while serving run " +
+                    std::to_string(current_run) + " (" + std::to_string(counters.foreign_observations) + " so far)");
     }
     return true;
   }
@@ -525,70 +574,110 @@ struct Agent::Impl {
     return true;
   }
 
+  // One served UAV's observation: a per-UAV sample, or entry `uav` of a batch.
+  struct ObservationRef {
+    dds::WireStep at;
+    uint64_t seed = 0;
+    int uav = 0;
+    const isac::msg::Observation* sample = nullptr;
+    const isac::msg::ObservationBatch* batch = nullptr;
+  };
+
   void handle(const isac::msg::Observation& obs) {
+    handle_one({{obs.run_id(), obs.episode(), obs.step()}, obs.seed(), obs.uav_id(), &obs, nullptr});
+  }
+
+  // The served UAVs' entries of a batch, in increasing UAV order (mu held).
+  void handle_batch(const isac::msg::ObservationBatch& batch) {
+    const dds::WireStep at = dds::step_of(batch);
+    for (int uav : served) {
+      if (uav >= batch.num_uavs()) break;
+      if (!handle_one({at, batch.seed(), uav, nullptr, &batch})) break;
+    }
+  }
+
+  // Puts one observation into the open step's batch (answering it once complete); false when
+  // the rest of a batch need not be tried (no participant, its run's scenario not known yet,
+  // refused, or not fitting the scenario) (mu held).
+  bool handle_one(const ObservationRef& ref) {
     if (reopening || !action_writer) {
       // Served again once the fresh participant receives it.
-      return;
+      return false;
     }
-    const int uav = obs.uav_id();
+    const int uav = ref.uav;
     if (!served.count(uav)) {
       ++counters.rejected_observations;
-      return;
+      return true;
     }
     // One answer per step for all served UAVs: a batch that a later step (or run) overtakes
     // is answered as it is; an observation of a step the batch has passed is not.
-    const dds::WireStep at{obs.run_id(), obs.episode(), obs.step()};
+    const dds::WireStep& at = ref.at;
     if (before_batch(at)) {
       ++counters.stale_observations;
-      return;
+      return true;
     }
     if (after_batch(at)) answer_batch();
     bool entered = false;
     try {
-      entered = enter_run(obs.run_id());
+      entered = enter_run(at.run_id);
     } catch (const std::exception& e) {
-      refuse_run(obs.run_id(), e.what());
+      refuse_run(at.run_id, e.what());
       ++counters.rejected_observations;
-      return;
+      return false;
     }
     if (!entered) {
-      pending[uav] = obs;
-      return;
+      if (ref.sample) {
+        pending[uav] = *ref.sample;
+      } else {
+        pending_batch = *ref.batch;
+      }
+      return false;
     }
     note_serving();
-    switch_to_offer_at(obs);
+    switch_to_offer_at(at);
     const sim::Model& m = *active;
-    const std::string misfit = dds::observation_misfit(m, obs);
+    const std::string misfit =
+        ref.sample ? dds::observation_misfit(m, *ref.sample) : dds::observation_batch_misfit(m, *ref.batch);
     if (!misfit.empty()) {
       if (++counters.rejected_observations <= 20) {
-        dds::log_line("UAV " + std::to_string(uav) + ": observation does not fit the " + std::to_string(m.num_uavs) +
-                      "-UAV scenario, ignored: " + misfit);
+        dds::log_line((ref.sample ? "UAV " + std::to_string(uav) + ": observation" : std::string("observation batch")) +
+                      " does not fit the " + std::to_string(m.num_uavs) + "-UAV scenario, ignored: " + misfit);
       }
-      return;
+      return ref.sample != nullptr;
     }
     UavTrack& t = tracks[uav];
-    if (!t.started || t.episode != obs.episode()) {
-      backend->reset({uav}, obs.episode(), obs.seed());
+    if (!t.started || t.episode != at.episode) {
+      backend->reset({uav}, at.episode, ref.seed);
       t.started = true;
-      t.episode = obs.episode();
+      t.episode = at.episode;
       t.last_step = -1;
       ++counters.resets;
-    } else if (static_cast<int64_t>(obs.step()) <= t.last_step) {
+    } else if (static_cast<int64_t>(at.step) <= t.last_step) {
       ++counters.stale_observations;
-      return;
+      return true;
     }
     BatchSlot& slot = batch_slots[uav];
     if (slot.present) {
       // A copy of an observation already in the batch (the twin re-sent it).
       ++counters.stale_observations;
-      return;
+      return true;
     }
     slot.present = true;
-    slot.observation.assign(obs.values().begin(), obs.values().end());
-    dds::read_adapted(m, obs, slot.adapted);
-    batch_at = {obs.run_id(), obs.episode(), obs.step()};
+    if (ref.sample) {
+      slot.observation.assign(ref.sample->values().begin(), ref.sample->values().end());
+      dds::read_adapted(m, *ref.sample, slot.adapted);
+    } else {
+      const float* values = ref.batch->values().data() + static_cast<size_t>(uav) * m.obs_size;
+      slot.observation.assign(values, values + m.obs_size);
+      const size_t adapted_floats = static_cast<size_t>(m.num_message_slots) * m.adapted_size;
+      const float* adapted = ref.batch->adapted().data() + static_cast<size_t>(uav) * adapted_floats;
+      slot.adapted.assign(adapted, adapted + adapted_floats);
+    }
+    batch_at = at;
+    batch_answers_batched = ref.batch != nullptr;
     ++batch_count;
     if (batch_count >= expected_batch_size()) answer_batch();
+    return true;
   }
 
   // UAVs whose observations make a step's batch complete: the served ids the scenario has (mu held).
@@ -633,6 +722,25 @@ struct Agent::Impl {
     counters.decide_ns += static_cast<uint64_t>(
         std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - decide_started)
             .count());
+    if (batch_answers_batched) {
+      // One sample for all of them (the observations came in a batch: a --batched twin).
+      isac::msg::AnswerBatch& out = answer_batch_sample;
+      out.run_id(batch_at.run_id);
+      out.episode(batch_at.episode);
+      out.step(batch_at.step);
+      out.uav_ids().clear();
+      out.moves().clear();
+      out.power_indices().clear();
+      out.messages().clear();
+      for (size_t i = 0; i < batch_ids.size(); ++i) {
+        tracks[batch_ids[i]].last_step = batch_at.step;
+        dds::add_answer(batch_ids[i], decisions[i].move, decisions[i].power, decisions[i].message, out);
+      }
+      answer_batch_writer->write(&out);
+      counters.answered += batch_ids.size();
+      ++counters.batches;
+      return;
+    }
     for (size_t i = 0; i < batch_ids.size(); ++i) {
       const int uav = batch_ids[i];
       tracks[uav].last_step = batch_at.step;
@@ -661,8 +769,13 @@ struct Agent::Impl {
   bool deaf() const {
     if (!observation_reader || current_run == 0) return false;
     if (std::chrono::steady_clock::now() - last_observation < kSilentReopen) return false;
-    fdds::SubscriptionMatchedStatus status;
-    return observation_reader->get_subscription_matched_status(status) == RC::RETCODE_OK && status.current_count > 0;
+    for (fdds::DataReader* reader : {observation_reader, observation_batch_reader}) {
+      fdds::SubscriptionMatchedStatus status;
+      if (reader && reader->get_subscription_matched_status(status) == RC::RETCODE_OK && status.current_count > 0) {
+        return true;
+      }
+    }
+    return false;
   }
 
   void run() {
@@ -707,12 +820,18 @@ struct Agent::Impl {
   // Run ids of `scenarios`, oldest first.
   std::deque<uint64_t> scenario_order;
   std::map<int, isac::msg::Observation> pending;
+  // A --batched twin's batch that came before its scenario.
+  std::optional<isac::msg::ObservationBatch> pending_batch;
   std::map<int, UavTrack> tracks;
   // The open step's batch: per served UAV its observation and adapted messages (storage
   // reused), how many are in, and the step; then the contiguous inputs and the decisions.
   std::map<int, BatchSlot> batch_slots;
   size_t batch_count = 0;
   dds::WireStep batch_at;
+  // Whether the open batch's observations came in an observation batch (answered with one
+  // isac/answer_batch sample) rather than per UAV.
+  bool batch_answers_batched = false;
+  isac::msg::AnswerBatch answer_batch_sample;
   std::vector<int> batch_ids;
   std::vector<float> batch_observations, batch_adapted;
   std::vector<UavDecision> decisions;
@@ -727,8 +846,11 @@ struct Agent::Impl {
   dds::DdsHealth health;
   dds::CountingWriterListener action_listener, message_listener, status_listener;
   dds::CountingReaderListener scenario_listener, observation_listener, episode_listener, policy_listener;
+  dds::CountingWriterListener answer_batch_listener;
+  dds::CountingReaderListener observation_batch_listener;
   std::unique_ptr<dds::Participant> participant;
-  fdds::DataWriter *message_writer = nullptr, *action_writer = nullptr, *status_writer = nullptr;
+  fdds::DataWriter *message_writer = nullptr, *action_writer = nullptr, *status_writer = nullptr,
+                   *answer_batch_writer = nullptr;
   // This agent in logs and isac/agent_status: "isac-agent[2] pid 4242".
   std::string agent_name;
   // GUID prefix of the current participant (as the twin names this agent's writers).
@@ -757,7 +879,7 @@ struct Agent::Impl {
   // run() is to reopen the participant; observations are ignored until it has.
   bool reopening = false;
   // The observation reader of the current participant, and when an observation last came.
-  fdds::DataReader* observation_reader = nullptr;
+  fdds::DataReader *observation_reader = nullptr, *observation_batch_reader = nullptr;
   std::chrono::steady_clock::time_point last_observation = std::chrono::steady_clock::now();
   // Silence of a matched twin after which the participant is reopened (see deaf()).
   static constexpr std::chrono::seconds kSilentReopen{5};

@@ -54,6 +54,10 @@ fdds::TypeSupport type_of(Channel channel) {
       return fdds::TypeSupport(new isac::msg::AgentStatusPubSubType());
     case Channel::kPolicy:
       return fdds::TypeSupport(new isac::msg::PolicyOfferPubSubType());
+    case Channel::kObservationBatch:
+      return fdds::TypeSupport(new isac::msg::ObservationBatchPubSubType());
+    case Channel::kAnswerBatch:
+      return fdds::TypeSupport(new isac::msg::AnswerBatchPubSubType());
   }
   throw std::logic_error("type_of: unknown channel");
 }

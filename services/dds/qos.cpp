@@ -21,6 +21,8 @@ const ChannelSpec kSpecs[kNumChannels] = {
     {"isac/control", "isac_control", true, false, 16, false},
     {"isac/agent_status", "isac_agent_status", true, true, 1, true},
     {"isac/policy", "isac_policy", true, true, 1, false},
+    {"isac/observation_batch", "isac_observation_batch", true, true, 1, false},
+    {"isac/answer_batch", "isac_answer_batch", true, true, 1, true},
 };
 
 template <class Qos>

@@ -15,10 +15,23 @@
 namespace isac::dds {
 
 // The topics of the contract.
-enum class Channel { kScenario, kState, kObservation, kAction, kMessage, kEpisode, kControl, kAgentStatus, kPolicy };
+enum class Channel {
+  kScenario,
+  kState,
+  kObservation,
+  kAction,
+  kMessage,
+  kEpisode,
+  kControl,
+  kAgentStatus,
+  kPolicy,
+  // Batched samples (isac-twin --batched): every UAV's observation of a step, one agent's answers.
+  kObservationBatch,
+  kAnswerBatch
+};
 
 // Number of channels.
-inline constexpr int kNumChannels = 9;
+inline constexpr int kNumChannels = 11;
 
 // What a channel promises: topic name, reliability, durability and history depth.
 struct ChannelSpec {
@@ -32,7 +45,8 @@ struct ChannelSpec {
   bool transient_local;
   // KEEP_LAST depth (per instance for keyed topics).
   int depth;
-  // Keyed (by UAV; isac/agent_status by agent): up to kMaxInstances instances of `depth` samples each.
+  // Keyed (by UAV; isac/agent_status and isac/answer_batch by agent): up to kMaxInstances instances of `depth` samples
+  // each.
   bool keyed;
 };
 

@@ -67,6 +67,82 @@ void read_adapted(const sim::Model& model, const isac::msg::Observation& obs, st
   }
 }
 
+void fill_observation_batch(const sim::Model& model, const sim::BatchState& state, const WireStep& at, uint64_t seed,
+                            isac::msg::ObservationBatch& out) {
+  const int M = model.num_uavs, s = model.message_size, as = model.adapted_size, slots = model.num_message_slots;
+  out.run_id(at.run_id);
+  out.episode(at.episode);
+  out.step(at.step);
+  out.seed(seed);
+  out.num_uavs(M);
+  out.slots(slots);
+  const size_t obs_floats = static_cast<size_t>(M) * model.obs_size;
+  const size_t adapted_floats = static_cast<size_t>(M) * slots * as;
+  out.values().assign(state.obs.begin(), state.obs.begin() + static_cast<std::ptrdiff_t>(obs_floats));
+  out.adapted().assign(state.adapted.begin(), state.adapted.begin() + static_cast<std::ptrdiff_t>(adapted_floats));
+  out.sinr_db().resize(static_cast<size_t>(M) * slots);
+  for (int uav = 0; uav < M; ++uav) {
+    for (int slot = 0; slot < slots; ++slot) {
+      const size_t at_slot = static_cast<size_t>(uav) * slots + slot;
+      const int sender = static_cast<int>(state.adapted[at_slot * as + sim::adapted_sender_offset(s)]);
+      out.sinr_db()[at_slot] = static_cast<float>(state.sinr_db[static_cast<size_t>(sender) * M + uav]);
+    }
+  }
+}
+
+std::string observation_batch_misfit(const sim::Model& model, const isac::msg::ObservationBatch& batch) {
+  const int M = model.num_uavs, slots = model.num_message_slots;
+  const auto expected = [](const std::string& field, size_t got, size_t want, const std::string& why) {
+    return field + " = " + std::to_string(got) + ": expected " + std::to_string(want) + " (" + why + ")";
+  };
+  if (batch.num_uavs() != M) return expected("num_uavs", batch.num_uavs(), M, "the scenario's UAVs");
+  if (batch.slots() != slots) {
+    return expected("slots", batch.slots(), slots, slots == M - 1 ? "num_uavs - 1" : "comm.max_received_messages");
+  }
+  if (batch.values().size() != static_cast<size_t>(M) * model.obs_size) {
+    return expected("values size", batch.values().size(), static_cast<size_t>(M) * model.obs_size,
+                    "num_uavs * obs_size");
+  }
+  if (batch.adapted().size() != static_cast<size_t>(M) * slots * model.adapted_size) {
+    return expected("adapted size", batch.adapted().size(), static_cast<size_t>(M) * slots * model.adapted_size,
+                    "num_uavs * slots * (message_size + 2)");
+  }
+  if (batch.sinr_db().size() != static_cast<size_t>(M) * slots) {
+    return expected("sinr_db size", batch.sinr_db().size(), static_cast<size_t>(M) * slots, "num_uavs * slots");
+  }
+  return "";
+}
+
+void add_answer(int uav, int move, int power_index, std::span<const float> message, isac::msg::AnswerBatch& out) {
+  out.uav_ids().push_back(uav);
+  out.moves().push_back(move);
+  out.power_indices().push_back(power_index);
+  out.messages().insert(out.messages().end(), message.begin(), message.end());
+}
+
+std::string answer_batch_misfit(const sim::Model& model, const isac::msg::AnswerBatch& batch) {
+  const size_t n = batch.uav_ids().size();
+  if (batch.moves().size() != n || batch.power_indices().size() != n) {
+    return "moves size = " + std::to_string(batch.moves().size()) +
+           ", power_indices size = " + std::to_string(batch.power_indices().size()) + ": expected " +
+           std::to_string(n) + " (uav_ids size)";
+  }
+  if (batch.messages().size() != n * model.message_size) {
+    return "messages size = " + std::to_string(batch.messages().size()) + ": expected " +
+           std::to_string(n * model.message_size) + " (uav_ids size * message_size)";
+  }
+  return "";
+}
+
+void answer_of(const sim::Model& model, const isac::msg::AnswerBatch& batch, size_t i, isac::msg::Action& action,
+               isac::msg::Message& message) {
+  const WireStep at{batch.run_id(), batch.episode(), batch.step()};
+  const int uav = batch.uav_ids()[i];
+  fill_action(uav, at, batch.moves()[i], batch.power_indices()[i], action);
+  const float* m = batch.messages().data() + i * model.message_size;
+  fill_message(uav, at, std::span<const float>(m, static_cast<size_t>(model.message_size)), message);
+}
+
 void fill_action(int uav, const WireStep& at, int move, int power_index, isac::msg::Action& out) {
   out.uav_id(uav);
   out.run_id(at.run_id);

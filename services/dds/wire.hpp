@@ -1,9 +1,10 @@
 // Wire: the conversions between the world model (sim) and the DDS samples of idl/isac.idl,
 // shared by the twin and the agent so that both sides read one layout: a UAV's observation
 // with its adapted messages (sim::BatchState -> msg::Observation -> the world model's adapted
-// layout), the scenario (sim::Model <-> msg::ScenarioInfo), an agent's decision as
-// msg::Action and msg::Message, and the world after a step as msg::ScenarioState. No DDS
-// entities here: plain functions on samples, tested by round trips (tests/twin/wire_test.cpp).
+// layout; or every UAV's in one msg::ObservationBatch), the scenario (sim::Model <-> msg::ScenarioInfo), an agent's
+// decision as msg::Action and msg::Message (or an agent's msg::AnswerBatch), and the world after a step as
+// msg::ScenarioState. No DDS entities here: plain functions on samples, tested by round trips
+// (tests/twin/wire_test.cpp).
 #pragma once
 
 #include <cstdint>
@@ -36,6 +37,31 @@ std::string observation_misfit(const sim::Model& model, const isac::msg::Observa
 // The adapted messages of a fitting observation in the world model's layout:
 // [num_message_slots][adapted_size] (values, then status and sender at adapted_*_offset).
 void read_adapted(const sim::Model& model, const isac::msg::Observation& obs, std::vector<float>& adapted);
+
+// Writes every UAV's observation of environment 0 of `state` into `out` (isac-twin --batched):
+// the world model's obs and adapted arrays as they are, and each slot's SINR. Reuses `out`'s
+// storage.
+void fill_observation_batch(const sim::Model& model, const sim::BatchState& state, const WireStep& at, uint64_t seed,
+                            isac::msg::ObservationBatch& out);
+
+// Why `batch` does not fit `model`, as "field = value: expected ..." ("" when it fits).
+std::string observation_batch_misfit(const sim::Model& model, const isac::msg::ObservationBatch& batch);
+
+// The step a batch belongs to.
+inline WireStep step_of(const isac::msg::ObservationBatch& b) { return {b.run_id(), b.episode(), b.step()}; }
+
+// Appends UAV `uav`'s decision for step `at` to an agent's answer batch (whose run, episode
+// and step the caller set): its move, power index and message.
+void add_answer(int uav, int move, int power_index, std::span<const float> message, isac::msg::AnswerBatch& out);
+
+// Why `batch` is malformed for `model` (entries of different lengths, a message length other
+// than message_size per entry), "" when well formed; each entry's values are checked like
+// an Action's and a Message's (twin::check_action, check_message).
+std::string answer_batch_misfit(const sim::Model& model, const isac::msg::AnswerBatch& batch);
+
+// Entry `i` of a well-formed answer batch as the per-UAV samples it stands for.
+void answer_of(const sim::Model& model, const isac::msg::AnswerBatch& batch, size_t i, isac::msg::Action& action,
+               isac::msg::Message& message);
 
 // UAV `uav`'s action sample for step `at`.
 void fill_action(int uav, const WireStep& at, int move, int power_index, isac::msg::Action& out);

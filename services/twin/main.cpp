@@ -36,7 +36,8 @@ namespace {
 const char* const kUsage =
     "isac-twin [--config FILE] [--domain N] [--seed S] [--episodes N] [--deadline-ms D] [--realtime]\n"
     "          [--join-timeout-ms T] [--resend-ms T] [--label NAME] [--discovery-ms T] [--statistics]\n"
-    "          [--http HOST:PORT] [--api-token-file FILE] [--data DIR] [--models DIR] [--web DIR] [--paused]\n"
+    "          [--batched] [--http HOST:PORT] [--api-token-file FILE] [--data DIR] [--models DIR] [--web DIR] "
+    "[--paused]\n"
     "          [--security DIR] [--verbose]";
 
 // The dashboard bundle --web serves by default: the checkout's web/dist (the build's bundle).
@@ -70,7 +71,7 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
       argc, argv, 1,
       {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms", "--resend-ms", "--label",
        "--discovery-ms", "--http", "--api-token-file", "--data", "--models", "--security", "--web"},
-      {"--realtime", "--statistics", "--verbose", "--paused"});
+      {"--realtime", "--statistics", "--verbose", "--paused", "--batched"});
   isac::twin::TwinOptions o;
   const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
   o.domain = static_cast<int>(args.integer_or("--domain", 0, 0, isac::dds::kMaxDomainId));
@@ -82,6 +83,7 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   o.discovery_ms = static_cast<int>(args.integer_or("--discovery-ms", 1000, 0, 60000));
   o.realtime = args.has("--realtime");
   o.statistics = args.has("--statistics");
+  o.batched_samples = args.has("--batched");
   o.start_paused = args.has("--paused");
   const bool verbose = args.has("--verbose");
   const std::string label = args.text_or("--label", "dds");

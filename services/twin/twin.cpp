@@ -117,6 +117,8 @@ struct Twin::Impl {
                          [this](fdds::DataReader* r) { on_answers<isac::msg::Message>(r, "message"); }),
         control_listener(health, "isac/control reader", [this](fdds::DataReader* r) { on_control(r); }),
         agent_status_listener(health, "isac/agent_status reader", [this](fdds::DataReader* r) { on_agent_status(r); }),
+        answer_batch_listener(health, "isac/answer_batch reader",
+                              [this](fdds::DataReader* r) { on_answer_batches(r); }),
         policy_listener(health, "isac/policy writer") {
     dds::ParticipantOptions po;
     po.domain = options.domain;
@@ -130,9 +132,14 @@ struct Twin::Impl {
     scenario_reader = participant->reader(dds::Channel::kScenario, &scenario_reader_listener);
     scenario_writer = participant->writer(dds::Channel::kScenario, &scenario_listener);
     state_writer = participant->writer(dds::Channel::kState, &state_listener);
-    for (int m = 0; m < model.num_uavs; ++m) {
-      observation_writers.push_back(
-          participant->writer(dds::Channel::kObservation, &observation_listener, {dds::uav_partition(m)}));
+    if (options.batched_samples) {
+      observation_batch_writer = participant->writer(dds::Channel::kObservationBatch, &observation_listener);
+      answer_batch_reader = participant->reader(dds::Channel::kAnswerBatch, &answer_batch_listener);
+    } else {
+      for (int m = 0; m < model.num_uavs; ++m) {
+        observation_writers.push_back(
+            participant->writer(dds::Channel::kObservation, &observation_listener, {dds::uav_partition(m)}));
+      }
     }
     episode_writer = participant->writer(dds::Channel::kEpisode, &episode_listener);
     action_reader = participant->reader(dds::Channel::kAction, &action_listener);
@@ -198,33 +205,71 @@ struct Twin::Impl {
       // Disposals and unregistrations take sequence numbers too: no gap, not an answer.
       count_superseded(info, n);
       if (!info.valid_data) continue;
-      ++n.received;
-      const Check c = check(sample);
-      if (c.verdict == Verdict::kRejected) {
+      take_answer(sample, agent_of(info), kind);
+    }
+  }
+
+  // Takes one action or message (`kind`) of `agent` into the answer table, counting its
+  // verdict (mu held).
+  template <class Sample>
+  void take_answer(const Sample& sample, const AgentId& agent, const std::string& kind) {
+    AnswerCounts n = counts_for(sample);
+    ++n.received;
+    const Check c = check(sample);
+    if (c.verdict == Verdict::kRejected) {
+      if (worth_logging(++n.rejected)) {
+        dds::log_line("rejected " + kind + ": " + c.reason + " (" + std::to_string(n.rejected) + " rejected so far)");
+      }
+      return;
+    }
+    Recorded r = Recorded::kDuplicate;
+    if (c.verdict != Verdict::kStale) {
+      const Claim claim = answers.claim(uav_of(sample), agent, kind_of(sample));
+      if (claim.dropped) drop_agent(uav_of(sample), claim.first, *claim.dropped);
+      if (claim.accept) r = answers.record(sample, claim.replace);
+    }
+    if (r == Recorded::kDuplicate) {
+      ++n.stale;
+      if (dds::log_verbose()) {
+        dds::log_line("stale " + kind + ": " +
+                      (c.reason.empty() ? std::string("duplicate for the open step") : c.reason));
+      }
+      return;
+    }
+    ++n.accepted;
+    if (r == Recorded::kCompletedAll) {
+      all_answered_at = Clock::now();
+      cv.notify_all();
+    }
+  }
+
+  // Takes agents' answer batches (--batched): each entry is the message, then the action, of
+  // one UAV, taken as the per-UAV samples would be. A malformed batch is one rejected action;
+  // batches a writer wrote that were never taken count as superseded actions.
+  void on_answer_batches(fdds::DataReader* reader) {
+    thread_local isac::msg::AnswerBatch batch;
+    thread_local isac::msg::Action action;
+    thread_local isac::msg::Message message;
+    fdds::SampleInfo info;
+    while (reader->take_next_sample(&batch, &info) == RC::RETCODE_OK) {
+      std::lock_guard<std::mutex> lock(mu);
+      AnswerCounts n{counters.received_actions(), counters.accepted_actions(),   counters.rejected_actions(),
+                     counters.stale_actions(),    counters.superseded_actions(), batch_sequences};
+      count_superseded(info, n);
+      if (!info.valid_data) continue;
+      const std::string misfit = dds::answer_batch_misfit(model, batch);
+      if (!misfit.empty()) {
+        ++n.received;
         if (worth_logging(++n.rejected)) {
-          dds::log_line("rejected " + kind + ": " + c.reason + " (" + std::to_string(n.rejected) + " rejected so far)");
+          dds::log_line("rejected answer batch: " + misfit + " (" + std::to_string(n.rejected) + " rejected so far)");
         }
         continue;
       }
-      Recorded r = Recorded::kDuplicate;
-      if (c.verdict != Verdict::kStale) {
-        const AgentId agent = agent_of(info);
-        const Claim claim = answers.claim(uav_of(sample), agent, kind_of(sample));
-        if (claim.dropped) drop_agent(uav_of(sample), claim.first, *claim.dropped);
-        if (claim.accept) r = answers.record(sample, claim.replace);
-      }
-      if (r == Recorded::kDuplicate) {
-        ++n.stale;
-        if (dds::log_verbose()) {
-          dds::log_line("stale " + kind + ": " +
-                        (c.reason.empty() ? std::string("duplicate for the open step") : c.reason));
-        }
-        continue;
-      }
-      ++n.accepted;
-      if (r == Recorded::kCompletedAll) {
-        all_answered_at = Clock::now();
-        cv.notify_all();
+      const AgentId agent = agent_of(info);
+      for (size_t i = 0; i < batch.uav_ids().size(); ++i) {
+        dds::answer_of(model, batch, i, action, message);
+        take_answer(message, agent, "message");
+        take_answer(action, agent, "action");
       }
     }
   }
@@ -363,6 +408,7 @@ struct Twin::Impl {
   void publish_scenario() {
     isac::msg::ScenarioInfo info = dds::scenario_info(
         model, run_id, options.seed, static_cast<uint32_t>(options.deadline_ms), options.realtime, options.label);
+    info.batched_samples(options.batched_samples);
     scenario_writer->write(&info);
   }
 
@@ -414,6 +460,11 @@ struct Twin::Impl {
   }
 
   void publish_observations(uint32_t episode, uint32_t step) {
+    if (options.batched_samples) {
+      dds::fill_observation_batch(model, state, {run_id, episode, step}, run_seed, observation_batch);
+      observation_batch_writer->write(&observation_batch);
+      return;
+    }
     for (int m = 0; m < model.num_uavs; ++m) {
       dds::fill_observation(model, state, m, {run_id, episode, step}, run_seed, observations[m]);
       observation_writers[m]->write(&observations[m]);
@@ -480,7 +531,11 @@ struct Twin::Impl {
       }
       counters.resent_observations() += silent.size();
       lock.unlock();
-      for (int m : silent) observation_writers[m]->write(&observations[m]);
+      if (options.batched_samples) {
+        if (!silent.empty()) observation_batch_writer->write(&observation_batch);
+      } else {
+        for (int m : silent) observation_writers[m]->write(&observations[m]);
+      }
       lock.lock();
     }
   }
@@ -690,7 +745,7 @@ struct Twin::Impl {
   isac::msg::TwinCounters counters;
   TwinTimings timings;
   // Per answering writer, the last sequence number taken (see count_superseded).
-  LastSequences action_sequences, message_sequences;
+  LastSequences action_sequences, message_sequences, batch_sequences;
   // When the participant was made (the discovery window counts from here).
   const Clock::time_point constructed_at;
   // Whether this run's scenario is out (before: the discovery window of run()).
@@ -705,7 +760,7 @@ struct Twin::Impl {
   dds::DdsHealth health;
   dds::CountingWriterListener scenario_listener, state_listener, observation_listener, episode_listener;
   dds::CountingReaderListener scenario_reader_listener, action_listener, message_listener, control_listener,
-      agent_status_listener;
+      agent_status_listener, answer_batch_listener;
   // Agent names by participant GUID prefix (from isac/agent_status).
   std::map<std::string, std::string> agent_names;
   // Agents of a second-writer report whose status had not come yet, by prefix: their UAV.
@@ -724,8 +779,12 @@ struct Twin::Impl {
   fdds::DataWriter* policy_writer = nullptr;
   std::unique_ptr<dds::Participant> participant;
   fdds::DataWriter *scenario_writer = nullptr, *state_writer = nullptr, *episode_writer = nullptr;
-  // One writer per UAV, each in the UAV's partition.
+  // One writer per UAV, each in the UAV's partition; with batched_samples instead one writer
+  // of every UAV's observations and the reader of the agents' answer batches.
   std::vector<fdds::DataWriter*> observation_writers;
+  fdds::DataWriter* observation_batch_writer = nullptr;
+  fdds::DataReader* answer_batch_reader = nullptr;
+  isac::msg::ObservationBatch observation_batch;
   fdds::DataReader *scenario_reader = nullptr, *action_reader = nullptr, *message_reader = nullptr,
                    *control_reader = nullptr;
 };

@@ -3,7 +3,8 @@
 // each UAV's observation with the adapted messages it received (isac/observation, reliable,
 // keyed by UAV, one writer per UAV in partition "uav/<id>") and episode events
 // (isac/episode); it takes actions (isac/action), messages
-// (isac/message) and control commands (isac/control). It refuses a domain where another
+// (isac/message) and control commands (isac/control); with TwinOptions::batched_samples the
+// observations and answers travel as one sample per step (and agent) instead. It refuses a domain where another
 // twin's scenario is published, and counts (foreign_twins) twins that appear while it runs. Each step it publishes the
 // observations, waits for every UAV's action (and message, when it transmits) up to the
 // deadline, and steps the world model; a UAV whose agent missed the deadline hovers silent.
@@ -89,6 +90,11 @@ struct TwinOptions {
   bool realtime = false;
   // Fast DDS statistics DataWriters on (Fast DDS Monitor); FASTDDS_STATISTICS works too.
   bool statistics = false;
+  // Batched samples: every UAV's observation of a step in one isac/observation_batch sample,
+  // answers taken from isac/answer_batch (one sample per agent and step) instead of the
+  // per-UAV isac/observation, isac/action and isac/message (the default, which monitors read).
+  // Agents follow the twin's mode (ScenarioInfo.batched_samples) on their own.
+  bool batched_samples = false;
   // Participant name.
   std::string name = "isac-twin";
   // The run's label (the summary's `policy`), sent in isac/scenario to name the run.

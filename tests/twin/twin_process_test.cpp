@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include "agents/scripted/swarm_runner.hpp"
+#include "services/dds/wire.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/episode_stats.hpp"
 #include "tests/twin/twin_test_util.hpp"
@@ -30,17 +31,21 @@ using testing::start_twin;
 using testing::twin_counters;
 using testing::twin_summary;
 
-// Runs a twin with agents serving `groups` (one process each) and returns its summary.
+// Runs a twin (with `twin_flags` added) with agents serving `groups` (one process each) and
+// returns its summary.
 nlohmann::json run_over_dds(const std::string& config_path, const std::string& policy,
                             const std::vector<std::string>& groups, int episodes, uint64_t seed,
-                            nlohmann::json* counters) {
+                            nlohmann::json* counters, const std::vector<std::string>& twin_flags = {}) {
   const std::string domain = std::to_string(random_domain());
   std::vector<std::unique_ptr<Process>> agents;
   for (const auto& g : groups) {
     agents.push_back(start_agent({"--policy", policy, "--uav", g, "--domain", domain, "--once"}));
   }
-  auto twin = start_twin({"--config", config_path, "--domain", domain, "--episodes", std::to_string(episodes), "--seed",
-                          std::to_string(seed), "--deadline-ms", "10000", "--join-timeout-ms", "60000"});
+  std::vector<std::string> twin_args{
+      "--config", config_path,          "--domain",      domain,  "--episodes",        std::to_string(episodes),
+      "--seed",   std::to_string(seed), "--deadline-ms", "10000", "--join-timeout-ms", "60000"};
+  twin_args.insert(twin_args.end(), twin_flags.begin(), twin_flags.end());
+  auto twin = start_twin(twin_args);
   const int rc = twin->wait(150s);
   EXPECT_EQ(rc, 0) << twin->err();
   for (auto& a : agents) {
@@ -128,7 +133,52 @@ TEST(TwinEquivalenceTest, UavRangesWithTheStrongestMessagesOnlyEqualInProcess) {
   EXPECT_EQ(counters["accepted_actions"], 2 * 30 * 8);
 }
 
+TEST(TwinEquivalenceTest, BatchedSamplesEqualInProcess) {
+  // isac-twin --batched: one observation sample per step for every UAV, one answer sample per
+  // agent and step; agents follow on their own. All M - 1 messages, then the 3 strongest.
+  for (const nlohmann::json& comm : {nlohmann::json::object(), nlohmann::json{{"max_received_messages", 3}}}) {
+    const std::string config =
+        testing::write_config({{"uav", {{"count", 8}}}, {"episode", {{"max_steps", 30}}}, {"comm", comm}});
+    nlohmann::json counters;
+    const auto dds = run_over_dds(config, "random", {"0-4", "5,6-7"}, 2, 17, &counters, {"--batched"});
+    const auto ref = in_process(config, "random", 2, 17);
+    ASSERT_TRUE(dds.is_object()) << dds;
+    EXPECT_EQ(dds, ref) << comm << "\nover DDS:   " << dds.dump() << "\nin process: " << ref.dump();
+    EXPECT_GT(ref["per_episode"][0]["transmitted"].get<long>(), 0);
+    // Every UAV's action and message of every step, unpacked from the agents' batches.
+    EXPECT_EQ(counters["missed_actions"], 0) << comm;
+    EXPECT_EQ(counters["accepted_actions"], 2 * 30 * 8) << comm;
+    EXPECT_EQ(counters["accepted_messages"], 2 * 30 * 8) << comm;
+    EXPECT_EQ(counters["rejected_actions"], 0) << comm;
+  }
+}
+
 #ifdef ISAC_TEST_WITH_POLICY
+TEST(TwinEquivalenceTest, BatchedSamplesWithTheShippedCheckpointEqualIsacEval) {
+  // The learned swarm (models/paper.pt) served by two agent processes over batched samples.
+  const std::string checkpoint = std::string(ISAC_SOURCE_DIR) + "/models/paper.pt";
+  const std::string config = testing::paper_config_path();
+  Process eval(ISAC_CLI_EXE,
+               {"eval", "--policy", checkpoint, "--config", config, "--episodes", "2", "--seed", "13", "--json"},
+               "eval");
+  ASSERT_EQ(eval.wait(300s), 0) << eval.err();
+  const auto ref = nlohmann::json::parse(eval.out());
+  const std::string domain = std::to_string(random_domain());
+  auto a = start_agent({"--checkpoint", checkpoint, "--uav", "0-2", "--domain", domain, "--once"});
+  auto b = start_agent({"--checkpoint", checkpoint, "--uav", "3,4", "--domain", domain, "--once"});
+  auto twin = start_twin({"--config", config, "--domain", domain, "--episodes", "2", "--seed", "13", "--deadline-ms",
+                          "10000", "--join-timeout-ms", "60000", "--batched"});
+  ASSERT_EQ(twin->wait(150s), 0) << twin->err();
+  EXPECT_EQ(a->wait(20s), 0) << a->err();
+  EXPECT_EQ(b->wait(20s), 0) << b->err();
+  const auto dds = twin_summary(twin->out());
+  ASSERT_TRUE(dds.is_object()) << twin->out();
+  for (const char* key :
+       {"episodes", "coverage_mean", "coverage_std", "discounted_reward_mean", "efficiency_mean", "per_episode"}) {
+    EXPECT_EQ(dds[key], ref[key]) << key << "\nover DDS:   " << dds.dump() << "\nin process: " << ref.dump();
+  }
+}
+
 TEST(TwinEquivalenceTest, CheckpointPolicyOverDdsEqualsIsacEval) {
   // A (briefly) trained checkpoint, served by two agent processes, against `isac eval`.
   const std::string config = testing::paper_config_path();
@@ -317,6 +367,51 @@ TEST(TwinInputTest, BadActionsAndMessagesAreRejectedAndCounted) {
   EXPECT_EQ(counters["accepted_actions"], 0);
   EXPECT_NE(twin->err().find("uav_id = 99: expected 0.."), std::string::npos) << twin->err();
   EXPECT_NE(twin->err().find(": expected a finite number"), std::string::npos) << twin->err();
+  EXPECT_EQ(twin_summary(twin->out())["episodes"], 1);
+}
+
+TEST(TwinInputTest, BadAnswerBatchesAreRejectedAndTheirEntriesCheckedOneByOne) {
+  const std::string config = testing::write_config({{"episode", {{"max_steps", 60}, {"step_s", 0.05}}}});
+  const int domain_id = random_domain();
+  testing::StateProbe probe(domain_id);
+  auto twin = start_twin({"--config", config, "--domain", std::to_string(domain_id), "--episodes", "1", "--realtime",
+                          "--deadline-ms", "20", "--join-timeout-ms", "0", "--batched"});
+  testing::AnswerPublisher bad(domain_id);
+  ASSERT_TRUE(bad.wait_batch_matched(30s)) << twin->err();
+  ASSERT_TRUE(probe.wait_for([](const auto& s) { return s.step() >= 1; }, 30s)) << twin->err();
+  // A batch whose entries have different lengths: one rejected action.
+  isac::msg::AnswerBatch uneven;
+  uneven.agent_key(1);
+  uneven.uav_ids({0, 1});
+  uneven.moves({0});
+  uneven.power_indices({0, 0});
+  uneven.messages(std::vector<float>(48, 0.0f));
+  bad.batch(uneven);
+  // A well-formed batch of run 0 (stale for the twin) whose entries are checked as the per-UAV
+  // samples: UAV 99 (action and message rejected), UAV 0 with a NaN message (message rejected,
+  // action stale).
+  isac::msg::AnswerBatch entries;
+  entries.agent_key(2);
+  std::vector<float> zeros(24, 0.0f), with_nan(24, 0.0f);
+  with_nan[3] = std::numeric_limits<float>::quiet_NaN();
+  dds::add_answer(99, 0, 0, zeros, entries);
+  dds::add_answer(0, 0, 0, with_nan, entries);
+  bad.batch(entries);
+  bad.flush();
+  ASSERT_TRUE(probe.wait_for(
+      [](const auto& s) { return s.counters().rejected_actions() >= 2 && s.counters().rejected_messages() >= 2; }, 30s))
+      << twin->err();
+  ASSERT_EQ(twin->wait(60s), 0) << twin->err();
+  const auto counters = twin_counters(twin->err());
+  EXPECT_EQ(counters["rejected_actions"], 2) << twin->err();
+  EXPECT_EQ(counters["rejected_messages"], 2) << twin->err();
+  EXPECT_EQ(counters["stale_actions"], 1) << twin->err();
+  EXPECT_EQ(counters["accepted_actions"], 0);
+  EXPECT_NE(
+      twin->err().find("rejected answer batch: moves size = 1, power_indices size = 2: expected 2 (uav_ids size)"),
+      std::string::npos)
+      << twin->err();
+  EXPECT_NE(twin->err().find("uav_id = 99: expected 0.."), std::string::npos) << twin->err();
   EXPECT_EQ(twin_summary(twin->out())["episodes"], 1);
 }
 

@@ -228,13 +228,16 @@ class StateProbe {
 class AnswerPublisher {
  public:
   explicit AnswerPublisher(int domain)
-      : action_listener_(health_, "test isac/action writer"), message_listener_(health_, "test isac/message writer") {
+      : action_listener_(health_, "test isac/action writer"),
+        message_listener_(health_, "test isac/message writer"),
+        batch_listener_(health_, "test isac/answer_batch writer") {
     dds::ParticipantOptions o;
     o.domain = domain;
     o.name = "isac-test-answer-publisher";
     participant_ = std::make_unique<dds::Participant>(o);
     actions_ = participant_->writer(dds::Channel::kAction, &action_listener_);
     messages_ = participant_->writer(dds::Channel::kMessage, &message_listener_);
+    batches_ = participant_->writer(dds::Channel::kAnswerBatch, &batch_listener_);
   }
   ~AnswerPublisher() { participant_.reset(); }
   AnswerPublisher(const AnswerPublisher&) = delete;
@@ -249,6 +252,17 @@ class AnswerPublisher {
     }
     return true;
   }
+  // Waits until a --batched twin's reader matches the answer batch writer; false on timeout.
+  bool wait_batch_matched(std::chrono::milliseconds timeout) {
+    const auto until = std::chrono::steady_clock::now() + timeout;
+    while (batch_listener_.matched() < 1) {
+      if (std::chrono::steady_clock::now() > until) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return true;
+  }
+  // Writes an answer batch (its agent_key is its instance).
+  void batch(const isac::msg::AnswerBatch& b) { batches_->write(const_cast<isac::msg::AnswerBatch*>(&b)); }
   // Writes an action of UAV `uav` (run 0 unless given: stale for the twin when well formed).
   void action(int uav, int move, int power, uint64_t run_id = 0) {
     isac::msg::Action a;
@@ -270,13 +284,14 @@ class AnswerPublisher {
   void flush() {
     actions_->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
     messages_->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
+    batches_->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
   }
 
  private:
   dds::DdsHealth health_;
-  dds::CountingWriterListener action_listener_, message_listener_;
+  dds::CountingWriterListener action_listener_, message_listener_, batch_listener_;
   std::unique_ptr<dds::Participant> participant_;
-  eprosima::fastdds::dds::DataWriter *actions_ = nullptr, *messages_ = nullptr;
+  eprosima::fastdds::dds::DataWriter *actions_ = nullptr, *messages_ = nullptr, *batches_ = nullptr;
 };
 
 }  // namespace isac::twin::testing

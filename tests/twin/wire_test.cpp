@@ -98,6 +98,73 @@ TEST(WireTest, MisfitNamesTheSize) {
             std::string::npos);
 }
 
+TEST(WireTest, ObservationBatchCarriesWhatThePerUavSamplesCarry) {
+  // isac-twin --batched: UAV u's slice of the batch is exactly its per-UAV observation.
+  const sim::Model model = paper_model();
+  const int M = model.num_uavs, slots = model.num_message_slots, as = model.adapted_size;
+  sim::BatchState state = sim::make_batch_state(model, 1);
+  play(model, state, 12);
+  isac::msg::ObservationBatch batch;
+  dds::fill_observation_batch(model, state, {42, 3, 12}, 9, batch);
+  EXPECT_EQ(dds::observation_batch_misfit(model, batch), "");
+  EXPECT_EQ(dds::step_of(batch).run_id, 42u);
+  EXPECT_EQ(dds::step_of(batch).episode, 3u);
+  EXPECT_EQ(dds::step_of(batch).step, 12u);
+  EXPECT_EQ(batch.seed(), 9u);
+  isac::msg::Observation obs;
+  std::vector<float> adapted;
+  for (int uav = 0; uav < M; ++uav) {
+    dds::fill_observation(model, state, uav, {42, 3, 12}, 9, obs);
+    dds::read_adapted(model, obs, adapted);
+    const std::vector<float> values(batch.values().begin() + uav * model.obs_size,
+                                    batch.values().begin() + (uav + 1) * model.obs_size);
+    EXPECT_EQ(values, obs.values()) << "UAV " << uav;
+    const std::vector<float> batch_adapted(batch.adapted().begin() + uav * slots * as,
+                                           batch.adapted().begin() + (uav + 1) * slots * as);
+    EXPECT_EQ(batch_adapted, adapted) << "UAV " << uav;
+    for (int slot = 0; slot < slots; ++slot) {
+      EXPECT_EQ(batch.sinr_db()[uav * slots + slot], static_cast<float>(obs.messages()[slot].sinr_db()));
+    }
+  }
+  // Sizes that do not fit name the field.
+  isac::msg::ObservationBatch bad = batch;
+  bad.values().pop_back();
+  EXPECT_NE(dds::observation_batch_misfit(model, bad).find("values size = "), std::string::npos);
+  bad = batch;
+  bad.num_uavs(M + 1);
+  EXPECT_NE(dds::observation_batch_misfit(model, bad).find("num_uavs = 6: expected 5"), std::string::npos);
+  bad = batch;
+  bad.adapted().push_back(0.0f);
+  EXPECT_NE(dds::observation_batch_misfit(model, bad).find("adapted size = "), std::string::npos);
+}
+
+TEST(WireTest, AnswerBatchEntriesAreThePerUavAnswers) {
+  const sim::Model model = paper_model();
+  const int s = model.message_size;
+  isac::msg::AnswerBatch batch;
+  batch.run_id(42);
+  batch.episode(3);
+  batch.step(12);
+  std::vector<float> m1(s, 0.25f), m4(s, -0.5f);
+  dds::add_answer(1, 7, 2, m1, batch);
+  dds::add_answer(4, sim::kHoverMove, sim::kSilentPower, m4, batch);
+  EXPECT_EQ(dds::answer_batch_misfit(model, batch), "");
+  isac::msg::Action action;
+  isac::msg::Message message;
+  dds::answer_of(model, batch, 1, action, message);
+  isac::msg::Action want_action;
+  isac::msg::Message want_message;
+  dds::fill_action(4, {42, 3, 12}, sim::kHoverMove, sim::kSilentPower, want_action);
+  dds::fill_message(4, {42, 3, 12}, m4, want_message);
+  EXPECT_EQ(action, want_action);
+  EXPECT_EQ(message, want_message);
+  batch.messages().pop_back();
+  EXPECT_NE(dds::answer_batch_misfit(model, batch).find("messages size = 47: expected 48"), std::string::npos)
+      << dds::answer_batch_misfit(model, batch);
+  batch.moves().pop_back();
+  EXPECT_NE(dds::answer_batch_misfit(model, batch).find("expected 2 (uav_ids size)"), std::string::npos);
+}
+
 TEST(WireTest, DecisionsRoundTripThroughTheAnswerTable) {
   const sim::Model model = paper_model();
   const int M = model.num_uavs, s = model.message_size;
