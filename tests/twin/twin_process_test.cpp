@@ -250,7 +250,8 @@ TEST(TwinEquivalenceTest, OneAgentServingEveryUavWithTheShippedCheckpointEqualsI
 }
 #endif
 
-TEST(TwinFaultTest, KilledAgentIsHoveredOverAndRejoinsWhenRestarted) {
+// A killed agent's UAVs hover; the restarted agent rejoins (per-UAV or --batched samples).
+void kill_and_restart_an_agent(const std::vector<std::string>& twin_flags) {
   // Real time, 50 ms per step: long enough to kill and restart an agent mid-episode.
   const std::string config = testing::write_config({{"episode", {{"max_steps", 80}, {"step_s", 0.05}}}});
   const int domain_id = random_domain();
@@ -258,8 +259,11 @@ TEST(TwinFaultTest, KilledAgentIsHoveredOverAndRejoinsWhenRestarted) {
   testing::StateProbe probe(domain_id);
   auto a = start_agent({"--policy", "greedy", "--uav", "0,1,2", "--domain", domain});
   auto b = start_agent({"--policy", "greedy", "--uav", "3,4", "--domain", domain});
-  auto twin = start_twin({"--config", config, "--domain", domain, "--episodes", "2", "--realtime", "--deadline-ms",
-                          "40", "--join-timeout-ms", "60000"});
+  std::vector<std::string> twin_args{"--config", config,       "--domain",      domain, "--episodes",
+                                     "2",        "--realtime", "--deadline-ms", "40",   "--join-timeout-ms",
+                                     "60000"};
+  twin_args.insert(twin_args.end(), twin_flags.begin(), twin_flags.end());
+  auto twin = start_twin(twin_args);
   auto answered = [](const isac::msg::ScenarioState& s, int uav) { return s.uavs()[uav].agent_answered(); };
   ASSERT_TRUE(probe.wait_for([&](const auto& s) { return s.step() >= 5 && answered(s, 3) && answered(s, 4); }, 60s))
       << twin->err();
@@ -290,6 +294,12 @@ TEST(TwinFaultTest, KilledAgentIsHoveredOverAndRejoinsWhenRestarted) {
   b2->kill(SIGTERM);
   EXPECT_EQ(a->wait(20s), 0) << a->err();
   EXPECT_EQ(b2->wait(20s), 0) << b2->err();
+}
+
+TEST(TwinFaultTest, KilledAgentIsHoveredOverAndRejoinsWhenRestarted) { kill_and_restart_an_agent({}); }
+
+TEST(TwinFaultTest, KilledAgentOfABatchedTwinIsHoveredOverAndRejoinsWhenRestarted) {
+  kill_and_restart_an_agent({"--batched"});
 }
 
 // Kill the twin (twice): the agent keeps running and serves the next twin. (Its fresh-clone
