@@ -14,6 +14,7 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
@@ -355,35 +356,29 @@ struct Agent::Impl {
                   std::to_string(at.episode));
   }
 
-  void on_observations(fdds::DataReader* reader) {
-    // One sample object per Fast DDS thread, reused: its message list keeps its storage.
-    thread_local isac::msg::Observation obs;
-    fdds::SampleInfo si;
-    while (reader->take_next_sample(&obs, &si) == RC::RETCODE_OK) {
-      if (!si.valid_data) continue;
-      std::lock_guard<std::mutex> lock(mu);
-      last_observation = std::chrono::steady_clock::now();
-      if (reopening || of_a_foreign_run(obs.run_id()) ||
-          !from_known_twin(si.sample_identity.writer_guid().guidPrefix)) {
-        continue;
-      }
-      handle(obs);
-    }
-  }
+  // Takes per-UAV observations (isac/observation) or a --batched twin's observation batches
+  // (every UAV's observations of a step) of the served run's twin.
+  void on_observations(fdds::DataReader* reader) { take_observations<isac::msg::Observation>(reader); }
+  void on_observation_batches(fdds::DataReader* reader) { take_observations<isac::msg::ObservationBatch>(reader); }
 
-  // Takes a --batched twin's observation batches (every UAV's observations of a step).
-  void on_observation_batches(fdds::DataReader* reader) {
-    thread_local isac::msg::ObservationBatch batch;
+  template <class Sample>
+  void take_observations(fdds::DataReader* reader) {
+    // One sample object per Fast DDS thread and type, reused: its lists keep their storage.
+    thread_local Sample sample;
     fdds::SampleInfo si;
-    while (reader->take_next_sample(&batch, &si) == RC::RETCODE_OK) {
+    while (reader->take_next_sample(&sample, &si) == RC::RETCODE_OK) {
       if (!si.valid_data) continue;
       std::lock_guard<std::mutex> lock(mu);
       last_observation = std::chrono::steady_clock::now();
-      if (reopening || of_a_foreign_run(batch.run_id()) ||
+      if (reopening || of_a_foreign_run(sample.run_id()) ||
           !from_known_twin(si.sample_identity.writer_guid().guidPrefix)) {
         continue;
       }
-      handle_batch(batch);
+      if constexpr (std::is_same_v<Sample, isac::msg::Observation>) {
+        handle(sample);
+      } else {
+        handle_batch(sample);
+      }
     }
   }
 

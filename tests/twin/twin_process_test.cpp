@@ -154,20 +154,25 @@ TEST(TwinEquivalenceTest, BatchedSamplesEqualInProcess) {
 }
 
 #ifdef ISAC_TEST_WITH_POLICY
-TEST(TwinEquivalenceTest, BatchedSamplesWithTheShippedCheckpointEqualIsacEval) {
-  // The learned swarm (models/paper.pt) served by two agent processes over batched samples.
-  const std::string checkpoint = std::string(ISAC_SOURCE_DIR) + "/models/paper.pt";
+// `checkpoint` served by two agent processes (UAVs 0-2 and 3-4) to a twin with `twin_flags`
+// plays the episodes `isac eval` plays (paper scenario, 2 episodes, run seed `seed`).
+void expect_checkpoint_over_dds_equals_eval(const std::string& checkpoint, uint64_t seed,
+                                            const std::vector<std::string>& twin_flags) {
   const std::string config = testing::paper_config_path();
-  Process eval(ISAC_CLI_EXE,
-               {"eval", "--policy", checkpoint, "--config", config, "--episodes", "2", "--seed", "13", "--json"},
-               "eval");
+  Process eval(
+      ISAC_CLI_EXE,
+      {"eval", "--policy", checkpoint, "--config", config, "--episodes", "2", "--seed", std::to_string(seed), "--json"},
+      "eval");
   ASSERT_EQ(eval.wait(300s), 0) << eval.err();
   const auto ref = nlohmann::json::parse(eval.out());
   const std::string domain = std::to_string(random_domain());
-  auto a = start_agent({"--checkpoint", checkpoint, "--uav", "0-2", "--domain", domain, "--once"});
+  auto a = start_agent({"--checkpoint", checkpoint, "--uav", "0,1,2", "--domain", domain, "--once"});
   auto b = start_agent({"--checkpoint", checkpoint, "--uav", "3,4", "--domain", domain, "--once"});
-  auto twin = start_twin({"--config", config, "--domain", domain, "--episodes", "2", "--seed", "13", "--deadline-ms",
-                          "10000", "--join-timeout-ms", "60000", "--batched"});
+  std::vector<std::string> twin_args{
+      "--config",      config,  "--domain",          domain, "--episodes", "2", "--seed", std::to_string(seed),
+      "--deadline-ms", "10000", "--join-timeout-ms", "60000"};
+  twin_args.insert(twin_args.end(), twin_flags.begin(), twin_flags.end());
+  auto twin = start_twin(twin_args);
   ASSERT_EQ(twin->wait(150s), 0) << twin->err();
   EXPECT_EQ(a->wait(20s), 0) << a->err();
   EXPECT_EQ(b->wait(20s), 0) << b->err();
@@ -179,33 +184,19 @@ TEST(TwinEquivalenceTest, BatchedSamplesWithTheShippedCheckpointEqualIsacEval) {
   }
 }
 
+TEST(TwinEquivalenceTest, BatchedSamplesWithTheShippedCheckpointEqualIsacEval) {
+  // The learned swarm (models/paper.pt) over batched samples.
+  expect_checkpoint_over_dds_equals_eval(std::string(ISAC_SOURCE_DIR) + "/models/paper.pt", 13, {"--batched"});
+}
+
 TEST(TwinEquivalenceTest, CheckpointPolicyOverDdsEqualsIsacEval) {
   // A (briefly) trained checkpoint, served by two agent processes, against `isac eval`.
-  const std::string config = testing::paper_config_path();
   const std::string run_dir = testing::temp_path("ckpt_run");
-  Process train(ISAC_CLI_EXE, {"train", "--config", config, "--out", run_dir, "--epochs", "1", "--seed", "3"}, "train");
+  Process train(ISAC_CLI_EXE,
+                {"train", "--config", testing::paper_config_path(), "--out", run_dir, "--epochs", "1", "--seed", "3"},
+                "train");
   ASSERT_EQ(train.wait(300s), 0) << train.err();
-  const std::string checkpoint = run_dir + "/checkpoint.pt";
-  Process eval(ISAC_CLI_EXE,
-               {"eval", "--policy", checkpoint, "--config", config, "--episodes", "2", "--seed", "11", "--json"},
-               "eval");
-  ASSERT_EQ(eval.wait(300s), 0) << eval.err();
-  const auto ref = nlohmann::json::parse(eval.out());
-
-  const std::string domain = std::to_string(random_domain());
-  auto a = start_agent({"--checkpoint", checkpoint, "--uav", "0,1,2", "--domain", domain, "--once"});
-  auto b = start_agent({"--checkpoint", checkpoint, "--uav", "3,4", "--domain", domain, "--once"});
-  auto twin = start_twin({"--config", config, "--domain", domain, "--episodes", "2", "--seed", "11", "--deadline-ms",
-                          "10000", "--join-timeout-ms", "60000"});
-  ASSERT_EQ(twin->wait(150s), 0) << twin->err();
-  EXPECT_EQ(a->wait(20s), 0) << a->err();
-  EXPECT_EQ(b->wait(20s), 0) << b->err();
-  const auto dds = twin_summary(twin->out());
-  ASSERT_TRUE(dds.is_object()) << twin->out();
-  for (const char* key :
-       {"episodes", "coverage_mean", "coverage_std", "discounted_reward_mean", "efficiency_mean", "per_episode"}) {
-    EXPECT_EQ(dds[key], ref[key]) << key << "\nover DDS:   " << dds.dump() << "\nin process: " << ref.dump();
-  }
+  expect_checkpoint_over_dds_equals_eval(run_dir + "/checkpoint.pt", 11, {});
 }
 
 TEST(TwinEquivalenceTest, OneAgentServingEveryUavWithTheShippedCheckpointEqualsIsacEval) {
@@ -342,6 +333,24 @@ TEST(TwinFaultTest, AgentsServeARestartedTwinAsANewRun) {
   EXPECT_NE(agent->err().find("participant reopened 2 time(s)"), std::string::npos) << agent->err();
 }
 
+// Waits until the twin has rejected `actions` actions and `messages` messages, lets its one
+// episode end, and checks its exit counters: those counts, one stale action, none accepted.
+void expect_rejections(testing::StateProbe& probe, Process& twin, long actions, long messages) {
+  ASSERT_TRUE(probe.wait_for(
+      [&](const auto& s) {
+        return static_cast<long>(s.counters().rejected_actions()) >= actions &&
+               static_cast<long>(s.counters().rejected_messages()) >= messages;
+      },
+      30s))
+      << twin.err();
+  ASSERT_EQ(twin.wait(60s), 0) << twin.err();
+  const auto counters = twin_counters(twin.err());
+  EXPECT_EQ(counters["rejected_actions"], actions) << twin.err();
+  EXPECT_EQ(counters["rejected_messages"], messages) << twin.err();
+  EXPECT_EQ(counters["stale_actions"], 1) << twin.err();
+  EXPECT_EQ(counters["accepted_actions"], 0);
+}
+
 TEST(TwinInputTest, BadActionsAndMessagesAreRejectedAndCounted) {
   const std::string config = testing::write_config({{"episode", {{"max_steps", 60}, {"step_s", 0.05}}}});
   const int domain_id = random_domain();
@@ -366,15 +375,7 @@ TEST(TwinInputTest, BadActionsAndMessagesAreRejectedAndCounted) {
   bad.message(2, std::vector<float>(5, 0));    // wrong length
   bad.message(-7, std::vector<float>(24, 0));  // unknown sender
   bad.flush();
-  ASSERT_TRUE(probe.wait_for(
-      [](const auto& s) { return s.counters().rejected_actions() >= 4 && s.counters().rejected_messages() >= 4; }, 30s))
-      << twin->err();
-  ASSERT_EQ(twin->wait(60s), 0) << twin->err();
-  const auto counters = twin_counters(twin->err());
-  EXPECT_EQ(counters["rejected_actions"], 4) << twin->err();
-  EXPECT_EQ(counters["rejected_messages"], 4) << twin->err();
-  EXPECT_EQ(counters["stale_actions"], 1) << twin->err();
-  EXPECT_EQ(counters["accepted_actions"], 0);
+  expect_rejections(probe, *twin, 4, 4);
   EXPECT_NE(twin->err().find("uav_id = 99: expected 0.."), std::string::npos) << twin->err();
   EXPECT_NE(twin->err().find(": expected a finite number"), std::string::npos) << twin->err();
   EXPECT_EQ(twin_summary(twin->out())["episodes"], 1);
@@ -408,15 +409,7 @@ TEST(TwinInputTest, BadAnswerBatchesAreRejectedAndTheirEntriesCheckedOneByOne) {
   dds::add_answer(0, 0, 0, with_nan, entries);
   bad.batch(entries);
   bad.flush();
-  ASSERT_TRUE(probe.wait_for(
-      [](const auto& s) { return s.counters().rejected_actions() >= 2 && s.counters().rejected_messages() >= 2; }, 30s))
-      << twin->err();
-  ASSERT_EQ(twin->wait(60s), 0) << twin->err();
-  const auto counters = twin_counters(twin->err());
-  EXPECT_EQ(counters["rejected_actions"], 2) << twin->err();
-  EXPECT_EQ(counters["rejected_messages"], 2) << twin->err();
-  EXPECT_EQ(counters["stale_actions"], 1) << twin->err();
-  EXPECT_EQ(counters["accepted_actions"], 0);
+  expect_rejections(probe, *twin, 2, 2);
   EXPECT_NE(
       twin->err().find("rejected answer batch: moves size = 1, power_indices size = 2: expected 2 (uav_ids size)"),
       std::string::npos)
