@@ -128,13 +128,14 @@ struct Flight {
 // `env` (the twin also `twin_env`, later entries winning); expects clean exits and no missed
 // action.
 Flight fly(const Hosts& hosts, const std::string& domain, const std::string& config, int episodes, int seed,
-           const Env& env = {}, const Env& twin_env = {}) {
+           const Env& env = {}, const Env& twin_env = {}, const std::function<void()>& before_twin = {}) {
   Env for_twin = env;
   for_twin.insert(for_twin.end(), twin_env.begin(), twin_env.end());
   auto first = start_in(hosts, 2, ISAC_AGENT_EXE,
                         {"--policy", "greedy", "--uav", "0,1,2", "--domain", domain, "--once"}, "agent_a", env);
   auto second = start_in(hosts, 3, ISAC_AGENT_EXE, {"--policy", "greedy", "--uav", "3,4", "--domain", domain, "--once"},
                          "agent_b", env);
+  if (before_twin) before_twin();
   auto twin = start_in(hosts, 1, ISAC_TWIN_EXE,
                        {"--config", config, "--domain", domain, "--episodes", std::to_string(episodes), "--seed",
                         std::to_string(seed), "--deadline-ms", "10000", "--join-timeout-ms", "60000"},
@@ -368,17 +369,32 @@ TEST(MultiHostTest, WithMulticastBlockedTheyMeetThroughADiscoveryServer) {
   }
   const Env client = {"ROS_DISCOVERY_SERVER=" + server};
   // The monitor (another client, in an agent's host) prints the run's episode events: durable,
-  // so they reach it whenever it matches the twin; the state stream is volatile and this
-  // 60-step run can be over before the monitor has matched.
-  auto monitor =
-      start_in(hosts, 2, ISAC_CLI_EXE, {"monitor", "--domain", domain, "--events", "--count", "3", "--field", "step"},
-               "monitor", client);
+  // so they reach it whenever it matches the twin before the twin exits; the state stream is
+  // volatile and this 60-step run can be over before the monitor has matched. The twin starts
+  // once the monitor has the agents' statuses (it is through discovery), so it meets the twin
+  // as the agents do, before the first step (a monitor that matched late saw no event once).
+  auto monitor = start_in(hosts, 2, ISAC_CLI_EXE,
+                          {"monitor", "--domain", domain, "--events", "--agents", "--field", "step"},
+                          "monitor", client);
+  const auto monitor_has_the_agents = [&] {
+    for (int i = 0; i < 600; ++i) {
+      std::stringstream lines(monitor->out());
+      int statuses = 0;
+      for (std::string line; std::getline(lines, line);) statuses += line.find("\"agent_status\"") != std::string::npos;
+      if (statuses >= 2) return;
+      std::this_thread::sleep_for(100ms);
+    }
+    ADD_FAILURE() << "the monitor did not see the agents through the discovery server in 60 s\n" << monitor->out()
+                  << monitor->err();
+  };
   // The twin shares its host with the server, which sends to local participants on 127.0.0.1
   // (Fast DDS turns a local address into loopback when loopback is allowed to it): the twin
   // listens on every interface of its host (measured: with udp:<its address> only, the server
   // answered into 127.0.0.1 and the twin never matched the agents).
-  const Flight f = fly(hosts, domain, config, 2, 9, client, {"ISAC_DDS_TRANSPORT=udp"});
+  const Flight f = fly(hosts, domain, config, 2, 9, client, {"ISAC_DDS_TRANSPORT=udp"}, monitor_has_the_agents);
   EXPECT_EQ(f.summary, testing::in_process(config, "greedy", 2, 9));
+  // The twin waited for its episode events to be acknowledged before it exited: they are in.
+  monitor->kill(SIGINT);
   EXPECT_EQ(monitor->wait(30s), 0) << monitor->err() << monitor->out() << discovery->out() << discovery->err();
   std::stringstream lines(monitor->out());
   int count = 0;
