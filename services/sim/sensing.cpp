@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 
 namespace isac::sim {
 
@@ -95,6 +97,144 @@ int select_sensed_links_factored(const double* bs_target, const double* best_bs_
       sensed_snr_out[p] = v;
       if (n == q_max) cutoff = sensed_snr_out[q_max - 1];
     }
+  }
+  return n;
+}
+
+namespace {
+
+// A gathered link: its value and index, ordered by (value descending, index ascending).
+struct Candidate {
+  double v;
+  int l;
+};
+
+inline bool ranks_before(const Candidate& a, const Candidate& b) { return a.v > b.v || (a.v == b.v && a.l < b.l); }
+
+// Keeps the best min(n, q_max) of c[0..n) in c[0..), in rank order; returns how many. One pass
+// that holds the kept ones sorted and inserts a candidate only when it beats the last kept.
+inline int keep_best(Candidate* c, int n, int q_max) {
+  int kept = 0;
+  for (int r = 0; r < n; ++r) {
+    const Candidate x = c[r];
+    int p;
+    if (kept < q_max) {
+      p = kept++;
+    } else {
+      if (!ranks_before(x, c[q_max - 1])) continue;
+      p = q_max - 1;
+    }
+    while (p > 0 && ranks_before(x, c[p - 1])) {
+      c[p] = c[p - 1];
+      --p;
+    }
+    c[p] = x;
+  }
+  return kept;
+}
+
+// With n > q_max candidates, all at or above `cut`: drops candidates that cannot be among the
+// best q_max. Dealt round-robin into q_max groups, the candidates' group maxima are q_max
+// distinct links, so the lowest of them bounds the q_max-th best value from below: a
+// candidate below it is behind q_max links (one equal to it stays: the index decides). Repeats
+// while that removes candidates. Returns the new count and raises `cut` to the bound.
+inline int drop_behind_q_max(Candidate* c, int n, int q_max, double& cut) {
+  if (n <= q_max) return n;
+  double group_max[kMaxRankedSelection];
+  for (int g = 0; g < q_max; ++g) group_max[g] = c[g].v;
+  for (int r = q_max, g = 0; r < n; ++r) {
+    group_max[g] = std::max(group_max[g], c[r].v);
+    g = g + 1 == q_max ? 0 : g + 1;
+  }
+  double bound = group_max[0];
+  for (int g = 1; g < q_max; ++g) bound = std::min(bound, group_max[g]);
+  if (!(bound > cut)) return n;
+  cut = bound;
+  int kept = 0;
+  for (int r = 0; r < n; ++r) {
+    c[kept] = c[r];
+    kept += c[r].v >= bound ? 1 : 0;
+  }
+  return kept;
+}
+
+// Ranks up to 64 candidates by counting: rank(c) = #{d : v_d >= v_c} - 1, which orders them by
+// value descending when no two values are equal. Writes the first min(n, q_max) in rank order
+// and returns how many, or returns -1 (nothing written) when two values are equal (the index
+// must decide) so that the caller ranks them exactly.
+inline int rank_distinct(const Candidate* c, int n, int q_max, int* out_l, double* out_v) {
+  double v[64];
+  for (int r = 0; r < n; ++r) v[r] = c[r].v;
+  int rank[64];
+  uint64_t seen = 0;
+  for (int a = 0; a < n; ++a) {
+    const double va = v[a];
+    int at_least = 0;
+    for (int d = 0; d < n; ++d) at_least += v[d] >= va ? 1 : 0;
+    rank[a] = at_least - 1;
+    seen |= uint64_t{1} << rank[a];
+  }
+  if (seen != (n == 64 ? ~uint64_t{0} : (uint64_t{1} << n) - 1)) return -1;
+  for (int a = 0; a < n; ++a) {
+    if (rank[a] < q_max) {
+      out_l[rank[a]] = c[a].l;
+      out_v[rank[a]] = c[a].v;
+    }
+  }
+  return n < q_max ? n : q_max;
+}
+
+}  // namespace
+
+int select_sensed_links_ranked(const double* bs_target, const double* best_bs_target, const double* leg, int num_bs,
+                               int num_targets, double threshold, int q_max, int* sensed_out, double* sensed_snr_out) {
+  const int K = num_bs, q = num_targets;
+  if (q_max + K > kMaxRankedSelection) {
+    return select_sensed_links_factored(bs_target, best_bs_target, leg, K, q, threshold, q_max, sensed_out,
+                                        sensed_snr_out);
+  }
+  constexpr int kCapacity = 4 * kMaxRankedSelection;
+  Candidate c[kCapacity];
+  constexpr int kTargetBlock = 128;
+  int targets[kTargetBlock];
+  int n = 0;
+  double cut = threshold;  // every link below it is behind q_max links or below the threshold
+  for (int i0 = 0; i0 < q; i0 += kTargetBlock) {
+    const int i1 = std::min(q, i0 + kTargetBlock);
+    // The targets whose best BS reaches the cut, gathered without a branch.
+    int nt = 0;
+    for (int i = i0; i < i1; ++i) {
+      targets[nt] = i;
+      nt += best_bs_target[i] * leg[i] >= cut ? 1 : 0;
+    }
+    for (int t = 0; t < nt; ++t) {
+      const int i = targets[t];
+      const double li = leg[i];
+      if (n + K > kCapacity) {
+        n = drop_behind_q_max(c, n, q_max, cut);
+        if (2 * n > kCapacity) {
+          n = keep_best(c, n, q_max);
+          cut = c[q_max - 1].v;
+        }
+      }
+      for (int k = 0; k < K; ++k) {
+        const int link = k * q + i;
+        const double value = bs_target[link] * li;
+        c[n].v = value;
+        c[n].l = link;
+        n += value >= cut ? 1 : 0;
+      }
+    }
+  }
+  n = drop_behind_q_max(c, n, q_max, cut);
+  if (n <= 64) {
+    const int ranked = rank_distinct(c, n, q_max, sensed_out, sensed_snr_out);
+    if (ranked >= 0) return ranked;
+  }
+  n = keep_best(c, n, q_max);
+  for (int r = 0; r < n; ++r) {
+    sensed_out[r] = c[r].l;
+    sensed_snr_out[r] = c[r].v;
   }
   return n;
 }

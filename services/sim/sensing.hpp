@@ -39,4 +39,12 @@ int select_sensed_links(const double* snr, int num_links, double threshold, int 
 int select_sensed_links_factored(const double* bs_target, const double* best_bs_target, const double* leg, int num_bs,
                                  int num_targets, double threshold, int q_max, int* sensed_out, double* sensed_snr_out);
 
+// The same links as select_sensed_links_factored (the same indices and SNRs in the same
+// order), found without data-dependent branches in the common case: the targets whose best BS
+// reaches the threshold are gathered, then their links that reach it, and those are ranked by
+// counting. q_max + num_bs above kMaxRankedSelection falls back to select_sensed_links_factored.
+inline constexpr int kMaxRankedSelection = 96;
+int select_sensed_links_ranked(const double* bs_target, const double* best_bs_target, const double* leg, int num_bs,
+                               int num_targets, double threshold, int q_max, int* sensed_out, double* sensed_snr_out);
+
 }  // namespace isac::sim

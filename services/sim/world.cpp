@@ -113,9 +113,10 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
   double* best = gs + K * q;
   double* inv_d2 = best + q;
   double* sensed_lin = inv_d2 + q;
+  fill_normal(rng, rcs, q);  // the q RCS draws, in target order
   for (int i = 0; i < q; ++i) {
     const TargetModel& tm = model.config.targets.models[tmodel[i]];
-    rcs[i] = tm.rcs_mean_dbsm + tm.rcs_std_db * rng.normal();
+    rcs[i] = tm.rcs_mean_dbsm + tm.rcs_std_db * rcs[i];
     const double rcs_lin = db_to_lin(rcs[i]);
     best[i] = 0;
     for (int k = 0; k < K; ++k) {
@@ -138,7 +139,7 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
     }
     int* links = &s.sensed_link[idx(env, M, m) * qm];
     double* links_db = &s.sensed_snr_db[idx(env, M, m) * qm];
-    const int n = select_sensed_links_factored(gs, best, inv_d2, K, q, model.threshold_lin, qm, links, sensed_lin);
+    const int n = select_sensed_links_ranked(gs, best, inv_d2, K, q, model.threshold_lin, qm, links, sensed_lin);
     for (int r = 0; r < n; ++r) {
       links_db[r] = 10.0 * std::log10(sensed_lin[r]);
       const int target = links[r] % q;
@@ -505,9 +506,11 @@ void step_env_parts(const Model& model, BatchState& s, const BatchActions& actio
     s.transmits[idx(env, M, m)] = pw != kSilentPower;
     s.tx_power_dbm[idx(env, M, m)] =
         pw == kSilentPower ? -std::numeric_limits<double>::infinity() : c.uav.power_levels_dbm[pw];
-    for (int j = 0; j < M; ++j) {
-      shadow[m * M + j] = j == m ? 0.0 : c.comm.shadowing_std_db * s.rng[env].normal();
-    }
+    // M - 1 draws in receiver order, j = m skipped.
+    double* row = &shadow[m * M];
+    fill_normal(s.rng[env], row, m);
+    fill_normal(s.rng[env], row + m + 1, M - m - 1);
+    for (int j = 0; j < M; ++j) row[j] = j == m ? 0.0 : c.comm.shadowing_std_db * row[j];
   }
   evaluate_radio(model.radio, &s.uav_xyz[idx(env, M, 0) * 3], &s.tx_power_dbm[idx(env, M, 0)],
                  &s.transmits[idx(env, M, 0)], shadow, &s.scratch_rx_mw[env * radio_scratch_doubles(M)],

@@ -80,5 +80,22 @@ TEST(Rng, FillNormalGivesTheDrawsOfNormal) {
   EXPECT_GT(tail_draws, 50);
 }
 
+TEST(Rng, FillNormalOfDoublesGivesTheDrawsOfNormal) {
+  // Chunk lengths as the world draws them (q RCS draws, M - 1 shadowing draws), bit for bit.
+  Rng bulk(78), single(78);
+  std::vector<double> chunk(100);
+  int tail_draws = 0;
+  for (int c = 0; c < 8000; ++c) {
+    const int n = 1 + c % 100;
+    fill_normal(bulk, chunk.data(), n);
+    for (int i = 0; i < n; ++i) {
+      ASSERT_EQ(chunk[i], single.normal()) << "chunk " << c << " draw " << i;
+      tail_draws += std::abs(chunk[i]) > 3.4426;
+    }
+    ASSERT_EQ(bulk.state(), single.state()) << "chunk " << c;
+  }
+  EXPECT_GT(tail_draws, 50);
+}
+
 }  // namespace
 }  // namespace isac::sim

@@ -128,5 +128,66 @@ TEST(Sensing, FactoredSelectionMatchesTheFullRule) {
   }
 }
 
+// The resolution limit by its definition: every link at or above the threshold, sorted by
+// (SNR descending, index ascending), the first q_max.
+std::vector<int> brute_force_selection(const std::vector<double>& snr, double threshold, int q_max) {
+  std::vector<int> links;
+  for (int l = 0; l < static_cast<int>(snr.size()); ++l) {
+    if (snr[l] >= threshold) links.push_back(l);
+  }
+  std::sort(links.begin(), links.end(), [&](int a, int b) { return snr[a] > snr[b] || (snr[a] == snr[b] && a < b); });
+  if (static_cast<int>(links.size()) > q_max) links.resize(q_max);
+  return links;
+}
+
+TEST(Sensing, RankedSelectionEqualsTheBruteForceRule) {
+  // Scenes of every shape the ranked selection has a path for: few and many links above the
+  // threshold (up to all of them, through the candidate buffer's refills), values on a coarse
+  // grid (ties everywhere, so the index decides) or continuous, q_max from 1 to past the
+  // ranked limit (the fallback), 1 to 8 base stations.
+  Rng rng(12);
+  const int qs[] = {1, 3, 10, 60, 100, 257, 1000};
+  const int ks[] = {1, 2, 4, 8};
+  const int q_maxes[] = {1, 2, 7, 10, 25, 60, 88, 92, 93, 200};
+  long compared = 0, ties = 0, full = 0;
+  for (int trial = 0; trial < 6000; ++trial) {
+    const int q = qs[rng.below(7)], K = ks[rng.below(4)], q_max = q_maxes[rng.below(10)];
+    const int grid = static_cast<int>(rng.below(3));  // 0: continuous, 1: coarse grid, 2: all equal
+    std::vector<double> bs_target(static_cast<size_t>(K) * q), best(q), leg(q), full_snr(bs_target.size());
+    for (auto& v : bs_target) {
+      v = grid == 0 ? std::exp(rng.uniform(-3, 3)) : grid == 1 ? std::pow(2.0, static_cast<int>(rng.below(4))) : 2.0;
+    }
+    for (auto& v : leg) {
+      v = grid == 0 ? std::exp(rng.uniform(-3, 3)) : grid == 1 ? std::pow(2.0, -static_cast<int>(rng.below(3))) : 0.5;
+    }
+    for (int i = 0; i < q; ++i) {
+      best[i] = 0;
+      for (int k = 0; k < K; ++k) best[i] = std::max(best[i], bs_target[k * q + i]);
+    }
+    for (int k = 0; k < K; ++k) {
+      for (int i = 0; i < q; ++i) full_snr[k * q + i] = bs_target[k * q + i] * leg[i];
+    }
+    // From nothing above the threshold to everything above it.
+    const double threshold = std::exp(rng.uniform(-7, 7));
+    const std::vector<int> want = brute_force_selection(full_snr, threshold, q_max);
+    std::vector<int> got(q_max, -2);
+    std::vector<double> got_snr(q_max, -2);
+    const int n = select_sensed_links_ranked(bs_target.data(), best.data(), leg.data(), K, q, threshold, q_max,
+                                             got.data(), got_snr.data());
+    ASSERT_EQ(n, static_cast<int>(want.size())) << "trial " << trial;
+    for (int r = 0; r < n; ++r) {
+      ASSERT_EQ(got[r], want[r]) << "trial " << trial << " rank " << r << " q " << q << " K " << K << " q_max "
+                                 << q_max;
+      ASSERT_EQ(got_snr[r], full_snr[want[r]]) << "trial " << trial << " rank " << r;
+      ties += r > 0 && got_snr[r] == got_snr[r - 1];
+      ++compared;
+    }
+    full += n == q_max;
+  }
+  EXPECT_GT(compared, 100000);
+  EXPECT_GT(ties, 10000);
+  EXPECT_GT(full, 2000);
+}
+
 }  // namespace
 }  // namespace isac::sim

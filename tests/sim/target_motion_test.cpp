@@ -2,6 +2,7 @@
 // episode's seed alone, stay in targets.area_m, fly at speeds in targets.speed_mps and pause
 // within targets.pause_s; sensing follows them exactly; and static episodes are bit-identical
 // to the code path before targets could move (golden hashes recorded from that code).
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -293,6 +294,66 @@ TEST(TargetMotion, SensingOfMovingTargetsEqualsAFromScratchRecomputation) {
     EXPECT_DOUBLE_EQ(s.metrics[0].instant_coverage, static_cast<double>(now) / q) << "step " << t;
   }
   EXPECT_GT(compared, 1000);
+}
+
+TEST(TargetMotion, SensedLinksEqualTheBruteForceRuleBitForBit) {
+  // After every step of static and moving scenes, M = 5 and 20, q = 100 and 1000: each UAV's
+  // links and SNRs equal the rule applied to every link of the step (the world's own linear
+  // values: BS gain x RCS, times 1 / d^2 to the UAV), sorted by (SNR descending, index
+  // ascending) with the threshold applied, bit for bit.
+  long compared = 0;
+  for (const bool moving : {false, true}) {
+    for (const int M : {5, 20}) {
+      for (const int q : {100, 1000}) {
+        Config c = moving ? moving_config() : testing::paper_config();
+        c.uav.count = M;
+        c.targets.count = q;
+        const Model model = make_model(c);
+        const int K = model.num_bs, qm = model.q_max;
+        BatchState s = make_batch_state(model, 2);
+        BatchActions a = make_batch_actions(model, 2);
+        reset_all(model, s, 61 + M + q);
+        Rng rng(62);
+        const double min_d2 = c.sensing.min_distance_m * c.sensing.min_distance_m;
+        std::vector<double> snr(static_cast<size_t>(K) * q);
+        for (int t = 0; t < 60; ++t) {
+          randomize_actions(model, a, rng);
+          step(model, s, a);
+          for (int env = 0; env < 2; ++env) {
+            for (int m = 0; m < M; ++m) {
+              const double* u = &s.uav_xyz[(static_cast<size_t>(env) * M + m) * 3];
+              for (int i = 0; i < q; ++i) {
+                const double* p = &s.target_xyz[(static_cast<size_t>(env) * q + i) * 3];
+                const double dx = u[0] - p[0], dy = u[1] - p[1], dz = u[2] - p[2];
+                const double inv_d2 = 1.0 / std::max(dx * dx + dy * dy + dz * dz, min_d2);
+                const double rcs_lin =
+                    std::exp(s.target_rcs_dbsm[static_cast<size_t>(env) * q + i] * 0.23025850929940458);
+                for (int k = 0; k < K; ++k) {
+                  snr[k * q + i] = s.bs_target_gain[static_cast<size_t>(env) * K * q + k * q + i] * rcs_lin * inv_d2;
+                }
+              }
+              std::vector<int> want;
+              for (int l = 0; l < K * q; ++l) {
+                if (snr[l] >= model.threshold_lin) want.push_back(l);
+              }
+              std::sort(want.begin(), want.end(),
+                        [&](int x, int y) { return snr[x] > snr[y] || (snr[x] == snr[y] && x < y); });
+              if (static_cast<int>(want.size()) > qm) want.resize(qm);
+              const size_t um = static_cast<size_t>(env) * M + m;
+              ASSERT_EQ(s.sensed_count[um], static_cast<int>(want.size()))
+                  << "moving " << moving << " M " << M << " q " << q << " step " << t << " uav " << m;
+              for (size_t r = 0; r < want.size(); ++r) {
+                ASSERT_EQ(s.sensed_link[um * qm + r], want[r]) << "step " << t << " uav " << m << " rank " << r;
+                ASSERT_EQ(s.sensed_snr_db[um * qm + r], 10.0 * std::log10(snr[want[r]]));
+                ++compared;
+              }
+            }
+          }
+        }
+      }
+    }
+  }
+  EXPECT_GT(compared, 50000);
 }
 
 }  // namespace
