@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <vector>
 
 namespace isac::sim {
 
@@ -186,15 +187,23 @@ inline int rank_distinct(const Candidate* c, int n, int q_max, int* out_l, doubl
 
 }  // namespace
 
-int select_sensed_links_ranked(const double* bs_target, const double* best_bs_target, const double* leg, int num_bs,
-                               int num_targets, double threshold, int q_max, int* sensed_out, double* sensed_snr_out) {
+int select_sensed_links_ranked_portable(const double* gain_by_target, const double* best_bs_target, const double* leg,
+                                        int num_bs, int num_targets, double threshold, int q_max, int* sensed_out,
+                                        double* sensed_snr_out) {
   const int K = num_bs, q = num_targets;
-  if (q_max + K > kMaxRankedSelection) {
-    return select_sensed_links_factored(bs_target, best_bs_target, leg, K, q, threshold, q_max, sensed_out,
-                                        sensed_snr_out);
-  }
+  // The buffer holds at least 2 (q_max + K) candidates: room to refill after keeping q_max.
   constexpr int kCapacity = 4 * kMaxRankedSelection;
-  Candidate c[kCapacity];
+  Candidate local[kCapacity];
+  std::vector<Candidate> large;
+  Candidate* c = local;
+  int capacity = kCapacity;
+  if (q_max + K > kMaxRankedSelection) {
+    large.resize(static_cast<size_t>(4) * (q_max + K));
+    c = large.data();
+    capacity = static_cast<int>(large.size());
+  }
+  // Refilled well before the buffer is full, so that the cut rises early in large scenes.
+  const int soft_capacity = std::min(capacity, 4 * (q_max + K) + 32);
   constexpr int kTargetBlock = 128;
   int targets[kTargetBlock];
   int n = 0;
@@ -210,18 +219,18 @@ int select_sensed_links_ranked(const double* bs_target, const double* best_bs_ta
     for (int t = 0; t < nt; ++t) {
       const int i = targets[t];
       const double li = leg[i];
-      if (n + K > kCapacity) {
+      if (n + K > soft_capacity) {
         n = drop_behind_q_max(c, n, q_max, cut);
-        if (2 * n > kCapacity) {
+        if (2 * n > soft_capacity) {
           n = keep_best(c, n, q_max);
           cut = c[q_max - 1].v;
         }
       }
+      const double* g = gain_by_target + static_cast<size_t>(i) * K;
       for (int k = 0; k < K; ++k) {
-        const int link = k * q + i;
-        const double value = bs_target[link] * li;
+        const double value = g[k] * li;
         c[n].v = value;
-        c[n].l = link;
+        c[n].l = k * q + i;
         n += value >= cut ? 1 : 0;
       }
     }
@@ -237,6 +246,30 @@ int select_sensed_links_ranked(const double* bs_target, const double* best_bs_ta
     sensed_snr_out[r] = c[r].v;
   }
   return n;
+}
+
+namespace avx512 {
+int select_sensed_links_ranked(const double* gain_by_target, const double* best_bs_target, const double* leg,
+                               int num_bs, int num_targets, double threshold, int q_max, int* sensed_out,
+                               double* sensed_snr_out);
+}  // namespace avx512
+
+namespace {
+const bool kAvx512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl");
+}  // namespace
+
+bool sensing_uses_avx512() { return kAvx512; }
+
+int select_sensed_links_ranked(const double* gain_by_target, const double* best_bs_target, const double* leg,
+                               int num_bs, int num_targets, double threshold, int q_max, int* sensed_out,
+                               double* sensed_snr_out) {
+  if (kAvx512 && num_bs <= 8) {
+    const int n = avx512::select_sensed_links_ranked(gain_by_target, best_bs_target, leg, num_bs, num_targets,
+                                                     threshold, q_max, sensed_out, sensed_snr_out);
+    if (n >= 0) return n;
+  }
+  return select_sensed_links_ranked_portable(gain_by_target, best_bs_target, leg, num_bs, num_targets, threshold, q_max,
+                                             sensed_out, sensed_snr_out);
 }
 
 }  // namespace isac::sim

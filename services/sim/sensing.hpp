@@ -40,11 +40,22 @@ int select_sensed_links_factored(const double* bs_target, const double* best_bs_
                                  int num_targets, double threshold, int q_max, int* sensed_out, double* sensed_snr_out);
 
 // The same links as select_sensed_links_factored (the same indices and SNRs in the same
-// order), found without data-dependent branches in the common case: the targets whose best BS
-// reaches the threshold are gathered, then their links that reach it, and those are ranked by
-// counting. q_max + num_bs above kMaxRankedSelection falls back to select_sensed_links_factored.
+// order) from the gains laid out by target, gain_by_target[i * num_bs + k] = bs_target[k * q + i],
+// found without data-dependent branches in the common case: the targets whose best BS reaches
+// the threshold are gathered, then their links that reach it, and those are ranked by counting
+// (equal values, which need the index, and many candidates take an exact insertion instead).
+// With AVX-512 (checked at run time) a vectorised gather and count runs first and hands over to
+// the portable code when it cannot decide; the portable code alone is
+// select_sensed_links_ranked_portable. Both only multiply and compare, so the values are the
+// same bits either way.
 inline constexpr int kMaxRankedSelection = 96;
-int select_sensed_links_ranked(const double* bs_target, const double* best_bs_target, const double* leg, int num_bs,
-                               int num_targets, double threshold, int q_max, int* sensed_out, double* sensed_snr_out);
+int select_sensed_links_ranked(const double* gain_by_target, const double* best_bs_target, const double* leg,
+                               int num_bs, int num_targets, double threshold, int q_max, int* sensed_out,
+                               double* sensed_snr_out);
+int select_sensed_links_ranked_portable(const double* gain_by_target, const double* best_bs_target, const double* leg,
+                                        int num_bs, int num_targets, double threshold, int q_max, int* sensed_out,
+                                        double* sensed_snr_out);
+// Whether select_sensed_links_ranked runs its AVX-512 code on this CPU.
+bool sensing_uses_avx512();
 
 }  // namespace isac::sim

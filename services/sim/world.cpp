@@ -108,21 +108,27 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
   double* rcs = &s.target_rcs_dbsm[idx(env, q, 0)];
   const int* tmodel = &s.target_model[idx(env, q, 0)];
   const double* g = &s.bs_target_gain[idx(env, K * q, 0)];
-  // scratch layout: [K*q] gain x rcs, [q] best BS of each target, [q] 1/d^2, [q_max] SNRs
+  // scratch layout: [K*q] gain x rcs (by target), [q] best BS of each target, [q] 1/d^2, [q_max] SNRs
   double* gs = &s.scratch_snr[static_cast<size_t>(env) * (K * q + 2 * q + qm)];
   double* best = gs + K * q;
   double* inv_d2 = best + q;
   double* sensed_lin = inv_d2 + q;
   fill_normal(rng, rcs, q);  // the q RCS draws, in target order
+  double* rcs_lin = inv_d2;  // inv_d2 holds the linear RCS until the UAV loop
   for (int i = 0; i < q; ++i) {
     const TargetModel& tm = model.config.targets.models[tmodel[i]];
     rcs[i] = tm.rcs_mean_dbsm + tm.rcs_std_db * rcs[i];
-    const double rcs_lin = db_to_lin(rcs[i]);
-    best[i] = 0;
+    rcs_lin[i] = db_to_lin(rcs[i]);
+  }
+  // gs by target: gs[i * K + k] = gain of (BS k, target i) x RCS.
+  for (int i = 0; i < q; ++i) {
+    double b = 0;
     for (int k = 0; k < K; ++k) {
-      gs[k * q + i] = g[k * q + i] * rcs_lin;
-      best[i] = std::max(best[i], gs[k * q + i]);
+      const double v = g[k * q + i] * rcs_lin[i];
+      gs[i * K + k] = v;
+      b = std::max(b, v);
     }
+    best[i] = b;
   }
   uint8_t* now = &s.target_sensed_now[idx(env, q, 0)];
   uint8_t* covered = &s.covered[idx(env, q, 0)];

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -167,26 +168,37 @@ TEST(Sensing, RankedSelectionEqualsTheBruteForceRule) {
     for (int k = 0; k < K; ++k) {
       for (int i = 0; i < q; ++i) full_snr[k * q + i] = bs_target[k * q + i] * leg[i];
     }
-    // From nothing above the threshold to everything above it.
-    const double threshold = std::exp(rng.uniform(-7, 7));
+    // From nothing above the threshold to everything above it; a third of the time exactly
+    // one link's value (the threshold is inclusive).
+    const double threshold =
+        trial % 3 == 0 ? full_snr[rng.below(static_cast<uint32_t>(full_snr.size()))] : std::exp(rng.uniform(-7, 7));
     const std::vector<int> want = brute_force_selection(full_snr, threshold, q_max);
-    std::vector<int> got(q_max, -2);
-    std::vector<double> got_snr(q_max, -2);
-    const int n = select_sensed_links_ranked(bs_target.data(), best.data(), leg.data(), K, q, threshold, q_max,
-                                             got.data(), got_snr.data());
-    ASSERT_EQ(n, static_cast<int>(want.size())) << "trial " << trial;
-    for (int r = 0; r < n; ++r) {
-      ASSERT_EQ(got[r], want[r]) << "trial " << trial << " rank " << r << " q " << q << " K " << K << " q_max "
-                                 << q_max;
-      ASSERT_EQ(got_snr[r], full_snr[want[r]]) << "trial " << trial << " rank " << r;
-      ties += r > 0 && got_snr[r] == got_snr[r - 1];
-      ++compared;
+    std::vector<double> by_target(bs_target.size());
+    for (int k = 0; k < K; ++k) {
+      for (int i = 0; i < q; ++i) by_target[i * K + k] = bs_target[k * q + i];
     }
-    full += n == q_max;
+    for (const bool portable : {false, true}) {
+      std::vector<int> got(q_max, -2);
+      std::vector<double> got_snr(q_max, -2);
+      const int n = portable ? select_sensed_links_ranked_portable(by_target.data(), best.data(), leg.data(), K, q,
+                                                                   threshold, q_max, got.data(), got_snr.data())
+                             : select_sensed_links_ranked(by_target.data(), best.data(), leg.data(), K, q, threshold,
+                                                          q_max, got.data(), got_snr.data());
+      ASSERT_EQ(n, static_cast<int>(want.size())) << "trial " << trial << " portable " << portable;
+      for (int r = 0; r < n; ++r) {
+        ASSERT_EQ(got[r], want[r]) << "trial " << trial << " portable " << portable << " rank " << r << " q " << q
+                                   << " K " << K << " q_max " << q_max;
+        ASSERT_EQ(got_snr[r], full_snr[want[r]]) << "trial " << trial << " rank " << r;
+        ties += r > 0 && got_snr[r] == got_snr[r - 1];
+        ++compared;
+      }
+      full += n == q_max;
+    }
   }
   EXPECT_GT(compared, 100000);
   EXPECT_GT(ties, 10000);
   EXPECT_GT(full, 2000);
+  std::printf("ranked selection: AVX-512 %s\n", sensing_uses_avx512() ? "used" : "not available");
 }
 
 }  // namespace
