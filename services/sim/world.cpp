@@ -6,6 +6,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "services/sim/memory_budget.hpp"
 #include "services/sim/normal_fill.hpp"
@@ -184,6 +185,12 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
   metrics.episode_coverage = static_cast<double>(covered_count) / q;
 }
 
+// A thread's scratch for build_observations (q_max ints).
+std::vector<int>& observation_scratch() {
+  thread_local std::vector<int> scratch;
+  return scratch;
+}
+
 // Writes the observation of every UAV of one environment.
 void build_observations(const Model& model, BatchState& s, int env) {
   const int M = model.num_uavs, q = model.num_targets, qm = model.q_max;
@@ -191,6 +198,9 @@ void build_observations(const Model& model, BatchState& s, int env) {
   const double thr = model.config.sensing.threshold_db;
   const double inv_scale = 1.0 / model.config.observation.snr_scale_db;
   const double* t = &s.target_xyz[idx(env, q, 0) * 3];
+  std::vector<int>& scratch = observation_scratch();
+  if (static_cast<int>(scratch.size()) < qm) scratch.resize(qm);
+  int* scratch_targets = scratch.data();
   for (int m = 0; m < M; ++m) {
     float* o = &s.obs[idx(env, M, m) * model.obs_size];
     std::fill(o, o + model.obs_size, 0.0f);
@@ -201,11 +211,13 @@ void build_observations(const Model& model, BatchState& s, int env) {
     const double* links_db = &s.sensed_snr_db[idx(env, M, m) * qm];
     const int n = s.sensed_count[idx(env, M, m)];
     int entries = 0;
+    int* targets = scratch_targets;  // the target of each link so far, one division each
     for (int r = 0; r < n; ++r) {
-      const int target = links[r] % q, bs = links[r] / q;
+      const int bs = links[r] / q, target = links[r] - bs * q;
+      targets[r] = target;
       // One entry per target, with its best BS: that link comes first in rank order.
       bool listed = false;
-      for (int e = 0; e < r && !listed; ++e) listed = links[e] % q == target;
+      for (int e = 0; e < r; ++e) listed |= targets[e] == target;
       if (listed) continue;
       float* entry = o + obs_entry_offset(entries++);
       const Vec3& b = model.config.base_stations[bs];
