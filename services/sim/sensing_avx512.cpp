@@ -37,6 +37,27 @@ int keep_best(double* v, int* l, int n, int q_max) {
   return kept;
 }
 
+// rank[c] = #{d < n : v[d] >= v[c]} - 1 for the candidates of kVectors vectors of eight (v
+// padded with -inf): each v[d], broadcast, adds one to the lanes it reaches, in kVectors
+// independent counts.
+template <int kVectors>
+inline void count_ranks(const double* v, int n, int64_t* rank) {
+  __m512d vc[kVectors];
+  __m512i at_least[kVectors];
+  for (int j = 0; j < kVectors; ++j) {
+    vc[j] = _mm512_load_pd(v + 8 * j);
+    at_least[j] = _mm512_set1_epi64(-1);
+  }
+  const __m512i one = _mm512_set1_epi64(1);
+  for (int d = 0; d < n; ++d) {
+    const __m512d vd = _mm512_set1_pd(v[d]);
+    for (int j = 0; j < kVectors; ++j) {
+      at_least[j] = _mm512_mask_add_epi64(at_least[j], _mm512_cmp_pd_mask(vd, vc[j], _CMP_GE_OQ), at_least[j], one);
+    }
+  }
+  for (int j = 0; j < kVectors; ++j) _mm512_store_si512(rank + 8 * j, at_least[j]);
+}
+
 }  // namespace
 
 // Returns how many links it wrote (the rule's result), or -1 with nothing written when it
@@ -88,18 +109,39 @@ int select_sensed_links_ranked(const double* gain_by_target, const double* best_
     }
   }
   // rank(c) = #{d : v_d >= v_c} - 1: the ranks are 0 .. n - 1 when the values are distinct.
+  // Counted eight candidates c at a time: each v_d, broadcast, adds one to the lanes it reaches.
   for (int d = n; d < n + 8; ++d) v[d] = -std::numeric_limits<double>::infinity();
-  int rank[kMaxCandidates];
-  uint64_t seen = 0;
-  for (int c = 0; c < n; ++c) {
-    const __m512d vc = _mm512_set1_pd(v[c]);
-    int at_least = 0;
-    for (int d = 0; d < n; d += 8) {
-      at_least += __builtin_popcount(_mm512_cmp_pd_mask(_mm512_load_pd(v + d), vc, _CMP_GE_OQ));
-    }
-    rank[c] = at_least - 1;
-    seen |= uint64_t{1} << rank[c];
+  alignas(64) int64_t rank[kMaxCandidates + 8];
+  switch ((n + 7) / 8) {
+    case 0:
+      break;
+    case 1:
+      count_ranks<1>(v, n, rank);
+      break;
+    case 2:
+      count_ranks<2>(v, n, rank);
+      break;
+    case 3:
+      count_ranks<3>(v, n, rank);
+      break;
+    case 4:
+      count_ranks<4>(v, n, rank);
+      break;
+    case 5:
+      count_ranks<5>(v, n, rank);
+      break;
+    case 6:
+      count_ranks<6>(v, n, rank);
+      break;
+    case 7:
+      count_ranks<7>(v, n, rank);
+      break;
+    default:
+      count_ranks<8>(v, n, rank);
+      break;
   }
+  uint64_t seen = 0;
+  for (int c = 0; c < n; ++c) seen |= uint64_t{1} << rank[c];
   if (seen != (n == 64 ? ~uint64_t{0} : (uint64_t{1} << n) - 1)) return -1;
   for (int c = 0; c < n; ++c) {
     if (rank[c] < q_max) {
