@@ -533,23 +533,24 @@ void step_env_parts(const Model& model, BatchState& s, const BatchActions& actio
   evaluate_radio(model.radio, &s.uav_xyz[idx(env, M, 0) * 3], &s.tx_power_dbm[idx(env, M, 0)],
                  &s.transmits[idx(env, M, 0)], shadow, &s.scratch_rx_mw[env * radio_scratch_doubles(M)],
                  &s.sinr_db[idx(env, M * M, 0)], &s.link_status[idx(env, M * M, 0)]);
+  // Statuses of the transmitted links, counted without a branch per link (lost -1, detected
+  // 0, decoded 1); the diagonal entry of a sender's row is left out.
   for (int m = 0; m < M; ++m) {
     if (!s.transmits[idx(env, M, m)]) continue;
+    const LinkStatus* row = &s.link_status[idx(env, M * M, m * M)];
+    int decoded = 0, detected = 0;
     for (int j = 0; j < M; ++j) {
-      if (j == m) continue;
-      ++metrics.transmitted;
-      switch (s.link_status[idx(env, M * M, m * M + j)]) {
-        case LinkStatus::kDecoded:
-          ++metrics.decoded;
-          break;
-        case LinkStatus::kDetected:
-          ++metrics.detected;
-          break;
-        case LinkStatus::kLost:
-          ++metrics.lost;
-          break;
-      }
+      const int st = static_cast<int>(row[j]);
+      decoded += st == 1 ? 1 : 0;
+      detected += st == 0 ? 1 : 0;
     }
+    const int own = static_cast<int>(row[m]);
+    decoded -= own == 1 ? 1 : 0;
+    detected -= own == 0 ? 1 : 0;
+    metrics.transmitted += M - 1;
+    metrics.decoded += decoded;
+    metrics.detected += detected;
+    metrics.lost += M - 1 - decoded - detected;
   }
   timer.lap(radio_s);
   // 4. What each UAV will see next.
