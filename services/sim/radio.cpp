@@ -136,7 +136,10 @@ void evaluate_radio(const RadioModel& radio, const double* uav_xyz, const double
       interference_mw += radio.far_gain * (prefix[near_begin] + suffix[near_end]);
       const double sinr = sinr_db[m * M + j] - 10.0 * std::log10(interference_mw + radio.noise_mw);
       sinr_db[m * M + j] = sinr;
-      status[m * M + j] = link_status(comm, sinr);
+      // link_status(comm, sinr) without a branch: decoded 1, else detected 0 or lost -1.
+      const int decoded = sinr >= comm.sinr_decoded_db ? 1 : 0;
+      const int detected_or_lost = sinr > comm.sinr_lost_db ? 0 : -1;
+      status[m * M + j] = static_cast<LinkStatus>(decoded | ((decoded - 1) & detected_or_lost));
     }
   }
 }
