@@ -15,37 +15,72 @@ namespace isac::sim {
 // Writes `n` draws of `rng.normal()` to `out` (float or double: the double draw, converted).
 // xoshiro256** steps here on a copy of the state; a draw that misses the fast path is replayed
 // from the state before it by Rng::normal() itself, so the stream cannot diverge.
+// A run of fill_normal calls on one generator: its four words stay in the filler (in
+// registers, where the calls inline) from construction to finish(), which writes them back.
+// The draws are those of Rng::normal(), in call order; the generator must not be used in
+// between.
+class NormalFiller {
+ public:
+  explicit NormalFiller(Rng& rng) : rng_(rng), z_(ziggurat_tables()) {
+    const std::array<uint64_t, 4> start = rng.state();
+    s0_ = start[0];
+    s1_ = start[1];
+    s2_ = start[2];
+    s3_ = start[3];
+  }
+
+  // Writes `n` draws of Rng::normal() to `out` (float or double: the double draw, converted).
+  // A draw that misses the fast path is replayed from the state before it by Rng::normal()
+  // itself, so the stream cannot diverge.
+  template <typename T>
+  void fill(T* out, int n) {
+    uint64_t s0 = s0_, s1 = s1_, s2 = s2_, s3 = s3_;
+    for (int i = 0; i < n; ++i) {
+      // Rng::next_u64() on the local words.
+      const uint64_t r = s1 * 5;
+      const uint64_t bits = ((r << 7) | (r >> 57)) * 9;
+      const uint64_t t = s1 << 17;
+      const uint64_t n2 = s2 ^ s0, n3 = s3 ^ s1;
+      const uint64_t n1 = s1 ^ n2, n0 = s0 ^ n3;
+      const int layer = static_cast<int>(bits & 127);
+      const double u = static_cast<double>(bits >> 11) * 0x1.0p-52 - 1.0;  // as in Rng::normal()
+      if (std::abs(u) < z_.ratio[layer]) [[likely]] {
+        out[i] = static_cast<T>(u * z_.x[layer]);
+        s0 = n0;
+        s1 = n1;
+        s2 = n2 ^ t;
+        s3 = (n3 << 45) | (n3 >> 19);
+        continue;
+      }
+      rng_.set_state({s0, s1, s2, s3});
+      out[i] = static_cast<T>(rng_.normal());
+      const std::array<uint64_t, 4> after = rng_.state();
+      s0 = after[0];
+      s1 = after[1];
+      s2 = after[2];
+      s3 = after[3];
+    }
+    s0_ = s0;
+    s1_ = s1;
+    s2_ = s2;
+    s3_ = s3;
+  }
+
+  // Writes the state back to the generator.
+  void finish() { rng_.set_state({s0_, s1_, s2_, s3_}); }
+
+ private:
+  Rng& rng_;
+  const ZigguratTables& z_;
+  uint64_t s0_, s1_, s2_, s3_;
+};
+
+// Writes `n` draws of `rng.normal()` to `out` (float or double), as NormalFiller::fill.
 template <typename T>
 inline void fill_normal(Rng& rng, T* out, int n) {
-  const ZigguratTables& z = ziggurat_tables();
-  const std::array<uint64_t, 4> start = rng.state();
-  uint64_t s0 = start[0], s1 = start[1], s2 = start[2], s3 = start[3];
-  for (int i = 0; i < n; ++i) {
-    // Rng::next_u64() on the local words.
-    const uint64_t r = s1 * 5;
-    const uint64_t bits = ((r << 7) | (r >> 57)) * 9;
-    const uint64_t t = s1 << 17;
-    const uint64_t n2 = s2 ^ s0, n3 = s3 ^ s1;
-    const uint64_t n1 = s1 ^ n2, n0 = s0 ^ n3;
-    const int layer = static_cast<int>(bits & 127);
-    const double u = static_cast<double>(bits >> 11) * 0x1.0p-52 - 1.0;  // as in Rng::normal()
-    if (std::abs(u) < z.ratio[layer]) [[likely]] {
-      out[i] = static_cast<T>(u * z.x[layer]);
-      s0 = n0;
-      s1 = n1;
-      s2 = n2 ^ t;
-      s3 = (n3 << 45) | (n3 >> 19);
-      continue;
-    }
-    rng.set_state({s0, s1, s2, s3});
-    out[i] = static_cast<T>(rng.normal());
-    const std::array<uint64_t, 4> after = rng.state();
-    s0 = after[0];
-    s1 = after[1];
-    s2 = after[2];
-    s3 = after[3];
-  }
-  rng.set_state({s0, s1, s2, s3});
+  NormalFiller filler(rng);
+  filler.fill(out, n);
+  filler.finish();
 }
 
 }  // namespace isac::sim

@@ -232,13 +232,14 @@ void build_observations(const Model& model, BatchState& s, int env) {
 }
 
 // Writes one adapted message: the sender's message when decoded, else noise; its status and sender.
-void write_adapted(const Model& model, Rng& rng, const float* messages, int env, int sender, LinkStatus st, float* a) {
+void write_adapted(const Model& model, NormalFiller& noise, const float* messages, int env, int sender, LinkStatus st,
+                   float* a) {
   const int sz = model.message_size;
   if (st == LinkStatus::kDecoded && messages != nullptr) {
     std::copy(messages + idx(env, model.num_uavs, sender) * sz, messages + idx(env, model.num_uavs, sender) * sz + sz,
               a);
   } else {
-    fill_normal(rng, a, sz);
+    noise.fill(a, sz);
   }
   a[adapted_status_offset(sz)] = static_cast<float>(static_cast<int>(st));
   a[adapted_sender_offset(sz)] = static_cast<float>(sender);
@@ -248,17 +249,18 @@ void write_adapted(const Model& model, Rng& rng, const float* messages, int env,
 // senders in order, or the num_message_slots strongest by SINR (ties: lower sender first).
 void build_adapted_messages(const Model& model, BatchState& s, int env, const float* messages) {
   const int M = model.num_uavs, as = model.adapted_size, slots = model.num_message_slots;
-  Rng& rng = s.rng[env];
+  NormalFiller noise(s.rng[env]);  // the environment's generator, in registers until finish()
   const LinkStatus* status = &s.link_status[idx(env, M * M, 0)];
   if (slots == M - 1) {
     for (int j = 0; j < M; ++j) {
       int slot = 0;
       for (int m = 0; m < M; ++m) {
         if (m == j) continue;
-        write_adapted(model, rng, messages, env, m, status[m * M + j],
+        write_adapted(model, noise, messages, env, m, status[m * M + j],
                       &s.adapted[(idx(env, M, j) * slots + slot++) * as]);
       }
     }
+    noise.finish();
     return;
   }
   const double* sinr = &s.sinr_db[idx(env, M * M, 0)];
@@ -279,9 +281,11 @@ void build_adapted_messages(const Model& model, BatchState& s, int env, const fl
     }
     for (int slot = 0; slot < slots; ++slot) {
       const int m = ranked[slot];
-      write_adapted(model, rng, messages, env, m, status[m * M + j], &s.adapted[(idx(env, M, j) * slots + slot) * as]);
+      write_adapted(model, noise, messages, env, m, status[m * M + j],
+                    &s.adapted[(idx(env, M, j) * slots + slot) * as]);
     }
   }
+  noise.finish();
 }
 
 void check_actions(const Model& model, const BatchActions& a, int num_envs) {
