@@ -260,9 +260,54 @@ const bool kAvx512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports
 
 bool sensing_uses_avx512() { return kAvx512; }
 
+namespace {
+
+// select_sensed_links_factored's one pass on gains laid out by target: for small scenes, where
+// its few insertions cost less than gathering and counting.
+int select_by_insertion(const double* gain_by_target, const double* best_bs_target, const double* leg, int K, int q,
+                        double threshold, int q_max, int* sensed_out, double* sensed_snr_out) {
+  int n = 0;
+  double cutoff = threshold;  // while n < q_max: the threshold; then the worst kept SNR
+  for (int i = 0; i < q; ++i) {
+    const double li = leg[i];
+    if (best_bs_target[i] * li < cutoff) continue;
+    for (int k = 0; k < K; ++k) {
+      const int l = k * q + i;
+      const double v = gain_by_target[i * K + k] * li;
+      if (v < cutoff) continue;
+      int p;
+      if (n < q_max) {
+        p = n++;
+      } else {
+        if (v == cutoff && l > sensed_out[q_max - 1]) continue;
+        p = q_max - 1;
+      }
+      while (p > 0 && (v > sensed_snr_out[p - 1] || (v == sensed_snr_out[p - 1] && l < sensed_out[p - 1]))) {
+        sensed_out[p] = sensed_out[p - 1];
+        sensed_snr_out[p] = sensed_snr_out[p - 1];
+        --p;
+      }
+      sensed_out[p] = l;
+      sensed_snr_out[p] = v;
+      if (n == q_max) cutoff = sensed_snr_out[q_max - 1];
+    }
+  }
+  return n;
+}
+
+// Scenes of at most this many links take select_by_insertion (measured crossovers on the
+// world's inputs: about 100 links against the AVX-512 code, 200 against the portable one).
+constexpr int kInsertionLinksAvx512 = 96, kInsertionLinksPortable = 192;
+
+}  // namespace
+
 int select_sensed_links_ranked(const double* gain_by_target, const double* best_bs_target, const double* leg,
                                int num_bs, int num_targets, double threshold, int q_max, int* sensed_out,
                                double* sensed_snr_out) {
+  if (num_bs * num_targets <= (kAvx512 ? kInsertionLinksAvx512 : kInsertionLinksPortable)) {
+    return select_by_insertion(gain_by_target, best_bs_target, leg, num_bs, num_targets, threshold, q_max, sensed_out,
+                               sensed_snr_out);
+  }
   if (kAvx512 && num_bs <= 8) {
     const int n = avx512::select_sensed_links_ranked(gain_by_target, best_bs_target, leg, num_bs, num_targets,
                                                      threshold, q_max, sensed_out, sensed_snr_out);
