@@ -6,6 +6,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "services/sim/memory_budget.hpp"
 #include "services/sim/normal_fill.hpp"
@@ -108,20 +109,27 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
   double* rcs = &s.target_rcs_dbsm[idx(env, q, 0)];
   const int* tmodel = &s.target_model[idx(env, q, 0)];
   const double* g = &s.bs_target_gain[idx(env, K * q, 0)];
-  // scratch layout: [K*q] gain x rcs, [q] best BS of each target, [q] 1/d^2, [q_max] SNRs
+  // scratch layout: [K*q] gain x rcs (by target), [q] best BS of each target, [q] 1/d^2, [q_max] SNRs
   double* gs = &s.scratch_snr[static_cast<size_t>(env) * (K * q + 2 * q + qm)];
   double* best = gs + K * q;
   double* inv_d2 = best + q;
   double* sensed_lin = inv_d2 + q;
+  fill_normal(rng, rcs, q);  // the q RCS draws, in target order
+  double* rcs_lin = inv_d2;  // inv_d2 holds the linear RCS until the UAV loop
   for (int i = 0; i < q; ++i) {
     const TargetModel& tm = model.config.targets.models[tmodel[i]];
-    rcs[i] = tm.rcs_mean_dbsm + tm.rcs_std_db * rng.normal();
-    const double rcs_lin = db_to_lin(rcs[i]);
-    best[i] = 0;
+    rcs[i] = tm.rcs_mean_dbsm + tm.rcs_std_db * rcs[i];
+    rcs_lin[i] = db_to_lin(rcs[i]);
+  }
+  // gs by target: gs[i * K + k] = gain of (BS k, target i) x RCS.
+  for (int i = 0; i < q; ++i) {
+    double b = 0;
     for (int k = 0; k < K; ++k) {
-      gs[k * q + i] = g[k * q + i] * rcs_lin;
-      best[i] = std::max(best[i], gs[k * q + i]);
+      const double v = g[k * q + i] * rcs_lin[i];
+      gs[i * K + k] = v;
+      b = std::max(b, v);
     }
+    best[i] = b;
   }
   uint8_t* now = &s.target_sensed_now[idx(env, q, 0)];
   uint8_t* covered = &s.covered[idx(env, q, 0)];
@@ -138,7 +146,7 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
     }
     int* links = &s.sensed_link[idx(env, M, m) * qm];
     double* links_db = &s.sensed_snr_db[idx(env, M, m) * qm];
-    const int n = select_sensed_links_factored(gs, best, inv_d2, K, q, model.threshold_lin, qm, links, sensed_lin);
+    const int n = select_sensed_links_ranked(gs, best, inv_d2, K, q, model.threshold_lin, qm, links, sensed_lin);
     for (int r = 0; r < n; ++r) {
       links_db[r] = 10.0 * std::log10(sensed_lin[r]);
       const int target = links[r] % q;
@@ -177,6 +185,12 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
   metrics.episode_coverage = static_cast<double>(covered_count) / q;
 }
 
+// A thread's scratch for build_observations (q_max ints).
+std::vector<int>& observation_scratch() {
+  thread_local std::vector<int> scratch;
+  return scratch;
+}
+
 // Writes the observation of every UAV of one environment.
 void build_observations(const Model& model, BatchState& s, int env) {
   const int M = model.num_uavs, q = model.num_targets, qm = model.q_max;
@@ -184,6 +198,9 @@ void build_observations(const Model& model, BatchState& s, int env) {
   const double thr = model.config.sensing.threshold_db;
   const double inv_scale = 1.0 / model.config.observation.snr_scale_db;
   const double* t = &s.target_xyz[idx(env, q, 0) * 3];
+  std::vector<int>& scratch = observation_scratch();
+  if (static_cast<int>(scratch.size()) < qm) scratch.resize(qm);
+  int* scratch_targets = scratch.data();
   for (int m = 0; m < M; ++m) {
     float* o = &s.obs[idx(env, M, m) * model.obs_size];
     std::fill(o, o + model.obs_size, 0.0f);
@@ -194,11 +211,13 @@ void build_observations(const Model& model, BatchState& s, int env) {
     const double* links_db = &s.sensed_snr_db[idx(env, M, m) * qm];
     const int n = s.sensed_count[idx(env, M, m)];
     int entries = 0;
+    int* targets = scratch_targets;  // the target of each link so far, one division each
     for (int r = 0; r < n; ++r) {
-      const int target = links[r] % q, bs = links[r] / q;
+      const int bs = links[r] / q, target = links[r] - bs * q;
+      targets[r] = target;
       // One entry per target, with its best BS: that link comes first in rank order.
       bool listed = false;
-      for (int e = 0; e < r && !listed; ++e) listed = links[e] % q == target;
+      for (int e = 0; e < r; ++e) listed |= targets[e] == target;
       if (listed) continue;
       float* entry = o + obs_entry_offset(entries++);
       const Vec3& b = model.config.base_stations[bs];
@@ -213,13 +232,14 @@ void build_observations(const Model& model, BatchState& s, int env) {
 }
 
 // Writes one adapted message: the sender's message when decoded, else noise; its status and sender.
-void write_adapted(const Model& model, Rng& rng, const float* messages, int env, int sender, LinkStatus st, float* a) {
+void write_adapted(const Model& model, NormalFiller& noise, const float* messages, int env, int sender, LinkStatus st,
+                   float* a) {
   const int sz = model.message_size;
   if (st == LinkStatus::kDecoded && messages != nullptr) {
     std::copy(messages + idx(env, model.num_uavs, sender) * sz, messages + idx(env, model.num_uavs, sender) * sz + sz,
               a);
   } else {
-    fill_normal(rng, a, sz);
+    noise.fill(a, sz);
   }
   a[adapted_status_offset(sz)] = static_cast<float>(static_cast<int>(st));
   a[adapted_sender_offset(sz)] = static_cast<float>(sender);
@@ -229,17 +249,18 @@ void write_adapted(const Model& model, Rng& rng, const float* messages, int env,
 // senders in order, or the num_message_slots strongest by SINR (ties: lower sender first).
 void build_adapted_messages(const Model& model, BatchState& s, int env, const float* messages) {
   const int M = model.num_uavs, as = model.adapted_size, slots = model.num_message_slots;
-  Rng& rng = s.rng[env];
+  NormalFiller noise(s.rng[env]);  // the environment's generator, in registers until finish()
   const LinkStatus* status = &s.link_status[idx(env, M * M, 0)];
   if (slots == M - 1) {
     for (int j = 0; j < M; ++j) {
       int slot = 0;
       for (int m = 0; m < M; ++m) {
         if (m == j) continue;
-        write_adapted(model, rng, messages, env, m, status[m * M + j],
+        write_adapted(model, noise, messages, env, m, status[m * M + j],
                       &s.adapted[(idx(env, M, j) * slots + slot++) * as]);
       }
     }
+    noise.finish();
     return;
   }
   const double* sinr = &s.sinr_db[idx(env, M * M, 0)];
@@ -260,9 +281,11 @@ void build_adapted_messages(const Model& model, BatchState& s, int env, const fl
     }
     for (int slot = 0; slot < slots; ++slot) {
       const int m = ranked[slot];
-      write_adapted(model, rng, messages, env, m, status[m * M + j], &s.adapted[(idx(env, M, j) * slots + slot) * as]);
+      write_adapted(model, noise, messages, env, m, status[m * M + j],
+                    &s.adapted[(idx(env, M, j) * slots + slot) * as]);
     }
   }
+  noise.finish();
 }
 
 void check_actions(const Model& model, const BatchActions& a, int num_envs) {
@@ -505,30 +528,33 @@ void step_env_parts(const Model& model, BatchState& s, const BatchActions& actio
     s.transmits[idx(env, M, m)] = pw != kSilentPower;
     s.tx_power_dbm[idx(env, M, m)] =
         pw == kSilentPower ? -std::numeric_limits<double>::infinity() : c.uav.power_levels_dbm[pw];
-    for (int j = 0; j < M; ++j) {
-      shadow[m * M + j] = j == m ? 0.0 : c.comm.shadowing_std_db * s.rng[env].normal();
-    }
+    // M - 1 draws in receiver order, j = m skipped.
+    double* row = &shadow[m * M];
+    fill_normal(s.rng[env], row, m);
+    fill_normal(s.rng[env], row + m + 1, M - m - 1);
+    for (int j = 0; j < M; ++j) row[j] = j == m ? 0.0 : c.comm.shadowing_std_db * row[j];
   }
   evaluate_radio(model.radio, &s.uav_xyz[idx(env, M, 0) * 3], &s.tx_power_dbm[idx(env, M, 0)],
                  &s.transmits[idx(env, M, 0)], shadow, &s.scratch_rx_mw[env * radio_scratch_doubles(M)],
                  &s.sinr_db[idx(env, M * M, 0)], &s.link_status[idx(env, M * M, 0)]);
+  // Statuses of the transmitted links, counted without a branch per link (lost -1, detected
+  // 0, decoded 1); the diagonal entry of a sender's row is left out.
   for (int m = 0; m < M; ++m) {
     if (!s.transmits[idx(env, M, m)]) continue;
+    const LinkStatus* row = &s.link_status[idx(env, M * M, m * M)];
+    int decoded = 0, detected = 0;
     for (int j = 0; j < M; ++j) {
-      if (j == m) continue;
-      ++metrics.transmitted;
-      switch (s.link_status[idx(env, M * M, m * M + j)]) {
-        case LinkStatus::kDecoded:
-          ++metrics.decoded;
-          break;
-        case LinkStatus::kDetected:
-          ++metrics.detected;
-          break;
-        case LinkStatus::kLost:
-          ++metrics.lost;
-          break;
-      }
+      const int st = static_cast<int>(row[j]);
+      decoded += st == 1 ? 1 : 0;
+      detected += st == 0 ? 1 : 0;
     }
+    const int own = static_cast<int>(row[m]);
+    decoded -= own == 1 ? 1 : 0;
+    detected -= own == 0 ? 1 : 0;
+    metrics.transmitted += M - 1;
+    metrics.decoded += decoded;
+    metrics.detected += detected;
+    metrics.lost += M - 1 - decoded - detected;
   }
   timer.lap(radio_s);
   // 4. What each UAV will see next.
