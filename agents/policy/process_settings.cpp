@@ -2,6 +2,9 @@
 
 #include <malloc.h>
 
+#include <cstdlib>
+#include <cstring>
+
 #include <ATen/Parallel.h>
 
 #include "agents/policy/gemm.hpp"
@@ -9,6 +12,16 @@
 namespace isac::policy {
 
 void set_torch_threads(int threads) { at::set_num_threads(threads); }
+
+bool prefer_avx512_kernels() {
+  if (const char* chosen = std::getenv("ATEN_CPU_CAPABILITY")) return std::strcmp(chosen, "avx512") == 0;
+  // Torch trusts the variable without checking the CPU: set it only where the kernels can run.
+  if (!__builtin_cpu_supports("avx512f") || !__builtin_cpu_supports("avx512bw") ||
+      !__builtin_cpu_supports("avx512dq") || !__builtin_cpu_supports("avx512vl")) {
+    return false;
+  }
+  return setenv("ATEN_CPU_CAPABILITY", "avx512", 0) == 0;
+}
 
 void keep_freed_memory() {
   // Rollout and update tensors (up to ~50 MB each at 64 environments) are freed and

@@ -4,6 +4,9 @@
 #include <iostream>
 #include <string>
 
+#ifdef ISAC_AGENT_WITH_POLICY
+#include "agents/policy/process_settings.hpp"
+#endif
 #include "agents/scripted/scripted.hpp"
 #include "agents/uav/agent.hpp"
 #include "services/cli/args.hpp"
@@ -23,6 +26,10 @@ const std::string kUsage = "isac-agent (--policy " + isac::scripted::scripted_po
                            "           [--statistics] [--verbose]";
 
 int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forward) {
+#ifdef ISAC_AGENT_WITH_POLICY
+  // Before any Torch operation: the learned policy's sigmoid on AVX-512 where the CPU has it.
+  isac::policy::prefer_avx512_kernels();
+#endif
   isac::cli::Args args(argc, argv, 1,
                        {"--policy", "--checkpoint", "--domain", "--uav", "--config", "--security", "--actions"},
                        {"--once", "--statistics", "--verbose"});

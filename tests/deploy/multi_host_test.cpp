@@ -373,9 +373,9 @@ TEST(MultiHostTest, WithMulticastBlockedTheyMeetThroughADiscoveryServer) {
   // volatile and this 60-step run can be over before the monitor has matched. The twin starts
   // once the monitor has the agents' statuses (it is through discovery), so it meets the twin
   // as the agents do, before the first step (a monitor that matched late saw no event once).
-  auto monitor = start_in(hosts, 2, ISAC_CLI_EXE,
-                          {"monitor", "--domain", domain, "--events", "--agents", "--field", "step"},
-                          "monitor", client);
+  auto monitor =
+      start_in(hosts, 2, ISAC_CLI_EXE, {"monitor", "--domain", domain, "--events", "--agents", "--field", "step"},
+               "monitor", client);
   const auto monitor_has_the_agents = [&] {
     for (int i = 0; i < 600; ++i) {
       std::stringstream lines(monitor->out());
@@ -384,8 +384,8 @@ TEST(MultiHostTest, WithMulticastBlockedTheyMeetThroughADiscoveryServer) {
       if (statuses >= 2) return;
       std::this_thread::sleep_for(100ms);
     }
-    ADD_FAILURE() << "the monitor did not see the agents through the discovery server in 60 s\n" << monitor->out()
-                  << monitor->err();
+    ADD_FAILURE() << "the monitor did not see the agents through the discovery server in 60 s\n"
+                  << monitor->out() << monitor->err();
   };
   // The twin shares its host with the server, which sends to local participants on 127.0.0.1
   // (Fast DDS turns a local address into loopback when loopback is allowed to it): the twin
