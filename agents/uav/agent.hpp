@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "agents/uav/policy_backend.hpp"
+#include "agents/uav/uav_ids.hpp"
 
 namespace isac::uav {
 
@@ -93,10 +94,5 @@ class Agent {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
-
-// Parses "0,2,5", ranges "0-49" and mixes "0-9,20,30-39" into UAV ids in the given order;
-// throws std::invalid_argument naming the bad item ("5-2: expected LOW-HIGH with LOW <= HIGH")
-// for an empty, malformed, reversed, repeated or too large id (ids 0 .. sim::kMaxUavCount - 1).
-std::vector<int> parse_uav_ids(const std::string& text);
 
 }  // namespace isac::uav
