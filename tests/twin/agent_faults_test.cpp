@@ -89,13 +89,16 @@ TEST(AgentFaultTest, UavIdAboveTheConfigMaximumIsAUsageError) {
   }
 }
 
-TEST(AgentFaultTest, SecondAgentOfAUavIsDetectedToldAndTheRunKeepsOneAgentsAnswers) {
+// A second agent of UAV 2 is found, told and dropped (per-UAV or --batched samples).
+void second_agent_of_a_uav(const std::vector<std::string>& twin_flags) {
   const std::string config = testing::write_config({{"episode", {{"max_steps", 30}}}});
   const std::string domain = std::to_string(random_domain());
   // The agent of UAV 2 first (the twin waits for the other UAVs' first answers), then one of all five.
   auto extra = start_agent({"--policy", "greedy", "--uav", "2", "--domain", domain, "--once"});
-  auto twin = start_twin({"--config", config, "--domain", domain, "--episodes", "2", "--seed", "5", "--deadline-ms",
-                          "10000", "--join-timeout-ms", "60000"});
+  std::vector<std::string> twin_args{"--config", config, "--domain",      domain,  "--episodes",        "2",
+                                     "--seed",   "5",    "--deadline-ms", "10000", "--join-timeout-ms", "60000"};
+  twin_args.insert(twin_args.end(), twin_flags.begin(), twin_flags.end());
+  auto twin = start_twin(twin_args);
   ASSERT_TRUE(wait_for_log(*extra, "serving run", 60s)) << extra->err();
   auto all = start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain, "--once"});
   ASSERT_EQ(twin->wait(150s), 0) << twin->err();
@@ -119,6 +122,10 @@ TEST(AgentFaultTest, SecondAgentOfAUavIsDetectedToldAndTheRunKeepsOneAgentsAnswe
   // The episodes are those of one greedy swarm.
   EXPECT_EQ(twin_summary(twin->out()), testing::in_process(config, "greedy", 2, 5));
 }
+
+TEST(AgentFaultTest, SecondAgentOfAUavIsDetectedToldAndTheRunKeepsOneAgentsAnswers) { second_agent_of_a_uav({}); }
+
+TEST(AgentFaultTest, SecondAgentOfAUavOfABatchedTwinIsDetectedToldAndDropped) { second_agent_of_a_uav({"--batched"}); }
 
 #ifdef ISAC_TEST_WITH_POLICY
 TEST(AgentFaultTest, MisfitCheckpointIsRefusedOncePerRunAndShownByTwinAndMonitor) {
