@@ -68,11 +68,15 @@ int select_sensed_links(const double* snr, int num_links, double threshold, int 
   return n;
 }
 
-int select_sensed_links_factored(const double* bs_target, const double* best_bs_target, const double* leg, int num_bs,
-                                 int num_targets, double threshold, int q_max, int* sensed_out,
-                                 double* sensed_snr_out) {
-  // Kept links sorted by (SNR descending, index ascending). Links arrive target-major here,
-  // so the index is compared explicitly on ties.
+namespace {
+
+// The one-pass selection of the best q_max links: a target whose best BS cannot reach the
+// cutoff is skipped with all its links, the others are inserted into the kept links sorted by
+// (SNR descending, index ascending); links arrive target-major, so the index is compared
+// explicitly on ties. gain(i, k) is BS k's gain x RCS to target i, in either layout.
+template <class Gain>
+inline int select_by_insertion(const Gain& gain, const double* best_bs_target, const double* leg, int num_bs,
+                               int num_targets, double threshold, int q_max, int* sensed_out, double* sensed_snr_out) {
   int n = 0;
   double cutoff = threshold;  // while n < q_max: the threshold; then the worst kept SNR
   for (int i = 0; i < num_targets; ++i) {
@@ -80,7 +84,7 @@ int select_sensed_links_factored(const double* bs_target, const double* best_bs_
     if (best_bs_target[i] * li < cutoff) continue;
     for (int k = 0; k < num_bs; ++k) {
       const int l = k * num_targets + i;
-      const double v = bs_target[l] * li;
+      const double v = gain(i, k) * li;
       if (v < cutoff) continue;
       int p;
       if (n < q_max) {
@@ -100,6 +104,16 @@ int select_sensed_links_factored(const double* bs_target, const double* best_bs_
     }
   }
   return n;
+}
+
+}  // namespace
+
+int select_sensed_links_factored(const double* bs_target, const double* best_bs_target, const double* leg, int num_bs,
+                                 int num_targets, double threshold, int q_max, int* sensed_out,
+                                 double* sensed_snr_out) {
+  const auto by_bs = [&](int i, int k) { return bs_target[k * num_targets + i]; };
+  return select_by_insertion(by_bs, best_bs_target, leg, num_bs, num_targets, threshold, q_max, sensed_out,
+                             sensed_snr_out);
 }
 
 namespace {
@@ -262,39 +276,6 @@ bool sensing_uses_avx512() { return kAvx512; }
 
 namespace {
 
-// select_sensed_links_factored's one pass on gains laid out by target: for small scenes, where
-// its few insertions cost less than gathering and counting.
-int select_by_insertion(const double* gain_by_target, const double* best_bs_target, const double* leg, int K, int q,
-                        double threshold, int q_max, int* sensed_out, double* sensed_snr_out) {
-  int n = 0;
-  double cutoff = threshold;  // while n < q_max: the threshold; then the worst kept SNR
-  for (int i = 0; i < q; ++i) {
-    const double li = leg[i];
-    if (best_bs_target[i] * li < cutoff) continue;
-    for (int k = 0; k < K; ++k) {
-      const int l = k * q + i;
-      const double v = gain_by_target[i * K + k] * li;
-      if (v < cutoff) continue;
-      int p;
-      if (n < q_max) {
-        p = n++;
-      } else {
-        if (v == cutoff && l > sensed_out[q_max - 1]) continue;
-        p = q_max - 1;
-      }
-      while (p > 0 && (v > sensed_snr_out[p - 1] || (v == sensed_snr_out[p - 1] && l < sensed_out[p - 1]))) {
-        sensed_out[p] = sensed_out[p - 1];
-        sensed_snr_out[p] = sensed_snr_out[p - 1];
-        --p;
-      }
-      sensed_out[p] = l;
-      sensed_snr_out[p] = v;
-      if (n == q_max) cutoff = sensed_snr_out[q_max - 1];
-    }
-  }
-  return n;
-}
-
 // Scenes of at most this many links take select_by_insertion (measured crossovers on the
 // world's inputs: about 100 links against the AVX-512 code, 200 against the portable one).
 constexpr int kInsertionLinksAvx512 = 96, kInsertionLinksPortable = 192;
@@ -305,7 +286,10 @@ int select_sensed_links_ranked(const double* gain_by_target, const double* best_
                                int num_bs, int num_targets, double threshold, int q_max, int* sensed_out,
                                double* sensed_snr_out) {
   if (num_bs * num_targets <= (kAvx512 ? kInsertionLinksAvx512 : kInsertionLinksPortable)) {
-    return select_by_insertion(gain_by_target, best_bs_target, leg, num_bs, num_targets, threshold, q_max, sensed_out,
+    // select_sensed_links_factored's pass on the by-target layout: for small scenes its few
+    // insertions cost less than gathering and counting.
+    const auto by_target = [&](int i, int k) { return gain_by_target[i * num_bs + k]; };
+    return select_by_insertion(by_target, best_bs_target, leg, num_bs, num_targets, threshold, q_max, sensed_out,
                                sensed_snr_out);
   }
   if (kAvx512 && num_bs <= 8) {
