@@ -54,8 +54,8 @@ struct RadioModel {
 // Builds the tables for `num_uavs` UAVs.
 RadioModel make_radio_model(const CommConfig& comm, int num_uavs, double min_distance_m);
 
-// Doubles of scratch evaluate_radio needs for `num_uavs` UAVs: M * M received powers and
-// the prefix and suffix sums of one receiver's row (M + 1 each).
+// Doubles of scratch evaluate_radio needs for `num_uavs` UAVs: M * M received powers, the
+// prefix and suffix sums of one receiver's row (M + 1 each) and its interference (M).
 size_t radio_scratch_doubles(int num_uavs);
 
 // Evaluates every ordered pair (tx m -> rx j), m != j. Inputs: positions (x, y, z per UAV),

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "services/sim/fast_math.hpp"
 #include "services/sim/memory_budget.hpp"
 #include "services/sim/normal_fill.hpp"
 #include "services/sim/sensing.hpp"
@@ -109,18 +110,18 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
   double* rcs = &s.target_rcs_dbsm[idx(env, q, 0)];
   const int* tmodel = &s.target_model[idx(env, q, 0)];
   const double* g = &s.bs_target_gain[idx(env, K * q, 0)];
-  // scratch layout: [K*q] gain x rcs (by target), [q] best BS of each target, [q] 1/d^2, [q_max] SNRs
-  double* gs = &s.scratch_snr[static_cast<size_t>(env) * (K * q + 2 * q + qm)];
+  // scratch layout: [K*q] gain x rcs (by target), [q] best BS of each target, [q] 1/d^2
+  double* gs = &s.scratch_snr[static_cast<size_t>(env) * (K * q + 2 * q)];
   double* best = gs + K * q;
   double* inv_d2 = best + q;
-  double* sensed_lin = inv_d2 + q;
   fill_normal(rng, rcs, q);  // the q RCS draws, in target order
   double* rcs_lin = inv_d2;  // inv_d2 holds the linear RCS until the UAV loop
   for (int i = 0; i < q; ++i) {
     const TargetModel& tm = model.config.targets.models[tmodel[i]];
     rcs[i] = tm.rcs_mean_dbsm + tm.rcs_std_db * rcs[i];
-    rcs_lin[i] = db_to_lin(rcs[i]);
+    rcs_lin[i] = rcs[i] * kLn10Over10;
   }
+  exp_batch(rcs_lin, rcs_lin, q);  // db_to_lin(rcs[i]), the same bits
   // gs by target: gs[i * K + k] = gain of (BS k, target i) x RCS.
   for (int i = 0; i < q; ++i) {
     double b = 0;
@@ -136,8 +137,10 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
   std::fill(now, now + q, 0);
   const double* t = &s.target_xyz[idx(env, q, 0) * 3];
   const double threshold_db = model.config.sensing.threshold_db;
-  double reward = 0, reward_db_sum = 0;
-  int sensed_total = 0, new_targets = 0;
+  double* env_links_db = &s.sensed_snr_db[idx(env, M, 0) * qm];
+  int new_targets = 0;
+  // The sensed links of each UAV, their linear SNRs for now in sensed_snr_db (the unused
+  // places 1.5, any positive normal value), then all their dB values in one batch.
   for (int m = 0; m < M; ++m) {
     const double* u = &s.uav_xyz[idx(env, M, m) * 3];
     for (int i = 0; i < q; ++i) {
@@ -145,10 +148,9 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
       inv_d2[i] = 1.0 / std::max(dx * dx + dy * dy + dz * dz, min_d2);
     }
     int* links = &s.sensed_link[idx(env, M, m) * qm];
-    double* links_db = &s.sensed_snr_db[idx(env, M, m) * qm];
-    const int n = select_sensed_links_ranked(gs, best, inv_d2, K, q, model.threshold_lin, qm, links, sensed_lin);
+    double* links_lin = env_links_db + static_cast<size_t>(m) * qm;
+    const int n = select_sensed_links_ranked(gs, best, inv_d2, K, q, model.threshold_lin, qm, links, links_lin);
     for (int r = 0; r < n; ++r) {
-      links_db[r] = 10.0 * std::log10(sensed_lin[r]);
       const int target = links[r] % q;
       now[target] = 1;
       new_targets += covered[target] == 0;
@@ -156,9 +158,18 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
     }
     for (int r = n; r < qm; ++r) {
       links[r] = -1;
-      links_db[r] = 0;
+      links_lin[r] = 1.5;
     }
     s.sensed_count[idx(env, M, m)] = n;
+  }
+  log10_batch(env_links_db, env_links_db, M * qm);
+  double reward = 0, reward_db_sum = 0;
+  int sensed_total = 0;
+  for (int m = 0; m < M; ++m) {
+    double* links_db = env_links_db + static_cast<size_t>(m) * qm;
+    const int n = s.sensed_count[idx(env, M, m)];
+    for (int r = 0; r < n; ++r) links_db[r] = 10.0 * links_db[r];
+    for (int r = n; r < qm; ++r) links_db[r] = 0;
     reward += reward_of(model.config.reward.mode, links_db, n, threshold_db);
     reward_db_sum += reward_of(RewardMode::kDbSum, links_db, n, threshold_db);
     sensed_total += n;
@@ -383,7 +394,7 @@ BatchState make_batch_state(const Model& model, int num_envs) {
   s.obs.assign(N * M * model.obs_size, 0.0f);
   s.adapted.assign(N * M * model.num_message_slots * model.adapted_size, 0.0f);
   s.metrics.assign(N, StepMetrics{});
-  s.scratch_snr.assign(N * (K * q + 2 * q + qm), 0);
+  s.scratch_snr.assign(N * (K * q + 2 * q), 0);
   s.scratch_rx_mw.assign(N * radio_scratch_doubles(model.num_uavs), 0);
   s.scratch_senders.assign(static_cast<int>(model.num_message_slots) < model.num_uavs - 1 ? N * M : 0, 0);
   return s;
