@@ -52,7 +52,7 @@ double batch_state_bytes(const Model& model, int num_envs) {
   per_env += M * model.num_message_slots * model.adapted_size * element_bytes(s.adapted);
   if (model.num_message_slots < model.num_uavs - 1) per_env += M * element_bytes(s.scratch_senders);
   per_env += element_bytes(s.metrics);
-  per_env += (K * q + 2 * q) * element_bytes(s.scratch_snr);
+  per_env += (K * q + 5 * q) * element_bytes(s.scratch_snr);
   per_env += M * (element_bytes(a.move) + element_bytes(a.power) + model.message_size * element_bytes(a.message));
   return N * per_env;
 }

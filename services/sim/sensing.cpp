@@ -266,6 +266,11 @@ namespace avx512 {
 int select_sensed_links_ranked(const double* gain_by_target, const double* best_bs_target, const double* leg,
                                int num_bs, int num_targets, double threshold, int q_max, int* sensed_out,
                                double* sensed_snr_out);
+int sense_uav_links(const double* gain_by_target, const double* best_bs_target, const double* target_x,
+                    const double* target_y, const double* target_z, const double* uav_xyz, double min_d2, int num_bs,
+                    int num_targets, double threshold, int q_max, int* sensed_out, double* sensed_snr_out);
+void scale_gains_by_target4(const double* bs_target_gain, const double* rcs_lin, int num_targets,
+                            double* gain_by_target, double* best_bs_target);
 }  // namespace avx512
 
 namespace {
@@ -299,6 +304,39 @@ int select_sensed_links_ranked(const double* gain_by_target, const double* best_
   }
   return select_sensed_links_ranked_portable(gain_by_target, best_bs_target, leg, num_bs, num_targets, threshold, q_max,
                                              sensed_out, sensed_snr_out);
+}
+
+void scale_gains_by_target(const double* bs_target_gain, const double* rcs_lin, int num_bs, int num_targets,
+                           double* gain_by_target, double* best_bs_target) {
+  const int K = num_bs, q = num_targets;
+  if (kAvx512 && K == 4)
+    return avx512::scale_gains_by_target4(bs_target_gain, rcs_lin, q, gain_by_target, best_bs_target);
+  for (int i = 0; i < q; ++i) {
+    double b = 0;
+    for (int k = 0; k < K; ++k) {
+      const double v = bs_target_gain[k * q + i] * rcs_lin[i];
+      gain_by_target[i * K + k] = v;
+      b = std::max(b, v);
+    }
+    best_bs_target[i] = b;
+  }
+}
+
+int sense_uav_links(const double* gain_by_target, const double* best_bs_target, const double* target_x,
+                    const double* target_y, const double* target_z, const double* uav_xyz, double min_d2, int num_bs,
+                    int num_targets, double threshold, int q_max, double* leg, int* sensed_out,
+                    double* sensed_snr_out) {
+  if (kAvx512 && num_bs <= 8 && num_bs * num_targets > kInsertionLinksAvx512) {
+    const int n = avx512::sense_uav_links(gain_by_target, best_bs_target, target_x, target_y, target_z, uav_xyz, min_d2,
+                                          num_bs, num_targets, threshold, q_max, sensed_out, sensed_snr_out);
+    if (n >= 0) return n;
+  }
+  for (int i = 0; i < num_targets; ++i) {
+    const double dx = uav_xyz[0] - target_x[i], dy = uav_xyz[1] - target_y[i], dz = uav_xyz[2] - target_z[i];
+    leg[i] = 1.0 / std::max(dx * dx + dy * dy + dz * dz, min_d2);
+  }
+  return select_sensed_links_ranked(gain_by_target, best_bs_target, leg, num_bs, num_targets, threshold, q_max,
+                                    sensed_out, sensed_snr_out);
 }
 
 }  // namespace isac::sim

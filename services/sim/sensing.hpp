@@ -55,6 +55,22 @@ int select_sensed_links_ranked(const double* gain_by_target, const double* best_
 int select_sensed_links_ranked_portable(const double* gain_by_target, const double* best_bs_target, const double* leg,
                                         int num_bs, int num_targets, double threshold, int q_max, int* sensed_out,
                                         double* sensed_snr_out);
+// The world's per-step inputs of the selection: gain_by_target[i * K + k] =
+// bs_target_gain[k * q + i] * rcs_lin[i] and best_bs_target[i] = the largest of target i's
+// (from 0; the gains are positive). With AVX-512 and K = 4, eight targets at a time (the
+// same products, so the same bits).
+void scale_gains_by_target(const double* bs_target_gain, const double* rcs_lin, int num_bs, int num_targets,
+                           double* gain_by_target, double* best_bs_target);
+
+// One UAV's sensed links: select_sensed_links_ranked on leg[i] = 1 / max(|u - t_i|^2, min_d2),
+// with dx = u_x - x_i etc. and |.|^2 = (dx dx + dy dy) + dz dz; target coordinates by axis.
+// The AVX-512 code divides only for the targets that a division-free test with a margin far
+// above rounding (best * (1 + 2^-40) >= cut * d^2) cannot rule out, then tests exactly, so the
+// links and SNRs are the same bits. `leg` is q doubles of scratch for the portable path.
+int sense_uav_links(const double* gain_by_target, const double* best_bs_target, const double* target_x,
+                    const double* target_y, const double* target_z, const double* uav_xyz, double min_d2, int num_bs,
+                    int num_targets, double threshold, int q_max, double* leg, int* sensed_out, double* sensed_snr_out);
+
 // Whether select_sensed_links_ranked runs its AVX-512 code on this CPU.
 bool sensing_uses_avx512();
 

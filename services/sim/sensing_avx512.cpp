@@ -1,8 +1,12 @@
 // The AVX-512 part of select_sensed_links_ranked (compiled with -mavx512f -mavx512vl and
 // -ffp-contract=off; called only where the CPU has them). It multiplies and compares exactly
 // as the portable code does, so every value is the same bits.
+// GCC 12's AVX-512 gather, shuffle and compress intrinsics start from _mm512_undefined_*(),
+// which -Wmaybe-uninitialized reports when they inline (GCC bug 105593).
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <immintrin.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <limits>
 
@@ -11,6 +15,16 @@
 namespace isac::sim::avx512 {
 
 namespace {
+
+// Writes the lanes of `v` selected by `keep` to p[0..popcount), and junk to the rest of
+// p[0..8): a compress in registers and a full store, which later loads of p can forward from
+// (a compressing store to memory cannot, and is slower). p needs room for eight.
+inline void compress_store(double* p, __mmask8 keep, __m512d v) {
+  _mm512_storeu_pd(p, _mm512_maskz_compress_pd(keep, v));
+}
+inline void compress_store(int* p, __mmask8 keep, __m256i v) {
+  _mm256_storeu_si256(reinterpret_cast<__m256i*>(p), _mm256_maskz_compress_epi32(keep, v));
+}
 
 // Keeps the best q_max of the n candidates (v, l) in rank order (value descending, index
 // ascending) at the front: one insertion pass, the kept ones sorted.
@@ -58,6 +72,112 @@ inline void count_ranks(const double* v, int n, int64_t* rank) {
   for (int j = 0; j < kVectors; ++j) _mm512_store_si512(rank + 8 * j, at_least[j]);
 }
 
+// The links of the targets that reach the cut, fed target by target in ascending order, and
+// their ranking: the second half of both entry points below.
+class LinkRanker {
+ public:
+  static constexpr int kMaxCandidates = 64;
+
+  LinkRanker(const double* gain_by_target, int num_bs, int num_targets, double threshold, int q_max)
+      : gain_by_target_(gain_by_target),
+        q_max_(q_max),
+        bs_mask_(static_cast<__mmask8>((1u << num_bs) - 1)),
+        num_bs_(num_bs),
+        cut_(_mm512_set1_pd(threshold)) {
+    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    bs_offset_ = _mm256_mullo_epi32(lane, _mm256_set1_epi32(num_targets));  // k * q
+  }
+
+  // The current cut (the threshold, or the q_max-th value once the buffer filled).
+  __m512d cut() const { return cut_; }
+
+  // Adds target i's links at or above the cut, leg_i being its 1 / d^2.
+  void add(int i, double leg_i) {
+    if (n_ + 8 > kMaxCandidates) {
+      n_ = keep_best(v_, l_, n_, q_max_);
+      cut_ = _mm512_set1_pd(v_[q_max_ - 1]);
+    }
+    const __m512d g = _mm512_maskz_loadu_pd(bs_mask_, gain_by_target_ + static_cast<size_t>(i) * num_bs_);
+    const __m512d value = _mm512_mul_pd(g, _mm512_set1_pd(leg_i));
+    const __mmask8 reach = _mm512_mask_cmp_pd_mask(bs_mask_, value, cut_, _CMP_GE_OQ);
+    compress_store(v_ + n_, reach, value);
+    compress_store(l_ + n_, reach, _mm256_add_epi32(bs_offset_, _mm256_set1_epi32(i)));
+    n_ += __builtin_popcount(reach);
+  }
+
+  // Writes the best min(n, q_max) links in rank order and returns how many, or returns -1
+  // with nothing written when two of them have equal values (the index decides, which the
+  // count ignores).
+  int finish(int* sensed_out, double* sensed_snr_out) {
+    const int n = n_;
+    // rank(c) = #{d : v_d >= v_c} - 1: the ranks are 0 .. n - 1 when the values are distinct.
+    // Counted eight candidates c at a time: each v_d, broadcast, adds one to the lanes it reaches.
+    for (int d = n; d < n + 8; ++d) v_[d] = -std::numeric_limits<double>::infinity();
+    alignas(64) int64_t rank[kMaxCandidates + 8];
+    switch ((n + 7) / 8) {
+      case 0:
+        break;
+      case 1:
+        count_ranks<1>(v_, n, rank);
+        break;
+      case 2:
+        count_ranks<2>(v_, n, rank);
+        break;
+      case 3:
+        count_ranks<3>(v_, n, rank);
+        break;
+      case 4:
+        count_ranks<4>(v_, n, rank);
+        break;
+      case 5:
+        count_ranks<5>(v_, n, rank);
+        break;
+      case 6:
+        count_ranks<6>(v_, n, rank);
+        break;
+      case 7:
+        count_ranks<7>(v_, n, rank);
+        break;
+      default:
+        count_ranks<8>(v_, n, rank);
+        break;
+    }
+    uint64_t seen = 0;
+    for (int c = 0; c < n; ++c) seen |= uint64_t{1} << rank[c];
+    if (seen != (n == 64 ? ~uint64_t{0} : (uint64_t{1} << n) - 1)) return -1;
+    // Every candidate to its rank's place (no branch: whether a rank is kept is a coin toss to
+    // the predictor), then the first q_max out.
+    alignas(64) double by_rank_v[kMaxCandidates + 16];
+    alignas(64) int by_rank_l[kMaxCandidates + 16];
+    for (int c = 0; c < n; ++c) {
+      by_rank_v[rank[c]] = v_[c];
+      by_rank_l[rank[c]] = l_[c];
+    }
+    const int kept = n < q_max_ ? n : q_max_;
+    for (int r = 0; r < kept; ++r) {
+      sensed_out[r] = by_rank_l[r];
+      sensed_snr_out[r] = by_rank_v[r];
+    }
+    return kept;
+  }
+
+ private:
+  const double* gain_by_target_;
+  int q_max_;
+  __mmask8 bs_mask_;
+  int num_bs_;
+  __m512d cut_;
+  __m256i bs_offset_;
+  int n_ = 0;
+  alignas(64) double v_[kMaxCandidates + 16];
+  alignas(64) int l_[kMaxCandidates + 16];
+};
+
+// Mask of the first `left` of eight lanes.
+inline __mmask8 first_lanes(int left) {
+  return left >= 8 ? static_cast<__mmask8>(0xff) : static_cast<__mmask8>((1u << left) - 1);
+}
+
 }  // namespace
 
 // Returns how many links it wrote (the rule's result), or -1 with nothing written when it
@@ -68,88 +188,123 @@ inline void count_ranks(const double* v, int n, int64_t* rank) {
 int select_sensed_links_ranked(const double* gain_by_target, const double* best_bs_target, const double* leg,
                                int num_bs, int num_targets, double threshold, int q_max, int* sensed_out,
                                double* sensed_snr_out) {
-  constexpr int kMaxCandidates = 64;
   constexpr int kTargetBlock = 256;
-  const int K = num_bs, q = num_targets;
+  const int q = num_targets;
   alignas(64) int targets[kTargetBlock + 8];
-  alignas(64) double v[kMaxCandidates + 16];
-  alignas(64) int l[kMaxCandidates + 16];
-  if (q_max > kMaxCandidates - 16) return -1;
-  __m512d cut = _mm512_set1_pd(threshold);
-  const __mmask8 bs_mask = static_cast<__mmask8>((1u << K) - 1);
+  if (q_max > LinkRanker::kMaxCandidates - 16) return -1;
+  LinkRanker ranker(gain_by_target, num_bs, num_targets, threshold, q_max);
   const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-  const __m256i bs_offset = _mm256_mullo_epi32(lane, _mm256_set1_epi32(q));  // k * q
-  int n = 0;
   for (int i0 = 0; i0 < q; i0 += kTargetBlock) {
     const int i1 = q < i0 + kTargetBlock ? q : i0 + kTargetBlock;
-    // Targets whose best BS reaches the threshold.
+    // Targets whose best BS reaches the cut.
+    const __m512d cut = ranker.cut();
     int nt = 0;
     for (int i = i0; i < i1; i += 8) {
-      const int left = i1 - i;
-      const __mmask8 in = left >= 8 ? static_cast<__mmask8>(0xff) : static_cast<__mmask8>((1u << left) - 1);
+      const __mmask8 in = first_lanes(i1 - i);
       const __m512d p =
           _mm512_mul_pd(_mm512_maskz_loadu_pd(in, best_bs_target + i), _mm512_maskz_loadu_pd(in, leg + i));
       const __mmask8 reach = _mm512_mask_cmp_pd_mask(in, p, cut, _CMP_GE_OQ);
-      _mm256_mask_compressstoreu_epi32(targets + nt, reach, _mm256_add_epi32(lane, _mm256_set1_epi32(i)));
+      compress_store(targets + nt, reach, _mm256_add_epi32(lane, _mm256_set1_epi32(i)));
       nt += __builtin_popcount(reach);
     }
     // Their links that reach it.
-    for (int t = 0; t < nt; ++t) {
-      const int i = targets[t];
-      if (n + 8 > kMaxCandidates) {
-        n = keep_best(v, l, n, q_max);
-        cut = _mm512_set1_pd(v[q_max - 1]);
-      }
-      const __m512d g = _mm512_maskz_loadu_pd(bs_mask, gain_by_target + static_cast<size_t>(i) * K);
-      const __m512d value = _mm512_mul_pd(g, _mm512_set1_pd(leg[i]));
-      const __mmask8 reach = _mm512_mask_cmp_pd_mask(bs_mask, value, cut, _CMP_GE_OQ);
-      _mm512_mask_compressstoreu_pd(v + n, reach, value);
-      _mm256_mask_compressstoreu_epi32(l + n, reach, _mm256_add_epi32(bs_offset, _mm256_set1_epi32(i)));
-      n += __builtin_popcount(reach);
+    for (int t = 0; t < nt; ++t) ranker.add(targets[t], leg[targets[t]]);
+  }
+  return ranker.finish(sensed_out, sensed_snr_out);
+}
+
+// The same links as select_sensed_links_ranked on leg[i] = 1 / max(|u - t_i|^2, min_d2), with
+// the division done only for the targets that pass a division-free test first:
+// best * (1 + 2^-40) >= cut * d^2 holds for every target whose exact best * (1 / d^2) >= cut
+// (the two differ by a few roundings, far below 2^-40), so no target is lost, and the exact
+// test then runs on the same bits as the portable code. Returns -1 as that function does.
+int sense_uav_links(const double* gain_by_target, const double* best_bs_target, const double* target_x,
+                    const double* target_y, const double* target_z, const double* uav_xyz, double min_d2, int num_bs,
+                    int num_targets, double threshold, int q_max, int* sensed_out, double* sensed_snr_out) {
+  constexpr int kTargetBlock = 256;
+  const int q = num_targets;
+  alignas(64) int maybe[kTargetBlock + 8];
+  alignas(64) double maybe_d2[kTargetBlock + 8];
+  alignas(64) int targets[kTargetBlock + 8];
+  alignas(64) double legs[kTargetBlock + 8];
+  if (q_max > LinkRanker::kMaxCandidates - 16) return -1;
+  LinkRanker ranker(gain_by_target, num_bs, num_targets, threshold, q_max);
+  const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m512d ux = _mm512_set1_pd(uav_xyz[0]), uy = _mm512_set1_pd(uav_xyz[1]), uz = _mm512_set1_pd(uav_xyz[2]);
+  const __m512d floor_d2 = _mm512_set1_pd(min_d2), margin = _mm512_set1_pd(1.0 + 0x1p-40);
+  for (int i0 = 0; i0 < q; i0 += kTargetBlock) {
+    const int i1 = q < i0 + kTargetBlock ? q : i0 + kTargetBlock;
+    const __m512d cut = ranker.cut();
+    // d^2 as the scalar code has it: (dx dx + dy dy) + dz dz, floored; the targets that may reach.
+    int nm = 0;
+    for (int i = i0; i < i1; i += 8) {
+      const __mmask8 in = first_lanes(i1 - i);
+      const __m512d dx = _mm512_sub_pd(ux, _mm512_maskz_loadu_pd(in, target_x + i));
+      const __m512d dy = _mm512_sub_pd(uy, _mm512_maskz_loadu_pd(in, target_y + i));
+      const __m512d dz = _mm512_sub_pd(uz, _mm512_maskz_loadu_pd(in, target_z + i));
+      const __m512d d2 = _mm512_max_pd(
+          _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)), _mm512_mul_pd(dz, dz)), floor_d2);
+      const __m512d best = _mm512_maskz_loadu_pd(in, best_bs_target + i);
+      const __mmask8 may = _mm512_mask_cmp_pd_mask(in, _mm512_mul_pd(best, margin), _mm512_mul_pd(cut, d2), _CMP_GE_OQ);
+      compress_store(maybe_d2 + nm, may, d2);
+      compress_store(maybe + nm, may, _mm256_add_epi32(lane, _mm256_set1_epi32(i)));
+      nm += __builtin_popcount(may);
     }
-  }
-  // rank(c) = #{d : v_d >= v_c} - 1: the ranks are 0 .. n - 1 when the values are distinct.
-  // Counted eight candidates c at a time: each v_d, broadcast, adds one to the lanes it reaches.
-  for (int d = n; d < n + 8; ++d) v[d] = -std::numeric_limits<double>::infinity();
-  alignas(64) int64_t rank[kMaxCandidates + 8];
-  switch ((n + 7) / 8) {
-    case 0:
-      break;
-    case 1:
-      count_ranks<1>(v, n, rank);
-      break;
-    case 2:
-      count_ranks<2>(v, n, rank);
-      break;
-    case 3:
-      count_ranks<3>(v, n, rank);
-      break;
-    case 4:
-      count_ranks<4>(v, n, rank);
-      break;
-    case 5:
-      count_ranks<5>(v, n, rank);
-      break;
-    case 6:
-      count_ranks<6>(v, n, rank);
-      break;
-    case 7:
-      count_ranks<7>(v, n, rank);
-      break;
-    default:
-      count_ranks<8>(v, n, rank);
-      break;
-  }
-  uint64_t seen = 0;
-  for (int c = 0; c < n; ++c) seen |= uint64_t{1} << rank[c];
-  if (seen != (n == 64 ? ~uint64_t{0} : (uint64_t{1} << n) - 1)) return -1;
-  for (int c = 0; c < n; ++c) {
-    if (rank[c] < q_max) {
-      sensed_out[rank[c]] = l[c];
-      sensed_snr_out[rank[c]] = v[c];
+    // Their exact 1 / d^2 and the exact test of select_sensed_links_ranked.
+    int nt = 0;
+    for (int c = 0; c < nm; c += 8) {
+      const __mmask8 in = first_lanes(nm - c);
+      const __m256i index = _mm256_maskz_loadu_epi32(in, maybe + c);
+      const __m512d leg =
+          _mm512_div_pd(_mm512_set1_pd(1.0), _mm512_mask_loadu_pd(_mm512_set1_pd(1.0), in, maybe_d2 + c));
+      const __m512d best = _mm512_mask_i32gather_pd(_mm512_setzero_pd(), in, index, best_bs_target, 8);
+      const __mmask8 reach = _mm512_mask_cmp_pd_mask(in, _mm512_mul_pd(best, leg), cut, _CMP_GE_OQ);
+      compress_store(legs + nt, reach, leg);
+      compress_store(targets + nt, reach, index);
+      nt += __builtin_popcount(reach);
     }
+    for (int t = 0; t < nt; ++t) ranker.add(targets[t], legs[t]);
   }
-  return n < q_max ? n : q_max;
+  return ranker.finish(sensed_out, sensed_snr_out);
+}
+
+void scale_gains_by_target4(const double* bs_target_gain, const double* rcs_lin, int num_targets,
+                            double* gain_by_target, double* best_bs_target) {
+  const int q = num_targets;
+  const __m512i first_halves = _mm512_setr_epi64(0, 1, 8, 9, 2, 3, 10, 11);
+  const __m512i second_halves = _mm512_setr_epi64(4, 5, 12, 13, 6, 7, 14, 15);
+  int i = 0;
+  for (; i + 8 <= q; i += 8) {
+    const __m512d r = _mm512_loadu_pd(rcs_lin + i);
+    const __m512d v0 = _mm512_mul_pd(_mm512_loadu_pd(bs_target_gain + i), r);
+    const __m512d v1 = _mm512_mul_pd(_mm512_loadu_pd(bs_target_gain + q + i), r);
+    const __m512d v2 = _mm512_mul_pd(_mm512_loadu_pd(bs_target_gain + 2 * q + i), r);
+    const __m512d v3 = _mm512_mul_pd(_mm512_loadu_pd(bs_target_gain + 3 * q + i), r);
+    // std::max(b, v) from b = 0: the largest (the values are positive, never NaN).
+    const __m512d best =
+        _mm512_max_pd(_mm512_max_pd(_mm512_max_pd(_mm512_max_pd(_mm512_setzero_pd(), v0), v1), v2), v3);
+    _mm512_storeu_pd(best_bs_target + i, best);
+    // Transposed to target-major: [a0 b0 c0 d0 a1 b1 c1 d1], ... for BS a, b, c, d.
+    const __m512d t0 = _mm512_unpacklo_pd(v0, v1), t1 = _mm512_unpackhi_pd(v0, v1);
+    const __m512d t2 = _mm512_unpacklo_pd(v2, v3), t3 = _mm512_unpackhi_pd(v2, v3);
+    const __m512d u0 = _mm512_permutex2var_pd(t0, first_halves, t2), u1 = _mm512_permutex2var_pd(t1, first_halves, t3);
+    const __m512d u2 = _mm512_permutex2var_pd(t0, second_halves, t2),
+                  u3 = _mm512_permutex2var_pd(t1, second_halves, t3);
+    double* out = gain_by_target + static_cast<size_t>(i) * 4;
+    _mm512_storeu_pd(out, _mm512_shuffle_f64x2(u0, u1, 0x44));
+    _mm512_storeu_pd(out + 8, _mm512_shuffle_f64x2(u0, u1, 0xee));
+    _mm512_storeu_pd(out + 16, _mm512_shuffle_f64x2(u2, u3, 0x44));
+    _mm512_storeu_pd(out + 24, _mm512_shuffle_f64x2(u2, u3, 0xee));
+  }
+  for (; i < q; ++i) {
+    double b = 0;
+    for (int k = 0; k < 4; ++k) {
+      const double v = bs_target_gain[k * q + i] * rcs_lin[i];
+      gain_by_target[i * 4 + k] = v;
+      b = std::max(b, v);
+    }
+    best_bs_target[i] = b;
+  }
 }
 
 }  // namespace isac::sim::avx512

@@ -110,10 +110,14 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
   double* rcs = &s.target_rcs_dbsm[idx(env, q, 0)];
   const int* tmodel = &s.target_model[idx(env, q, 0)];
   const double* g = &s.bs_target_gain[idx(env, K * q, 0)];
-  // scratch layout: [K*q] gain x rcs (by target), [q] best BS of each target, [q] 1/d^2
-  double* gs = &s.scratch_snr[static_cast<size_t>(env) * (K * q + 2 * q)];
+  // scratch layout: [K*q] gain x rcs (by target), [q] best BS of each target, [q] 1/d^2,
+  // [3q] the targets' x, then y, then z
+  double* gs = &s.scratch_snr[static_cast<size_t>(env) * (K * q + 5 * q)];
   double* best = gs + K * q;
   double* inv_d2 = best + q;
+  double* target_x = inv_d2 + q;
+  double* target_y = target_x + q;
+  double* target_z = target_y + q;
   fill_normal(rng, rcs, q);  // the q RCS draws, in target order
   double* rcs_lin = inv_d2;  // inv_d2 holds the linear RCS until the UAV loop
   for (int i = 0; i < q; ++i) {
@@ -123,19 +127,16 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
   }
   exp_batch(rcs_lin, rcs_lin, q);  // db_to_lin(rcs[i]), the same bits
   // gs by target: gs[i * K + k] = gain of (BS k, target i) x RCS.
-  for (int i = 0; i < q; ++i) {
-    double b = 0;
-    for (int k = 0; k < K; ++k) {
-      const double v = g[k * q + i] * rcs_lin[i];
-      gs[i * K + k] = v;
-      b = std::max(b, v);
-    }
-    best[i] = b;
-  }
+  scale_gains_by_target(g, rcs_lin, K, q, gs, best);
   uint8_t* now = &s.target_sensed_now[idx(env, q, 0)];
   uint8_t* covered = &s.covered[idx(env, q, 0)];
   std::fill(now, now + q, 0);
   const double* t = &s.target_xyz[idx(env, q, 0) * 3];
+  for (int i = 0; i < q; ++i) {
+    target_x[i] = t[3 * i];
+    target_y[i] = t[3 * i + 1];
+    target_z[i] = t[3 * i + 2];
+  }
   const double threshold_db = model.config.sensing.threshold_db;
   double* env_links_db = &s.sensed_snr_db[idx(env, M, 0) * qm];
   int new_targets = 0;
@@ -143,13 +144,10 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
   // places 1.5, any positive normal value), then all their dB values in one batch.
   for (int m = 0; m < M; ++m) {
     const double* u = &s.uav_xyz[idx(env, M, m) * 3];
-    for (int i = 0; i < q; ++i) {
-      const double dx = u[0] - t[3 * i], dy = u[1] - t[3 * i + 1], dz = u[2] - t[3 * i + 2];
-      inv_d2[i] = 1.0 / std::max(dx * dx + dy * dy + dz * dz, min_d2);
-    }
     int* links = &s.sensed_link[idx(env, M, m) * qm];
     double* links_lin = env_links_db + static_cast<size_t>(m) * qm;
-    const int n = select_sensed_links_ranked(gs, best, inv_d2, K, q, model.threshold_lin, qm, links, links_lin);
+    const int n = sense_uav_links(gs, best, target_x, target_y, target_z, u, min_d2, K, q, model.threshold_lin, qm,
+                                  inv_d2, links, links_lin);
     for (int r = 0; r < n; ++r) {
       const int target = links[r] % q;
       now[target] = 1;
@@ -394,7 +392,7 @@ BatchState make_batch_state(const Model& model, int num_envs) {
   s.obs.assign(N * M * model.obs_size, 0.0f);
   s.adapted.assign(N * M * model.num_message_slots * model.adapted_size, 0.0f);
   s.metrics.assign(N, StepMetrics{});
-  s.scratch_snr.assign(N * (K * q + 2 * q), 0);
+  s.scratch_snr.assign(N * (K * q + 5 * q), 0);
   s.scratch_rx_mw.assign(N * radio_scratch_doubles(model.num_uavs), 0);
   s.scratch_senders.assign(static_cast<int>(model.num_message_slots) < model.num_uavs - 1 ? N * M : 0, 0);
   return s;

@@ -201,5 +201,76 @@ TEST(Sensing, RankedSelectionEqualsTheBruteForceRule) {
   std::printf("ranked selection: AVX-512 %s\n", sensing_uses_avx512() ? "used" : "not available");
 }
 
+TEST(Sensing, UavLinksFromPositionsEqualTheBruteForceRule) {
+  // One UAV among targets scattered around it (some inside the distance floor), the threshold a
+  // third of the time exactly one link's value: the links whose product lands on the threshold
+  // are the ones a division-free pre-test could lose.
+  Rng rng(21);
+  const int qs[] = {30, 100, 257, 1000};
+  const int ks[] = {1, 4, 8};
+  const int q_maxes[] = {1, 3, 10, 40};
+  long compared = 0, at_threshold = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const int q = qs[rng.below(4)], K = ks[rng.below(3)], q_max = q_maxes[rng.below(4)];
+    const double min_d2 = 25.0;
+    std::vector<double> x(q), y(q), z(q), by_target(static_cast<size_t>(K) * q), best(q), leg(q), scratch(q);
+    const double uav[3] = {rng.uniform(-100, 100), rng.uniform(-100, 100), rng.uniform(50, 150)};
+    for (int i = 0; i < q; ++i) {
+      const bool close = rng.below(20) == 0;
+      x[i] = uav[0] + (close ? rng.uniform(-2, 2) : rng.uniform(-800, 800));
+      y[i] = uav[1] + (close ? rng.uniform(-2, 2) : rng.uniform(-800, 800));
+      z[i] = close ? uav[2] + rng.uniform(-2, 2) : rng.uniform(0, 120);
+      const double dx = uav[0] - x[i], dy = uav[1] - y[i], dz = uav[2] - z[i];
+      leg[i] = 1.0 / std::max(dx * dx + dy * dy + dz * dz, min_d2);
+      best[i] = 0;
+      for (int k = 0; k < K; ++k) {
+        by_target[i * K + k] = std::exp(rng.uniform(5, 14));
+        best[i] = std::max(best[i], by_target[i * K + k]);
+      }
+    }
+    std::vector<double> full_snr(static_cast<size_t>(K) * q);
+    for (int k = 0; k < K; ++k) {
+      for (int i = 0; i < q; ++i) full_snr[k * q + i] = by_target[i * K + k] * leg[i];
+    }
+    const double threshold =
+        trial % 3 == 0 ? full_snr[rng.below(static_cast<uint32_t>(full_snr.size()))] : std::exp(rng.uniform(-6, 0));
+    const std::vector<int> want = brute_force_selection(full_snr, threshold, q_max);
+    std::vector<int> got(q_max, -2);
+    std::vector<double> got_snr(q_max, -2);
+    const int n = sense_uav_links(by_target.data(), best.data(), x.data(), y.data(), z.data(), uav, min_d2, K, q,
+                                  threshold, q_max, scratch.data(), got.data(), got_snr.data());
+    ASSERT_EQ(n, static_cast<int>(want.size())) << "trial " << trial;
+    for (int r = 0; r < n; ++r) {
+      ASSERT_EQ(got[r], want[r]) << "trial " << trial << " rank " << r << " q " << q << " K " << K;
+      ASSERT_EQ(got_snr[r], full_snr[want[r]]) << "trial " << trial << " rank " << r;
+      at_threshold += got_snr[r] == threshold;
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 10000);
+  EXPECT_GT(at_threshold, 40);
+}
+
+TEST(Sensing, GainsScaledByTargetAreTheScalarProducts) {
+  Rng rng(22);
+  for (const int K : {1, 3, 4, 8}) {
+    for (const int q : {1, 7, 8, 9, 100, 203}) {
+      std::vector<double> gain(static_cast<size_t>(K) * q), rcs(q), by_target(gain.size()), best(q);
+      for (auto& v : gain) v = std::exp(rng.uniform(-20, 20));
+      for (auto& v : rcs) v = std::exp(rng.uniform(-5, 5));
+      scale_gains_by_target(gain.data(), rcs.data(), K, q, by_target.data(), best.data());
+      for (int i = 0; i < q; ++i) {
+        double b = 0;
+        for (int k = 0; k < K; ++k) {
+          const double v = gain[k * q + i] * rcs[i];
+          ASSERT_EQ(by_target[i * K + k], v) << "K " << K << " q " << q << " i " << i << " k " << k;
+          b = std::max(b, v);
+        }
+        ASSERT_EQ(best[i], b) << "K " << K << " q " << q << " i " << i;
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace isac::sim
