@@ -6,7 +6,6 @@
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <immintrin.h>
 
-#include <algorithm>
 #include <cstdint>
 #include <limits>
 
@@ -91,18 +90,28 @@ class LinkRanker {
   // The current cut (the threshold, or the q_max-th value once the buffer filled).
   __m512d cut() const { return cut_; }
 
-  // Adds target i's links at or above the cut, leg_i being its 1 / d^2.
-  void add(int i, double leg_i) {
-    if (n_ + 8 > kMaxCandidates) {
-      n_ = keep_best(v_, l_, n_, q_max_);
-      cut_ = _mm512_set1_pd(v_[q_max_ - 1]);
+  // Adds the links at or above the cut of targets[0..count), in order; legs[t] is the 1 / d^2
+  // of targets[t] (leg[targets[t]] when `legs_by_target`). The count stays in a register, so
+  // a target's stores wait only for the previous target's popcount.
+  template <bool kLegsByTarget>
+  void add(const int* targets, const double* legs, int count) {
+    int n = n_;
+    __m512d cut = cut_;
+    for (int t = 0; t < count; ++t) {
+      if (n + 8 > kMaxCandidates) [[unlikely]] {
+        n = keep_best(v_, l_, n, q_max_);
+        cut = _mm512_set1_pd(v_[q_max_ - 1]);
+      }
+      const int i = targets[t];
+      const __m512d g = _mm512_maskz_loadu_pd(bs_mask_, gain_by_target_ + static_cast<size_t>(i) * num_bs_);
+      const __m512d value = _mm512_mul_pd(g, _mm512_set1_pd(kLegsByTarget ? legs[i] : legs[t]));
+      const __mmask8 reach = _mm512_mask_cmp_pd_mask(bs_mask_, value, cut, _CMP_GE_OQ);
+      compress_store(v_ + n, reach, value);
+      compress_store(l_ + n, reach, _mm256_add_epi32(bs_offset_, _mm256_set1_epi32(i)));
+      n += __builtin_popcount(reach);
     }
-    const __m512d g = _mm512_maskz_loadu_pd(bs_mask_, gain_by_target_ + static_cast<size_t>(i) * num_bs_);
-    const __m512d value = _mm512_mul_pd(g, _mm512_set1_pd(leg_i));
-    const __mmask8 reach = _mm512_mask_cmp_pd_mask(bs_mask_, value, cut_, _CMP_GE_OQ);
-    compress_store(v_ + n_, reach, value);
-    compress_store(l_ + n_, reach, _mm256_add_epi32(bs_offset_, _mm256_set1_epi32(i)));
-    n_ += __builtin_popcount(reach);
+    n_ = n;
+    cut_ = cut;
   }
 
   // Writes the best min(n, q_max) links in rank order and returns how many, or returns -1
@@ -208,7 +217,7 @@ int select_sensed_links_ranked(const double* gain_by_target, const double* best_
       nt += __builtin_popcount(reach);
     }
     // Their links that reach it.
-    for (int t = 0; t < nt; ++t) ranker.add(targets[t], leg[targets[t]]);
+    ranker.add<true>(targets, leg, nt);
   }
   return ranker.finish(sensed_out, sensed_snr_out);
 }
@@ -263,7 +272,7 @@ int sense_uav_links(const double* gain_by_target, const double* best_bs_target, 
       compress_store(targets + nt, reach, index);
       nt += __builtin_popcount(reach);
     }
-    for (int t = 0; t < nt; ++t) ranker.add(targets[t], legs[t]);
+    ranker.add<false>(targets, legs, nt);
   }
   return ranker.finish(sensed_out, sensed_snr_out);
 }
@@ -301,7 +310,7 @@ void scale_gains_by_target4(const double* bs_target_gain, const double* rcs_lin,
     for (int k = 0; k < 4; ++k) {
       const double v = bs_target_gain[k * q + i] * rcs_lin[i];
       gain_by_target[i * 4 + k] = v;
-      b = std::max(b, v);
+      b = b < v ? v : b;  // std::max(b, v), without instantiating it in this unit
     }
     best_bs_target[i] = b;
   }

@@ -240,6 +240,18 @@ void build_observations(const Model& model, BatchState& s, int env) {
   }
 }
 
+// A thread's buffer for one step's message noise.
+std::vector<float>& noise_scratch() {
+  thread_local std::vector<float> scratch;
+  return scratch;
+}
+
+// A thread's buffer for one step's shadowing draws.
+std::vector<double>& shadowing_scratch() {
+  thread_local std::vector<double> scratch;
+  return scratch;
+}
+
 // Writes one adapted message: the sender's message when decoded, else noise; its status and sender.
 void write_adapted(const Model& model, NormalFiller& noise, const float* messages, int env, int sender, LinkStatus st,
                    float* a) {
@@ -258,20 +270,38 @@ void write_adapted(const Model& model, NormalFiller& noise, const float* message
 // senders in order, or the num_message_slots strongest by SINR (ties: lower sender first).
 void build_adapted_messages(const Model& model, BatchState& s, int env, const float* messages) {
   const int M = model.num_uavs, as = model.adapted_size, slots = model.num_message_slots;
-  NormalFiller noise(s.rng[env]);  // the environment's generator, in registers until finish()
   const LinkStatus* status = &s.link_status[idx(env, M * M, 0)];
   if (slots == M - 1) {
+    // Every message not decoded is noise: all of the step's noise in one fill_normal (the same
+    // draws in the same order as message by message), then the slots in order.
+    const int sz = model.message_size;
+    int noise_messages = 0;
+    for (int j = 0; j < M; ++j) {
+      for (int m = 0; m < M; ++m) noise_messages += m != j && !(status[m * M + j] == LinkStatus::kDecoded && messages);
+    }
+    std::vector<float>& noise = noise_scratch();
+    if (noise.size() < static_cast<size_t>(noise_messages) * sz) noise.resize(static_cast<size_t>(noise_messages) * sz);
+    fill_normal(s.rng[env], noise.data(), noise_messages * sz);
+    const float* next_noise = noise.data();
     for (int j = 0; j < M; ++j) {
       int slot = 0;
       for (int m = 0; m < M; ++m) {
         if (m == j) continue;
-        write_adapted(model, noise, messages, env, m, status[m * M + j],
-                      &s.adapted[(idx(env, M, j) * slots + slot++) * as]);
+        float* a = &s.adapted[(idx(env, M, j) * slots + slot++) * as];
+        const LinkStatus st = status[m * M + j];
+        if (st == LinkStatus::kDecoded && messages != nullptr) {
+          std::copy(messages + idx(env, M, m) * sz, messages + idx(env, M, m) * sz + sz, a);
+        } else {
+          std::copy(next_noise, next_noise + sz, a);
+          next_noise += sz;
+        }
+        a[adapted_status_offset(sz)] = static_cast<float>(static_cast<int>(st));
+        a[adapted_sender_offset(sz)] = static_cast<float>(m);
       }
     }
-    noise.finish();
     return;
   }
+  NormalFiller noise(s.rng[env]);  // the environment's generator, in registers until finish()
   const double* sinr = &s.sinr_db[idx(env, M * M, 0)];
   int* ranked = &s.scratch_senders[idx(env, M, 0)];
   for (int j = 0; j < M; ++j) {
@@ -532,16 +562,18 @@ void step_env_parts(const Model& model, BatchState& s, const BatchActions& actio
   timer.lap(sensing_s);
   // 3. Radio: every UAV that chose a power transmits its message.
   double* shadow = &s.shadowing_db[idx(env, M * M, 0)];
+  // M - 1 draws per sender in receiver order, j = m skipped: all M (M - 1) in one fill.
+  std::vector<double>& draws = shadowing_scratch();
+  if (draws.size() < static_cast<size_t>(M) * (M - 1)) draws.resize(static_cast<size_t>(M) * (M - 1));
+  fill_normal(s.rng[env], draws.data(), M * (M - 1));
   for (int m = 0; m < M; ++m) {
     const int pw = actions.power[idx(env, M, m)];
     s.transmits[idx(env, M, m)] = pw != kSilentPower;
     s.tx_power_dbm[idx(env, M, m)] =
         pw == kSilentPower ? -std::numeric_limits<double>::infinity() : c.uav.power_levels_dbm[pw];
-    // M - 1 draws in receiver order, j = m skipped.
     double* row = &shadow[m * M];
-    fill_normal(s.rng[env], row, m);
-    fill_normal(s.rng[env], row + m + 1, M - m - 1);
-    for (int j = 0; j < M; ++j) row[j] = j == m ? 0.0 : c.comm.shadowing_std_db * row[j];
+    const double* row_draws = &draws[static_cast<size_t>(m) * (M - 1)];
+    for (int j = 0; j < M; ++j) row[j] = j == m ? 0.0 : c.comm.shadowing_std_db * row_draws[j < m ? j : j - 1];
   }
   evaluate_radio(model.radio, &s.uav_xyz[idx(env, M, 0) * 3], &s.tx_power_dbm[idx(env, M, 0)],
                  &s.transmits[idx(env, M, 0)], shadow, &s.scratch_rx_mw[env * radio_scratch_doubles(M)],
