@@ -271,6 +271,7 @@ int sense_uav_links(const double* gain_by_target, const double* best_bs_target, 
                     int num_targets, double threshold, int q_max, int* sensed_out, double* sensed_snr_out);
 void scale_gains_by_target4(const double* bs_target_gain, const double* rcs_lin, int num_targets,
                             double* gain_by_target, double* best_bs_target);
+void split_coordinates(const double* xyz, int n, double* x, double* y, double* z);
 }  // namespace avx512
 
 namespace {
@@ -337,6 +338,15 @@ int sense_uav_links(const double* gain_by_target, const double* best_bs_target, 
   }
   return select_sensed_links_ranked(gain_by_target, best_bs_target, leg, num_bs, num_targets, threshold, q_max,
                                     sensed_out, sensed_snr_out);
+}
+
+void split_coordinates(const double* xyz, int n, double* x, double* y, double* z) {
+  if (kAvx512) return avx512::split_coordinates(xyz, n, x, y, z);
+  for (int i = 0; i < n; ++i) {
+    x[i] = xyz[3 * i];
+    y[i] = xyz[3 * i + 1];
+    z[i] = xyz[3 * i + 2];
+  }
 }
 
 }  // namespace isac::sim

@@ -3,6 +3,8 @@
 // gamma = P_tx + G_tx + G_r - P_n + 10 log10(c^2 / ((4 pi)^3 f_c^2)) + sigma_i - 20 log10(d_ki d_im).
 #pragma once
 
+#include <cstdint>
+
 #include "services/sim/config.hpp"
 
 namespace isac::sim {
@@ -62,6 +64,10 @@ int select_sensed_links_ranked_portable(const double* gain_by_target, const doub
 void scale_gains_by_target(const double* bs_target_gain, const double* rcs_lin, int num_bs, int num_targets,
                            double* gain_by_target, double* best_bs_target);
 
+// x[i], y[i], z[i] = xyz[3i], xyz[3i + 1], xyz[3i + 2] for i < n (points by axis, for
+// sense_uav_links); with AVX-512 eight points at a time.
+void split_coordinates(const double* xyz, int n, double* x, double* y, double* z);
+
 // One UAV's sensed links: select_sensed_links_ranked on leg[i] = 1 / max(|u - t_i|^2, min_d2),
 // with dx = u_x - x_i etc. and |.|^2 = (dx dx + dy dy) + dz dz; target coordinates by axis.
 // The AVX-512 code divides only for the targets that a division-free test with a margin far
@@ -70,6 +76,27 @@ void scale_gains_by_target(const double* bs_target_gain, const double* rcs_lin, 
 int sense_uav_links(const double* gain_by_target, const double* best_bs_target, const double* target_x,
                     const double* target_y, const double* target_z, const double* uav_xyz, double min_d2, int num_bs,
                     int num_targets, double threshold, int q_max, double* leg, int* sensed_out, double* sensed_snr_out);
+
+// Splits link indices l = bs * q + target (the selection's order) into their base station and
+// target without a division: floor(l / q) = (l * ceil(2^40 / q)) >> 40 exactly while l and q
+// are below 2^20 (the error l * (ceil - 2^40 / q) / 2^40 < 2^-20 stays under 1 / q); larger
+// scenes divide.
+class LinkSplitter {
+ public:
+  LinkSplitter(int num_bs, int num_targets)
+      : q_(num_targets),
+        magic_(((uint64_t{1} << 40) + static_cast<uint64_t>(num_targets) - 1) / static_cast<uint64_t>(num_targets)),
+        exact_(static_cast<int64_t>(num_bs) * num_targets < (int64_t{1} << 20)) {}
+  // The base station of link l.
+  int bs(int l) const { return exact_ ? static_cast<int>((static_cast<uint64_t>(l) * magic_) >> 40) : l / q_; }
+  // The target of link l.
+  int target(int l) const { return l - bs(l) * q_; }
+
+ private:
+  int q_;
+  uint64_t magic_;
+  bool exact_;
+};
 
 // Whether select_sensed_links_ranked runs its AVX-512 code on this CPU.
 bool sensing_uses_avx512();

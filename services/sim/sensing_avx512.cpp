@@ -118,10 +118,11 @@ class LinkRanker {
   // with nothing written when two of them have equal values (the index decides, which the
   // count ignores).
   int finish(int* sensed_out, double* sensed_snr_out) {
+    for (int d = n_; d < n_ + 8; ++d) v_[d] = -std::numeric_limits<double>::infinity();
+    if (n_ > 16 && q_max_ <= 16) drop_behind_q_max();
     const int n = n_;
     // rank(c) = #{d : v_d >= v_c} - 1: the ranks are 0 .. n - 1 when the values are distinct.
     // Counted eight candidates c at a time: each v_d, broadcast, adds one to the lanes it reaches.
-    for (int d = n; d < n + 8; ++d) v_[d] = -std::numeric_limits<double>::infinity();
     alignas(64) int64_t rank[kMaxCandidates + 8];
     switch ((n + 7) / 8) {
       case 0:
@@ -171,6 +172,48 @@ class LinkRanker {
   }
 
  private:
+  // With more than 16 candidates and q_max <= 16: drops those that cannot be among the best
+  // q_max. Dealt into 16 groups by position (c mod 16; each has a candidate), the groups'
+  // maxima are 16 distinct links; the largest maximum that q_max of them reach bounds the
+  // q_max-th best value from below, and a candidate below it is behind q_max links. Equal ones
+  // stay (the index decides). The survivors keep their order; v_ is padded with -inf again.
+  void drop_behind_q_max() {
+    const int vectors = (n_ + 7) / 8;
+    __m512d group_max[2] = {_mm512_load_pd(v_), _mm512_load_pd(v_ + 8)};
+    for (int j = 2; j < vectors; ++j) group_max[j & 1] = _mm512_max_pd(group_max[j & 1], _mm512_load_pd(v_ + 8 * j));
+    alignas(64) double maxima[16];
+    _mm512_store_pd(maxima, group_max[0]);
+    _mm512_store_pd(maxima + 8, group_max[1]);
+    __m512i reached[2] = {_mm512_setzero_si512(), _mm512_setzero_si512()};
+    const __m512i one = _mm512_set1_epi64(1);
+    for (int b = 0; b < 16; ++b) {
+      const __m512d m = _mm512_set1_pd(maxima[b]);
+      for (int h = 0; h < 2; ++h) {
+        reached[h] =
+            _mm512_mask_add_epi64(reached[h], _mm512_cmp_pd_mask(m, group_max[h], _CMP_GE_OQ), reached[h], one);
+      }
+    }
+    const __m512i need = _mm512_set1_epi64(q_max_);
+    const __mmask8 bounds0 = _mm512_cmp_epi64_mask(reached[0], need, _MM_CMPINT_NLT);
+    const __mmask8 bounds1 = _mm512_cmp_epi64_mask(reached[1], need, _MM_CMPINT_NLT);
+    const double minus_inf = -std::numeric_limits<double>::infinity();
+    const double bound =
+        _mm512_reduce_max_pd(_mm512_max_pd(_mm512_mask_mov_pd(_mm512_set1_pd(minus_inf), bounds0, group_max[0]),
+                                           _mm512_mask_mov_pd(_mm512_set1_pd(minus_inf), bounds1, group_max[1])));
+    const __m512d cut = _mm512_set1_pd(bound);
+    int kept = 0;
+    for (int j = 0; j < vectors; ++j) {
+      const __m512d v = _mm512_load_pd(v_ + 8 * j);
+      const __m256i l = _mm256_load_si256(reinterpret_cast<const __m256i*>(l_ + 8 * j));
+      const __mmask8 keep = _mm512_cmp_pd_mask(v, cut, _CMP_GE_OQ);
+      compress_store(v_ + kept, keep, v);
+      compress_store(l_ + kept, keep, l);
+      kept += __builtin_popcount(keep);
+    }
+    n_ = kept;
+    for (int d = n_; d < n_ + 8; ++d) v_[d] = minus_inf;
+  }
+
   const double* gain_by_target_;
   int q_max_;
   __mmask8 bs_mask_;
@@ -313,6 +356,27 @@ void scale_gains_by_target4(const double* bs_target_gain, const double* rcs_lin,
       b = b < v ? v : b;  // std::max(b, v), without instantiating it in this unit
     }
     best_bs_target[i] = b;
+  }
+}
+
+void split_coordinates(const double* xyz, int n, double* x, double* y, double* z) {
+  // Eight points are three vectors a = x0 y0 z0 x1 y1 z1 x2 y2, b = z2 x3 y3 z3 x4 y4 z4 x5,
+  // c = y5 z5 x6 y6 z6 x7 y7 z7; each axis is two two-source permutes.
+  const __m512i x_ab = _mm512_setr_epi64(0, 3, 6, 9, 12, 15, 0, 0), x_c = _mm512_setr_epi64(0, 1, 2, 3, 4, 5, 10, 13);
+  const __m512i y_ab = _mm512_setr_epi64(1, 4, 7, 10, 13, 0, 0, 0), y_c = _mm512_setr_epi64(0, 1, 2, 3, 4, 8, 11, 14);
+  const __m512i z_ab = _mm512_setr_epi64(2, 5, 8, 11, 14, 0, 0, 0), z_c = _mm512_setr_epi64(0, 1, 2, 3, 4, 9, 12, 15);
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    const __m512d a = _mm512_loadu_pd(xyz + 3 * i), b = _mm512_loadu_pd(xyz + 3 * i + 8),
+                  c = _mm512_loadu_pd(xyz + 3 * i + 16);
+    _mm512_storeu_pd(x + i, _mm512_permutex2var_pd(_mm512_permutex2var_pd(a, x_ab, b), x_c, c));
+    _mm512_storeu_pd(y + i, _mm512_permutex2var_pd(_mm512_permutex2var_pd(a, y_ab, b), y_c, c));
+    _mm512_storeu_pd(z + i, _mm512_permutex2var_pd(_mm512_permutex2var_pd(a, z_ab, b), z_c, c));
+  }
+  for (; i < n; ++i) {
+    x[i] = xyz[3 * i];
+    y[i] = xyz[3 * i + 1];
+    z[i] = xyz[3 * i + 2];
   }
 }
 

@@ -132,13 +132,10 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
   uint8_t* covered = &s.covered[idx(env, q, 0)];
   std::fill(now, now + q, 0);
   const double* t = &s.target_xyz[idx(env, q, 0) * 3];
-  for (int i = 0; i < q; ++i) {
-    target_x[i] = t[3 * i];
-    target_y[i] = t[3 * i + 1];
-    target_z[i] = t[3 * i + 2];
-  }
+  split_coordinates(t, q, target_x, target_y, target_z);
   const double threshold_db = model.config.sensing.threshold_db;
   double* env_links_db = &s.sensed_snr_db[idx(env, M, 0) * qm];
+  const LinkSplitter split(K, q);
   int new_targets = 0;
   // The sensed links of each UAV, their linear SNRs for now in sensed_snr_db (the unused
   // places 1.5, any positive normal value), then all their dB values in one batch.
@@ -149,7 +146,7 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
     const int n = sense_uav_links(gs, best, target_x, target_y, target_z, u, min_d2, K, q, model.threshold_lin, qm,
                                   inv_d2, links, links_lin);
     for (int r = 0; r < n; ++r) {
-      const int target = links[r] % q;
+      const int target = split.target(links[r]);
       now[target] = 1;
       new_targets += covered[target] == 0;
       covered[target] = 1;
@@ -210,6 +207,7 @@ void build_observations(const Model& model, BatchState& s, int env) {
   std::vector<int>& scratch = observation_scratch();
   if (static_cast<int>(scratch.size()) < qm) scratch.resize(qm);
   int* scratch_targets = scratch.data();
+  const LinkSplitter split(model.num_bs, q);
   for (int m = 0; m < M; ++m) {
     float* o = &s.obs[idx(env, M, m) * model.obs_size];
     std::fill(o, o + model.obs_size, 0.0f);
@@ -220,15 +218,15 @@ void build_observations(const Model& model, BatchState& s, int env) {
     const double* links_db = &s.sensed_snr_db[idx(env, M, m) * qm];
     const int n = s.sensed_count[idx(env, M, m)];
     int entries = 0;
-    int* targets = scratch_targets;  // the target of each link so far, one division each
+    int* targets = scratch_targets;  // the target of each link so far
     for (int r = 0; r < n; ++r) {
-      const int bs = links[r] / q, target = links[r] - bs * q;
+      const int bs = split.bs(links[r]), target = links[r] - bs * q;
       targets[r] = target;
-      // One entry per target, with its best BS: that link comes first in rank order.
+      // One entry per target, with its best BS: that link comes first in rank order. Without a
+      // branch: every link writes the next free entry, which only a new target keeps.
       bool listed = false;
       for (int e = 0; e < r; ++e) listed |= targets[e] == target;
-      if (listed) continue;
-      float* entry = o + obs_entry_offset(entries++);
+      float* entry = o + obs_entry_offset(entries);
       const Vec3& b = model.config.base_stations[bs];
       entry[kEntrySnr] = static_cast<float>((links_db[r] - thr) * inv_scale);
       entry[kEntryTargetX] = static_cast<float>(t[3 * target] * inv_w);
@@ -236,7 +234,10 @@ void build_observations(const Model& model, BatchState& s, int env) {
       entry[kEntryBsX] = static_cast<float>(b.x_m * inv_w);
       entry[kEntryBsY] = static_cast<float>(b.y_m * inv_h);
       entry[kEntryValid] = 1.0f;
+      entries += listed ? 0 : 1;
     }
+    // A repeated target's write after the last kept entry is cleared (entries < n <= q_max then).
+    if (entries < n) std::fill(o + obs_entry_offset(entries), o + obs_entry_offset(entries + 1), 0.0f);
   }
 }
 

@@ -272,5 +272,34 @@ TEST(Sensing, GainsScaledByTargetAreTheScalarProducts) {
   }
 }
 
+TEST(Sensing, CoordinatesSplitByAxis) {
+  for (const int n : {0, 1, 7, 8, 9, 16, 100, 203}) {
+    std::vector<double> xyz(3 * static_cast<size_t>(n)), x(n, -1), y(n, -1), z(n, -1);
+    for (size_t k = 0; k < xyz.size(); ++k) xyz[k] = 0.5 * static_cast<double>(k) + 1e-3;
+    split_coordinates(xyz.data(), n, x.data(), y.data(), z.data());
+    for (int i = 0; i < n; ++i) {
+      ASSERT_EQ(x[i], xyz[3 * i]) << "n " << n << " i " << i;
+      ASSERT_EQ(y[i], xyz[3 * i + 1]) << "n " << n << " i " << i;
+      ASSERT_EQ(z[i], xyz[3 * i + 2]) << "n " << n << " i " << i;
+    }
+  }
+}
+
+TEST(Sensing, LinkSplitterEqualsDivision) {
+  // Every link of scenes up to the exact method's limit (2^20 links), and past it (division).
+  for (const int K : {1, 4, 8}) {
+    for (const int q : {1, 2, 3, 7, 100, 999, 1000, 4097, 65535, 131071, 262145}) {
+      const LinkSplitter split(K, q);
+      const int64_t links = static_cast<int64_t>(K) * q;
+      const int64_t step = links > 2000000 ? 7 : 1;
+      for (int64_t l = 0; l < links; l += step) {
+        const int li = static_cast<int>(l);
+        ASSERT_EQ(split.bs(li), li / q) << "K " << K << " q " << q << " l " << l;
+        ASSERT_EQ(split.target(li), li % q) << "K " << K << " q " << q << " l " << l;
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace isac::sim
