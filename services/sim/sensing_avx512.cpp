@@ -71,6 +71,11 @@ inline void count_ranks(const double* v, int n, int64_t* rank) {
   for (int j = 0; j < kVectors; ++j) _mm512_store_si512(rank + 8 * j, at_least[j]);
 }
 
+// Mask of the first `left` of eight lanes.
+inline __mmask8 first_lanes(int left) {
+  return left >= 8 ? static_cast<__mmask8>(0xff) : static_cast<__mmask8>((1u << left) - 1);
+}
+
 // The links of the targets that reach the cut, fed target by target in ascending order, and
 // their ranking: the second half of both entry points below.
 class LinkRanker {
@@ -121,6 +126,7 @@ class LinkRanker {
     for (int d = n_; d < n_ + 8; ++d) v_[d] = -std::numeric_limits<double>::infinity();
     if (n_ > 16 && q_max_ <= 16) drop_behind_q_max();
     const int n = n_;
+    if (n <= 16) return finish_up_to_16(sensed_out, sensed_snr_out);
     // rank(c) = #{d : v_d >= v_c} - 1: the ranks are 0 .. n - 1 when the values are distinct.
     // Counted eight candidates c at a time: each v_d, broadcast, adds one to the lanes it reaches.
     alignas(64) int64_t rank[kMaxCandidates + 8];
@@ -172,6 +178,34 @@ class LinkRanker {
   }
 
  private:
+  // finish() for at most 16 candidates, all in two registers: the counts, the check that the
+  // ranks are distinct and the placing of the first q_max by scatter, without a loop over
+  // candidates.
+  int finish_up_to_16(int* sensed_out, double* sensed_snr_out) {
+    const int n = n_;
+    const __m512d v0 = _mm512_load_pd(v_), v1 = _mm512_load_pd(v_ + 8);
+    __m512i rank0 = _mm512_set1_epi64(-1), rank1 = _mm512_set1_epi64(-1);
+    const __m512i one = _mm512_set1_epi64(1);
+    for (int d = 0; d < n; ++d) {
+      const __m512d vd = _mm512_set1_pd(v_[d]);
+      rank0 = _mm512_mask_add_epi64(rank0, _mm512_cmp_pd_mask(vd, v0, _CMP_GE_OQ), rank0, one);
+      rank1 = _mm512_mask_add_epi64(rank1, _mm512_cmp_pd_mask(vd, v1, _CMP_GE_OQ), rank1, one);
+    }
+    const __mmask8 in0 = first_lanes(n), in1 = n > 8 ? first_lanes(n - 8) : static_cast<__mmask8>(0);
+    const uint64_t seen = static_cast<uint64_t>(_mm512_reduce_or_epi64(
+        _mm512_or_si512(_mm512_maskz_sllv_epi64(in0, one, rank0), _mm512_maskz_sllv_epi64(in1, one, rank1))));
+    if (seen != (uint64_t{1} << n) - 1) return -1;
+    const __m512i q_max = _mm512_set1_epi64(q_max_);
+    const __mmask8 keep0 = in0 & _mm512_cmp_epi64_mask(rank0, q_max, _MM_CMPINT_LT);
+    const __mmask8 keep1 = in1 & _mm512_cmp_epi64_mask(rank1, q_max, _MM_CMPINT_LT);
+    _mm512_mask_i64scatter_pd(sensed_snr_out, keep0, rank0, v0, 8);
+    _mm512_mask_i64scatter_pd(sensed_snr_out, keep1, rank1, v1, 8);
+    _mm512_mask_i64scatter_epi32(sensed_out, keep0, rank0, _mm256_load_si256(reinterpret_cast<const __m256i*>(l_)), 4);
+    _mm512_mask_i64scatter_epi32(sensed_out, keep1, rank1, _mm256_load_si256(reinterpret_cast<const __m256i*>(l_ + 8)),
+                                 4);
+    return n < q_max_ ? n : q_max_;
+  }
+
   // With more than 16 candidates and q_max <= 16: drops those that cannot be among the best
   // q_max. Dealt into 16 groups by position (c mod 16; each has a candidate), the groups'
   // maxima are 16 distinct links; the largest maximum that q_max of them reach bounds the
@@ -224,11 +258,6 @@ class LinkRanker {
   alignas(64) double v_[kMaxCandidates + 16];
   alignas(64) int l_[kMaxCandidates + 16];
 };
-
-// Mask of the first `left` of eight lanes.
-inline __mmask8 first_lanes(int left) {
-  return left >= 8 ? static_cast<__mmask8>(0xff) : static_cast<__mmask8>((1u << left) - 1);
-}
 
 }  // namespace
 
