@@ -79,10 +79,33 @@ class Rng {
       if (std::abs(u) < z.ratio[layer]) return u * z.x[layer];
       if (layer == 0) return tail(u < 0);
       const double x = u * z.x[layer];
-      const double f0 = std::exp(-0.5 * (z.x[layer] * z.x[layer] - x * x));
-      const double f1 = std::exp(-0.5 * (z.x[layer + 1] * z.x[layer + 1] - x * x));
-      if (f1 + uniform() * (f0 - f1) < 1.0) return x;
+      if (wedge_accepts(z, layer, x, uniform())) return x;
     }
+  }
+
+  // The ziggurat's wedge test for x in layer `layer` (>= 1) and a uniform draw w:
+  // f1 + w (f0 - f1) < 1 with f0 = std::exp(-0.5 (x_l^2 - x^2)), f1 = std::exp(-0.5 (x_{l+1}^2 - x^2)).
+  // Where both exponents are below 1/4 in size, their third-order Taylor polynomials with the
+  // remainder bound |a|^4 / 24 e^max(a, 0) enclose the left side; when the enclosure is more than
+  // 1e-9 from 1 (std::exp's last bits and the rounding move it by about 1e-15), that settles it
+  // without the exps. Otherwise, and for the few cases in the margin, it evaluates them.
+  static bool wedge_accepts(const ZigguratTables& z, int layer, double x, double w) {
+    const double a0 = -0.5 * (z.x[layer] * z.x[layer] - x * x);
+    const double a1 = -0.5 * (z.x[layer + 1] * z.x[layer + 1] - x * x);
+    if (std::abs(a0) < 0.25 && std::abs(a1) < 0.25) {
+      const double p0 = 1 + a0 * (1 + a0 * (0.5 + a0 * (1.0 / 6)));
+      const double p1 = 1 + a1 * (1 + a1 * (0.5 + a1 * (1.0 / 6)));
+      const double e0 = a0 * a0 * a0 * a0 * (1.0 / 24);     // a0 <= 0: e^max(a0, 0) = 1
+      const double e1 = a1 * a1 * a1 * a1 * (1.2841 / 24);  // a1 < 1/4: e^a1 < 1.2841
+      // f1 (1 - w) + w f0 grows with f0 and f1 (0 <= w < 1).
+      const double low = (p1 - e1) * (1 - w) + w * (p0 - e0);
+      const double high = (p1 + e1) * (1 - w) + w * (p0 + e0);
+      if (high < 1 - 1e-9) return true;
+      if (low > 1 + 1e-9) return false;
+    }
+    const double f0 = std::exp(a0);
+    const double f1 = std::exp(a1);
+    return f1 + w * (f0 - f1) < 1.0;
   }
   // Normal with the given mean and standard deviation.
   double normal(double mean, double std) { return mean + std * normal(); }

@@ -97,5 +97,36 @@ TEST(Rng, FillNormalOfDoublesGivesTheDrawsOfNormal) {
   EXPECT_GT(tail_draws, 50);
 }
 
+TEST(Rng, WedgeTestWithoutExpsDecidesAsWithThem) {
+  // Every layer, x anywhere in its wedge (|x| from x_{l+1} to x_l, both signs), w uniform;
+  // and the draws closest to the decision (w at the boundary, where the margin sends the test
+  // to the exps).
+  const ZigguratTables& z = ziggurat_tables();
+  Rng rng(31);
+  long accepted = 0, compared = 0;
+  for (int trial = 0; trial < 4000000; ++trial) {
+    const int layer = 1 + static_cast<int>(rng.below(127));
+    const double u = rng.uniform(z.ratio[layer], 1.0) * (rng.below(2) ? -1.0 : 1.0);
+    const double x = u * z.x[layer];
+    const double f0 = std::exp(-0.5 * (z.x[layer] * z.x[layer] - x * x));
+    const double f1 = std::exp(-0.5 * (z.x[layer + 1] * z.x[layer + 1] - x * x));
+    double w = rng.uniform();
+    if (trial % 4 == 0) {
+      // The w where f1 + w (f0 - f1) = 1, nudged by a few ulps either way.
+      w = (f1 - 1) / (f1 - f0);
+      const int nudge = static_cast<int>(rng.below(9)) - 4;
+      for (int k = 0; k < std::abs(nudge); ++k) w = std::nextafter(w, nudge > 0 ? 1.0 : 0.0);
+      if (!(w >= 0 && w < 1)) continue;
+    }
+    const bool exact = f1 + w * (f0 - f1) < 1.0;
+    ASSERT_EQ(Rng::wedge_accepts(z, layer, x, w), exact) << "layer " << layer << " x " << x << " w " << w;
+    accepted += exact;
+    ++compared;
+  }
+  EXPECT_GT(compared, 3500000);
+  EXPECT_GT(accepted, compared / 10);
+  EXPECT_LT(accepted, compared * 9 / 10);
+}
+
 }  // namespace
 }  // namespace isac::sim
