@@ -5,11 +5,24 @@
 namespace isac::sim {
 
 void randomize_actions(const Model& model, BatchActions& actions, Rng& rng) {
+  // One 64-bit draw gives a UAV's move and power (32 bits each, scaled as Rng::below), or two
+  // message values (24 bits each: uniform on a grid of 2^-23 in [-1, 1), exact in a float).
+  const auto scaled = [](uint64_t bits32, uint32_t n) { return static_cast<int>((bits32 * n) >> 32); };
   for (size_t i = 0; i < actions.move.size(); ++i) {
-    actions.move[i] = static_cast<int>(rng.below(kNumMoves));
-    actions.power[i] = static_cast<int>(rng.below(model.num_powers));
+    const uint64_t bits = rng.next_u64();
+    actions.move[i] = scaled(bits >> 32, kNumMoves);
+    actions.power[i] = scaled(bits & 0xffffffffu, static_cast<uint32_t>(model.num_powers));
   }
-  for (auto& x : actions.message) x = static_cast<float>(rng.uniform(-1, 1));
+  const auto to_message = [](uint64_t bits24) { return static_cast<float>(bits24) * 0x1.0p-23f - 1.0f; };
+  float* x = actions.message.data();
+  const size_t n = actions.message.size();
+  size_t i = 0;
+  for (; i + 2 <= n; i += 2) {
+    const uint64_t bits = rng.next_u64();
+    x[i] = to_message(bits >> 40);
+    x[i + 1] = to_message(bits & 0xffffffu);
+  }
+  if (i < n) x[i] = to_message(rng.next_u64() >> 40);
 }
 
 ThroughputResult measure_step_throughput(const Model& model, int num_envs, int steps, uint64_t seed,

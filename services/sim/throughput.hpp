@@ -25,7 +25,8 @@ struct ThroughputResult {
 ThroughputResult measure_step_throughput(const Model& model, int num_envs, int steps, uint64_t seed,
                                          StepProfile* profile = nullptr);
 
-// Random actions for every UAV of a batch, drawn from `rng`.
+// Random actions for every UAV of a batch, drawn from `rng`: moves and powers uniform over
+// their ranges, message values uniform in [-1, 1) (24-bit grid).
 void randomize_actions(const Model& model, BatchActions& actions, Rng& rng);
 
 }  // namespace isac::sim

@@ -145,12 +145,6 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
     double* links_lin = env_links_db + static_cast<size_t>(m) * qm;
     const int n = sense_uav_links(gs, best, target_x, target_y, target_z, u, min_d2, K, q, model.threshold_lin, qm,
                                   inv_d2, links, links_lin);
-    for (int r = 0; r < n; ++r) {
-      const int target = split.target(links[r]);
-      now[target] = 1;
-      new_targets += covered[target] == 0;
-      covered[target] = 1;
-    }
     for (int r = n; r < qm; ++r) {
       links[r] = -1;
       links_lin[r] = 1.5;
@@ -158,15 +152,31 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
     s.sensed_count[idx(env, M, m)] = n;
   }
   log10_batch(env_links_db, env_links_db, M * qm);
+  // The dB values, the targets seen, and the rewards: reward_of's sums for the two dB modes
+  // accumulate in the same loop, in the same order.
+  const RewardMode mode = model.config.reward.mode;
   double reward = 0, reward_db_sum = 0;
   int sensed_total = 0;
   for (int m = 0; m < M; ++m) {
     double* links_db = env_links_db + static_cast<size_t>(m) * qm;
+    const int* links = &s.sensed_link[idx(env, M, m) * qm];
     const int n = s.sensed_count[idx(env, M, m)];
-    for (int r = 0; r < n; ++r) links_db[r] = 10.0 * links_db[r];
+    double db_sum = 0, above_sum = 0;
+    for (int r = 0; r < n; ++r) {
+      const double v = 10.0 * links_db[r];
+      links_db[r] = v;
+      db_sum += v;
+      above_sum += v - threshold_db;
+      const int target = split.target(links[r]);
+      now[target] = 1;
+      new_targets += covered[target] == 0;
+      covered[target] = 1;
+    }
     for (int r = n; r < qm; ++r) links_db[r] = 0;
-    reward += reward_of(model.config.reward.mode, links_db, n, threshold_db);
-    reward_db_sum += reward_of(RewardMode::kDbSum, links_db, n, threshold_db);
+    reward += mode == RewardMode::kDbAboveThreshold ? above_sum
+              : mode == RewardMode::kDbSum          ? db_sum
+                                                    : reward_of(mode, links_db, n, threshold_db);
+    reward_db_sum += db_sum;
     sensed_total += n;
   }
   int now_count = 0, covered_count = 0;
