@@ -207,6 +207,12 @@ std::vector<int>& observation_scratch() {
   return scratch;
 }
 
+// A thread's per-target flags for build_observations, all 0 between its calls.
+std::vector<uint8_t>& listed_scratch() {
+  thread_local std::vector<uint8_t> scratch;
+  return scratch;
+}
+
 // Writes the observation of every UAV of one environment.
 void build_observations(const Model& model, BatchState& s, int env) {
   const int M = model.num_uavs, q = model.num_targets, qm = model.q_max;
@@ -217,6 +223,10 @@ void build_observations(const Model& model, BatchState& s, int env) {
   std::vector<int>& scratch = observation_scratch();
   if (static_cast<int>(scratch.size()) < qm) scratch.resize(qm);
   int* scratch_targets = scratch.data();
+  // Whether a target has an entry already, per target: all 0 between UAVs (each clears its own).
+  std::vector<uint8_t>& listed = listed_scratch();
+  if (static_cast<int>(listed.size()) < q) listed.resize(q, 0);
+  uint8_t* listed_targets = listed.data();
   const LinkSplitter split(model.num_bs, q);
   for (int m = 0; m < M; ++m) {
     float* o = &s.obs[idx(env, M, m) * model.obs_size];
@@ -234,8 +244,8 @@ void build_observations(const Model& model, BatchState& s, int env) {
       targets[r] = target;
       // One entry per target, with its best BS: that link comes first in rank order. Without a
       // branch: every link writes the next free entry, which only a new target keeps.
-      bool listed = false;
-      for (int e = 0; e < r; ++e) listed |= targets[e] == target;
+      const bool listed = listed_targets[target] != 0;
+      listed_targets[target] = 1;
       float* entry = o + obs_entry_offset(entries);
       const Vec3& b = model.config.base_stations[bs];
       entry[kEntrySnr] = static_cast<float>((links_db[r] - thr) * inv_scale);
@@ -248,6 +258,7 @@ void build_observations(const Model& model, BatchState& s, int env) {
     }
     // A repeated target's write after the last kept entry is cleared (entries < n <= q_max then).
     if (entries < n) std::fill(o + obs_entry_offset(entries), o + obs_entry_offset(entries + 1), 0.0f);
+    for (int r = 0; r < n; ++r) listed_targets[targets[r]] = 0;
   }
 }
 
