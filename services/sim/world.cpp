@@ -201,15 +201,16 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
   metrics.episode_coverage = static_cast<double>(covered_count) / q;
 }
 
-// A thread's scratch for build_observations (q_max ints).
-std::vector<int>& observation_scratch() {
-  thread_local std::vector<int> scratch;
-  return scratch;
-}
-
-// A thread's per-target flags for build_observations, all 0 between its calls.
-std::vector<uint8_t>& listed_scratch() {
-  thread_local std::vector<uint8_t> scratch;
+// The step's per-thread scratch buffers, kept between calls.
+enum class Scratch {
+  kObservationTargets,  // build_observations: a UAV's links' targets (q_max ints)
+  kListedTargets,       // build_observations: per target, whether it has an entry (all 0 between calls)
+  kMessageNoise,        // build_adapted_messages: one step's noise
+  kShadowing,           // step: one step's shadowing draws
+};
+template <typename T, Scratch kWhich>
+std::vector<T>& thread_scratch() {
+  thread_local std::vector<T> scratch;
   return scratch;
 }
 
@@ -220,11 +221,11 @@ void build_observations(const Model& model, BatchState& s, int env) {
   const double thr = model.config.sensing.threshold_db;
   const double inv_scale = 1.0 / model.config.observation.snr_scale_db;
   const double* t = &s.target_xyz[idx(env, q, 0) * 3];
-  std::vector<int>& scratch = observation_scratch();
+  std::vector<int>& scratch = thread_scratch<int, Scratch::kObservationTargets>();
   if (static_cast<int>(scratch.size()) < qm) scratch.resize(qm);
   int* scratch_targets = scratch.data();
   // Whether a target has an entry already, per target: all 0 between UAVs (each clears its own).
-  std::vector<uint8_t>& listed = listed_scratch();
+  std::vector<uint8_t>& listed = thread_scratch<uint8_t, Scratch::kListedTargets>();
   if (static_cast<int>(listed.size()) < q) listed.resize(q, 0);
   uint8_t* listed_targets = listed.data();
   const LinkSplitter split(model.num_bs, q);
@@ -262,18 +263,6 @@ void build_observations(const Model& model, BatchState& s, int env) {
   }
 }
 
-// A thread's buffer for one step's message noise.
-std::vector<float>& noise_scratch() {
-  thread_local std::vector<float> scratch;
-  return scratch;
-}
-
-// A thread's buffer for one step's shadowing draws.
-std::vector<double>& shadowing_scratch() {
-  thread_local std::vector<double> scratch;
-  return scratch;
-}
-
 // Writes one adapted message: the sender's message when decoded, else noise; its status and sender.
 void write_adapted(const Model& model, NormalFiller& noise, const float* messages, int env, int sender, LinkStatus st,
                    float* a) {
@@ -301,7 +290,7 @@ void build_adapted_messages(const Model& model, BatchState& s, int env, const fl
     for (int j = 0; j < M; ++j) {
       for (int m = 0; m < M; ++m) noise_messages += m != j && !(status[m * M + j] == LinkStatus::kDecoded && messages);
     }
-    std::vector<float>& noise = noise_scratch();
+    std::vector<float>& noise = thread_scratch<float, Scratch::kMessageNoise>();
     if (noise.size() < static_cast<size_t>(noise_messages) * sz) noise.resize(static_cast<size_t>(noise_messages) * sz);
     fill_normal(s.rng[env], noise.data(), noise_messages * sz);
     const float* next_noise = noise.data();
@@ -585,7 +574,7 @@ void step_env_parts(const Model& model, BatchState& s, const BatchActions& actio
   // 3. Radio: every UAV that chose a power transmits its message.
   double* shadow = &s.shadowing_db[idx(env, M * M, 0)];
   // M - 1 draws per sender in receiver order, j = m skipped: all M (M - 1) in one fill.
-  std::vector<double>& draws = shadowing_scratch();
+  std::vector<double>& draws = thread_scratch<double, Scratch::kShadowing>();
   if (draws.size() < static_cast<size_t>(M) * (M - 1)) draws.resize(static_cast<size_t>(M) * (M - 1));
   fill_normal(s.rng[env], draws.data(), M * (M - 1));
   for (int m = 0; m < M; ++m) {
