@@ -205,8 +205,8 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
 enum class Scratch {
   kObservationTargets,  // build_observations: a UAV's links' targets (q_max ints)
   kListedTargets,       // build_observations: per target, whether it has an entry (all 0 between calls)
-  kMessageNoise,        // build_adapted_messages: one step's noise
-  kShadowing,           // step: one step's shadowing draws
+  kRowNoise,            // build_adapted_messages: each receiver's count of noise values
+  kMessageNoise,        // build_adapted_messages: the noise of a few receivers' messages
 };
 template <typename T, Scratch kWhich>
 std::vector<T>& thread_scratch() {
@@ -283,18 +283,30 @@ void build_adapted_messages(const Model& model, BatchState& s, int env, const fl
   const int M = model.num_uavs, as = model.adapted_size, slots = model.num_message_slots;
   const LinkStatus* status = &s.link_status[idx(env, M * M, 0)];
   if (slots == M - 1) {
-    // Every message not decoded is noise: all of the step's noise in one fill_normal (the same
-    // draws in the same order as message by message), then the slots in order.
+    // Every message not decoded is noise, drawn by fill_normal for as many receivers at a time
+    // as fit in kNoiseBatch floats (at least one receiver): the same draws in the same order as
+    // message by message, in few calls, with a buffer that stays small at large M.
+    constexpr int kNoiseBatch = 1 << 16;
     const int sz = model.message_size;
-    int noise_messages = 0;
+    std::vector<int>& row_noise = thread_scratch<int, Scratch::kRowNoise>();
+    row_noise.assign(M, 0);
     for (int j = 0; j < M; ++j) {
-      for (int m = 0; m < M; ++m) noise_messages += m != j && !(status[m * M + j] == LinkStatus::kDecoded && messages);
+      for (int m = 0; m < M; ++m) row_noise[j] += m != j && !(status[m * M + j] == LinkStatus::kDecoded && messages);
+      row_noise[j] *= sz;
     }
     std::vector<float>& noise = thread_scratch<float, Scratch::kMessageNoise>();
-    if (noise.size() < static_cast<size_t>(noise_messages) * sz) noise.resize(static_cast<size_t>(noise_messages) * sz);
-    fill_normal(s.rng[env], noise.data(), noise_messages * sz);
-    const float* next_noise = noise.data();
+    const float* next_noise = nullptr;
+    int noise_left = 0;
     for (int j = 0; j < M; ++j) {
+      if (noise_left < row_noise[j]) {
+        int count = 0;
+        for (int r = j; r < M && (count == 0 || count + row_noise[r] <= kNoiseBatch); ++r) count += row_noise[r];
+        if (noise.size() < static_cast<size_t>(count)) noise.resize(count);
+        fill_normal(s.rng[env], noise.data(), count);
+        next_noise = noise.data();
+        noise_left = count;
+      }
+      noise_left -= row_noise[j];
       int slot = 0;
       for (int m = 0; m < M; ++m) {
         if (m == j) continue;
@@ -573,18 +585,20 @@ void step_env_parts(const Model& model, BatchState& s, const BatchActions& actio
   timer.lap(sensing_s);
   // 3. Radio: every UAV that chose a power transmits its message.
   double* shadow = &s.shadowing_db[idx(env, M * M, 0)];
-  // M - 1 draws per sender in receiver order, j = m skipped: all M (M - 1) in one fill.
-  std::vector<double>& draws = thread_scratch<double, Scratch::kShadowing>();
-  if (draws.size() < static_cast<size_t>(M) * (M - 1)) draws.resize(static_cast<size_t>(M) * (M - 1));
-  fill_normal(s.rng[env], draws.data(), M * (M - 1));
+  // M - 1 draws per sender in receiver order, j = m skipped: all M (M - 1) in one fill at the
+  // front of the M x M array, then spread to their places from the back (a draw only moves
+  // forward, so none is overwritten before it moves), the diagonal 0.
+  fill_normal(s.rng[env], shadow, M * (M - 1));
+  for (int m = M - 1; m >= 0; --m) {
+    const double* row_draws = shadow + static_cast<size_t>(m) * (M - 1);
+    double* row = shadow + static_cast<size_t>(m) * M;
+    for (int j = M - 1; j >= 0; --j) row[j] = j == m ? 0.0 : c.comm.shadowing_std_db * row_draws[j < m ? j : j - 1];
+  }
   for (int m = 0; m < M; ++m) {
     const int pw = actions.power[idx(env, M, m)];
     s.transmits[idx(env, M, m)] = pw != kSilentPower;
     s.tx_power_dbm[idx(env, M, m)] =
         pw == kSilentPower ? -std::numeric_limits<double>::infinity() : c.uav.power_levels_dbm[pw];
-    double* row = &shadow[m * M];
-    const double* row_draws = &draws[static_cast<size_t>(m) * (M - 1)];
-    for (int j = 0; j < M; ++j) row[j] = j == m ? 0.0 : c.comm.shadowing_std_db * row_draws[j < m ? j : j - 1];
   }
   evaluate_radio(model.radio, &s.uav_xyz[idx(env, M, 0) * 3], &s.tx_power_dbm[idx(env, M, 0)],
                  &s.transmits[idx(env, M, 0)], shadow, &s.scratch_rx_mw[env * radio_scratch_doubles(M)],
