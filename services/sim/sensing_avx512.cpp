@@ -96,7 +96,7 @@ class LinkRanker {
   __m512d cut() const { return cut_; }
 
   // Adds the links at or above the cut of targets[0..count), in order; legs[t] is the 1 / d^2
-  // of targets[t] (leg[targets[t]] when `legs_by_target`). The count stays in a register, so
+  // of targets[t] (legs[targets[t]] when kLegsByTarget). The count stays in a register, so
   // a target's stores wait only for the previous target's popcount.
   template <bool kLegsByTarget>
   void add(const int* targets, const double* legs, int count) {
