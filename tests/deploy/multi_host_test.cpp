@@ -138,7 +138,7 @@ Flight fly(const Hosts& hosts, const std::string& domain, const std::string& con
   if (before_twin) before_twin();
   auto twin = start_in(hosts, 1, ISAC_TWIN_EXE,
                        {"--config", config, "--domain", domain, "--episodes", std::to_string(episodes), "--seed",
-                        std::to_string(seed), "--deadline-ms", "10000", "--join-timeout-ms", "60000"},
+                        std::to_string(seed), "--deadline-ms", "60000", "--join-timeout-ms", "60000"},
                        "twin", for_twin);
   EXPECT_EQ(twin->wait(300s), 0) << twin->err();
   EXPECT_EQ(first->wait(30s), 0) << first->err();
@@ -182,8 +182,10 @@ TEST(MultiHostTest, TwinAndAgentsOnThreeHostsFlyAsInProcessAlsoWith20PercentLoss
 
 // 0, 20 and 50 % loss, each with the default heartbeat (100 ms) and with a 10 ms one
 // (ISAC_DDS_HEARTBEAT_MS=10 for the twin and the agents): every run still equals the
-// in-process one (the 10 s deadline is never reached); the latencies are printed (the table
-// of docs/deploy.md). About 2 minutes on 2 busy cores (125 s measured): a CTest of its own.
+// in-process one (the 60 s deadline is never reached; with 10 s, one CI run of 50 % loss and
+// the default heartbeat missed it once, at the first step, which waits for discovery); the
+// latencies are printed (the table of docs/deploy.md). About 2 minutes on 2 busy cores (125 s measured): a CTest of its
+// own.
 TEST(MultiHostTest, At0To50PercentLossWithAndWithoutA10MsHeartbeatTheyFlyAsInProcess) {
   if (!can_make_namespaces()) GTEST_SKIP() << "needs root, ip and iptables to make network namespaces";
   const int domain = testing::random_domain();
