@@ -205,8 +205,7 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
 enum class Scratch {
   kObservationTargets,  // build_observations: a UAV's links' targets (q_max ints)
   kListedTargets,       // build_observations: per target, whether it has an entry (all 0 between calls)
-  kRowNoise,            // build_adapted_messages: each receiver's count of noise values
-  kMessageNoise,        // build_adapted_messages: the noise of a few receivers' messages
+  kMessageNoise,        // build_adapted_messages: one step's noise (small M)
 };
 template <typename T, Scratch kWhich>
 std::vector<T>& thread_scratch() {
@@ -282,31 +281,21 @@ void write_adapted(const Model& model, NormalFiller& noise, const float* message
 void build_adapted_messages(const Model& model, BatchState& s, int env, const float* messages) {
   const int M = model.num_uavs, as = model.adapted_size, slots = model.num_message_slots;
   const LinkStatus* status = &s.link_status[idx(env, M * M, 0)];
-  if (slots == M - 1) {
-    // Every message not decoded is noise, drawn by fill_normal for as many receivers at a time
-    // as fit in kNoiseBatch floats (at least one receiver): the same draws in the same order as
-    // message by message, in few calls, with a buffer that stays small at large M.
-    constexpr int kNoiseBatch = 1 << 16;
-    const int sz = model.message_size;
-    std::vector<int>& row_noise = thread_scratch<int, Scratch::kRowNoise>();
-    row_noise.assign(M, 0);
+  const int sz = model.message_size;
+  // With every sender in the slots and at most kNoiseBatch noise values a step (M (M - 1) s,
+  // M up to about 50 at s = 24), the step's noise is one fill_normal, the same draws in the
+  // same order as message by message below.
+  constexpr int64_t kNoiseBatch = 1 << 16;
+  if (slots == M - 1 && static_cast<int64_t>(M) * (M - 1) * sz <= kNoiseBatch) {
+    int noise_messages = 0;
     for (int j = 0; j < M; ++j) {
-      for (int m = 0; m < M; ++m) row_noise[j] += m != j && !(status[m * M + j] == LinkStatus::kDecoded && messages);
-      row_noise[j] *= sz;
+      for (int m = 0; m < M; ++m) noise_messages += m != j && !(status[m * M + j] == LinkStatus::kDecoded && messages);
     }
     std::vector<float>& noise = thread_scratch<float, Scratch::kMessageNoise>();
-    const float* next_noise = nullptr;
-    int noise_left = 0;
+    if (noise.size() < static_cast<size_t>(noise_messages) * sz) noise.resize(static_cast<size_t>(noise_messages) * sz);
+    fill_normal(s.rng[env], noise.data(), noise_messages * sz);
+    const float* next_noise = noise.data();
     for (int j = 0; j < M; ++j) {
-      if (noise_left < row_noise[j]) {
-        int count = 0;
-        for (int r = j; r < M && (count == 0 || count + row_noise[r] <= kNoiseBatch); ++r) count += row_noise[r];
-        if (noise.size() < static_cast<size_t>(count)) noise.resize(count);
-        fill_normal(s.rng[env], noise.data(), count);
-        next_noise = noise.data();
-        noise_left = count;
-      }
-      noise_left -= row_noise[j];
       int slot = 0;
       for (int m = 0; m < M; ++m) {
         if (m == j) continue;
@@ -322,6 +311,19 @@ void build_adapted_messages(const Model& model, BatchState& s, int env, const fl
         a[adapted_sender_offset(sz)] = static_cast<float>(m);
       }
     }
+    return;
+  }
+  if (slots == M - 1) {
+    NormalFiller noise(s.rng[env]);  // the environment's generator, in registers until finish()
+    for (int j = 0; j < M; ++j) {
+      int slot = 0;
+      for (int m = 0; m < M; ++m) {
+        if (m == j) continue;
+        write_adapted(model, noise, messages, env, m, status[m * M + j],
+                      &s.adapted[(idx(env, M, j) * slots + slot++) * as]);
+      }
+    }
+    noise.finish();
     return;
   }
   NormalFiller noise(s.rng[env]);  // the environment's generator, in registers until finish()
