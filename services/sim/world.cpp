@@ -262,8 +262,19 @@ void build_observations(const Model& model, BatchState& s, int env) {
   }
 }
 
-// Writes one adapted message: the sender's message when decoded, else noise; its status and sender.
-void write_adapted(const Model& model, NormalFiller& noise, const float* messages, int env, int sender, LinkStatus st,
+// Noise drawn beforehand, handed out in order (fill's interface, as NormalFiller).
+struct DrawnNoise {
+  const float* next;
+  void fill(float* out, int n) {
+    std::copy(next, next + n, out);
+    next += n;
+  }
+};
+
+// Writes one adapted message: the sender's message when decoded, else the next noise of
+// `noise` (a NormalFiller or DrawnNoise); its status and sender.
+template <typename Noise>
+void write_adapted(const Model& model, Noise& noise, const float* messages, int env, int sender, LinkStatus st,
                    float* a) {
   const int sz = model.message_size;
   if (st == LinkStatus::kDecoded && messages != nullptr) {
@@ -276,6 +287,21 @@ void write_adapted(const Model& model, NormalFiller& noise, const float* message
   a[adapted_sender_offset(sz)] = static_cast<float>(sender);
 }
 
+// Writes every receiver's M - 1 adapted messages, senders in order.
+template <typename Noise>
+void write_all_senders(const Model& model, BatchState& s, int env, const float* messages, Noise& noise) {
+  const int M = model.num_uavs, as = model.adapted_size, slots = model.num_message_slots;
+  const LinkStatus* status = &s.link_status[idx(env, M * M, 0)];
+  for (int j = 0; j < M; ++j) {
+    int slot = 0;
+    for (int m = 0; m < M; ++m) {
+      if (m == j) continue;
+      write_adapted(model, noise, messages, env, m, status[m * M + j],
+                    &s.adapted[(idx(env, M, j) * slots + slot++) * as]);
+    }
+  }
+}
+
 // Builds the adapted messages every receiver sees from the messages of this step: all M - 1
 // senders in order, or the num_message_slots strongest by SINR (ties: lower sender first).
 void build_adapted_messages(const Model& model, BatchState& s, int env, const float* messages) {
@@ -284,49 +310,26 @@ void build_adapted_messages(const Model& model, BatchState& s, int env, const fl
   const int sz = model.message_size;
   // With every sender in the slots and at most kNoiseBatch noise values a step (M (M - 1) s,
   // M up to about 50 at s = 24), the step's noise is one fill_normal, the same draws in the
-  // same order as message by message below.
+  // same order as message by message.
   constexpr int64_t kNoiseBatch = 1 << 16;
   if (slots == M - 1 && static_cast<int64_t>(M) * (M - 1) * sz <= kNoiseBatch) {
     int noise_messages = 0;
     for (int j = 0; j < M; ++j) {
       for (int m = 0; m < M; ++m) noise_messages += m != j && !(status[m * M + j] == LinkStatus::kDecoded && messages);
     }
-    std::vector<float>& noise = thread_scratch<float, Scratch::kMessageNoise>();
-    if (noise.size() < static_cast<size_t>(noise_messages) * sz) noise.resize(static_cast<size_t>(noise_messages) * sz);
-    fill_normal(s.rng[env], noise.data(), noise_messages * sz);
-    const float* next_noise = noise.data();
-    for (int j = 0; j < M; ++j) {
-      int slot = 0;
-      for (int m = 0; m < M; ++m) {
-        if (m == j) continue;
-        float* a = &s.adapted[(idx(env, M, j) * slots + slot++) * as];
-        const LinkStatus st = status[m * M + j];
-        if (st == LinkStatus::kDecoded && messages != nullptr) {
-          std::copy(messages + idx(env, M, m) * sz, messages + idx(env, M, m) * sz + sz, a);
-        } else {
-          std::copy(next_noise, next_noise + sz, a);
-          next_noise += sz;
-        }
-        a[adapted_status_offset(sz)] = static_cast<float>(static_cast<int>(st));
-        a[adapted_sender_offset(sz)] = static_cast<float>(m);
-      }
-    }
-    return;
-  }
-  if (slots == M - 1) {
-    NormalFiller noise(s.rng[env]);  // the environment's generator, in registers until finish()
-    for (int j = 0; j < M; ++j) {
-      int slot = 0;
-      for (int m = 0; m < M; ++m) {
-        if (m == j) continue;
-        write_adapted(model, noise, messages, env, m, status[m * M + j],
-                      &s.adapted[(idx(env, M, j) * slots + slot++) * as]);
-      }
-    }
-    noise.finish();
+    std::vector<float>& drawn = thread_scratch<float, Scratch::kMessageNoise>();
+    if (drawn.size() < static_cast<size_t>(noise_messages) * sz) drawn.resize(static_cast<size_t>(noise_messages) * sz);
+    fill_normal(s.rng[env], drawn.data(), noise_messages * sz);
+    DrawnNoise noise{drawn.data()};
+    write_all_senders(model, s, env, messages, noise);
     return;
   }
   NormalFiller noise(s.rng[env]);  // the environment's generator, in registers until finish()
+  if (slots == M - 1) {
+    write_all_senders(model, s, env, messages, noise);
+    noise.finish();
+    return;
+  }
   const double* sinr = &s.sinr_db[idx(env, M * M, 0)];
   int* ranked = &s.scratch_senders[idx(env, M, 0)];
   for (int j = 0; j < M; ++j) {
