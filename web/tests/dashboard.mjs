@@ -238,10 +238,11 @@ try {
     console.log(`SKIP training part: GET /api/v1/training answers ${trainingList.status} on this build (the jobs routes of issue 10 are not merged); the page says: "${await page.textContent('#tr-msg')}"`);
     check((await page.textContent('#tr-msg')).includes('not available'), 'training unavailable: the page says so');
   } else {
-    // Epochs long enough (25 episodes) that the page sees the curve between them.
+    // Epochs long enough (50 episodes) that the page sees the curve between them (25 were
+    // too few once the world model got faster: a CI run saw only sizes 0 and 4).
     const epochs = 4;
     await page.fill('#tr-epochs', String(epochs));
-    await page.fill('#tr-config', JSON.stringify({ train: { episodes_per_epoch: 25, batch_episodes: 5 } }));
+    await page.fill('#tr-config', JSON.stringify({ train: { episodes_per_epoch: 50, batch_episodes: 5 } }));
     await page.click('#tr-start');
     const sizes = [];
     // The curve's size and the job's state read in one evaluation: the final update (last
