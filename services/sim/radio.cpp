@@ -77,27 +77,103 @@ RadioModel make_radio_model(const CommConfig& comm, int num_uavs, double min_dis
   return r;
 }
 
+namespace {
+
+// Receivers per block of the interference pass (one AVX-512 register of doubles).
+constexpr int kReceiverBlock = 8;
+
+}  // namespace
+
 size_t radio_scratch_doubles(int num_uavs) {
   const size_t M = static_cast<size_t>(num_uavs);
-  return M * M + 2 * (M + 1) + M;
+  return M * M + kReceiverBlock * (M + 2 * (M + 1));
 }
+
+namespace {
+
+// The interference plus noise on every sender's message at receivers j0 .. j0 + lanes - 1, in
+// place of their received powers mw[l * M + j] (0 for silent senders and l = j): for each
+// receiver the same sums in the same order as the pair-class rule of evaluate_radio, eight
+// receivers side by side. slab, prefix and suffix are scratch of kReceiverBlock * M,
+// kReceiverBlock * (M + 1) and kReceiverBlock * (M + 1) doubles. radio_avx512.cpp does the
+// same operations on registers.
+void interference_block_portable(const RadioModel& radio, const uint8_t* transmits, int j0, int lanes, double* mw,
+                                 double* slab, double* prefix, double* suffix) {
+  constexpr int B = kReceiverBlock;
+  const int M = radio.num_uavs;
+  for (int l = 0; l < M; ++l) {
+    for (int k = 0; k < B; ++k) slab[l * B + k] = k < lanes ? mw[static_cast<size_t>(l) * M + j0 + k] : 0.0;
+  }
+  // prefix[i] = sum of the powers from senders l < i, suffix[i] = from l >= i, in l order.
+  for (int k = 0; k < B; ++k) prefix[k] = 0;
+  for (int l = 0; l < M; ++l) {
+    for (int k = 0; k < B; ++k) prefix[(l + 1) * B + k] = prefix[l * B + k] + slab[l * B + k];
+  }
+  for (int k = 0; k < B; ++k) suffix[M * B + k] = 0;
+  for (int l = M - 1; l >= 0; --l) {
+    for (int k = 0; k < B; ++k) suffix[l * B + k] = suffix[(l + 1) * B + k] + slab[l * B + k];
+  }
+  for (int m = 0; m < M; ++m) {
+    double* out = &mw[static_cast<size_t>(m) * M + j0];
+    if (!transmits[m]) {
+      for (int k = 0; k < lanes; ++k) out[k] = 1.5;
+      continue;
+    }
+    // The receiver's own power is 0 (it does not hear itself); the wanted signal m is skipped.
+    const double* att = &radio.attenuation_gain[static_cast<size_t>(m) * M];
+    const int tb = radio.table_begin[m], te = radio.table_end[m], nb = radio.near_begin[m], ne = radio.near_end[m];
+    double acc[B] = {};
+    for (int l = tb; l < m; ++l) {
+      for (int k = 0; k < B; ++k) acc[k] += slab[l * B + k] * att[l];
+    }
+    for (int l = m + 1; l < te; ++l) {
+      for (int k = 0; k < B; ++k) acc[k] += slab[l * B + k] * att[l];
+    }
+    for (int k = 0; k < B; ++k) {
+      acc[k] +=
+          radio.near_gain * ((prefix[tb * B + k] - prefix[nb * B + k]) + (suffix[te * B + k] - suffix[ne * B + k]));
+      acc[k] += radio.far_gain * (prefix[nb * B + k] + suffix[ne * B + k]);
+    }
+    for (int k = 0; k < lanes; ++k) out[k] = j0 + k == m ? 1.5 : acc[k] + radio.noise_mw;
+  }
+}
+
+}  // namespace
+
+namespace avx512 {
+void interference_block(const RadioModel& radio, const uint8_t* transmits, int j0, int lanes, double* mw, double* slab,
+                        double* prefix, double* suffix);
+}  // namespace avx512
+
+namespace {
+const bool kAvx512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl");
+}  // namespace
+
+bool radio_uses_avx512() { return kAvx512; }
 
 void evaluate_radio(const RadioModel& radio, const double* uav_xyz, const double* tx_power_dbm,
                     const uint8_t* transmits, const double* shadowing_db, double* rx_mw_scratch, double* sinr_db,
                     LinkStatus* status) {
+  evaluate_radio(radio, uav_xyz, tx_power_dbm, transmits, shadowing_db, rx_mw_scratch, sinr_db, status, kAvx512);
+}
+
+void evaluate_radio(const RadioModel& radio, const double* uav_xyz, const double* tx_power_dbm,
+                    const uint8_t* transmits, const double* shadowing_db, double* rx_mw_scratch, double* sinr_db,
+                    LinkStatus* status, bool use_avx512) {
   const int M = radio.num_uavs;
   const int MM = M * M;
   const double min_d = radio.min_distance_m;
   const CommConfig& comm = radio.comm;
   constexpr double kLn10Over10 = 0.23025850929940458;
-  // rx[j * M + l] holds, in turn, the distance of j and l, its log10, the received power at j
-  // from l in dB / 10 * ln 10, and that power in mW (0 for silent transmitters and j itself).
-  // The transcendental functions run as batches over the whole square (fast_math.hpp: the
-  // std:: functions' bits); the diagonal's placeholders are on their fast paths.
+  // rx[l * M + j] (sender l, receiver j: the layout of sinr_db) holds, in turn, the distance of
+  // j and l, its log10, the received power at j from l in dB / 10 * ln 10, that power in mW (0
+  // for silent senders and l = j), and the interference plus noise on l's message at j. The
+  // transcendental functions run as batches over the whole square (fast_math.hpp: the std::
+  // functions' bits); the diagonal's placeholders are on their fast paths.
   double* rx = rx_mw_scratch;
-  double* prefix = rx + MM;
-  double* suffix = prefix + M + 1;
-  double* row = suffix + M + 1;
+  double* slab = rx + MM;
+  double* prefix = slab + kReceiverBlock * M;
+  double* suffix = prefix + kReceiverBlock * (M + 1);
   for (int j = 0; j < M; ++j) {
     rx[j * M + j] = 1.5;
     for (int l = j + 1; l < M; ++l) {
@@ -112,61 +188,46 @@ void evaluate_radio(const RadioModel& radio, const double* uav_xyz, const double
   log10_batch(rx, rx, MM);
   // Received power in dBm at j from l, kept in sinr_db's slot [l*M+j] for the moment. The
   // distance and its path loss are the same both ways (the same bits).
-  for (int j = 0; j < M; ++j) {
-    for (int l = 0; l < M; ++l) {
-      if (l == j) {
-        rx[j * M + j] = -1.0;
-        continue;
-      }
-      const double mean_loss_db = comm.path_loss_intercept_db + comm.path_loss_slope_db * rx[j * M + l];
-      const double rx_from_l_dbm =
-          tx_power_dbm[l] + 2 * comm.antenna_gain_dbi - (mean_loss_db + shadowing_db[l * M + j]);
-      sinr_db[l * M + j] = rx_from_l_dbm;
-      rx[j * M + l] = rx_from_l_dbm * kLn10Over10;
+  const double gains_dbi = 2 * comm.antenna_gain_dbi;
+  for (int l = 0; l < M; ++l) {
+    const double tx_dbm = tx_power_dbm[l];
+    for (int j = 0; j < M; ++j) {
+      const double mean_loss_db = comm.path_loss_intercept_db + comm.path_loss_slope_db * rx[l * M + j];
+      const double rx_from_l_dbm = tx_dbm + gains_dbi - (mean_loss_db + shadowing_db[l * M + j]);
+      if (j != l) sinr_db[l * M + j] = rx_from_l_dbm;
+      rx[l * M + j] = j == l ? -1.0 : rx_from_l_dbm * kLn10Over10;
     }
   }
   exp_batch(rx, rx, MM);
-  for (int j = 0; j < M; ++j) {
-    for (int l = 0; l < M; ++l) rx[j * M + l] = transmits[l] && l != j ? rx[j * M + l] : 0.0;
-  }
-  // Each receiver's interference plus noise per sender, into its row of rx once the row's sums
-  // are done; then all their log10s in one batch.
-  for (int j = 0; j < M; ++j) {
-    const double* rx_j = &rx[j * M];
-    // prefix[i] = sum of rx_j[l] for l < i, suffix[i] = sum for l >= i.
-    prefix[0] = 0;
-    for (int l = 0; l < M; ++l) prefix[l + 1] = prefix[l] + rx_j[l];
-    suffix[M] = 0;
-    for (int l = M - 1; l >= 0; --l) suffix[l] = suffix[l + 1] + rx_j[l];
-    for (int m = 0; m < M; ++m) {
-      if (m == j || !transmits[m]) {
-        row[m] = 1.5;
-        continue;
-      }
-      // rx_j[j] is 0 (the receiver does not hear itself); the wanted signal m is skipped.
-      const double* att = &radio.attenuation_gain[static_cast<size_t>(m) * M];
-      const int table_begin = radio.table_begin[m], table_end = radio.table_end[m];
-      const int near_begin = radio.near_begin[m], near_end = radio.near_end[m];
-      double interference_mw = 0;
-      for (int l = table_begin; l < m; ++l) interference_mw += rx_j[l] * att[l];
-      for (int l = m + 1; l < table_end; ++l) interference_mw += rx_j[l] * att[l];
-      interference_mw +=
-          radio.near_gain * ((prefix[table_begin] - prefix[near_begin]) + (suffix[table_end] - suffix[near_end]));
-      interference_mw += radio.far_gain * (prefix[near_begin] + suffix[near_end]);
-      row[m] = interference_mw + radio.noise_mw;
+  for (int l = 0; l < M; ++l) {
+    if (!transmits[l]) {
+      std::fill(&rx[l * M], &rx[l * M] + M, 0.0);
+    } else {
+      rx[l * M + l] = 0.0;
     }
-    std::copy(row, row + M, &rx[j * M]);
+  }
+  // Each block of receivers' interference plus noise per sender, in place.
+  for (int j0 = 0; j0 < M; j0 += kReceiverBlock) {
+    const int lanes = std::min(kReceiverBlock, M - j0);
+    if (use_avx512) {
+      avx512::interference_block(radio, transmits, j0, lanes, rx, slab, prefix, suffix);
+    } else {
+      interference_block_portable(radio, transmits, j0, lanes, rx, slab, prefix, suffix);
+    }
   }
   log10_batch(rx, rx, MM);
-  for (int j = 0; j < M; ++j) {
-    for (int m = 0; m < M; ++m) {
-      if (m == j) continue;
-      if (!transmits[m]) {
+  for (int m = 0; m < M; ++m) {
+    if (!transmits[m]) {
+      for (int j = 0; j < M; ++j) {
+        if (j == m) continue;
         sinr_db[m * M + j] = -std::numeric_limits<double>::infinity();
         status[m * M + j] = LinkStatus::kLost;
-        continue;
       }
-      const double sinr = sinr_db[m * M + j] - 10.0 * rx[j * M + m];
+      continue;
+    }
+    for (int j = 0; j < M; ++j) {
+      if (j == m) continue;
+      const double sinr = sinr_db[m * M + j] - 10.0 * rx[m * M + j];
       sinr_db[m * M + j] = sinr;
       // link_status(comm, sinr) without a branch: decoded 1, else detected 0 or lost -1.
       const int decoded = sinr >= comm.sinr_decoded_db ? 1 : 0;

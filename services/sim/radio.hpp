@@ -54,8 +54,8 @@ struct RadioModel {
 // Builds the tables for `num_uavs` UAVs.
 RadioModel make_radio_model(const CommConfig& comm, int num_uavs, double min_distance_m);
 
-// Doubles of scratch evaluate_radio needs for `num_uavs` UAVs: M * M received powers, the
-// prefix and suffix sums of one receiver's row (M + 1 each) and its interference (M).
+// Doubles of scratch evaluate_radio needs for `num_uavs` UAVs: M * M received powers, and a
+// block of eight receivers' copy of their powers, prefix and suffix sums (8 (3 M + 2)).
 size_t radio_scratch_doubles(int num_uavs);
 
 // Evaluates every ordered pair (tx m -> rx j), m != j. Inputs: positions (x, y, z per UAV),
@@ -65,9 +65,18 @@ size_t radio_scratch_doubles(int num_uavs);
 // radio_scratch_doubles(M) doubles.
 // Interference at j for m's message: sum over l not in {m, j} of P_r^{j,l} T(C_m, C_l), in mW,
 // summed by channel-distance class (RadioModel): O(M^2 + M^2 * table size) per call, not
-// O(M^3); equal to the pair-by-pair sum up to rounding.
+// O(M^3); equal to the pair-by-pair sum up to rounding. Eight receivers are summed side by
+// side, with AVX-512 where the CPU has it; both codes give the same bits.
 void evaluate_radio(const RadioModel& radio, const double* uav_xyz, const double* tx_power_dbm,
                     const uint8_t* transmits, const double* shadowing_db, double* rx_mw_scratch, double* sinr_db,
                     LinkStatus* status);
+
+// evaluate_radio with its AVX-512 code (use_avx512, only where radio_uses_avx512()) or without.
+void evaluate_radio(const RadioModel& radio, const double* uav_xyz, const double* tx_power_dbm,
+                    const uint8_t* transmits, const double* shadowing_db, double* rx_mw_scratch, double* sinr_db,
+                    LinkStatus* status, bool use_avx512);
+
+// Whether evaluate_radio runs its AVX-512 code here.
+bool radio_uses_avx512();
 
 }  // namespace isac::sim

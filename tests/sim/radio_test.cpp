@@ -1,6 +1,8 @@
 #include "services/sim/radio.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <vector>
 
@@ -210,6 +212,147 @@ TEST(Radio, ClassSumsEqualThePairByPairSum) {
   }
   EXPECT_GT(checked, 50000);
   RecordProperty("max_abs_sinr_difference_db", std::to_string(max_abs_db));
+}
+
+// evaluate_radio as it was before the receiver blocks (cd410cb): one receiver at a time, its
+// row's prefix and suffix sums, the received powers receiver-major. The blocks must give its
+// bits exactly, since the episodes rest on them.
+void row_by_row_radio(const RadioModel& radio, const double* uav_xyz, const double* tx_power_dbm,
+                      const uint8_t* transmits, const double* shadowing_db, double* sinr_db, LinkStatus* status) {
+  const int M = radio.num_uavs;
+  const CommConfig& comm = radio.comm;
+  constexpr double kLn10Over10 = 0.23025850929940458;
+  std::vector<double> rx(static_cast<size_t>(M) * M), prefix(M + 1), suffix(M + 1), row(M);
+  for (int j = 0; j < M; ++j) {
+    rx[j * M + j] = 1.5;
+    for (int l = j + 1; l < M; ++l) {
+      const double dx = uav_xyz[3 * l] - uav_xyz[3 * j];
+      const double dy = uav_xyz[3 * l + 1] - uav_xyz[3 * j + 1];
+      const double dz = uav_xyz[3 * l + 2] - uav_xyz[3 * j + 2];
+      const double d = std::max(std::sqrt(dx * dx + dy * dy + dz * dz), radio.min_distance_m);
+      rx[j * M + l] = d;
+      rx[l * M + j] = d;
+    }
+  }
+  for (double& v : rx) v = std::log10(v);
+  for (int j = 0; j < M; ++j) {
+    for (int l = 0; l < M; ++l) {
+      if (l == j) {
+        rx[j * M + j] = -1.0;
+        continue;
+      }
+      const double mean_loss_db = comm.path_loss_intercept_db + comm.path_loss_slope_db * rx[j * M + l];
+      const double rx_from_l_dbm =
+          tx_power_dbm[l] + 2 * comm.antenna_gain_dbi - (mean_loss_db + shadowing_db[l * M + j]);
+      sinr_db[l * M + j] = rx_from_l_dbm;
+      rx[j * M + l] = rx_from_l_dbm * kLn10Over10;
+    }
+  }
+  for (double& v : rx) v = std::exp(v);
+  for (int j = 0; j < M; ++j) {
+    for (int l = 0; l < M; ++l) rx[j * M + l] = transmits[l] && l != j ? rx[j * M + l] : 0.0;
+  }
+  for (int j = 0; j < M; ++j) {
+    const double* rx_j = &rx[j * M];
+    prefix[0] = 0;
+    for (int l = 0; l < M; ++l) prefix[l + 1] = prefix[l] + rx_j[l];
+    suffix[M] = 0;
+    for (int l = M - 1; l >= 0; --l) suffix[l] = suffix[l + 1] + rx_j[l];
+    for (int m = 0; m < M; ++m) {
+      if (m == j || !transmits[m]) {
+        row[m] = 1.5;
+        continue;
+      }
+      const double* att = &radio.attenuation_gain[static_cast<size_t>(m) * M];
+      const int table_begin = radio.table_begin[m], table_end = radio.table_end[m];
+      const int near_begin = radio.near_begin[m], near_end = radio.near_end[m];
+      double interference_mw = 0;
+      for (int l = table_begin; l < m; ++l) interference_mw += rx_j[l] * att[l];
+      for (int l = m + 1; l < table_end; ++l) interference_mw += rx_j[l] * att[l];
+      interference_mw +=
+          radio.near_gain * ((prefix[table_begin] - prefix[near_begin]) + (suffix[table_end] - suffix[near_end]));
+      interference_mw += radio.far_gain * (prefix[near_begin] + suffix[near_end]);
+      row[m] = interference_mw + radio.noise_mw;
+    }
+    std::copy(row.begin(), row.end(), &rx[j * M]);
+  }
+  for (double& v : rx) v = std::log10(v);
+  for (int j = 0; j < M; ++j) {
+    for (int m = 0; m < M; ++m) {
+      if (m == j) continue;
+      if (!transmits[m]) {
+        sinr_db[m * M + j] = -std::numeric_limits<double>::infinity();
+        status[m * M + j] = LinkStatus::kLost;
+        continue;
+      }
+      const double sinr = sinr_db[m * M + j] - 10.0 * rx[j * M + m];
+      sinr_db[m * M + j] = sinr;
+      status[m * M + j] = link_status(comm, sinr);
+    }
+  }
+}
+
+TEST(Radio, ReceiverBlocksGiveTheRowByRowBits) {
+  // Swarm sizes around the block of eight, class boundaries inside and beyond the swarm, silent
+  // senders, UAVs closer than the distance floor; the portable and (where the CPU has it) the
+  // AVX-512 code.
+  struct Case {
+    int num_uavs;
+    double bandwidth_hz;
+    std::vector<double> table_db;
+  };
+  const std::vector<Case> cases{{2, 2.16e9, {0, 20, 40, 50, 60}},
+                                {5, 2.16e9, {0, 20, 40, 50, 60}},
+                                {8, 2.16e9, {0, 20, 40, 50, 60}},
+                                {9, 2.16e9, {0, 20, 40, 50, 60}},
+                                {17, 2.16e9, {0, 20, 40, 50, 60}},
+                                {100, 2.16e9, {0, 20, 40, 50, 60}},
+                                {203, 30e9, {0, 20, 40, 50, 60}},
+                                {60, 2.16e9, {0}},
+                                {40, 2.16e9, std::vector<double>(50, 30.0)},
+                                {123, 5e9, {0, 3, 7}}};
+  std::vector<bool> codes{false};
+  if (radio_uses_avx512()) codes.push_back(true);
+  Rng rng(29);
+  int compared = 0;
+  for (const Case& k : cases) {
+    CommConfig c = testing::paper_config().comm;
+    c.bandwidth_hz = k.bandwidth_hz;
+    c.attenuation_db = k.table_db;
+    const int M = k.num_uavs;
+    const RadioModel r = make_radio_model(c, M, 1.0);
+    for (int scene = 0; scene < 6; ++scene) {
+      std::vector<double> xyz, power, shadow(static_cast<size_t>(M) * M);
+      std::vector<uint8_t> transmits;
+      for (int m = 0; m < M; ++m) {
+        // Scene 0 packs the swarm into 2 m, below the floor for many pairs.
+        const double side = scene == 0 ? 2.0 : 1000.0;
+        xyz.insert(xyz.end(), {rng.uniform(0, side), rng.uniform(0, side), rng.uniform(20, 30)});
+        transmits.push_back(rng.uniform() < (scene == 1 ? 1.0 : 0.7));
+        power.push_back(transmits.back() ? rng.uniform(0, 30) : -std::numeric_limits<double>::infinity());
+      }
+      for (auto& v : shadow) v = 3.56 * rng.normal();
+      std::vector<double> expected(shadow.size(), 7.0);
+      std::vector<LinkStatus> expected_status(shadow.size(), LinkStatus::kDetected);
+      row_by_row_radio(r, xyz.data(), power.data(), transmits.data(), shadow.data(), expected.data(),
+                       expected_status.data());
+      for (const bool avx512 : codes) {
+        std::vector<double> scratch(radio_scratch_doubles(M), -3.0), sinr(shadow.size(), 7.0);
+        std::vector<LinkStatus> status(shadow.size(), LinkStatus::kDetected);
+        evaluate_radio(r, xyz.data(), power.data(), transmits.data(), shadow.data(), scratch.data(), sinr.data(),
+                       status.data(), avx512);
+        for (size_t i = 0; i < sinr.size(); ++i) {
+          // Bit for bit, the diagonal's 7 and kDetected untouched included.
+          ASSERT_EQ(std::memcmp(&sinr[i], &expected[i], sizeof(double)), 0)
+              << "M = " << M << ", scene " << scene << ", avx512 " << avx512 << ", link " << i / M << " -> " << i % M
+              << ": " << sinr[i] << " against " << expected[i];
+          ASSERT_EQ(status[i], expected_status[i]) << "M = " << M << ", link " << i / M << " -> " << i % M;
+        }
+        ++compared;
+      }
+    }
+  }
+  EXPECT_EQ(compared, static_cast<int>(cases.size()) * 6 * static_cast<int>(codes.size()));
 }
 
 TEST(Radio, ClassesMatchTheAttenuationTable) {
