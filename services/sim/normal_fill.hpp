@@ -12,9 +12,8 @@
 
 namespace isac::sim {
 
-// Writes `n` draws of `rng.normal()` to `out` (float or double: the double draw, converted).
-// xoshiro256** steps here on a copy of the state; a draw that misses the fast path is replayed
-// from the state before it by Rng::normal() itself, so the stream cannot diverge.
+// Draws as Rng::normal(): xoshiro256** steps here on a copy of the state, the fast path and the
+// wedge (Rng::wedge_accepts) inline, the base layer's tail by Rng::tail on the same state.
 // A run of fill_normal calls on one generator: its four words stay in the filler (in
 // registers, where the calls inline) from construction to finish(), which writes them back.
 // The draws are those of Rng::normal(), in call order; the generator must not be used in
@@ -30,30 +29,40 @@ class NormalFiller {
   }
 
   // Writes `n` draws of Rng::normal() to `out` (float or double: the double draw, converted).
-  // A draw that misses the fast path is replayed from the state before it by Rng::normal()
-  // itself, so the stream cannot diverge.
   template <typename T>
   void fill(T* out, int n) {
     uint64_t s0 = s0_, s1 = s1_, s2 = s2_, s3 = s3_;
-    for (int i = 0; i < n; ++i) {
-      // Rng::next_u64() on the local words.
+    // Rng::next_u64() on the local words.
+    const auto next_u64 = [&]() {
       const uint64_t r = s1 * 5;
       const uint64_t bits = ((r << 7) | (r >> 57)) * 9;
       const uint64_t t = s1 << 17;
-      const uint64_t n2 = s2 ^ s0, n3 = s3 ^ s1;
-      const uint64_t n1 = s1 ^ n2, n0 = s0 ^ n3;
+      s2 ^= s0;
+      s3 ^= s1;
+      s1 ^= s2;
+      s0 ^= s3;
+      s2 ^= t;
+      s3 = (s3 << 45) | (s3 >> 19);
+      return bits;
+    };
+    for (int i = 0; i < n;) {
+      const uint64_t bits = next_u64();
       const int layer = static_cast<int>(bits & 127);
       const double u = static_cast<double>(bits >> 11) * 0x1.0p-52 - 1.0;  // as in Rng::normal()
       if (std::abs(u) < z_.ratio[layer]) [[likely]] {
-        out[i] = static_cast<T>(u * z_.x[layer]);
-        s0 = n0;
-        s1 = n1;
-        s2 = n2 ^ t;
-        s3 = (n3 << 45) | (n3 >> 19);
+        out[i++] = static_cast<T>(u * z_.x[layer]);
         continue;
       }
+      if (layer != 0) {
+        // Rng::normal()'s wedge: the next word is the uniform w; a rejection starts the draw over.
+        const double x = u * z_.x[layer];
+        const double w = static_cast<double>(next_u64() >> 11) * 0x1.0p-53;  // Rng::uniform()
+        if (Rng::wedge_accepts(z_, layer, x, w)) out[i++] = static_cast<T>(x);
+        continue;
+      }
+      // The base layer's tail (about 0.06 % of draws), by Rng::normal()'s own code.
       rng_.set_state({s0, s1, s2, s3});
-      out[i] = static_cast<T>(rng_.normal());
+      out[i++] = static_cast<T>(rng_.tail(u < 0));
       const std::array<uint64_t, 4> after = rng_.state();
       s0 = after[0];
       s1 = after[1];

@@ -165,27 +165,39 @@ void evaluate_radio(const RadioModel& radio, const double* uav_xyz, const double
   const double min_d = radio.min_distance_m;
   const CommConfig& comm = radio.comm;
   constexpr double kLn10Over10 = 0.23025850929940458;
-  // rx[l * M + j] (sender l, receiver j: the layout of sinr_db) holds, in turn, the distance of
-  // j and l, its log10, the received power at j from l in dB / 10 * ln 10, that power in mW (0
-  // for silent senders and l = j), and the interference plus noise on l's message at j. The
-  // transcendental functions run as batches over the whole square (fast_math.hpp: the std::
-  // functions' bits); the diagonal's placeholders are on their fast paths.
+  // rx[l * M + j] (sender l, receiver j: the layout of sinr_db) holds, in turn, the log10 of the
+  // distance of j and l, the received power at j from l in dB / 10 * ln 10, that power in mW
+  // (0 for silent senders and l = j), and the interference plus noise on l's message at j. The
+  // transcendental functions run as batches (fast_math.hpp: the std:: functions' bits); the
+  // diagonal's placeholders are on their fast paths.
   double* rx = rx_mw_scratch;
   double* slab = rx + MM;
   double* prefix = slab + kReceiverBlock * M;
   double* suffix = prefix + kReceiverBlock * (M + 1);
+  // The distances of the pairs j < l, row by row, packed at the front of sinr_db (free until
+  // the received powers go there; its diagonal is kept in slab meanwhile), their log10s in one
+  // batch, then both ways into rx.
+  for (int j = 0; j < M; ++j) slab[j] = sinr_db[j * M + j];
+  double* pair_log10 = sinr_db;
+  int pairs = 0;
   for (int j = 0; j < M; ++j) {
-    rx[j * M + j] = 1.5;
     for (int l = j + 1; l < M; ++l) {
       const double dx = uav_xyz[3 * l] - uav_xyz[3 * j];
       const double dy = uav_xyz[3 * l + 1] - uav_xyz[3 * j + 1];
       const double dz = uav_xyz[3 * l + 2] - uav_xyz[3 * j + 2];
-      const double d = std::max(std::sqrt(dx * dx + dy * dy + dz * dz), min_d);
-      rx[j * M + l] = d;
-      rx[l * M + j] = d;
+      pair_log10[pairs++] = std::max(std::sqrt(dx * dx + dy * dy + dz * dz), min_d);
     }
   }
-  log10_batch(rx, rx, MM);
+  log10_batch(pair_log10, pair_log10, pairs);
+  pairs = 0;
+  for (int j = 0; j < M; ++j) {
+    rx[j * M + j] = 0.0;
+    for (int l = j + 1; l < M; ++l) {
+      rx[j * M + l] = pair_log10[pairs];
+      rx[l * M + j] = pair_log10[pairs++];
+    }
+  }
+  for (int j = 0; j < M; ++j) sinr_db[j * M + j] = slab[j];
   // Received power in dBm at j from l, kept in sinr_db's slot [l*M+j] for the moment. The
   // distance and its path loss are the same both ways (the same bits).
   const double gains_dbi = 2 * comm.antenna_gain_dbi;

@@ -107,6 +107,9 @@ class Rng {
     const double f1 = std::exp(a1);
     return f1 + w * (f0 - f1) < 1.0;
   }
+  // Draw from the normal tail beyond the ziggurat's base layer (normal()'s layer 0 past its
+  // fast test; NormalFiller calls it for the same case).
+  double tail(bool negative);
   // Normal with the given mean and standard deviation.
   double normal(double mean, double std) { return mean + std * normal(); }
 
@@ -117,8 +120,6 @@ class Rng {
 
  private:
   static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-  // Draw from the normal tail beyond the ziggurat's base layer.
-  double tail(bool negative);
   std::array<uint64_t, 4> s_{};
 };
 
