@@ -156,28 +156,37 @@ double reference_sinr_db(const CommConfig& c, const std::vector<double>& xyz, co
   return rx_dbm(m, j) - 10 * std::log10(interference_mw + std::pow(10.0, c.noise_dbm / 10));
 }
 
+// A swarm size with the channel's bandwidth (how far the 5 % rule's near class reaches) and
+// attenuation table.
+struct ChannelCase {
+  int num_uavs;
+  double bandwidth_hz;
+  std::vector<double> table_db;
+};
+
+// The paper's channel with the case's bandwidth and table.
+CommConfig case_comm(const ChannelCase& k) {
+  CommConfig c = testing::paper_config().comm;
+  c.bandwidth_hz = k.bandwidth_hz;
+  c.attenuation_db = k.table_db;
+  return c;
+}
+
 TEST(Radio, ClassSumsEqualThePairByPairSum) {
   // Swarm sizes, bandwidths (how far the 5 % rule's near class reaches) and table lengths
   // that put every class boundary inside, at and beyond the swarm.
-  struct Case {
-    int num_uavs;
-    double bandwidth_hz;
-    std::vector<double> table_db;
-  };
-  const std::vector<Case> cases{{7, 2.16e9, {0, 20, 40, 50, 60}},
-                                {30, 2.16e9, {0, 20, 40, 50, 60}},
-                                {200, 2.16e9, {0, 20, 40, 50, 60}},
-                                {200, 30e9, {0, 20, 40, 50, 60}},
-                                {60, 2.16e9, {0}},
-                                {40, 2.16e9, std::vector<double>(50, 30.0)},
-                                {120, 5e9, {0, 3, 7}}};
+  const std::vector<ChannelCase> cases{{7, 2.16e9, {0, 20, 40, 50, 60}},
+                                       {30, 2.16e9, {0, 20, 40, 50, 60}},
+                                       {200, 2.16e9, {0, 20, 40, 50, 60}},
+                                       {200, 30e9, {0, 20, 40, 50, 60}},
+                                       {60, 2.16e9, {0}},
+                                       {40, 2.16e9, std::vector<double>(50, 30.0)},
+                                       {120, 5e9, {0, 3, 7}}};
   Rng rng(11);
   double max_abs_db = 0;
   int checked = 0;
-  for (const Case& k : cases) {
-    CommConfig c = testing::paper_config().comm;
-    c.bandwidth_hz = k.bandwidth_hz;
-    c.attenuation_db = k.table_db;
+  for (const ChannelCase& k : cases) {
+    const CommConfig c = case_comm(k);
     const int M = k.num_uavs;
     const RadioModel r = make_radio_model(c, M, 1.0);
     std::vector<double> xyz, power, shadow(static_cast<size_t>(M) * M);
@@ -296,29 +305,22 @@ TEST(Radio, ReceiverBlocksGiveTheRowByRowBits) {
   // Swarm sizes around the block of eight, class boundaries inside and beyond the swarm, silent
   // senders, UAVs closer than the distance floor; the portable and (where the CPU has it) the
   // AVX-512 code.
-  struct Case {
-    int num_uavs;
-    double bandwidth_hz;
-    std::vector<double> table_db;
-  };
-  const std::vector<Case> cases{{2, 2.16e9, {0, 20, 40, 50, 60}},
-                                {5, 2.16e9, {0, 20, 40, 50, 60}},
-                                {8, 2.16e9, {0, 20, 40, 50, 60}},
-                                {9, 2.16e9, {0, 20, 40, 50, 60}},
-                                {17, 2.16e9, {0, 20, 40, 50, 60}},
-                                {100, 2.16e9, {0, 20, 40, 50, 60}},
-                                {203, 30e9, {0, 20, 40, 50, 60}},
-                                {60, 2.16e9, {0}},
-                                {40, 2.16e9, std::vector<double>(50, 30.0)},
-                                {123, 5e9, {0, 3, 7}}};
+  const std::vector<ChannelCase> cases{{2, 2.16e9, {0, 20, 40, 50, 60}},
+                                       {5, 2.16e9, {0, 20, 40, 50, 60}},
+                                       {8, 2.16e9, {0, 20, 40, 50, 60}},
+                                       {9, 2.16e9, {0, 20, 40, 50, 60}},
+                                       {17, 2.16e9, {0, 20, 40, 50, 60}},
+                                       {100, 2.16e9, {0, 20, 40, 50, 60}},
+                                       {203, 30e9, {0, 20, 40, 50, 60}},
+                                       {60, 2.16e9, {0}},
+                                       {40, 2.16e9, std::vector<double>(50, 30.0)},
+                                       {123, 5e9, {0, 3, 7}}};
   std::vector<bool> codes{false};
   if (radio_uses_avx512()) codes.push_back(true);
   Rng rng(29);
   int compared = 0;
-  for (const Case& k : cases) {
-    CommConfig c = testing::paper_config().comm;
-    c.bandwidth_hz = k.bandwidth_hz;
-    c.attenuation_db = k.table_db;
+  for (const ChannelCase& k : cases) {
+    const CommConfig c = case_comm(k);
     const int M = k.num_uavs;
     const RadioModel r = make_radio_model(c, M, 1.0);
     for (int scene = 0; scene < 6; ++scene) {
