@@ -12,8 +12,26 @@
 
 namespace isac::sim {
 
-// Draws as Rng::normal(): xoshiro256** steps here on a copy of the state, the fast path and the
-// wedge (Rng::wedge_accepts) inline, the base layer's tail by Rng::tail on the same state.
+// Finishes Rng::normal()'s draw whose first word `bits` missed the fast path, with the
+// stream's next words from `next_word`: the wedge (its uniform the next word) or, in the base
+// layer, the tail. Returns whether the draw was accepted, its value in `value`; a rejected
+// draw starts over with the next word, as in Rng::normal().
+template <typename NextWord>
+inline bool finish_slow_draw(const ZigguratTables& z, uint64_t bits, NextWord&& next_word, double& value) {
+  const int layer = static_cast<int>(bits & 127);
+  const double u = static_cast<double>(bits >> 11) * 0x1.0p-52 - 1.0;
+  if (layer == 0) {
+    value = Rng::tail_from(next_word, u < 0);
+    return true;
+  }
+  const double x = u * z.x[layer];
+  const double w = static_cast<double>(next_word() >> 11) * 0x1.0p-53;  // Rng::uniform()
+  value = x;
+  return Rng::wedge_accepts(z, layer, x, w);
+}
+
+// Draws as Rng::normal(): xoshiro256** steps here on a copy of the state, the fast path inline,
+// the wedge and the tail by finish_slow_draw on the same words.
 // A run of fill_normal calls on one generator: its four words stay in the filler (in
 // registers, where the calls inline) from construction to finish(), which writes them back.
 // The draws are those of Rng::normal(), in call order; the generator must not be used in
@@ -53,21 +71,9 @@ class NormalFiller {
         out[i++] = static_cast<T>(u * z_.x[layer]);
         continue;
       }
-      if (layer != 0) {
-        // Rng::normal()'s wedge: the next word is the uniform w; a rejection starts the draw over.
-        const double x = u * z_.x[layer];
-        const double w = static_cast<double>(next_u64() >> 11) * 0x1.0p-53;  // Rng::uniform()
-        if (Rng::wedge_accepts(z_, layer, x, w)) out[i++] = static_cast<T>(x);
-        continue;
-      }
-      // The base layer's tail (about 0.06 % of draws), by Rng::normal()'s own code.
-      rng_.set_state({s0, s1, s2, s3});
-      out[i++] = static_cast<T>(rng_.tail(u < 0));
-      const std::array<uint64_t, 4> after = rng_.state();
-      s0 = after[0];
-      s1 = after[1];
-      s2 = after[2];
-      s3 = after[3];
+      double value;
+      const bool accepted = finish_slow_draw(z_, bits, next_u64, value);
+      if (accepted) out[i++] = static_cast<T>(value);
     }
     s0_ = s0;
     s1_ = s1;

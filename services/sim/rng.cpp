@@ -3,7 +3,7 @@
 namespace isac::sim {
 
 namespace {
-constexpr double kZigR = 3.442619855899;
+constexpr double kZigR = kZigguratEdge;
 constexpr double kZigV = 9.91256303526217e-3;
 }  // namespace
 
@@ -22,19 +22,6 @@ ZigguratTables::ZigguratTables() {
 const ZigguratTables& ziggurat_tables() {
   static const ZigguratTables tables;
   return tables;
-}
-
-double Rng::tail(bool negative) {
-  double x, y;
-  do {
-    double u1 = uniform();
-    while (u1 <= 0) u1 = uniform();
-    double u2 = uniform();
-    while (u2 <= 0) u2 = uniform();
-    x = -std::log(u1) / kZigR;
-    y = -std::log(u2);
-  } while (y + y < x * x);
-  return negative ? -kZigR - x : kZigR + x;
 }
 
 }  // namespace isac::sim

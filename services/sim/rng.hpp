@@ -29,6 +29,9 @@ inline uint64_t derive_seed(uint64_t seed, uint64_t a = 0, uint64_t b = 0, uint6
   return splitmix64(x);
 }
 
+// The 128-layer ziggurat's base layer edge r (Doornik's ZIGNOR).
+inline constexpr double kZigguratEdge = 3.442619855899;
+
 // Tables of the 128-layer ziggurat for standard normal draws (Doornik's ZIGNOR).
 struct ZigguratTables {
   double x[129];
@@ -108,8 +111,28 @@ class Rng {
     return f1 + w * (f0 - f1) < 1.0;
   }
   // Draw from the normal tail beyond the ziggurat's base layer (normal()'s layer 0 past its
-  // fast test; NormalFiller calls it for the same case).
-  double tail(bool negative);
+  // fast test).
+  double tail(bool negative) {
+    return tail_from([this] { return next_u64(); }, negative);
+  }
+  // The same draw with the words of `next_word` (a callable giving the stream's next 64 bits),
+  // for NormalFiller, which holds the stream's state itself.
+  template <typename NextWord>
+  static double tail_from(NextWord&& next_word, bool negative) {
+    const auto uniform_positive = [&] {
+      double u = 0;
+      while (u <= 0) u = static_cast<double>(next_word() >> 11) * 0x1.0p-53;
+      return u;
+    };
+    double x, y;
+    do {
+      const double u1 = uniform_positive();
+      const double u2 = uniform_positive();
+      x = -std::log(u1) / kZigguratEdge;
+      y = -std::log(u2);
+    } while (y + y < x * x);
+    return negative ? -kZigguratEdge - x : kZigguratEdge + x;
+  }
   // Normal with the given mean and standard deviation.
   double normal(double mean, double std) { return mean + std * normal(); }
 
