@@ -81,6 +81,8 @@ namespace {
 
 // Receivers per block of the interference pass (one AVX-512 register of doubles).
 constexpr int kReceiverBlock = 8;
+// ln 10 / 10: a power in dB times this is the exponent of its value in linear units.
+constexpr double kLn10Over10 = 0.23025850929940458;
 
 }  // namespace
 
@@ -138,11 +140,62 @@ void interference_block_portable(const RadioModel& radio, const uint8_t* transmi
   }
 }
 
+// The received powers in dBm at j from l into sinr_db[l * M + j] (l != j), and times ln 10 / 10
+// into rx (-1 on the diagonal, a placeholder on the exp's fast path); rx holds the distances'
+// log10s on entry. The distance and its path loss are the same both ways (the same bits).
+void received_dbm_portable(const RadioModel& radio, const double* tx_power_dbm, const double* shadowing_db, double* rx,
+                           double* sinr_db) {
+  const int M = radio.num_uavs;
+  const CommConfig& comm = radio.comm;
+  const double gains_dbi = 2 * comm.antenna_gain_dbi;
+  for (int l = 0; l < M; ++l) {
+    const double tx_dbm = tx_power_dbm[l];
+    for (int j = 0; j < M; ++j) {
+      const double mean_loss_db = comm.path_loss_intercept_db + comm.path_loss_slope_db * rx[l * M + j];
+      const double rx_from_l_dbm = tx_dbm + gains_dbi - (mean_loss_db + shadowing_db[l * M + j]);
+      if (j != l) sinr_db[l * M + j] = rx_from_l_dbm;
+      rx[l * M + j] = j == l ? -1.0 : rx_from_l_dbm * kLn10Over10;
+    }
+  }
+}
+
+// SINR in dB (the received dBm in sinr_db minus 10 times the interference's log10 in rx) and
+// status of every link m -> j, m != j; -inf and lost for silent senders.
+void sinr_and_status_portable(const RadioModel& radio, const uint8_t* transmits, const double* rx, double* sinr_db,
+                              LinkStatus* status) {
+  const int M = radio.num_uavs;
+  const CommConfig& comm = radio.comm;
+  for (int m = 0; m < M; ++m) {
+    if (!transmits[m]) {
+      for (int j = 0; j < M; ++j) {
+        if (j == m) continue;
+        sinr_db[m * M + j] = -std::numeric_limits<double>::infinity();
+        status[m * M + j] = LinkStatus::kLost;
+      }
+      continue;
+    }
+    for (int j = 0; j < M; ++j) {
+      if (j == m) continue;
+      const double sinr = sinr_db[m * M + j] - 10.0 * rx[m * M + j];
+      sinr_db[m * M + j] = sinr;
+      // link_status(comm, sinr) without a branch: decoded 1, else detected 0 or lost -1.
+      const int decoded = sinr >= comm.sinr_decoded_db ? 1 : 0;
+      const int detected_or_lost = sinr > comm.sinr_lost_db ? 0 : -1;
+      status[m * M + j] = static_cast<LinkStatus>(decoded | ((decoded - 1) & detected_or_lost));
+    }
+  }
+}
+
 }  // namespace
 
 namespace avx512 {
+// radio_avx512.cpp: the portable functions' operations on registers.
 void interference_block(const RadioModel& radio, const uint8_t* transmits, int j0, int lanes, double* mw, double* slab,
                         double* prefix, double* suffix);
+void received_dbm(const RadioModel& radio, const double* tx_power_dbm, const double* shadowing_db, double* rx,
+                  double* sinr_db);
+void sinr_and_status(const RadioModel& radio, const uint8_t* transmits, const double* rx, double* sinr_db,
+                     LinkStatus* status);
 }  // namespace avx512
 
 namespace {
@@ -163,8 +216,6 @@ void evaluate_radio(const RadioModel& radio, const double* uav_xyz, const double
   const int M = radio.num_uavs;
   const int MM = M * M;
   const double min_d = radio.min_distance_m;
-  const CommConfig& comm = radio.comm;
-  constexpr double kLn10Over10 = 0.23025850929940458;
   // rx[l * M + j] (sender l, receiver j: the layout of sinr_db) holds, in turn, the log10 of the
   // distance of j and l, the received power at j from l in dB / 10 * ln 10, that power in mW
   // (0 for silent senders and l = j), and the interference plus noise on l's message at j. The
@@ -198,17 +249,12 @@ void evaluate_radio(const RadioModel& radio, const double* uav_xyz, const double
     }
   }
   for (int j = 0; j < M; ++j) sinr_db[j * M + j] = slab[j];
-  // Received power in dBm at j from l, kept in sinr_db's slot [l*M+j] for the moment. The
-  // distance and its path loss are the same both ways (the same bits).
-  const double gains_dbi = 2 * comm.antenna_gain_dbi;
-  for (int l = 0; l < M; ++l) {
-    const double tx_dbm = tx_power_dbm[l];
-    for (int j = 0; j < M; ++j) {
-      const double mean_loss_db = comm.path_loss_intercept_db + comm.path_loss_slope_db * rx[l * M + j];
-      const double rx_from_l_dbm = tx_dbm + gains_dbi - (mean_loss_db + shadowing_db[l * M + j]);
-      if (j != l) sinr_db[l * M + j] = rx_from_l_dbm;
-      rx[l * M + j] = j == l ? -1.0 : rx_from_l_dbm * kLn10Over10;
-    }
+  // Received power in dBm at j from l, kept in sinr_db's slot [l*M+j] for the moment, and
+  // times ln 10 / 10 in rx for the exps.
+  if (use_avx512) {
+    avx512::received_dbm(radio, tx_power_dbm, shadowing_db, rx, sinr_db);
+  } else {
+    received_dbm_portable(radio, tx_power_dbm, shadowing_db, rx, sinr_db);
   }
   exp_batch(rx, rx, MM);
   for (int l = 0; l < M; ++l) {
@@ -228,24 +274,10 @@ void evaluate_radio(const RadioModel& radio, const double* uav_xyz, const double
     }
   }
   log10_batch(rx, rx, MM);
-  for (int m = 0; m < M; ++m) {
-    if (!transmits[m]) {
-      for (int j = 0; j < M; ++j) {
-        if (j == m) continue;
-        sinr_db[m * M + j] = -std::numeric_limits<double>::infinity();
-        status[m * M + j] = LinkStatus::kLost;
-      }
-      continue;
-    }
-    for (int j = 0; j < M; ++j) {
-      if (j == m) continue;
-      const double sinr = sinr_db[m * M + j] - 10.0 * rx[m * M + j];
-      sinr_db[m * M + j] = sinr;
-      // link_status(comm, sinr) without a branch: decoded 1, else detected 0 or lost -1.
-      const int decoded = sinr >= comm.sinr_decoded_db ? 1 : 0;
-      const int detected_or_lost = sinr > comm.sinr_lost_db ? 0 : -1;
-      status[m * M + j] = static_cast<LinkStatus>(decoded | ((decoded - 1) & detected_or_lost));
-    }
+  if (use_avx512) {
+    avx512::sinr_and_status(radio, transmits, rx, sinr_db, status);
+  } else {
+    sinr_and_status_portable(radio, transmits, rx, sinr_db, status);
   }
 }
 

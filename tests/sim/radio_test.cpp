@@ -357,6 +357,41 @@ TEST(Radio, ReceiverBlocksGiveTheRowByRowBits) {
   EXPECT_EQ(compared, static_cast<int>(cases.size()) * 6 * static_cast<int>(codes.size()));
 }
 
+TEST(Radio, LinksExactlyAtTheThresholdsGetTheirStatus) {
+  // Thresholds set to SINRs the scene itself gives: decoded at g2 (>=), lost at g1 (not >),
+  // in both codes.
+  const int M = 21;
+  CommConfig c = testing::paper_config().comm;
+  Rng rng(31);
+  std::vector<double> xyz, power, shadow(static_cast<size_t>(M) * M);
+  std::vector<uint8_t> transmits(M, 1);
+  for (int m = 0; m < M; ++m) {
+    xyz.insert(xyz.end(), {rng.uniform(0, 300), rng.uniform(0, 300), 25});
+    power.push_back(rng.uniform(0, 30));
+  }
+  for (auto& v : shadow) v = 3.56 * rng.normal();
+  std::vector<double> scratch(radio_scratch_doubles(M)), sinr(shadow.size());
+  std::vector<LinkStatus> status(shadow.size());
+  evaluate_radio(make_radio_model(c, M, 1.0), xyz.data(), power.data(), transmits.data(), shadow.data(), scratch.data(),
+                 sinr.data(), status.data(), false);
+  const size_t at_lost = 1 * M + 2, at_decoded = 3 * M + 4;  // links 1 -> 2 and 3 -> 4
+  c.sinr_lost_db = std::min(sinr[at_lost], sinr[at_decoded]);
+  c.sinr_decoded_db = std::max(sinr[at_lost], sinr[at_decoded]);
+  ASSERT_LT(c.sinr_lost_db, c.sinr_decoded_db);
+  const size_t lost_link = sinr[at_lost] < sinr[at_decoded] ? at_lost : at_decoded;
+  const size_t decoded_link = lost_link == at_lost ? at_decoded : at_lost;
+  std::vector<bool> codes{false};
+  if (radio_uses_avx512()) codes.push_back(true);
+  for (const bool avx512 : codes) {
+    evaluate_radio(make_radio_model(c, M, 1.0), xyz.data(), power.data(), transmits.data(), shadow.data(),
+                   scratch.data(), sinr.data(), status.data(), avx512);
+    EXPECT_EQ(sinr[lost_link], c.sinr_lost_db);
+    EXPECT_EQ(status[lost_link], LinkStatus::kLost) << "avx512 " << avx512;
+    EXPECT_EQ(sinr[decoded_link], c.sinr_decoded_db);
+    EXPECT_EQ(status[decoded_link], LinkStatus::kDecoded) << "avx512 " << avx512;
+  }
+}
+
 TEST(Radio, ClassesMatchTheAttenuationTable) {
   CommConfig c = testing::paper_config().comm;
   for (const double bandwidth_hz : {2.16e9, 30e9, 200e9}) {
