@@ -10,6 +10,9 @@
 
 namespace isac::sim {
 
+// ln 10 / 10: a power in dB times this is the exponent of its linear value (exp_batch's input).
+inline constexpr double kLn10Over10 = 0.23025850929940458;
+
 // y[i] = std::exp(x[i]) for i < n; y may be x.
 void exp_batch(const double* x, double* y, int n);
 

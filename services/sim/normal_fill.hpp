@@ -12,26 +12,8 @@
 
 namespace isac::sim {
 
-// Finishes Rng::normal()'s draw whose first word `bits` missed the fast path, with the
-// stream's next words from `next_word`: the wedge (its uniform the next word) or, in the base
-// layer, the tail. Returns whether the draw was accepted, its value in `value`; a rejected
-// draw starts over with the next word, as in Rng::normal().
-template <typename NextWord>
-inline bool finish_slow_draw(const ZigguratTables& z, uint64_t bits, NextWord&& next_word, double& value) {
-  const int layer = static_cast<int>(bits & 127);
-  const double u = static_cast<double>(bits >> 11) * 0x1.0p-52 - 1.0;
-  if (layer == 0) {
-    value = Rng::tail_from(next_word, u < 0);
-    return true;
-  }
-  const double x = u * z.x[layer];
-  const double w = static_cast<double>(next_word() >> 11) * 0x1.0p-53;  // Rng::uniform()
-  value = x;
-  return Rng::wedge_accepts(z, layer, x, w);
-}
-
 // Draws as Rng::normal(): xoshiro256** steps here on a copy of the state, the fast path inline,
-// the wedge and the tail by finish_slow_draw on the same words.
+// the wedge and the tail by Rng::finish_slow_draw on the same words.
 // A run of fill_normal calls on one generator: its four words stay in the filler (in
 // registers, where the calls inline) from construction to finish(), which writes them back.
 // The draws are those of Rng::normal(), in call order; the generator must not be used in
@@ -66,14 +48,13 @@ class NormalFiller {
     for (int i = 0; i < n;) {
       const uint64_t bits = next_u64();
       const int layer = static_cast<int>(bits & 127);
-      const double u = static_cast<double>(bits >> 11) * 0x1.0p-52 - 1.0;  // as in Rng::normal()
+      const double u = Rng::signed_unit_of(bits);
       if (std::abs(u) < z_.ratio[layer]) [[likely]] {
         out[i++] = static_cast<T>(u * z_.x[layer]);
         continue;
       }
       double value;
-      const bool accepted = finish_slow_draw(z_, bits, next_u64, value);
-      if (accepted) out[i++] = static_cast<T>(value);
+      if (Rng::finish_slow_draw(z_, layer, u, next_u64, value)) out[i++] = static_cast<T>(value);
     }
     s0_ = s0;
     s1_ = s1;

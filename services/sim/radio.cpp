@@ -77,18 +77,9 @@ RadioModel make_radio_model(const CommConfig& comm, int num_uavs, double min_dis
   return r;
 }
 
-namespace {
-
-// Receivers per block of the interference pass (one AVX-512 register of doubles).
-constexpr int kReceiverBlock = 8;
-// ln 10 / 10: a power in dB times this is the exponent of its value in linear units.
-constexpr double kLn10Over10 = 0.23025850929940458;
-
-}  // namespace
-
 size_t radio_scratch_doubles(int num_uavs) {
   const size_t M = static_cast<size_t>(num_uavs);
-  return M * M + kReceiverBlock * (M + 2 * (M + 1));
+  return M * M + kRadioReceiverBlock * (M + 2 * (M + 1));
 }
 
 namespace {
@@ -96,12 +87,12 @@ namespace {
 // The interference plus noise on every sender's message at receivers j0 .. j0 + lanes - 1, in
 // place of their received powers mw[l * M + j] (0 for silent senders and l = j): for each
 // receiver the same sums in the same order as the pair-class rule of evaluate_radio, eight
-// receivers side by side. slab, prefix and suffix are scratch of kReceiverBlock * M,
-// kReceiverBlock * (M + 1) and kReceiverBlock * (M + 1) doubles. radio_avx512.cpp does the
+// receivers side by side. slab, prefix and suffix are scratch of kRadioReceiverBlock * M,
+// kRadioReceiverBlock * (M + 1) and kRadioReceiverBlock * (M + 1) doubles. radio_avx512.cpp does the
 // same operations on registers.
 void interference_block_portable(const RadioModel& radio, const uint8_t* transmits, int j0, int lanes, double* mw,
                                  double* slab, double* prefix, double* suffix) {
-  constexpr int B = kReceiverBlock;
+  constexpr int B = kRadioReceiverBlock;
   const int M = radio.num_uavs;
   for (int l = 0; l < M; ++l) {
     for (int k = 0; k < B; ++k) slab[l * B + k] = k < lanes ? mw[static_cast<size_t>(l) * M + j0 + k] : 0.0;
@@ -223,8 +214,8 @@ void evaluate_radio(const RadioModel& radio, const double* uav_xyz, const double
   // diagonal's placeholders are on their fast paths.
   double* rx = rx_mw_scratch;
   double* slab = rx + MM;
-  double* prefix = slab + kReceiverBlock * M;
-  double* suffix = prefix + kReceiverBlock * (M + 1);
+  double* prefix = slab + kRadioReceiverBlock * M;
+  double* suffix = prefix + kRadioReceiverBlock * (M + 1);
   // The distances of the pairs j < l, row by row, packed at the front of sinr_db (free until
   // the received powers go there; its diagonal is kept in slab meanwhile), their log10s in one
   // batch, then both ways into rx.
@@ -265,8 +256,8 @@ void evaluate_radio(const RadioModel& radio, const double* uav_xyz, const double
     }
   }
   // Each block of receivers' interference plus noise per sender, in place.
-  for (int j0 = 0; j0 < M; j0 += kReceiverBlock) {
-    const int lanes = std::min(kReceiverBlock, M - j0);
+  for (int j0 = 0; j0 < M; j0 += kRadioReceiverBlock) {
+    const int lanes = std::min(kRadioReceiverBlock, M - j0);
     if (use_avx512) {
       avx512::interference_block(radio, transmits, j0, lanes, rx, slab, prefix, suffix);
     } else {

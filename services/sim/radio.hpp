@@ -54,6 +54,10 @@ struct RadioModel {
 // Builds the tables for `num_uavs` UAVs.
 RadioModel make_radio_model(const CommConfig& comm, int num_uavs, double min_distance_m);
 
+// Receivers whose interference evaluate_radio sums side by side (one AVX-512 register of
+// doubles); radio_scratch_doubles's block.
+inline constexpr int kRadioReceiverBlock = 8;
+
 // Doubles of scratch evaluate_radio needs for `num_uavs` UAVs: M * M received powers, and a
 // block of eight receivers' copy of their powers, prefix and suffix sums (8 (3 M + 2)).
 size_t radio_scratch_doubles(int num_uavs);

@@ -9,14 +9,27 @@
 #include <cstdint>
 #include <limits>
 
+#include "services/sim/fast_math.hpp"
 #include "services/sim/radio.hpp"
 
 namespace isac::sim::avx512 {
 
+namespace {
+
+// Lanes j0 .. j0 + 7 that are below M and not the diagonal entry `own`.
+inline __mmask8 links_mask(int j0, int M, int own) {
+  const int lanes = M - j0;
+  __mmask8 m = static_cast<__mmask8>(lanes >= 8 ? 0xFF : (1u << lanes) - 1);
+  if (own >= j0 && own < j0 + 8) m = static_cast<__mmask8>(m & ~(1u << (own - j0)));
+  return m;
+}
+
+}  // namespace
+
 // interference_block_portable (radio.cpp) on registers: lanes are the receivers j0 .. j0 + 7.
 void interference_block(const RadioModel& radio, const uint8_t* transmits, int j0, int lanes, double* mw, double* slab,
                         double* prefix, double* suffix) {
-  constexpr int B = 8;
+  constexpr int B = kRadioReceiverBlock;
   const int M = radio.num_uavs;
   const __mmask8 live = static_cast<__mmask8>(lanes >= B ? 0xFF : (1u << lanes) - 1);
   // The block's powers, copied to a contiguous slab, and their prefix sums on the way.
@@ -67,22 +80,9 @@ void interference_block(const RadioModel& radio, const uint8_t* transmits, int j
   }
 }
 
-namespace {
-
-// Lanes j0 .. j0 + 7 that are below M and not the diagonal entry `own`.
-inline __mmask8 links_mask(int j0, int M, int own) {
-  const int lanes = M - j0;
-  __mmask8 m = static_cast<__mmask8>(lanes >= 8 ? 0xFF : (1u << lanes) - 1);
-  if (own >= j0 && own < j0 + 8) m = static_cast<__mmask8>(m & ~(1u << (own - j0)));
-  return m;
-}
-
-}  // namespace
-
 // received_dbm_portable (radio.cpp) on registers.
 void received_dbm(const RadioModel& radio, const double* tx_power_dbm, const double* shadowing_db, double* rx,
                   double* sinr_db) {
-  constexpr double kLn10Over10 = 0.23025850929940458;  // radio.cpp's
   const int M = radio.num_uavs;
   const CommConfig& comm = radio.comm;
   const double gains_dbi = 2 * comm.antenna_gain_dbi;

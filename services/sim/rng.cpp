@@ -3,14 +3,13 @@
 namespace isac::sim {
 
 namespace {
-constexpr double kZigR = kZigguratEdge;
 constexpr double kZigV = 9.91256303526217e-3;
 }  // namespace
 
 ZigguratTables::ZigguratTables() {
-  const double f = std::exp(-0.5 * kZigR * kZigR);
+  const double f = std::exp(-0.5 * kZigguratEdge * kZigguratEdge);
   x[0] = kZigV / f;
-  x[1] = kZigR;
+  x[1] = kZigguratEdge;
   x[128] = 0;
   // Layer edges: x[i] = sqrt(-2 ln(V / x[i-1] + exp(-x[i-1]^2 / 2))).
   for (int i = 2; i < 128; ++i) {

@@ -66,8 +66,13 @@ class Rng {
     return result;
   }
 
+  // The uniform in [0, 1) that a 64-bit word gives (its top 53 bits).
+  static double unit_of(uint64_t bits) { return static_cast<double>(bits >> 11) * 0x1.0p-53; }
+  // The ziggurat's uniform in [-1, 1) of a word (its top 53 bits; the low 7 pick the layer).
+  static double signed_unit_of(uint64_t bits) { return static_cast<double>(bits >> 11) * 0x1.0p-52 - 1.0; }
+
   // Uniform in [0, 1).
-  double uniform() { return static_cast<double>(next_u64() >> 11) * 0x1.0p-53; }
+  double uniform() { return unit_of(next_u64()); }
   // Uniform in [lo, hi).
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
   // Uniform integer in [0, n).
@@ -78,12 +83,29 @@ class Rng {
     for (;;) {
       const uint64_t bits = next_u64();
       const int layer = static_cast<int>(bits & 127);
-      const double u = static_cast<double>(bits >> 11) * 0x1.0p-52 - 1.0;  // [-1, 1)
+      const double u = signed_unit_of(bits);
       if (std::abs(u) < z.ratio[layer]) return u * z.x[layer];
-      if (layer == 0) return tail(u < 0);
-      const double x = u * z.x[layer];
-      if (wedge_accepts(z, layer, x, uniform())) return x;
+      double value;
+      if (finish_slow_draw(
+              z, layer, u, [this] { return next_u64(); }, value))
+        return value;
     }
+  }
+
+  // normal()'s draw past a word (layer, u) that missed the fast path, with the stream's next
+  // words from `next_word` (a callable giving the next 64 bits; NormalFiller passes its own):
+  // the tail in the base layer, else the wedge with the next word as its uniform. Returns
+  // whether the draw was accepted, its value in `value`; a rejected draw starts over with the
+  // next word.
+  template <typename NextWord>
+  static bool finish_slow_draw(const ZigguratTables& z, int layer, double u, NextWord&& next_word, double& value) {
+    if (layer == 0) {
+      value = tail(next_word, u < 0);
+      return true;
+    }
+    const double x = u * z.x[layer];
+    value = x;
+    return wedge_accepts(z, layer, x, unit_of(next_word()));
   }
 
   // The ziggurat's wedge test for x in layer `layer` (>= 1) and a uniform draw w:
@@ -110,29 +132,6 @@ class Rng {
     const double f1 = std::exp(a1);
     return f1 + w * (f0 - f1) < 1.0;
   }
-  // Draw from the normal tail beyond the ziggurat's base layer (normal()'s layer 0 past its
-  // fast test).
-  double tail(bool negative) {
-    return tail_from([this] { return next_u64(); }, negative);
-  }
-  // The same draw with the words of `next_word` (a callable giving the stream's next 64 bits),
-  // for NormalFiller, which holds the stream's state itself.
-  template <typename NextWord>
-  static double tail_from(NextWord&& next_word, bool negative) {
-    const auto uniform_positive = [&] {
-      double u = 0;
-      while (u <= 0) u = static_cast<double>(next_word() >> 11) * 0x1.0p-53;
-      return u;
-    };
-    double x, y;
-    do {
-      const double u1 = uniform_positive();
-      const double u2 = uniform_positive();
-      x = -std::log(u1) / kZigguratEdge;
-      y = -std::log(u2);
-    } while (y + y < x * x);
-    return negative ? -kZigguratEdge - x : kZigguratEdge + x;
-  }
   // Normal with the given mean and standard deviation.
   double normal(double mean, double std) { return mean + std * normal(); }
 
@@ -143,6 +142,23 @@ class Rng {
 
  private:
   static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+  // A draw from the normal tail beyond the base layer's edge, with the words of `next_word`.
+  template <typename NextWord>
+  static double tail(NextWord&& next_word, bool negative) {
+    const auto unit_above_zero = [&] {
+      double u = 0;
+      while (u <= 0) u = unit_of(next_word());
+      return u;
+    };
+    double x, y;
+    do {
+      const double u1 = unit_above_zero();
+      const double u2 = unit_above_zero();
+      x = -std::log(u1) / kZigguratEdge;
+      y = -std::log(u2);
+    } while (y + y < x * x);
+    return negative ? -kZigguratEdge - x : kZigguratEdge + x;
+  }
   std::array<uint64_t, 4> s_{};
 };
 

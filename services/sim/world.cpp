@@ -18,8 +18,6 @@ namespace isac::sim {
 
 namespace {
 
-constexpr double kLn10Over10 = 0.23025850929940458;
-
 double db_to_lin(double db) { return std::exp(db * kLn10Over10); }
 
 size_t idx(int a, int n, int b) { return static_cast<size_t>(a) * n + b; }
