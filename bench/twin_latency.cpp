@@ -42,12 +42,16 @@ namespace {
 // Starts an agent process (output to `log`); returns its pid.
 // The --security PKI folder ("" = security off).
 std::string security_pki;
+// --shm: the twin and the agents add Fast DDS's shared-memory transport (off by default:
+// docs/twin.md, "Transport").
+bool shared_memory = false;
 
 pid_t spawn_agent(std::vector<std::string> args, const std::string& log) {
   if (!security_pki.empty()) {
     args.push_back("--security");
     args.push_back(security_pki + "/agent");
   }
+  if (shared_memory) args.push_back("--shm");
   return isac::test_support::spawn_process(ISAC_AGENT_EXE, args, "/dev/null", log, /*append=*/true);
 }
 
@@ -115,6 +119,7 @@ nlohmann::json measure(const nlohmann::json& base, int agents, int uavs, int ste
   o.deadline_ms = 10000;
   o.join_timeout_ms = 120000;
   o.batched_samples = batched;
+  o.shared_memory = shared_memory;
   isac::twin::Twin twin(model, o);
   std::vector<pid_t> pids;
   // A policy name ending in ".pt" is a checkpoint: the learned swarm's inference is timed.
@@ -171,6 +176,7 @@ nlohmann::json measure(const nlohmann::json& base, int agents, int uavs, int ste
           {"uav_ranges", ranges},
           {"policy", policy},
           {"batched_samples", batched},
+          {"shared_memory", shared_memory},
           {"steps_measured", lat.count()},
           {"p50_ms", lat.quantile_ms(0.5)},
           {"p90_ms", lat.quantile_ms(0.9)},
@@ -217,11 +223,11 @@ int main(int argc, char** argv) {
   isac::dds::StopSignal signals([&forward](int) { forward.stop(); });
   const char* const usage =
       "twin_latency [--agents 5,20,50] [--uavs-per-agent K | --uavs 20,50,100] [--steps N]\n"
-      "             [--policy NAME|CHECKPOINT.pt] [--config FILE] [--security PKI] [--batched] [--json]";
+      "             [--policy NAME|CHECKPOINT.pt] [--config FILE] [--security PKI] [--batched] [--shm] [--json]";
   return isac::cli::run_with_exit_codes("twin_latency", usage, [&] {
     isac::cli::Args args(argc, argv, 1,
                          {"--config", "--policy", "--agents", "--steps", "--uavs-per-agent", "--uavs", "--security"},
-                         {"--json", "--batched"});
+                         {"--json", "--batched", "--shm"});
     const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
     const std::string list = args.text_or("--agents", "5,20,50");
     const int per_agent = static_cast<int>(args.integer_or("--uavs-per-agent", 1, 1, 100));
@@ -234,6 +240,7 @@ int main(int argc, char** argv) {
     const bool batched = args.has("--batched");
     // DDS Security: a folder of scripts/make-dds-pki (the twin uses PKI/twin, agents PKI/agent).
     security_pki = args.text_or("--security", "");
+    shared_memory = args.has("--shm");
     args.finish();
     if (!security_pki.empty()) isac::dds::set_security_dir(security_pki + "/twin");
     if (!policy.ends_with(".pt") && !isac::scripted::is_scripted_policy(policy))
@@ -277,11 +284,15 @@ int main(int argc, char** argv) {
             "%3d agent processes (%3d UAVs, %s%s): step latency p50 %.3f ms  p90 %.3f ms  p99 %.3f ms  max %.3f ms"
             "  (%d steps; twin writes observations %.3f ms, world step %.3f ms p50; CPU per step: twin %.2f ms,"
             " agents %.2f ms; decision %.3f ms per agent; missed %llu)\n",
-            agents, uavs, policy.c_str(), batched ? ", batched" : "", row["p50_ms"].get<double>(),
-            row["p90_ms"].get<double>(), row["p99_ms"].get<double>(), row["max_ms"].get<double>(),
-            row["steps_measured"].get<int>(), row["publish_observations_p50_ms"].get<double>(),
-            row["world_step_p50_ms"].get<double>(), row["twin_cpu_ms_per_step"].get<double>(),
-            row["agents_cpu_ms_per_step"].get<double>(), row["agent_decision_ms_per_step"].get<double>(),
+            agents, uavs, policy.c_str(),
+            batched         ? ", batched"
+            : shared_memory ? ", shm"
+                            : "",
+            row["p50_ms"].get<double>(), row["p90_ms"].get<double>(), row["p99_ms"].get<double>(),
+            row["max_ms"].get<double>(), row["steps_measured"].get<int>(),
+            row["publish_observations_p50_ms"].get<double>(), row["world_step_p50_ms"].get<double>(),
+            row["twin_cpu_ms_per_step"].get<double>(), row["agents_cpu_ms_per_step"].get<double>(),
+            row["agent_decision_ms_per_step"].get<double>(),
             static_cast<unsigned long long>(row["missed_actions"].get<uint64_t>()));
         std::fflush(stdout);
       }

@@ -8,10 +8,10 @@
 // sim::agent_seed(seed, episode, uav), so a DDS episode equals the in-process one; a twin
 // that restarts is a new run and is served the same way. It serves one run at a time: an
 // observation of another run (a second twin on the domain) is counted and ignored until the
-// served run has finished (RUN_FINISHED) or been silent for 3 s (a killed twin). It publishes its state on
-// isac/agent_status and says, once per run, what it cannot serve: UAV ids the scenario does
-// not have, a policy that does not fit the scenario (refused), a UAV the twin keeps for
-// another agent (an isac/episode SECOND_WRITER event naming this agent: it stops serving it).
+// served run is over (RunTracker: finished, stopping, gone, or silent for 3 s while not paused). It publishes its state
+// on isac/agent_status and says, once per run, what it cannot serve: UAV ids the scenario does not have, a policy that
+// does not fit the scenario (refused), a UAV the twin keeps for another agent (an isac/episode SECOND_WRITER event
+// naming this agent: it stops serving it).
 #pragma once
 
 #include <cstdint>
@@ -38,6 +38,8 @@ struct AgentOptions {
   bool statistics = false;
   // Return from run() once the first served run has finished (RUN_FINISHED).
   bool once = false;
+  // Fast DDS's shared-memory transport beside UDP (dds::ParticipantOptions::shared_memory).
+  bool shared_memory = false;
 };
 
 // What an agent has done so far.
@@ -59,10 +61,6 @@ struct AgentCounters {
   uint64_t stale_observations = 0;
   // DDS faults (incompatible QoS, lost and rejected samples).
   uint64_t dds_faults = 0;
-  // Times the DDS participant was reopened for a new twin (see Agent::run).
-  uint64_t reopened = 0;
-  // Times it was reopened because a matched twin stayed silent for 5 s (see Agent::run).
-  uint64_t reopened_silent = 0;
   // Observations of another run ignored while the served run was live (another twin).
   uint64_t foreign_observations = 0;
   // Runs in which a given UAV was not served (not in the scenario, refused, or kept by the
@@ -78,12 +76,9 @@ class Agent {
   Agent(const Agent&) = delete;
   Agent& operator=(const Agent&) = delete;
 
-  // Serves until stop() (or, with `once`, until the first run it served has finished). When
-  // observations come from a twin participant other than the ones served so far (a twin
-  // restarted), the agent reopens its DDS participant first (Fast DDS 2.9 shared-memory ports
-  // of a killed peer can otherwise swallow what it sends to the restarted one); it also
-  // reopens it when a matched twin has sent nothing for 5 s (a port left unusable by a twin
-  // killed mid-write; a paused twin costs one reopen per 5 s).
+  // Serves until stop() (or, with `once`, until the first run it served has finished), with
+  // the one DDS participant made by the constructor: a restarted twin, a new run or a pause
+  // of any length needs no new one (UDP on loopback keeps no state of a dead peer).
   void run();
   // Makes run() return; callable from any thread.
   void stop();

@@ -23,7 +23,7 @@ namespace {
 const std::string kUsage = "isac-agent (--policy " + isac::scripted::scripted_policy_choices() +
                            " | --checkpoint FILE) --uav ID|LOW-HIGH[,...] [--domain N]\n"
                            "           [--actions sampled|argmax] [--config FILE] [--security DIR] [--once]\n"
-                           "           [--statistics] [--verbose]";
+                           "           [--statistics] [--shm] [--verbose]";
 
 int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forward) {
 #ifdef ISAC_AGENT_WITH_POLICY
@@ -32,7 +32,7 @@ int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forwa
 #endif
   isac::cli::Args args(argc, argv, 1,
                        {"--policy", "--checkpoint", "--domain", "--uav", "--config", "--security", "--actions"},
-                       {"--once", "--statistics", "--verbose"});
+                       {"--once", "--statistics", "--verbose", "--shm"});
   isac::uav::AgentOptions o;
   o.backend.policy = args.text_or("--policy", "");
   o.backend.checkpoint = args.text_or("--checkpoint", "");
@@ -42,6 +42,7 @@ int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forwa
   o.config_path = args.text_or("--config", "");
   o.once = args.has("--once");
   o.statistics = args.has("--statistics");
+  o.shared_memory = args.has("--shm");
   const bool verbose = args.has("--verbose");
   const std::string security = args.text_or("--security", "");
   args.finish();
@@ -78,11 +79,9 @@ int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forwa
   isac::dds::log_line("answered " + std::to_string(c.answered) + " steps, " + std::to_string(c.resets) +
                       " episode starts, " + std::to_string(c.runs) + " run(s); rejected " +
                       std::to_string(c.rejected_observations) + ", stale " + std::to_string(c.stale_observations) +
-                      " observations; " + std::to_string(c.dds_faults) + " DDS faults; participant reopened " +
-                      std::to_string(c.reopened) + " time(s), " + std::to_string(c.reopened_silent) +
-                      " more after silence; " + std::to_string(c.foreign_observations) +
-                      " observations of other runs ignored; " + std::to_string(c.batches) +
-                      " decision batch(es) (one per step with all served UAVs in), " +
+                      " observations; " + std::to_string(c.dds_faults) + " DDS faults; " +
+                      std::to_string(c.foreign_observations) + " observations of other runs ignored; " +
+                      std::to_string(c.batches) + " decision batch(es) (one per step with all served UAVs in), " +
                       std::to_string(c.batches > 0 ? c.decide_ns / 1000 / c.batches : 0) + " us per batch");
   // With --once, a run in which a given UAV went unserved is a failure.
   return o.once && c.unserved_runs > 0 ? 1 : 0;

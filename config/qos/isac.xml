@@ -9,8 +9,11 @@
   costs no ACKNACK per sample), NACKs answered at once; a lost sample is repaired within about
   one heartbeat period, well inside the step deadline.
 
-  Transport: builtin transports OFF; UDPv4 whitelisted to 127.0.0.1 plus shared memory, so no
-  DDS traffic leaves this machine. A deployment that needs other interfaces copies this file,
+  Transport: builtin transports OFF; UDPv4 whitelisted to 127.0.0.1, so no DDS traffic leaves
+  this machine. No shared memory: Fast DDS 2.9.1's shared-memory sender keeps its mapping of a
+  peer's port segment when the peer restarts on the same port and recreates it, and then every
+  sample to the restarted peer is lost (docs/twin.md, "Transport"; the descriptor isac_shm is
+  kept below for a deployment that wants it anyway and restarts nothing). A deployment that needs other interfaces copies this file,
   changes the whitelist and sets ISAC_DDS_ALLOW_NETWORK=1 (otherwise the programs refuse a
   profile that is not loopback-only and fall back to the loopback default).
 -->
@@ -34,7 +37,6 @@
       <rtps>
         <userTransports>
           <transport_id>isac_udp_loopback</transport_id>
-          <transport_id>isac_shm</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
         <!-- A participant silent for 3 s is dropped (Fast DDS default: 20 s). A restarted agent
@@ -387,6 +389,48 @@
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="isac_answer_batch_reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>1024</max_samples>
+          <max_instances>1024</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <times>
+        <heartbeatResponseDelay><sec>0</sec><nanosec>0</nanosec></heartbeatResponseDelay>
+      </times>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- isac/twin_mode, keyed by run: the twin's mode (running, paused, stopping), the last
+         sample per run, durable so that agents and monitors that join late read it; a live
+         twin's sample is its claim on the domain. -->
+    <data_writer profile_name="isac_twin_mode_writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>1024</max_samples>
+          <max_instances>1024</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <disable_heartbeat_piggyback>true</disable_heartbeat_piggyback>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+        <nackResponseDelay><sec>0</sec><nanosec>0</nanosec></nackResponseDelay>
+      </times>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="isac_twin_mode_reader">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
         <resourceLimitsQos>

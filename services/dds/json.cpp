@@ -106,6 +106,23 @@ json to_json(const isac::msg::EpisodeEvent& e) {
   return j;
 }
 
+const char* twin_mode_name(isac::msg::TwinModeKind mode) {
+  switch (mode) {
+    case isac::msg::TWIN_RUNNING:
+      return "running";
+    case isac::msg::TWIN_PAUSED:
+      return "paused";
+    case isac::msg::TWIN_STOPPING:
+      return "stopping";
+  }
+  return "?";
+}
+
+json to_json(const isac::msg::TwinMode& m) {
+  return {{"run_id", m.run_id()}, {"mode", twin_mode_name(m.mode())}, {"episode", m.episode()}, {"step", m.step()},
+          {"pid", m.pid()},       {"participant", m.participant()}};
+}
+
 const char* agent_state_name(isac::msg::AgentState state) {
   switch (state) {
     case isac::msg::AGENT_WAITING:

@@ -24,6 +24,11 @@ const char* agent_state_name(isac::msg::AgentState state);
 // An agent status sample (isac/agent_status) as JSON.
 nlohmann::json to_json(const isac::msg::AgentStatus& status);
 
+// Name of a twin mode ("running", "paused", "stopping").
+const char* twin_mode_name(isac::msg::TwinModeKind mode);
+// A twin mode sample (isac/twin_mode) as JSON.
+nlohmann::json to_json(const isac::msg::TwinMode& mode);
+
 // Name of an episode event kind ("episode_started", "episode_finished", "run_finished").
 const char* kind_name(isac::msg::EpisodeEventKind kind);
 

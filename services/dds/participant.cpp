@@ -1,11 +1,8 @@
 #include "services/dds/participant.hpp"
 
-#include <unistd.h>
-
 #include <cstdlib>
 #include <cstring>
 #include <memory>
-#include <random>
 #include <sstream>
 #include <stdexcept>
 
@@ -58,6 +55,8 @@ fdds::TypeSupport type_of(Channel channel) {
       return fdds::TypeSupport(new isac::msg::ObservationBatchPubSubType());
     case Channel::kAnswerBatch:
       return fdds::TypeSupport(new isac::msg::AnswerBatchPubSubType());
+    case Channel::kTwinMode:
+      return fdds::TypeSupport(new isac::msg::TwinModePubSubType());
   }
   throw std::logic_error("type_of: unknown channel");
 }
@@ -66,6 +65,24 @@ fdds::TypeSupport type_of(Channel channel) {
 std::string denied_hint() {
   const std::string dir = security_dir();
   return dir.empty() ? "" : " (DDS Security: the permissions of " + dir + " do not allow it?)";
+}
+
+// Adds a shared-memory transport of at least `segment_bytes` (0: the transport's default)
+// unless `qos` has one already, which then grows to that size.
+void add_shared_memory(fdds::DomainParticipantQos& qos, uint32_t segment_bytes) {
+  for (auto& t : qos.transport().user_transports) {
+    auto shm = std::dynamic_pointer_cast<frtps::SharedMemTransportDescriptor>(t);
+    if (!shm) continue;
+    if (shm->segment_size() < segment_bytes) {
+      auto larger = std::make_shared<frtps::SharedMemTransportDescriptor>(*shm);
+      larger->segment_size(segment_bytes);
+      t = larger;
+    }
+    return;
+  }
+  auto shm = std::make_shared<frtps::SharedMemTransportDescriptor>();
+  if (segment_bytes > shm->segment_size()) shm->segment_size(segment_bytes);
+  qos.transport().user_transports.push_back(shm);
 }
 
 bool network_allowed() {
@@ -83,7 +100,6 @@ fdds::DomainParticipantQos default_participant_qos(const std::string& name) {
   auto udp = std::make_shared<frtps::UDPv4TransportDescriptor>();
   udp->interfaceWhiteList = {"127.0.0.1"};
   qos.transport().user_transports.push_back(udp);
-  qos.transport().user_transports.push_back(std::make_shared<frtps::SharedMemTransportDescriptor>());
   // Dead peers are dropped after 3 s (config/qos/isac.xml says why).
   qos.wire_protocol().builtin.discovery_config.leaseDuration = eprosima::fastrtps::Duration_t(3, 0);
   qos.wire_protocol().builtin.discovery_config.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(1, 0);
@@ -199,28 +215,10 @@ Participant::Participant(const ParticipantOptions& options) {
   registerisacTypes();
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   auto qos = participant_qos(options.name, options.statistics);
-  if (options.shm_segment_bytes > 0) {
-    for (auto& t : qos.transport().user_transports) {
-      auto shm = std::dynamic_pointer_cast<frtps::SharedMemTransportDescriptor>(t);
-      if (!shm || shm->segment_size() >= options.shm_segment_bytes) continue;
-      auto larger = std::make_shared<frtps::SharedMemTransportDescriptor>(*shm);
-      larger->segment_size(options.shm_segment_bytes);
-      t = larger;
-    }
-  }
-  if (options.fresh_participant_id) {
-    // Not a model draw: a transport port choice, so not from the seeded generators.
-    static std::mt19937 rng(std::random_device{}() ^ static_cast<uint32_t>(::getpid()));
-    std::uniform_int_distribution<int> pick(kFirstFreshParticipantId, kLastFreshParticipantId);
-    qos.wire_protocol().participant_id = pick(rng);
-  }
+  if (options.shared_memory) add_shared_memory(qos, options.shm_segment_bytes);
   discovery_client_ = qos.wire_protocol().builtin.discovery_config.discoveryProtocol ==
                       eprosima::fastrtps::rtps::DiscoveryProtocol::CLIENT;
   participant_ = factory->create_participant(options.domain, qos);
-  if (!participant_ && options.fresh_participant_id) {
-    qos.wire_protocol().participant_id = -1;  // fall back to Fast DDS's choice
-    participant_ = factory->create_participant(options.domain, qos);
-  }
   if (!participant_) throw std::runtime_error("Fast DDS refused to create the participant");
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);

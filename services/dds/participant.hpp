@@ -1,6 +1,6 @@
 // Participant: the one DomainParticipant of an isac program, on this machine only unless a
 // deployment deliberately says otherwise. The default transport configuration turns the
-// builtin transports off and uses UDPv4 whitelisted to 127.0.0.1 plus shared memory, set
+// builtin transports off and uses UDPv4 whitelisted to 127.0.0.1 (no shared memory), set
 // here in code and identically in config/qos/isac.xml (profile "isac_participant"), with a
 // 3 s participant lease so that a killed peer is dropped quickly (see there). A loaded
 // profile that would open other interfaces is refused (the loopback default is used instead)
@@ -35,7 +35,7 @@ inline constexpr int kMaxDomainId = 232;
 // The statistics topics enabled by ParticipantOptions::statistics (what Fast DDS Monitor reads).
 extern const char* const kStatisticsTopics;
 
-// The code default participant QoS: builtin transports off, UDPv4 on 127.0.0.1 + shared memory.
+// The code default participant QoS: builtin transports off, UDPv4 on 127.0.0.1 only.
 eprosima::fastdds::dds::DomainParticipantQos default_participant_qos(const std::string& name);
 
 // Whether `qos` keeps all traffic on this machine (builtin transports off, only UDPv4 with a
@@ -85,22 +85,16 @@ struct ParticipantOptions {
   std::string name = "isac";
   // Enable the Fast DDS statistics DataWriters (kStatisticsTopics).
   bool statistics = false;
-  // Take a random participant id in [kFirstFreshParticipantId, kLastFreshParticipantId]
-  // instead of Fast DDS's lowest free one. A process restarted after a SIGKILL then does not
-  // reuse the dead one's id, and so not its shared-memory port, whose segment it would
-  // recreate while the peers keep writing into their old mapping (Fast DDS 2.9.1,
-  // eProsima/Fast-DDS#5053): the twin and the agents use it.
-  bool fresh_participant_id = false;
-  // Shared-memory segment this participant's samples are written into, at least (bytes; 0 =
-  // the transport's, Fast DDS's 512 KiB unless a profile says otherwise). A burst that does
-  // not fit is dropped there and repaired by the next heartbeat (100 ms): the twin sizes it
-  // for one step's observations and state (measured at M = 100: 88 ms steps with 512 KiB).
+  // Add Fast DDS's shared-memory transport beside UDPv4 on loopback. Off by default: Fast DDS
+  // 2.9.1's shared-memory sender keeps its mapping of a peer's port segment, and a peer
+  // restarted on the same port recreates that segment, so every later sample goes into the
+  // dead mapping (eProsima/Fast-DDS#5053; docs/twin.md, "Transport"). UDP on loopback has no
+  // such state: a restarted process is heard from its first sample.
+  bool shared_memory = false;
+  // With shared_memory: the segment this participant's samples are written into, at least
+  // (bytes; 0 = the transport's, Fast DDS's 512 KiB).
   uint32_t shm_segment_bytes = 0;
 };
-
-// The range of fresh participant ids: every port of an id up to 119 stays in its domain's
-// block of 250 (7400 + 250 d + 10 + 2 id + 1 < 7400 + 250 (d + 1)).
-constexpr int kFirstFreshParticipantId = 8, kLastFreshParticipantId = 119;
 
 // A participant's GUID prefix (12 bytes) as text, "01.0f.a2...." (how logs name agents).
 std::string guid_prefix_text(const std::array<uint8_t, 12>& prefix);

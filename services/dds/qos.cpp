@@ -23,6 +23,7 @@ const ChannelSpec kSpecs[kNumChannels] = {
     {"isac/policy", "isac_policy", true, true, 1, false},
     {"isac/observation_batch", "isac_observation_batch", true, true, 1, false},
     {"isac/answer_batch", "isac_answer_batch", true, true, 1, true},
+    {"isac/twin_mode", "isac_twin_mode", true, true, 1, true},
 };
 
 template <class Qos>

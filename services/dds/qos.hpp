@@ -27,11 +27,13 @@ enum class Channel {
   kPolicy,
   // Batched samples (isac-twin --batched): every UAV's observation of a step, one agent's answers.
   kObservationBatch,
-  kAnswerBatch
+  kAnswerBatch,
+  // The twin's mode per run (running, paused, stopping): durable, keyed by run.
+  kTwinMode
 };
 
 // Number of channels.
-inline constexpr int kNumChannels = 11;
+inline constexpr int kNumChannels = 12;
 
 // What a channel promises: topic name, reliability, durability and history depth.
 struct ChannelSpec {

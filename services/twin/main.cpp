@@ -6,11 +6,14 @@
 // then kept in the store --data DIR (default runs/twin), so they outlive a restart, and
 // training and evaluation jobs run as `isac` child processes (services/jobs; on a clean stop
 // their children get SIGTERM and the jobs stay running in the store, so a restart resumes them).
-// docs/twin.md describes the contract.
+// docs/twin.md describes the contract. This file is wiring: the options (defaults from
+// twin::TwinOptions), the HTTP side, and the loop over runs.
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "services/api/event_hub.hpp"
 #include "services/api/server.hpp"
@@ -33,12 +36,8 @@
 
 namespace {
 
-const char* const kUsage =
-    "isac-twin [--config FILE] [--domain N] [--seed S] [--episodes N] [--deadline-ms D] [--realtime]\n"
-    "          [--join-timeout-ms T] [--resend-ms T] [--label NAME] [--discovery-ms T] [--statistics]\n"
-    "          [--batched] [--http HOST:PORT] [--api-token-file FILE] [--data DIR] [--models DIR] [--web DIR] "
-    "[--paused]\n"
-    "          [--security DIR] [--verbose]";
+// The folder of the host-wide domain locks (twin::DomainLock) when --lock-dir is not given.
+const char* const kDefaultLockDir = "/tmp";
 
 // The dashboard bundle --web serves by default: the checkout's web/dist (the build's bundle).
 #ifndef ISAC_WEB_DIST_DIR
@@ -48,6 +47,27 @@ const char* const kDefaultWebDir = ISAC_WEB_DIST_DIR;
 
 // The data folder with --http when --data is not given.
 const char* const kDefaultDataDir = "runs/twin";
+
+// The usage text, with the defaults of TwinOptions (the one place they are written).
+std::string usage() {
+  const isac::twin::TwinOptions d;
+  const auto n = [](auto v) { return std::to_string(v); };
+  return "isac-twin [--config FILE] [--domain N (" + n(d.domain) + ")] [--seed S (" + n(d.seed) +
+         ")] [--episodes N (0: until stopped)]\n"
+         "          [--deadline-ms D (" +
+         n(d.deadline_ms) + ")] [--join-timeout-ms T (" + n(d.join_timeout_ms) + ")] [--resend-ms T (" +
+         n(d.resend_ms) +
+         ")] [--realtime]\n"
+         "          [--label NAME (" +
+         d.label + ")] [--discovery-ms T (" + n(d.discovery_ms) +
+         "; 0: no one-twin-per-domain check)] [--lock-dir DIR (" + kDefaultLockDir +
+         ")]\n"
+         "          [--statistics] [--batched] [--shm] [--http HOST:PORT] [--api-token-file FILE] [--data DIR (" +
+         kDefaultDataDir +
+         ")]\n"
+         "          [--models DIR (models)] [--web DIR] [--paused] [--security DIR] [--verbose]\n" +
+         isac::cli::kDefaultConfigHelp + ".";
+}
 
 // Splits "HOST:PORT" (port 0 = a free one); throws a UsageError naming the option.
 isac::api::ApiOptions http_options(const std::string& text) {
@@ -65,144 +85,171 @@ isac::api::ApiOptions http_options(const std::string& text) {
   return o;
 }
 
-int run(int argc, char** argv, const isac::dds::StopSignal& signals,
-        isac::dds::StopForwarder<isac::twin::Twin>& forward) {
+// Everything the command line says: the twin's options and the program's own.
+struct ProgramOptions {
+  isac::twin::TwinOptions twin;
+  std::string config_path, http, token_file, data_dir, models_arg, security, web_arg;
+  bool data_given = false, verbose = false;
+};
+
+// Reads the command line (defaults from TwinOptions); throws a UsageError naming a bad option.
+ProgramOptions parse_options(int argc, char** argv) {
   isac::cli::Args args(
       argc, argv, 1,
       {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms", "--resend-ms", "--label",
-       "--discovery-ms", "--http", "--api-token-file", "--data", "--models", "--security", "--web"},
-      {"--realtime", "--statistics", "--verbose", "--paused", "--batched"});
-  isac::twin::TwinOptions o;
-  const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
-  o.domain = static_cast<int>(args.integer_or("--domain", 0, 0, isac::dds::kMaxDomainId));
-  o.seed = static_cast<uint64_t>(args.integer_or("--seed", 1, 0, 9223372036854775807L));
-  o.episodes = args.integer_or("--episodes", 0, 0, 1000000);
-  o.deadline_ms = static_cast<int>(args.integer_or("--deadline-ms", 200, 1, 3600000));
-  o.join_timeout_ms = static_cast<int>(args.integer_or("--join-timeout-ms", 10000, 0, 3600000));
-  o.resend_ms = static_cast<int>(args.integer_or("--resend-ms", 250, 0, 3600000));
-  o.discovery_ms = static_cast<int>(args.integer_or("--discovery-ms", 1000, 0, 60000));
+       "--discovery-ms", "--http", "--api-token-file", "--data", "--models", "--security", "--web", "--lock-dir"},
+      {"--realtime", "--statistics", "--verbose", "--paused", "--batched", "--shm"});
+  ProgramOptions p;
+  isac::twin::TwinOptions& o = p.twin;
+  const isac::twin::TwinOptions d;
+  p.config_path = args.text_or("--config", isac::cli::default_config_path());
+  o.domain = static_cast<int>(args.integer_or("--domain", d.domain, 0, isac::dds::kMaxDomainId));
+  o.seed = static_cast<uint64_t>(args.integer_or("--seed", static_cast<long>(d.seed), 0, 9223372036854775807L));
+  o.episodes = args.integer_or("--episodes", d.episodes, 0, 1000000);
+  o.deadline_ms = static_cast<int>(args.integer_or("--deadline-ms", d.deadline_ms, 1, 3600000));
+  o.join_timeout_ms = static_cast<int>(args.integer_or("--join-timeout-ms", d.join_timeout_ms, 0, 3600000));
+  o.resend_ms = static_cast<int>(args.integer_or("--resend-ms", d.resend_ms, 0, 3600000));
+  o.discovery_ms = static_cast<int>(args.integer_or("--discovery-ms", d.discovery_ms, 0, 60000));
   o.realtime = args.has("--realtime");
   o.statistics = args.has("--statistics");
   o.batched_samples = args.has("--batched");
   o.start_paused = args.has("--paused");
-  const bool verbose = args.has("--verbose");
-  const std::string label = args.text_or("--label", "dds");
-  const std::string http = args.text_or("--http", "");
-  const std::string token_file = args.text_or("--api-token-file", "");
+  o.shared_memory = args.has("--shm");
+  o.lock_dir = args.text_or("--lock-dir", kDefaultLockDir);
+  o.label = args.text_or("--label", d.label);
+  p.verbose = args.has("--verbose");
+  p.http = args.text_or("--http", "");
+  p.token_file = args.text_or("--api-token-file", "");
   const std::string data_arg = args.text_or("--data", "");
-  const bool data_given = !data_arg.empty();
-  const std::string data_dir = data_given ? data_arg : kDefaultDataDir;
-  const std::string models_arg = args.text_or("--models", "");
-  const std::string security = args.text_or("--security", "");
-  const std::string web_arg = args.text_or("--web", "");
-  o.label = label;
+  p.data_given = !data_arg.empty();
+  p.data_dir = p.data_given ? data_arg : kDefaultDataDir;
+  p.models_arg = args.text_or("--models", "");
+  p.security = args.text_or("--security", "");
+  p.web_arg = args.text_or("--web", "");
   args.finish();
-  isac::dds::set_log_identity("isac-twin", verbose);
-  // DDS Security from the identity folder (or $ISAC_DDS_SECURITY); a missing file is named.
-  if (!security.empty()) isac::dds::set_security_dir(security);
-  if (http.empty() && (o.start_paused || !token_file.empty())) {
+  if (p.http.empty() && (o.start_paused || !p.token_file.empty())) {
     throw isac::cli::UsageError(std::string(o.start_paused ? "--paused" : "--api-token-file") +
                                 ": needs --http (nothing else can start or authorize the twin)");
   }
-  if (http.empty() && !models_arg.empty()) {
-    throw isac::cli::UsageError("--models = " + models_arg + ": needs --http (only the API activates checkpoints)");
+  if (p.http.empty() && !p.models_arg.empty()) {
+    throw isac::cli::UsageError("--models = " + p.models_arg + ": needs --http (only the API activates checkpoints)");
   }
-  if (http.empty() && !web_arg.empty()) {
-    throw isac::cli::UsageError("--web = " + web_arg + ": needs --http (the dashboard is served by the API)");
+  if (p.http.empty() && !p.web_arg.empty()) {
+    throw isac::cli::UsageError("--web = " + p.web_arg + ": needs --http (the dashboard is served by the API)");
   }
-  if (http.empty() && data_given) {
-    throw isac::cli::UsageError("--data = " + data_dir + ": needs --http (only the API's history is stored)");
+  if (p.http.empty() && p.data_given) {
+    throw isac::cli::UsageError("--data = " + p.data_dir + ": needs --http (only the API's history is stored)");
   }
-  isac::sim::Config config = isac::cli::load_validated_config(config_path);
-  nlohmann::json config_document = config.source;
+  return p;
+}
 
-  // With --http the history is the store's (opened before anything plays; a store that cannot
-  // be opened ends the program with its message); without, it is kept in memory for nobody.
+// The HTTP side of the twin (with --http): the store and its history, the policy, the jobs,
+// the live events and the server, made in this order and stopped in reverse.
+struct HttpSide {
   std::unique_ptr<isac::store::Store> store;
-  std::unique_ptr<isac::api::RunHistory> history_owner;
-  if (!http.empty()) {
-    store = isac::store::Store::open(data_dir);
-    history_owner = std::make_unique<isac::twin::StoreRunHistory>(*store);
-  } else {
-    history_owner = std::make_unique<isac::api::MemoryRunHistory>();
-  }
-  isac::api::RunHistory& history = *history_owner;
-  isac::twin::TwinApi api(history, label);
-  if (store) {
-    api.set_scenario_recorder(
-        [&store](const nlohmann::json& scenario) { store->record_scenario_change(scenario, "api"); });
-  }
   std::unique_ptr<isac::twin::TwinPolicy> policy;
-  // With --http, the training and evaluation jobs on the store (started with the server).
   std::unique_ptr<isac::jobs::JobRunner> jobs;
-  if (store) {
-    isac::jobs::JobRunnerOptions jo;
-    jo.data_dir = data_dir;
-    jo.isac_program = isac::jobs::default_isac_program();
-    jo.checkpoint_folders = {models_arg.empty() ? "models" : models_arg};
-    // The twin's scenario now; before the first run attaches, the one it starts with.
-    jo.scenario = [&api, first = config_document] {
-      nlohmann::json now = api.scenario();
-      return now.is_object() ? now : first;
-    };
-    jobs = std::make_unique<isac::jobs::JobRunner>(*store, jo);
-  }
-  // The live events of GET /api/v1/stream (with --http).
   std::unique_ptr<isac::api::EventHub> events;
   std::unique_ptr<isac::api::ApiServer> server;
   // Printed once the first run takes commands.
   std::string http_line;
-  if (!http.empty()) {
-    isac::api::ApiOptions ao = http_options(http);
-    if (!token_file.empty()) ao.token = isac::api::read_token_file(token_file);
-    ao.web_dir = web_arg.empty() ? kDefaultWebDir : web_arg;
-    const bool loopback = ao.host == "127.0.0.1" || ao.host == "localhost" || ao.host == "::1";
-    if (!loopback && ao.token.empty()) {
-      isac::dds::log_line(
-          "warning: --http " + ao.host +
-          " is not loopback and no --api-token-file is set: anyone who reaches it can control the twin");
+};
+
+// Opens the store of --data (a store that cannot be opened ends the program with its message).
+std::unique_ptr<isac::store::Store> open_store(const ProgramOptions& p) {
+  return p.http.empty() ? nullptr : isac::store::Store::open(p.data_dir);
+}
+
+// The live policy: activations are stored before they are offered; the newest is offered
+// again after a restart.
+std::unique_ptr<isac::twin::TwinPolicy> make_policy(const ProgramOptions& p, isac::twin::TwinApi& api,
+                                                    isac::store::Store& store) {
+  isac::twin::TwinPolicyOptions po;
+  po.models_dir = p.models_arg.empty() ? "models" : p.models_arg;
+  po.data_dir = p.data_dir;
+  po.isac_program = isac::jobs::default_isac_program();
+  auto policy = std::make_unique<isac::twin::TwinPolicy>(api, po);
+  policy->set_recorder([&store](const isac::api::PolicyActivation& a, const std::string& path) {
+    store.record_policy_activation({0, "", a.checkpoint, path, a.sha256, a.run_id, a.from_episode});
+  });
+  if (const auto stored = store.latest_policy_activation()) {
+    std::string why;
+    if (auto checkpoint = policy->reload(stored->checkpoint, stored->sha256, why)) {
+      isac::dds::log_line("offering again policy " + stored->checkpoint + " (activated " + stored->at + ")");
+      api.restore_policy(std::move(checkpoint));
+    } else {
+      isac::dds::log_line("warning: not offering again policy " + stored->checkpoint + " (activated " + stored->at +
+                          "): " + why);
     }
-    isac::twin::TwinPolicyOptions po;
-    po.models_dir = models_arg.empty() ? "models" : models_arg;
-    po.data_dir = data_dir;
-    po.isac_program = isac::jobs::default_isac_program();
-    policy = std::make_unique<isac::twin::TwinPolicy>(api, po);
-    // Activations are stored before they are offered; the newest is offered again after a restart.
-    policy->set_recorder([&store](const isac::api::PolicyActivation& a, const std::string& path) {
-      store->record_policy_activation({0, "", a.checkpoint, path, a.sha256, a.run_id, a.from_episode});
-    });
-    if (const auto stored = store->latest_policy_activation()) {
-      std::string why;
-      if (auto checkpoint = policy->reload(stored->checkpoint, stored->sha256, why)) {
-        isac::dds::log_line("offering again policy " + stored->checkpoint + " (activated " + stored->at + ")");
-        api.restore_policy(std::move(checkpoint));
-      } else {
-        isac::dds::log_line("warning: not offering again policy " + stored->checkpoint + " (activated " + stored->at +
-                            "): " + why);
-      }
-    }
-    events = std::make_unique<isac::api::EventHub>();
-    api.set_events(events.get());
-    // Job progress goes out on the stream as `event: training`.
-    jobs->set_progress_listener([hub = events.get()](const nlohmann::json& job) { hub->publish("training", job); });
-    isac::api::ApiParts parts;
-    parts.events = events.get();
-    parts.jobs = jobs.get();
-    parts.policy = policy.get();
-    server = std::make_unique<isac::api::ApiServer>(api, history, ao, parts);
-    jobs->start();
-    http_line =
-        "HTTP API on " + server->url() + (ao.token.empty() ? "" : " (mutating routes and the stream need the token)");
-    std::error_code web_error;
-    isac::dds::log_line(std::filesystem::is_regular_file(ao.web_dir + "/index.html", web_error)
-                            ? "dashboard at " + server->url() + "/ (from " + ao.web_dir + ")"
-                            : "no dashboard: " + ao.web_dir +
-                                  " has no index.html (build it with scripts/build, which needs node and npm)");
-    o.keep_state = true;
-    o.on_episode = [&api](const isac::twin::FinishedEpisode& e) { api.record(e); };
-    o.on_state = [&api](const std::shared_ptr<const isac::msg::ScenarioState>& s) { api.publish_state(s); };
   }
-  const bool summary = o.episodes > 0;
+  return policy;
+}
+
+// Starts the jobs, the policy, the events and the server on `store` (with --http); the twin
+// then keeps its state for the API and records its episodes there.
+void start_http(const ProgramOptions& p, const nlohmann::json& first_scenario, isac::twin::TwinApi& api,
+                isac::api::RunHistory& history, HttpSide& h) {
+  api.set_scenario_recorder(
+      [store = h.store.get()](const nlohmann::json& scenario) { store->record_scenario_change(scenario, "api"); });
+  isac::jobs::JobRunnerOptions jo;
+  jo.data_dir = p.data_dir;
+  jo.isac_program = isac::jobs::default_isac_program();
+  jo.checkpoint_folders = {p.models_arg.empty() ? "models" : p.models_arg};
+  // The twin's scenario now; before the first run attaches, the one it starts with.
+  jo.scenario = [&api, first = first_scenario] {
+    nlohmann::json now = api.scenario();
+    return now.is_object() ? now : first;
+  };
+  h.jobs = std::make_unique<isac::jobs::JobRunner>(*h.store, jo);
+  isac::api::ApiOptions ao = http_options(p.http);
+  if (!p.token_file.empty()) ao.token = isac::api::read_token_file(p.token_file);
+  ao.web_dir = p.web_arg.empty() ? kDefaultWebDir : p.web_arg;
+  const bool loopback = ao.host == "127.0.0.1" || ao.host == "localhost" || ao.host == "::1";
+  if (!loopback && ao.token.empty()) {
+    isac::dds::log_line("warning: --http " + ao.host +
+                        " is not loopback and no --api-token-file is set: anyone who reaches it can control the twin");
+  }
+  h.policy = make_policy(p, api, *h.store);
+  h.events = std::make_unique<isac::api::EventHub>();
+  api.set_events(h.events.get());
+  // Job progress goes out on the stream as `event: training`.
+  h.jobs->set_progress_listener([hub = h.events.get()](const nlohmann::json& job) { hub->publish("training", job); });
+  isac::api::ApiParts parts;
+  parts.events = h.events.get();
+  parts.jobs = h.jobs.get();
+  parts.policy = h.policy.get();
+  h.server = std::make_unique<isac::api::ApiServer>(api, history, ao, parts);
+  h.jobs->start();
+  h.http_line =
+      "HTTP API on " + h.server->url() + (ao.token.empty() ? "" : " (mutating routes and the stream need the token)");
+  std::error_code web_error;
+  isac::dds::log_line(std::filesystem::is_regular_file(ao.web_dir + "/index.html", web_error)
+                          ? "dashboard at " + h.server->url() + "/ (from " + ao.web_dir + ")"
+                          : "no dashboard: " + ao.web_dir +
+                                " has no index.html (build it with scripts/build, which needs node and npm)");
+}
+
+// Logs a finished run's counters and step latency.
+void log_run_totals(const isac::twin::Twin& twin) {
+  isac::dds::log_line("counters " + isac::dds::to_json(twin.counters()).dump());
+  const isac::twin::TwinTimings timings = twin.timings();
+  if (timings.step_latency_ms.count() == 0) return;
+  const auto& h = timings.step_latency_ms;
+  isac::dds::log_line("step latency " + nlohmann::json{{"steps", h.count()},
+                                                       {"p50_ms", h.quantile_ms(0.5)},
+                                                       {"p90_ms", h.quantile_ms(0.9)},
+                                                       {"p99_ms", h.quantile_ms(0.99)},
+                                                       {"mean_ms", h.mean_ms()}}
+                                            .dump());
+}
+
+// Plays runs until the last one ends: a scenario PUT over HTTP ends a run and starts the next
+// with that scenario; returns every finished episode.
+std::vector<isac::sim::EpisodeResult> play_runs(isac::twin::TwinOptions o, isac::sim::Config config,
+                                                const isac::dds::StopSignal& signals,
+                                                isac::dds::StopForwarder<isac::twin::Twin>& forward,
+                                                isac::twin::TwinApi& api, HttpSide& h) {
+  nlohmann::json config_document = config.source;
   std::vector<isac::sim::EpisodeResult> results;
   for (;;) {
     const isac::sim::Model model = isac::sim::make_model(config);
@@ -210,9 +257,9 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     o.policy = api.active_policy();
     isac::twin::Twin twin(model, o);
     api.attach(&twin, config_document, o.seed);
-    if (!http_line.empty()) {
-      isac::dds::log_line(http_line);
-      http_line.clear();
+    if (!h.http_line.empty()) {
+      isac::dds::log_line(h.http_line);
+      h.http_line.clear();
     }
     std::vector<isac::sim::EpisodeResult> played;
     {
@@ -221,19 +268,9 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     }
     api.detach();
     results.insert(results.end(), played.begin(), played.end());
-    isac::dds::log_line("counters " + isac::dds::to_json(twin.counters()).dump());
-    const isac::twin::TwinTimings timings = twin.timings();
-    if (timings.step_latency_ms.count() > 0) {
-      const auto& h = timings.step_latency_ms;
-      isac::dds::log_line("step latency " + nlohmann::json{{"steps", h.count()},
-                                                           {"p50_ms", h.quantile_ms(0.5)},
-                                                           {"p90_ms", h.quantile_ms(0.9)},
-                                                           {"p99_ms", h.quantile_ms(0.99)},
-                                                           {"mean_ms", h.mean_ms()}}
-                                                .dump());
-    }
-    if (!server || signals.stopped() || api.stop_requested()) break;
-    if (o.episodes > 0 && static_cast<long>(results.size()) >= o.episodes) break;
+    log_run_totals(twin);
+    if (!h.server || signals.stopped() || api.stop_requested()) break;
+    if (o.episodes > 0 && static_cast<long>(played.size()) >= o.episodes) break;
     std::optional<nlohmann::json> pending = api.take_pending_scenario();
     if (!pending) break;
     // Validated by the API when it was put; a new run plays it.
@@ -244,14 +281,40 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     o.start_paused = twin.snapshot().paused;
     isac::dds::log_line("starting a new run with the scenario put over HTTP");
   }
-  // Streams end with the hub (a clean end of their bodies), then the server stops.
-  if (events) events->close();
-  if (server) server->stop();
-  // A clean stop: the children end, their jobs stay running in the store (a restart resumes them).
-  if (jobs) jobs->stop();
-  if (summary) {
-    std::cout << isac::sim::summarize_episodes(label, results).dump() << std::endl;
+  return results;
+}
+
+int run(int argc, char** argv, const isac::dds::StopSignal& signals,
+        isac::dds::StopForwarder<isac::twin::Twin>& forward) {
+  ProgramOptions p = parse_options(argc, argv);
+  isac::dds::set_log_identity("isac-twin", p.verbose);
+  // DDS Security from the identity folder (or $ISAC_DDS_SECURITY); a missing file is named.
+  if (!p.security.empty()) isac::dds::set_security_dir(p.security);
+  const isac::sim::Config config = isac::cli::load_validated_config(p.config_path);
+  // With --http the history is the store's (opened before anything plays); without, it is
+  // kept in memory for nobody.
+  HttpSide h;
+  h.store = open_store(p);
+  std::unique_ptr<isac::api::RunHistory> history;
+  if (h.store) {
+    history = std::make_unique<isac::twin::StoreRunHistory>(*h.store);
+  } else {
+    history = std::make_unique<isac::api::MemoryRunHistory>();
   }
+  isac::twin::TwinApi api(*history, p.twin.label);
+  if (h.store) {
+    start_http(p, config.source, api, *history, h);
+    p.twin.keep_state = true;
+    p.twin.on_episode = [&api](const isac::twin::FinishedEpisode& e) { api.record(e); };
+    p.twin.on_state = [&api](const std::shared_ptr<const isac::msg::ScenarioState>& s) { api.publish_state(s); };
+  }
+  const std::vector<isac::sim::EpisodeResult> results = play_runs(p.twin, config, signals, forward, api, h);
+  // Streams end with the hub (a clean end of their bodies), then the server stops.
+  if (h.events) h.events->close();
+  if (h.server) h.server->stop();
+  // A clean stop: the children end, their jobs stay running in the store (a restart resumes them).
+  if (h.jobs) h.jobs->stop();
+  if (p.twin.episodes > 0) std::cout << isac::sim::summarize_episodes(p.twin.label, results).dump() << std::endl;
   if (signals.stopped()) isac::dds::log_line("stopped by signal " + std::to_string(signals.signal()));
   return 0;
 }
@@ -261,6 +324,5 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
 int main(int argc, char** argv) {
   isac::dds::StopForwarder<isac::twin::Twin> forward;
   isac::dds::StopSignal signals([&forward](int) { forward.stop(); });
-  const std::string usage = std::string(kUsage) + "\n" + isac::cli::kDefaultConfigHelp + ".";
-  return isac::cli::run_with_exit_codes("isac-twin", usage, [&] { return run(argc, argv, signals, forward); });
+  return isac::cli::run_with_exit_codes("isac-twin", usage(), [&] { return run(argc, argv, signals, forward); });
 }

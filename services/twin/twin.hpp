@@ -2,15 +2,15 @@
 // (isac/scenario, durable), the world after every reset and step (isac/state, best effort),
 // each UAV's observation with the adapted messages it received (isac/observation, reliable,
 // keyed by UAV, one writer per UAV in partition "uav/<id>") and episode events
-// (isac/episode); it takes actions (isac/action), messages
-// (isac/message) and control commands (isac/control); with TwinOptions::batched_samples the
-// observations and answers travel as one sample per step (and agent) instead. It refuses a domain where another
-// twin's scenario is published, and counts (foreign_twins) twins that appear while it runs. Each step it publishes the
-// observations, waits for every UAV's action (and message, when it transmits) up to the
-// deadline, and steps the world model; a UAV whose agent missed the deadline hovers silent.
-// The world model's channel is the relay: each receiver's adapted messages (decoded /
-// detected / lost, with SINR) are what the next observation carries. Episode e is reset
-// with sim::episode_world_seed(seed, e), exactly as scripted::run_scripted_episodes does.
+// (isac/episode), and its mode (isac/twin_mode: running, paused, stopping; durable); it takes
+// actions (isac/action), messages (isac/message) and control commands (isac/control); with TwinOptions::batched_samples
+// the observations and answers travel as one sample per step (and agent) instead. It refuses a domain that another twin
+// claims (the host-wide DomainLock, and over DDS a live twin's isac/twin_mode that is not stopping), and counts
+// (foreign_twins) twins that appear while it runs. Each step it publishes the observations, waits for every UAV's
+// action (and message, when it transmits) up to the deadline, and steps the world model; a UAV whose agent missed the
+// deadline hovers silent. The world model's channel is the relay: each receiver's adapted messages (decoded / detected
+// / lost, with SINR) are what the next observation carries. Episode e is reset with sim::episode_world_seed(seed, e),
+// exactly as scripted::run_scripted_episodes does.
 #pragma once
 
 #include <cstdint>
@@ -24,6 +24,7 @@
 #include "services/sim/episode_stats.hpp"
 #include "services/sim/world.hpp"
 #include "services/twin/histogram.hpp"
+#include "services/twin/lockstep.hpp"
 #include "services/twin/policy_offer.hpp"
 
 namespace isac::twin {
@@ -37,16 +38,6 @@ struct FinishedEpisode {
   sim::EpisodeResult result;
   // UAV-steps whose agent missed the deadline.
   uint32_t missed_actions = 0;
-};
-
-// A command for the loop, applied between steps (the HTTP API's POST /api/v1/control).
-struct TwinCommand {
-  // start = resume; step advances `steps` steps while paused; reset abandons the episode
-  // (not counted) and plays the next one with run seed `seed` (the run's seed when none).
-  enum class Kind { kStart, kPause, kResume, kStop, kStep, kReset };
-  Kind kind = Kind::kPause;
-  uint64_t steps = 1;
-  std::optional<uint64_t> seed;
 };
 
 // What the loop last published, a consistent copy for readers on other threads.
@@ -83,8 +74,8 @@ struct TwinOptions {
   // with (or just after) the twin play the whole first episode; 0 = plain deadline.
   int join_timeout_ms = 10000;
   // While a step waits, the observations of UAVs that have not answered are written again
-  // every this many ms (0 = never): a reconnecting agent whose first observation was lost
-  // (Fast DDS shared memory after a peer was killed) is served within the same step.
+  // every this many ms (0 = never): an agent that joins while the step waits (a restarted
+  // agent before the twin matched it) is served within the same step.
   int resend_ms = 250;
   // Real time: one step per episode.step_s of wall clock (the deadline is capped by it).
   bool realtime = false;
@@ -99,9 +90,15 @@ struct TwinOptions {
   std::string name = "isac-twin";
   // The run's label (the summary's `policy`), sent in isac/scenario to name the run.
   std::string label = "dds";
-  // How long run() first listens on isac/scenario (durable) for another twin's run on the
-  // domain (ms, from construction); one found makes run() throw instead of serving. 0 = no wait.
+  // How long run() first listens on isac/twin_mode (durable) for another live twin's claim
+  // on the domain (ms, from construction); one found makes run() throw instead of serving.
+  // 0 = no check at all (no wait, and no domain lock even with lock_dir).
   int discovery_ms = 1000;
+  // Folder of the host-wide domain locks (DomainLock: isac-twin-domain-<d>.lock), taken by
+  // the constructor, which throws when another twin on this host holds it; empty = no lock.
+  std::string lock_dir;
+  // Fast DDS's shared-memory transport beside UDP (dds::ParticipantOptions::shared_memory).
+  bool shared_memory = false;
   // Start paused: the first step waits for a start, resume or step command.
   bool start_paused = false;
   // Keep a copy of every published state for snapshot() (the HTTP API's GET /api/v1/state).

@@ -207,12 +207,8 @@ std::optional<api::Refusal> TwinApi::submit(const api::Command& c) {
   std::lock_guard<std::mutex> lock(mu_);
   if (!twin_) return api::Refusal{"no run is live (between runs or stopping)"};
   if (c.kind == api::Command::Kind::kStop) stop_ = true;
-  // A reset with a scenario queued starts the new run at once.
-  if (c.kind == api::Command::Kind::kReset && pending_) {
-    reset_seed_ = c.seed;
-    twin_->stop();
-    return std::nullopt;
-  }
+  // A reset with a scenario queued starts the new run at once (Lockstep::command), with its seed.
+  if (c.kind == api::Command::Kind::kReset && pending_) reset_seed_ = c.seed;
   const std::string refusal = twin_->command({twin_kind(c.kind), c.steps, c.seed});
   if (!refusal.empty()) return api::Refusal{refusal};
   return std::nullopt;

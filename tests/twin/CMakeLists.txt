@@ -22,6 +22,13 @@ endif()
 isac_project_target(twin_tests)
 gtest_discover_tests(twin_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
 
+# The lockstep's rules and the host-wide domain lock of the twin, without DDS or processes.
+add_executable(lockstep_tests lockstep_test.cpp domain_lock_test.cpp)
+target_compile_definitions(lockstep_tests PRIVATE ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}")
+target_link_libraries(lockstep_tests PRIVATE isac_twin_core GTest::gtest_main)
+isac_project_target(lockstep_tests)
+gtest_discover_tests(lockstep_tests DISCOVERY_TIMEOUT 60)
+
 # The agent's batch without DDS: --uav ranges and the backends' act_batch against per-UAV calls.
 add_executable(agent_batch_tests agent_batch_test.cpp)
 target_compile_definitions(agent_batch_tests PRIVATE

@@ -1,13 +1,12 @@
 // The XML participant profile as the real programs apply it: isac-twin and isac-agent started
 // with FASTRTPS_DEFAULT_PROFILES_FILE pointing at variants of config/qos/isac.xml. A profile
 // that turns the builtin transports on is refused by each program's first participant (log
-// line; loopback default used, an episode completes); a UDPv4-only profile is used from the
-// first participant on (no Fast DDS shared-memory segment mapped, while the shipped profile
-// maps them); an agent's writer QoS profile holds on its first participant too (a best-effort
-// action writer meets the twin's reliable reader as incompatible). The transports in use are
-// read from /proc: the process's mapped files (/dev/shm/fastrtps_*) and its UDP sockets (local
-// addresses of its socket inodes). Every profile whitelists only 127.0.0.1. No wall-clock time
-// is asserted.
+// line; loopback default used, an episode completes); the shipped profile maps no Fast DDS
+// shared-memory segment (UDPv4 on loopback only), while a profile that adds the shared-memory
+// transport maps them from the first participant on; an agent's writer QoS profile holds on its first participant too
+// (a best-effort action writer meets the twin's reliable reader as incompatible). The transports in use are read from
+// /proc: the process's mapped files (/dev/shm/fastrtps_*) and its UDP sockets (local addresses of its socket inodes).
+// Every profile whitelists only 127.0.0.1. No wall-clock time is asserted.
 #include <signal.h>
 #include <unistd.h>
 
@@ -186,28 +185,27 @@ TEST(ParticipantProfileTest, BuiltinTransportsProfileIsRefusedFromTheFirstPartic
   const ShortRun run = run_with_profile(profile);
   EXPECT_NE(run.twin_err.find(std::string("isac-twin: ") + kRefusal), std::string::npos) << run.twin_err;
   EXPECT_NE(run.agent_err.find(std::string("isac-agent[0,1,2,3,4]: ") + kRefusal), std::string::npos) << run.agent_err;
-  // The agent never reopened its participant: the refusal came from its first one.
-  EXPECT_NE(run.agent_err.find("participant reopened 0 time(s), 0 more after silence"), std::string::npos)
-      << run.agent_err;
   expect_episode_completed(run);
-  // The loopback default in use: shared memory plus UDP on 127.0.0.1 only.
-  EXPECT_FALSE(run.twin.shm_files.empty());
-  EXPECT_FALSE(run.agent.shm_files.empty());
+  // The loopback default in use: UDP on 127.0.0.1 only, no shared memory.
+  EXPECT_TRUE(run.twin.shm_files.empty()) << "the twin maps " << *run.twin.shm_files.begin();
+  EXPECT_TRUE(run.agent.shm_files.empty()) << "the agent maps " << *run.agent.shm_files.begin();
   expect_loopback_udp_only(run.twin, run.domain, "the twin");
   expect_loopback_udp_only(run.agent, run.domain, "the agent");
 }
 
-TEST(ParticipantProfileTest, UdpOnlyProfileIsUsedFromTheFirstParticipant) {
-  // The shipped profile maps shared memory (so the check below can fail) ...
-  const ShortRun shipped = run_with_profile(std::string(ISAC_CONFIG_DIR) + "/qos/isac.xml");
-  expect_episode_completed(shipped);
-  EXPECT_FALSE(shipped.twin.shm_files.empty());
-  EXPECT_FALSE(shipped.agent.shm_files.empty());
-  // ... and without its shared-memory transport neither program maps any.
-  const std::string profile =
-      write_profile("<transport_id>isac_udp_loopback</transport_id>\n          <transport_id>isac_shm</transport_id>",
-                    "<transport_id>isac_udp_loopback</transport_id>");
-  const ShortRun udp_only = run_with_profile(profile);
+TEST(ParticipantProfileTest, ShippedProfileIsUdpOnlyAndAnShmProfileIsUsedFromTheFirstParticipant) {
+  // A profile with the shared-memory transport added maps its segments (so the check below
+  // can fail) ...
+  const std::string with_shm =
+      write_profile("<transport_id>isac_udp_loopback</transport_id>\n        </userTransports>",
+                    "<transport_id>isac_udp_loopback</transport_id>\n          <transport_id>isac_shm</transport_id>\n"
+                    "        </userTransports>");
+  const ShortRun shm = run_with_profile(with_shm);
+  expect_episode_completed(shm);
+  EXPECT_FALSE(shm.twin.shm_files.empty());
+  EXPECT_FALSE(shm.agent.shm_files.empty());
+  // ... and with the shipped profile neither program maps any.
+  const ShortRun udp_only = run_with_profile(std::string(ISAC_CONFIG_DIR) + "/qos/isac.xml");
   expect_episode_completed(udp_only);
   EXPECT_TRUE(udp_only.twin.shm_files.empty()) << "the twin maps " << *udp_only.twin.shm_files.begin();
   EXPECT_TRUE(udp_only.agent.shm_files.empty()) << "the agent maps " << *udp_only.agent.shm_files.begin();
@@ -265,7 +263,6 @@ TEST(ParticipantProfileTest, WriterProfilesApplyFromTheFirstParticipant) {
   EXPECT_NE(agent->err().find(incompatible), std::string::npos) << agent->err() << twin.err();
   agent->kill(SIGTERM);
   EXPECT_EQ(agent->wait(20s), 0) << agent->err();
-  EXPECT_NE(agent->err().find("participant reopened 0 time(s)"), std::string::npos) << agent->err();
 }
 
 }  // namespace

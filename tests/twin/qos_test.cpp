@@ -101,7 +101,8 @@ TEST(QosTest, XmlParticipantProfileIsLoopbackOnlyAndMatchesTheCode) {
     shm += std::dynamic_pointer_cast<eprosima::fastdds::rtps::SharedMemTransportDescriptor>(t) != nullptr;
   }
   EXPECT_EQ(udp, 1);
-  EXPECT_EQ(shm, 1);
+  // No shared memory (docs/twin.md, "Transport": its stale port mappings lose a restarted peer).
+  EXPECT_EQ(shm, 0);
   const auto& xd = xml.wire_protocol().builtin.discovery_config;
   const auto& cd = code.wire_protocol().builtin.discovery_config;
   EXPECT_EQ(xd.leaseDuration, cd.leaseDuration);

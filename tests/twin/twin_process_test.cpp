@@ -303,8 +303,9 @@ TEST(TwinFaultTest, AgentsServeARestartedTwinAsANewRun) {
   testing::StateProbe probe(domain_id);
   auto agent = start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain});
   // Two twins killed while stepping as fast as the agent answers (samples in flight both
-  // ways: this is what broke Fast DDS's shared-memory ports before the agent reopened its
-  // participant for a new twin), the first in real time, the second flat out.
+  // ways: this is what broke Fast DDS's shared-memory ports, which the programs no longer
+  // use; the agent keeps its one participant throughout), the first in real time, the
+  // second flat out.
   uint64_t previous_run = 0;
   for (const bool realtime : {true, false}) {
     std::vector<std::string> args = {"--config", config, "--domain", domain, "--episodes", "50", "--seed", "5"};
@@ -330,7 +331,6 @@ TEST(TwinFaultTest, AgentsServeARestartedTwinAsANewRun) {
   agent->kill(SIGINT);
   EXPECT_EQ(agent->wait(20s), 0) << agent->err();
   EXPECT_NE(agent->err().find("3 run(s)"), std::string::npos) << agent->err();
-  EXPECT_NE(agent->err().find("participant reopened 2 time(s)"), std::string::npos) << agent->err();
 }
 
 // Waits until the twin has rejected `actions` actions and `messages` messages, lets its one

@@ -2,11 +2,14 @@
 // optionally narrowed to one UAV (its entry, and the links it sends or receives) or to one
 // field (a dotted path such as metrics.episode_coverage); --events adds the isac/episode
 // events, --agents the agents' isac/agent_status samples (what each serves, or why it
-// refuses: {"agent_status": {...}} lines). Loopback-only like every isac participant; --statistics (or Fast DDS's own
+// refuses: {"agent_status": {...}} lines), --mode the twins' isac/twin_mode samples
+// ({"twin_mode": {...}} lines: running, paused, stopping, and "gone" when a twin's
+// participant left without stopping). Loopback-only like every isac participant; --statistics (or Fast DDS's own
 // FASTDDS_STATISTICS variable) turns on the statistics DataWriters for Fast DDS Monitor.
 #include <condition_variable>
 #include <cstdio>
 #include <iostream>
+#include <map>
 #include <mutex>
 #include <sstream>
 
@@ -93,6 +96,22 @@ class Printer {
     }
   }
 
+  void modes(fdds::DataReader* reader) {
+    isac::msg::TwinMode m;
+    fdds::SampleInfo info;
+    while (reader->take_next_sample(&m, &info) == RC::RETCODE_OK) {
+      if (info.valid_data) {
+        mode_runs_[info.instance_handle] = m.run_id();
+        print({{"twin_mode", dds::to_json(m)}});
+      } else if (info.instance_state != fdds::ALIVE_INSTANCE_STATE) {
+        auto it = mode_runs_.find(info.instance_handle);
+        if (it == mode_runs_.end()) continue;
+        print({{"twin_mode", {{"run_id", it->second}, {"mode", "gone"}}}});
+        mode_runs_.erase(it);
+      }
+    }
+  }
+
   // Waits until `count` lines were printed or stop() was called.
   void wait() {
     std::unique_lock<std::mutex> lock(mu_);
@@ -121,6 +140,8 @@ class Printer {
   std::condition_variable cv_;
   long printed_ = 0;
   bool stopped_ = false;
+  // The run of each isac/twin_mode instance seen (a gone instance comes without data).
+  std::map<fdds::InstanceHandle_t, uint64_t> mode_runs_;
 };
 
 }  // namespace
@@ -130,7 +151,7 @@ int run_monitor(int argc, char** argv, int first) {
   dds::StopForwarder<Printer> forward;
   dds::StopSignal signals([&forward](int) { forward.stop(); });
   Args args(argc, argv, first, {"--domain", "--uav", "--field", "--count", "--security"},
-            {"--events", "--agents", "--statistics", "--verbose"});
+            {"--events", "--agents", "--mode", "--statistics", "--verbose"});
   dds::ParticipantOptions po;
   po.domain = static_cast<int>(args.integer_or("--domain", 0, 0, dds::kMaxDomainId));
   po.name = "isac-monitor";
@@ -140,6 +161,7 @@ int run_monitor(int argc, char** argv, int first) {
   const long count = args.integer_or("--count", 0, 0, 1000000000);
   const bool events = args.has("--events");
   const bool agents = args.has("--agents");
+  const bool modes = args.has("--mode");
   const bool verbose = args.has("--verbose");
   const std::string security = args.text_or("--security", "");
   args.finish();
@@ -154,11 +176,14 @@ int run_monitor(int argc, char** argv, int first) {
                                              [&](fdds::DataReader* r) { printer.events(r); });
   dds::CountingReaderListener agent_listener(health, "isac/agent_status reader",
                                              [&](fdds::DataReader* r) { printer.agents(r); });
+  dds::CountingReaderListener mode_listener(health, "isac/twin_mode reader",
+                                            [&](fdds::DataReader* r) { printer.modes(r); });
   {
     dds::Participant participant(po);
     participant.reader(dds::Channel::kState, &state_listener);
     if (events) participant.reader(dds::Channel::kEpisode, &event_listener);
     if (agents) participant.reader(dds::Channel::kAgentStatus, &agent_listener);
+    if (modes) participant.reader(dds::Channel::kTwinMode, &mode_listener);
     dds::StopForwarder<Printer>::Live live(forward, printer);
     printer.wait();
   }

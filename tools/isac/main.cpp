@@ -30,7 +30,7 @@ const Subcommand kSubcommands[] = {
      isac::cli::run_bench},
 #ifdef ISAC_WITH_DDS
     {"monitor",
-     "isac monitor [--domain N] [--uav ID] [--field NAME] [--count N] [--events] [--agents] [--statistics]\n"
+     "isac monitor [--domain N] [--uav ID] [--field NAME] [--count N] [--events] [--agents] [--mode] [--statistics]\n"
      "               [--security DIR]",
      isac::cli::run_monitor},
 #endif
