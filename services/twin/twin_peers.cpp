@@ -139,9 +139,12 @@ void Twin::Impl::on_twin_mode(fdds::DataReader* reader) {
   isac::msg::TwinMode m;
   fdds::SampleInfo si;
   while (reader->take_next_sample(&m, &si) == RC::RETCODE_OK) {
+    // This twin's own mode comes in-process, on the thread that wrote it with mu held: it is
+    // skipped before taking the lock (run_id is constant). Its own instance's disposal comes
+    // only when the writer is deleted, with the participant, when mu is not held.
+    if (si.valid_data && m.run_id() == run_id) continue;
     std::lock_guard<std::mutex> lock(mu);
     if (si.valid_data) {
-      if (m.run_id() == run_id) continue;
       claim_instances[si.instance_handle] = m.run_id();
       if (m.mode() == isac::msg::TWIN_STOPPING) {
         foreign_claims.erase(m.run_id());

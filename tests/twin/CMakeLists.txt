@@ -5,7 +5,7 @@
 # on one domain, the answer counters, and agents that cannot serve. Each test picks random
 # domain ids.
 add_executable(twin_tests
-  validate_test.cpp qos_test.cpp wire_test.cpp twin_process_test.cpp twin_memory_test.cpp profile_test.cpp
+  validate_test.cpp qos_test.cpp wire_test.cpp twin_process_test.cpp profile_test.cpp
   two_twins_test.cpp agent_faults_test.cpp answer_claim_test.cpp security_test.cpp)
 target_compile_definitions(twin_tests PRIVATE
   ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
@@ -21,6 +21,20 @@ if(TARGET isac_policy)
 endif()
 isac_project_target(twin_tests)
 gtest_discover_tests(twin_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 180)
+
+# The twin's memory over 100,000 lockstep steps over DDS: about 2-3 minutes alone, more on a
+# loaded 2-core machine, so it has a longer limit of its own.
+add_executable(twin_memory_tests twin_memory_test.cpp)
+target_compile_definitions(twin_memory_tests PRIVATE
+  ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
+  ISAC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  ISAC_TWIN_EXE="$<TARGET_FILE:isac-twin>"
+  ISAC_AGENT_EXE="$<TARGET_FILE:isac-agent>"
+  ISAC_CLI_EXE="$<TARGET_FILE:isac>")
+target_link_libraries(twin_memory_tests PRIVATE isac_twin_core isac_scripted isac_test_support GTest::gtest_main)
+add_dependencies(twin_memory_tests isac-twin isac-agent)
+isac_project_target(twin_memory_tests)
+gtest_discover_tests(twin_memory_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 
 # The lockstep's rules and the host-wide domain lock of the twin, without DDS or processes.
 add_executable(lockstep_tests lockstep_test.cpp domain_lock_test.cpp)
@@ -40,3 +54,14 @@ if(TARGET isac_policy)
 endif()
 isac_project_target(agent_batch_tests)
 gtest_discover_tests(agent_batch_tests DISCOVERY_TIMEOUT 60)
+
+# The lifecycle soak's short version (bench/lifecycle_soak.py, docs/twin.md "Lifecycle soak"):
+# two cycles of twin SIGKILL and stop with restarts, a scenario PUT, a 2-3 s pause with a step,
+# an agent SIGKILL and an agent SIGSTOP, on a reserved DDS domain, with the build's programs.
+if(TARGET isac-twin AND TARGET isac-agent AND TARGET isac)
+  add_test(NAME LifecycleSoak.TwoShortCycles
+           COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/bench/lifecycle_soak.py --cycles 2 --pause-s 2,3
+                   --twin $<TARGET_FILE:isac-twin> --agent $<TARGET_FILE:isac-agent> --isac $<TARGET_FILE:isac>
+                   --config ${CMAKE_SOURCE_DIR}/config/paper.json)
+  set_tests_properties(LifecycleSoak.TwoShortCycles PROPERTIES TIMEOUT 600)
+endif()

@@ -94,8 +94,18 @@ class Process {
   Process(const Process&) = delete;
   Process& operator=(const Process&) = delete;
 
-  // Sends a signal.
-  void kill(int sig) const { ::kill(pid_, sig); }
+  // Sends a signal. SIGINT and SIGTERM wait (60 s at most) until the program has blocked them
+  // for its dds::StopSignal thread: a program still loading its libraries (LibTorch takes
+  // seconds on a loaded machine) would otherwise die of the signal instead of stopping cleanly.
+  void kill(int sig) const {
+    if (sig == SIGINT || sig == SIGTERM) {
+      const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+      while (!blocks(sig) && std::chrono::steady_clock::now() < until) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+    }
+    ::kill(pid_, sig);
+  }
   // Its process id.
   pid_t pid() const { return pid_; }
   // Waits up to `timeout` for the exit; returns the exit code (128 + signal when killed),
@@ -120,6 +130,16 @@ class Process {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     return code_;
+  }
+  // Whether the process blocks `sig` in its main thread (the SigBlk mask of /proc/PID/status).
+  bool blocks(int sig) const {
+    std::ifstream status("/proc/" + std::to_string(pid_) + "/status");
+    for (std::string line; std::getline(status, line);) {
+      if (line.rfind("SigBlk:", 0) != 0) continue;
+      const unsigned long long mask = std::stoull(line.substr(7), nullptr, 16);
+      return (mask >> (sig - 1)) & 1ull;
+    }
+    return true;  // gone (or unreadable): nothing to wait for
   }
   // What it wrote so far.
   std::string out() const { return read_file(out_path_); }
