@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "agents/policy/policy_impl.hpp"
+#include "services/sim/json_reader.hpp"
 
 namespace isac::policy {
 
@@ -64,7 +65,7 @@ CheckpointReader::CheckpointReader(const std::string& path) : path_(path) {
     archive_.load_from(path);
     c10::IValue meta;
     archive_.read("meta", meta);
-    meta_ = nlohmann::json::parse(meta.toStringRef());
+    meta_ = sim::parse_json_text(meta.toStringRef(), "meta");
   } catch (const std::exception& e) {
     throw std::runtime_error("checkpoint \"" + path + "\": not a readable checkpoint (" +
                              std::string(e.what()).substr(0, 200) + ")");

@@ -5,14 +5,33 @@
 
 namespace isac::api {
 
+namespace {
+
+// A decimal text as an integer in [min, max], named `name`; throws sim::ConfigError.
+uint64_t unsigned_field_text(const std::string& text, const std::string& name, uint64_t min, uint64_t max) {
+  const std::string range = "an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]";
+  if (text.empty() || text.size() > 20 || text.find_first_not_of("0123456789") != std::string::npos) {
+    throw sim::ConfigError(name + " = " + text.substr(0, 40) + ": expected " + range);
+  }
+  if (text.size() == 20 && text > "18446744073709551615") {
+    throw sim::ConfigError(name + " = " + text + ": expected " + range);
+  }
+  const unsigned long long v = std::stoull(text);
+  if (v < min || v > max) throw sim::ConfigError(name + " = " + text + ": expected " + range);
+  return v;
+}
+
+}  // namespace
+
 void answer_problem(httplib::Response& res, const Problem& problem) {
   res.status = problem.status;
-  res.set_content(to_json(problem).dump(), kProblemContentType);
+  res.set_content(to_json(problem).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
+                  kProblemContentType);
 }
 
 void answer_json(httplib::Response& res, const nlohmann::json& body, int status) {
   res.status = status;
-  res.set_content(body.dump(), "application/json");
+  res.set_content(body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace), "application/json");
 }
 
 uint64_t unsigned_field(const nlohmann::json& value, const std::string& field, uint64_t min, uint64_t max) {
@@ -28,16 +47,20 @@ uint64_t unsigned_field(const nlohmann::json& value, const std::string& field, u
 }
 
 uint64_t unsigned_param(const std::string& text, const std::string& name, uint64_t min, uint64_t max) {
-  const std::string range = "an integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]";
-  if (text.empty() || text.size() > 20 || text.find_first_not_of("0123456789") != std::string::npos) {
-    throw sim::ConfigError(name + " = " + text.substr(0, 40) + ": expected " + range);
+  try {
+    return unsigned_field_text(text, name, min, max);
+  } catch (const sim::ConfigError& e) {
+    throw ParameterError(e.what(), "invalid query parameter");
   }
-  if (text.size() == 20 && text > "18446744073709551615") {
-    throw sim::ConfigError(name + " = " + text + ": expected " + range);
+}
+
+int64_t path_id(const std::string& path, const std::string& prefix, const std::string& name) {
+  const std::string text = path.substr(prefix.size());
+  try {
+    return static_cast<int64_t>(unsigned_field_text(text, name, 1, 9223372036854775807ULL));
+  } catch (const sim::ConfigError& e) {
+    throw ParameterError(e.what(), "invalid path parameter");
   }
-  const unsigned long long v = std::stoull(text);
-  if (v < min || v > max) throw sim::ConfigError(name + " = " + text + ": expected " + range);
-  return v;
 }
 
 nlohmann::json json_body(const httplib::Request& req) {
@@ -59,9 +82,5 @@ void only_keys(const nlohmann::json& body, const std::vector<std::string>& known
   }
 }
 
-int64_t path_id(const std::string& path, const std::string& prefix, const std::string& name) {
-  const std::string text = path.substr(prefix.size());
-  return static_cast<int64_t>(unsigned_param(text, name, 1, 9223372036854775807ULL));
-}
 
 }  // namespace isac::api

@@ -2,7 +2,7 @@
 // (routes /api/v1/training... and /api/v1/evaluations..., docs/api.md). Plain requests in
 // (the routes have parsed and range-checked the body), JSON-able views out. Refusals are
 // exceptions the routes map to problem+json: sim::ConfigError (400, naming the dotted field
-// and what it may be), JobNotFound (404), JobConflict (409). services/jobs implements it
+// and what it may be), JobNotFound (404), JobConflict (409), JobQueueFull (429). services/jobs implements it
 // (JobRunner: `isac train` / `isac eval` child processes); the API's tests implement fakes.
 // No httplib, no Torch, no DDS here.
 #pragma once
@@ -27,6 +27,12 @@ inline constexpr uint64_t kMaxJobSeed = 9223372036854775807ULL;
 
 // A job or evaluation id that is not stored (404).
 class JobNotFound : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// A job or evaluation refused because the queue holds its limit of queued ones (429).
+class JobQueueFull : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
@@ -126,7 +132,8 @@ class JobControl {
  public:
   virtual ~JobControl() = default;
   // Validates and stores a training job (queued; it runs when the jobs before it ended).
-  // Throws sim::ConfigError naming the bad field ("config.train.learning_rate").
+  // Throws sim::ConfigError naming the bad field ("config.train.learning_rate"), JobQueueFull
+  // when the queue is full.
   virtual TrainingView create_training(const TrainingRequest& request) = 0;
   // Every training job, newest first.
   virtual std::vector<TrainingView> list_training() = 0;
@@ -135,7 +142,8 @@ class JobControl {
   // Cancels job `id` (a running child gets SIGTERM, then SIGKILL after a grace period); the
   // state is cancelled when this returns. Throws JobNotFound, or JobConflict when it has ended.
   virtual TrainingView cancel_training(int64_t id) = 0;
-  // Validates and stores an evaluation (queued); throws sim::ConfigError naming the field.
+  // Validates and stores an evaluation (queued); throws sim::ConfigError naming the field,
+  // JobQueueFull when the queue is full.
   virtual EvaluationView create_evaluation(const EvaluationRequest& request) = 0;
   // Evaluation `id`; throws JobNotFound.
   virtual EvaluationView evaluation(int64_t id) = 0;

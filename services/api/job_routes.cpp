@@ -146,6 +146,9 @@ void serve_job_route(JobControl* jobs, const std::string& path, const std::strin
     answer_problem(res, {404, "", e.what(), "", ""});
   } catch (const JobConflict& e) {
     answer_problem(res, {409, "job state conflict", e.what(), "", ""});
+  } catch (const JobQueueFull& e) {
+    res.set_header("Retry-After", "60");
+    answer_problem(res, {429, "job queue full", e.what(), "", ""});
   }
 }
 

@@ -29,7 +29,9 @@ void serve_policy(PolicyControl& policy, const httplib::Request& req, httplib::R
   if (!body.contains("checkpoint")) throw sim::ConfigError("checkpoint: missing, expected " + allowed);
   const nlohmann::json& value = body.at("checkpoint");
   std::string reference;
-  if (value.is_string() && !value.get<std::string>().empty()) {
+  if (value.is_string() && value.get<std::string>().find('\0') != std::string::npos) {
+    throw sim::ConfigError("checkpoint = (a text with a NUL byte): expected " + allowed);
+  } else if (value.is_string() && !value.get<std::string>().empty()) {
     reference = value.get<std::string>();
   } else if (value.is_number_integer() || value.is_number_unsigned()) {
     reference = "jobs/" + std::to_string(unsigned_field(value, "checkpoint", 1, 9223372036854775807ULL));

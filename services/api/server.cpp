@@ -16,6 +16,7 @@
 #include "services/api/job_routes.hpp"
 #include "services/api/policy_routes.hpp"
 #include "services/api/problem.hpp"
+#include "services/api/request_checks.hpp"
 #include "services/api/scenario_catalog.hpp"
 #include "services/api/static_files.hpp"
 #include "services/api/stream_routes.hpp"
@@ -27,10 +28,8 @@ namespace isac::api {
 
 namespace {
 
-// Largest seed the twin takes (the command line's limit).
-constexpr uint64_t kMaxSeed = 9223372036854775807ULL;
-// Most steps one step command may ask for, and most episodes one page lists.
-constexpr uint64_t kMaxSteps = 1000000, kMaxPageLimit = 10000;
+// Most episodes one page lists.
+constexpr uint64_t kMaxPageLimit = 10000;
 
 // Requests one kept-alive connection may carry before the server closes it.
 constexpr size_t kKeepAliveMaxRequests = 100000;
@@ -69,24 +68,6 @@ bool path_matches(const std::string& pattern, const std::string& path) {
   return i == pattern.size() && j == path.size();
 }
 
-// The route of `path`, or nullptr.
-const Route* find_route(const std::string& path) {
-  for (const Route& r : routes()) {
-    if (path_matches(r.path, path)) return &r;
-  }
-  return nullptr;
-}
-
-// "GET, HEAD" style list of a route's methods.
-std::string allow_header(const Route& route) {
-  std::string allow;
-  for (const std::string& m : route.methods) {
-    allow += (allow.empty() ? "" : ", ") + m;
-    if (m == "GET") allow += ", HEAD";
-  }
-  return allow;
-}
-
 // Compares without stopping at the first difference (the time does not tell the token).
 bool same_secret(const std::string& a, const std::string& b) {
   unsigned char diff = a.size() == b.size() ? 0 : 1;
@@ -110,113 +91,6 @@ void single_metric(std::ostringstream& out, const std::string& name, const std::
 
 }  // namespace
 
-const char* mode_name(Mode mode) {
-  switch (mode) {
-    case Mode::kRunning:
-      return "running";
-    case Mode::kPaused:
-      return "paused";
-    case Mode::kStopped:
-      return "stopped";
-  }
-  return "stopped";
-}
-
-const char* command_name(Command::Kind kind) {
-  switch (kind) {
-    case Command::Kind::kStart:
-      return "start";
-    case Command::Kind::kPause:
-      return "pause";
-    case Command::Kind::kResume:
-      return "resume";
-    case Command::Kind::kStop:
-      return "stop";
-    case Command::Kind::kStep:
-      return "step";
-    case Command::Kind::kReset:
-      return "reset";
-  }
-  return "?";
-}
-
-const std::vector<Route>& routes() {
-  static const std::vector<Route> kRoutes = {
-      {"/livez", {"GET"}},
-      {"/readyz", {"GET"}},
-      {"/metrics", {"GET"}},
-      {"/api/v1/status", {"GET"}},
-      {"/api/v1/scenario", {"GET", "PUT"}},
-      {"/api/v1/scenarios", {"GET"}},
-      {"/api/v1/control", {"POST"}},
-      {"/api/v1/state", {"GET"}},
-      {"/api/v1/episodes", {"GET"}},
-      {"/api/v1/runs", {"GET"}},
-      {"/api/v1/metrics", {"GET"}},
-      {"/api/v1/stream", {"GET"}},
-      {"/api/v1/openapi.json", {"GET"}},
-      {"/api/v1/checkpoints", {"GET"}},
-      {"/api/v1/policy", {"POST"}},
-      {"/api/v1/training", {"GET", "POST"}},
-      {"/api/v1/training/{id}", {"GET", "DELETE"}},
-      {"/api/v1/evaluations", {"POST"}},
-      {"/api/v1/evaluations/{id}", {"GET"}},
-  };
-  return kRoutes;
-}
-
-Command parse_command(const nlohmann::json& body) {
-  static const std::vector<std::pair<std::string, Command::Kind>> kKinds = {
-      {"start", Command::Kind::kStart}, {"pause", Command::Kind::kPause}, {"resume", Command::Kind::kResume},
-      {"stop", Command::Kind::kStop},   {"step", Command::Kind::kStep},   {"reset", Command::Kind::kReset}};
-  const std::string kinds = "one of start, pause, resume, stop, step, reset";
-  for (const auto& [key, value] : body.items()) {
-    if (key != "command" && key != "steps" && key != "seed") {
-      throw sim::ConfigError(key + ": unknown key (expected one of command, steps, seed)");
-    }
-  }
-  if (!body.contains("command")) throw sim::ConfigError("command: missing, expected " + kinds);
-  const nlohmann::json& name = body.at("command");
-  Command c;
-  bool known = false;
-  for (const auto& [text, kind] : kKinds) {
-    if (name.is_string() && name.get<std::string>() == text) {
-      c.kind = kind;
-      known = true;
-    }
-  }
-  if (!known) throw sim::ConfigError("command = " + name.dump().substr(0, 60) + ": expected " + kinds);
-  if (body.contains("steps")) {
-    if (c.kind != Command::Kind::kStep) {
-      throw sim::ConfigError("steps: unknown key for command " + name.get<std::string>() +
-                             " (expected only with step)");
-    }
-    c.steps = unsigned_field(body.at("steps"), "steps", 1, kMaxSteps);
-  }
-  if (body.contains("seed")) {
-    if (c.kind != Command::Kind::kReset) {
-      throw sim::ConfigError("seed: unknown key for command " + name.get<std::string>() +
-                             " (expected only with reset)");
-    }
-    c.seed = unsigned_field(body.at("seed"), "seed", 0, kMaxSeed);
-  }
-  return c;
-}
-
-std::string read_token_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot read the API token file");
-  std::stringstream text;
-  text << in.rdbuf();
-  std::string token = text.str();
-  const auto blank = [](char ch) { return ch == ' ' || ch == '\n' || ch == '\r' || ch == '\t'; };
-  while (!token.empty() && blank(token.back())) token.pop_back();
-  size_t start = 0;
-  while (start < token.size() && blank(token[start])) ++start;
-  token = token.substr(start);
-  if (token.empty()) throw std::runtime_error(path + ": the API token file is empty");
-  return token;
-}
 
 nlohmann::json metrics_json(const TwinMetrics& m, const std::map<std::pair<std::string, int>, uint64_t>& requests,
                             const JobMetrics* jobs) {
@@ -252,8 +126,9 @@ nlohmann::json metrics_json(const TwinMetrics& m, const std::map<std::pair<std::
     nlohmann::json by_state = nlohmann::json::object();
     for (const auto& [state, count] : jobs->training_by_state) by_state[state] = count;
     j["training"] = {{"jobs", by_state},
-                     {"running_epoch", jobs->running_epoch ? nlohmann::json(*jobs->running_epoch) : nullptr},
-                     {"running_coverage", jobs->running_coverage ? nlohmann::json(*jobs->running_coverage) : nullptr}};
+                     // 0 when no job runs, as in the Prometheus text.
+                     {"running_epoch", jobs->running_epoch.value_or(0)},
+                     {"running_coverage", jobs->running_coverage.value_or(0.0)}};
   }
   return j;
 }
@@ -310,120 +185,153 @@ std::string metrics_text(const TwinMetrics& m, const std::map<std::pair<std::str
   return out.str();
 }
 
-// The route handlers (one object so they share the server's references).
+// The route handlers (one object so they share the server's references) and the dispatch.
 struct ApiServer::Handlers {
   ApiServer& s;
   // Clients streaming now (GET /api/v1/stream).
   StreamClientCount stream_clients = std::make_shared<std::atomic<int>>(0);
+  // The names and origins requests may come from.
+  RequestGate gate;
 
-  // Dispatches one request: 404 / 405 / 401, then the route.
+  // Dispatches one request: the request checks (400, 421, 403), the static bundle, 404 / 405,
+  // 401, 415 and the query (400), then the route's handler.
   void dispatch(const httplib::Request& req, httplib::Response& res) {
-    const Route* route = find_route(req.path);
-    if (!route && !s.options_.web_dir.empty() && (req.method == "GET" || req.method == "HEAD") &&
+    if (auto p = malformed_request(req)) return answer_problem(res, *p);
+    if (auto p = refused_origin(req, gate)) return answer_problem(res, *p);
+    const bool cross_origin = allowed_cross_origin(req, gate);
+    if (cross_origin) {
+      res.set_header("Access-Control-Allow-Origin", req.get_header_value("Origin"));
+      res.set_header("Vary", "Origin");
+    }
+    const std::vector<const RouteEntry*> entries = entries_of(req.path);
+    if (entries.empty() && !s.options_.web_dir.empty() && (req.method == "GET" || req.method == "HEAD") &&
         is_static_path(req.path)) {
       return StaticFiles(s.options_.web_dir).serve(req, res);
     }
-    if (!route) {
-      answer_problem(res, {404, "", "no route " + req.path + " (see /api/v1/openapi.json)", "", ""});
-      return;
+    if (entries.empty()) {
+      return answer_problem(res, {404, "", "no route " + req.path + " (see /api/v1/openapi.json)", "", ""});
     }
     const std::string method = req.method == "HEAD" ? "GET" : req.method;
-    if (std::find(route->methods.begin(), route->methods.end(), method) == route->methods.end()) {
-      res.set_header("Allow", allow_header(*route));
-      answer_problem(
-          res, {405, "", req.method + " is not allowed on " + req.path + " (allowed: " + allow_header(*route) + ")", "",
-                ""});
-      return;
+    const std::string allow = allow_header(entries);
+    if (cross_origin && method == "OPTIONS") return preflight(res, allow);
+    const RouteEntry* entry = nullptr;
+    for (const RouteEntry* e : entries) {
+      if (std::find(e->methods.begin(), e->methods.end(), method) != e->methods.end()) entry = e;
+    }
+    if (!entry) {
+      res.set_header("Allow", allow);
+      return answer_problem(
+          res, {405, "", req.method + " is not allowed on " + req.path + " (allowed: " + allow + ")", "", ""});
     }
     // The stream carries the live state: with a token set it needs the token too.
-    if ((method != "GET" || route->path == std::string("/api/v1/stream")) && !s.options_.token.empty()) {
+    if ((method != "GET" || entry->path == std::string("/api/v1/stream")) && !s.options_.token.empty()) {
       const std::string auth = req.get_header_value("Authorization");
-      const std::string prefix = "Bearer ";
-      if (auth.rfind(prefix, 0) != 0 || !same_secret(auth.substr(prefix.size()), s.options_.token)) {
+      const std::optional<std::string> token = bearer_token(auth);
+      if (!token || !same_secret(*token, s.options_.token)) {
         res.set_header("WWW-Authenticate", "Bearer");
-        answer_problem(res, {401, "",
-                             std::string(auth.empty() ? "missing" : "wrong") + " bearer token: " + method + " " +
-                                 req.path + " needs Authorization: Bearer <token of --api-token-file>",
-                             "", ""});
-        return;
+        return answer_problem(res, {401, "",
+                                    std::string(auth.empty() ? "missing" : "wrong") + " bearer token: " + method +
+                                        " " + req.path + " needs Authorization: Bearer <token of --api-token-file>",
+                                    "", ""});
       }
     }
+    if (auto p = wrong_content_type(req, method)) return answer_problem(res, *p);
+    if (auto p = bad_query(req, entry->params)) return answer_problem(res, *p);
     try {
-      serve(req.path, method, req, res);
+      (this->*(entry->handler))(req, res);
+    } catch (const ParameterError& e) {
+      answer_problem(res, bad_field_problem(e.what(), e.title()));
     } catch (const sim::ConfigError& e) {
       answer_problem(res, bad_field_problem(e.what()));
     }
   }
 
-  // Rejects query parameters other than `known`; throws ConfigError.
-  static void only_params(const httplib::Request& req, const std::vector<std::string>& known) {
-    for (const auto& [name, value] : req.params) {
-      if (std::find(known.begin(), known.end(), name) == known.end()) {
-        std::string list;
-        for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
-        throw sim::ConfigError(
-            name + ": unknown query parameter" +
-            (list.empty() ? std::string(" (this route takes none)") : " (expected one of " + list + ")"));
-      }
+  // The entries whose path `path` is an instance of (one per method group).
+  static std::vector<const RouteEntry*> entries_of(const std::string& path) {
+    std::vector<const RouteEntry*> found;
+    for (const RouteEntry& e : route_table()) {
+      if (path_matches(e.path, path)) found.push_back(&e);
     }
+    return found;
   }
 
-  void serve(const std::string& path, const std::string& method, const httplib::Request& req, httplib::Response& res) {
-    // A form body (curl -d without a JSON content type) lands in params too: its keys are not query parameters.
-    const bool form_body = req.get_header_value("Content-Type").rfind("application/x-www-form-urlencoded", 0) == 0;
-    if (method == "GET" || !form_body) {
-      only_params(req, path == "/api/v1/episodes" ? std::vector<std::string>{"run", "limit", "offset", "format"}
-                                                  : std::vector<std::string>{});
+  // "GET, HEAD, PUT" style list of the methods of `entries`.
+  static std::string allow_header(const std::vector<const RouteEntry*>& entries) {
+    std::string allow;
+    for (const RouteEntry* e : entries) {
+      for (const std::string& m : e->methods) allow += (allow.empty() ? "" : ", ") + m + (m == "GET" ? ", HEAD" : "");
     }
-    if (path == "/livez") return answer_json(res, {{"status", "alive"}});
-    if (path == "/readyz") return readyz(res);
-    if (path == "/metrics") {
-      const std::optional<JobMetrics> jobs = job_metrics();
-      res.set_content(metrics_text(s.twin_.metrics(), s.request_counts(), jobs ? &*jobs : nullptr),
-                      "text/plain; version=0.0.4; charset=utf-8");
+    return allow;
+  }
+
+  // The answer to a CORS preflight from an allowed origin.
+  static void preflight(httplib::Response& res, const std::string& allow) {
+    res.status = 204;
+    res.set_header("Access-Control-Allow-Methods", allow);
+    res.set_header("Access-Control-Allow-Headers", "Content-Type, Authorization, Last-Event-ID");
+    res.set_header("Access-Control-Max-Age", "600");
+  }
+
+  void livez(const httplib::Request&, httplib::Response& res) { answer_json(res, {{"status", "alive"}}); }
+
+  void prometheus(const httplib::Request&, httplib::Response& res) {
+    const std::optional<JobMetrics> jobs = job_metrics();
+    res.set_content(metrics_text(s.twin_.metrics(), s.request_counts(), jobs ? &*jobs : nullptr),
+                    "text/plain; version=0.0.4; charset=utf-8");
+  }
+
+  void status(const httplib::Request&, httplib::Response& res) { answer_json(res, status_json(s.twin_.status())); }
+
+  void scenarios(const httplib::Request&, httplib::Response& res) {
+    answer_json(res, scenario_catalog(s.options_.scenarios_dir));
+  }
+
+  void state(const httplib::Request&, httplib::Response& res) {
+    // With an event hub: the newest state event's text (the twin's last published state,
+    // serialized once per step for every reader and stream), not a JSON dump per request.
+    if (const auto text = s.parts_.events ? s.parts_.events->newest_state() : nullptr) {
+      res.set_content(text->text(), "application/json");
       return;
     }
-    if (path == "/api/v1/status") return answer_json(res, status_json(s.twin_.status()));
-    if (path == "/api/v1/scenario") return method == "GET" ? get_scenario(res) : put_scenario(req, res);
-    if (path == "/api/v1/scenarios") return answer_json(res, scenario_catalog(s.options_.scenarios_dir));
-    if (path == "/api/v1/control") return control(req, res);
-    if (path == "/api/v1/state") {
-      // With an event hub: the newest state event's text (the twin's last published state,
-      // serialized once per step for every reader and stream), not a JSON dump per request.
-      if (const auto text = s.parts_.events ? s.parts_.events->newest_state() : nullptr) {
-        res.set_content(text->text(), "application/json");
-        return;
-      }
-      const nlohmann::json state = s.twin_.state_json();
-      if (state.is_null()) return answer_problem(res, {503, "", "no state published yet", "", ""});
-      return answer_json(res, state);
-    }
-    if (path == "/api/v1/episodes") return episodes(req, res);
-    if (path == "/api/v1/runs") {
-      nlohmann::json runs = nlohmann::json::array();
-      for (const RunRecord& r : s.history_.runs()) runs.push_back(to_json(r));
-      return answer_json(res, {{"runs", runs}});
-    }
-    if (path == "/api/v1/metrics") {
-      const std::optional<JobMetrics> jobs = job_metrics();
-      return answer_json(res, metrics_json(s.twin_.metrics(), s.request_counts(), jobs ? &*jobs : nullptr));
-    }
-    if (is_job_route(path)) return serve_job_route(s.parts_.jobs, path, method, req, res);
-    if (path == "/api/v1/openapi.json") return answer_json(res, openapi_document());
-    if (path == "/api/v1/checkpoints" || path == "/api/v1/policy") {
-      if (!s.parts_.policy) return answer_problem(res, {503, "", "this twin serves no checkpoints", "", ""});
-      return path == "/api/v1/checkpoints" ? serve_checkpoints(*s.parts_.policy, res)
-                                           : serve_policy(*s.parts_.policy, req, res);
-    }
-    if (path == "/api/v1/stream") {
-      StreamSettings settings;
-      // Streams never take every thread: at least one is left for other requests.
-      settings.max_clients = std::min(s.options_.stream_clients, std::max(1, s.options_.threads) - 1);
-      settings.keep_alive = std::chrono::milliseconds(s.options_.stream_keep_alive_ms);
-      settings.min_interval = std::chrono::milliseconds(s.options_.stream_min_interval_ms);
-      return serve_stream(s.parts_.events, stream_clients, settings, req, res);
-    }
-    answer_problem(res, {500, "", "route " + path + " has no handler", "", ""});
+    const nlohmann::json state = s.twin_.state_json();
+    if (state.is_null()) return answer_problem(res, {503, "", "no state published yet", "", ""});
+    answer_json(res, state);
+  }
+
+  void runs(const httplib::Request&, httplib::Response& res) {
+    nlohmann::json runs = nlohmann::json::array();
+    for (const RunRecord& r : s.history_.runs()) runs.push_back(to_json(r));
+    answer_json(res, {{"runs", runs}});
+  }
+
+  void metrics(const httplib::Request&, httplib::Response& res) {
+    const std::optional<JobMetrics> jobs = job_metrics();
+    answer_json(res, metrics_json(s.twin_.metrics(), s.request_counts(), jobs ? &*jobs : nullptr));
+  }
+
+  void openapi(const httplib::Request&, httplib::Response& res) { answer_json(res, openapi_document()); }
+
+  void jobs(const httplib::Request& req, httplib::Response& res) {
+    serve_job_route(s.parts_.jobs, req.path, req.method == "HEAD" ? "GET" : req.method, req, res);
+  }
+
+  void checkpoints(const httplib::Request&, httplib::Response& res) {
+    if (!s.parts_.policy) return answer_problem(res, {503, "", "this twin serves no checkpoints", "", ""});
+    serve_checkpoints(*s.parts_.policy, res);
+  }
+
+  void policy(const httplib::Request& req, httplib::Response& res) {
+    if (!s.parts_.policy) return answer_problem(res, {503, "", "this twin serves no checkpoints", "", ""});
+    serve_policy(*s.parts_.policy, req, res);
+  }
+
+  void stream(const httplib::Request& req, httplib::Response& res) {
+    StreamSettings settings;
+    // Streams never take every thread: at least one is left for other requests.
+    settings.max_clients = std::min(s.options_.stream_clients, std::max(1, s.options_.threads) - 1);
+    settings.keep_alive = std::chrono::milliseconds(s.options_.stream_keep_alive_ms);
+    settings.min_interval = std::chrono::milliseconds(s.options_.stream_min_interval_ms);
+    serve_stream(s.parts_.events, stream_clients, settings, req, res);
   }
 
   // The jobs' metrics when the twin runs jobs.
@@ -448,18 +356,24 @@ struct ApiServer::Handlers {
             {"participant_up", st.participant_up}};
   }
 
-  void readyz(httplib::Response& res) {
+  void readyz(const httplib::Request&, httplib::Response& res) {
     const TwinStatus st = s.twin_.status();
     const bool all_matched = static_cast<int>(st.matched_uavs.size()) == st.num_uavs;
     if (st.participant_up && all_matched) return answer_json(res, {{"status", "ready"}});
+    if (!st.participant_up) return answer_problem(res, {503, "not ready", "the DDS participant is not up", "", ""});
+    std::string missing;
+    for (int uav = 0; uav < st.num_uavs; ++uav) {
+      if (std::find(st.matched_uavs.begin(), st.matched_uavs.end(), uav) == st.matched_uavs.end()) {
+        missing += (missing.empty() ? "" : ", ") + std::to_string(uav);
+      }
+    }
     answer_problem(res, {503, "not ready",
-                         !st.participant_up ? "the DDS participant is not up"
-                                            : std::to_string(st.matched_uavs.size()) + " of " +
-                                                  std::to_string(st.num_uavs) + " UAVs have a matched agent",
+                         std::to_string(st.matched_uavs.size()) + " of " + std::to_string(st.num_uavs) +
+                             " UAVs have a matched agent (none for UAV " + missing + ")",
                          "", ""});
   }
 
-  void get_scenario(httplib::Response& res) {
+  void get_scenario(const httplib::Request&, httplib::Response& res) {
     const std::optional<nlohmann::json> pending = s.twin_.pending_scenario();
     answer_json(res, {{"config", s.twin_.scenario()}, {"pending", pending ? *pending : nlohmann::json(nullptr)}});
   }
@@ -497,7 +411,8 @@ struct ApiServer::Handlers {
     }
     const std::string format = req.has_param("format") ? req.get_param_value("format") : "json";
     if (format != "json" && format != "csv") {
-      throw sim::ConfigError("format = " + format.substr(0, 40) + ": expected one of json, csv");
+      throw ParameterError("format = " + format.substr(0, 40) + ": expected one of json, csv",
+                           "invalid query parameter");
     }
     const EpisodePage page = s.history_.episodes(q);
     if (format == "csv") {
@@ -510,13 +425,55 @@ struct ApiServer::Handlers {
   }
 };
 
+const std::vector<ApiServer::RouteEntry>& ApiServer::route_table() {
+  using H = Handlers;
+  static const std::vector<RouteEntry> kTable = {
+      {"/livez", {"GET"}, {}, &H::livez},
+      {"/readyz", {"GET"}, {}, &H::readyz},
+      {"/metrics", {"GET"}, {}, &H::prometheus},
+      {"/api/v1/status", {"GET"}, {}, &H::status},
+      {"/api/v1/scenario", {"GET"}, {}, &H::get_scenario},
+      {"/api/v1/scenario", {"PUT"}, {}, &H::put_scenario},
+      {"/api/v1/scenarios", {"GET"}, {}, &H::scenarios},
+      {"/api/v1/control", {"POST"}, {}, &H::control},
+      {"/api/v1/state", {"GET"}, {}, &H::state},
+      {"/api/v1/episodes", {"GET"}, {"run", "limit", "offset", "format"}, &H::episodes},
+      {"/api/v1/runs", {"GET"}, {}, &H::runs},
+      {"/api/v1/metrics", {"GET"}, {}, &H::metrics},
+      {"/api/v1/stream", {"GET"}, {}, &H::stream},
+      {"/api/v1/openapi.json", {"GET"}, {}, &H::openapi},
+      {"/api/v1/checkpoints", {"GET"}, {}, &H::checkpoints},
+      {"/api/v1/policy", {"POST"}, {}, &H::policy},
+      {"/api/v1/training", {"GET", "POST"}, {}, &H::jobs},
+      {"/api/v1/training/{id}", {"GET", "DELETE"}, {}, &H::jobs},
+      {"/api/v1/evaluations", {"POST"}, {}, &H::jobs},
+      {"/api/v1/evaluations/{id}", {"GET"}, {}, &H::jobs},
+  };
+  return kTable;
+}
+
+const std::vector<Route>& routes() {
+  // The table's entries merged by path (GET and PUT of one path are one route).
+  static const std::vector<Route> kRoutes = [] {
+    std::vector<Route> list;
+    for (const ApiServer::RouteEntry& e : ApiServer::route_table()) {
+      auto same = std::find_if(list.begin(), list.end(), [&](const Route& r) { return r.path == std::string(e.path); });
+      if (same == list.end()) same = list.insert(list.end(), Route{e.path, {}});
+      same->methods.insert(same->methods.end(), e.methods.begin(), e.methods.end());
+    }
+    return list;
+  }();
+  return kRoutes;
+}
+
 ApiServer::ApiServer(TwinControl& twin, const RunHistory& history, const ApiOptions& options, const ApiParts& parts)
     : twin_(twin),
       history_(history),
       options_(options),
       parts_(parts),
       server_(std::make_unique<BacklogServer>()),
-      handlers_(std::make_unique<Handlers>(Handlers{*this})) {
+      handlers_(std::make_unique<Handlers>(Handlers{*this, std::make_shared<std::atomic<int>>(0), RequestGate{}})) {
+  handlers_->gate = make_request_gate(options_.host, options_.allowed_hosts, options_.allowed_origins);
   httplib::Server& svr = *server_;
   const int threads = std::max(1, options_.threads);
   svr.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
@@ -552,9 +509,9 @@ ApiServer::ApiServer(TwinControl& twin, const RunHistory& history, const ApiOpti
   svr.set_error_handler(on_error);
   // Counted before the answer is written (a logger runs after it): a client sees its own request counted.
   svr.set_post_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
-    const Route* route = find_route(req.path);
+    const auto entries = Handlers::entries_of(req.path);
     std::lock_guard<std::mutex> lock(counts_mu_);
-    ++counts_[{route ? route->path : "other", res.status}];
+    ++counts_[{entries.empty() ? "other" : entries.front()->path, res.status}];
   });
   port_ = options_.port == 0 ? svr.bind_to_any_port(options_.host)
                              : (svr.bind_to_port(options_.host, options_.port) ? options_.port : -1);

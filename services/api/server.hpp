@@ -1,8 +1,10 @@
 // ApiServer: the twin's HTTP/JSON API (docs/api.md, docs/openapi.json) on cpp-httplib. It
-// serves the routes of kRoutes from its own thread pool, reads the twin only through
-// TwinControl and RunHistory, and answers every error as problem+json: unknown routes 404,
-// wrong methods 405 with Allow, bodies over the limit 413, a missing or wrong bearer token on
-// a mutating route 401, bad input 400 naming the field.
+// serves the routes of its one route table from its own thread pool, reads the twin only
+// through TwinControl and RunHistory, and answers every error as problem+json: bytes it cannot
+// take (invalid UTF-8, NUL) 400, a Host not its own 421, an Origin not its own or allowed 403,
+// unknown routes 404, wrong methods 405 with Allow, bodies over the limit 413, a mutating body
+// that is not application/json 415, a missing or wrong bearer token on a mutating route 401,
+// bad input 400 naming the field (request_checks.hpp).
 #pragma once
 
 #include <cstdint>
@@ -21,6 +23,8 @@
 
 namespace httplib {
 class Server;
+struct Request;
+struct Response;
 }
 
 namespace isac::api {
@@ -58,6 +62,12 @@ struct ApiOptions {
   std::string web_dir;
   // The config folder GET /api/v1/scenarios lists; empty = the one cli::config_dir() finds.
   std::string scenarios_dir;
+  // Host names a request's Host may carry besides the bound address and localhost
+  // (--allow-host); other names get 421.
+  std::vector<std::string> allowed_hosts;
+  // Origins ("http://name:port") besides the twin's own whose requests are served, with CORS
+  // headers (--allow-origin); other origins get 403.
+  std::vector<std::string> allowed_origins;
 };
 
 // The OpenAPI document the server serves at /api/v1/openapi.json (docs/openapi.json).
@@ -99,6 +109,18 @@ class ApiServer {
 
  private:
   struct Handlers;
+  // One entry of the route table: a path ("{id}" matches one segment), the methods its handler
+  // serves (GET also answers HEAD), the query parameters it takes, and the handler.
+  struct RouteEntry {
+    const char* path;
+    std::vector<std::string> methods;
+    std::vector<std::string> params;
+    void (Handlers::*handler)(const httplib::Request&, httplib::Response&);
+  };
+  // The route table: what the server serves, what 405 and Allow answer, what routes() lists.
+  static const std::vector<RouteEntry>& route_table();
+  friend const std::vector<Route>& routes();
+
   TwinControl& twin_;
   const RunHistory& history_;
   const ApiOptions options_;

@@ -9,8 +9,9 @@
 namespace isac::cli {
 
 Args::Args(int argc, char** argv, int first, const std::set<std::string>& options,
-           const std::set<std::string>& switches)
-    : options_(options), switches_(switches) {
+           const std::set<std::string>& switches, const std::set<std::string>& repeatable)
+    : options_(options), switches_(switches), repeatable_(repeatable) {
+  for (const std::string& r : repeatable_) options_.insert(r);
   for (int i = first; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") throw HelpRequested();
@@ -25,7 +26,7 @@ Args::Args(int argc, char** argv, int first, const std::set<std::string>& option
     const std::string flag = a.substr(0, eq);
     const bool is_switch = switches_.count(flag) > 0;
     if (!is_switch && !options_.count(flag)) throw UsageError("unknown option " + flag);
-    if (values_.count(flag)) throw UsageError(flag + " given twice");
+    if (values_.count(flag) && !repeatable_.count(flag)) throw UsageError(flag + " given twice");
     if (is_switch) {
       if (eq != std::string::npos) {
         throw UsageError(flag + " is a switch and takes no value (given \"" + a.substr(eq + 1) + "\")");
@@ -38,6 +39,7 @@ Args::Args(int argc, char** argv, int first, const std::set<std::string>& option
     } else {
       throw UsageError(flag + ": missing value");
     }
+    if (repeatable_.count(flag)) repeated_[flag].push_back(values_[flag]);
   }
 }
 
@@ -72,6 +74,12 @@ long Args::integer_or(const std::string& flag, long fallback, long min, long max
                      std::to_string(max) + "]");
   }
   return x;
+}
+
+std::vector<std::string> Args::texts(const std::string& flag) {
+  check_declared(flag, false);
+  if (!repeatable_.count(flag)) throw std::logic_error("Args: " + flag + " asked for as repeatable but not declared so");
+  return repeated_.count(flag) ? repeated_.at(flag) : std::vector<std::string>{};
 }
 
 bool Args::has(const std::string& flag) {

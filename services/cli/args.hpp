@@ -33,15 +33,18 @@ class HelpRequested : public std::exception {
 class Args {
  public:
   // Parses argv[first..argc). `options` take a value (`--x v` or `--x=v`); `switches` take
-  // none. Throws HelpRequested or UsageError as the header says.
+  // none; the options in `repeatable` may be given more than once (read with texts()).
+  // Throws HelpRequested or UsageError as the header says.
   Args(int argc, char** argv, int first, const std::set<std::string>& options,
-       const std::set<std::string>& switches = {});
+       const std::set<std::string>& switches = {}, const std::set<std::string>& repeatable = {});
   // Value of a required option.
   std::string text(const std::string& flag);
   // Value of an optional option, or `fallback`.
   std::string text_or(const std::string& flag, const std::string& fallback);
   // Integer value in [min, max], or `fallback` when absent.
   long integer_or(const std::string& flag, long fallback, long min, long max);
+  // Every value of a repeatable option, in the order given (none when absent).
+  std::vector<std::string> texts(const std::string& flag);
   // Whether a switch was given.
   bool has(const std::string& flag);
   // Rejects positional arguments (every program here takes flags only).
@@ -53,8 +56,9 @@ class Args {
   // Throws std::logic_error when the program asks for a flag it did not declare.
   void check_declared(const std::string& flag, bool as_switch) const;
 
-  std::set<std::string> options_, switches_;
+  std::set<std::string> options_, switches_, repeatable_;
   std::map<std::string, std::string> values_;
+  std::map<std::string, std::vector<std::string>> repeated_;
   std::vector<std::string> positional_;
 };
 

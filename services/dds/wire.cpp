@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "services/sim/config.hpp"
+#include "services/sim/json_reader.hpp"
 
 namespace isac::dds {
 
@@ -180,7 +181,7 @@ isac::msg::ScenarioInfo scenario_info(const sim::Model& model, uint64_t run_id, 
 }
 
 sim::Model model_of(const isac::msg::ScenarioInfo& info) {
-  return sim::make_model(sim::parse_config(nlohmann::json::parse(info.config_json())));
+  return sim::make_model(sim::parse_config(sim::parse_json_text(info.config_json(), "ScenarioInfo.config_json")));
 }
 
 void fill_state(const sim::Model& model, const sim::BatchState& state, const sim::BatchActions& actions,

@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <fstream>
+#include <iterator>
 #include <stdexcept>
 #include <thread>
 
@@ -119,6 +121,25 @@ std::string command_line(const ChildSpec& spec) {
     line.push_back('\'');
   }
   return line;
+}
+
+bool process_runs_with(int64_t pid, const std::string& needle) {
+  if (pid <= 0 || ::kill(static_cast<pid_t>(pid), 0) != 0) return false;
+  std::ifstream in("/proc/" + std::to_string(pid) + "/cmdline", std::ios::binary);
+  std::string command((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::replace(command.begin(), command.end(), '\0', ' ');
+  return command.find(needle) != std::string::npos;
+}
+
+void end_orphan(int64_t pid, std::chrono::milliseconds grace) {
+  const pid_t p = static_cast<pid_t>(pid);
+  signal_child(p, SIGTERM);
+  const auto until = std::chrono::steady_clock::now() + grace;
+  while (::kill(p, 0) == 0 && std::chrono::steady_clock::now() < until) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (::kill(p, 0) == 0) signal_child(p, SIGKILL);
+  for (int i = 0; i < 200 && ::kill(p, 0) == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
 }
 
 }  // namespace isac::jobs

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <chrono>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -39,6 +40,14 @@ void signal_child(pid_t pid, int signal);
 // SIGTERM, then SIGKILL when it has not exited after `grace`; waits until it is reaped and
 // returns its exit status.
 int stop_child(pid_t pid, std::chrono::milliseconds grace);
+
+// Whether process `pid` is alive and its command line mentions `needle` (so it is our child
+// left behind by a killed twin, not a process that reused the pid).
+bool process_runs_with(int64_t pid, const std::string& needle);
+
+// Ends a process that is not our child (a killed twin's): SIGTERM to its group, SIGKILL after
+// the grace; waits (bounded) until it is gone.
+void end_orphan(int64_t pid, std::chrono::milliseconds grace);
 
 // "isac train --out 'a b'": the command line as a shell would read it (for logs).
 std::string command_line(const ChildSpec& spec);

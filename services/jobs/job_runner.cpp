@@ -13,8 +13,10 @@
 
 #include "agents/scripted/scripted.hpp"
 #include "services/cli/validated_config.hpp"
+#include "services/jobs/checkpoint_reference.hpp"
 #include "services/jobs/child_process.hpp"
 #include "services/sim/config.hpp"
+#include "services/sim/json_reader.hpp"
 
 namespace isac::jobs {
 
@@ -65,28 +67,6 @@ void write_file(const fs::path& path, const std::string& text) {
   fs::rename(tmp, path);
 }
 
-// Whether process `pid` is alive and its command line mentions `needle` (so it is our child
-// left behind by a killed twin, not a process that reused the pid).
-bool process_runs_with(int64_t pid, const std::string& needle) {
-  if (pid <= 0 || ::kill(static_cast<pid_t>(pid), 0) != 0) return false;
-  std::string command = read_text("/proc/" + std::to_string(pid) + "/cmdline");
-  std::replace(command.begin(), command.end(), '\0', ' ');
-  return command.find(needle) != std::string::npos;
-}
-
-// Ends a process that is not our child (a killed twin's): SIGTERM to its group, SIGKILL after
-// the grace; waits (bounded) until it is gone.
-void end_orphan(int64_t pid, std::chrono::milliseconds grace) {
-  const pid_t p = static_cast<pid_t>(pid);
-  signal_child(p, SIGTERM);
-  const auto until = std::chrono::steady_clock::now() + grace;
-  while (::kill(p, 0) == 0 && std::chrono::steady_clock::now() < until) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  if (::kill(p, 0) == 0) signal_child(p, SIGKILL);
-  for (int i = 0; i < 200 && ::kill(p, 0) == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-}
-
 // A validator message about the merged config named as the request's field: "config: train.x
 // = 1: ..." -> "config.train.x = 1: ...".
 std::string config_field_message(const std::string& message) {
@@ -97,6 +77,12 @@ std::string config_field_message(const std::string& message) {
                                         "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789"
                                         "_.[]") == std::string::npos;
   return key ? "config." + rest : "config: " + rest;
+}
+
+// Why a job was refused with `queued` of its kind waiting.
+std::string queue_full_message(const std::string& kind, int64_t queued) {
+  return std::to_string(queued) + " " + kind + " are queued, the limit (isac-twin --max-queued-jobs): wait for one to " +
+         "start or cancel one";
 }
 
 // A double of a log line's field (0 when missing or not a number).
@@ -222,8 +208,8 @@ bool JobRunner::read_progress_locked(RunningJob& job) {
   for (size_t end = text.find('\n'); end != std::string::npos; start = end + 1, end = text.find('\n', start)) {
     json line;
     try {
-      line = json::parse(text.substr(start, end - start));
-    } catch (const json::exception&) {
+      line = sim::parse_json_text(text.substr(start, end - start), "log.jsonl");
+    } catch (const std::exception&) {
       continue;
     }
     if (!line.is_object() || !line.contains("epoch") || !line.at("epoch").is_number_integer()) continue;
@@ -353,7 +339,7 @@ void JobRunner::follow_evaluation_locked() {
   const fs::path dir = evaluation_dir(id);
   if (*code == 0) {
     try {
-      const json result = json::parse(read_text(dir / "result.json"));
+      const json result = sim::parse_json_text(read_text(dir / "result.json"), "result.json");
       if (!result.is_object()) throw std::runtime_error("not a JSON object");
       store_.update_evaluation(id, {store::JobState::kFinished, std::nullopt, std::nullopt, result});
       return;
@@ -495,6 +481,9 @@ api::TrainingView JobRunner::create_training(const api::TrainingRequest& request
   store::TrainingJob job;
   {
     std::lock_guard lock(mu_);
+    int64_t queued = 0;
+    for (const store::TrainingJob& j : store_.list_jobs()) queued += j.state == store::JobState::kQueued ? 1 : 0;
+    if (queued >= options_.max_queued) throw api::JobQueueFull(queue_full_message("training jobs", queued));
     job = store_.create_job({request.config_overrides, static_cast<int64_t>(request.epochs), request.seed,
                              (options_.data_dir / "jobs").string()});
     try {
@@ -552,34 +541,6 @@ api::TrainingView JobRunner::cancel_training(int64_t id) {
   return training(id);
 }
 
-std::string JobRunner::checked_checkpoint(const std::string& policy) const {
-  const std::string expected =
-      ": expected one of random, greedy, lawnmower, or a checkpoint file in models/ or the data folder";
-  if (policy.find('\0') != std::string::npos) throw sim::ConfigError("policy = (a text with a NUL byte)" + expected);
-  const fs::path path(policy);
-  for (const fs::path& part : path) {
-    if (part == "..") throw sim::ConfigError("policy = \"" + policy.substr(0, 200) + "\"" + expected + " (no ..)");
-  }
-  std::error_code ec;
-  const fs::path real = fs::weakly_canonical(fs::absolute(path, ec), ec);
-  if (ec) throw sim::ConfigError("policy = \"" + policy.substr(0, 200) + "\"" + expected);
-  std::vector<fs::path> folders = options_.checkpoint_folders;
-  folders.push_back(options_.data_dir);
-  bool inside = false;
-  for (const fs::path& folder : folders) {
-    std::error_code fec;
-    const fs::path root = fs::weakly_canonical(fs::absolute(folder, fec), fec);
-    if (fec) continue;
-    const auto [root_end, real_end] = std::mismatch(root.begin(), root.end(), real.begin(), real.end());
-    inside = inside || (root_end == root.end() && real_end != real.end());
-  }
-  if (!inside) throw sim::ConfigError("policy = \"" + policy.substr(0, 200) + "\"" + expected + " (outside them)");
-  if (!fs::is_regular_file(real, ec)) {
-    throw sim::ConfigError("policy = \"" + policy.substr(0, 200) + "\"" + expected + " (no such file)");
-  }
-  return real.string();
-}
-
 api::EvaluationView JobRunner::create_evaluation(const api::EvaluationRequest& request) {
   api::EvaluationRequest r = request;
   if (scripted::is_scripted_policy(r.policy)) {
@@ -587,12 +548,19 @@ api::EvaluationView JobRunner::create_evaluation(const api::EvaluationRequest& r
     if (r.power != "learned")
       throw sim::ConfigError("power = \"" + r.power + "\": expected learned (a scripted policy)");
   } else {
-    r.policy = checked_checkpoint(r.policy);
+    r.policy = resolve_checkpoint_reference(r.policy, options_.checkpoint_folders, options_.data_dir);
   }
   const json document = options_.scenario ? options_.scenario() : json::object();
   const json stored = {
       {"policy", r.policy}, {"episodes", r.episodes}, {"seed", r.seed}, {"comm", r.comm}, {"power", r.power}};
-  const store::Evaluation e = store_.create_evaluation({stored, document});
+  store::Evaluation e;
+  {
+    std::lock_guard lock(mu_);
+    int64_t queued = 0;
+    for (const store::Evaluation& q : store_.list_evaluations()) queued += q.state == store::JobState::kQueued ? 1 : 0;
+    if (queued >= options_.max_queued) throw api::JobQueueFull(queue_full_message("evaluations", queued));
+    e = store_.create_evaluation({stored, document});
+  }
   wake_worker();
   return view(e);
 }

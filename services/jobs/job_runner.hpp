@@ -43,6 +43,8 @@ struct JobRunnerOptions {
   // Folders a checkpoint policy of an evaluation must lie in (after symlinks are resolved);
   // the data folder is always one of them.
   std::vector<std::filesystem::path> checkpoint_folders = {"models"};
+  // Most training jobs, and most evaluations, queued at once; more get 429 (JobQueueFull).
+  int max_queued = 32;
   // Nice increment of the children (lower CPU priority than the twin's loop).
   int nice_increment = 10;
   // SIGTERM -> SIGKILL grace of a cancelled or stopped child.
@@ -134,8 +136,6 @@ class JobRunner : public api::JobControl {
   // A stored job or evaluation as the API sees it.
   api::TrainingView view(const store::TrainingJob& job);
   api::EvaluationView view(const store::Evaluation& evaluation) const;
-  // The checked, canonical checkpoint path of an evaluation's policy; throws sim::ConfigError.
-  std::string checked_checkpoint(const std::string& policy) const;
 
   store::Store& store_;
   const JobRunnerOptions options_;

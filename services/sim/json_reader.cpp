@@ -45,10 +45,12 @@ class StrictParseTracker {
     using Event = nlohmann::json::parse_event_t;
     switch (event) {
       case Event::object_start:
-        frames_.push_back({false, 0, "", {}});
-        break;
       case Event::array_start:
-        frames_.push_back({true, 0, "", {}});
+        if (frames_.size() >= kMaxJsonDepth) {
+          throw ConfigError(source_ + ": nested deeper than the limit of " + std::to_string(kMaxJsonDepth) +
+                            " levels of objects and arrays");
+        }
+        frames_.push_back({event == Event::array_start, 0, "", {}});
         break;
       case Event::key: {
         Frame& top = frames_.back();

@@ -2,7 +2,8 @@
 // Every accessor names the full key path ("uav.speed_mps") and the allowed range in its
 // error, and finish() rejects keys that were never read, so typos cannot pass silently.
 // read_json_file is the one way a JSON file is read: one document, no duplicate keys, every
-// number a finite double, each error naming the file (and line and column, or the key).
+// number a finite double, at most kMaxJsonDepth levels deep, each error naming the file (and
+// line and column, or the key).
 #pragma once
 
 #include <set>
@@ -22,8 +23,14 @@ class ConfigError : public std::runtime_error {
 
 // Reads the one JSON document in file `path`. Throws ConfigError naming the path for a missing,
 // unreadable or directory path, malformed JSON and content after the document (with line and
-// column), a duplicate key (naming it) and a number too large for a double (naming its field).
+// column), a duplicate key (naming it), a number too large for a double (naming its field) and
+// nesting deeper than kMaxJsonDepth (naming the limit).
 nlohmann::json read_json_file(const std::string& path);
+
+// Most levels of nested objects and arrays any JSON input may have (HTTP bodies, config files,
+// checkpoint metadata, DDS-carried JSON): deeper documents are refused while they are parsed,
+// before anything recurses over them (nlohmann's dump does).
+inline constexpr size_t kMaxJsonDepth = 64;
 
 // The same checks for a document already in memory; `source` names it in errors ("stdin").
 nlohmann::json parse_json_text(const std::string& text, const std::string& source);

@@ -10,6 +10,8 @@
 
 #include <sqlite3.h>
 
+#include "services/sim/json_reader.hpp"
+
 namespace isac::store {
 
 namespace {
@@ -101,8 +103,8 @@ class Statement {
   // A JSON document kept as text.
   json json_value(int col) const {
     try {
-      return json::parse(text(col));
-    } catch (const json::exception& e) {
+      return sim::parse_json_text(text(col), sqlite3_column_name(stmt_, col));
+    } catch (const std::exception& e) {
       throw StoreError(failure(file_, op_, std::string(sqlite3_column_name(stmt_, col)) + ": " + e.what()));
     }
   }

@@ -21,6 +21,7 @@
 
 #include <sys/file.h>
 
+#include "services/sim/json_reader.hpp"
 #include "services/train/trainer.hpp"
 
 namespace isac::train {
@@ -51,7 +52,7 @@ void truncate_log(const fs::path& path, int epoch, bool csv) {
       e = std::atoi(line.c_str());
     } else {
       try {
-        e = nlohmann::json::parse(line).at("epoch").get<int>();
+        e = sim::parse_json_text(line, "log line").at("epoch").get<int>();
       } catch (const std::exception&) {
         continue;  // a line cut by the kill
       }
@@ -159,7 +160,7 @@ int follow_run(const RunOptions& o) {
   std::string message;
   o.collective->broadcast(message);
   const size_t newline = message.find('\n');
-  const nlohmann::json head = nlohmann::json::parse(message.substr(0, newline));
+  const nlohmann::json head = sim::parse_json_text(message.substr(0, newline), "rank 0's start");
   const std::string who = "rank " + std::to_string(o.collective->rank());
   if (head.contains("error")) {
     throw std::runtime_error(who + ": rank 0 could not start the run: " + head.at("error").get<std::string>());

@@ -11,6 +11,7 @@
 #include <iostream>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "services/api/event_hub.hpp"
 #include "services/api/server.hpp"
@@ -38,7 +39,7 @@ const char* const kUsage =
     "          [--join-timeout-ms T] [--resend-ms T] [--label NAME] [--discovery-ms T] [--statistics]\n"
     "          [--batched] [--http HOST:PORT] [--api-token-file FILE] [--data DIR] [--models DIR] [--web DIR] "
     "[--paused]\n"
-    "          [--security DIR] [--verbose]";
+    "          [--security DIR] [--verbose] [--allow-origin ORIGIN]... [--allow-host NAME]... [--max-queued-jobs N]";
 
 // The dashboard bundle --web serves by default: the checkout's web/dist (the build's bundle).
 #ifndef ISAC_WEB_DIST_DIR
@@ -70,8 +71,8 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   isac::cli::Args args(
       argc, argv, 1,
       {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms", "--resend-ms", "--label",
-       "--discovery-ms", "--http", "--api-token-file", "--data", "--models", "--security", "--web"},
-      {"--realtime", "--statistics", "--verbose", "--paused", "--batched"});
+       "--discovery-ms", "--http", "--api-token-file", "--data", "--models", "--security", "--web", "--max-queued-jobs"},
+      {"--realtime", "--statistics", "--verbose", "--paused", "--batched"}, {"--allow-origin", "--allow-host"});
   isac::twin::TwinOptions o;
   const std::string config_path = args.text_or("--config", isac::cli::default_config_path());
   o.domain = static_cast<int>(args.integer_or("--domain", 0, 0, isac::dds::kMaxDomainId));
@@ -95,6 +96,9 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   const std::string models_arg = args.text_or("--models", "");
   const std::string security = args.text_or("--security", "");
   const std::string web_arg = args.text_or("--web", "");
+  // Origins and Host names the API serves besides its own (docs/api.md), and the job queue's cap.
+  const std::vector<std::string> allow_origins = args.texts("--allow-origin"), allow_hosts = args.texts("--allow-host");
+  const int max_queued_jobs = static_cast<int>(args.integer_or("--max-queued-jobs", 32, 1, 100000));
   o.label = label;
   args.finish();
   isac::dds::set_log_identity("isac-twin", verbose);
@@ -140,6 +144,7 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     jo.data_dir = data_dir;
     jo.isac_program = isac::jobs::default_isac_program();
     jo.checkpoint_folders = {models_arg.empty() ? "models" : models_arg};
+    jo.max_queued = max_queued_jobs;
     // The twin's scenario now; before the first run attaches, the one it starts with.
     jo.scenario = [&api, first = config_document] {
       nlohmann::json now = api.scenario();
@@ -156,6 +161,8 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     isac::api::ApiOptions ao = http_options(http);
     if (!token_file.empty()) ao.token = isac::api::read_token_file(token_file);
     ao.web_dir = web_arg.empty() ? kDefaultWebDir : web_arg;
+    ao.allowed_origins = allow_origins;
+    ao.allowed_hosts = allow_hosts;
     const bool loopback = ao.host == "127.0.0.1" || ao.host == "localhost" || ao.host == "::1";
     if (!loopback && ao.token.empty()) {
       isac::dds::log_line(

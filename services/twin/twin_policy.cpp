@@ -16,6 +16,7 @@
 
 #include "services/digest/sha256.hpp"
 #include "services/sim/config.hpp"
+#include "services/sim/json_reader.hpp"
 
 extern char** environ;
 
@@ -211,7 +212,7 @@ std::variant<api::PolicyActivation, api::Refusal> TwinPolicy::activate(const std
   }
   nlohmann::json info;
   try {
-    info = nlohmann::json::parse(inspected.out);
+    info = sim::parse_json_text(inspected.out, "isac checkpoint --json");
   } catch (const std::exception&) {
     return api::Refusal{"isac checkpoint gave no JSON for " + file.string()};
   }

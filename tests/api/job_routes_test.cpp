@@ -135,6 +135,7 @@ class JobRoutesTest : public ::testing::Test {
       o.scenario = [this] { return twin.scenario(); };
       o.checkpoint_folders = {root / "models"};
       o.poll_interval = 10ms;
+      o.max_queued = max_queued;
       runner = std::make_unique<isac::jobs::JobRunner>(*store, o);
       runner->start();
     }
@@ -188,6 +189,8 @@ class JobRoutesTest : public ::testing::Test {
   }
 
   fs::path root;
+  // The runner's queue cap (JobRunnerOptions::max_queued).
+  int max_queued = 32;
   ScenarioOnlyTwin twin;
   isac::api::MemoryRunHistory history;
   std::unique_ptr<isac::store::Store> store;
@@ -232,7 +235,9 @@ TEST_F(JobRoutesTest, TrainingJobIsAcceptedWatchedToFinishedAndListed) {
   EXPECT_NE(text->body.find("isac_training_coverage_ratio 0\n"), std::string::npos);
   const json metrics = get_json("/api/v1/metrics");
   EXPECT_EQ(metrics["training"]["jobs"]["finished"], 1);
-  EXPECT_TRUE(metrics["training"]["running_epoch"].is_null());
+  // No job runs: 0, as docs/api.md and the Prometheus text say.
+  EXPECT_EQ(metrics["training"]["running_epoch"], 0);
+  EXPECT_EQ(metrics["training"]["running_coverage"], 0.0);
 }
 
 TEST_F(JobRoutesTest, RunningJobShowsEpochEtaAndMetricsAndIsCancelledByDelete) {
@@ -399,6 +404,84 @@ TEST_F(JobRoutesTest, OpenApiJobRoutesAnswerWhatTheyList) {
     }
   }
   EXPECT_EQ(walked, 6);
+}
+
+}  // namespace
+
+namespace {
+
+// `depth` nested arrays around 1: "[[[1]]]".
+std::string nested_arrays(size_t depth) { return std::string(depth, '[') + "1" + std::string(depth, ']'); }
+
+TEST_F(JobRoutesTest, QueueIsCappedWith429AndTakesJobsAgainOnceOneLeaves) {
+  isac::jobs::testing::FakeIsac f;
+  f.stall_after = 1;
+  max_queued = 2;
+  start(f);
+  const json first = checked(post("/api/v1/training", R"({"epochs": 3})"), "post", "/api/v1/training", 202);
+  ASSERT_TRUE(eventually([&] { return get_json(first["url"])["state"] == "running"; }));
+  const json second = checked(post("/api/v1/training", R"({"epochs": 3})"), "post", "/api/v1/training", 202);
+  checked(post("/api/v1/training", R"({"epochs": 3})"), "post", "/api/v1/training", 202);
+  // Two queued: the limit.
+  auto r = post("/api/v1/training", R"({"epochs": 3})");
+  const json p = checked(r, "post", "/api/v1/training", 429);
+  EXPECT_NE(p["detail"].get<std::string>().find("2 training jobs are queued"), std::string::npos) << p;
+  EXPECT_FALSE(r->get_header_value("Retry-After").empty());
+  EXPECT_EQ(store->list_jobs().size(), 3u);
+  // A cancelled queued job frees its place.
+  checked(client->Delete(second["url"].get<std::string>().c_str()), "delete", "/api/v1/training/{id}", 200);
+  checked(post("/api/v1/training", R"({"epochs": 3})"), "post", "/api/v1/training", 202);
+}
+
+TEST_F(JobRoutesTest, EvaluationQueueIsCappedToo) {
+  // A runner whose worker never starts: what is created stays queued.
+  isac::jobs::JobRunnerOptions o;
+  o.data_dir = root / "data";
+  o.scenario = [this] { return twin.scenario(); };
+  o.max_queued = 2;
+  runner = std::make_unique<isac::jobs::JobRunner>(*store, o);
+  isac::api::ApiParts parts;
+  parts.jobs = runner.get();
+  server = std::make_unique<isac::api::ApiServer>(twin, history, isac::api::ApiOptions{}, parts);
+  client = std::make_unique<httplib::Client>("127.0.0.1", server->port());
+  const std::string path = "/api/v1/evaluations";
+  checked(post(path, R"({"policy": "greedy"})"), "post", path, 202);
+  checked(post(path, R"({"policy": "random"})"), "post", path, 202);
+  const json p = checked(post(path, R"({"policy": "greedy"})"), "post", path, 429);
+  EXPECT_NE(p["detail"].get<std::string>().find("2 evaluations are queued"), std::string::npos) << p;
+  EXPECT_EQ(store->list_evaluations().size(), 2u);
+  checked(post("/api/v1/training", R"({"epochs": 1})"), "post", "/api/v1/training", 202);
+}
+
+TEST_F(JobRoutesTest, EvaluationsTakeCheckpointIdsAndRefuseLinksOutOfTheFolders) {
+  start();
+  const std::string path = "/api/v1/evaluations";
+  fs::create_directories(root / "data" / "jobs" / "7" / "run");
+  std::ofstream(root / "data" / "jobs" / "7" / "run" / "checkpoint.pt") << "weights";
+  std::ofstream(root / "models" / "a.pt") << "weights";
+  json e = checked(post(path, R"({"policy": "jobs/7", "episodes": 1})"), "post", path, 202);
+  EXPECT_EQ(fs::path(e["policy"].get<std::string>()),
+            fs::canonical(root / "data" / "jobs" / "7" / "run" / "checkpoint.pt"));
+  e = checked(post(path, R"({"policy": "models/a.pt", "episodes": 1})"), "post", path, 202);
+  EXPECT_EQ(fs::path(e["policy"].get<std::string>()), fs::canonical(root / "models" / "a.pt"));
+  expect_bad(path, R"({"policy": "jobs/8"})", "policy");
+  // A link in the models folder to a file outside every allowed folder.
+  fs::create_symlink("/etc/passwd", root / "models" / "out.pt");
+  const json p = checked(post(path, R"({"policy": "models/out.pt"})"), "post", path, 400);
+  EXPECT_EQ(p["field"], "policy");
+  EXPECT_NE(p["detail"].get<std::string>().find("lies outside the allowed folders"), std::string::npos) << p;
+  EXPECT_EQ(p["detail"].get<std::string>().find("(outside them)"), std::string::npos) << p;
+}
+
+TEST_F(JobRoutesTest, DeeplyNestedTrainingConfigIs400NamingTheLimit) {
+  start();
+  // 30,000 levels (the body limit here is 64 KiB; tests/api/api_server_test.cpp sends 100,000).
+  for (const std::string& inner : {nested_arrays(30000), std::string(30000, '[')}) {
+    const json p = checked(post("/api/v1/training", R"({"epochs": 1, "config": {"a": )" + inner + "}}"), "post",
+                           "/api/v1/training", 400);
+    EXPECT_NE(p["detail"].get<std::string>().find("limit of 64 levels"), std::string::npos) << p;
+  }
+  EXPECT_TRUE(store->list_jobs().empty());
 }
 
 }  // namespace

@@ -106,6 +106,21 @@ TEST(Args, FlagGivenTwiceIsAnError) {
   EXPECT_EQ(usage_error_of({"--json", "--json"}), "--json given twice");
 }
 
+TEST(Args, RepeatableOptionsKeepEveryValueInOrder) {
+  Argv a({"--allow-origin", "http://a:1", "--config", "c", "--allow-origin=http://b:2"});
+  Args args(a.argc(), a.argv(), 1, {"--config"}, {}, {"--allow-origin"});
+  EXPECT_EQ(args.texts("--allow-origin"), (std::vector<std::string>{"http://a:1", "http://b:2"}));
+  EXPECT_EQ(args.text("--config"), "c");
+  Argv none({});
+  Args empty(none.argc(), none.argv(), 1, {}, {}, {"--allow-origin"});
+  EXPECT_TRUE(empty.texts("--allow-origin").empty());
+  // A repeatable option still needs its value; others given twice stay errors.
+  Argv missing({"--allow-origin"});
+  EXPECT_THROW(Args(missing.argc(), missing.argv(), 1, {}, {}, {"--allow-origin"}), UsageError);
+  Argv twice({"--config", "a", "--config", "b"});
+  EXPECT_THROW(Args(twice.argc(), twice.argv(), 1, {"--config"}, {}, {"--allow-origin"}), UsageError);
+}
+
 TEST(Args, OptionWithoutItsValueIsAnError) {
   EXPECT_EQ(usage_error_of({"--config"}), "--config: missing value");
   EXPECT_EQ(usage_error_of({"--json", "--episodes"}), "--episodes: missing value");
