@@ -53,8 +53,9 @@ struct ApiOptions {
   // Threads serving connections: every stream client holds one, so this is stream_clients
   // plus the threads left for other requests.
   int threads = 64 + 16;
-  // A stream sends a keep-alive comment after this long without an event (ms).
-  int stream_keep_alive_ms = 15000;
+  // A stream sends a keep-alive comment (a heartbeat) after this long without an event (ms),
+  // so a dead connection is noticed while nothing else is sent.
+  int stream_keep_alive_ms = 3000;
   // Shortest time between two writes to one stream client (ms): a twin stepping faster sends
   // each client the newest state of each interval (at most 50 a second by default).
   int stream_min_interval_ms = 20;

@@ -44,6 +44,9 @@ struct StreamClient {
   // httplib's chunked provider: called again and again on the handler's thread until it
   // returns false (the client is gone) or calls done (the hub closed).
   bool provide(httplib::DataSink& sink) {
+    // A client that went (its socket closed) frees its slot now, also while nothing is sent
+    // (a paused twin): httplib's is_writable also looks for the peer's end of the connection.
+    if (!sink.is_writable()) return false;
     const auto since_write = std::chrono::steady_clock::now() - last_write;
     if (greeted && since_write < settings.min_interval)
       std::this_thread::sleep_for(settings.min_interval - since_write);

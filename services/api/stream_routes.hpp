@@ -24,7 +24,7 @@ struct StreamSettings {
   // Most clients streaming at once (each holds a pool thread).
   int max_clients = 64;
   // A comment is sent after this long without an event.
-  std::chrono::milliseconds keep_alive{15000};
+  std::chrono::milliseconds keep_alive{3000};
   // Shortest time between two writes to one client: a twin stepping faster than this sends a
   // client the newest state of each such interval (states between are skipped, as for a slow
   // client; other events wait for the next write). Readers are then mostly not waiting on

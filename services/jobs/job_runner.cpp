@@ -15,6 +15,7 @@
 #include "services/cli/validated_config.hpp"
 #include "services/jobs/checkpoint_reference.hpp"
 #include "services/jobs/child_process.hpp"
+#include "services/jobs/job_files.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/json_reader.hpp"
 
@@ -24,48 +25,6 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-
-// Lines of a failed child's log kept as the job's error.
-constexpr size_t kErrorTailLines = 12;
-// Most characters of that error.
-constexpr size_t kErrorTailChars = 4000;
-
-// The whole text of a file ("" when missing).
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-// The last lines of a log, for a failure's message.
-std::string log_tail(const fs::path& path) {
-  std::deque<std::string> lines;
-  std::istringstream in(read_text(path));
-  for (std::string line; std::getline(in, line);) {
-    if (line.empty()) continue;
-    lines.push_back(line);
-    if (lines.size() > kErrorTailLines) lines.pop_front();
-  }
-  std::string tail;
-  for (const std::string& line : lines) tail += (tail.empty() ? "" : "\n") + line;
-  if (tail.size() > kErrorTailChars) tail = tail.substr(tail.size() - kErrorTailChars);
-  return tail;
-}
-
-// Appends one line to a log.
-void append_line(const fs::path& path, const std::string& line) { std::ofstream(path, std::ios::app) << line << "\n"; }
-
-// Writes `text` to `path` through a temporary file and a rename (a crash leaves the old or the new).
-void write_file(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    if (!out.flush()) throw std::runtime_error(tmp.string() + ": cannot write");
-  }
-  fs::rename(tmp, path);
-}
 
 // A validator message about the merged config named as the request's field: "config: train.x
 // = 1: ..." -> "config.train.x = 1: ...".
@@ -160,8 +119,10 @@ void JobRunner::worker() {
   std::unique_lock lock(mu_);
   while (!stopping_) {
     std::vector<int64_t> changed;
+    std::vector<std::pair<int64_t, int64_t>> epochs;
     try {
       changed = tick_locked();
+      epochs = std::exchange(new_epochs_, {});
     } catch (const std::exception& e) {
       // A store or file error: said once (not every tick); the next tick tries again.
       if (e.what() != last_error_) std::cerr << "isac-twin: jobs: " << e.what() << std::endl;
@@ -169,7 +130,7 @@ void JobRunner::worker() {
     }
     if (!changed.empty()) {
       lock.unlock();
-      notify(changed);
+      notify(changed, epochs);
       lock.lock();
     }
     wake_.wait_for(lock, options_.poll_interval, [this] { return stopping_ || wake_requested_; });
@@ -228,6 +189,7 @@ bool JobRunner::read_progress_locked(RunningJob& job) {
     }
     job.last_epoch = epoch;
     job.last_coverage = point.coverage;
+    new_epochs_.emplace_back(job.id, epoch);
     added = true;
   }
   const fs::path checkpoint = run_dir(job.id) / "checkpoint.pt";
@@ -407,19 +369,38 @@ void JobRunner::start_next_evaluation_locked() {
   }
 }
 
-void JobRunner::notify(const std::vector<int64_t>& ids) {
+void JobRunner::notify(const std::vector<int64_t>& ids, const std::vector<std::pair<int64_t, int64_t>>& epochs) {
   std::function<void(const json&)> listener;
   {
     std::lock_guard lock(mu_);
     listener = listener_;
   }
   if (!listener) return;
+  std::vector<int64_t> once;
   for (int64_t id : ids) {
-    try {
-      listener(api::to_json(training(id)));
-    } catch (const std::exception&) {
-      // A listener's failure is its own; the job goes on.
+    if (std::find(once.begin(), once.end(), id) == once.end()) once.push_back(id);
+  }
+  try {
+    // Every epoch once: those before a job's newest of this tick as running at that epoch (its
+    // curve up to it); the newest is carried by the job's own view below.
+    for (size_t i = 0; i < epochs.size(); ++i) {
+      const auto [id, epoch] = epochs[i];
+      const bool newest = std::none_of(epochs.begin() + static_cast<std::ptrdiff_t>(i) + 1, epochs.end(),
+                                       [id = id](const auto& later) { return later.first == id; });
+      if (newest && std::find(once.begin(), once.end(), id) != once.end()) continue;
+      json at = api::to_json(training(id));
+      at["epoch"] = epoch;
+      at["state"] = "running";
+      json curve = json::array();
+      for (const json& point : at["curve"]) {
+        if (point["epoch"].get<int64_t>() <= epoch) curve.push_back(point);
+      }
+      at["curve"] = curve;
+      listener(at);
     }
+    for (int64_t id : once) listener(api::to_json(training(id)));
+  } catch (const std::exception&) {
+    // A listener's (or a view's) failure is its own; the jobs go on.
   }
 }
 
@@ -495,7 +476,7 @@ api::TrainingView JobRunner::create_training(const api::TrainingRequest& request
     }
   }
   wake_worker();
-  notify({job.id});
+  notify({job.id}, {});
   return training(job.id);
 }
 
@@ -537,7 +518,7 @@ api::TrainingView JobRunner::cancel_training(int64_t id) {
     }
   }
   wake_worker();
-  notify({id});
+  notify({id}, {});
   return training(id);
 }
 

@@ -131,8 +131,9 @@ class JobRunner : public api::JobControl {
   void start_next_evaluation_locked();
   // Adds the curve points of log.jsonl beyond the last stored one; true when it added any.
   bool read_progress_locked(RunningJob& job);
-  // Calls the progress listener with each job's JSON (not under mu_).
-  void notify(const std::vector<int64_t>& ids);
+  // Calls the progress listener (not under mu_) once with each job's JSON, after one event per
+  // epoch in `epochs` (job, epoch) that the job's JSON does not carry itself.
+  void notify(const std::vector<int64_t>& ids, const std::vector<std::pair<int64_t, int64_t>>& epochs);
   // A stored job or evaluation as the API sees it.
   api::TrainingView view(const store::TrainingJob& job);
   api::EvaluationView view(const store::Evaluation& evaluation) const;
@@ -154,6 +155,8 @@ class JobRunner : public api::JobControl {
   std::vector<EndingChild> ending_;
   // Jobs and evaluations found running at start(): resumed / re-run first.
   std::set<int64_t> resume_jobs_, rerun_evaluations_;
+  // Epochs (job, epoch) stored since the worker last notified.
+  std::vector<std::pair<int64_t, int64_t>> new_epochs_;
   // The worker's last error, said once.
   std::string last_error_;
 };

@@ -10,8 +10,6 @@
 
 #include <sqlite3.h>
 
-#include "services/sim/json_reader.hpp"
-
 namespace isac::store {
 
 namespace {
@@ -103,8 +101,8 @@ class Statement {
   // A JSON document kept as text.
   json json_value(int col) const {
     try {
-      return sim::parse_json_text(text(col), sqlite3_column_name(stmt_, col));
-    } catch (const std::exception& e) {
+      return json::parse(text(col));
+    } catch (const json::exception& e) {
       throw StoreError(failure(file_, op_, std::string(sqlite3_column_name(stmt_, col)) + ": " + e.what()));
     }
   }

@@ -181,8 +181,11 @@ std::vector<api::CheckpointInfo> TwinPolicy::checkpoints() const {
     for (auto it = fs::recursive_directory_iterator(root, fs::directory_options::skip_permission_denied, ec);
          !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
       if (!it->is_regular_file(ec) || it->path().extension() != ".pt") continue;
+      // A link whose target lies outside the allowed folders is not listed (nor its size or digest).
+      const fs::path real = normalised(it->path());
+      if (!inside(real, normalised(options_.models_dir)) && !inside(real, normalised(options_.data_dir))) continue;
       api::CheckpointInfo c;
-      c.path = normalised(it->path()).string();
+      c.path = real.string();
       c.id = id_of(it->path());
       c.bytes = it->file_size(ec);
       c.modified = utc_text(it->last_write_time(ec));

@@ -224,6 +224,30 @@ TEST_F(StreamTest, HeadAnswersTheStreamsHeadersAndTakesNoSlot) {
   EXPECT_EQ(r->status, 503) << "the limit of 2 holds once two stream";
 }
 
+// Nothing is published (a paused twin) and the heartbeat is a minute away: a client that leaves
+// still frees its slot, for the next client to stream.
+TEST_F(StreamTest, AClientThatLeavesFreesItsSlotAlsoWhileNothingIsSent) {
+  isac::api::ApiOptions o;
+  o.stream_clients = 1;
+  o.stream_keep_alive_ms = 60000;
+  start(o);
+  for (int round = 0; round < 3; ++round) {
+    // The slot comes back well before the minute's heartbeat (bounded wait, not a time check).
+    std::unique_ptr<SseStream> holder;
+    for (int attempt = 0; attempt < 200 && !holder; ++attempt) {
+      holder = std::make_unique<SseStream>(port());
+      if (holder->wait_status() != 200) {
+        holder.reset();
+        std::this_thread::sleep_for(50ms);
+      }
+    }
+    ASSERT_TRUE(holder) << "round " << round << ": the slot of the client that left never came back";
+    SseStream refused(port());
+    EXPECT_EQ(refused.wait_status(), 503) << round;
+    holder.reset();  // the client leaves (nothing was sent to it after the retry line)
+  }
+}
+
 TEST_F(StreamTest, StreamsLeaveAThreadForOtherRequests) {
   isac::api::ApiOptions o;
   o.threads = 3;

@@ -184,6 +184,43 @@ TEST_F(JobRunnerTest, RunsQueuedJobsOneAtATimeWithCurveAndCheckpoint) {
   EXPECT_EQ(*last_a, api::to_json(done));
 }
 
+// Epochs that land between two looks of the worker (a slow poll, instant epochs) are each sent
+// once, in order, and `finished` once.
+TEST_F(JobRunnerTest, ProgressCarriesEveryEpochOnceAndFinishedOnce) {
+  testing::FakeIsac f;
+  f.sleep_s = 0.01;
+  JobRunner& r = start(f, 150ms);
+  const int64_t id = r.create_training({json::object(), 12, 1}).id;
+  wait_state(id, "finished");
+  // The last notification follows the state change (same worker turn): wait for it.
+  ASSERT_TRUE(eventually([&] {
+    std::lock_guard lock(mu);
+    return !events.empty() && events.back()["state"] == "finished";
+  }));
+  std::lock_guard lock(mu);
+  std::vector<int64_t> running;
+  int finished = 0;
+  int64_t finished_epoch = -1;
+  for (const json& e : events) {
+    if (e["id"] != id) continue;
+    if (e["state"] == "running" && e["epoch"].get<int64_t>() > 0) {
+      running.push_back(e["epoch"].get<int64_t>());
+      EXPECT_EQ(e["curve"].size(), static_cast<size_t>(running.back())) << e.dump();
+    }
+    if (e["state"] == "finished") {
+      ++finished;
+      finished_epoch = e["epoch"].get<int64_t>();
+    }
+  }
+  EXPECT_EQ(finished, 1);
+  EXPECT_EQ(finished_epoch, 12);
+  // 1, 2, ..., 11 and 12 (12 either running or only in the finished event).
+  std::vector<int64_t> expected;
+  for (int64_t e = 1; e <= 12; ++e) expected.push_back(e);
+  if (!running.empty() && running.back() != 12) running.push_back(12);
+  EXPECT_EQ(running, expected);
+}
+
 TEST_F(JobRunnerTest, EpochEtaAndMetricsWhileRunningThenCancel) {
   testing::FakeIsac f;
   f.stall_after = 2;
