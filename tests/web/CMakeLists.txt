@@ -7,6 +7,12 @@ if(TARGET isac-twin AND TARGET isac-agent)
            COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/run_in_chromium.sh" "${CMAKE_SOURCE_DIR}" "$<TARGET_FILE:isac-twin>"
                    "$<TARGET_FILE:isac-agent>" "${CMAKE_CURRENT_BINARY_DIR}/artifacts")
   set_tests_properties(WebDashboard.InChromium PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+  # A page of another origin against every mutating route: each refused, the twin unchanged
+  # (web/tests/cross_origin.mjs); a page of an --allow-origin origin is served.
+  add_test(NAME WebCrossOrigin.InChromium
+           COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/run_in_chromium.sh" "${CMAKE_SOURCE_DIR}" "$<TARGET_FILE:isac-twin>"
+                   "$<TARGET_FILE:isac-agent>" "${CMAKE_CURRENT_BINARY_DIR}/artifacts" cross_origin)
+  set_tests_properties(WebCrossOrigin.InChromium PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
 
 # The server side of the page: static files and GET /api/v1/scenarios (no browser needed).
