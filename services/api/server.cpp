@@ -8,8 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include <sys/socket.h>
-
+#include "services/api/connection_gate.hpp"
 #include "services/api/event_hub.hpp"
 #include "services/api/http_util.hpp"
 #include "services/api/job_control.hpp"
@@ -31,21 +30,20 @@ namespace {
 // Most episodes one page lists.
 constexpr uint64_t kMaxPageLimit = 10000;
 
-// Requests one kept-alive connection may carry before the server closes it.
-constexpr size_t kKeepAliveMaxRequests = 100000;
-
 // Connections the listening socket queues before they are accepted (64 stream clients may
 // connect at once).
 constexpr int kListenBacklog = 256;
 
-// httplib::Server whose listening socket's backlog can be raised: httplib 0.11.4 listens with
-// a backlog of 5, so clients connecting at once beyond it wait for SYN retries (1 s, 3 s, ...);
-// a second listen() on the bound socket sets a new backlog (Linux).
-class BacklogServer : public httplib::Server {
- public:
-  // Sets the backlog of the bound socket; false when listen() refuses.
-  bool raise_backlog(int backlog) { return ::listen(svr_sock_, backlog) == 0; }
-};
+// The gate's settings from the API's options.
+GateOptions gate_options(const ApiOptions& o) {
+  GateOptions g;
+  g.threads = std::max(1, o.threads);
+  g.max_connections = o.max_connections;
+  g.max_connections_per_client = o.max_connections_per_client;
+  g.header_timeout = std::chrono::milliseconds(o.header_timeout_ms);
+  g.keep_alive_timeout = std::chrono::milliseconds(o.keep_alive_timeout_ms);
+  return g;
+}
 
 // Whether `path` is an instance of route path `pattern`, whose "{name}" segments match one
 // non-empty segment each ("/api/v1/training/{id}" matches "/api/v1/training/7").
@@ -471,17 +469,14 @@ ApiServer::ApiServer(TwinControl& twin, const RunHistory& history, const ApiOpti
       history_(history),
       options_(options),
       parts_(parts),
-      server_(std::make_unique<BacklogServer>()),
+      server_(std::make_unique<GatedServer>(gate_options(options))),
       handlers_(std::make_unique<Handlers>(Handlers{*this, std::make_shared<std::atomic<int>>(0), RequestGate{}})) {
   handlers_->gate = make_request_gate(options_.host, options_.allowed_hosts, options_.allowed_origins);
+  // The pool serves only connections whose request head has arrived (connection_gate.hpp); an
+  // answer's header and body go out at once (the gate sets TCP_NODELAY: Nagle held the body for
+  // the client's delayed ACK, 40 ms per request).
   httplib::Server& svr = *server_;
-  const int threads = std::max(1, options_.threads);
-  svr.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
   svr.set_payload_max_length(options_.body_limit_bytes);
-  // An answer's header and body go out at once (Nagle held the body for the client's delayed
-  // ACK: 40 ms per request), and a client keeps its connection for many requests.
-  svr.set_tcp_nodelay(true);
-  svr.set_keep_alive_max_count(kKeepAliveMaxRequests);
   const auto handle = [this](const httplib::Request& req, httplib::Response& res) { handlers_->dispatch(req, res); };
   svr.Get(".*", handle);
   svr.Post(".*", handle);
@@ -519,7 +514,9 @@ ApiServer::ApiServer(TwinControl& twin, const RunHistory& history, const ApiOpti
     throw std::runtime_error("--http " + options_.host + ":" + std::to_string(options_.port) +
                              ": cannot listen there (address in use or not this machine's)");
   }
-  if (!static_cast<BacklogServer&>(svr).raise_backlog(kListenBacklog)) {
+  // httplib 0.11.4 listens with a backlog of 5: clients connecting at once beyond it would wait
+  // for SYN retries (1 s, 3 s, ...); a second listen() on the bound socket sets a new one.
+  if (!static_cast<GatedServer&>(svr).raise_backlog(kListenBacklog)) {
     throw std::runtime_error("--http " + options_.host + ":" + std::to_string(port_) +
                              ": cannot set the listen backlog to " + std::to_string(kListenBacklog));
   }
@@ -539,6 +536,7 @@ void ApiServer::stop() {
   for (int i = 0; i < 2000 && !server_->is_running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   server_->stop();
   thread_.join();
+  static_cast<GatedServer&>(*server_).close_gate();
 }
 
 std::map<std::pair<std::string, int>, uint64_t> ApiServer::request_counts() const {

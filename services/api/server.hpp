@@ -50,9 +50,18 @@ struct ApiOptions {
   // Most clients of GET /api/v1/stream at once (each holds a thread; at most threads - 1);
   // more get 503.
   int stream_clients = 64;
-  // Threads serving connections: every stream client holds one, so this is stream_clients
-  // plus the threads left for other requests.
+  // Threads serving requests: every stream client holds one, so this is stream_clients plus
+  // the threads left for other requests. Connections wait for their request head without a
+  // thread (connection_gate.hpp); GET /livez and /readyz have two threads of their own.
   int threads = 64 + 16;
+  // Most connections waiting for a request head (new or kept alive), in all and from one
+  // client address: beyond, the oldest waiting one (of that client, else of all) is closed.
+  int max_connections = 2048;
+  int max_connections_per_client = 1024;
+  // A new connection's request head must arrive within this (ms); a kept-alive connection is
+  // closed after this long without a request (ms).
+  int header_timeout_ms = 10000;
+  int keep_alive_timeout_ms = 5000;
   // A stream sends a keep-alive comment (a heartbeat) after this long without an event (ms),
   // so a dead connection is noticed while nothing else is sent.
   int stream_keep_alive_ms = 3000;

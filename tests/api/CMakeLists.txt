@@ -1,7 +1,8 @@
 # Tests of the HTTP/JSON API: every route with good and bad input against a server on
 # 127.0.0.1:0 with a fake TwinControl, and the OpenAPI document walked against the server; and
 # isac-twin --http end to end with a scripted agent, also under 64 stream clients and readers.
-add_executable(api_tests api_server_test.cpp request_checks_test.cpp event_hub_test.cpp stream_test.cpp)
+add_executable(api_tests api_server_test.cpp request_checks_test.cpp slow_connections_test.cpp event_hub_test.cpp
+                         stream_test.cpp)
 target_compile_definitions(api_tests PRIVATE ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}")
 target_link_libraries(api_tests PRIVATE isac_api GTest::gtest_main)
 isac_project_target(api_tests)

@@ -1,0 +1,83 @@
+// GatedServer: an httplib::Server whose pool threads only ever serve connections whose request
+// head has arrived, so clients that send their headers slowly (or idle kept-alive connections)
+// cannot starve the API. One gate thread holds every connection that is waiting for a request
+// head: accepted ones and kept-alive ones between requests. It reads what they send (poll, no
+// thread per connection), hands a connection with a complete head to the pool (GET or HEAD of
+// /livez and /readyz to a small pool of their own: a free path for health checks), closes one
+// whose head does not arrive in time or grows too large, and caps the connections it holds in
+// all and per client address (the oldest waiting one of that client, or of all, makes room for
+// a new one). After a request the pool thread gives a kept-alive connection back to the gate.
+// Internal to services/api (it includes httplib.h).
+#pragma once
+
+#include <httplib.h>
+
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace isac::api {
+
+// How the gate holds connections.
+struct GateOptions {
+  // Pool threads serving requests (each stream client holds one), and those serving only GET
+  // and HEAD of /livez and /readyz.
+  int threads = 80;
+  int health_threads = 2;
+  // Most connections waiting for a request head, in all and from one client address.
+  int max_connections = 2048;
+  int max_connections_per_client = 1024;
+  // A new connection's request head must be complete within this; a kept-alive connection
+  // may wait this long for its next request.
+  std::chrono::milliseconds header_timeout{10000};
+  std::chrono::milliseconds keep_alive_timeout{5000};
+  // Largest request head (request line and headers); a larger one is answered 431 and closed.
+  size_t max_head_bytes = 16384;
+  // Requests one kept-alive connection may carry.
+  size_t keep_alive_max_requests = 100000;
+};
+
+class GatedServer : public httplib::Server {
+ public:
+  explicit GatedServer(GateOptions options);
+  ~GatedServer() override;
+  GatedServer(const GatedServer&) = delete;
+  GatedServer& operator=(const GatedServer&) = delete;
+
+  // Sets the bound socket's listen backlog (httplib listens with 5); false when refused.
+  bool raise_backlog(int backlog);
+  // Closes the waiting connections and joins the gate and the pools; call after stop().
+  void close_gate();
+
+ private:
+  struct Connection;
+  // Called by httplib's accept loop (through an inline task queue): hands `sock` to the gate.
+  bool process_and_close_socket(socket_t sock) override;
+  // The gate thread: reads heads, dispatches, times out, evicts.
+  void gate_loop();
+  // Takes the connections handed over since the last turn, under the caps.
+  void admit(std::vector<std::shared_ptr<Connection>>& waiting);
+  // Reads what `c` sent; true when it is done with the gate (dispatched or closed).
+  bool read_head(const std::shared_ptr<Connection>& c);
+  // Gives `c` (a complete head) to the health pool or the main pool.
+  void dispatch(const std::shared_ptr<Connection>& c);
+  // Serves one request of `c` on a pool thread, then gives it back to the gate or closes it.
+  void serve(const std::shared_ptr<Connection>& c);
+  // Queues `c` for the gate thread and wakes it.
+  void hand_to_gate(const std::shared_ptr<Connection>& c);
+
+  const GateOptions options_;
+  std::unique_ptr<httplib::ThreadPool> pool_, health_pool_;
+  int wake_fd_ = -1;
+  std::atomic<bool> closing_{false};
+  mutable std::mutex mu_;
+  // Handed to the gate thread (guarded by mu_).
+  std::vector<std::shared_ptr<Connection>> incoming_;
+  std::thread gate_;
+};
+
+}  // namespace isac::api
