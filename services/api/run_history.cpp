@@ -78,6 +78,7 @@ nlohmann::json to_json(const RunRecord& r) {
           {"config", r.config},
           {"started_at", r.started_at},
           {"ended_at", r.ended_at.empty() ? nlohmann::json(nullptr) : nlohmann::json(r.ended_at)},
+          {"status", r.ended_at.empty() ? "running" : r.aborted ? "aborted" : "ended"},
           {"episodes", r.episodes}};
 }
 

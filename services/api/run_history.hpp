@@ -37,6 +37,8 @@ struct RunRecord {
   nlohmann::json config;
   // Start and end (UTC, RFC 3339; end empty while it runs).
   std::string started_at, ended_at;
+  // Whether the end was set at a later start because its twin never ended it (killed).
+  bool aborted = false;
   // Episodes finished.
   uint64_t episodes = 0;
 };

@@ -76,7 +76,7 @@ uint64_t u64_from_text(const std::string& text, const std::string& name) {
 void to_json(json& j, const Run& r) {
   j = json{{"id", u64_text(r.id)},  {"seed", u64_text(r.seed)},   {"label", r.label},
            {"config", r.config},    {"started_at", r.started_at}, {"ended_at", optional_json(r.ended_at)},
-           {"episodes", r.episodes}};
+           {"episodes", r.episodes},  {"aborted", r.aborted}};
 }
 
 void from_json(const json& j, Run& r) {
@@ -87,6 +87,7 @@ void from_json(const json& j, Run& r) {
   r.started_at = j.value("started_at", std::string());
   r.ended_at = optional_string(j, "ended_at");
   r.episodes = j.value("episodes", int64_t{0});
+  r.aborted = j.value("aborted", false);
 }
 
 void to_json(json& j, const Episode& e) {

@@ -30,6 +30,8 @@ struct Run {
   std::optional<std::string> ended_at;
   // Episodes stored for the run (filled by list_runs / get_run; ignored by begin_run).
   int64_t episodes = 0;
+  // Whether its end was set by close_abandoned_runs (the twin never ended it: killed).
+  bool aborted = false;
 };
 
 // One finished episode of a run, with its results.

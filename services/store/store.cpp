@@ -109,6 +109,10 @@ CREATE TABLE policy_activations (
   from_episode INTEGER NOT NULL
 );
 )sql",
+    // 3 -> 4: a run its twin never ended (killed) is closed as aborted at the next start.
+    R"sql(
+ALTER TABLE runs ADD COLUMN aborted INTEGER NOT NULL DEFAULT 0;
+)sql",
 };
 
 // One integer PRAGMA's value.
@@ -171,7 +175,7 @@ void migrate(sqlite3* db, const std::string& file) {
 // The columns every run read selects, in Run's order (with the episode count last).
 constexpr const char* kRunColumns =
     "r.id, r.seed, r.label, r.config, r.started_at, r.ended_at, "
-    "(SELECT COUNT(*) FROM episodes e WHERE e.run_id = r.id)";
+    "(SELECT COUNT(*) FROM episodes e WHERE e.run_id = r.id), r.aborted";
 
 Run read_run(const Statement& s) {
   Run r;
@@ -182,6 +186,7 @@ Run read_run(const Statement& s) {
   r.started_at = s.text(4);
   r.ended_at = s.optional_text(5);
   r.episodes = s.int64(6);
+  r.aborted = s.int64(7) != 0;
   return r;
 }
 
@@ -266,6 +271,28 @@ Run Store::begin_run(uint64_t id, uint64_t seed, const std::string& label, const
   Run run = read_run(read);
   tx.commit();
   return run;
+}
+
+std::vector<Run> Store::close_abandoned_runs() {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string(), op = "close_abandoned_runs";
+  Transaction tx(db_, file, op);
+  std::vector<Run> closed;
+  {
+    Statement open(db_, file, op, std::string("SELECT ") + kRunColumns + " FROM runs r WHERE r.ended_at IS NULL");
+    while (open.step()) closed.push_back(read_run(open));
+  }
+  Statement update(db_, file, op,
+                   "UPDATE runs SET aborted = 1, ended_at = COALESCE((SELECT MAX(e.finished_at) FROM episodes e "
+                   "WHERE e.run_id = runs.id), started_at) WHERE ended_at IS NULL");
+  update.run();
+  for (Run& run : closed) {
+    Statement again(db_, file, op, std::string("SELECT ") + kRunColumns + " FROM runs r WHERE r.id = ?");
+    again.bind(1, u64_text(run.id)).step();
+    run = read_run(again);
+  }
+  tx.commit();
+  return closed;
 }
 
 Run Store::end_run(uint64_t id) {

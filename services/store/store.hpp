@@ -25,7 +25,7 @@ struct sqlite3;
 namespace isac::store {
 
 // The schema version this build writes (PRAGMA user_version).
-inline constexpr int kSchemaVersion = 3;
+inline constexpr int kSchemaVersion = 4;
 // The file's PRAGMA application_id ("ISAC"): tells an isac-twin store from another database.
 inline constexpr int kApplicationId = 0x49534143;
 // The database file's name inside the data folder.
@@ -86,6 +86,10 @@ class Store {
   Run begin_run(uint64_t id, uint64_t seed, const std::string& label, const nlohmann::json& config);
   // Ends run `id` (ended_at now); throws StoreNotFound for an unknown run.
   Run end_run(uint64_t id);
+  // Closes every run without an end (its twin was killed): aborted, ended at its last episode's
+  // finish (its start when it has none). Returns them as closed. Only a twin that holds the data
+  // folder alone may call it (isac-twin: the folder's lock).
+  std::vector<Run> close_abandoned_runs();
   // Run `id` with its episode count, if stored.
   std::optional<Run> get_run(uint64_t id);
   // Runs, newest first, `limit` of them (0 = all) after skipping `offset`.

@@ -124,8 +124,16 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   // be opened ends the program with its message); without, it is kept in memory for nobody.
   std::unique_ptr<isac::store::Store> store;
   std::unique_ptr<isac::api::RunHistory> history_owner;
+  std::unique_ptr<isac::twin::DataFolderClaim> claim;
   if (!http.empty()) {
     store = isac::store::Store::open(data_dir);
+    // Runs a killed twin left open on this folder end now, as aborted at their last episode.
+    claim = std::make_unique<isac::twin::DataFolderClaim>(*store, data_dir);
+    for (const isac::store::Run& r : claim->closed()) {
+      isac::dds::log_line("run " + std::to_string(r.id) + " was never ended (its twin was killed): closed as aborted at " +
+                          r.ended_at.value_or("?"));
+    }
+    if (!claim->held()) isac::dds::log_line("warning: another isac-twin holds " + data_dir + ": open runs are left open");
     history_owner = std::make_unique<isac::twin::StoreRunHistory>(*store);
   } else {
     history_owner = std::make_unique<isac::api::MemoryRunHistory>();

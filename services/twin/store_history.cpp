@@ -2,6 +2,10 @@
 
 #include <algorithm>
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include "services/sim/world.hpp"
 
 namespace isac::twin {
@@ -14,6 +18,7 @@ api::RunRecord to_run_record(const store::Run& run) {
   r.config = run.config;
   r.started_at = run.started_at;
   r.ended_at = run.ended_at.value_or("");
+  r.aborted = run.aborted;
   r.episodes = static_cast<uint64_t>(run.episodes);
   return r;
 }
@@ -99,6 +104,20 @@ api::EpisodePage StoreRunHistory::episodes(const api::EpisodeQuery& query) const
     page.episodes.push_back(to_episode_record(*ordered[i]));
   }
   return page;
+}
+
+DataFolderClaim::DataFolderClaim(store::Store& store, const std::filesystem::path& dir) {
+  const std::string path = (dir / "isac-twin.lock").string();
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ >= 0 && ::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    ::close(fd_);
+    fd_ = -1;
+  }
+  if (fd_ >= 0) closed_ = store.close_abandoned_runs();
+}
+
+DataFolderClaim::~DataFolderClaim() {
+  if (fd_ >= 0) ::close(fd_);
 }
 
 }  // namespace isac::twin

@@ -4,10 +4,12 @@
 // onto store::Run / store::Episode (uint64 run ids exact); the store stamps the times. An
 // episode's store `seed` is the run seed it was played with (a reset may change it within a
 // run); its world seed is sim::episode_world_seed(seed, episode), so both come back exact.
-// Result fields an EpisodeRecord lacks are stored as defaults. No SQL here.
+// Result fields an EpisodeRecord lacks are stored as defaults. DataFolderClaim holds the data
+// folder for one twin and closes the runs a killed twin left open. No SQL here.
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -30,6 +32,26 @@ class StoreRunHistory : public api::RunHistory {
 
  private:
   store::Store& store_;
+};
+
+// The data folder held by this twin (flock on DIR/isac-twin.lock, for the object's life): when it
+// gets the lock, no other twin writes the folder, so a run without an end was left by a killed
+// twin and is closed as aborted (store::Store::close_abandoned_runs); when another twin holds
+// it, nothing is closed.
+class DataFolderClaim {
+ public:
+  DataFolderClaim(store::Store& store, const std::filesystem::path& dir);
+  ~DataFolderClaim();
+  DataFolderClaim(const DataFolderClaim&) = delete;
+  DataFolderClaim& operator=(const DataFolderClaim&) = delete;
+  // Whether this twin holds the folder alone.
+  bool held() const { return fd_ >= 0; }
+  // The runs closed as aborted.
+  const std::vector<store::Run>& closed() const { return closed_; }
+
+ private:
+  int fd_ = -1;
+  std::vector<store::Run> closed_;
 };
 
 // A store run as the API's record.

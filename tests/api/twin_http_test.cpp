@@ -172,9 +172,17 @@ TEST(TwinHttpTest, KilledTwinKeepsAcknowledgedEpisodesAndScenarioInItsStore) {
       EXPECT_EQ(got["seed"], want["seed"]);
       EXPECT_EQ(got["label"], want["label"]);
       EXPECT_EQ(got["started_at"], want["started_at"]);
+      // Closed at this start as aborted, at its last episode's time (never left open).
+      EXPECT_EQ(got["status"], "aborted") << got.dump();
+      std::string last_episode_at;
+      for (const json& e : found) {
+        if (e["run_id"] == want["run_id"]) last_episode_at = std::max(last_episode_at, e["finished_at"].get<std::string>());
+      }
+      EXPECT_EQ(got["ended_at"], last_episode_at.empty() ? got["started_at"] : json(last_episode_at)) << got.dump();
     }
     EXPECT_TRUE(match) << "run acknowledged before the kill is missing: " << want.dump();
   }
+  EXPECT_NE(again->err().find("closed as aborted"), std::string::npos) << again->err();
   auto stop = client_again.Post("/api/v1/control", R"({"command": "stop"})", "application/json");
   ASSERT_TRUE(stop);
   EXPECT_EQ(stop->status, 202);

@@ -157,7 +157,7 @@ TEST(StoreSchema, MigratesAVersion2StoreKeepingItsJobsAndAddingEvaluations) {
               "INSERT INTO training_curve VALUES (1, 1, 0.25, -3.5, 0.5, '{\"epoch\":1}');");
   {
     auto store = Store::open(dir.path());
-    EXPECT_EQ(raw_int(store->file(), "PRAGMA user_version"), 3);
+    EXPECT_EQ(raw_int(store->file(), "PRAGMA user_version"), kSchemaVersion);
     const std::optional<TrainingJob> job = store->get_job(1);
     ASSERT_TRUE(job.has_value());
     EXPECT_EQ(job->state, JobState::kRunning);
@@ -219,7 +219,7 @@ TEST(StoreSchema, RefusesANewerSchemaNamingTheFile) {
   raw_sql(dir.path() / "isac.sqlite",
           "CREATE TABLE future (x INTEGER); PRAGMA application_id = 1230192963; PRAGMA user_version = 7;");
   EXPECT_EQ(open_error(dir.path()), (dir.path() / "isac.sqlite").string() +
-                                        ": schema version 7 is newer than this isac-twin (3); use a newer build or "
+                                        ": schema version 7 is newer than this isac-twin (4); use a newer build or "
                                         "another --data");
   // Refused means untouched.
   EXPECT_EQ(raw_int(dir.path() / "isac.sqlite", "PRAGMA user_version"), 7);
@@ -231,7 +231,7 @@ TEST(StoreSchema, RefusesAnUnknownSchemaVersion) {
   raw_sql(dir.path() / "isac.sqlite",
           "CREATE TABLE t (x INTEGER); PRAGMA application_id = 1230192963; PRAGMA user_version = -3;");
   EXPECT_EQ(open_error(dir.path()), (dir.path() / "isac.sqlite").string() +
-                                        ": schema version -3 is unknown to this isac-twin (3); use another --data");
+                                        ": schema version -3 is unknown to this isac-twin (4); use another --data");
 }
 
 TEST(StoreSchema, RefusesAnotherApplicationsDatabase) {

@@ -85,6 +85,36 @@ TEST(Store, RunRoundTripWithUint64IdsAboveTwoToThe63) {
   EXPECT_THROW(store->end_run(2), StoreNotFound);
 }
 
+TEST(Store, RunsLeftOpenAreClosedAsAbortedAtTheirLastEpisode) {
+  TestDir dir;
+  std::string last_of_killed;
+  {
+    auto store = Store::open(dir.path());
+    store->begin_run(1, 1, "ended", json::object());
+    store->add_episode(make_episode(1, 0));
+    store->end_run(1);
+    store->begin_run(2, 1, "killed with episodes", json::object());
+    store->add_episode(make_episode(2, 0));
+    last_of_killed = store->add_episode(make_episode(2, 1)).finished_at;
+    store->begin_run(3, 1, "killed before an episode", json::object());
+  }
+  auto store = Store::open(dir.path());
+  const std::vector<store::Run> closed = store->close_abandoned_runs();
+  ASSERT_EQ(closed.size(), 2u);
+  const store::Run two = *store->get_run(2), three = *store->get_run(3), one = *store->get_run(1);
+  EXPECT_TRUE(two.aborted);
+  EXPECT_EQ(two.ended_at, last_of_killed);
+  EXPECT_TRUE(three.aborted);
+  EXPECT_EQ(three.ended_at, three.started_at);
+  EXPECT_FALSE(one.aborted);
+  EXPECT_TRUE(one.ended_at);
+  // Nothing is left to close; a later run is not touched by an earlier close.
+  EXPECT_TRUE(store->close_abandoned_runs().empty());
+  store->begin_run(4, 1, "now", json::object());
+  EXPECT_FALSE(store->get_run(4)->ended_at);
+  EXPECT_FALSE(store->get_run(4)->aborted);
+}
+
 TEST(Store, EpisodeRoundTripKeepsEveryField) {
   TestDir dir;
   const uint64_t run = std::numeric_limits<uint64_t>::max() - 1;
