@@ -1,8 +1,10 @@
 // ApiServer: the twin's HTTP/JSON API (docs/api.md, docs/openapi.json) on cpp-httplib. It
-// serves the routes of kRoutes from its own thread pool, reads the twin only through
-// TwinControl and RunHistory, and answers every error as problem+json: unknown routes 404,
-// wrong methods 405 with Allow, bodies over the limit 413, a missing or wrong bearer token on
-// a mutating route 401, bad input 400 naming the field.
+// serves the routes of its one route table from its own thread pool, reads the twin only
+// through TwinControl and RunHistory, and answers every error as problem+json: bytes it cannot
+// take (invalid UTF-8, NUL) 400, a Host not its own 421, an Origin not its own or allowed 403,
+// unknown routes 404, wrong methods 405 with Allow, bodies over the limit 413, a mutating body
+// that is not application/json 415, a missing or wrong bearer token on a mutating route 401,
+// bad input 400 naming the field (request_checks.hpp).
 #pragma once
 
 #include <cstdint>
@@ -21,6 +23,8 @@
 
 namespace httplib {
 class Server;
+struct Request;
+struct Response;
 }
 
 namespace isac::api {
@@ -46,11 +50,21 @@ struct ApiOptions {
   // Most clients of GET /api/v1/stream at once (each holds a thread; at most threads - 1);
   // more get 503.
   int stream_clients = 64;
-  // Threads serving connections: every stream client holds one, so this is stream_clients
-  // plus the threads left for other requests.
+  // Threads serving requests: every stream client holds one, so this is stream_clients plus
+  // the threads left for other requests. Connections wait for their request head without a
+  // thread (connection_gate.hpp); GET /livez and /readyz have two threads of their own.
   int threads = 64 + 16;
-  // A stream sends a keep-alive comment after this long without an event (ms).
-  int stream_keep_alive_ms = 15000;
+  // Most connections waiting for a request head (new or kept alive), in all and from one
+  // client address: beyond, the oldest waiting one (of that client, else of all) is closed.
+  int max_connections = 2048;
+  int max_connections_per_client = 1024;
+  // A new connection's request head must arrive within this (ms); a kept-alive connection is
+  // closed after this long without a request (ms).
+  int header_timeout_ms = 10000;
+  int keep_alive_timeout_ms = 5000;
+  // A stream sends a keep-alive comment (a heartbeat) after this long without an event (ms),
+  // so a dead connection is noticed while nothing else is sent.
+  int stream_keep_alive_ms = 3000;
   // Shortest time between two writes to one stream client (ms): a twin stepping faster sends
   // each client the newest state of each interval (at most 50 a second by default).
   int stream_min_interval_ms = 20;
@@ -58,6 +72,12 @@ struct ApiOptions {
   std::string web_dir;
   // The config folder GET /api/v1/scenarios lists; empty = the one cli::config_dir() finds.
   std::string scenarios_dir;
+  // Host names a request's Host may carry besides the bound address and localhost
+  // (--allow-host); other names get 421.
+  std::vector<std::string> allowed_hosts;
+  // Origins ("http://name:port") besides the twin's own whose requests are served, with CORS
+  // headers (--allow-origin); other origins get 403.
+  std::vector<std::string> allowed_origins;
 };
 
 // The OpenAPI document the server serves at /api/v1/openapi.json (docs/openapi.json).
@@ -99,6 +119,18 @@ class ApiServer {
 
  private:
   struct Handlers;
+  // One entry of the route table: a path ("{id}" matches one segment), the methods its handler
+  // serves (GET also answers HEAD), the query parameters it takes, and the handler.
+  struct RouteEntry {
+    const char* path;
+    std::vector<std::string> methods;
+    std::vector<std::string> params;
+    void (Handlers::*handler)(const httplib::Request&, httplib::Response&);
+  };
+  // The route table: what the server serves, what 405 and Allow answer, what routes() lists.
+  static const std::vector<RouteEntry>& route_table();
+  friend const std::vector<Route>& routes();
+
   TwinControl& twin_;
   const RunHistory& history_;
   const ApiOptions options_;

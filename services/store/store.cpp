@@ -10,139 +10,14 @@
 
 #include <sqlite3.h>
 
+#include "services/store/sql.hpp"
+
 namespace isac::store {
 
 namespace {
 
 using nlohmann::json;
-
-// The time now as stored: ISO-8601 UTC with milliseconds.
-constexpr const char* kNowSql = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
-
-// What a failing call says: "FILE: OPERATION: SQLite's message".
-std::string failure(const std::string& file, const std::string& op, const std::string& what) {
-  return file + ": " + op + ": " + what;
-}
-
-// Throws the connection's last error as a StoreError.
-[[noreturn]] void fail(sqlite3* db, const std::string& file, const std::string& op) {
-  throw StoreError(failure(file, op, sqlite3_errmsg(db)));
-}
-
-// Runs SQL without results (one or more statements).
-void exec(sqlite3* db, const std::string& file, const std::string& op, const char* sql) {
-  char* message = nullptr;
-  if (sqlite3_exec(db, sql, nullptr, nullptr, &message) != SQLITE_OK) {
-    std::string what = message ? message : sqlite3_errmsg(db);
-    sqlite3_free(message);
-    throw StoreError(failure(file, op, what));
-  }
-}
-
-// One prepared statement: bind by 1-based index, step, read columns by 0-based index.
-class Statement {
- public:
-  Statement(sqlite3* db, const std::string& file, std::string op, const std::string& sql)
-      : db_(db), file_(file), op_(std::move(op)) {
-    if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &stmt_, nullptr) != SQLITE_OK) fail(db_, file_, op_);
-  }
-  ~Statement() { sqlite3_finalize(stmt_); }
-  Statement(const Statement&) = delete;
-  Statement& operator=(const Statement&) = delete;
-
-  // Binds an integer, a real, a text, a null or an optional of them.
-  Statement& bind(int index, int64_t value) { return check(sqlite3_bind_int64(stmt_, index, value)); }
-  Statement& bind(int index, double value) { return check(sqlite3_bind_double(stmt_, index, value)); }
-  Statement& bind(int index, const std::string& value) {
-    return check(sqlite3_bind_text(stmt_, index, value.data(), static_cast<int>(value.size()), SQLITE_TRANSIENT));
-  }
-  Statement& bind_null(int index) { return check(sqlite3_bind_null(stmt_, index)); }
-  template <typename T>
-  Statement& bind(int index, const std::optional<T>& value) {
-    return value ? bind(index, *value) : bind_null(index);
-  }
-
-  // Steps once: true with a row to read, false when done.
-  bool step() {
-    int rc = sqlite3_step(stmt_);
-    if (rc == SQLITE_ROW) return true;
-    if (rc == SQLITE_DONE) return false;
-    fail(db_, file_, op_);
-  }
-  // Steps a statement without results to its end.
-  void run() {
-    while (step()) {
-    }
-  }
-
-  // Reads a column of the current row.
-  int64_t int64(int col) const { return sqlite3_column_int64(stmt_, col); }
-  double real(int col) const { return sqlite3_column_double(stmt_, col); }
-  bool is_null(int col) const { return sqlite3_column_type(stmt_, col) == SQLITE_NULL; }
-  std::string text(int col) const {
-    const unsigned char* p = sqlite3_column_text(stmt_, col);
-    return p ? std::string(reinterpret_cast<const char*>(p), static_cast<size_t>(sqlite3_column_bytes(stmt_, col)))
-             : std::string();
-  }
-  std::optional<std::string> optional_text(int col) const {
-    return is_null(col) ? std::nullopt : std::optional<std::string>(text(col));
-  }
-  std::optional<int64_t> optional_int64(int col) const {
-    return is_null(col) ? std::nullopt : std::optional<int64_t>(int64(col));
-  }
-  // A uint64 kept as decimal text.
-  uint64_t u64(int col) const {
-    try {
-      return u64_from_text(text(col), sqlite3_column_name(stmt_, col));
-    } catch (const std::invalid_argument& e) {
-      throw StoreError(failure(file_, op_, e.what()));
-    }
-  }
-  // A JSON document kept as text.
-  json json_value(int col) const {
-    try {
-      return json::parse(text(col));
-    } catch (const json::exception& e) {
-      throw StoreError(failure(file_, op_, std::string(sqlite3_column_name(stmt_, col)) + ": " + e.what()));
-    }
-  }
-
- private:
-  Statement& check(int rc) {
-    if (rc != SQLITE_OK) fail(db_, file_, op_);
-    return *this;
-  }
-
-  sqlite3* db_;
-  const std::string& file_;
-  std::string op_;
-  sqlite3_stmt* stmt_ = nullptr;
-};
-
-// A write transaction (BEGIN IMMEDIATE: takes the write lock at once, so a busy database waits
-// in the busy timeout here and never fails half-way); rolled back unless committed.
-class Transaction {
- public:
-  Transaction(sqlite3* db, const std::string& file, std::string op) : db_(db), file_(file), op_(std::move(op)) {
-    exec(db_, file_, op_, "BEGIN IMMEDIATE");
-  }
-  ~Transaction() {
-    if (!done_) sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
-  }
-  Transaction(const Transaction&) = delete;
-  Transaction& operator=(const Transaction&) = delete;
-  // Commits: the change is in the WAL (and, with synchronous=FULL, on disk) when this returns.
-  void commit() {
-    exec(db_, file_, op_, "COMMIT");
-    done_ = true;
-  }
-
- private:
-  sqlite3* db_;
-  const std::string& file_;
-  std::string op_;
-  bool done_ = false;
-};
+using namespace sql;
 
 // The migration chain: kMigrations[v] takes schema v to v + 1 (0 is an empty database).
 // Never edit a step once shipped; add the next one and raise kSchemaVersion.
@@ -234,6 +109,10 @@ CREATE TABLE policy_activations (
   from_episode INTEGER NOT NULL
 );
 )sql",
+    // 3 -> 4: a run its twin never ended (killed) is closed as aborted at the next start.
+    R"sql(
+ALTER TABLE runs ADD COLUMN aborted INTEGER NOT NULL DEFAULT 0;
+)sql",
 };
 
 // One integer PRAGMA's value.
@@ -292,17 +171,11 @@ void migrate(sqlite3* db, const std::string& file) {
   tx.commit();
 }
 
-// A double in shortest round-trip form.
-std::string double_text(double value) {
-  std::array<char, 64> buf{};
-  auto [end, ec] = std::to_chars(buf.data(), buf.data() + buf.size(), value);
-  return ec == std::errc() ? std::string(buf.data(), end) : std::string("nan");
-}
 
 // The columns every run read selects, in Run's order (with the episode count last).
 constexpr const char* kRunColumns =
     "r.id, r.seed, r.label, r.config, r.started_at, r.ended_at, "
-    "(SELECT COUNT(*) FROM episodes e WHERE e.run_id = r.id)";
+    "(SELECT COUNT(*) FROM episodes e WHERE e.run_id = r.id), r.aborted";
 
 Run read_run(const Statement& s) {
   Run r;
@@ -313,6 +186,7 @@ Run read_run(const Statement& s) {
   r.started_at = s.text(4);
   r.ended_at = s.optional_text(5);
   r.episodes = s.int64(6);
+  r.aborted = s.int64(7) != 0;
   return r;
 }
 
@@ -344,62 +218,6 @@ Episode read_episode(const Statement& s) {
   return e;
 }
 
-// The columns every job read selects, in TrainingJob's order.
-constexpr const char* kJobColumns =
-    "id, state, config_overrides, epochs, seed, out_dir, pid, created_at, started_at, ended_at, error, checkpoint";
-
-TrainingJob read_job(const Statement& s, const std::string& file, const std::string& op) {
-  TrainingJob t;
-  t.id = s.int64(0);
-  try {
-    t.state = job_state_from_name(s.text(1));
-  } catch (const std::invalid_argument& e) {
-    throw StoreError(failure(file, op, e.what()));
-  }
-  t.config_overrides = s.json_value(2);
-  t.epochs = s.int64(3);
-  t.seed = s.u64(4);
-  t.out_dir = s.text(5);
-  t.pid = s.optional_int64(6);
-  t.created_at = s.text(7);
-  t.started_at = s.optional_text(8);
-  t.ended_at = s.optional_text(9);
-  t.error = s.optional_text(10);
-  t.checkpoint = s.optional_text(11);
-  return t;
-}
-
-// The columns every evaluation read selects, in Evaluation's order.
-constexpr const char* kEvaluationColumns =
-    "id, state, request, config, pid, created_at, started_at, ended_at, error, result";
-
-Evaluation read_evaluation(const Statement& s, const std::string& file, const std::string& op) {
-  Evaluation e;
-  e.id = s.int64(0);
-  try {
-    e.state = job_state_from_name(s.text(1));
-  } catch (const std::invalid_argument& error) {
-    throw StoreError(failure(file, op, error.what()));
-  }
-  e.request = s.json_value(2);
-  e.config = s.json_value(3);
-  e.pid = s.optional_int64(4);
-  e.created_at = s.text(5);
-  e.started_at = s.optional_text(6);
-  e.ended_at = s.optional_text(7);
-  e.error = s.optional_text(8);
-  if (!s.is_null(9)) e.result = s.json_value(9);
-  return e;
-}
-
-// Whether a job or an evaluation may move from `from` to `to` (see update_job_state).
-bool allowed_transition(JobState from, JobState to) {
-  return (from == JobState::kQueued && to != JobState::kQueued && to != JobState::kFinished) ||
-         (from == JobState::kRunning && to != JobState::kQueued);
-}
-
-// SQL's LIMIT/OFFSET for a limit of 0 meaning all.
-int64_t sql_limit(int64_t limit) { return limit > 0 ? limit : -1; }
 
 }  // namespace
 
@@ -453,6 +271,28 @@ Run Store::begin_run(uint64_t id, uint64_t seed, const std::string& label, const
   Run run = read_run(read);
   tx.commit();
   return run;
+}
+
+std::vector<Run> Store::close_abandoned_runs() {
+  std::lock_guard lock(mutex_);
+  const std::string file = file_.string(), op = "close_abandoned_runs";
+  Transaction tx(db_, file, op);
+  std::vector<Run> closed;
+  {
+    Statement open(db_, file, op, std::string("SELECT ") + kRunColumns + " FROM runs r WHERE r.ended_at IS NULL");
+    while (open.step()) closed.push_back(read_run(open));
+  }
+  Statement update(db_, file, op,
+                   "UPDATE runs SET aborted = 1, ended_at = COALESCE((SELECT MAX(e.finished_at) FROM episodes e "
+                   "WHERE e.run_id = runs.id), started_at) WHERE ended_at IS NULL");
+  update.run();
+  for (Run& run : closed) {
+    Statement again(db_, file, op, std::string("SELECT ") + kRunColumns + " FROM runs r WHERE r.id = ?");
+    again.bind(1, u64_text(run.id)).step();
+    run = read_run(again);
+  }
+  tx.commit();
+  return closed;
 }
 
 Run Store::end_run(uint64_t id) {
@@ -572,182 +412,6 @@ std::string Store::episodes_csv(std::optional<uint64_t> run_id) {
     csv += std::to_string(r.steps) + "," + std::to_string(e.missed_actions) + "," + e.finished_at + "\n";
   }
   return csv;
-}
-
-TrainingJob Store::create_job(const NewJob& job) {
-  std::lock_guard lock(mutex_);
-  const std::string file = file_.string(), op = "create_job";
-  Transaction tx(db_, file, op);
-  Statement insert(db_, file, op,
-                   std::string("INSERT INTO training_jobs (state, config_overrides, epochs, seed, out_dir, "
-                               "created_at) VALUES ('queued', ?, ?, ?, ?, ") +
-                       kNowSql + ")");
-  insert.bind(1, job.config_overrides.dump()).bind(2, job.epochs).bind(3, u64_text(job.seed)).bind(4, job.out_dir);
-  insert.run();
-  int64_t id = sqlite3_last_insert_rowid(db_);
-  Statement read(db_, file, op, std::string("SELECT ") + kJobColumns + " FROM training_jobs WHERE id = ?");
-  read.bind(1, id).step();
-  TrainingJob stored = read_job(read, file, op);
-  tx.commit();
-  return stored;
-}
-
-TrainingJob Store::update_job_state(int64_t id, const JobUpdate& update) {
-  std::lock_guard lock(mutex_);
-  const std::string file = file_.string(), op = "update_job_state";
-  Transaction tx(db_, file, op);
-  const std::string select = std::string("SELECT ") + kJobColumns + " FROM training_jobs WHERE id = ?";
-  Statement read(db_, file, op, select);
-  if (!read.bind(1, id).step()) throw StoreNotFound(failure(file, op, "no job " + std::to_string(id)));
-  const JobState from = read_job(read, file, op).state, to = update.state;
-  if (!allowed_transition(from, to)) {
-    throw StoreConflict(
-        failure(file, op,
-                "job " + std::to_string(id) + " is " + job_state_name(from) + ": cannot become " + job_state_name(to)));
-  }
-  const std::string now = kNowSql;
-  Statement write(db_, file, op,
-                  "UPDATE training_jobs SET state = ?, pid = COALESCE(?, pid), error = COALESCE(?, error), "
-                  "checkpoint = COALESCE(?, checkpoint), started_at = CASE WHEN ? = 'running' THEN "
-                  "COALESCE(started_at, " +
-                      now + ") ELSE started_at END, ended_at = CASE WHEN ? THEN " + now +
-                      " ELSE ended_at END WHERE id = ?");
-  write.bind(1, job_state_name(to)).bind(2, update.pid).bind(3, update.error).bind(4, update.checkpoint);
-  write.bind(5, job_state_name(to)).bind(6, int64_t{job_state_is_terminal(to)}).bind(7, id).run();
-  Statement again(db_, file, op, select);
-  again.bind(1, id).step();
-  TrainingJob stored = read_job(again, file, op);
-  tx.commit();
-  return stored;
-}
-
-std::optional<TrainingJob> Store::get_job(int64_t id) {
-  std::lock_guard lock(mutex_);
-  const std::string file = file_.string();
-  Statement s(db_, file, "get_job", std::string("SELECT ") + kJobColumns + " FROM training_jobs WHERE id = ?");
-  if (!s.bind(1, id).step()) return std::nullopt;
-  return read_job(s, file, "get_job");
-}
-
-std::vector<TrainingJob> Store::list_jobs() {
-  std::lock_guard lock(mutex_);
-  const std::string file = file_.string();
-  Statement s(db_, file, "list_jobs", std::string("SELECT ") + kJobColumns + " FROM training_jobs ORDER BY id DESC");
-  std::vector<TrainingJob> jobs;
-  while (s.step()) jobs.push_back(read_job(s, file, "list_jobs"));
-  return jobs;
-}
-
-void Store::add_curve_point(const TrainingCurvePoint& point) {
-  std::lock_guard lock(mutex_);
-  const std::string file = file_.string(), op = "add_curve_point";
-  Transaction tx(db_, file, op);
-  {
-    Statement s(db_, file, op, "SELECT 1 FROM training_jobs WHERE id = ?");
-    if (!s.bind(1, point.job_id).step())
-      throw StoreNotFound(failure(file, op, "no job " + std::to_string(point.job_id)));
-  }
-  {
-    Statement s(db_, file, op, "SELECT 1 FROM training_curve WHERE job_id = ? AND epoch = ?");
-    if (s.bind(1, point.job_id).bind(2, point.epoch).step()) {
-      throw StoreConflict(
-          failure(file, op, "job " + std::to_string(point.job_id) + " has epoch " + std::to_string(point.epoch)));
-    }
-  }
-  Statement insert(db_, file, op,
-                   "INSERT INTO training_curve (job_id, epoch, coverage, discounted_reward, efficiency, stats) "
-                   "VALUES (?, ?, ?, ?, ?, ?)");
-  insert.bind(1, point.job_id).bind(2, point.epoch).bind(3, point.coverage).bind(4, point.discounted_reward);
-  insert.bind(5, point.efficiency).bind(6, point.stats.dump()).run();
-  tx.commit();
-}
-
-std::vector<TrainingCurvePoint> Store::curve(int64_t job_id) {
-  std::lock_guard lock(mutex_);
-  const std::string file = file_.string();
-  Statement s(db_, file, "curve",
-              "SELECT job_id, epoch, coverage, discounted_reward, efficiency, stats FROM training_curve "
-              "WHERE job_id = ? ORDER BY epoch");
-  s.bind(1, job_id);
-  std::vector<TrainingCurvePoint> points;
-  while (s.step()) {
-    TrainingCurvePoint p;
-    p.job_id = s.int64(0);
-    p.epoch = s.int64(1);
-    p.coverage = s.real(2);
-    p.discounted_reward = s.real(3);
-    p.efficiency = s.real(4);
-    p.stats = s.json_value(5);
-    points.push_back(std::move(p));
-  }
-  return points;
-}
-
-Evaluation Store::create_evaluation(const NewEvaluation& evaluation) {
-  std::lock_guard lock(mutex_);
-  const std::string file = file_.string(), op = "create_evaluation";
-  Transaction tx(db_, file, op);
-  Statement insert(
-      db_, file, op,
-      std::string("INSERT INTO evaluations (state, request, config, created_at) VALUES ('queued', ?, ?, ") + kNowSql +
-          ")");
-  insert.bind(1, evaluation.request.dump()).bind(2, evaluation.config.dump()).run();
-  const int64_t id = sqlite3_last_insert_rowid(db_);
-  Statement read(db_, file, op, std::string("SELECT ") + kEvaluationColumns + " FROM evaluations WHERE id = ?");
-  read.bind(1, id).step();
-  Evaluation stored = read_evaluation(read, file, op);
-  tx.commit();
-  return stored;
-}
-
-Evaluation Store::update_evaluation(int64_t id, const EvaluationUpdate& update) {
-  std::lock_guard lock(mutex_);
-  const std::string file = file_.string(), op = "update_evaluation";
-  Transaction tx(db_, file, op);
-  const std::string select = std::string("SELECT ") + kEvaluationColumns + " FROM evaluations WHERE id = ?";
-  Statement read(db_, file, op, select);
-  if (!read.bind(1, id).step()) throw StoreNotFound(failure(file, op, "no evaluation " + std::to_string(id)));
-  const JobState from = read_evaluation(read, file, op).state, to = update.state;
-  if (!allowed_transition(from, to)) {
-    throw StoreConflict(failure(
-        file, op,
-        "evaluation " + std::to_string(id) + " is " + job_state_name(from) + ": cannot become " + job_state_name(to)));
-  }
-  const std::string now = kNowSql;
-  Statement write(db_, file, op,
-                  "UPDATE evaluations SET state = ?, pid = COALESCE(?, pid), error = COALESCE(?, error), "
-                  "result = COALESCE(?, result), started_at = CASE WHEN ? = 'running' THEN "
-                  "COALESCE(started_at, " +
-                      now + ") ELSE started_at END, ended_at = CASE WHEN ? THEN " + now +
-                      " ELSE ended_at END WHERE id = ?");
-  const std::optional<std::string> result =
-      update.result ? std::optional<std::string>(update.result->dump()) : std::nullopt;
-  write.bind(1, job_state_name(to)).bind(2, update.pid).bind(3, update.error).bind(4, result);
-  write.bind(5, job_state_name(to)).bind(6, int64_t{job_state_is_terminal(to)}).bind(7, id).run();
-  Statement again(db_, file, op, select);
-  again.bind(1, id).step();
-  Evaluation stored = read_evaluation(again, file, op);
-  tx.commit();
-  return stored;
-}
-
-std::optional<Evaluation> Store::get_evaluation(int64_t id) {
-  std::lock_guard lock(mutex_);
-  const std::string file = file_.string();
-  Statement s(db_, file, "get_evaluation",
-              std::string("SELECT ") + kEvaluationColumns + " FROM evaluations WHERE id = ?");
-  if (!s.bind(1, id).step()) return std::nullopt;
-  return read_evaluation(s, file, "get_evaluation");
-}
-
-std::vector<Evaluation> Store::list_evaluations() {
-  std::lock_guard lock(mutex_);
-  const std::string file = file_.string();
-  Statement s(db_, file, "list_evaluations",
-              std::string("SELECT ") + kEvaluationColumns + " FROM evaluations ORDER BY id DESC");
-  std::vector<Evaluation> evaluations;
-  while (s.step()) evaluations.push_back(read_evaluation(s, file, "list_evaluations"));
-  return evaluations;
 }
 
 ScenarioChange Store::record_scenario_change(const json& config, const std::string& source) {

@@ -45,6 +45,9 @@ const char* const kDefaultLockDir = "/tmp";
 #endif
 const char* const kDefaultWebDir = ISAC_WEB_DIST_DIR;
 
+// The training and evaluation jobs that may wait in the queue when --max-queued-jobs is not given.
+constexpr int kDefaultMaxQueuedJobs = 32;
+
 // The data folder with --http when --data is not given.
 const char* const kDefaultDataDir = "runs/twin";
 
@@ -65,8 +68,9 @@ std::string usage() {
          "          [--statistics] [--batched] [--shm] [--http HOST:PORT] [--api-token-file FILE] [--data DIR (" +
          kDefaultDataDir +
          ")]\n"
-         "          [--models DIR (models)] [--web DIR] [--paused] [--security DIR] [--verbose]\n" +
-         isac::cli::kDefaultConfigHelp + ".";
+         "          [--models DIR (models)] [--web DIR] [--paused] [--security DIR] [--verbose]\n"
+         "          [--allow-origin ORIGIN]... [--allow-host NAME]... [--max-queued-jobs N (" +
+         n(kDefaultMaxQueuedJobs) + ")]\n" + isac::cli::kDefaultConfigHelp + ".";
 }
 
 // Splits "HOST:PORT" (port 0 = a free one); throws a UsageError naming the option.
@@ -90,15 +94,19 @@ struct ProgramOptions {
   isac::twin::TwinOptions twin;
   std::string config_path, http, token_file, data_dir, models_arg, web_arg;
   bool data_given = false, verbose = false;
+  // Origins and Host names the API serves besides its own (docs/api.md), and the job queue's cap.
+  std::vector<std::string> allow_origins, allow_hosts;
+  int max_queued_jobs = kDefaultMaxQueuedJobs;
 };
 
 // Reads the command line (defaults from TwinOptions); throws a UsageError naming a bad option.
 ProgramOptions parse_options(int argc, char** argv) {
-  isac::cli::Args args(
-      argc, argv, 1,
-      {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms", "--resend-ms", "--label",
-       "--discovery-ms", "--http", "--api-token-file", "--data", "--models", "--security", "--web", "--lock-dir"},
-      {"--realtime", "--statistics", "--verbose", "--paused", "--batched", "--shm"});
+  isac::cli::Args args(argc, argv, 1,
+                       {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms",
+                        "--resend-ms", "--label", "--discovery-ms", "--http", "--api-token-file", "--data", "--models",
+                        "--security", "--web", "--lock-dir", "--max-queued-jobs"},
+                       {"--realtime", "--statistics", "--verbose", "--paused", "--batched", "--shm"},
+                       {"--allow-origin", "--allow-host"});
   ProgramOptions p;
   isac::twin::TwinOptions& o = p.twin;
   const isac::twin::TwinOptions d;
@@ -126,6 +134,9 @@ ProgramOptions parse_options(int argc, char** argv) {
   p.models_arg = args.text_or("--models", "");
   const std::string security = args.text_or("--security", "");
   p.web_arg = args.text_or("--web", "");
+  p.allow_origins = args.texts("--allow-origin");
+  p.allow_hosts = args.texts("--allow-host");
+  p.max_queued_jobs = static_cast<int>(args.integer_or("--max-queued-jobs", kDefaultMaxQueuedJobs, 1, 100000));
   args.finish();
   // The deployment's DDS settings (ISAC_DDS_*, ROS_DISCOVERY_SERVER) and DDS Security from the
   // identity folder (or $ISAC_DDS_SECURITY); a bad value or a missing file is named.
@@ -150,6 +161,8 @@ ProgramOptions parse_options(int argc, char** argv) {
 // the live events and the server, made in this order and stopped in reverse.
 struct HttpSide {
   std::unique_ptr<isac::store::Store> store;
+  // This process's claim of the data folder (only the folder's sole twin closes runs).
+  std::unique_ptr<isac::twin::DataFolderClaim> claim;
   std::unique_ptr<isac::twin::TwinPolicy> policy;
   std::unique_ptr<isac::jobs::JobRunner> jobs;
   std::unique_ptr<isac::api::EventHub> events;
@@ -158,9 +171,19 @@ struct HttpSide {
   std::string http_line;
 };
 
-// Opens the store of --data (a store that cannot be opened ends the program with its message).
-std::unique_ptr<isac::store::Store> open_store(const ProgramOptions& p) {
-  return p.http.empty() ? nullptr : isac::store::Store::open(p.data_dir);
+// Opens the store of --data (a store that cannot be opened ends the program with its message)
+// and claims the folder: runs a killed twin left open on it end now, as aborted at their
+// last episode.
+void open_store(const ProgramOptions& p, HttpSide& h) {
+  if (p.http.empty()) return;
+  h.store = isac::store::Store::open(p.data_dir);
+  h.claim = std::make_unique<isac::twin::DataFolderClaim>(*h.store, p.data_dir);
+  for (const isac::store::Run& r : h.claim->closed()) {
+    isac::dds::log_line("run " + std::to_string(r.id) +
+                        " was never ended (its twin was killed): closed as aborted at " + r.ended_at.value_or("?"));
+  }
+  if (!h.claim->held())
+    isac::dds::log_line("warning: another isac-twin holds " + p.data_dir + ": open runs are left open");
 }
 
 // The live policy: activations are stored before they are offered; the newest is offered
@@ -198,6 +221,7 @@ void start_http(const ProgramOptions& p, const nlohmann::json& first_scenario, i
   jo.data_dir = p.data_dir;
   jo.isac_program = isac::jobs::default_isac_program();
   jo.checkpoint_folders = {p.models_arg.empty() ? "models" : p.models_arg};
+  jo.max_queued = p.max_queued_jobs;
   // The twin's scenario now; before the first run attaches, the one it starts with.
   jo.scenario = [&api, first = first_scenario] {
     nlohmann::json now = api.scenario();
@@ -207,6 +231,8 @@ void start_http(const ProgramOptions& p, const nlohmann::json& first_scenario, i
   isac::api::ApiOptions ao = http_options(p.http);
   if (!p.token_file.empty()) ao.token = isac::api::read_token_file(p.token_file);
   ao.web_dir = p.web_arg.empty() ? kDefaultWebDir : p.web_arg;
+  ao.allowed_origins = p.allow_origins;
+  ao.allowed_hosts = p.allow_hosts;
   const bool loopback = ao.host == "127.0.0.1" || ao.host == "localhost" || ao.host == "::1";
   if (!loopback && ao.token.empty()) {
     isac::dds::log_line("warning: --http " + ao.host +
@@ -295,7 +321,7 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   // With --http the history is the store's (opened before anything plays); without, it is
   // kept in memory for nobody.
   HttpSide h;
-  h.store = open_store(p);
+  open_store(p, h);
   std::unique_ptr<isac::api::RunHistory> history;
   if (h.store) {
     history = std::make_unique<isac::twin::StoreRunHistory>(*h.store);

@@ -16,6 +16,7 @@
 
 #include "services/digest/sha256.hpp"
 #include "services/sim/config.hpp"
+#include "services/sim/json_reader.hpp"
 
 extern char** environ;
 
@@ -180,8 +181,11 @@ std::vector<api::CheckpointInfo> TwinPolicy::checkpoints() const {
     for (auto it = fs::recursive_directory_iterator(root, fs::directory_options::skip_permission_denied, ec);
          !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
       if (!it->is_regular_file(ec) || it->path().extension() != ".pt") continue;
+      // A link whose target lies outside the allowed folders is not listed (nor its size or digest).
+      const fs::path real = normalised(it->path());
+      if (!inside(real, normalised(options_.models_dir)) && !inside(real, normalised(options_.data_dir))) continue;
       api::CheckpointInfo c;
-      c.path = normalised(it->path()).string();
+      c.path = real.string();
       c.id = id_of(it->path());
       c.bytes = it->file_size(ec);
       c.modified = utc_text(it->last_write_time(ec));
@@ -211,7 +215,7 @@ std::variant<api::PolicyActivation, api::Refusal> TwinPolicy::activate(const std
   }
   nlohmann::json info;
   try {
-    info = nlohmann::json::parse(inspected.out);
+    info = sim::parse_json_text(inspected.out, "isac checkpoint --json");
   } catch (const std::exception&) {
     return api::Refusal{"isac checkpoint gave no JSON for " + file.string()};
   }

@@ -1,7 +1,8 @@
 # Tests of the HTTP/JSON API: every route with good and bad input against a server on
 # 127.0.0.1:0 with a fake TwinControl, and the OpenAPI document walked against the server; and
 # isac-twin --http end to end with a scripted agent, also under 64 stream clients and readers.
-add_executable(api_tests api_server_test.cpp event_hub_test.cpp stream_test.cpp)
+add_executable(api_tests api_server_test.cpp request_checks_test.cpp slow_connections_test.cpp event_hub_test.cpp
+                         stream_test.cpp)
 target_compile_definitions(api_tests PRIVATE ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}")
 target_link_libraries(api_tests PRIVATE isac_api GTest::gtest_main)
 isac_project_target(api_tests)
@@ -16,7 +17,7 @@ gtest_discover_tests(api_job_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 
 if(ISAC_WITH_DDS)
   # End to end: a real isac-twin --http with a scripted isac-agent on a reserved DDS domain.
-  add_executable(api_twin_tests twin_http_test.cpp)
+  add_executable(api_twin_tests twin_http_test.cpp twin_probe_test.cpp)
   target_compile_definitions(api_twin_tests PRIVATE
     ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
     ISAC_TWIN_EXE="$<TARGET_FILE:isac-twin>"
@@ -52,6 +53,12 @@ if(ISAC_WITH_DDS)
     isac_project_target(api_twin_jobs_tests)
     gtest_discover_tests(api_twin_jobs_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 240)
   endif()
+  # GET /api/v1/checkpoints' listing against links out of the folders (no process).
+  add_executable(api_checkpoint_listing_tests checkpoint_listing_test.cpp)
+  target_link_libraries(api_checkpoint_listing_tests PRIVATE isac_twin_api GTest::gtest_main)
+  isac_project_target(api_checkpoint_listing_tests)
+  gtest_discover_tests(api_checkpoint_listing_tests DISCOVERY_TIMEOUT 60)
+
   # A real isac-twin --http under 64 stream clients, readers and control commands; the state's
   # JSON text against dds::to_json.
   add_executable(api_twin_stream_tests twin_stream_test.cpp state_json_test.cpp)
