@@ -8,6 +8,6 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${CMAKE_SOURCE_D
 file(READ "${CMAKE_SOURCE_DIR}/docs/openapi.json" ISAC_OPENAPI_TEXT)
 configure_file(openapi_document.cpp.in "${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cpp" @ONLY)
 
-add_library(isac_api STATIC server.cpp http_util.cpp job_routes.cpp policy_routes.cpp stream_routes.cpp event_hub.cpp problem.cpp run_history.cpp scenario_catalog.cpp static_files.cpp "${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cpp")
+add_library(isac_api STATIC server.cpp worker_pool.cpp metrics_format.cpp http_util.cpp job_routes.cpp policy_routes.cpp stream_routes.cpp event_hub.cpp problem.cpp run_history.cpp scenario_catalog.cpp static_files.cpp "${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cpp")
 target_link_libraries(isac_api PUBLIC nlohmann_json::nlohmann_json PkgConfig::HTTPLIB isac_cli isac_sim Threads::Threads)
 isac_project_target(isac_api)

@@ -1,7 +1,6 @@
 #include "services/api/server.hpp"
 
 #include <algorithm>
-#include <charconv>
 #include <chrono>
 #include <fstream>
 #include <limits>
@@ -14,6 +13,7 @@
 #include "services/api/http_util.hpp"
 #include "services/api/job_control.hpp"
 #include "services/api/job_routes.hpp"
+#include "services/api/metrics_format.hpp"
 #include "services/api/policy_routes.hpp"
 #include "services/api/problem.hpp"
 #include "services/api/scenario_catalog.hpp"
@@ -92,20 +92,6 @@ bool same_secret(const std::string& a, const std::string& b) {
   unsigned char diff = a.size() == b.size() ? 0 : 1;
   for (size_t i = 0; i < a.size(); ++i) diff |= static_cast<unsigned char>(a[i] ^ b[i % (b.empty() ? 1 : b.size())]);
   return diff == 0 && !b.empty();
-}
-
-// Prometheus sample value.
-std::string number_text(double v) {
-  char text[64];
-  const auto end = std::to_chars(text, text + sizeof text, v).ptr;
-  return std::string(text, end);
-}
-
-// One metric's HELP and TYPE lines and its single sample.
-void single_metric(std::ostringstream& out, const std::string& name, const std::string& type, const std::string& help,
-                   double value) {
-  out << "# HELP " << name << ' ' << help << "\n# TYPE " << name << ' ' << type << '\n'
-      << name << ' ' << number_text(value) << '\n';
 }
 
 }  // namespace
@@ -218,98 +204,6 @@ std::string read_token_file(const std::string& path) {
   return token;
 }
 
-nlohmann::json metrics_json(const TwinMetrics& m, const std::map<std::pair<std::string, int>, uint64_t>& requests,
-                            const JobMetrics* jobs) {
-  nlohmann::json counters = nlohmann::json::object();
-  for (const CounterValue& c : m.counters) counters[c.name] = c.value;
-  nlohmann::json buckets = nlohmann::json::array();
-  for (size_t i = 0; i < m.step_latency.upper_bounds_s.size(); ++i) {
-    buckets.push_back({{"le_s", m.step_latency.upper_bounds_s[i]}, {"count", m.step_latency.cumulative[i]}});
-  }
-  nlohmann::json http = nlohmann::json::array();
-  for (const auto& [key, count] : requests)
-    http.push_back({{"route", key.first}, {"status", key.second}, {"count", count}});
-  nlohmann::json j = {{"steps", m.steps},
-                      {"episodes", m.episodes},
-                      {"last_step", nullptr},
-                      {"last_episode", nullptr},
-                      {"counters", counters},
-                      {"step_latency_s",
-                       {{"count", m.step_latency.count},
-                        {"sum", m.step_latency.sum_s},
-                        {"p50", m.step_latency.p50_s},
-                        {"p99", m.step_latency.p99_s},
-                        {"buckets", buckets}}},
-                      {"http_requests", http}};
-  if (m.last_step) {
-    j["last_step"] = {{"coverage", m.last_step->coverage},
-                      {"instant_coverage", m.last_step->instant_coverage},
-                      {"reward", m.last_step->reward},
-                      {"efficiency", m.last_step->efficiency}};
-  }
-  if (m.last_episode) j["last_episode"] = to_json(*m.last_episode);
-  if (jobs) {
-    nlohmann::json by_state = nlohmann::json::object();
-    for (const auto& [state, count] : jobs->training_by_state) by_state[state] = count;
-    j["training"] = {{"jobs", by_state},
-                     {"running_epoch", jobs->running_epoch ? nlohmann::json(*jobs->running_epoch) : nullptr},
-                     {"running_coverage", jobs->running_coverage ? nlohmann::json(*jobs->running_coverage) : nullptr}};
-  }
-  return j;
-}
-
-std::string metrics_text(const TwinMetrics& m, const std::map<std::pair<std::string, int>, uint64_t>& requests,
-                         const JobMetrics* jobs) {
-  std::ostringstream out;
-  const StepMetrics step = m.last_step.value_or(StepMetrics{});
-  single_metric(out, "isac_step_coverage_ratio", "gauge", "Coverage after the last step (fraction of targets).",
-                step.coverage);
-  single_metric(out, "isac_step_instant_coverage_ratio", "gauge",
-                "Instantaneous coverage of the last step (fraction of targets).", step.instant_coverage);
-  single_metric(out, "isac_step_reward", "gauge", "Reward of the last step.", step.reward);
-  single_metric(out, "isac_step_efficiency_ratio", "gauge", "Communication efficiency of the last step.",
-                step.efficiency);
-  const EpisodeRecord episode = m.last_episode.value_or(EpisodeRecord{});
-  single_metric(out, "isac_episode_coverage_ratio", "gauge", "Coverage of the last finished episode.",
-                episode.coverage);
-  single_metric(out, "isac_episode_instant_coverage_ratio", "gauge",
-                "Mean instantaneous coverage of the last finished episode.", episode.instant_coverage_mean);
-  single_metric(out, "isac_episode_reward", "gauge", "Discounted reward of the last finished episode.",
-                episode.discounted_reward);
-  single_metric(out, "isac_episode_efficiency_ratio", "gauge", "Communication efficiency of the last finished episode.",
-                episode.efficiency);
-  for (const CounterValue& c : m.counters) {
-    single_metric(out, "isac_twin_" + c.name + "_total", "counter", c.help, static_cast<double>(c.value));
-  }
-  const LatencyBuckets& h = m.step_latency;
-  out << "# HELP isac_step_latency_seconds Observations published to the last answer in, per step every UAV "
-         "answered.\n# TYPE isac_step_latency_seconds histogram\n";
-  for (size_t i = 0; i < h.upper_bounds_s.size(); ++i) {
-    out << "isac_step_latency_seconds_bucket{le=\"" << number_text(h.upper_bounds_s[i]) << "\"} " << h.cumulative[i]
-        << '\n';
-  }
-  out << "isac_step_latency_seconds_bucket{le=\"+Inf\"} " << h.count << '\n'
-      << "isac_step_latency_seconds_sum " << number_text(h.sum_s) << '\n'
-      << "isac_step_latency_seconds_count " << h.count << '\n';
-  out << "# HELP isac_http_requests_total HTTP requests answered, by route and status.\n"
-         "# TYPE isac_http_requests_total counter\n";
-  for (const auto& [key, count] : requests) {
-    out << "isac_http_requests_total{route=\"" << key.first << "\",status=\"" << key.second << "\"} " << count << '\n';
-  }
-  if (jobs) {
-    out << "# HELP isac_training_jobs Training jobs, by state.\n# TYPE isac_training_jobs gauge\n";
-    for (const auto& [state, count] : jobs->training_by_state) {
-      out << "isac_training_jobs{state=\"" << state << "\"} " << count << '\n';
-    }
-    single_metric(out, "isac_training_epoch", "gauge", "Epochs the running training job finished (0 when none runs).",
-                  static_cast<double>(jobs->running_epoch.value_or(0)));
-    single_metric(out, "isac_training_coverage_ratio", "gauge",
-                  "Mean coverage of the running training job's last epoch (0 when none runs).",
-                  jobs->running_coverage.value_or(0.0));
-  }
-  return out.str();
-}
-
 // The route handlers (one object so they share the server's references).
 struct ApiServer::Handlers {
   ApiServer& s;
@@ -379,7 +273,8 @@ struct ApiServer::Handlers {
     if (path == "/readyz") return readyz(res);
     if (path == "/metrics") {
       const std::optional<JobMetrics> jobs = job_metrics();
-      res.set_content(metrics_text(s.twin_.metrics(), s.request_counts(), jobs ? &*jobs : nullptr),
+      // The twin's part is serialized once per step (TwinControl::metrics_text), for every reader.
+      res.set_content(metrics_text(*s.twin_.metrics_text(), s.request_counts(), jobs ? &*jobs : nullptr),
                       "text/plain; version=0.0.4; charset=utf-8");
       return;
     }
@@ -406,7 +301,9 @@ struct ApiServer::Handlers {
     }
     if (path == "/api/v1/metrics") {
       const std::optional<JobMetrics> jobs = job_metrics();
-      return answer_json(res, metrics_json(s.twin_.metrics(), s.request_counts(), jobs ? &*jobs : nullptr));
+      res.set_content(metrics_json_text(*s.twin_.metrics_text(), s.request_counts(), jobs ? &*jobs : nullptr),
+                      "application/json");
+      return;
     }
     if (is_job_route(path)) return serve_job_route(s.parts_.jobs, path, method, req, res);
     if (path == "/api/v1/openapi.json") return answer_json(res, openapi_document());
@@ -519,7 +416,9 @@ ApiServer::ApiServer(TwinControl& twin, const RunHistory& history, const ApiOpti
       handlers_(std::make_unique<Handlers>(Handlers{*this})) {
   httplib::Server& svr = *server_;
   const int threads = std::max(1, options_.threads);
-  svr.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
+  svr.new_task_queue = [threads, priority = options_.worker_priority] {
+    return new WorkerPool(static_cast<size_t>(threads), priority);
+  };
   svr.set_payload_max_length(options_.body_limit_bytes);
   // An answer's header and body go out at once (Nagle held the body for the client's delayed
   // ACK: 40 ms per request), and a client keeps its connection for many requests.
@@ -566,7 +465,10 @@ ApiServer::ApiServer(TwinControl& twin, const RunHistory& history, const ApiOpti
     throw std::runtime_error("--http " + options_.host + ":" + std::to_string(port_) +
                              ": cannot set the listen backlog to " + std::to_string(kListenBacklog));
   }
-  thread_ = std::thread([this] { server_->listen_after_bind(); });
+  thread_ = std::thread([this] {
+    lower_this_thread(options_.worker_priority);
+    server_->listen_after_bind();
+  });
 }
 
 ApiServer::~ApiServer() { stop(); }

@@ -16,8 +16,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include "services/api/metrics_format.hpp"
 #include "services/api/run_history.hpp"
 #include "services/api/twin_control.hpp"
+#include "services/api/worker_pool.hpp"
 
 namespace httplib {
 class Server;
@@ -49,6 +51,9 @@ struct ApiOptions {
   // Threads serving connections: every stream client holds one, so this is stream_clients
   // plus the threads left for other requests.
   int threads = 64 + 16;
+  // The priority those threads (and the accepting one) run at: below the twin's loop, its DDS
+  // threads and the agents, so a client reading hard takes only the CPU they leave.
+  WorkerPriority worker_priority = {19, WorkerPolicy::kOther};
   // A stream sends a keep-alive comment after this long without an event (ms).
   int stream_keep_alive_ms = 15000;
   // Shortest time between two writes to one stream client (ms): a twin stepping faster sends
@@ -110,13 +115,6 @@ class ApiServer {
   mutable std::mutex counts_mu_;
   std::map<std::pair<std::string, int>, uint64_t> counts_;
 };
-
-// The metrics as JSON (GET /api/v1/metrics); `jobs` adds the training jobs' (when the twin runs jobs).
-nlohmann::json metrics_json(const TwinMetrics& metrics, const std::map<std::pair<std::string, int>, uint64_t>& requests,
-                            const JobMetrics* jobs = nullptr);
-// The metrics in the Prometheus text format 0.0.4 (GET /metrics).
-std::string metrics_text(const TwinMetrics& metrics, const std::map<std::pair<std::string, int>, uint64_t>& requests,
-                         const JobMetrics* jobs = nullptr);
 
 // Parses a POST /api/v1/control body (already JSON); throws sim::ConfigError naming the field.
 Command parse_command(const nlohmann::json& body);

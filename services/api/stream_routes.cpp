@@ -83,6 +83,14 @@ void serve_stream(EventHub* hub, const StreamClientCount& clients, const StreamS
                                   "an event id: an integer in [0, 18446744073709551615]"});
     }
   }
+  res.set_header("Cache-Control", "no-cache");
+  res.set_header("X-Accel-Buffering", "no");
+  if (req.method == "HEAD") {
+    // A HEAD streams nothing: the stream's headers without taking a slot (a slot is given
+    // back only once the answer is written, after the client may already have asked again).
+    res.set_chunked_content_provider("text/event-stream", [](size_t, httplib::DataSink&) { return false; });
+    return;
+  }
   if (clients->fetch_add(1) >= settings.max_clients) {
     clients->fetch_sub(1);
     res.set_header("Retry-After", "1");
@@ -93,8 +101,6 @@ void serve_stream(EventHub* hub, const StreamClientCount& clients, const StreamS
   }
   auto client = std::make_shared<StreamClient>(
       StreamClient{*hub, last_event_id ? hub->resume_cursor(*last_event_id) : hub->cursor(), settings});
-  res.set_header("Cache-Control", "no-cache");
-  res.set_header("X-Accel-Buffering", "no");
   res.set_chunked_content_provider(
       "text/event-stream", [client](size_t, httplib::DataSink& sink) { return client->provide(sink); },
       [clients](bool) { clients->fetch_sub(1); });

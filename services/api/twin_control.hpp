@@ -6,12 +6,15 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "services/api/event_hub.hpp"
 #include "services/api/run_history.hpp"
 
 namespace isac::api {
@@ -106,6 +109,17 @@ struct TwinMetrics {
   LatencyBuckets step_latency;
 };
 
+// The twin's part of the metrics answers as text (services/api/metrics_format.hpp), each
+// made at most once, by the first reader that needs it.
+struct TwinMetricsText {
+  TwinMetricsText(std::function<std::string()> make_prometheus, std::function<std::string()> make_json)
+      : prometheus(std::move(make_prometheus)), json(std::move(make_json)) {}
+  // The Prometheus lines of the twin's metrics.
+  OnceText prometheus;
+  // The JSON object of the twin's metrics.
+  OnceText json;
+};
+
 // The twin as the API sees it. Every method is called from HTTP threads, concurrently.
 class TwinControl {
  public:
@@ -123,6 +137,9 @@ class TwinControl {
   virtual nlohmann::json state_json() const = 0;
   // Metrics now.
   virtual TwinMetrics metrics() const = 0;
+  // Metrics now as text; a twin that publishes steps makes it once per step for every
+  // reader. By default: made from metrics() on every call.
+  virtual std::shared_ptr<const TwinMetricsText> metrics_text() const;
   // Queues a command for the loop; a refusal when it cannot apply (e.g. step while running).
   virtual std::optional<Refusal> submit(const Command& command) = 0;
 };

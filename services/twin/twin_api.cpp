@@ -1,5 +1,6 @@
 #include "services/twin/twin_api.hpp"
 
+#include "services/api/metrics_format.hpp"
 #include "services/dds/counters.hpp"
 #include "services/dds/json.hpp"
 #include "services/twin/state_json.hpp"
@@ -31,13 +32,74 @@ TwinCommand::Kind twin_kind(api::Command::Kind kind) {
 
 }  // namespace
 
-TwinApi::TwinApi(api::RunHistory& history, std::string label) : history_(history), label_(std::move(label)) {}
+struct TwinApi::LoopMetrics {
+  isac::msg::TwinCounters counters;
+  std::optional<api::StepMetrics> last_step;
+  std::shared_ptr<const api::EpisodeRecord> last_episode;
+  // Step latencies of the published states (those with step_latency_ms >= 0: every UAV
+  // answered in time), the same values the twin's own histogram takes.
+  DurationHistogram latency;
+};
+
+struct TwinApi::Published {
+  explicit Published(const LoopMetrics& loop)
+      : counters(loop.counters),
+        last_step(loop.last_step),
+        last_episode(loop.last_episode),
+        latency(loop.latency),
+        text([this] { return api::twin_metrics_prometheus(metrics()); },
+             [this] { return api::twin_metrics_object(metrics()).dump(); }) {}
+
+  // The metrics as the API reports them (made on a reader's thread).
+  api::TwinMetrics metrics() const {
+    api::TwinMetrics m;
+    if (last_episode) m.last_episode = *last_episode;
+    m.last_step = last_step;
+    for (const dds::TwinCounterField& f : dds::kTwinCounterFields)
+      m.counters.push_back({f.name, f.help, f.value(counters)});
+    m.steps = counters.steps();
+    m.episodes = counters.episodes();
+    for (double bound_ms : kLatencyBounds_ms) {
+      m.step_latency.upper_bounds_s.push_back(bound_ms / 1000);
+      m.step_latency.cumulative.push_back(latency.count_below(bound_ms));
+    }
+    m.step_latency.count = latency.count();
+    m.step_latency.sum_s = latency.sum_ms() / 1000;
+    m.step_latency.p50_s = latency.quantile_ms(0.5) / 1000;
+    m.step_latency.p99_s = latency.quantile_ms(0.99) / 1000;
+    return m;
+  }
+
+  const isac::msg::TwinCounters counters;
+  const std::optional<api::StepMetrics> last_step;
+  const std::shared_ptr<const api::EpisodeRecord> last_episode;
+  const DurationHistogram latency;
+  // Their text, made by the first reader that needs it.
+  const api::TwinMetricsText text;
+};
+
+TwinApi::TwinApi(api::RunHistory& history, std::string label)
+    : history_(history), label_(std::move(label)), loop_(std::make_unique<LoopMetrics>()) {
+  published_.store(std::make_shared<const Published>(*loop_));
+}
+
+TwinApi::~TwinApi() = default;
+
+void TwinApi::publish_metrics(const LoopMetrics& loop) { published_.store(std::make_shared<const Published>(loop)); }
 
 void TwinApi::attach(Twin* twin, const nlohmann::json& config, uint64_t seed) {
   std::lock_guard<std::mutex> lock(mu_);
   twin_ = twin;
   config_ = config;
   num_uavs_ = config.at("uav").value("count", 0);
+  if (twin) {
+    // A new twin counts from zero; the last finished episode stays the last one.
+    std::lock_guard<std::mutex> loop_lock(loop_mu_);
+    auto fresh = std::make_unique<LoopMetrics>();
+    fresh->last_episode = loop_->last_episode;
+    loop_ = std::move(fresh);
+    publish_metrics(*loop_);
+  }
   if (twin) history_.begin_run({twin->run_id(), seed, label_, config, api::utc_now_rfc3339(), "", 0});
 }
 
@@ -63,15 +125,30 @@ void TwinApi::record(const FinishedEpisode& e) {
   r.finished_at = api::utc_now_rfc3339();
   history_.add_episode(r);
   if (events_) events_->publish("episode", api::to_json(r));
-  std::lock_guard<std::mutex> lock(mu_);
-  last_episode_ = r;
+  {
+    std::lock_guard<std::mutex> loop_lock(loop_mu_);
+    loop_->last_episode = std::make_shared<const api::EpisodeRecord>(r);
+    publish_metrics(*loop_);
+  }
 }
 
 void TwinApi::set_events(api::EventHub* events) { events_ = events; }
 
 void TwinApi::publish_state(const std::shared_ptr<const isac::msg::ScenarioState>& state) {
-  if (!events_ || !state) return;
-  events_->publish_lazy(api::EventHub::kStateType, [state] { return state_json_text(*state); });
+  if (!state) return;
+  if (events_) events_->publish_lazy(api::EventHub::kStateType, [state] { return state_json_text(*state); });
+  std::lock_guard<std::mutex> loop_lock(loop_mu_);
+  LoopMetrics& loop = *loop_;
+  const auto& sm = state->metrics();
+  loop.counters = state->counters();
+  loop.last_step.reset();
+  if (state->step() > 0) {
+    const double efficiency =
+        sm.transmitted() > 0 ? static_cast<double>(sm.decoded()) / static_cast<double>(sm.transmitted()) : 1.0;
+    loop.last_step = api::StepMetrics{sm.episode_coverage(), sm.instant_coverage(), sm.reward(), efficiency};
+  }
+  if (sm.step_latency_ms() >= 0) loop.latency.add(sm.step_latency_ms());
+  publish_metrics(loop);
 }
 
 std::optional<nlohmann::json> TwinApi::take_pending_scenario() {
@@ -171,36 +248,12 @@ nlohmann::json TwinApi::state_json() const {
   return dds::to_json(*s.state);
 }
 
-api::TwinMetrics TwinApi::metrics() const {
-  std::lock_guard<std::mutex> lock(mu_);
-  api::TwinMetrics m;
-  m.last_episode = last_episode_;
-  isac::msg::TwinCounters counters;
-  DurationHistogram latency;
-  if (twin_) {
-    counters = twin_->counters();
-    latency = twin_->timings().step_latency_ms;
-    const TwinSnapshot s = twin_->snapshot();
-    if (s.state && s.state->step() > 0) {
-      const auto& sm = s.state->metrics();
-      const double efficiency =
-          sm.transmitted() > 0 ? static_cast<double>(sm.decoded()) / static_cast<double>(sm.transmitted()) : 1.0;
-      m.last_step = api::StepMetrics{sm.episode_coverage(), sm.instant_coverage(), sm.reward(), efficiency};
-    }
-  }
-  for (const dds::TwinCounterField& f : dds::kTwinCounterFields)
-    m.counters.push_back({f.name, f.help, f.value(counters)});
-  m.steps = counters.steps();
-  m.episodes = counters.episodes();
-  for (double bound_ms : kLatencyBounds_ms) {
-    m.step_latency.upper_bounds_s.push_back(bound_ms / 1000);
-    m.step_latency.cumulative.push_back(latency.count_below(bound_ms));
-  }
-  m.step_latency.count = latency.count();
-  m.step_latency.sum_s = latency.sum_ms() / 1000;
-  m.step_latency.p50_s = latency.quantile_ms(0.5) / 1000;
-  m.step_latency.p99_s = latency.quantile_ms(0.99) / 1000;
-  return m;
+api::TwinMetrics TwinApi::metrics() const { return published_.load()->metrics(); }
+
+std::shared_ptr<const api::TwinMetricsText> TwinApi::metrics_text() const {
+  std::shared_ptr<const Published> published = published_.load();
+  // Shares the Published's ownership: its text lives as long as a reader holds it.
+  return std::shared_ptr<const api::TwinMetricsText>(published, &published->text);
 }
 
 std::optional<api::Refusal> TwinApi::submit(const api::Command& c) {

@@ -5,6 +5,7 @@
 // boundary (or at once on a reset), so agents pick it up as they pick up any new run.
 #pragma once
 
+#include <atomic>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -23,6 +24,7 @@ class TwinApi : public api::TwinControl {
  public:
   // `history` outlives this object; `label` names the runs' policy.
   TwinApi(api::RunHistory& history, std::string label);
+  ~TwinApi() override;
 
   // Makes `twin` (playing `config`) the live one and records its run (seed `seed`); a null
   // twin = none (between runs, or after the last).
@@ -35,7 +37,9 @@ class TwinApi : public api::TwinControl {
   // The options' on_episode for a twin attached here: records the episode (and publishes it).
   void record(const FinishedEpisode& episode);
   // The options' on_state for a twin attached here: hands the state to the events, whose
-  // JSON is made by the first stream reader that needs it (the loop does not serialize).
+  // JSON is made by the first stream reader that needs it (the loop does not serialize), and
+  // publishes the metrics of that step (a copy of the counters and the latency histogram;
+  // their text too is made by the first reader that needs it, once per step).
   void publish_state(const std::shared_ptr<const isac::msg::ScenarioState>& state);
   // Takes the scenario queued by a PUT, if any.
   std::optional<nlohmann::json> take_pending_scenario();
@@ -63,16 +67,23 @@ class TwinApi : public api::TwinControl {
   std::optional<api::Refusal> put_scenario(const nlohmann::json& document) override;
   nlohmann::json state_json() const override;
   api::TwinMetrics metrics() const override;
+  std::shared_ptr<const api::TwinMetricsText> metrics_text() const override;
   std::optional<api::Refusal> submit(const api::Command& command) override;
 
  private:
+  // The metrics of one published step (immutable once published).
+  struct Published;
+  // What the loop's thread keeps between steps to make the next Published.
+  struct LoopMetrics;
+  // Makes and publishes the metrics of `loop` (loop_mu_ held).
+  void publish_metrics(const LoopMetrics& loop);
+
   api::RunHistory& history_;
   const std::string label_;
   mutable std::mutex mu_;
   Twin* twin_ = nullptr;
   nlohmann::json config_;
   std::optional<nlohmann::json> pending_;
-  std::optional<api::EpisodeRecord> last_episode_;
   uint64_t num_uavs_ = 0;
   std::optional<uint64_t> reset_seed_;
   bool stop_ = false;
@@ -80,6 +91,12 @@ class TwinApi : public api::TwinControl {
   std::shared_ptr<const PolicyCheckpoint> policy_;
   // Where live events go (none: nowhere); set before the loop runs, read without the lock.
   api::EventHub* events_ = nullptr;
+  // Taken by the loop's thread (and attach) only, never by an HTTP thread: a reader can
+  // never make a step wait.
+  std::mutex loop_mu_;
+  std::unique_ptr<LoopMetrics> loop_;
+  // The newest step's metrics, for every reader.
+  std::atomic<std::shared_ptr<const Published>> published_;
 };
 
 }  // namespace isac::twin

@@ -1,7 +1,7 @@
 # Tests of the HTTP/JSON API: every route with good and bad input against a server on
 # 127.0.0.1:0 with a fake TwinControl, and the OpenAPI document walked against the server; and
 # isac-twin --http end to end with a scripted agent, also under 64 stream clients and readers.
-add_executable(api_tests api_server_test.cpp event_hub_test.cpp stream_test.cpp)
+add_executable(api_tests api_server_test.cpp event_hub_test.cpp stream_test.cpp worker_pool_test.cpp)
 target_compile_definitions(api_tests PRIVATE ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}")
 target_link_libraries(api_tests PRIVATE isac_api GTest::gtest_main)
 isac_project_target(api_tests)
@@ -54,7 +54,7 @@ if(ISAC_WITH_DDS)
   endif()
   # A real isac-twin --http under 64 stream clients, readers and control commands; the state's
   # JSON text against dds::to_json.
-  add_executable(api_twin_stream_tests twin_stream_test.cpp state_json_test.cpp)
+  add_executable(api_twin_stream_tests twin_stream_test.cpp state_json_test.cpp twin_metrics_test.cpp)
   target_compile_definitions(api_twin_stream_tests PRIVATE
     ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
     ISAC_TWIN_EXE="$<TARGET_FILE:isac-twin>"
