@@ -9,6 +9,7 @@
 #include "services/cli/config_path.hpp"
 #include "services/cli/validated_config.hpp"
 #include "services/sim/config.hpp"
+#include "services/sim/config_params.hpp"
 #include "services/sim/json_reader.hpp"
 
 namespace isac::api {
@@ -37,7 +38,12 @@ nlohmann::json scenario_catalog(const std::string& dir) {
     }
     scenarios.push_back(std::move(entry));
   }
-  return {{"dir", folder}, {"scenarios", scenarios}};
+  // The names each choice parameter takes (e.g. reward.mode), from the config's own table.
+  nlohmann::json choices = nlohmann::json::object();
+  for (const sim::ConfigParam& p : sim::config_params()) {
+    if (p.kind == sim::ParamKind::kChoice) choices[p.key] = p.choices;
+  }
+  return {{"dir", folder}, {"scenarios", scenarios}, {"choices", choices}};
 }
 
 }  // namespace isac::api

@@ -482,6 +482,14 @@ void ApiServer::stop() {
   if (!thread_.joinable()) return;
   // stop() before listen_after_bind() set the server running would be lost: wait for it (bounded).
   for (int i = 0; i < 2000 && !server_->is_running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  // With the hub closed, the streams write their last events and end their bodies on the
+  // worker threads, which run below everything else: give them that time (bounded) before the
+  // sockets close under them.
+  if (parts_.events && parts_.events->closed()) {
+    for (int i = 0; i < 2000 && handlers_->stream_clients->load() > 0; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+  }
   server_->stop();
   thread_.join();
 }

@@ -25,6 +25,9 @@ json to_json(const isac::msg::TwinCounters& c) {
 json to_json(const isac::msg::ScenarioState& s) {
   json uavs = json::array(), targets = json::array(), bss = json::array(), links = json::array();
   for (const auto& u : s.uavs()) {
+    json sensed = json::array();
+    for (const auto& l : u.sensed())
+      sensed.push_back({{"target", l.target()}, {"bs", l.bs()}, {"snr_db", finite_or_null(l.snr_db())}});
     uavs.push_back({{"id", u.id()},
                     {"position", vec3(u.position())},
                     {"move", u.move()},
@@ -32,7 +35,8 @@ json to_json(const isac::msg::ScenarioState& s) {
                     {"tx_power_dbm", u.tx_power_dbm()},
                     {"transmitting", u.transmitting()},
                     {"agent_answered", u.agent_answered()},
-                    {"sensed_count", u.sensed_count()}});
+                    {"sensed_count", u.sensed_count()},
+                    {"sensed", sensed}});
   }
   for (const auto& t : s.targets()) {
     targets.push_back({{"id", t.id()},

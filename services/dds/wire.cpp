@@ -203,6 +203,16 @@ void fill_state(const sim::Model& model, const sim::BatchState& state, const sim
     u.tx_power_dbm(state.transmits[m] ? state.tx_power_dbm[m] : 0.0);
     u.agent_answered(answered[m] != 0);
     u.sensed_count(state.sensed_count[m]);
+    // Link l of the world model's rank order is bs * q + target (env 0's row of UAV m).
+    const int qm = c.uav.q_max;
+    u.sensed().resize(static_cast<size_t>(state.sensed_count[m]));
+    for (int k = 0; k < state.sensed_count[m]; ++k) {
+      const int l = state.sensed_link[static_cast<size_t>(m) * qm + k];
+      auto& link = u.sensed()[static_cast<size_t>(k)];
+      link.bs(l / q);
+      link.target(l % q);
+      link.snr_db(state.sensed_snr_db[static_cast<size_t>(m) * qm + k]);
+    }
   }
   out.targets().resize(q);
   for (int i = 0; i < q; ++i) {

@@ -95,7 +95,7 @@ const std::vector<const isac::dds::TwinCounterField*>& sorted_counter_fields() {
 
 std::string state_json_text(const isac::msg::ScenarioState& s) {
   std::string out;
-  out.reserve(256 + 130 * s.targets().size() + 220 * s.uavs().size() + 70 * s.links().size() +
+  out.reserve(256 + 130 * s.targets().size() + (220 + 60 * (s.uavs().empty() ? 0 : s.uavs()[0].sensed().size())) * s.uavs().size() + 70 * s.links().size() +
               60 * s.base_stations().size());
   Writer w(out);
   // Keys in sorted order, as nlohmann's objects (std::map) keep them.
@@ -149,6 +149,11 @@ std::string state_json_text(const isac::msg::ScenarioState& s) {
     w.raw(',').key("move").integer(u.move()).raw(',').key("position");
     write_vec3(w, u.position());
     w.raw(',').key("power_index").integer(u.power_index());
+    w.raw(',').key("sensed");
+    write_array(w, u.sensed(), [&](const isac::msg::SensedLink& l) {
+      w.raw('{').key("bs").integer(l.bs()).raw(',').key("snr_db").number(l.snr_db());
+      w.raw(',').key("target").integer(l.target()).raw('}');
+    });
     w.raw(',').key("sensed_count").integer(u.sensed_count());
     w.raw(',').key("transmitting").boolean(u.transmitting());
     w.raw(',').key("tx_power_dbm").number(u.tx_power_dbm()).raw('}');

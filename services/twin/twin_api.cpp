@@ -1,5 +1,9 @@
 #include "services/twin/twin_api.hpp"
 
+#include <cmath>
+#include <limits>
+#include <vector>
+
 #include "services/api/metrics_format.hpp"
 #include "services/dds/counters.hpp"
 #include "services/dds/json.hpp"
@@ -30,6 +34,30 @@ TwinCommand::Kind twin_kind(api::Command::Kind kind) {
   return TwinCommand::Kind::kPause;
 }
 
+// The metrics of consecutive steps of one episode, by column (a `steps` event).
+struct StepRows {
+  uint64_t run_id = 0;
+  uint32_t episode = 0;
+  std::vector<uint32_t> step;
+  // Efficiency is NaN (null) for a step without transmissions, as the page draws it.
+  std::vector<double> coverage, instant_coverage, efficiency, reward;
+
+  // The `steps` event's JSON: {"run_id", "episode", "step": [...], "coverage": [...], ...}.
+  std::string json_text() const {
+    nlohmann::json j = {{"run_id", run_id}, {"episode", episode}, {"step", step}};
+    const auto column = [](const std::vector<double>& v) {
+      nlohmann::json out = nlohmann::json::array();
+      for (double x : v) out.push_back(std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr));
+      return out;
+    };
+    j["coverage"] = column(coverage);
+    j["instant_coverage"] = column(instant_coverage);
+    j["efficiency"] = column(efficiency);
+    j["reward"] = column(reward);
+    return j.dump();
+  }
+};
+
 }  // namespace
 
 struct TwinApi::LoopMetrics {
@@ -39,6 +67,9 @@ struct TwinApi::LoopMetrics {
   // Step latencies of the published states (those with step_latency_ms >= 0: every UAV
   // answered in time), the same values the twin's own histogram takes.
   DurationHistogram latency;
+  // The steps not yet sent in a `steps` event, of one run's episode, and when the last went.
+  StepRows rows;
+  std::chrono::steady_clock::time_point rows_sent_at = std::chrono::steady_clock::now();
 };
 
 struct TwinApi::Published {
@@ -149,6 +180,35 @@ void TwinApi::publish_state(const std::shared_ptr<const isac::msg::ScenarioState
   }
   if (sm.step_latency_ms() >= 0) loop.latency.add(sm.step_latency_ms());
   publish_metrics(loop);
+  if (events_) add_step_row(loop, *state);
+}
+
+void TwinApi::add_step_row(LoopMetrics& loop, const isac::msg::ScenarioState& state) {
+  StepRows& rows = loop.rows;
+  if (!rows.step.empty() && (rows.run_id != state.run_id() || rows.episode != state.episode())) flush_step_rows(loop);
+  rows.run_id = state.run_id();
+  rows.episode = state.episode();
+  const auto& sm = state.metrics();
+  rows.step.push_back(state.step());
+  rows.coverage.push_back(sm.episode_coverage());
+  rows.instant_coverage.push_back(sm.instant_coverage());
+  rows.efficiency.push_back(sm.transmitted() > 0
+                                ? static_cast<double>(sm.decoded()) / static_cast<double>(sm.transmitted())
+                                : std::numeric_limits<double>::quiet_NaN());
+  rows.reward.push_back(sm.reward());
+  if (state.done() || rows_each_step_ ||
+      std::chrono::steady_clock::now() - loop.rows_sent_at >= kStepsEventInterval) {
+    flush_step_rows(loop);
+  }
+}
+
+void TwinApi::flush_step_rows(LoopMetrics& loop) {
+  loop.rows_sent_at = std::chrono::steady_clock::now();
+  if (loop.rows.step.empty()) return;
+  auto rows = std::make_shared<const StepRows>(std::move(loop.rows));
+  loop.rows = StepRows{};
+  // Serialized by the first stream client that sends it, not by the loop.
+  events_->publish_lazy("steps", [rows] { return rows->json_text(); });
 }
 
 std::optional<nlohmann::json> TwinApi::take_pending_scenario() {
@@ -268,6 +328,15 @@ std::optional<api::Refusal> TwinApi::submit(const api::Command& c) {
   }
   const std::string refusal = twin_->command({twin_kind(c.kind), c.steps, c.seed});
   if (!refusal.empty()) return api::Refusal{refusal};
+  if (c.kind == api::Command::Kind::kPause || c.kind == api::Command::Kind::kStep) {
+    rows_each_step_ = true;
+    // The steps of the last interval before the pause go out now: the only time an HTTP
+    // thread takes the loop's lock (a few rows, once per pause).
+    std::lock_guard<std::mutex> loop_lock(loop_mu_);
+    if (events_) flush_step_rows(*loop_);
+  } else if (c.kind == api::Command::Kind::kStart || c.kind == api::Command::Kind::kResume) {
+    rows_each_step_ = false;
+  }
   return std::nullopt;
 }
 

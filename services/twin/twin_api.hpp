@@ -6,6 +6,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -22,6 +23,9 @@ namespace isac::twin {
 
 class TwinApi : public api::TwinControl {
  public:
+  // The longest a step's metrics wait for their `steps` event (the stream's default interval).
+  static constexpr std::chrono::milliseconds kStepsEventInterval{20};
+
   // `history` outlives this object; `label` names the runs' policy.
   TwinApi(api::RunHistory& history, std::string label);
   ~TwinApi() override;
@@ -39,7 +43,9 @@ class TwinApi : public api::TwinControl {
   // The options' on_state for a twin attached here: hands the state to the events, whose
   // JSON is made by the first stream reader that needs it (the loop does not serialize), and
   // publishes the metrics of that step (a copy of the counters and the latency histogram;
-  // their text too is made by the first reader that needs it, once per step).
+  // their text too is made by the first reader that needs it, once per step). Each step's
+  // metrics also go to the events as `steps` events (every step of the episode, in batches
+  // of at most kStepsEventInterval, and at the episode's end), since the stream thins states.
   void publish_state(const std::shared_ptr<const isac::msg::ScenarioState>& state);
   // Takes the scenario queued by a PUT, if any.
   std::optional<nlohmann::json> take_pending_scenario();
@@ -77,6 +83,10 @@ class TwinApi : public api::TwinControl {
   struct LoopMetrics;
   // Makes and publishes the metrics of `loop` (loop_mu_ held).
   void publish_metrics(const LoopMetrics& loop);
+  // Adds the step of `state` to the pending `steps` rows, publishing them when due (loop_mu_ held).
+  void add_step_row(LoopMetrics& loop, const isac::msg::ScenarioState& state);
+  // Publishes the pending `steps` rows as one event (loop_mu_ held).
+  void flush_step_rows(LoopMetrics& loop);
 
   api::RunHistory& history_;
   const std::string label_;
@@ -97,6 +107,9 @@ class TwinApi : public api::TwinControl {
   std::unique_ptr<LoopMetrics> loop_;
   // The newest step's metrics, for every reader.
   std::atomic<std::shared_ptr<const Published>> published_;
+  // Set by a pause or step command, cleared by start and resume: each step's `steps` row then
+  // goes out at once (a paused twin may take no other step to carry it).
+  std::atomic<bool> rows_each_step_{false};
 };
 
 }  // namespace isac::twin

@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cstdint>
 #include <iostream>
+#include <map>
 #include <regex>
 #include <thread>
 
@@ -133,12 +134,16 @@ struct LiveTwin {
   int port = 0;
 };
 
-// Checks one stream client's events: ids increase, states' (episode, step) increase, and it
-// got an episode event for each of the first `episodes` episodes; returns how many states it got.
+// Checks one stream client's events: ids increase, states' (episode, step) increase, it got
+// an episode event for each of the first `episodes` episodes, and its `steps` events carry
+// every step of each of those once, in order, to the last (from step 0 for each episode that
+// began after the client's first `steps` event); returns how many states it got.
 size_t check_stream(const SseStream& stream, int episodes, const std::string& name) {
   uint64_t last_id = 0;
   std::pair<int, int> last_step{-1, -1};
   std::vector<int> finished;
+  std::map<int, std::vector<int>> steps_of;
+  const int max_steps = isac::sim::load_config(isac::twin::testing::paper_config_path()).episode.max_steps;
   size_t states = 0;
   for (const SseEvent& e : stream.events()) {
     if (e.is_comment || e.type.empty()) continue;
@@ -155,12 +160,22 @@ size_t check_stream(const SseStream& stream, int episodes, const std::string& na
       ++states;
     } else if (e.type == "episode") {
       finished.push_back(data.at("episode").get<int>());
+    } else if (e.type == "steps") {
+      std::vector<int>& steps = steps_of[data.at("episode").get<int>()];
+      for (const json& step : data.at("step")) steps.push_back(step.get<int>());
+      EXPECT_EQ(data.at("coverage").size(), data.at("step").size()) << name;
     } else {
       ADD_FAILURE() << name << ": unexpected event " << e.type << " " << e.data;
     }
   }
   for (int ep = 0; ep < episodes; ++ep) {
     EXPECT_NE(std::find(finished.begin(), finished.end(), ep), finished.end()) << name << ": no episode " << ep;
+    const std::vector<int>& steps = steps_of[ep];
+    // The episode the client joined in starts where it joined.
+    const int first = steps.empty() || steps_of.begin()->first != ep ? 0 : steps.front();
+    bool every_step = !steps.empty() && steps.back() == max_steps;
+    for (size_t i = 0; i < steps.size(); ++i) every_step = every_step && steps[i] == first + static_cast<int>(i);
+    EXPECT_TRUE(every_step) << name << ": episode " << ep << " steps " << json(steps).dump();
   }
   return states;
 }

@@ -7,6 +7,12 @@ if(TARGET isac-twin AND TARGET isac-agent)
            COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/run_in_chromium.sh" "${CMAKE_SOURCE_DIR}" "$<TARGET_FILE:isac-twin>"
                    "$<TARGET_FILE:isac-agent>" "${CMAKE_CURRENT_BINARY_DIR}/artifacts")
   set_tests_properties(WebDashboard.InChromium PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+  # The episode view (web/tests/episode_view.mjs): every step in the episode chart, axes that
+  # fit their ticks, the API's reward modes, the state's sensed links on the map.
+  add_test(NAME WebDashboard.EpisodeView
+           COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/run_in_chromium.sh" "${CMAKE_SOURCE_DIR}" "$<TARGET_FILE:isac-twin>"
+                   "$<TARGET_FILE:isac-agent>" "${CMAKE_CURRENT_BINARY_DIR}/artifacts" episode_view.mjs)
+  set_tests_properties(WebDashboard.EpisodeView PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
 
 # The server side of the page: static files and GET /api/v1/scenarios (no browser needed).

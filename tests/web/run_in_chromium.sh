@@ -3,9 +3,10 @@
 # --http with greedy agents) on a DDS domain reserved the way tests/support/spawn.hpp does
 # (flock on /tmp/isac-dds-domain-N.lock, N in 1..200, held by this shell and its children).
 # Exit 77 (CTest SKIP_RETURN_CODE) when Chromium or node is missing, or the bundle is absent
-# because node is. Arguments: SOURCE_DIR TWIN_EXE AGENT_EXE ARTIFACT_DIR.
+# because node is. Arguments: SOURCE_DIR TWIN_EXE AGENT_EXE ARTIFACT_DIR [SCRIPT], SCRIPT a file
+# of web/tests (dashboard.mjs when not given).
 set -euo pipefail
-source_dir="$1" twin_exe="$2" agent_exe="$3" artifact_dir="$4"
+source_dir="$1" twin_exe="$2" agent_exe="$3" artifact_dir="$4" script="${5:-dashboard.mjs}"
 chromium="${ISAC_CHROMIUM:-/usr/bin/chromium}"
 if [ ! -x "$chromium" ]; then
   echo "SKIP: $chromium is missing (scripts/setup installs Debian's chromium)"
@@ -36,4 +37,4 @@ mkdir -p "$artifact_dir"
 export ISAC_SOURCE_DIR="$source_dir" ISAC_TWIN_EXE="$twin_exe" ISAC_AGENT_EXE="$agent_exe"
 export ISAC_ARTIFACT_DIR="$artifact_dir" ISAC_CHROMIUM="$chromium"
 cd "$source_dir/web"
-exec node tests/dashboard.mjs
+exec node "tests/$script"

@@ -89,18 +89,47 @@ const trainingChart = new StreamChart($('chart-training'), 'epoch', [
   { label: 'discounted reward', scale: 'r' },
 ], { rightLabel: 'reward' });
 
-let stepEpisode = null;
+// "This episode": every step of the episode, from the stream's `steps` events (all of them)
+// and the states (the newest of each interval), redrawn at most once per frame.
+const episodeSteps = {
+  run: null,
+  episode: null,
+  rows: new Map(),
+  scheduled: false,
+  // Rows of `episode` of `run` by step: [step, coverage, instant, efficiency, reward]; rows
+  // of an earlier episode of the same run (a batch sent after the next episode began) are
+  // dropped.
+  add(run, episode, rows) {
+    if (run === this.run && episode < this.episode) return;
+    if (run !== this.run || episode !== this.episode) {
+      this.run = run;
+      this.episode = episode;
+      this.rows.clear();
+    }
+    for (const r of rows) this.rows.set(r[0], r);
+    if (this.scheduled) return;
+    this.scheduled = true;
+    requestAnimationFrame(() => {
+      this.scheduled = false;
+      stepChart.set([...this.rows.values()].sort((a, b) => a[0] - b[0]));
+    });
+  },
+  // A `steps` event: columns step, coverage, instant_coverage, efficiency, reward.
+  onSteps(e) {
+    this.add(e.run_id, e.episode, e.step.map((step, i) => [step, e.coverage[i], e.instant_coverage[i], e.efficiency[i], e.reward[i]]));
+  },
+  // The number of steps shown.
+  points() {
+    return this.rows.size;
+  },
+};
+
 function onState(state) {
   app.lastState = state;
   app.states++;
-  const key = `${state.run_id}/${state.episode}`;
-  if (key !== stepEpisode) {
-    stepEpisode = key;
-    stepChart.clear();
-  }
   const m = state.metrics;
   const efficiency = m.transmitted > 0 ? m.decoded / m.transmitted : null;
-  stepChart.push(state.step, [m.episode_coverage, m.instant_coverage, efficiency, m.reward]);
+  episodeSteps.add(state.run_id, state.episode, [[state.step, m.episode_coverage, m.instant_coverage, efficiency, m.reward]]);
   if (m.step_latency_ms >= 0) latencyChart.push(state.counters.steps, [m.step_latency_ms]);
   map.update(state);
   $('h-episode').textContent = state.episode;
@@ -132,6 +161,7 @@ async function loadEpisodes() {
 const feed = new LiveFeed(
   (event, data) => {
     if (event === 'state') onState(data);
+    else if (event === 'steps') episodeSteps.onSteps(data);
     else if (event === 'episode') {
       onEpisode(data);
       app.episodesTotal = (app.episodesTotal || 0) + 1;
@@ -173,12 +203,25 @@ const scenario = {
     $('sc-uav.count').value = doc.uav.count;
     $('sc-targets.count').value = doc.targets.count;
     $('sc-uav.q_max').value = doc.uav.q_max;
-    $('sc-reward.mode').value = doc.reward.mode;
+    const mode = $('sc-reward.mode');
+    if (![...mode.options].some((o) => o.value === doc.reward.mode)) mode.add(new Option(doc.reward.mode, doc.reward.mode));
+    mode.value = doc.reward.mode;
     const rcs = $('sc-rcs');
     rcs.innerHTML = '';
     rcs.add(new Option(`mix of ${doc.targets.models.length} (as in the file)`, ''));
     for (const m of doc.targets.models) rcs.add(new Option(`${m.name} only`, m.name));
     this.clearErrors();
+  },
+  // The lists of choices (a select per config key, e.g. reward.mode) as the API names them.
+  fillChoices(choices) {
+    for (const select of document.querySelectorAll('#scenario-form select[data-choices]')) {
+      const names = choices[select.dataset.choices];
+      if (!Array.isArray(names)) continue;
+      const chosen = select.value;
+      select.innerHTML = '';
+      for (const name of names) select.add(new Option(name, name));
+      if (names.includes(chosen)) select.value = chosen;
+    }
   },
   clearErrors() {
     for (const el of document.querySelectorAll('#scenario-form .err')) el.textContent = '';
@@ -223,6 +266,7 @@ const scenario = {
       select.add(new Option('the running scenario', '(running)'));
       try {
         const catalog = await get('/api/v1/scenarios');
+        this.fillChoices(catalog.choices || {});
         for (const s of catalog.scenarios) {
           if (!s.config) continue;
           this.documents.set(s.name, s.config);
@@ -496,7 +540,7 @@ $('login').onsubmit = (ev) => {
 };
 
 // ---- start ----
-window.__isac = { map, feed, app, training, checkpoints, comparison, charts: { stepChart, historyChart, latencyChart, trainingChart } };
+window.__isac = { map, feed, app, training, checkpoints, comparison, episodeSteps, charts: { stepChart, historyChart, latencyChart, trainingChart } };
 await scenario.load();
 refreshStatus();
 loadEpisodes();

@@ -1,10 +1,10 @@
 // The live map on a canvas: base stations, targets (size by RCS; colour sensed now / sensed
 // before / never), UAVs with trails, heading and power ring, the bistatic links each UAV senses
-// (BS -> target -> UAV, recomputed from the scenario's sensing model as services/sim/sensing.cpp
-// does), and the inter-UAV radio links by status (decoded / detected / lost: Okabe-Ito colours
-// and dash styles, so not red-green alone). Draws at most once per animation frame, and only
-// when a new state came in or the pointer moved; records each draw's duration (frameTimes) and
-// the time between draws (frameIntervals).
+// (BS -> target -> UAV, as the twin publishes them in each UAV's `sensed` list of the state),
+// and the inter-UAV radio links by status (decoded / detected / lost: Okabe-Ito colours and
+// dash styles, so not red-green alone). Draws at most once per animation frame, and only when a
+// new state came in or the pointer moved; records each draw's duration (frameTimes) and the
+// time between draws (frameIntervals).
 
 // Colour-blind-safe palette (Okabe & Ito).
 export const colors = {
@@ -21,48 +21,19 @@ export const colors = {
 };
 // Dash pattern of each link status (px).
 const dashes = { decoded: [], detected: [7, 4], lost: [2, 4] };
-// Status code (sim::LinkStatus) -> name.
+// Status code of the state's links (docs/api.md: -1 lost, 0 detected, 1 decoded) -> name.
 const statusName = { 1: 'decoded', 0: 'detected', '-1': 'lost' };
 // Positions kept per UAV trail.
 const trailLength = 40;
 // Draw durations kept (ms).
 const frameSamples = 2000;
 
-// 10 log10 of the sensing constant c^2 / ((4 pi)^3 f^2).
-function sensingConstantDb(carrierHz) {
-  const c = 299792458.0;
-  const fourPi = 4 * Math.PI;
-  return 10 * Math.log10((c * c) / (fourPi * fourPi * fourPi * carrierHz * carrierHz));
-}
-
-function dist(a, b) {
-  const dx = a.x_m - b.x_m, dy = a.y_m - b.y_m, dz = a.z_m - b.z_m;
-  return Math.sqrt(dx * dx + dy * dy + dz * dz);
-}
-
-// The sensed bistatic links of `state` under `config`: per UAV its best q_max (BS, target)
-// pairs with SNR >= threshold, as [{uav, bs, target, snr_db}].
-export function sensedLinks(state, config) {
-  if (!config || !config.sensing || !config.uav) return [];
-  const s = config.sensing;
-  const budget = s.bs_tx_power_dbm + s.bs_gain_dbi + config.uav.gain_dbi - s.noise_dbm + sensingConstantDb(s.carrier_hz);
-  const minD = s.min_distance_m || 1;
-  const qMax = config.uav.q_max;
+// The sensed bistatic links of `state` as the twin published them: per UAV its links in rank
+// order, as [{uav, bs, target, snr_db}].
+export function sensedLinks(state) {
   const out = [];
-  const bss = state.base_stations, targets = state.targets;
-  const bsLeg = bss.map((b) => targets.map((t) => Math.max(dist(b.position, t.position), minD)));
   for (const u of state.uavs) {
-    const picked = [];
-    targets.forEach((t, ti) => {
-      if (!t.sensed_now || t.rcs_dbsm === null) return;
-      const leg = Math.max(dist(t.position, u.position), minD);
-      bss.forEach((b, bi) => {
-        const snr = budget + t.rcs_dbsm - 20 * Math.log10(bsLeg[bi][ti] * leg);
-        if (snr >= s.threshold_db) picked.push({ uav: u.id, bs: bi, target: ti, snr_db: snr });
-      });
-    });
-    picked.sort((a, b) => b.snr_db - a.snr_db);
-    out.push(...picked.slice(0, qMax));
+    for (const l of u.sensed || []) out.push({ uav: u.id, bs: l.bs, target: l.target, snr_db: l.snr_db });
   }
   return out;
 }
@@ -159,39 +130,60 @@ export class LiveMap {
   draw() {
     const t0 = performance.now();
     this.dirty = false;
-    const ctx = this.ctx, st = this.state, r = this.ratio;
+    const st = this.state;
     const T = this.transform();
+    this.drawArea(T);
+    if (!st) return this.record(t0);
+    if (this.bistaticFor !== st) {
+      this.bistatic = this.layers.bistatic ? sensedLinks(st) : [];
+      this.bistaticFor = st;
+    }
+    const uavById = new Map(st.uavs.map((u) => [u.id, u]));
+    this.drawBistatic(T, st, uavById);
+    this.drawRadioLinks(T, st, uavById);
+    this.drawTargets(T, st);
+    this.drawBaseStations(T, st);
+    this.drawTrails(T);
+    this.drawUavs(T, st);
+    this.drawSelection();
+    this.record(t0);
+  }
+
+  // The area's background and border.
+  drawArea(T) {
+    const ctx = this.ctx;
     ctx.setTransform(1, 0, 0, 1, 0, 0);
     ctx.clearRect(0, 0, this.canvas.width, this.canvas.height);
     ctx.fillStyle = '#fafafa';
     ctx.fillRect(T.ox, T.oy - T.h * T.scale, T.w * T.scale, T.h * T.scale);
     ctx.strokeStyle = '#ccc';
-    ctx.lineWidth = r;
+    ctx.lineWidth = this.ratio;
     ctx.strokeRect(T.ox, T.oy - T.h * T.scale, T.w * T.scale, T.h * T.scale);
-    if (!st) return this.record(t0);
-    if (this.bistaticFor !== st) {
-      this.bistatic = this.layers.bistatic ? sensedLinks(st, this.config) : [];
-      this.bistaticFor = st;
+  }
+
+  // Bistatic links BS -> target -> UAV (under everything else).
+  drawBistatic(T, st, uavById) {
+    if (!this.layers.bistatic || !this.bistatic.length) return;
+    const ctx = this.ctx;
+    ctx.strokeStyle = colors.bistatic;
+    ctx.globalAlpha = 0.45;
+    ctx.lineWidth = this.ratio;
+    ctx.setLineDash([]);
+    ctx.beginPath();
+    for (const l of this.bistatic) {
+      const b = st.base_stations[l.bs]?.position, tg = st.targets[l.target]?.position, u = uavById.get(l.uav)?.position;
+      if (!b || !tg || !u) continue;
+      ctx.moveTo(T.x(b), T.y(b));
+      ctx.lineTo(T.x(tg), T.y(tg));
+      ctx.lineTo(T.x(u), T.y(u));
     }
-    const uavById = new Map(st.uavs.map((u) => [u.id, u]));
-    // Bistatic links (under everything else).
-    if (this.layers.bistatic && this.bistatic.length) {
-      ctx.strokeStyle = colors.bistatic;
-      ctx.globalAlpha = 0.45;
-      ctx.lineWidth = r;
-      ctx.setLineDash([]);
-      ctx.beginPath();
-      for (const l of this.bistatic) {
-        const b = st.base_stations[l.bs]?.position, tg = st.targets[l.target]?.position, u = uavById.get(l.uav)?.position;
-        if (!b || !tg || !u) continue;
-        ctx.moveTo(T.x(b), T.y(b));
-        ctx.lineTo(T.x(tg), T.y(tg));
-        ctx.lineTo(T.x(u), T.y(u));
-      }
-      ctx.stroke();
-      ctx.globalAlpha = 1;
-    }
-    // Inter-UAV links: each directed link drawn from its sender to the midpoint.
+    ctx.stroke();
+    ctx.globalAlpha = 1;
+  }
+
+  // Inter-UAV links: each directed link drawn from its sender to the midpoint.
+  drawRadioLinks(T, st, uavById) {
+    const ctx = this.ctx, r = this.ratio;
     for (const name of ['lost', 'detected', 'decoded']) {
       if (!this.layers[name]) continue;
       ctx.strokeStyle = colors[name];
@@ -210,7 +202,11 @@ export class LiveMap {
     }
     ctx.setLineDash([]);
     ctx.globalAlpha = 1;
-    // Targets, by sensed now / before / never.
+  }
+
+  // Targets, by sensed now / before / never.
+  drawTargets(T, st) {
+    const ctx = this.ctx;
     for (const [color, pick] of [
       [colors.targetNever, (t) => !t.covered && !t.sensed_now],
       [colors.targetEver, (t) => t.covered && !t.sensed_now],
@@ -226,15 +222,20 @@ export class LiveMap {
       }
       ctx.fill();
     }
-    // Base stations: squares.
+  }
+
+  // Base stations: squares.
+  drawBaseStations(T, st) {
+    const ctx = this.ctx, s = 5 * this.ratio;
     ctx.fillStyle = colors.bs;
-    for (const b of st.base_stations) {
-      const s = 5 * r;
-      ctx.fillRect(T.x(b.position) - s, T.y(b.position) - s, 2 * s, 2 * s);
-    }
-    // UAV trails, then the UAVs: a heading triangle and a ring whose width is the power level.
+    for (const b of st.base_stations) ctx.fillRect(T.x(b.position) - s, T.y(b.position) - s, 2 * s, 2 * s);
+  }
+
+  // The UAVs' trails.
+  drawTrails(T) {
+    const ctx = this.ctx;
     ctx.strokeStyle = colors.trail;
-    ctx.lineWidth = 1.5 * r;
+    ctx.lineWidth = 1.5 * this.ratio;
     for (const trail of this.trails.values()) {
       if (trail.length < 2) continue;
       ctx.beginPath();
@@ -242,6 +243,11 @@ export class LiveMap {
       for (const p of trail) ctx.lineTo(T.x(p), T.y(p));
       ctx.stroke();
     }
+  }
+
+  // The UAVs: a heading triangle, a ring whose width is the power level, the id.
+  drawUavs(T, st) {
+    const ctx = this.ctx, r = this.ratio;
     const levels = this.config?.uav?.power_levels_dbm?.length || 4;
     for (const u of st.uavs) {
       const x = T.x(u.position), y = T.y(u.position);
@@ -274,15 +280,18 @@ export class LiveMap {
       ctx.font = `${10 * r}px sans-serif`;
       ctx.fillText(String(u.id), x + size + 5 * r, y - size);
     }
+  }
+
+  // A ring around the pinned or hovered item.
+  drawSelection() {
     const sel = this.pinned || this.hover;
-    if (sel) {
-      ctx.strokeStyle = '#000';
-      ctx.lineWidth = 2 * r;
-      ctx.beginPath();
-      ctx.arc(sel.px, sel.py, 11 * r, 0, 2 * Math.PI);
-      ctx.stroke();
-    }
-    this.record(t0);
+    if (!sel) return;
+    const ctx = this.ctx;
+    ctx.strokeStyle = '#000';
+    ctx.lineWidth = 2 * this.ratio;
+    ctx.beginPath();
+    ctx.arc(sel.px, sel.py, 11 * this.ratio, 0, 2 * Math.PI);
+    ctx.stroke();
   }
 
   // Keeps the draw's duration and the time since the previous draw (ms).
