@@ -7,17 +7,12 @@
 // the map's frame time at M = 20, q = 1000 is recorded (p50, p95; not asserted). Screenshots
 // and frame times go to $ISAC_ARTIFACT_DIR. Run by tests/web/run_in_chromium.sh (CTest
 // WebDashboard.InChromium), which reserves the DDS domain and sets the environment.
-import { spawn } from 'node:child_process';
 import { mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { chromium } from 'playwright-core';
+import { check, env, eventually, failures, sleep, start as startIn, stopChildren } from './harness.mjs';
 
-const env = (name) => {
-  const v = process.env[name];
-  if (!v) throw new Error(`${name} is not set (run through tests/web/run_in_chromium.sh)`);
-  return v;
-};
 const sourceDir = env('ISAC_SOURCE_DIR');
 const twinExe = env('ISAC_TWIN_EXE');
 const agentExe = env('ISAC_AGENT_EXE');
@@ -27,38 +22,8 @@ const chromiumPath = env('ISAC_CHROMIUM');
 const webDir = join(sourceDir, 'web', 'dist');
 const tmp = mkdtempSync(join(tmpdir(), 'isac-web-test-'));
 
-const failures = [];
-const check = (ok, what) => {
-  console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}`);
-  if (!ok) failures.push(what);
-};
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
-// Polls `probe` until it returns a truthy value (or `timeoutMs` passes: then the last value).
-async function eventually(probe, timeoutMs = 20000, everyMs = 100) {
-  const end = Date.now() + timeoutMs;
-  let v;
-  while (Date.now() < end) {
-    try {
-      v = await probe();
-      if (v) return v;
-    } catch {
-      v = undefined;
-    }
-    await sleep(everyMs);
-  }
-  return v;
-}
-
-const children = [];
-// Starts `exe args`, keeping its stderr; killed at the end.
-function start(exe, args) {
-  const child = spawn(exe, args, { cwd: sourceDir, stdio: ['ignore', 'pipe', 'pipe'] });
-  child.err = '';
-  child.stderr.on('data', (d) => (child.err += d.toString()));
-  child.stdout.on('data', () => {});
-  children.push(child);
-  return child;
-}
+// Starts `exe args` in the source folder, keeping its stderr; killed at the end.
+const start = (exe, args) => startIn(exe, args, sourceDir);
 
 // A twin with `config` and a greedy agent serving every UAV; resolves to its base URL.
 async function startTwin(name, config, extra = []) {
@@ -370,9 +335,7 @@ try {
   failures.push(String(e));
 } finally {
   await browser.close();
-  for (const c of children) if (c.exitCode === null) c.kill('SIGTERM');
-  await sleep(300);
-  for (const c of children) if (c.exitCode === null) c.kill('SIGKILL');
+  await stopChildren(300);
   rmSync(tmp, { recursive: true, force: true });
 }
 if (failures.length) {

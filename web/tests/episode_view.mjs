@@ -7,52 +7,17 @@
 // `choices`, sensed_targets included); the map draws the sensed links the state publishes
 // (each UAV's `sensed`), not links it computed. Screenshots go to $ISAC_ARTIFACT_DIR. Run by
 // tests/web/run_in_chromium.sh (CTest WebDashboard.EpisodeView).
-import { spawn } from 'node:child_process';
 import { mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { chromium } from 'playwright-core';
+import { check, env, eventually, failures, sleep, start as startIn, stopChildren } from './harness.mjs';
 
-const env = (name) => {
-  const v = process.env[name];
-  if (!v) throw new Error(`${name} is not set (run through tests/web/run_in_chromium.sh)`);
-  return v;
-};
 const sourceDir = env('ISAC_SOURCE_DIR');
 const artifactDir = env('ISAC_ARTIFACT_DIR');
 const domain = env('ISAC_DDS_DOMAIN');
 const tmp = mkdtempSync(join(tmpdir(), 'isac-web-episode-'));
-const failures = [];
-const check = (ok, what) => {
-  console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}`);
-  if (!ok) failures.push(what);
-};
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
-// Polls `probe` until it returns a truthy value (or `timeoutMs` passes: then the last value).
-async function eventually(probe, timeoutMs = 20000, everyMs = 100) {
-  const end = Date.now() + timeoutMs;
-  let v;
-  while (Date.now() < end) {
-    try {
-      v = await probe();
-      if (v) return v;
-    } catch {
-      v = undefined;
-    }
-    await sleep(everyMs);
-  }
-  return v;
-}
-
-const children = [];
-function start(exe, args) {
-  const child = spawn(exe, args, { cwd: sourceDir, stdio: ['ignore', 'pipe', 'pipe'] });
-  child.err = '';
-  child.stderr.on('data', (d) => (child.err += d.toString()));
-  child.stdout.on('data', () => {});
-  children.push(child);
-  return child;
-}
+const start = (exe, args) => startIn(exe, args, sourceDir);
 
 const paper = JSON.parse(readFileSync(join(sourceDir, 'config', 'paper.json'), 'utf8'));
 const configPath = join(tmp, 'paper.json');
@@ -145,9 +110,7 @@ try {
   failures.push(String(e));
 } finally {
   await browser.close();
-  for (const c of children) if (c.exitCode === null) c.kill('SIGTERM');
-  await sleep(500);
-  for (const c of children) if (c.exitCode === null) c.kill('SIGKILL');
+  await stopChildren(500);
   rmSync(tmp, { recursive: true, force: true });
 }
 console.log(failures.length ? `${failures.length} check(s) failed` : 'all checks passed');
