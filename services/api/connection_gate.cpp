@@ -1,5 +1,8 @@
 #include "services/api/connection_gate.hpp"
 
+#include <poll.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cstring>
 #include <map>
@@ -7,10 +10,8 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
-#include <poll.h>
 #include <sys/eventfd.h>
 #include <sys/socket.h>
-#include <unistd.h>
 
 namespace isac::api {
 
@@ -82,7 +83,8 @@ struct GatedServer::Connection {
   bool head_complete() const {
     const size_t at = buffer.find('\n', consumed);
     for (size_t i = at; i != std::string::npos && i + 1 < buffer.size(); i = buffer.find('\n', i + 1)) {
-      if (buffer[i + 1] == '\n' || (buffer[i + 1] == '\r' && i + 2 < buffer.size() && buffer[i + 2] == '\n')) return true;
+      if (buffer[i + 1] == '\n' || (buffer[i + 1] == '\r' && i + 2 < buffer.size() && buffer[i + 2] == '\n'))
+        return true;
     }
     return false;
   }
@@ -167,7 +169,7 @@ class GatedStream : public httplib::Stream {
 
 GatedServer::GatedServer(GateOptions options)
     : options_(options),
-      pool_(std::make_unique<httplib::ThreadPool>(static_cast<size_t>(std::max(1, options.threads)))),
+      pool_(std::make_unique<WorkerPool>(static_cast<size_t>(std::max(1, options.threads)), options.worker_priority)),
       health_pool_(std::make_unique<httplib::ThreadPool>(static_cast<size_t>(std::max(1, options.health_threads)))),
       wake_fd_(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC)) {
   new_task_queue = [] { return new InlineQueue(); };
@@ -287,7 +289,8 @@ bool GatedServer::read_head(const std::shared_ptr<Connection>& c) {
       return true;
     }
     if (c->buffer.size() > options_.max_head_bytes) {
-      const char answer[] = "HTTP/1.1 431 Request Header Fields Too Large\r\nConnection: close\r\nContent-Length: 0\r\n\r\n";
+      const char answer[] =
+          "HTTP/1.1 431 Request Header Fields Too Large\r\nConnection: close\r\nContent-Length: 0\r\n\r\n";
       if (::send(c->fd, answer, sizeof answer - 1, MSG_NOSIGNAL | MSG_DONTWAIT) < 0) {
         // Closed anyway.
       }
@@ -302,16 +305,15 @@ void GatedServer::dispatch(const std::shared_ptr<Connection>& c) {
 
 void GatedServer::serve(const std::shared_ptr<Connection>& c) {
   const auto read_timeout = std::chrono::seconds(read_timeout_sec_) + std::chrono::microseconds(read_timeout_usec_);
-  const auto write_timeout =
-      std::chrono::seconds(write_timeout_sec_) + std::chrono::microseconds(write_timeout_usec_);
-  GatedStream stream(c->buffer, c->consumed, c->fd,
-                     std::chrono::duration_cast<std::chrono::milliseconds>(read_timeout),
+  const auto write_timeout = std::chrono::seconds(write_timeout_sec_) + std::chrono::microseconds(write_timeout_usec_);
+  GatedStream stream(c->buffer, c->consumed, c->fd, std::chrono::duration_cast<std::chrono::milliseconds>(read_timeout),
                      std::chrono::duration_cast<std::chrono::milliseconds>(write_timeout));
   ++c->requests;
   const bool last = closing_ || c->requests >= options_.keep_alive_max_requests;
   bool connection_closed = false;
   const bool ok = process_request(stream, last, connection_closed, nullptr);
-  if (!ok || connection_closed || last || closing_ || svr_sock_ == INVALID_SOCKET) return;  // c closes with its last owner
+  if (!ok || connection_closed || last || closing_ || svr_sock_ == INVALID_SOCKET)
+    return;  // c closes with its last owner
   c->deadline = Clock::now() + options_.keep_alive_timeout;
   hand_to_gate(c);
 }

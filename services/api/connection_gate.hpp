@@ -20,6 +20,8 @@
 #include <thread>
 #include <vector>
 
+#include "services/api/worker_pool.hpp"
+
 namespace isac::api {
 
 // How the gate holds connections.
@@ -39,6 +41,9 @@ struct GateOptions {
   size_t max_head_bytes = 16384;
   // Requests one kept-alive connection may carry.
   size_t keep_alive_max_requests = 100000;
+  // The priority of the request threads (WorkerPool: below the twin's loop); the health
+  // threads and the gate thread keep the process's.
+  WorkerPriority worker_priority;
 };
 
 class GatedServer : public httplib::Server {
@@ -71,7 +76,7 @@ class GatedServer : public httplib::Server {
   void hand_to_gate(const std::shared_ptr<Connection>& c);
 
   const GateOptions options_;
-  std::unique_ptr<httplib::ThreadPool> pool_, health_pool_;
+  std::unique_ptr<httplib::TaskQueue> pool_, health_pool_;
   int wake_fd_ = -1;
   std::atomic<bool> closing_{false};
   mutable std::mutex mu_;

@@ -18,14 +18,16 @@
 
 #include <nlohmann/json.hpp>
 
+#include "services/api/metrics_format.hpp"
 #include "services/api/run_history.hpp"
 #include "services/api/twin_control.hpp"
+#include "services/api/worker_pool.hpp"
 
 namespace httplib {
 class Server;
 struct Request;
 struct Response;
-}
+}  // namespace httplib
 
 namespace isac::api {
 
@@ -65,6 +67,10 @@ struct ApiOptions {
   // A stream sends a keep-alive comment (a heartbeat) after this long without an event (ms),
   // so a dead connection is noticed while nothing else is sent.
   int stream_keep_alive_ms = 3000;
+  // The priority the request threads (and the accepting one) run at: below the twin's loop, its
+  // DDS threads and the agents, so a client reading hard takes only the CPU they leave. The
+  // two /livez and /readyz threads and the gate thread keep the process's priority.
+  WorkerPriority worker_priority = {19, WorkerPolicy::kOther};
   // Shortest time between two writes to one stream client (ms): a twin stepping faster sends
   // each client the newest state of each interval (at most 50 a second by default).
   int stream_min_interval_ms = 20;
@@ -142,13 +148,6 @@ class ApiServer {
   mutable std::mutex counts_mu_;
   std::map<std::pair<std::string, int>, uint64_t> counts_;
 };
-
-// The metrics as JSON (GET /api/v1/metrics); `jobs` adds the training jobs' (when the twin runs jobs).
-nlohmann::json metrics_json(const TwinMetrics& metrics, const std::map<std::pair<std::string, int>, uint64_t>& requests,
-                            const JobMetrics* jobs = nullptr);
-// The metrics in the Prometheus text format 0.0.4 (GET /metrics).
-std::string metrics_text(const TwinMetrics& metrics, const std::map<std::pair<std::string, int>, uint64_t>& requests,
-                         const JobMetrics* jobs = nullptr);
 
 // Parses a POST /api/v1/control body (already JSON); throws sim::ConfigError naming the field.
 Command parse_command(const nlohmann::json& body);
