@@ -19,6 +19,10 @@ if(ISAC_WITH_DDS)
   add_subdirectory(deploy)
 endif()
 add_subdirectory(web)
+# The isac_twin Python package (pytest through CTest), when it is built.
+if(TARGET isac_py_core)
+  add_subdirectory(python)
+endif()
 # docker/: the container files' cheap checks (scripts/test-containers is the full test).
 add_subdirectory(containers)
 

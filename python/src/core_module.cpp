@@ -1,0 +1,199 @@
+// isac_twin._core: the Torch-free extension of the Python package. It binds the batched world
+// model (VectorEnv), the scripted baselines acting on its observations (ScriptedSwarm), the
+// episode statistics of `isac eval` (EpisodeRecorder) and the seeds of an episode. A bad config
+// key or value raises ValueError with the message `isac` prints; a bad action raises ValueError
+// naming the env, UAV and range. step() runs without the GIL.
+#include <memory>
+#include <string>
+
+#include "agents/scripted/scripted.hpp"
+#include "python/src/bindings.hpp"
+#include "python/src/controllers.hpp"
+#include "python/src/vector_env.hpp"
+#include "services/cli/config_path.hpp"
+
+namespace isac::python {
+
+namespace {
+
+// A VectorEnv as Python holds it.
+struct PyVectorEnv {
+  std::unique_ptr<VectorEnv> env;
+  // Where the config came from (its path, or "config" for a dict).
+  std::string origin;
+};
+
+PyVectorEnv make_env(py::object config, int num_envs, uint64_t seed, py::object overrides, int num_threads,
+                     bool autoreset) {
+  if (num_envs < 1) throw py::value_error("num_envs = " + std::to_string(num_envs) + ": expected an integer >= 1");
+  if (num_threads < 1 || num_threads > 256) {
+    throw py::value_error("num_threads = " + std::to_string(num_threads) + ": expected an integer in [1, 256]");
+  }
+  PyVectorEnv out;
+  if (config.is_none()) config = py::str(cli::default_config_path());
+  nlohmann::json document = config_document(config, out.origin);
+  const sim::Config parsed = parse_config_with_overrides(std::move(document), out.origin, overrides_of(overrides));
+  out.env = std::make_unique<VectorEnv>(parsed, num_envs, seed, num_threads, autoreset);
+  return out;
+}
+
+// (obs, msgs) of the environments now: (E, M, obs_size) and (E, M, slots, s + 2) float32.
+py::tuple observations(PyVectorEnv& self, py::handle owner, bool copy) {
+  const VectorEnv& env = *self.env;
+  const sim::Model& m = env.model();
+  const py::ssize_t E = env.num_envs(), M = m.num_uavs;
+  return py::make_tuple(view_of(env.state().obs.data(), {E, M, m.obs_size}, owner, copy),
+                        view_of(env.state().adapted.data(), {E, M, m.num_message_slots, m.adapted_size}, owner, copy));
+}
+
+// The info dict of the last step: one (E,) array per StepMetrics field, plus episode and step.
+py::dict info_of(const VectorEnv& env, py::handle owner, bool copy) {
+  const StepInfo& i = env.info();
+  const std::vector<py::ssize_t> E = {env.num_envs()};
+  py::dict d;
+  d["reward"] = view_of(i.reward.data(), E, owner, copy);
+  d["reward_db_sum"] = view_of(i.reward_db_sum.data(), E, owner, copy);
+  d["instant_coverage"] = view_of(i.instant_coverage.data(), E, owner, copy);
+  d["episode_coverage"] = view_of(i.episode_coverage.data(), E, owner, copy);
+  d["transmitted"] = view_of(i.transmitted.data(), E, owner, copy);
+  d["decoded"] = view_of(i.decoded.data(), E, owner, copy);
+  d["detected"] = view_of(i.detected.data(), E, owner, copy);
+  d["lost"] = view_of(i.lost.data(), E, owner, copy);
+  d["sensed_links"] = view_of(i.sensed_links.data(), E, owner, copy);
+  d["new_targets"] = view_of(i.new_targets.data(), E, owner, copy);
+  d["episode"] = view_of(i.episode.data(), E, owner, copy);
+  d["step"] = view_of(i.step.data(), E, owner, copy);
+  return d;
+}
+
+py::tuple step(py::object self_obj, py::handle move, py::handle power, py::handle message, bool copy) {
+  PyVectorEnv& self = self_obj.cast<PyVectorEnv&>();
+  VectorEnv& env = *self.env;
+  const sim::Model& m = env.model();
+  const py::ssize_t E = env.num_envs(), M = m.num_uavs;
+  auto mv = checked_array<int32_t>(move, "move", {E, M}, "iu");
+  auto pw = checked_array<int32_t>(power, "power", {E, M}, "iu");
+  py::array_t<float, py::array::c_style> msg;
+  if (!message.is_none()) msg = checked_array<float>(message, "message", {E, M, m.message_size}, "fiu");
+  env.set_actions(mv.data(), pw.data(), message.is_none() ? nullptr : msg.data());
+  {
+    py::gil_scoped_release release;
+    env.step();
+  }
+  py::tuple obs = observations(self, self_obj, copy);
+  const StepInfo& i = env.info();
+  return py::make_tuple(obs[0], obs[1], view_of(i.reward.data(), {E}, self_obj, copy),
+                        view_of(reinterpret_cast<const bool*>(i.done.data()), {E}, self_obj, copy),
+                        info_of(env, self_obj, copy));
+}
+
+void bind_vector_env(py::module_& m) {
+  py::class_<PyVectorEnv>(m, "VectorEnv", "N environments of one scenario, stepped together (docs/python.md)")
+      .def(py::init(&make_env), py::arg("config") = py::none(), py::arg("num_envs") = 64, py::arg("seed") = 0,
+           py::arg("overrides") = py::none(), py::arg("num_threads") = 1,
+           py::arg("autoreset") = true)
+      .def(
+          "reset",
+          [](py::object self, py::object seed, int64_t first_episode, bool copy) {
+            PyVectorEnv& s = self.cast<PyVectorEnv&>();
+            if (first_episode < 0) throw py::value_error("first_episode must be >= 0");
+            s.env->reset(seed.is_none() ? s.env->seed() : seed.cast<uint64_t>(), first_episode);
+            return observations(s, self, copy);
+          },
+          py::arg("seed") = py::none(), py::arg("first_episode") = 0, py::arg("copy") = false)
+      .def("step", &step, py::arg("move"), py::arg("power"), py::arg("message") = py::none(), py::arg("copy") = false)
+      .def(
+          "observations", [](py::object self, bool copy) { return observations(self.cast<PyVectorEnv&>(), self, copy); },
+          py::arg("copy") = false)
+      .def(
+          "positions",
+          [](py::object self, bool copy) {
+            const VectorEnv& env = *self.cast<PyVectorEnv&>().env;
+            const sim::Model& md = env.model();
+            const py::ssize_t E = env.num_envs();
+            py::dict d;
+            d["uavs"] = view_of(env.state().uav_xyz.data(), {E, md.num_uavs, 3}, self, copy);
+            d["targets"] = view_of(env.state().target_xyz.data(), {E, md.num_targets, 3}, self, copy);
+            d["covered"] = view_of(reinterpret_cast<const bool*>(env.state().covered.data()), {E, md.num_targets},
+                                   self, copy);
+            py::list bs;
+            for (const auto& b : md.config.base_stations) bs.append(py::make_tuple(b.x_m, b.y_m, b.z_m));
+            d["base_stations"] = bs;
+            return d;
+          },
+          py::arg("copy") = true)
+      .def_property_readonly("num_envs", [](const PyVectorEnv& s) { return s.env->num_envs(); })
+      .def_property_readonly("num_threads", [](const PyVectorEnv& s) { return s.env->num_threads(); })
+      .def_property_readonly("seed", [](const PyVectorEnv& s) { return s.env->seed(); })
+      .def_property_readonly("num_uavs", [](const PyVectorEnv& s) { return s.env->model().num_uavs; })
+      .def_property_readonly("num_targets", [](const PyVectorEnv& s) { return s.env->model().num_targets; })
+      .def_property_readonly("num_base_stations", [](const PyVectorEnv& s) { return s.env->model().num_bs; })
+      .def_property_readonly("obs_size", [](const PyVectorEnv& s) { return s.env->model().obs_size; })
+      .def_property_readonly("num_message_slots", [](const PyVectorEnv& s) { return s.env->model().num_message_slots; })
+      .def_property_readonly("message_size", [](const PyVectorEnv& s) { return s.env->model().message_size; })
+      .def_property_readonly("adapted_size", [](const PyVectorEnv& s) { return s.env->model().adapted_size; })
+      .def_property_readonly("num_powers", [](const PyVectorEnv& s) { return s.env->model().num_powers; })
+      .def_property_readonly("max_steps", [](const PyVectorEnv& s) { return s.env->model().config.episode.max_steps; })
+      .def_property_readonly("discount", [](const PyVectorEnv& s) { return s.env->model().config.reward.discount; })
+      .def_property_readonly("area_m",
+                             [](const PyVectorEnv& s) {
+                               const auto& a = s.env->model().config.area;
+                               return py::make_tuple(a.width_m, a.height_m);
+                             })
+      .def_property_readonly("episodes",
+                             [](const PyVectorEnv& s) {
+                               const auto& e = s.env->episodes();
+                               return py::array_t<int64_t>(static_cast<py::ssize_t>(e.size()), e.data());
+                             })
+      .def_property_readonly("config_origin", [](const PyVectorEnv& s) { return s.origin; })
+      .def_property_readonly("config_document",
+                             [](const PyVectorEnv& s) { return s.env->model().config.source.dump(); });
+}
+
+void bind_controllers(py::module_& m) {
+  py::class_<ScriptedSwarm>(m, "ScriptedSwarm", "A scripted baseline for every UAV of a VectorEnv")
+      .def(py::init([](const std::string& name, const PyVectorEnv& env) {
+             return std::make_unique<ScriptedSwarm>(name, env.env->model(), env.env->num_envs());
+           }),
+           py::arg("name"), py::arg("env"))
+      .def(
+          "act",
+          [](ScriptedSwarm& self, py::handle obs, const PyVectorEnv& penv) {
+            const VectorEnv& env = *penv.env;
+            const sim::Model& md = env.model();
+            const py::ssize_t E = env.num_envs(), M = md.num_uavs;
+            auto o = checked_array<float>(obs, "obs", {E, M, md.obs_size}, "f");
+            py::array_t<int32_t> move({E, M}), power({E, M});
+            self.act(o.data(), env.episodes().data(), env.seed(), move.mutable_data(), power.mutable_data());
+            return py::make_tuple(move, power);
+          },
+          py::arg("obs"), py::arg("env"))
+      .def("forget", &ScriptedSwarm::forget)
+      .def_property_readonly("name", &ScriptedSwarm::name);
+  py::class_<EpisodeRecorder>(m, "EpisodeRecorder", "The episode statistics of isac eval from a VectorEnv's steps")
+      .def(py::init<int, double>(), py::arg("episodes"), py::arg("discount"))
+      .def(
+          "record", [](EpisodeRecorder& self, const PyVectorEnv& env) { self.record(*env.env); }, py::arg("env"))
+      .def_property_readonly("complete", &EpisodeRecorder::complete)
+      .def("summary", &EpisodeRecorder::summary, py::arg("policy"));
+}
+
+}  // namespace
+
+}  // namespace isac::python
+
+PYBIND11_MODULE(_core, m) {
+  namespace py = pybind11;
+  using namespace isac;
+  m.doc() = "isac_twin._core: the world model, the scripted baselines and the episode statistics (no Torch)";
+  py::register_exception<sim::ConfigError>(m, "ConfigError", PyExc_ValueError);
+  python::bind_vector_env(m);
+  python::bind_controllers(m);
+  m.def("scripted_policy_names", &scripted::scripted_policy_names);
+  m.def("episode_world_seed", &sim::episode_world_seed, py::arg("seed"), py::arg("episode"));
+  m.def("agent_seed", &sim::agent_seed, py::arg("seed"), py::arg("episode"), py::arg("uav"));
+  m.def("default_config_path", &cli::default_config_path);
+  m.attr("kNumMoves") = sim::kNumMoves;
+  m.attr("kHoverMove") = sim::kHoverMove;
+  m.attr("kSilentPower") = sim::kSilentPower;
+}

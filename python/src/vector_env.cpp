@@ -1,0 +1,165 @@
+#include "python/src/vector_env.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+#include <string>
+
+namespace isac::python {
+
+StepPool::StepPool(int num_threads) : num_threads_(num_threads) {
+  if (num_threads < 1 || num_threads > 256) {
+    throw std::invalid_argument("num_threads = " + std::to_string(num_threads) + ": expected an integer in [1, 256]");
+  }
+  errors_.resize(num_threads);
+  for (int i = 1; i < num_threads; ++i) workers_.emplace_back([this, i] { work(i); });
+}
+
+StepPool::~StepPool() {
+  stop_.store(true);
+  generation_.fetch_add(1);
+  generation_.notify_all();
+  for (auto& t : workers_) t.join();
+}
+
+void StepPool::chunk(int index, int& first, int& last) const {
+  first = static_cast<int>(static_cast<long>(count_) * index / num_threads_);
+  last = static_cast<int>(static_cast<long>(count_) * (index + 1) / num_threads_);
+}
+
+void StepPool::work(int index) {
+  uint64_t seen = 0;
+  while (true) {
+    generation_.wait(seen);
+    seen = generation_.load();
+    if (stop_.load()) return;
+    int first = 0, last = 0;
+    chunk(index, first, last);
+    try {
+      if (first < last) (*task_)(first, last);
+    } catch (...) {
+      errors_[index] = std::current_exception();
+    }
+    if (pending_.fetch_sub(1) == 1) pending_.notify_one();
+  }
+}
+
+void StepPool::run(int count, const std::function<void(int, int)>& task) {
+  if (num_threads_ == 1) {
+    task(0, count);
+    return;
+  }
+  task_ = &task;
+  count_ = count;
+  std::fill(errors_.begin(), errors_.end(), nullptr);
+  pending_.store(num_threads_ - 1);
+  generation_.fetch_add(1);
+  generation_.notify_all();
+  int first = 0, last = 0;
+  chunk(0, first, last);
+  try {
+    if (first < last) task(first, last);
+  } catch (...) {
+    errors_[0] = std::current_exception();
+  }
+  for (int p = pending_.load(); p != 0; p = pending_.load()) pending_.wait(p);
+  for (const auto& e : errors_)
+    if (e) std::rethrow_exception(e);
+}
+
+namespace {
+
+// Sizes every StepInfo array for `n` environments.
+void size_info(StepInfo& info, int n) {
+  for (auto* v : {&info.reward, &info.reward_db_sum, &info.instant_coverage, &info.episode_coverage}) v->assign(n, 0);
+  for (auto* v : {&info.transmitted, &info.decoded, &info.detected, &info.lost, &info.sensed_links, &info.new_targets,
+                  &info.step})
+    v->assign(n, 0);
+  info.episode.assign(n, 0);
+  info.done.assign(n, 0);
+  info.metrics.assign(n, sim::StepMetrics{});
+}
+
+}  // namespace
+
+VectorEnv::VectorEnv(const sim::Config& config, int num_envs, uint64_t seed, int num_threads, bool autoreset)
+    : model_(sim::make_model(config)),
+      state_(sim::make_batch_state(model_, num_envs)),
+      actions_(sim::make_batch_actions(model_, num_envs)),
+      seed_(seed),
+      autoreset_(autoreset),
+      episodes_(num_envs, 0),
+      pool_(num_threads) {
+  size_info(info_, num_envs);
+  reset();
+}
+
+void VectorEnv::reset(uint64_t new_seed, int64_t first_episode) {
+  if (first_episode < 0) throw std::invalid_argument("reset: first_episode must be >= 0");
+  seed_ = new_seed;
+  const int n = state_.num_envs;
+  for (int e = 0; e < n; ++e) episodes_[e] = first_episode + e;
+  pool_.run(n, [this](int first, int last) {
+    for (int e = first; e < last; ++e) {
+      sim::reset_env(model_, state_, e, sim::episode_world_seed(seed_, static_cast<uint64_t>(episodes_[e])));
+    }
+  });
+  size_info(info_, n);
+}
+
+void VectorEnv::set_actions(const int32_t* move, const int32_t* power, const float* message) {
+  const int n = state_.num_envs, M = model_.num_uavs, P = model_.num_powers;
+  for (int e = 0; e < n; ++e) {
+    for (int m = 0; m < M; ++m) {
+      const size_t row = static_cast<size_t>(e) * M + m;
+      const std::string where = "env " + std::to_string(e) + " uav " + std::to_string(m);
+      if (move[row] < 0 || move[row] > sim::kHoverMove) {
+        throw std::invalid_argument("step: " + where + ": move " + std::to_string(move[row]) +
+                                    " is out of range [0, 8]");
+      }
+      if (power[row] < sim::kSilentPower || power[row] >= P) {
+        throw std::invalid_argument("step: " + where + ": power index " + std::to_string(power[row]) +
+                                    " is out of range [-1, " + std::to_string(P - 1) + "]");
+      }
+    }
+  }
+  const size_t rows = static_cast<size_t>(n) * M;
+  std::copy(move, move + rows, actions_.move.begin());
+  std::copy(power, power + rows, actions_.power.begin());
+  if (message != nullptr) {
+    std::copy(message, message + rows * model_.message_size, actions_.message.begin());
+  } else {
+    std::fill(actions_.message.begin(), actions_.message.end(), 0.0f);
+  }
+}
+
+void VectorEnv::step_range(int first, int last) {
+  for (int e = first; e < last; ++e) {
+    if (state_.done[e]) continue;  // only without autoreset: stays done until reset()
+    sim::step_env(model_, state_, actions_, e);
+    const sim::StepMetrics& m = state_.metrics[e];
+    info_.metrics[e] = m;
+    info_.reward[e] = m.reward;
+    info_.reward_db_sum[e] = m.reward_db_sum;
+    info_.instant_coverage[e] = m.instant_coverage;
+    info_.episode_coverage[e] = m.episode_coverage;
+    info_.transmitted[e] = m.transmitted;
+    info_.decoded[e] = m.decoded;
+    info_.detected[e] = m.detected;
+    info_.lost[e] = m.lost;
+    info_.sensed_links[e] = m.sensed_links;
+    info_.new_targets[e] = m.new_targets;
+    info_.episode[e] = episodes_[e];
+    info_.step[e] = state_.step[e];
+    info_.done[e] = state_.done[e];
+    if (state_.done[e] && autoreset_) {
+      episodes_[e] += state_.num_envs;
+      sim::reset_env(model_, state_, e, sim::episode_world_seed(seed_, static_cast<uint64_t>(episodes_[e])));
+    }
+  }
+}
+
+void VectorEnv::step() {
+  pool_.run(state_.num_envs, [this](int first, int last) { step_range(first, last); });
+}
+
+}  // namespace isac::python

@@ -1,0 +1,111 @@
+// VectorEnv: the batched world model as the Python package steps it (EnvPool/VMAS style). It
+// owns one sim::BatchState of N environments and steps them with sim::step_env, on the calling
+// thread or spread over a small pool of threads (step_env on distinct environments touches
+// disjoint state). An environment whose episode ends is reset at once with the next episode
+// seed of `isac eval` (environment e plays episodes e, e + N, e + 2N, ..., world seed
+// sim::episode_world_seed(seed, episode)), so the observations returned with done = 1 are the
+// new episode's first ones while reward, done and the metrics are those of the step taken.
+// Every output is a flat buffer that the bindings expose as a NumPy view, valid until the next
+// call. No Python in here: the bindings release the GIL around step().
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <exception>
+#include <functional>
+#include <thread>
+#include <vector>
+
+#include "services/sim/config.hpp"
+#include "services/sim/world.hpp"
+
+namespace isac::python {
+
+// A fixed set of threads that run one function over a range of environments, split in
+// contiguous chunks (the calling thread takes the first); 1 thread runs everything inline.
+class StepPool {
+ public:
+  explicit StepPool(int num_threads);
+  ~StepPool();
+  StepPool(const StepPool&) = delete;
+  StepPool& operator=(const StepPool&) = delete;
+  // Threads that share the work (the caller included).
+  int num_threads() const { return num_threads_; }
+  // Calls task(first, last) on each chunk of [0, count) and returns when all are done;
+  // rethrows the first exception a chunk threw.
+  void run(int count, const std::function<void(int, int)>& task);
+
+ private:
+  // What worker `index` does: wait for a generation, run its chunk, report.
+  void work(int index);
+  // The chunk [first, last) of `index` among num_threads_ over count_.
+  void chunk(int index, int& first, int& last) const;
+
+  int num_threads_;
+  std::vector<std::thread> workers_;
+  const std::function<void(int, int)>* task_ = nullptr;
+  int count_ = 0;
+  // Bumped once per run; workers wait on it. `pending_` counts workers still running.
+  std::atomic<uint64_t> generation_{0};
+  std::atomic<int> pending_{0};
+  std::atomic<bool> stop_{false};
+  std::vector<std::exception_ptr> errors_;
+};
+
+// Per-environment results of the last step, one array per sim::StepMetrics field.
+struct StepInfo {
+  std::vector<double> reward, reward_db_sum, instant_coverage, episode_coverage;
+  std::vector<int32_t> transmitted, decoded, detected, lost, sensed_links, new_targets;
+  // Episode index each environment played in that step, and the step's number in it (1-based).
+  std::vector<int64_t> episode;
+  std::vector<int32_t> step;
+  // 1 where that step ended the episode (the environment has been reset since).
+  std::vector<uint8_t> done;
+  // The metrics as the world gave them (what episode statistics accumulate).
+  std::vector<sim::StepMetrics> metrics;
+};
+
+// N environments of one scenario, stepped together.
+class VectorEnv {
+ public:
+  // With `autoreset` false, an environment whose episode ended stays done (its observations
+  // the episode's last ones, further steps skipped) until the next reset().
+  VectorEnv(const sim::Config& config, int num_envs, uint64_t seed, int num_threads, bool autoreset = true);
+  // The derived scenario.
+  const sim::Model& model() const { return model_; }
+  int num_envs() const { return state_.num_envs; }
+  uint64_t seed() const { return seed_; }
+  int num_threads() const { return pool_.num_threads(); }
+  // Starts episode first_episode + e in environment e (world seed
+  // episode_world_seed(seed, first_episode + e)), the run's seed set to `new_seed` first.
+  void reset(uint64_t new_seed, int64_t first_episode = 0);
+  // The same with the run's seed kept.
+  void reset(int64_t first_episode = 0) { reset(seed_, first_episode); }
+  // Checks a whole action set (moves in [0, 8], 8 = hover; power indices in [-1, P - 1],
+  // -1 = silent) and copies it in; throws std::invalid_argument naming the env, UAV and range
+  // before anything is changed. `message` (N x M x s floats) may be null: zero messages.
+  void set_actions(const int32_t* move, const int32_t* power, const float* message);
+  // Steps every environment with the actions set, records StepInfo and resets those whose
+  // episode ended. Safe to call without the GIL.
+  void step();
+  // Buffers the bindings expose.
+  const sim::BatchState& state() const { return state_; }
+  const StepInfo& info() const { return info_; }
+  // Episode index each environment plays now (after the auto-resets).
+  const std::vector<int64_t>& episodes() const { return episodes_; }
+
+ private:
+  // Steps environments [first, last) (one chunk of the pool).
+  void step_range(int first, int last);
+
+  sim::Model model_;
+  sim::BatchState state_;
+  sim::BatchActions actions_;
+  uint64_t seed_;
+  bool autoreset_;
+  std::vector<int64_t> episodes_;
+  StepInfo info_;
+  StepPool pool_;
+};
+
+}  // namespace isac::python
