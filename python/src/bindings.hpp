@@ -3,14 +3,13 @@
 // with `overrides` (a dict of dotted keys). Header-only so that each extension compiles its own.
 #pragma once
 
-#include <pybind11/numpy.h>
-#include <pybind11/pybind11.h>
-#include <pybind11/stl.h>
-
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
 
 #include "python/src/overrides.hpp"
 #include "services/sim/json_reader.hpp"

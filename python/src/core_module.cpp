@@ -90,8 +90,7 @@ py::tuple step(py::object self_obj, py::handle move, py::handle power, py::handl
 void bind_vector_env(py::module_& m) {
   py::class_<PyVectorEnv>(m, "VectorEnv", "N environments of one scenario, stepped together (docs/python.md)")
       .def(py::init(&make_env), py::arg("config") = py::none(), py::arg("num_envs") = 64, py::arg("seed") = 0,
-           py::arg("overrides") = py::none(), py::arg("num_threads") = 1,
-           py::arg("autoreset") = true)
+           py::arg("overrides") = py::none(), py::arg("num_threads") = 1, py::arg("autoreset") = true)
       .def(
           "reset",
           [](py::object self, py::object seed, int64_t first_episode, bool copy) {
@@ -103,7 +102,8 @@ void bind_vector_env(py::module_& m) {
           py::arg("seed") = py::none(), py::arg("first_episode") = 0, py::arg("copy") = false)
       .def("step", &step, py::arg("move"), py::arg("power"), py::arg("message") = py::none(), py::arg("copy") = false)
       .def(
-          "observations", [](py::object self, bool copy) { return observations(self.cast<PyVectorEnv&>(), self, copy); },
+          "observations",
+          [](py::object self, bool copy) { return observations(self.cast<PyVectorEnv&>(), self, copy); },
           py::arg("copy") = false)
       .def(
           "positions",
@@ -114,8 +114,8 @@ void bind_vector_env(py::module_& m) {
             py::dict d;
             d["uavs"] = view_of(env.state().uav_xyz.data(), {E, md.num_uavs, 3}, self, copy);
             d["targets"] = view_of(env.state().target_xyz.data(), {E, md.num_targets, 3}, self, copy);
-            d["covered"] = view_of(reinterpret_cast<const bool*>(env.state().covered.data()), {E, md.num_targets},
-                                   self, copy);
+            d["covered"] =
+                view_of(reinterpret_cast<const bool*>(env.state().covered.data()), {E, md.num_targets}, self, copy);
             py::list bs;
             for (const auto& b : md.config.base_stations) bs.append(py::make_tuple(b.x_m, b.y_m, b.z_m));
             d["base_stations"] = bs;

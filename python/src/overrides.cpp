@@ -23,8 +23,10 @@ std::vector<KeyPart> split_key(const std::string& key) {
   for (size_t i = 0; i < key.size(); ++i) {
     const char c = key[i];
     if (c == '.' || c == '[') {
-      if (!current.empty()) parts.push_back({current, -1});
-      else if (c == '.' && (parts.empty() || parts.back().index < 0)) throw bad();
+      if (!current.empty())
+        parts.push_back({current, -1});
+      else if (c == '.' && (parts.empty() || parts.back().index < 0))
+        throw bad();
       current.clear();
       if (c == '[') {
         const size_t close = key.find(']', i);
@@ -42,8 +44,10 @@ std::vector<KeyPart> split_key(const std::string& key) {
       current += c;
     }
   }
-  if (!current.empty()) parts.push_back({current, -1});
-  else if (parts.empty() || key.back() == '.') throw bad();
+  if (!current.empty())
+    parts.push_back({current, -1});
+  else if (parts.empty() || key.back() == '.')
+    throw bad();
   return parts;
 }
 
