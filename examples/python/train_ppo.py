@@ -1,8 +1,9 @@
 #!/usr/bin/python3
 """Independent PPO on isac_twin.VectorEnv, in PyTorch (Debian's python3-torch).
 
-Every UAV runs the same small actor-critic (parameter sharing, the UAV's index one-hot in the
-input), deciding its move and power from its own observation; the critic sees the same input.
+Every UAV runs the same small actor-critic (parameter sharing), deciding its move and power from
+its own observation, its index (one-hot) and the episode's clock (step / max_steps: what is left
+to gain shrinks as the episode goes on, so the critic needs it); the critic sees the same input.
 Rewards are the team reward of the scenario's reward mode (default here: new_targets, the
 coverage gain, given with --reward). Every update collects one episode of --envs environments,
 forms GAE advantages and runs clipped-PPO epochs over minibatches. After each update the curve
@@ -45,11 +46,12 @@ class ActorCritic(nn.Module):
         return self.move(h), self.power(h), self.value(x).squeeze(-1)
 
 
-def features(obs, num_uavs):
-    """Observation plus the UAV's one-hot index, as a float tensor (E, M, obs + M)."""
+def features(obs, num_uavs, clock):
+    """Observation, the UAV's one-hot index and the clock, as a float tensor (E, M, obs + M + 1)."""
     e = obs.shape[0]
     ids = np.broadcast_to(np.eye(num_uavs, dtype=np.float32), (e, num_uavs, num_uavs))
-    return torch.from_numpy(np.concatenate([obs, ids], axis=-1))
+    time = np.full((e, num_uavs, 1), clock, dtype=np.float32)
+    return torch.from_numpy(np.concatenate([obs, ids, time], axis=-1))
 
 
 def collect(env, net, obs):
@@ -58,8 +60,8 @@ def collect(env, net, obs):
     xs, moves, powers, logps, values, rewards = [], [], [], [], [], []
     coverage = None
     with torch.no_grad():
-        for _ in range(steps):
-            x = features(obs, m)
+        for t in range(steps):
+            x = features(obs, m, t / steps)
             move_logits, power_logits, value = net(x)
             move_d = torch.distributions.Categorical(logits=move_logits)
             power_d = torch.distributions.Categorical(logits=power_logits)
@@ -118,6 +120,28 @@ def update(net, optimizer, rollout, args):
             optimizer.step()
 
 
+class Controller:
+    """The trained network as an isac_twin controller (sampled actions), for isac_twin.evaluate."""
+
+    def __init__(self, net):
+        self.net, self.t = net, 0
+
+    def reset(self):
+        self.t = 0
+
+    def act(self, obs, msgs, env):
+        del msgs
+        with torch.no_grad():
+            move_logits, power_logits, _ = self.net(features(obs, env.num_uavs, self.t / env.max_steps))
+        self.t = (self.t + 1) % env.max_steps
+        move = torch.distributions.Categorical(logits=move_logits).sample().numpy().astype(np.int32)
+        power = torch.distributions.Categorical(logits=power_logits).sample().numpy().astype(np.int32)
+        return move, power, None
+
+    def summary_fields(self):
+        return "ppo", {}
+
+
 def plot(csv_path, svg_path, random_walk):
     if shutil.which("gnuplot") is None:
         return False
@@ -140,13 +164,13 @@ def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--config", default=os.path.join(ROOT, "config", "paper.json"))
     p.add_argument("--reward", default="new_targets", help="reward.mode to train on")
-    p.add_argument("--envs", type=int, default=32)
+    p.add_argument("--envs", type=int, default=16)
     p.add_argument("--minutes", type=float, default=10.0)
     p.add_argument("--updates", type=int, default=1000000)
     p.add_argument("--epochs", type=int, default=4)
-    p.add_argument("--minibatch", type=int, default=2048)
-    p.add_argument("--lr", type=float, default=3e-4)
-    p.add_argument("--gamma", type=float, default=0.99)
+    p.add_argument("--minibatch", type=int, default=1024)
+    p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--gamma", type=float, default=0.95)
     p.add_argument("--lam", type=float, default=0.95)
     p.add_argument("--clip", type=float, default=0.2)
     p.add_argument("--entropy", type=float, default=0.01)
@@ -165,7 +189,7 @@ def main():
                               num_threads=args.threads)
     random_walk = isac_twin.evaluate("random", config=args.config, episodes=8 if args.smoke else 32, seed=99,
                                      overrides=overrides)["coverage_mean"]
-    net = ActorCritic(env.obs_size + env.num_uavs, env.num_powers)
+    net = ActorCritic(env.obs_size + env.num_uavs + 1, env.num_powers)
     optimizer = torch.optim.Adam(net.parameters(), lr=args.lr)
     os.makedirs(args.out, exist_ok=True)
     csv_path = os.path.join(args.out, "curve.csv")
@@ -185,6 +209,10 @@ def main():
             if seconds > 60 * args.minutes:
                 break
     torch.save(net.state_dict(), os.path.join(args.out, "ppo.pt"))
+    final = isac_twin.evaluate(Controller(net), config=args.config, episodes=8 if args.smoke else 32, seed=99,
+                               overrides=overrides)
+    print(f"final policy on the random walk's episodes: coverage {final['coverage_mean']:.3f} "
+          f"± {final['coverage_std']:.3f} (random walk {random_walk:.3f})")
     if plot(csv_path, os.path.join(args.out, "curve.svg"), random_walk):
         print(f"plot: {os.path.join(args.out, 'curve.svg')}")
     return 0

@@ -5,11 +5,13 @@ set(isac_pytest_env
     "ISAC_SOURCE_DIR=${CMAKE_SOURCE_DIR}"
     "ISAC_BUILD_DIR=${CMAKE_BINARY_DIR}"
     "ISAC_CONFIG_DIR=${ISAC_CONFIG_DIR}"
-    "ISAC_CLI_EXE=$<TARGET_FILE:isac>")
+    "ISAC_CLI_EXE=$<TARGET_FILE:isac>"
+    "ISAC_CMAKE=${CMAKE_COMMAND}")
 if(TARGET isac-twin AND TARGET isac-agent)
   list(APPEND isac_pytest_env "ISAC_TWIN_EXE=$<TARGET_FILE:isac-twin>" "ISAC_AGENT_EXE=$<TARGET_FILE:isac-agent>")
 endif()
-set(isac_pytest_files test_import test_vector_env test_parallel_env test_evaluate test_client test_examples)
+set(isac_pytest_files test_import test_vector_env test_parallel_env test_evaluate test_client test_examples
+                      test_install)
 foreach(name IN LISTS isac_pytest_files)
   add_test(NAME Python.${name}
            COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/${name}.py

@@ -21,7 +21,7 @@ def run_example(name, *args):
 def test_ppo_example_trains_for_two_updates(tmp_path):
     pytest.importorskip("torch")
     text = run_example("train_ppo.py", "--out", str(tmp_path))
-    assert "update    1" in text and "random walk coverage" in text
+    assert "update    1" in text and "random walk coverage" in text and "final policy" in text
     rows = (tmp_path / "curve.csv").read_text().splitlines()
     assert rows[0] == "update,seconds,coverage,random_walk" and len(rows) == 3
     assert (tmp_path / "ppo.pt").stat().st_size > 0
