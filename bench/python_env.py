@@ -2,8 +2,8 @@
 """Python VectorEnv against `isac bench sim`, in the same run (docs/python.md).
 
 At 64 environments, M = 5, q = 100 (config/paper.json), one thread, it times
-VectorEnv.step with random actions drawn by NumPy each step (moves, power indices, messages
-uniform in [-1, 1)) and `isac bench sim --envs 64 --uavs 5 --targets 100` (random actions drawn
+VectorEnv.step with random actions drawn by NumPy each step (moves and power indices as int32,
+messages uniform in [-1, 1) drawn in place into one float32 buffer) and `isac bench sim --envs 64 --uavs 5 --targets 100` (random actions drawn
 in C++), alternating the two `--rounds` times, and prints both medians and their ratio; the
 target is a ratio of at least 0.8. `--threads N` adds VectorEnv at N threads and its speed-up
 over one thread (target: 2 threads at least 1.8 x). `--json` prints one object. Run from the
@@ -28,12 +28,15 @@ def python_rate(config, envs, uavs, targets, steps, threads, seed=1):
                               overrides={"uav.count": uavs, "targets.count": targets})
     rng = np.random.default_rng(seed)
     e, m, s, p = env.num_envs, env.num_uavs, env.message_size, env.num_powers
+    message = np.empty((e, m, s), dtype=np.float32)
     env.reset()
     start = time.perf_counter()
     for _ in range(steps):
         move = rng.integers(0, 8, (e, m), dtype=np.int32)
         power = rng.integers(0, p, (e, m), dtype=np.int32)
-        message = rng.uniform(-1, 1, (e, m, s)).astype(np.float32)
+        rng.random(out=message, dtype=np.float32)  # uniform in [-1, 1), drawn in place
+        np.multiply(message, 2, out=message)
+        np.subtract(message, 1, out=message)
         env.step(move, power, message)
     seconds = time.perf_counter() - start
     return envs * steps / seconds

@@ -59,8 +59,10 @@ py::array_t<T, py::array::c_style> checked_array(py::handle value, const char* w
     throw py::value_error(std::string("step: ") + what + " has shape " + shape_text(a) + ": expected " +
                           shape_text(shape));
   }
-  if (kind != 'f' && std::is_integral_v<T>) {
-    // Integers outside T's range would wrap: refuse them by value first.
+  const py::ssize_t size = a.dtype().itemsize(), room = static_cast<py::ssize_t>(sizeof(T));
+  if (kind != 'f' && std::is_integral_v<T> && (kind == 'i' ? size > room : size >= room)) {
+    // Integers outside T's range would wrap: refuse them by value first (int32 and narrower
+    // cannot be outside; only uint32, int64 and uint64 are read).
     py::module_ np = py::module_::import("numpy");
     if (a.size() > 0 && (py::int_(np.attr("min")(a)).cast<long long>() < -2147483648LL ||
                          py::int_(np.attr("max")(a)).cast<long long>() > 2147483647LL)) {

@@ -16,11 +16,15 @@ namespace isac::python {
 
 namespace {
 
-// A VectorEnv as Python holds it.
+// A VectorEnv as Python holds it, with its output views made once: the buffers never move, so
+// every call returns the same array objects. The views' base is a capsule holding the
+// environment (not this object, which holds the views: no reference cycle).
 struct PyVectorEnv {
-  std::unique_ptr<VectorEnv> env;
+  std::shared_ptr<VectorEnv> env;
   // Where the config came from (its path, or "config" for a dict).
   std::string origin;
+  py::object owner, obs, msgs, reward, done;
+  py::dict info;
 };
 
 PyVectorEnv make_env(py::object config, int num_envs, uint64_t seed, py::object overrides, int num_threads,
@@ -33,41 +37,50 @@ PyVectorEnv make_env(py::object config, int num_envs, uint64_t seed, py::object 
   if (config.is_none()) config = py::str(cli::default_config_path());
   nlohmann::json document = config_document(config, out.origin);
   const sim::Config parsed = parse_config_with_overrides(std::move(document), out.origin, overrides_of(overrides));
-  out.env = std::make_unique<VectorEnv>(parsed, num_envs, seed, num_threads, autoreset);
+  out.env = std::make_shared<VectorEnv>(parsed, num_envs, seed, num_threads, autoreset);
+  out.owner = py::capsule(new std::shared_ptr<VectorEnv>(out.env),
+                          [](void* p) { delete static_cast<std::shared_ptr<VectorEnv>*>(p); });
+  const VectorEnv& env = *out.env;
+  const sim::Model& m = env.model();
+  const py::ssize_t E = env.num_envs(), M = m.num_uavs;
+  const std::vector<py::ssize_t> e = {E};
+  out.obs = view_of(env.state().obs.data(), {E, M, m.obs_size}, out.owner, false);
+  out.msgs = view_of(env.state().adapted.data(), {E, M, m.num_message_slots, m.adapted_size}, out.owner, false);
+  const StepInfo& i = env.info();
+  out.reward = view_of(i.reward.data(), e, out.owner, false);
+  out.done = view_of(reinterpret_cast<const bool*>(i.done.data()), e, out.owner, false);
+  py::dict& d = out.info;
+  d["reward"] = out.reward;
+  d["reward_db_sum"] = view_of(i.reward_db_sum.data(), e, out.owner, false);
+  d["instant_coverage"] = view_of(i.instant_coverage.data(), e, out.owner, false);
+  d["episode_coverage"] = view_of(i.episode_coverage.data(), e, out.owner, false);
+  d["transmitted"] = view_of(i.transmitted.data(), e, out.owner, false);
+  d["decoded"] = view_of(i.decoded.data(), e, out.owner, false);
+  d["detected"] = view_of(i.detected.data(), e, out.owner, false);
+  d["lost"] = view_of(i.lost.data(), e, out.owner, false);
+  d["sensed_links"] = view_of(i.sensed_links.data(), e, out.owner, false);
+  d["new_targets"] = view_of(i.new_targets.data(), e, out.owner, false);
+  d["episode"] = view_of(i.episode.data(), e, out.owner, false);
+  d["step"] = view_of(i.step.data(), e, out.owner, false);
   return out;
 }
 
+// The view itself, or (copy) an independent copy of it.
+py::object maybe_copy(const py::object& view, bool copy) { return copy ? view.attr("copy")() : view; }
+
 // (obs, msgs) of the environments now: (E, M, obs_size) and (E, M, slots, s + 2) float32.
-py::tuple observations(PyVectorEnv& self, py::handle owner, bool copy) {
-  const VectorEnv& env = *self.env;
-  const sim::Model& m = env.model();
-  const py::ssize_t E = env.num_envs(), M = m.num_uavs;
-  return py::make_tuple(view_of(env.state().obs.data(), {E, M, m.obs_size}, owner, copy),
-                        view_of(env.state().adapted.data(), {E, M, m.num_message_slots, m.adapted_size}, owner, copy));
+py::tuple observations(PyVectorEnv& self, bool copy) {
+  return py::make_tuple(maybe_copy(self.obs, copy), maybe_copy(self.msgs, copy));
 }
 
 // The info dict of the last step: one (E,) array per StepMetrics field, plus episode and step.
-py::dict info_of(const VectorEnv& env, py::handle owner, bool copy) {
-  const StepInfo& i = env.info();
-  const std::vector<py::ssize_t> E = {env.num_envs()};
+py::dict info_of(PyVectorEnv& self, bool copy) {
   py::dict d;
-  d["reward"] = view_of(i.reward.data(), E, owner, copy);
-  d["reward_db_sum"] = view_of(i.reward_db_sum.data(), E, owner, copy);
-  d["instant_coverage"] = view_of(i.instant_coverage.data(), E, owner, copy);
-  d["episode_coverage"] = view_of(i.episode_coverage.data(), E, owner, copy);
-  d["transmitted"] = view_of(i.transmitted.data(), E, owner, copy);
-  d["decoded"] = view_of(i.decoded.data(), E, owner, copy);
-  d["detected"] = view_of(i.detected.data(), E, owner, copy);
-  d["lost"] = view_of(i.lost.data(), E, owner, copy);
-  d["sensed_links"] = view_of(i.sensed_links.data(), E, owner, copy);
-  d["new_targets"] = view_of(i.new_targets.data(), E, owner, copy);
-  d["episode"] = view_of(i.episode.data(), E, owner, copy);
-  d["step"] = view_of(i.step.data(), E, owner, copy);
+  for (auto [key, value] : self.info) d[key] = maybe_copy(py::reinterpret_borrow<py::object>(value), copy);
   return d;
 }
 
-py::tuple step(py::object self_obj, py::handle move, py::handle power, py::handle message, bool copy) {
-  PyVectorEnv& self = self_obj.cast<PyVectorEnv&>();
+py::tuple step(PyVectorEnv& self, py::handle move, py::handle power, py::handle message, bool copy) {
   VectorEnv& env = *self.env;
   const sim::Model& m = env.model();
   const py::ssize_t E = env.num_envs(), M = m.num_uavs;
@@ -80,11 +93,8 @@ py::tuple step(py::object self_obj, py::handle move, py::handle power, py::handl
     py::gil_scoped_release release;
     env.step();
   }
-  py::tuple obs = observations(self, self_obj, copy);
-  const StepInfo& i = env.info();
-  return py::make_tuple(obs[0], obs[1], view_of(i.reward.data(), {E}, self_obj, copy),
-                        view_of(reinterpret_cast<const bool*>(i.done.data()), {E}, self_obj, copy),
-                        info_of(env, self_obj, copy));
+  return py::make_tuple(maybe_copy(self.obs, copy), maybe_copy(self.msgs, copy), maybe_copy(self.reward, copy),
+                        maybe_copy(self.done, copy), info_of(self, copy));
 }
 
 void bind_vector_env(py::module_& m) {
@@ -93,29 +103,31 @@ void bind_vector_env(py::module_& m) {
            py::arg("overrides") = py::none(), py::arg("num_threads") = 1, py::arg("autoreset") = true)
       .def(
           "reset",
-          [](py::object self, py::object seed, int64_t first_episode, bool copy) {
-            PyVectorEnv& s = self.cast<PyVectorEnv&>();
+          [](PyVectorEnv& s, py::object seed, int64_t first_episode, bool copy) {
             if (first_episode < 0) throw py::value_error("first_episode must be >= 0");
-            s.env->reset(seed.is_none() ? s.env->seed() : seed.cast<uint64_t>(), first_episode);
-            return observations(s, self, copy);
+            const uint64_t run_seed = seed.is_none() ? s.env->seed() : seed.cast<uint64_t>();
+            {
+              py::gil_scoped_release release;
+              s.env->reset(run_seed, first_episode);
+            }
+            return observations(s, copy);
           },
           py::arg("seed") = py::none(), py::arg("first_episode") = 0, py::arg("copy") = false)
       .def("step", &step, py::arg("move"), py::arg("power"), py::arg("message") = py::none(), py::arg("copy") = false)
       .def(
-          "observations",
-          [](py::object self, bool copy) { return observations(self.cast<PyVectorEnv&>(), self, copy); },
+          "observations", [](PyVectorEnv& self, bool copy) { return observations(self, copy); },
           py::arg("copy") = false)
       .def(
           "positions",
-          [](py::object self, bool copy) {
-            const VectorEnv& env = *self.cast<PyVectorEnv&>().env;
+          [](PyVectorEnv& self, bool copy) {
+            const VectorEnv& env = *self.env;
             const sim::Model& md = env.model();
             const py::ssize_t E = env.num_envs();
             py::dict d;
-            d["uavs"] = view_of(env.state().uav_xyz.data(), {E, md.num_uavs, 3}, self, copy);
-            d["targets"] = view_of(env.state().target_xyz.data(), {E, md.num_targets, 3}, self, copy);
-            d["covered"] =
-                view_of(reinterpret_cast<const bool*>(env.state().covered.data()), {E, md.num_targets}, self, copy);
+            d["uavs"] = view_of(env.state().uav_xyz.data(), {E, md.num_uavs, 3}, self.owner, copy);
+            d["targets"] = view_of(env.state().target_xyz.data(), {E, md.num_targets, 3}, self.owner, copy);
+            d["covered"] = view_of(reinterpret_cast<const bool*>(env.state().covered.data()), {E, md.num_targets},
+                                   self.owner, copy);
             py::list bs;
             for (const auto& b : md.config.base_stations) bs.append(py::make_tuple(b.x_m, b.y_m, b.z_m));
             d["base_stations"] = bs;

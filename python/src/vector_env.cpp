@@ -68,7 +68,7 @@ void StepPool::run(int count, const std::function<void(int, int)>& task) {
 
 namespace {
 
-// Sizes every StepInfo array for `n` environments.
+// Sizes every StepInfo array for `n` environments, all zero (sized once: same size, same buffers).
 void size_info(StepInfo& info, int n) {
   for (auto* v : {&info.reward, &info.reward_db_sum, &info.instant_coverage, &info.episode_coverage}) v->assign(n, 0);
   for (auto* v : {&info.transmitted, &info.decoded, &info.detected, &info.lost, &info.sensed_links, &info.new_targets,

@@ -149,6 +149,8 @@ def test_jobs_evaluations_checkpoints_and_policy(twin):
     assert bad.value.field == "epochs"
     checkpoints = client.checkpoints()
     assert any(c["id"] == "models/paper.pt" for c in checkpoints["checkpoints"])
+    activation = client.set_policy("models/paper.pt")
+    assert len(activation["sha256"]) == 64 and activation["run_id"] == client.status()["run_id"]
     with pytest.raises(TwinError) as outside:
         client.set_policy("../etc/passwd")
     assert outside.value.status == 400 and outside.value.field == "checkpoint"
