@@ -38,7 +38,7 @@ void ScriptedSwarm::act(const float* obs, const int64_t* episodes, uint64_t seed
 }
 
 EpisodeRecorder::EpisodeRecorder(int count, double discount)
-    : discount_(discount), running_(count, sim::EpisodeAccumulator(discount)), done_(count, 0), results_(count) {
+    : running_(count, sim::EpisodeAccumulator(discount)), done_(count, 0), results_(count) {
   if (count < 1) throw std::invalid_argument("episodes must be >= 1");
 }
 

@@ -26,6 +26,7 @@ class EpisodeTracker {
   void forget() { last_.clear(); }
 
  private:
+  // The episode of each environment at the last update, and which ones changed then.
   std::vector<int64_t> last_;
   std::vector<uint8_t> started_;
 };
@@ -33,7 +34,9 @@ class EpisodeTracker {
 // A scripted swarm ("random", "greedy" or "lawnmower") for N environments of a model.
 class ScriptedSwarm {
  public:
+  // The baseline `name` for every UAV of `num_envs` environments of `model`.
   ScriptedSwarm(const std::string& name, const sim::Model& model, int num_envs);
+  // The baseline's name.
   const std::string& name() const { return name_; }
   // Decides for every UAV from obs (N x M x obs_size floats); environments whose episode index
   // changed are reset first. Writes N x M moves and power indices.
@@ -42,6 +45,7 @@ class ScriptedSwarm {
   void forget() { tracker_.forget(); }
 
  private:
+  // The name, the sizes, one controller per (environment, UAV) row, and the episodes seen.
   std::string name_;
   int num_envs_, num_uavs_, obs_size_;
   std::vector<std::unique_ptr<scripted::ScriptedPolicy>> rows_;
@@ -51,6 +55,7 @@ class ScriptedSwarm {
 // The statistics of episodes 0 .. count - 1 of a VectorEnv's run, gathered step by step.
 class EpisodeRecorder {
  public:
+  // For episodes 0 .. count - 1 under the config's reward.discount.
   EpisodeRecorder(int count, double discount);
   // Adds the last step of `env` (its StepInfo) to the episodes it played.
   void record(const VectorEnv& env);
@@ -60,10 +65,11 @@ class EpisodeRecorder {
   std::string summary(const std::string& policy) const;
 
  private:
-  double discount_;
+  // Per episode: its accumulator, whether it has finished, and its result once it has.
   std::vector<sim::EpisodeAccumulator> running_;
   std::vector<uint8_t> done_;
   std::vector<sim::EpisodeResult> results_;
+  // Episodes finished.
   int finished_ = 0;
 };
 

@@ -20,13 +20,16 @@ namespace {
 // every call returns the same array objects. The views' base is a capsule holding the
 // environment (not this object, which holds the views: no reference cycle).
 struct PyVectorEnv {
+  // The environments (shared with every view's capsule).
   std::shared_ptr<VectorEnv> env;
   // Where the config came from (its path, or "config" for a dict).
   std::string origin;
+  // The capsule, and the views of the observations, messages, reward, done and info fields.
   py::object owner, obs, msgs, reward, done;
   py::dict info;
 };
 
+// Builds a VectorEnv from the Python arguments (config path or dict, overrides dict) and its views.
 PyVectorEnv make_env(py::object config, int num_envs, uint64_t seed, py::object overrides, int num_threads,
                      bool autoreset) {
   if (num_envs < 1) throw py::value_error("num_envs = " + std::to_string(num_envs) + ": expected an integer >= 1");
@@ -80,6 +83,7 @@ py::dict info_of(PyVectorEnv& self, bool copy) {
   return d;
 }
 
+// VectorEnv.step: checks and copies the actions in, steps without the GIL, returns the views.
 py::tuple step(PyVectorEnv& self, py::handle move, py::handle power, py::handle message, bool copy) {
   VectorEnv& env = *self.env;
   const sim::Model& m = env.model();
@@ -97,6 +101,7 @@ py::tuple step(PyVectorEnv& self, py::handle move, py::handle power, py::handle 
                         maybe_copy(self.done, copy), info_of(self, copy));
 }
 
+// Binds VectorEnv.
 void bind_vector_env(py::module_& m) {
   py::class_<PyVectorEnv>(m, "VectorEnv", "N environments of one scenario, stepped together (docs/python.md)")
       .def(py::init(&make_env), py::arg("config") = py::none(), py::arg("num_envs") = 64, py::arg("seed") = 0,
@@ -162,6 +167,7 @@ void bind_vector_env(py::module_& m) {
                              [](const PyVectorEnv& s) { return s.env->model().config.source.dump(); });
 }
 
+// Binds ScriptedSwarm and EpisodeRecorder.
 void bind_controllers(py::module_& m) {
   py::class_<ScriptedSwarm>(m, "ScriptedSwarm", "A scripted baseline for every UAV of a VectorEnv")
       .def(py::init([](const std::string& name, const PyVectorEnv& env) {

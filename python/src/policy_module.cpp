@@ -19,6 +19,8 @@ namespace {
 // A BatchActor for N environments of one scenario, with the BatchState it reads.
 class Actor {
  public:
+  // The network `weights` for `num_envs` environments of the validated `config_document`, with
+  // the comm, power and action modes of `isac eval` (by name).
   Actor(const policy::Policy& weights, const std::string& config_document, int num_envs, const std::string& comm,
         const std::string& power, const std::string& actions)
       : model_(sim::make_model(sim::parse_config(nlohmann::json::parse(config_document)))),
@@ -56,9 +58,11 @@ class Actor {
   void forget() { tracker_.forget(); }
 
  private:
+  // The scenario, the batch the actor reads (obs and adapted copied in), the actions it writes.
   sim::Model model_;
   sim::BatchState state_;
   sim::BatchActions actions_;
+  // The network with the LSTM states of every row, and the episode of each environment.
   std::unique_ptr<policy::BatchActor> actor_;
   EpisodeTracker tracker_;
 };

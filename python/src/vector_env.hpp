@@ -41,19 +41,24 @@ class StepPool {
   // The chunk [first, last) of `index` among num_threads_ over count_.
   void chunk(int index, int& first, int& last) const;
 
+  // Threads sharing the work, and the workers (num_threads_ - 1 of them).
   int num_threads_;
   std::vector<std::thread> workers_;
+  // The run in progress: its task and the count it splits.
   const std::function<void(int, int)>* task_ = nullptr;
   int count_ = 0;
   // Bumped once per run; workers wait on it. `pending_` counts workers still running.
   std::atomic<uint64_t> generation_{0};
   std::atomic<int> pending_{0};
+  // Set by the destructor; the workers leave at the next generation.
   std::atomic<bool> stop_{false};
+  // What each chunk of the last run threw.
   std::vector<std::exception_ptr> errors_;
 };
 
 // Per-environment results of the last step, one array per sim::StepMetrics field.
 struct StepInfo {
+  // The double and the integer fields of sim::StepMetrics, [env].
   std::vector<double> reward, reward_db_sum, instant_coverage, episode_coverage;
   std::vector<int32_t> transmitted, decoded, detected, lost, sensed_links, new_targets;
   // Episode index each environment played in that step, and the step's number in it (1-based).
@@ -73,6 +78,7 @@ class VectorEnv {
   VectorEnv(const sim::Config& config, int num_envs, uint64_t seed, int num_threads, bool autoreset = true);
   // The derived scenario.
   const sim::Model& model() const { return model_; }
+  // Environments, the run's seed, and the threads that step them.
   int num_envs() const { return state_.num_envs; }
   uint64_t seed() const { return seed_; }
   int num_threads() const { return pool_.num_threads(); }
@@ -98,13 +104,17 @@ class VectorEnv {
   // Steps environments [first, last) (one chunk of the pool).
   void step_range(int first, int last);
 
+  // The scenario, the batch, and the actions of the next step.
   sim::Model model_;
   sim::BatchState state_;
   sim::BatchActions actions_;
+  // The run's seed, whether finished episodes restart, and each environment's episode index.
   uint64_t seed_;
   bool autoreset_;
   std::vector<int64_t> episodes_;
+  // What the last step gave.
   StepInfo info_;
+  // The threads (declared last: it is made after, and joined before, what it steps).
   StepPool pool_;
 };
 
