@@ -192,9 +192,10 @@ def test_threads_step_bit_for_bit_like_one_thread():
     assert env.num_threads == 3
 
 
-def test_gil_is_free_while_stepping():
-    """Two Python threads stepping two environments at once give each environment's own
-    results (the step runs without the GIL; a wrong release would corrupt or deadlock)."""
+def test_two_python_threads_step_two_environments_at_once():
+    """Two Python threads stepping two environments at once (step runs without the GIL, so their
+    steps overlap) give each environment the results it has alone: no shared state between
+    VectorEnvs, no deadlock."""
     import threading
 
     envs = [isac_twin.VectorEnv(config=PAPER, num_envs=8, seed=s) for s in (1, 2)]
