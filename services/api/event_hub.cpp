@@ -55,37 +55,45 @@ uint64_t EventHub::add(const std::string& type, std::shared_ptr<const OnceText> 
 
 uint64_t EventHub::oldest_ring_seq() const { return ring_total_ > ring_capacity_ ? ring_total_ - ring_capacity_ : 0; }
 
-EventCursor EventHub::cursor() const {
-  std::lock_guard<std::mutex> lock(mu_);
-  EventCursor c;
-  c.last_id = last_id_;
-  c.next_ring_seq = ring_total_;
-  c.state_due = state_.id != 0;
-  return c;
-}
-
-EventCursor EventHub::resume_cursor(uint64_t last_event_id) const {
-  std::lock_guard<std::mutex> lock(mu_);
-  EventCursor c;
-  if (last_event_id > last_id_) {
-    // Not an id of this hub: a new reader.
-    c.last_id = last_id_;
-    c.next_ring_seq = ring_total_;
-    c.state_due = state_.id != 0;
-    return c;
-  }
-  c.last_id = last_event_id;
-  // The first kept ring event after the id (ids increase with the sequence numbers).
+uint64_t EventHub::first_ring_seq_after(uint64_t id) const {
+  // Ids increase with the sequence numbers: a binary search over the kept ones.
   uint64_t lo = oldest_ring_seq(), hi = ring_total_;
   while (lo < hi) {
     const uint64_t mid = lo + (hi - lo) / 2;
-    if (ring_[mid % ring_capacity_].id <= last_event_id) {
+    if (ring_[mid % ring_capacity_].id <= id) {
       lo = mid + 1;
     } else {
       hi = mid;
     }
   }
-  c.next_ring_seq = lo;
+  return lo;
+}
+
+EventCursor EventHub::new_reader_cursor() const {
+  EventCursor c;
+  c.last_id = last_id_;
+  c.next_ring_seq = replay_from_id_ == 0 ? ring_total_ : first_ring_seq_after(replay_from_id_ - 1);
+  c.state_due = state_.id != 0;
+  return c;
+}
+
+EventCursor EventHub::cursor() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return new_reader_cursor();
+}
+
+void EventHub::set_replay_from(uint64_t first_id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  replay_from_id_ = first_id;
+}
+
+EventCursor EventHub::resume_cursor(uint64_t last_event_id) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  EventCursor c;
+  // Not an id of this hub: a new reader.
+  if (last_event_id > last_id_) return new_reader_cursor();
+  c.last_id = last_event_id;
+  c.next_ring_seq = first_ring_seq_after(last_event_id);
   c.lost_unknown = newest_evicted_id_ > last_event_id;
   return c;
 }

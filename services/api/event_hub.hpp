@@ -101,8 +101,13 @@ class EventHub {
   // (called on a reader's thread, at most once); returns its id.
   uint64_t publish_lazy(const std::string& type, std::function<std::string()> make_data);
 
-  // A cursor for a new reader: it gets the newest state at once, then every later event.
+  // A cursor for a new reader: it gets the newest state at once, then every later event
+  // (and, after set_replay_from, the ring events from that id on that the ring still keeps).
   EventCursor cursor() const;
+  // Makes new readers (cursor(), and resume_cursor for an id not of this hub) start with the
+  // ring's events from `first_id` on: e.g. the `steps` events of the episode being played, so
+  // a client that joins mid-episode gets all of it. 0 = none (new readers start now).
+  void set_replay_from(uint64_t first_id);
   // A cursor for a reader that last saw event `last_event_id`: the newest state if it is
   // after that id, then the ring events after it (a gap when some were lost). An id newer than
   // any of this hub's (another twin process's) is treated as a new reader.
@@ -132,6 +137,10 @@ class EventHub {
   bool has_news(const EventCursor& cursor) const;
   // The ring's oldest kept sequence number (mu_ held).
   uint64_t oldest_ring_seq() const;
+  // The sequence number of the first kept ring event whose id is above `id` (mu_ held).
+  uint64_t first_ring_seq_after(uint64_t id) const;
+  // A new reader's cursor (mu_ held).
+  EventCursor new_reader_cursor() const;
 
   const size_t ring_capacity_;
   mutable std::mutex mu_;
@@ -144,6 +153,8 @@ class EventHub {
   uint64_t ring_total_ = 0;
   // The id of the newest ring event evicted (0: none).
   uint64_t newest_evicted_id_ = 0;
+  // The first ring event id new readers get (0: none; set_replay_from).
+  uint64_t replay_from_id_ = 0;
   bool closed_ = false;
 };
 

@@ -208,7 +208,9 @@ void TwinApi::flush_step_rows(LoopMetrics& loop) {
   auto rows = std::make_shared<const StepRows>(std::move(loop.rows));
   loop.rows = StepRows{};
   // Serialized by the first stream client that sends it, not by the loop.
-  events_->publish_lazy("steps", [rows] { return rows->json_text(); });
+  const uint64_t id = events_->publish_lazy("steps", [rows] { return rows->json_text(); });
+  // A client that joins during this episode gets its steps from the first.
+  if (rows->step.front() == 0) events_->set_replay_from(id);
 }
 
 std::optional<nlohmann::json> TwinApi::take_pending_scenario() {

@@ -1,6 +1,6 @@
 // EventHub on its own: ids increase over every type and a read returns events in id order; a
 // slow reader gets the newest state only; a new reader gets the newest state at once but no
-// older ring events; an overtaken reader is told how many ring events it lost; Last-Event-ID
+// older ring events (unless a replay mark is set: then the ring from the mark); an overtaken reader is told how many ring events it lost; Last-Event-ID
 // resumes; a lazily published state is made once for many readers (and never by publish);
 // publishing never waits on a reader; close wakes waiting readers. No wall-clock asserts: a
 // wait that is not woken hangs until the test's timeout, which fails it.
@@ -83,6 +83,29 @@ TEST(EventHubTest, NewReaderGetsTheNewestStateAtOnceButNoOlderRingEvents) {
   EXPECT_TRUE(hub.next(cursor, 0ms).events.empty());
   hub.publish("training", {{"epoch", 1}});
   EXPECT_EQ(ids(hub.next(cursor, kForever)), (std::vector<uint64_t>{4}));
+}
+
+TEST(EventHubTest, NewReaderGetsTheRingEventsFromTheReplayMarkInIdOrder) {
+  EventHub hub;
+  hub.publish("steps", {{"step", {0, 1}}});                     // 1: before the mark
+  const uint64_t mark = hub.publish("steps", {{"step", {0}}});  // 2: an episode's first steps
+  hub.publish("state", {{"step", 3}});                          // 3
+  hub.publish("steps", {{"step", {1, 2, 3}}});                  // 4
+  hub.publish("state", {{"step", 5}});                          // 5
+  hub.set_replay_from(mark);
+  for (auto cursor : {hub.cursor(), hub.resume_cursor(999)}) {
+    const EventBatch b = hub.next(cursor, kForever);
+    ASSERT_EQ(ids(b), (std::vector<uint64_t>{2, 4, 5})) << "the ring from the mark, then the newest state";
+    EXPECT_EQ(b.events[2].type, "state");
+    EXPECT_TRUE(hub.next(cursor, 0ms).events.empty());
+  }
+  // A reader resuming from an id of this hub is not replayed to.
+  auto resumed = hub.resume_cursor(4);
+  EXPECT_EQ(ids(hub.next(resumed, kForever)), (std::vector<uint64_t>{5}));
+  // Without a mark a new reader starts now.
+  hub.set_replay_from(0);
+  auto fresh = hub.cursor();
+  EXPECT_EQ(ids(hub.next(fresh, kForever)), (std::vector<uint64_t>{5}));
 }
 
 TEST(EventHubTest, OvertakenReaderIsToldHowManyRingEventsItLost) {

@@ -136,8 +136,8 @@ struct LiveTwin {
 
 // Checks one stream client's events: ids increase, states' (episode, step) increase, it got
 // an episode event for each of the first `episodes` episodes, and its `steps` events carry
-// every step of each of those once, in order, to the last (from step 0 for each episode that
-// began after the client's first `steps` event); returns how many states it got.
+// every step of each of those once, in order, from 0 to the last (a client that joined
+// mid-episode gets that episode's earlier steps first); returns how many states it got.
 size_t check_stream(const SseStream& stream, int episodes, const std::string& name) {
   uint64_t last_id = 0;
   std::pair<int, int> last_step{-1, -1};
@@ -171,10 +171,8 @@ size_t check_stream(const SseStream& stream, int episodes, const std::string& na
   for (int ep = 0; ep < episodes; ++ep) {
     EXPECT_NE(std::find(finished.begin(), finished.end(), ep), finished.end()) << name << ": no episode " << ep;
     const std::vector<int>& steps = steps_of[ep];
-    // The episode the client joined in starts where it joined.
-    const int first = steps.empty() || steps_of.begin()->first != ep ? 0 : steps.front();
-    bool every_step = !steps.empty() && steps.back() == max_steps;
-    for (size_t i = 0; i < steps.size(); ++i) every_step = every_step && steps[i] == first + static_cast<int>(i);
+    bool every_step = steps.size() == static_cast<size_t>(max_steps) + 1;
+    for (size_t i = 0; i < steps.size(); ++i) every_step = every_step && steps[i] == static_cast<int>(i);
     EXPECT_TRUE(every_step) << name << ": episode " << ep << " steps " << json(steps).dump();
   }
   return states;

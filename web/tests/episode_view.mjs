@@ -1,7 +1,8 @@
 // The dashboard's episode view in headless Chromium (playwright-core, Debian's /usr/bin/chromium)
 // against a real isac-twin --http with a greedy isac-agent at full pace (issue 24, section 4):
 // the "This episode" chart holds every step of the episode although the stream sends at most
-// one state per 20 ms (checked on the paused episode: its steps 0..step, none missing); the
+// one state per 20 ms (checked on the paused episode: its steps 0..step, none missing, also on
+// a page opened mid-episode); the
 // charts' vertical axes are wide enough for their longest tick value ("10,000" no longer
 // runs into the axis title); the reward-mode list is the API's (GET /api/v1/scenarios
 // `choices`, sensed_targets included); the map draws the sensed links the state publishes
@@ -58,6 +59,17 @@ try {
   const contiguous = view.steps.every((s, i) => s === i);
   check(view.episode === view.stateEpisode && view.steps.length === view.stateStep + 1 && contiguous && view.chart === view.steps.length,
     `paused at episode ${view.stateEpisode} step ${view.stateStep} (status step ${status?.step}): the chart has every step 0..${view.stateStep} (${view.steps.length} rows, ${view.chart} points, contiguous ${contiguous})`);
+  // A page opened now, mid-episode, gets the episode's earlier steps too (the stream replays
+  // the episode's steps events to a new client).
+  const late = await browser.newPage({ viewport: { width: 1280, height: 900 } });
+  await late.goto(url + '/');
+  const lateView = await eventually(async () => {
+    const v = await late.evaluate(() => ({ steps: [...window.__isac.episodeSteps.rows.keys()].sort((a, b) => a - b), step: window.__isac.app.lastState?.step }));
+    return v.step !== undefined && v.steps.length === v.step + 1 ? v : null;
+  }, 10000);
+  check(!!lateView && lateView.steps.every((s, i) => s === i),
+    `a page opened while paused at step ${view.stateStep} has steps 0..${lateView?.step} (${lateView?.steps.length} rows)`);
+  await late.close();
   // Two single steps while paused: each shows up.
   await post({ command: 'step', steps: 2 });
   const stepped = await eventually(async () => {
