@@ -149,9 +149,9 @@ struct Agent::Impl {
   // Run ids of the isac/twin_mode instances seen (an instance that is no longer alive comes
   // without data).
   std::map<fdds::InstanceHandle_t, uint64_t> mode_instances;
-  // Silence of the served run after which another run's observations are served (a killed
-  // twin sends no RUN_FINISHED): the participant lease (3 s), after which DDS too takes a
-  // silent twin for gone; shorter than the join wait of a restarted twin (5-10 s).
+  // Silence of the served run, while it is not paused, after which another run's observations
+  // are served (a killed twin sends no RUN_FINISHED; DDS takes it for gone only after the
+  // participant lease, 10 s); shorter than the join wait of a restarted twin (10 s).
   static constexpr std::chrono::seconds kRunSilence{3};
   std::map<uint64_t, isac::msg::ScenarioInfo> scenarios;
   // Run ids of `scenarios`, oldest first.

@@ -39,13 +39,15 @@
           <transport_id>isac_udp_loopback</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
-        <!-- A participant silent for 3 s is dropped (Fast DDS default: 20 s). A restarted agent
-             reuses the killed one's participant id and locators, and until the dead proxy is
-             dropped the twin delivered nothing to it (bench/restart_soak.sh agent: 11 of 12
-             restarts unserved with 20 s, 1 of 12 with 5 s, 0 of 12 with 3 s). -->
+        <!-- A participant silent for 10 s is dropped (Fast DDS default: 20 s). Over UDP a
+             restarted agent is served at once (it stands in for the dead one, whose proxy may
+             linger), so the lease only says how long a peer may be suspended: a process stopped
+             for longer than the lease (SIGSTOP 5 s with a 3 s lease) was dropped by its peers
+             and, in Fast DDS 2.9.1, sometimes never rediscovered after SIGCONT (4 of 19
+             stop/continue cycles lost their agent for good at 3 s, 0 of 25 at 10 s; docs/twin.md). -->
         <builtin>
           <discovery_config>
-            <leaseDuration><sec>3</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseDuration><sec>10</sec><nanosec>0</nanosec></leaseDuration>
             <leaseAnnouncement><sec>1</sec><nanosec>0</nanosec></leaseAnnouncement>
           </discovery_config>
         </builtin>

@@ -99,8 +99,8 @@ fdds::DomainParticipantQos default_participant_qos(const std::string& name) {
   auto udp = std::make_shared<frtps::UDPv4TransportDescriptor>();
   udp->interfaceWhiteList = {"127.0.0.1"};
   qos.transport().user_transports.push_back(udp);
-  // Dead peers are dropped after 3 s (config/qos/isac.xml says why).
-  qos.wire_protocol().builtin.discovery_config.leaseDuration = eprosima::fastrtps::Duration_t(3, 0);
+  // Silent peers are dropped after 10 s (config/qos/isac.xml says why).
+  qos.wire_protocol().builtin.discovery_config.leaseDuration = eprosima::fastrtps::Duration_t(10, 0);
   qos.wire_protocol().builtin.discovery_config.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(1, 0);
   return qos;
 }

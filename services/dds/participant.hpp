@@ -2,7 +2,7 @@
 // deployment deliberately says otherwise. The default transport configuration turns the
 // builtin transports off and uses UDPv4 whitelisted to 127.0.0.1 (no shared memory), set
 // here in code and identically in config/qos/isac.xml (profile "isac_participant"), with a
-// 3 s participant lease so that a killed peer is dropped quickly (see there). A loaded
+// 10 s participant lease (see there for why). A loaded
 // profile that would open other interfaces is refused (the loopback default is used instead)
 // unless DdsSettings::allow_network. The deployment's settings (settings.hpp: transports,
 // heartbeat, discovery servers, security) come in ParticipantOptions::settings; nothing here

@@ -101,7 +101,7 @@ TEST(QosTest, XmlParticipantProfileIsLoopbackOnlyAndMatchesTheCode) {
   const auto& cd = code.wire_protocol().builtin.discovery_config;
   EXPECT_EQ(xd.leaseDuration, cd.leaseDuration);
   EXPECT_EQ(xd.leaseDuration_announcementperiod, cd.leaseDuration_announcementperiod);
-  EXPECT_EQ(cd.leaseDuration.seconds, 3);
+  EXPECT_EQ(cd.leaseDuration.seconds, 10);
   // participant_qos() takes the loaded profile.
   EXPECT_TRUE(is_loopback_only(participant_qos("x", true, DdsSettings{}), &why)) << why;
 }
