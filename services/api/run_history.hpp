@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <mutex>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -58,10 +59,28 @@ struct EpisodePage {
   uint64_t total = 0;
 };
 
+// A write the store cannot take now because its disk is full: the API answers 507.
+class StorageFull : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// How the history's store is doing (GET /readyz, the metrics).
+struct StoreHealth {
+  // Whether the last write failed because the disk is full, and its message.
+  bool disk_full = false;
+  std::string last_error;
+  // Writes that failed since the start, and writes waiting to be retried (episodes, run
+  // starts and ends, in order) and those given up because the wait queue was full.
+  uint64_t failed_writes = 0, queued_writes = 0, dropped_writes = 0;
+};
+
 // The history of runs and episodes. Every method may be called from any thread.
 class RunHistory {
  public:
   virtual ~RunHistory() = default;
+  // The store's state (a history in memory is always well).
+  virtual StoreHealth store_health() const { return {}; }
   // Records a run that starts.
   virtual void begin_run(const RunRecord& run) = 0;
   // Records a finished episode (its run's episode count goes up by one).

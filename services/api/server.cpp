@@ -235,13 +235,50 @@ struct ApiServer::Handlers {
     }
     if (auto p = wrong_content_type(req, method)) return answer_problem(res, *p);
     if (auto p = bad_query(req, entry->params)) return answer_problem(res, *p);
+    // Writes that need the store (all but commands) wait for space: 507 while the disk is full.
+    if (method != "GET" && entry->path != std::string("/api/v1/control")) {
+      const StoreHealth store = s.history_.store_health();
+      if (store.disk_full) return answer_problem(res, storage_full_problem(store.last_error));
+    }
     try {
       (this->*(entry->handler))(req, res);
+    } catch (const StorageFull& e) {
+      answer_problem(res, storage_full_problem(e.what()));
     } catch (const ParameterError& e) {
       answer_problem(res, bad_field_problem(e.what(), e.title()));
     } catch (const sim::ConfigError& e) {
       answer_problem(res, bad_field_problem(e.what()));
     }
+  }
+
+  // The 507 of a write the full store cannot take.
+  static Problem storage_full_problem(const std::string& why) {
+    return {507, "store: disk full", "the store cannot take this write now (" + why + "); free space on the --data disk",
+            "", ""};
+  }
+
+  // The store's state in the Prometheus text.
+  static std::string store_metrics_text(const StoreHealth& h) {
+    std::ostringstream out;
+    single_metric(out, "isac_store_disk_full", "gauge", "1 while the store's disk is full (writes wait in a queue).",
+                  h.disk_full ? 1 : 0);
+    single_metric(out, "isac_store_failed_writes_total", "counter", "Store writes that failed (each is retried).",
+                  static_cast<double>(h.failed_writes));
+    single_metric(out, "isac_store_queued_writes", "gauge", "Writes (episodes, run starts and ends) waiting for the store.",
+                  static_cast<double>(h.queued_writes));
+    single_metric(out, "isac_store_dropped_writes_total", "counter",
+                  "Writes given up because the wait queue was full (never acknowledged).",
+                  static_cast<double>(h.dropped_writes));
+    return out.str();
+  }
+
+  // The store's state in the metrics JSON.
+  static nlohmann::json store_metrics_json(const StoreHealth& h) {
+    return {{"status", h.disk_full ? "disk full" : h.queued_writes > 0 ? "retrying" : "ok"},
+            {"failed_writes", h.failed_writes},
+            {"queued_writes", h.queued_writes},
+            {"dropped_writes", h.dropped_writes},
+            {"last_error", h.last_error.empty() ? nlohmann::json(nullptr) : nlohmann::json(h.last_error)}};
   }
 
   // The entries whose path `path` is an instance of (one per method group).
@@ -274,7 +311,8 @@ struct ApiServer::Handlers {
 
   void prometheus(const httplib::Request&, httplib::Response& res) {
     const std::optional<JobMetrics> jobs = job_metrics();
-    res.set_content(metrics_text(s.twin_.metrics(), s.request_counts(), jobs ? &*jobs : nullptr),
+    res.set_content(metrics_text(s.twin_.metrics(), s.request_counts(), jobs ? &*jobs : nullptr) +
+                        store_metrics_text(s.history_.store_health()),
                     "text/plain; version=0.0.4; charset=utf-8");
   }
 
@@ -304,7 +342,9 @@ struct ApiServer::Handlers {
 
   void metrics(const httplib::Request&, httplib::Response& res) {
     const std::optional<JobMetrics> jobs = job_metrics();
-    answer_json(res, metrics_json(s.twin_.metrics(), s.request_counts(), jobs ? &*jobs : nullptr));
+    nlohmann::json m = metrics_json(s.twin_.metrics(), s.request_counts(), jobs ? &*jobs : nullptr);
+    m["store"] = store_metrics_json(s.history_.store_health());
+    answer_json(res, m);
   }
 
   void openapi(const httplib::Request&, httplib::Response& res) { answer_json(res, openapi_document()); }
@@ -355,6 +395,14 @@ struct ApiServer::Handlers {
   }
 
   void readyz(const httplib::Request&, httplib::Response& res) {
+    const StoreHealth store = s.history_.store_health();
+    if (store.disk_full) {
+      return answer_problem(res, {503, "not ready",
+                                  "store: disk full (" + std::to_string(store.queued_writes) +
+                                      " writes waiting, " + std::to_string(store.failed_writes) +
+                                      " failed so far): " + store.last_error,
+                                  "", ""});
+    }
     const TwinStatus st = s.twin_.status();
     const bool all_matched = static_cast<int>(st.matched_uavs.size()) == st.num_uavs;
     if (st.participant_up && all_matched) return answer_json(res, {{"status", "ready"}});

@@ -12,6 +12,7 @@
 #include <stdexcept>
 
 #include "agents/scripted/scripted.hpp"
+#include "services/api/run_history.hpp"
 #include "services/cli/validated_config.hpp"
 #include "services/jobs/checkpoint_reference.hpp"
 #include "services/jobs/child_process.hpp"
@@ -36,6 +37,17 @@ std::string config_field_message(const std::string& message) {
                                         "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789"
                                         "_.[]") == std::string::npos;
   return key ? "config." + rest : "config: " + rest;
+}
+
+// Runs `write` on the store; a full disk becomes the API's StorageFull (507).
+template <class Write>
+auto store_write(Write&& write) {
+  try {
+    return write();
+  } catch (const store::StoreError& e) {
+    if (store::is_disk_full(e)) throw api::StorageFull(e.what());
+    throw;
+  }
 }
 
 // Why a job was refused with `queued` of its kind waiting.
@@ -465,8 +477,10 @@ api::TrainingView JobRunner::create_training(const api::TrainingRequest& request
     int64_t queued = 0;
     for (const store::TrainingJob& j : store_.list_jobs()) queued += j.state == store::JobState::kQueued ? 1 : 0;
     if (queued >= options_.max_queued) throw api::JobQueueFull(queue_full_message("training jobs", queued));
-    job = store_.create_job({request.config_overrides, static_cast<int64_t>(request.epochs), request.seed,
-                             (options_.data_dir / "jobs").string()});
+    job = store_write([&] {
+      return store_.create_job({request.config_overrides, static_cast<int64_t>(request.epochs), request.seed,
+                                (options_.data_dir / "jobs").string()});
+    });
     try {
       fs::create_directories(job_dir(job.id));
       write_file(job_dir(job.id) / "config.json", document.dump(2) + "\n");
@@ -540,7 +554,7 @@ api::EvaluationView JobRunner::create_evaluation(const api::EvaluationRequest& r
     int64_t queued = 0;
     for (const store::Evaluation& q : store_.list_evaluations()) queued += q.state == store::JobState::kQueued ? 1 : 0;
     if (queued >= options_.max_queued) throw api::JobQueueFull(queue_full_message("evaluations", queued));
-    e = store_.create_evaluation({stored, document});
+    e = store_write([&] { return store_.create_evaluation({stored, document}); });
   }
   wake_worker();
   return view(e);

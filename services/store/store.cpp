@@ -221,6 +221,12 @@ Episode read_episode(const Statement& s) {
 
 }  // namespace
 
+bool is_disk_full(const StoreError& e) {
+  const std::string what = e.what();
+  return what.find("database or disk is full") != std::string::npos ||
+         what.find("No space left on device") != std::string::npos;
+}
+
 std::unique_ptr<Store> Store::open(const std::filesystem::path& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);

@@ -38,6 +38,10 @@ class StoreError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Whether `e` is a write refused because the disk (or the database's size limit) is full
+// (SQLite's SQLITE_FULL, "database or disk is full").
+bool is_disk_full(const StoreError& e);
+
 // A record asked for does not exist (an HTTP API answers 404).
 class StoreNotFound : public StoreError {
  public:

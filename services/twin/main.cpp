@@ -141,8 +141,14 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
   isac::api::RunHistory& history = *history_owner;
   isac::twin::TwinApi api(history, label);
   if (store) {
-    api.set_scenario_recorder(
-        [&store](const nlohmann::json& scenario) { store->record_scenario_change(scenario, "api"); });
+    api.set_scenario_recorder([&store](const nlohmann::json& scenario) {
+      try {
+        store->record_scenario_change(scenario, "api");
+      } catch (const isac::store::StoreError& e) {
+        if (isac::store::is_disk_full(e)) throw isac::api::StorageFull(e.what());  // 507
+        throw;
+      }
+    });
   }
   std::unique_ptr<isac::twin::TwinPolicy> policy;
   // With --http, the training and evaluation jobs on the store (started with the server).

@@ -55,13 +55,64 @@ store::Episode to_store_episode(const api::EpisodeRecord& episode) {
   return e;
 }
 
-void StoreRunHistory::begin_run(const api::RunRecord& run) {
-  store_.begin_run(run.run_id, run.seed, run.label, run.config);
+void StoreRunHistory::begin_run(const api::RunRecord& run) { write({Write::Kind::kBegin, run, {}}); }
+
+void StoreRunHistory::add_episode(const api::EpisodeRecord& episode) { write({Write::Kind::kEpisode, {}, episode}); }
+
+void StoreRunHistory::end_run(uint64_t run_id, const std::string& /*ended_at*/) {
+  api::RunRecord run;
+  run.run_id = run_id;
+  write({Write::Kind::kEnd, run, {}});
 }
 
-void StoreRunHistory::add_episode(const api::EpisodeRecord& episode) { store_.add_episode(to_store_episode(episode)); }
+void StoreRunHistory::write(Write w) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (waiting_.size() >= max_queued_) {
+    ++health_.dropped_writes;
+    return;
+  }
+  waiting_.push_back(std::move(w));
+  flush_locked();
+}
 
-void StoreRunHistory::end_run(uint64_t run_id, const std::string& /*ended_at*/) { store_.end_run(run_id); }
+void StoreRunHistory::flush_locked() const {
+  while (!waiting_.empty()) {
+    const Write& w = waiting_.front();
+    try {
+      switch (w.kind) {
+        case Write::Kind::kBegin:
+          store_.begin_run(w.run.run_id, w.run.seed, w.run.label, w.run.config);
+          break;
+        case Write::Kind::kEpisode:
+          store_.add_episode(to_store_episode(w.episode));
+          break;
+        case Write::Kind::kEnd:
+          store_.end_run(w.run.run_id);
+          break;
+      }
+    } catch (const store::StoreConflict&) {
+      // Written already (a write that failed after its commit): nothing is left to do.
+    } catch (const store::StoreNotFound&) {
+      // The run of an episode or end whose start was given up: given up too.
+      ++health_.dropped_writes;
+    } catch (const store::StoreError& e) {
+      ++health_.failed_writes;
+      health_.disk_full = store::is_disk_full(e);
+      health_.last_error = e.what();
+      health_.queued_writes = waiting_.size();
+      return;
+    }
+    waiting_.pop_front();
+  }
+  health_.disk_full = false;
+  health_.queued_writes = 0;
+}
+
+api::StoreHealth StoreRunHistory::store_health() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (!waiting_.empty()) flush_locked();
+  return health_;
+}
 
 std::vector<api::RunRecord> StoreRunHistory::runs() const {
   // The store lists newest first; the API oldest first.

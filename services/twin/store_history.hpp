@@ -9,7 +9,9 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <filesystem>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -18,20 +20,40 @@
 
 namespace isac::twin {
 
-// RunHistory on a Store that outlives it.
+// RunHistory on a Store that outlives it. A write the store refuses (a full disk) does not stop
+// the twin: it waits in a bounded queue, in order, and every later write first retries the
+// queue (so episodes are written once space returns); store_health() says what is waiting.
 class StoreRunHistory : public api::RunHistory {
  public:
-  // Reads and writes `store`.
-  explicit StoreRunHistory(store::Store& store) : store_(store) {}
+  // Reads and writes `store`; at most `max_queued` writes wait for the store (beyond, the
+  // newest are given up and counted).
+  explicit StoreRunHistory(store::Store& store, size_t max_queued = 100000) : store_(store), max_queued_(max_queued) {}
   void begin_run(const api::RunRecord& run) override;
   void add_episode(const api::EpisodeRecord& episode) override;
   // Ends the run at the store's clock (`ended_at` is not used).
   void end_run(uint64_t run_id, const std::string& ended_at) override;
   std::vector<api::RunRecord> runs() const override;
   api::EpisodePage episodes(const api::EpisodeQuery& query) const override;
+  // Retries the waiting writes now and says how the store is doing.
+  api::StoreHealth store_health() const override;
 
  private:
+  // One write for the store: a run's start or end, or an episode.
+  struct Write {
+    enum class Kind { kBegin, kEpisode, kEnd } kind;
+    api::RunRecord run;
+    api::EpisodeRecord episode;
+  };
+  // Queues `w` behind the waiting writes and writes what the store takes now.
+  void write(Write w);
+  // Writes the waiting writes, oldest first, until one fails (under mu_).
+  void flush_locked() const;
+
   store::Store& store_;
+  const size_t max_queued_;
+  mutable std::mutex mu_;
+  mutable std::deque<Write> waiting_;
+  mutable api::StoreHealth health_;
 };
 
 // The data folder held by this twin (flock on DIR/isac-twin.lock, for the object's life): when it
