@@ -1,8 +1,12 @@
 // Checkpoint files, and the Policy handle's two origins: fresh weights or a checkpoint.
 #include "agents/policy/checkpoint.hpp"
 
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <limits>
+#include <sstream>
 #include <stdexcept>
 
 #include "agents/policy/policy_impl.hpp"
@@ -54,9 +58,29 @@ void save_checkpoint(const std::string& path, const nlohmann::json& meta, Networ
   if (init_generator != nullptr) archive.write("init_rng", init_generator->get_state(), /*is_buffer=*/true);
   const std::filesystem::path final_path(path);
   if (final_path.has_parent_path()) std::filesystem::create_directories(final_path.parent_path());
-  const std::string tmp = path + ".tmp";
-  archive.save_to(tmp);
-  std::filesystem::rename(tmp, final_path);
+  // Serialized in memory, then written here: a write that fails (a full disk) inside Torch's
+  // file writer threw again from its destructor and aborted the program; this way it is an
+  // error naming the file, and no .tmp is left behind.
+  std::ostringstream bytes;
+  archive.save_to(bytes);
+  const std::string tmp = path + ".tmp", data = bytes.str();
+  const auto fail = [&](const std::string& why) {
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    throw std::runtime_error(path + ": cannot write the checkpoint (" + why + ")");
+  };
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) fail(std::strerror(errno));
+    out.write(data.data(), static_cast<std::streamsize>(data.size()));
+    out.flush();
+    if (!out) fail(errno != 0 ? std::strerror(errno) : "write failed");
+    out.close();
+    if (out.fail()) fail(errno != 0 ? std::strerror(errno) : "close failed");
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, final_path, ec);
+  if (ec) fail(ec.message());
 }
 
 CheckpointReader::CheckpointReader(const std::string& path) : path_(path) {

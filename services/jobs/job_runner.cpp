@@ -217,11 +217,11 @@ bool JobRunner::read_progress_locked(RunningJob& job) {
 void JobRunner::follow_training_locked(std::vector<int64_t>& changed) {
   if (!training_) return;
   RunningJob& job = *training_;
-  const std::optional<int> code = poll_child(job.pid);
+  if (!job.exit_code) job.exit_code = poll_child(job.pid);
+  const std::optional<int> code = job.exit_code;
   if (read_progress_locked(job)) changed.push_back(job.id);
   if (!code) return;
   const int64_t id = job.id;
-  training_.reset();
   if (*code == 0) {
     const fs::path checkpoint = run_dir(id) / "checkpoint.pt";
     std::error_code ec;
@@ -235,6 +235,8 @@ void JobRunner::follow_training_locked(std::vector<int64_t>& changed) {
              "isac train exited with status " + std::to_string(*code) + (tail.empty() ? std::string() : ":\n" + tail),
              std::nullopt});
   }
+  // Only once the store has the end (a throw above leaves the job here for the next tick).
+  training_.reset();
   changed.push_back(id);
 }
 

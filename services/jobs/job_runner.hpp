@@ -105,6 +105,9 @@ class JobRunner : public api::JobControl {
     std::optional<double> last_coverage;
     // Whether the store has the job's checkpoint path.
     bool checkpoint_recorded = false;
+    // The child's exit status once reaped (kept until the store has the job's end: a store
+    // that cannot take it now, a full disk, gets it at a later tick).
+    std::optional<int> exit_code;
   };
   // The running evaluation child.
   struct RunningEvaluation {

@@ -1,12 +1,15 @@
 // Runs the real `isac` binary and checks what a user's script would rely on.
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <string>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <sys/mount.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 namespace {
 
@@ -111,3 +114,33 @@ TEST(IsacCli, BenchSimJson) {
 }
 
 }  // namespace
+
+#ifdef ISAC_TEST_WITH_TORCH
+// `isac train` on a full disk (a 1 MiB tmpfs this test mounts and fills; root only, skipped
+// otherwise) exits 1 naming the checkpoint file, and leaves no checkpoint.pt.tmp behind.
+TEST(IsacCli, TrainOnAFullDiskExits1NamingTheFileAndLeavesNoTmp) {
+  const std::string dir = ::testing::TempDir() + "/full-disk-" + std::to_string(::getpid());
+  std::filesystem::create_directories(dir);
+  if (::geteuid() != 0 || ::mount("tmpfs", dir.c_str(), "tmpfs", 0, "size=1m") != 0) {
+    std::filesystem::remove_all(dir);
+    GTEST_SKIP() << "cannot mount a tmpfs here (needs root)";
+  }
+  {
+    std::ofstream filler(dir + "/filler", std::ios::binary);
+    const std::string block(4096, 'x');
+    while (filler.write(block.data(), static_cast<std::streamsize>(block.size())) && filler.flush()) {
+    }
+  }
+  nlohmann::json config;
+  std::ifstream(std::string(ISAC_CONFIG_DIR) + "/paper.json") >> config;
+  config["episode"]["max_steps"] = 10;
+  const CliRun r = run("train --config " + write_temp("full-disk.json", config.dump()) + " --out " + dir +
+                       "/run --epochs 1");
+  const bool tmp_left = std::filesystem::exists(dir + "/run/checkpoint.pt.tmp");
+  ::umount2(dir.c_str(), MNT_DETACH);
+  std::filesystem::remove_all(dir);
+  EXPECT_EQ(r.exit_code, 1) << r.out;
+  EXPECT_NE(r.out.find(dir + "/run/checkpoint.pt: cannot write the checkpoint"), std::string::npos) << r.out;
+  EXPECT_FALSE(tmp_left);
+}
+#endif
