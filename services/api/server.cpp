@@ -429,9 +429,13 @@ struct ApiServer::Handlers {
     // The same validation as a config file: the scenario, the policy and train sections, memory.
     const sim::Config config = sim::parse_config(body);
     cli::validate_whole_config(config, "request body");
-    if (const auto refusal = s.twin_.put_scenario(body)) {
-      return answer_problem(res, {409, "scenario refused", refusal->detail, "", ""});
+    std::optional<Refusal> refusal;
+    try {
+      refusal = s.twin_.put_scenario(body);
+    } catch (const ScenarioTooLarge& e) {
+      return answer_problem(res, {422, "scenario too large", e.what(), "uav.count", ""});
     }
+    if (refusal) return answer_problem(res, {409, "scenario refused", refusal->detail, "", ""});
     answer_json(res, {{"status", "accepted"}, {"applies", "at the next episode or reset"}}, 202);
   }
 

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -59,6 +60,13 @@ struct Command {
 
 // Name of a command kind as the API takes it ("start", "pause", ...).
 const char* command_name(Command::Kind kind);
+
+// A scenario this twin cannot hold in memory, thrown by TwinControl::put_scenario (the API
+// answers 422 with this message, which names the figure and the limit).
+class ScenarioTooLarge : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 // Why a command or scenario was refused (the API answers 409 with this detail).
 struct Refusal {
@@ -117,7 +125,8 @@ class TwinControl {
   virtual nlohmann::json scenario() const = 0;
   virtual std::optional<nlohmann::json> pending_scenario() const = 0;
   // Queues an already validated config document for the next episode (or reset); a refusal
-  // when this twin cannot play it (e.g. another number of UAVs than its agents serve).
+  // when this twin cannot play it (e.g. another number of UAVs than its agents serve); throws
+  // ScenarioTooLarge when its run would not fit the memory this process may use.
   virtual std::optional<Refusal> put_scenario(const nlohmann::json& document) = 0;
   // The latest published state (the content of isac/state); null before the first.
   virtual nlohmann::json state_json() const = 0;

@@ -7,7 +7,7 @@ add_library(isac_twin_core STATIC twin.cpp answers.cpp histogram.cpp validate.cp
 target_link_libraries(isac_twin_core PUBLIC isac_sim isac_dds isac_wire)
 isac_project_target(isac_twin_core)
 
-add_library(isac_twin_api STATIC twin_api.cpp store_history.cpp twin_policy.cpp state_json.cpp)
+add_library(isac_twin_api STATIC twin_api.cpp store_history.cpp twin_policy.cpp state_json.cpp run_budget.cpp)
 target_link_libraries(isac_twin_api PUBLIC isac_twin_core isac_api isac_store PRIVATE isac_digest)
 isac_project_target(isac_twin_api)
 

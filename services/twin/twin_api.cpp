@@ -2,6 +2,9 @@
 
 #include "services/dds/counters.hpp"
 #include "services/dds/json.hpp"
+#include "services/sim/config.hpp"
+#include "services/sim/world.hpp"
+#include "services/twin/run_budget.hpp"
 #include "services/twin/state_json.hpp"
 
 namespace isac::twin {
@@ -157,6 +160,8 @@ void TwinApi::set_scenario_recorder(std::function<void(const nlohmann::json&)> r
 std::optional<api::Refusal> TwinApi::put_scenario(const nlohmann::json& document) {
   std::lock_guard<std::mutex> lock(mu_);
   if (stop_ || !twin_) return api::Refusal{"the twin is stopping"};
+  // A run the process cannot hold is refused here, not met as std::bad_alloc at the next run.
+  check_twin_run_fits(sim::make_model(sim::parse_config(document)));
   if (scenario_recorder_) scenario_recorder_(document);
   pending_ = document;
   twin_->end_after_episode();

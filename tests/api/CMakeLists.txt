@@ -17,7 +17,8 @@ gtest_discover_tests(api_job_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 
 if(ISAC_WITH_DDS)
   # End to end: a real isac-twin --http with a scripted isac-agent on a reserved DDS domain.
-  add_executable(api_twin_tests twin_http_test.cpp twin_probe_test.cpp twin_disk_full_test.cpp)
+  add_executable(api_twin_tests twin_http_test.cpp twin_probe_test.cpp twin_disk_full_test.cpp
+                                twin_memory_refusal_test.cpp)
   target_compile_definitions(api_twin_tests PRIVATE
     ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
     ISAC_TWIN_EXE="$<TARGET_FILE:isac-twin>"
