@@ -433,7 +433,9 @@ struct ApiServer::Handlers {
     try {
       refusal = s.twin_.put_scenario(body);
     } catch (const ScenarioTooLarge& e) {
-      return answer_problem(res, {422, "scenario too large", e.what(), "uav.count", ""});
+      Problem p = bad_field_problem(e.what(), "scenario too large");
+      p.status = 422;
+      return answer_problem(res, p);
     }
     if (refusal) return answer_problem(res, {409, "scenario refused", refusal->detail, "", ""});
     answer_json(res, {{"status", "accepted"}, {"applies", "at the next episode or reset"}}, 202);

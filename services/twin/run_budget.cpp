@@ -13,12 +13,19 @@ constexpr double kBaseBytes = 28.4e6, kBytesPerUav = 3.5026e6, kBytesPerUavPair 
 
 }  // namespace
 
+double state_bytes(const sim::Model& model) { return 2807.0 + 177.2 * model.num_targets; }
+
 double twin_run_bytes(const sim::Model& model) {
   const double m = model.num_uavs;
   return kBaseBytes + kBytesPerUav * m + kBytesPerUavPair * m * m + sim::batch_state_bytes(model, 1);
 }
 
 void check_twin_run_fits(const sim::Model& model) {
+  if (state_bytes(model) > kMaxStateBytes) {
+    throw api::ScenarioTooLarge("targets.count = " + std::to_string(model.num_targets) + ": every state would be about " +
+                                sim::format_bytes(state_bytes(model)) + ", over the " +
+                                sim::format_bytes(kMaxStateBytes) + " one answer or stream event may carry");
+  }
   const double need = twin_run_bytes(model);
   const sim::MemoryLimit limit = sim::memory_limit();
   if (need <= limit.bytes) return;

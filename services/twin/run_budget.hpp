@@ -18,7 +18,15 @@ namespace isac::twin {
 // above; M^2: every UAV's sample carries the others' messages) plus the world's arrays.
 double twin_run_bytes(const sim::Model& model);
 
-// Throws api::ScenarioTooLarge when twin_run_bytes(model) exceeds sim::memory_limit(): "uav.count = 1000:
+// Most bytes one state (GET /api/v1/state, one stream event) may have: 16 MiB.
+inline constexpr double kMaxStateBytes = 16.0 * 1024 * 1024;
+
+// Bytes of one state's JSON text: 2.8 kB + 177 B per target (measured at M = 5: q = 100:
+// 20,527 B, q = 10,000: 1,774,618 B; the per-UAV part is not in it).
+double state_bytes(const sim::Model& model);
+
+// Throws api::ScenarioTooLarge naming targets.count when state_bytes(model) exceeds
+// kMaxStateBytes (q = 10^6 made every state 179 MB), else when twin_run_bytes(model) exceeds sim::memory_limit(): "uav.count = 1000:
 // a twin run needs about 4.3 GiB (DDS endpoints, samples and histories of 1000 UAVs, and the
 // world's arrays); this process may use 2.0 GiB (RLIMIT_AS)".
 void check_twin_run_fits(const sim::Model& model);

@@ -2,7 +2,8 @@
 // isac-twin --http under `ulimit -v 3000000` (about 2.9 GiB of address space) with a scripted
 // agent. A PUT of the paper scenario with uav.count = 1000 (a run that took 4.4 GiB resident in
 // a real run) answers 422 naming the figure and the limit, and the twin keeps stepping; one
-// with uav.count = 5 is accepted. No wall-clock time is asserted: waits only bound a hang.
+// with 10^6 targets (every state 169 MiB) is 422 naming targets.count; the paper scenario is
+// accepted. No wall-clock time is asserted: waits only bound a hang.
 #include <httplib.h>
 
 #include <chrono>
@@ -44,7 +45,14 @@ TEST(TwinMemoryRefusalTest, AScenarioThatDoesNotFitIs422AndTheTwinStepsOn) {
   EXPECT_TRUE(get_json(client, "/api/v1/scenario")["pending"].is_null());
   const int64_t steps = get_json(client, "/api/v1/metrics").value("steps", int64_t{0});
   EXPECT_TRUE(eventually([&] { return get_json(client, "/api/v1/metrics").value("steps", int64_t{0}) > steps; }, 60s));
+  // A state of 10^6 targets would be about 169 MiB per step: over what one answer may carry.
   scenario["uav"]["count"] = 5;
+  scenario["targets"]["count"] = 1000000;
+  r = client.Put("/api/v1/scenario", scenario.dump(), "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 422) << r->body;
+  EXPECT_EQ(json::parse(r->body).value("field", ""), "targets.count") << r->body;
+  scenario["targets"]["count"] = 100;
   r = client.Put("/api/v1/scenario", scenario.dump(), "application/json");
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 202) << r->body;
