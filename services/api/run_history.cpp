@@ -82,6 +82,29 @@ nlohmann::json to_json(const RunRecord& r) {
           {"episodes", r.episodes}};
 }
 
+nlohmann::json to_json(const StoreHealth& h) {
+  return {{"status", h.disk_full ? "disk full" : h.queued_writes > 0 ? "retrying" : "ok"},
+          {"failed_writes", h.failed_writes},
+          {"queued_writes", h.queued_writes},
+          {"dropped_writes", h.dropped_writes},
+          {"last_error", h.last_error.empty() ? nlohmann::json(nullptr) : nlohmann::json(h.last_error)}};
+}
+
+std::string to_prometheus(const StoreHealth& h) {
+  std::string out;
+  const auto metric = [&out](const char* name, const char* type, const char* help, uint64_t value) {
+    out += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " " + type + "\n" + name + " " +
+           std::to_string(value) + "\n";
+  };
+  metric("isac_store_disk_full", "gauge", "1 while the store's disk is full (writes wait in a queue).", h.disk_full);
+  metric("isac_store_failed_writes_total", "counter", "Store writes that failed (each is retried).", h.failed_writes);
+  metric("isac_store_queued_writes", "gauge", "Writes (episodes, run starts and ends) waiting for the store.",
+         h.queued_writes);
+  metric("isac_store_dropped_writes_total", "counter",
+         "Writes given up because the wait queue was full (never acknowledged).", h.dropped_writes);
+  return out;
+}
+
 std::string episodes_csv(const std::vector<EpisodeRecord>& episodes) {
   std::ostringstream out;
   out.precision(17);

@@ -113,6 +113,11 @@ std::string utc_now_rfc3339();
 
 // An episode as JSON (the field names of EpisodeRecord).
 nlohmann::json to_json(const EpisodeRecord& episode);
+// The store's state as the metrics JSON's `store` object.
+nlohmann::json to_json(const StoreHealth& health);
+// The store's state as Prometheus text: isac_store_disk_full, isac_store_failed_writes_total,
+// isac_store_queued_writes, isac_store_dropped_writes_total.
+std::string to_prometheus(const StoreHealth& health);
 // A run as JSON.
 nlohmann::json to_json(const RunRecord& run);
 // Episodes as CSV: a header line, then one line per episode.

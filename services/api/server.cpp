@@ -257,30 +257,6 @@ struct ApiServer::Handlers {
             "", ""};
   }
 
-  // The store's state in the Prometheus text.
-  static std::string store_metrics_text(const StoreHealth& h) {
-    std::ostringstream out;
-    single_metric(out, "isac_store_disk_full", "gauge", "1 while the store's disk is full (writes wait in a queue).",
-                  h.disk_full ? 1 : 0);
-    single_metric(out, "isac_store_failed_writes_total", "counter", "Store writes that failed (each is retried).",
-                  static_cast<double>(h.failed_writes));
-    single_metric(out, "isac_store_queued_writes", "gauge", "Writes (episodes, run starts and ends) waiting for the store.",
-                  static_cast<double>(h.queued_writes));
-    single_metric(out, "isac_store_dropped_writes_total", "counter",
-                  "Writes given up because the wait queue was full (never acknowledged).",
-                  static_cast<double>(h.dropped_writes));
-    return out.str();
-  }
-
-  // The store's state in the metrics JSON.
-  static nlohmann::json store_metrics_json(const StoreHealth& h) {
-    return {{"status", h.disk_full ? "disk full" : h.queued_writes > 0 ? "retrying" : "ok"},
-            {"failed_writes", h.failed_writes},
-            {"queued_writes", h.queued_writes},
-            {"dropped_writes", h.dropped_writes},
-            {"last_error", h.last_error.empty() ? nlohmann::json(nullptr) : nlohmann::json(h.last_error)}};
-  }
-
   // The entries whose path `path` is an instance of (one per method group).
   static std::vector<const RouteEntry*> entries_of(const std::string& path) {
     std::vector<const RouteEntry*> found;
@@ -312,7 +288,7 @@ struct ApiServer::Handlers {
   void prometheus(const httplib::Request&, httplib::Response& res) {
     const std::optional<JobMetrics> jobs = job_metrics();
     res.set_content(metrics_text(s.twin_.metrics(), s.request_counts(), jobs ? &*jobs : nullptr) +
-                        store_metrics_text(s.history_.store_health()),
+                        to_prometheus(s.history_.store_health()),
                     "text/plain; version=0.0.4; charset=utf-8");
   }
 
@@ -343,7 +319,7 @@ struct ApiServer::Handlers {
   void metrics(const httplib::Request&, httplib::Response& res) {
     const std::optional<JobMetrics> jobs = job_metrics();
     nlohmann::json m = metrics_json(s.twin_.metrics(), s.request_counts(), jobs ? &*jobs : nullptr);
-    m["store"] = store_metrics_json(s.history_.store_health());
+    m["store"] = to_json(s.history_.store_health());
     answer_json(res, m);
   }
 
