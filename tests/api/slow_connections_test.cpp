@@ -187,3 +187,29 @@ TEST_F(SlowConnectionsTest, AHeadThatDoesNotArriveInTimeIsClosed) {
 }
 
 }  // namespace
+
+namespace {
+
+// The probes of docker/entrypoint and scripts/test-containers (HTTP/1.0, with Host 127.0.0.1 or
+// none at all) are served: the Host check lets them through.
+TEST_F(SlowConnectionsTest, ContainerProbesWithAndWithoutHostAreServed) {
+  start({});
+  for (const std::string& probe : {std::string("GET /livez HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n"),
+                                   std::string("GET /livez HTTP/1.0\r\n\r\n")}) {
+    const int fd = connect_and_send(server->port(), probe);
+    ASSERT_GE(fd, 0);
+    held.push_back(fd);
+    std::string answer;
+    ASSERT_TRUE(isac::test_support::eventually(
+        [&] {
+          char chunk[512];
+          const ssize_t n = ::recv(fd, chunk, sizeof chunk, MSG_DONTWAIT);
+          if (n > 0) answer.append(chunk, static_cast<size_t>(n));
+          return n == 0;  // HTTP/1.0: the server closes after the answer
+        },
+        30s, 5ms));
+    EXPECT_EQ(answer.rfind("HTTP/1.1 200", 0), 0u) << probe << answer;
+  }
+}
+
+}  // namespace
