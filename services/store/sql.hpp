@@ -14,6 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "services/sim/json_reader.hpp"
 #include "services/store/store.hpp"
 
 namespace isac::store::sql {
@@ -105,8 +106,8 @@ class Statement {
   // A JSON document kept as text.
   json json_value(int col) const {
     try {
-      return json::parse(text(col));
-    } catch (const json::exception& e) {
+      return sim::parse_json_text(text(col), sqlite3_column_name(stmt_, col));
+    } catch (const std::exception& e) {
       throw StoreError(failure(file_, op_, std::string(sqlite3_column_name(stmt_, col)) + ": " + e.what()));
     }
   }
