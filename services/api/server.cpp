@@ -128,13 +128,26 @@ struct ApiServer::Handlers {
     }
     if (auto p = wrong_content_type(req, method)) return answer_problem(res, *p);
     if (auto p = bad_query(req, entry->params)) return answer_problem(res, *p);
+    // Writes that need the store (all but commands) wait for space: 507 while the disk is full.
+    if (method != "GET" && entry->path != std::string("/api/v1/control")) {
+      const StoreHealth store = s.history_.store_health();
+      if (store.disk_full) return answer_problem(res, storage_full_problem(store.last_error));
+    }
     try {
       (this->*(entry->handler))(req, res);
+    } catch (const StorageFull& e) {
+      answer_problem(res, storage_full_problem(e.what()));
     } catch (const ParameterError& e) {
       answer_problem(res, bad_field_problem(e.what(), e.title()));
     } catch (const sim::ConfigError& e) {
       answer_problem(res, bad_field_problem(e.what()));
     }
+  }
+
+  // The 507 of a write the full store cannot take.
+  static Problem storage_full_problem(const std::string& why) {
+    return {507, "store: disk full",
+            "the store cannot take this write now (" + why + "); free space on the --data disk", "", ""};
   }
 
   // The entries whose path `path` is an instance of (one per method group).
@@ -168,7 +181,8 @@ struct ApiServer::Handlers {
   void prometheus(const httplib::Request&, httplib::Response& res) {
     const std::optional<JobMetrics> jobs = job_metrics();
     // The twin's part is serialized once per step (TwinControl::metrics_text), for every reader.
-    res.set_content(metrics_text(*s.twin_.metrics_text(), s.request_counts(), jobs ? &*jobs : nullptr),
+    res.set_content(metrics_text(*s.twin_.metrics_text(), s.request_counts(), jobs ? &*jobs : nullptr) +
+                        to_prometheus(s.history_.store_health()),
                     "text/plain; version=0.0.4; charset=utf-8");
   }
 
@@ -198,8 +212,13 @@ struct ApiServer::Handlers {
 
   void metrics(const httplib::Request&, httplib::Response& res) {
     const std::optional<JobMetrics> jobs = job_metrics();
-    res.set_content(metrics_json_text(*s.twin_.metrics_text(), s.request_counts(), jobs ? &*jobs : nullptr),
-                    "application/json");
+    // The twin's part is serialized once per step; the store's health joins the object.
+    std::string text = metrics_json_text(*s.twin_.metrics_text(), s.request_counts(), jobs ? &*jobs : nullptr);
+    if (!text.empty() && text.back() == '}') {
+      text.pop_back();
+      text += ",\"store\":" + to_json(s.history_.store_health()).dump() + "}";
+    }
+    res.set_content(text, "application/json");
   }
 
   void openapi(const httplib::Request&, httplib::Response& res) { answer_json(res, openapi_document()); }
@@ -250,6 +269,13 @@ struct ApiServer::Handlers {
   }
 
   void readyz(const httplib::Request&, httplib::Response& res) {
+    const StoreHealth store = s.history_.store_health();
+    if (store.disk_full) {
+      return answer_problem(res, {503, "not ready",
+                                  "store: disk full (" + std::to_string(store.queued_writes) + " writes waiting, " +
+                                      std::to_string(store.failed_writes) + " failed so far): " + store.last_error,
+                                  "", ""});
+    }
     const TwinStatus st = s.twin_.status();
     const bool all_matched = static_cast<int>(st.matched_uavs.size()) == st.num_uavs;
     if (st.participant_up && all_matched) return answer_json(res, {{"status", "ready"}});
@@ -276,9 +302,15 @@ struct ApiServer::Handlers {
     // The same validation as a config file: the scenario, the policy and train sections, memory.
     const sim::Config config = sim::parse_config(body);
     cli::validate_whole_config(config, "request body");
-    if (const auto refusal = s.twin_.put_scenario(body)) {
-      return answer_problem(res, {409, "scenario refused", refusal->detail, "", ""});
+    std::optional<Refusal> refusal;
+    try {
+      refusal = s.twin_.put_scenario(body);
+    } catch (const ScenarioTooLarge& e) {
+      Problem p = bad_field_problem(e.what(), "scenario too large");
+      p.status = 422;
+      return answer_problem(res, p);
     }
+    if (refusal) return answer_problem(res, {409, "scenario refused", refusal->detail, "", ""});
     answer_json(res, {{"status", "accepted"}, {"applies", "at the next episode or reset"}}, 202);
   }
 

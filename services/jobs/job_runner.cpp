@@ -12,6 +12,7 @@
 #include <stdexcept>
 
 #include "agents/scripted/scripted.hpp"
+#include "services/api/run_history.hpp"
 #include "services/cli/validated_config.hpp"
 #include "services/jobs/checkpoint_reference.hpp"
 #include "services/jobs/child_process.hpp"
@@ -36,6 +37,17 @@ std::string config_field_message(const std::string& message) {
                                         "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789"
                                         "_.[]") == std::string::npos;
   return key ? "config." + rest : "config: " + rest;
+}
+
+// Runs `write` on the store; a full disk becomes the API's StorageFull (507).
+template <class Write>
+auto store_write(Write&& write) {
+  try {
+    return write();
+  } catch (const store::StoreError& e) {
+    if (store::is_disk_full(e)) throw api::StorageFull(e.what());
+    throw;
+  }
 }
 
 // Why a job was refused with `queued` of its kind waiting.
@@ -205,11 +217,11 @@ bool JobRunner::read_progress_locked(RunningJob& job) {
 void JobRunner::follow_training_locked(std::vector<int64_t>& changed) {
   if (!training_) return;
   RunningJob& job = *training_;
-  const std::optional<int> code = poll_child(job.pid);
+  if (!job.exit_code) job.exit_code = poll_child(job.pid);
+  const std::optional<int> code = job.exit_code;
   if (read_progress_locked(job)) changed.push_back(job.id);
   if (!code) return;
   const int64_t id = job.id;
-  training_.reset();
   if (*code == 0) {
     const fs::path checkpoint = run_dir(id) / "checkpoint.pt";
     std::error_code ec;
@@ -223,6 +235,8 @@ void JobRunner::follow_training_locked(std::vector<int64_t>& changed) {
              "isac train exited with status " + std::to_string(*code) + (tail.empty() ? std::string() : ":\n" + tail),
              std::nullopt});
   }
+  // Only once the store has the end (a throw above leaves the job here for the next tick).
+  training_.reset();
   changed.push_back(id);
 }
 
@@ -465,8 +479,10 @@ api::TrainingView JobRunner::create_training(const api::TrainingRequest& request
     int64_t queued = 0;
     for (const store::TrainingJob& j : store_.list_jobs()) queued += j.state == store::JobState::kQueued ? 1 : 0;
     if (queued >= options_.max_queued) throw api::JobQueueFull(queue_full_message("training jobs", queued));
-    job = store_.create_job({request.config_overrides, static_cast<int64_t>(request.epochs), request.seed,
-                             (options_.data_dir / "jobs").string()});
+    job = store_write([&] {
+      return store_.create_job({request.config_overrides, static_cast<int64_t>(request.epochs), request.seed,
+                                (options_.data_dir / "jobs").string()});
+    });
     try {
       fs::create_directories(job_dir(job.id));
       write_file(job_dir(job.id) / "config.json", document.dump(2) + "\n");
@@ -540,7 +556,7 @@ api::EvaluationView JobRunner::create_evaluation(const api::EvaluationRequest& r
     int64_t queued = 0;
     for (const store::Evaluation& q : store_.list_evaluations()) queued += q.state == store::JobState::kQueued ? 1 : 0;
     if (queued >= options_.max_queued) throw api::JobQueueFull(queue_full_message("evaluations", queued));
-    e = store_.create_evaluation({stored, document});
+    e = store_write([&] { return store_.create_evaluation({stored, document}); });
   }
   wake_worker();
   return view(e);

@@ -215,8 +215,14 @@ std::unique_ptr<isac::twin::TwinPolicy> make_policy(const ProgramOptions& p, isa
 // then keeps its state for the API and records its episodes there.
 void start_http(const ProgramOptions& p, const nlohmann::json& first_scenario, isac::twin::TwinApi& api,
                 isac::api::RunHistory& history, HttpSide& h) {
-  api.set_scenario_recorder(
-      [store = h.store.get()](const nlohmann::json& scenario) { store->record_scenario_change(scenario, "api"); });
+  api.set_scenario_recorder([store = h.store.get()](const nlohmann::json& scenario) {
+    try {
+      store->record_scenario_change(scenario, "api");
+    } catch (const isac::store::StoreError& e) {
+      if (isac::store::is_disk_full(e)) throw isac::api::StorageFull(e.what());  // 507
+      throw;
+    }
+  });
   isac::jobs::JobRunnerOptions jo;
   jo.data_dir = p.data_dir;
   jo.isac_program = isac::jobs::default_isac_program();
