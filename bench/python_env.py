@@ -4,8 +4,11 @@
 At 64 environments, M = 5, q = 100 (config/paper.json), one thread, it times
 VectorEnv.step with random actions drawn by NumPy each step (moves and power indices as int32,
 messages uniform in [-1, 1) drawn in place into one float32 buffer) and `isac bench sim --envs 64 --uavs 5 --targets 100` (random actions drawn
-in C++), alternating the two `--rounds` times, and prints both medians and their ratio; the
-target is a ratio of at least 0.8. `--threads N` adds VectorEnv at N threads and its speed-up
+in C++), alternating the two `--rounds` times, and prints both medians, their ratio and the median of
+each round's ratio (the two runs of a round see about the same load on a shared machine); the
+target is a ratio of at least 0.8. It also gives both per CPU second of the stepping thread
+(`isac bench sim`'s `cpu_seconds`, Python's time.thread_time()), which a loaded machine does not
+skew: wall-clock rates there depend on each process's share of the cores. `--threads N` adds VectorEnv at N threads and its speed-up
 over one thread (target: 2 threads at least 1.8 x). `--json` prints one object. Run from the
 checkout with PYTHONPATH=build/python.
 """
@@ -30,6 +33,7 @@ def python_rate(config, envs, uavs, targets, steps, threads, seed=1):
     e, m, s, p = env.num_envs, env.num_uavs, env.message_size, env.num_powers
     message = np.empty((e, m, s), dtype=np.float32)
     env.reset()
+    cpu_start = time.thread_time()
     start = time.perf_counter()
     for _ in range(steps):
         move = rng.integers(0, 8, (e, m), dtype=np.int32)
@@ -39,14 +43,16 @@ def python_rate(config, envs, uavs, targets, steps, threads, seed=1):
         np.subtract(message, 1, out=message)
         env.step(move, power, message)
     seconds = time.perf_counter() - start
-    return envs * steps / seconds
+    cpu_seconds = time.thread_time() - cpu_start
+    return envs * steps / seconds, envs * steps / cpu_seconds
 
 
 def isac_rate(isac, config, envs, uavs, targets, steps):
     out = subprocess.run([isac, "bench", "sim", "--config", config, "--envs", str(envs), "--uavs", str(uavs),
                           "--targets", str(targets), "--steps", str(steps), "--json"],
                          capture_output=True, text=True, check=True)
-    return json.loads(out.stdout)["env_steps_per_s"]
+    result = json.loads(out.stdout)
+    return result["env_steps_per_s"], result["env_steps_per_cpu_s"]
 
 
 def main():
@@ -63,18 +69,29 @@ def main():
     parser.add_argument("--threads", type=int, default=0, help="also time VectorEnv at this many threads")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    py, cc, mt = [], [], []
+    py, cc, mt, py_cpu, cc_cpu = [], [], [], [], []
     for _ in range(args.rounds):
-        cc.append(isac_rate(args.isac, args.config, args.envs, args.uavs, args.targets, args.steps))
-        py.append(python_rate(args.config, args.envs, args.uavs, args.targets, args.steps, 1))
+        wall, cpu = isac_rate(args.isac, args.config, args.envs, args.uavs, args.targets, args.steps)
+        cc.append(wall)
+        cc_cpu.append(cpu)
+        wall, cpu = python_rate(args.config, args.envs, args.uavs, args.targets, args.steps, 1)
+        py.append(wall)
+        py_cpu.append(cpu)
         if args.threads > 1:
-            mt.append(python_rate(args.config, args.envs, args.uavs, args.targets, args.steps, args.threads))
+            mt.append(python_rate(args.config, args.envs, args.uavs, args.targets, args.steps, args.threads)[0])
     out = {
         "envs": args.envs, "uavs": args.uavs, "targets": args.targets, "steps": args.steps, "rounds": args.rounds,
         "isac_bench_sim_env_steps_per_s": statistics.median(cc),
         "python_env_steps_per_s": statistics.median(py),
         "ratio": statistics.median(py) / statistics.median(cc),
-        "isac_runs": cc, "python_runs": py, "cpus": os.cpu_count(),
+        # Each round's Python rate over the C++ rate measured just before it (the same load).
+        "ratio_of_rounds_median": statistics.median(p / c for p, c in zip(py, cc)),
+        # The same per CPU second of the stepping thread (steadier on a loaded machine).
+        "isac_bench_sim_env_steps_per_cpu_s": statistics.median(cc_cpu),
+        "python_env_steps_per_cpu_s": statistics.median(py_cpu),
+        "cpu_ratio": statistics.median(py_cpu) / statistics.median(cc_cpu),
+        "isac_runs": cc, "python_runs": py, "isac_cpu_runs": cc_cpu, "python_cpu_runs": py_cpu,
+        "cpus": os.cpu_count(), "load_average": os.getloadavg(),
     }
     if mt:
         out.update({"threads": args.threads, "python_threads_env_steps_per_s": statistics.median(mt),
@@ -85,7 +102,10 @@ def main():
     print(f"M={args.uavs} q={args.targets}, {args.envs} envs x {args.steps} steps, median of {args.rounds} rounds")
     print(f"  isac bench sim (C++, 1 thread):      {out['isac_bench_sim_env_steps_per_s']:12.0f} env-steps/s")
     print(f"  VectorEnv.step (Python, 1 thread):   {out['python_env_steps_per_s']:12.0f} env-steps/s")
-    print(f"  ratio Python / C++:                  {out['ratio']:12.3f}  (target >= 0.8)")
+    print(f"  ratio Python / C++:                  {out['ratio']:12.3f}  (target >= 0.8; "
+          f"median of the rounds' ratios {out['ratio_of_rounds_median']:.3f})")
+    print(f"  per CPU second of the stepping thread: C++ {out['isac_bench_sim_env_steps_per_cpu_s']:.0f}, "
+          f"Python {out['python_env_steps_per_cpu_s']:.0f}, ratio {out['cpu_ratio']:.3f}")
     if mt:
         print(f"  VectorEnv.step ({args.threads} threads):          {out['python_threads_env_steps_per_s']:12.0f} "
               f"env-steps/s, {out['thread_speedup']:.2f} x one thread (target >= 1.8 at 2)")

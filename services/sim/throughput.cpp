@@ -1,8 +1,21 @@
 #include "services/sim/throughput.hpp"
 
+#include <time.h>
+
 #include <chrono>
 
 namespace isac::sim {
+
+namespace {
+
+// CPU seconds the calling thread has used.
+double thread_cpu_s() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+}  // namespace
 
 void randomize_actions(const Model& model, BatchActions& actions, Rng& rng) {
   // One 64-bit draw gives a UAV's move and power (32 bits each, scaled as Rng::below), or two
@@ -34,6 +47,7 @@ ThroughputResult measure_step_throughput(const Model& model, int num_envs, int s
   reset_all(model, state, seed);
   long episode = num_envs;
   ThroughputResult r;
+  const double cpu0 = thread_cpu_s();
   const auto t0 = Clock::now();
   for (int t = 0; t < steps; ++t) {
     if (profile == nullptr) {
@@ -55,6 +69,7 @@ ThroughputResult measure_step_throughput(const Model& model, int num_envs, int s
     r.resets_s += std::chrono::duration<double>(Clock::now() - before_resets).count();
   }
   const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  r.cpu_seconds = thread_cpu_s() - cpu0;
   r.env_steps = static_cast<long>(num_envs) * steps;
   r.seconds = seconds;
   r.env_steps_per_s = seconds > 0 ? r.env_steps / seconds : 0;

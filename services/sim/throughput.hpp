@@ -15,6 +15,9 @@ struct ThroughputResult {
   double seconds = 0;
   // env_steps / seconds.
   double env_steps_per_s = 0;
+  // CPU seconds the calling thread spent stepping (what a loaded, shared machine does not
+  // take away, unlike `seconds`).
+  double cpu_seconds = 0;
   // With a profile: seconds drawing the random actions and resetting finished episodes.
   double actions_s = 0, resets_s = 0;
 };

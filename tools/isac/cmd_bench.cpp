@@ -55,6 +55,8 @@ int run_bench(int argc, char** argv, int first) {
                         {"env_steps", r.env_steps},
                         {"seconds", r.seconds},
                         {"env_steps_per_s", r.env_steps_per_s},
+                        {"cpu_seconds", r.cpu_seconds},
+                        {"env_steps_per_cpu_s", r.cpu_seconds > 0 ? r.env_steps / r.cpu_seconds : 0},
                         {"us_per_env_step", r.env_steps ? 1e6 * r.seconds / r.env_steps : 0},
                         {"threads", 1}};
   // Microseconds per env-step in each part of the step, and in the bench's own actions and resets.
