@@ -33,7 +33,7 @@ def python_rate(config, envs, uavs, targets, steps, threads, seed=1):
     e, m, s, p = env.num_envs, env.num_uavs, env.message_size, env.num_powers
     message = np.empty((e, m, s), dtype=np.float32)
     env.reset()
-    cpu_start = time.thread_time()
+    cpu_start = time.thread_time() if threads == 1 else time.process_time()
     start = time.perf_counter()
     for _ in range(steps):
         move = rng.integers(0, 8, (e, m), dtype=np.int32)
@@ -43,7 +43,8 @@ def python_rate(config, envs, uavs, targets, steps, threads, seed=1):
         np.subtract(message, 1, out=message)
         env.step(move, power, message)
     seconds = time.perf_counter() - start
-    cpu_seconds = time.thread_time() - cpu_start
+    # One thread: the calling thread's CPU; more: the whole process's (every stepping thread).
+    cpu_seconds = (time.thread_time() if threads == 1 else time.process_time()) - cpu_start
     return envs * steps / seconds, envs * steps / cpu_seconds
 
 
@@ -78,7 +79,7 @@ def main():
         py.append(wall)
         py_cpu.append(cpu)
         if args.threads > 1:
-            mt.append(python_rate(args.config, args.envs, args.uavs, args.targets, args.steps, args.threads)[0])
+            mt.append(python_rate(args.config, args.envs, args.uavs, args.targets, args.steps, args.threads))
     out = {
         "envs": args.envs, "uavs": args.uavs, "targets": args.targets, "steps": args.steps, "rounds": args.rounds,
         "isac_bench_sim_env_steps_per_s": statistics.median(cc),
@@ -94,8 +95,13 @@ def main():
         "cpus": os.cpu_count(), "load_average": os.getloadavg(),
     }
     if mt:
-        out.update({"threads": args.threads, "python_threads_env_steps_per_s": statistics.median(mt),
-                    "thread_speedup": statistics.median(mt) / statistics.median(py), "python_threads_runs": mt})
+        wall = [w for w, _ in mt]
+        # CPU of all threads per env-step against one thread's: what the threads add in
+        # handing work over (with free cores the speed-up is about threads / this).
+        overhead = statistics.median(py_cpu) / statistics.median([c for _, c in mt])
+        out.update({"threads": args.threads, "python_threads_env_steps_per_s": statistics.median(wall),
+                    "thread_speedup": statistics.median(wall) / statistics.median(py), "python_threads_runs": wall,
+                    "threads_cpu_per_env_step_over_one_thread": overhead})
     if args.json:
         print(json.dumps(out))
         return 0
@@ -108,7 +114,8 @@ def main():
           f"Python {out['python_env_steps_per_cpu_s']:.0f}, ratio {out['cpu_ratio']:.3f}")
     if mt:
         print(f"  VectorEnv.step ({args.threads} threads):          {out['python_threads_env_steps_per_s']:12.0f} "
-              f"env-steps/s, {out['thread_speedup']:.2f} x one thread (target >= 1.8 at 2)")
+              f"env-steps/s, {out['thread_speedup']:.2f} x one thread (target >= 1.8 at 2); CPU per env-step "
+              f"{out['threads_cpu_per_env_step_over_one_thread']:.2f} x one thread's")
     return 0
 
 
