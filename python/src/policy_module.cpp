@@ -75,7 +75,8 @@ PYBIND11_MODULE(_policy, m) {
   namespace py = pybind11;
   using namespace isac;
   m.doc() = "isac_twin._policy: the learned policies on the C++ network (LibTorch)";
-  py::register_exception<sim::ConfigError>(m, "ConfigError", PyExc_ValueError);
+  // sim::ConfigError becomes isac_twin.ConfigError: _core registers that translation for both.
+  py::module_::import("isac_twin._core");
   py::class_<policy::Policy>(m, "Network", "A checkpoint's weights (agents/policy)")
       .def(py::init([](const std::string& path) { return policy::Policy::load(path); }), py::arg("path"))
       .def_property_readonly("num_parameters", &policy::Policy::num_parameters)

@@ -77,6 +77,13 @@ def test_a_checkpoint_that_does_not_fit_the_scenario_is_refused():
         isac_twin.Policy(PAPER_PT).act(obs, msgs, env)
 
 
+def test_config_errors_stay_isac_twin_config_errors_once_the_policy_extension_is_loaded():
+    import isac_twin.policy  # noqa: F401  (its extension shares _core's translation)
+
+    with pytest.raises(isac_twin.ConfigError, match="uav.count"):
+        isac_twin.VectorEnv(config=PAPER, num_envs=1, overrides={"uav.count": 0})
+
+
 def test_scripted_controller_checks_its_name_and_inputs():
     with pytest.raises(ValueError, match="random, greedy, lawnmower"):
         isac_twin.scripted("spiral")
