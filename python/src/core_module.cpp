@@ -27,6 +27,24 @@ struct PyVectorEnv {
   // The capsule, and the views of the observations, messages, reward, done and info fields.
   py::object owner, obs, msgs, reward, done;
   py::dict info;
+  // True while a step or reset runs without the GIL (another Python thread is refused).
+  bool busy = false;
+};
+
+// Marks `self` busy for a step or reset (under the GIL), or raises RuntimeError when another
+// Python thread is stepping or resetting it now.
+class BusyGuard {
+ public:
+  explicit BusyGuard(PyVectorEnv& self) : self_(self) {
+    if (self.busy) throw std::runtime_error("VectorEnv: another thread is stepping or resetting this environment");
+    self.busy = true;
+  }
+  ~BusyGuard() { self_.busy = false; }
+  BusyGuard(const BusyGuard&) = delete;
+  BusyGuard& operator=(const BusyGuard&) = delete;
+
+ private:
+  PyVectorEnv& self_;
 };
 
 // Builds a VectorEnv from the Python arguments (config path or dict, overrides dict) and its views.
@@ -92,6 +110,7 @@ py::tuple step(PyVectorEnv& self, py::handle move, py::handle power, py::handle 
   auto pw = checked_array<int32_t>(power, "power", {E, M}, "iu");
   py::array_t<float, py::array::c_style> msg;
   if (!message.is_none()) msg = checked_array<float>(message, "message", {E, M, m.message_size}, "fiu");
+  BusyGuard guard(self);
   env.set_actions(mv.data(), pw.data(), message.is_none() ? nullptr : msg.data());
   {
     py::gil_scoped_release release;
@@ -111,6 +130,7 @@ void bind_vector_env(py::module_& m) {
           [](PyVectorEnv& s, py::object seed, int64_t first_episode, bool copy) {
             if (first_episode < 0) throw py::value_error("first_episode must be >= 0");
             const uint64_t run_seed = seed.is_none() ? s.env->seed() : seed.cast<uint64_t>();
+            BusyGuard guard(s);
             {
               py::gil_scoped_release release;
               s.env->reset(run_seed, first_episode);

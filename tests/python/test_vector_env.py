@@ -217,3 +217,35 @@ def test_two_python_threads_step_two_environments_at_once():
         alone.reset()
         expected = [alone.step(*random_actions(alone, rng), copy=True)[2] for _ in range(20)]
         assert all(np.array_equal(a, b) for a, b in zip(results[i], expected))
+
+
+def test_a_second_thread_stepping_the_same_environment_is_refused_not_crashed():
+    import threading
+
+    env = isac_twin.VectorEnv(config=PAPER, num_envs=256, seed=1)
+    e, m = env.num_envs, env.num_uavs
+    zeros = np.zeros((e, m), np.int32)
+    errors, stop = [], threading.Event()
+
+    def hammer():
+        while not stop.is_set():
+            try:
+                env.step(zeros, zeros)
+            except RuntimeError as error:
+                errors.append(str(error))
+
+    threads = [threading.Thread(target=hammer) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for _ in range(200):
+        if errors:
+            break
+        try:
+            env.step(zeros, zeros)
+        except RuntimeError as error:
+            errors.append(str(error))
+    stop.set()
+    for t in threads:
+        t.join(timeout=120)
+    assert errors and "another thread is stepping" in errors[0]
+    env.step(zeros, zeros)  # still usable
