@@ -39,6 +39,7 @@
 #include "services/api/server.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
+#include "services/cli/dds_environment.hpp"
 #include "services/cli/validated_config.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/json.hpp"
@@ -385,6 +386,8 @@ int main(int argc, char** argv) {
     o.deadline_ms = 10000;
     o.join_timeout_ms = 120000;
     o.label = "api_bench";
+    // The deployment's DDS settings, as isac-twin's main reads them.
+    o.dds = isac::cli::dds_settings_from_environment();
     o.keep_state = true;
     o.on_episode = [&api](const isac::twin::FinishedEpisode& e) { api.record(e); };
     o.on_state = [&api](const std::shared_ptr<const isac::msg::ScenarioState>& st) { api.publish_state(st); };

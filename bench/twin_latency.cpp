@@ -28,10 +28,10 @@
 #include "agents/scripted/scripted.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
+#include "services/cli/dds_environment.hpp"
 #include "services/cli/validated_config.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/json.hpp"
-#include "services/dds/security.hpp"
 #include "services/dds/stop_signal.hpp"
 #include "services/sim/config.hpp"
 #include "services/twin/twin.hpp"
@@ -45,6 +45,8 @@ std::string security_pki;
 // --shm: the twin and the agents add Fast DDS's shared-memory transport (off by default:
 // docs/twin.md, "Transport").
 bool shared_memory = false;
+// The twin's DDS settings (the environment's, with the PKI's twin identity under --security).
+isac::dds::DdsSettings dds_settings;
 
 pid_t spawn_agent(std::vector<std::string> args, const std::string& log) {
   if (!security_pki.empty()) {
@@ -120,6 +122,7 @@ nlohmann::json measure(const nlohmann::json& base, int agents, int uavs, int ste
   o.join_timeout_ms = 120000;
   o.batched_samples = batched;
   o.shared_memory = shared_memory;
+  o.dds = dds_settings;
   isac::twin::Twin twin(model, o);
   std::vector<pid_t> pids;
   // A policy name ending in ".pt" is a checkpoint: the learned swarm's inference is timed.
@@ -242,7 +245,8 @@ int main(int argc, char** argv) {
     security_pki = args.text_or("--security", "");
     shared_memory = args.has("--shm");
     args.finish();
-    if (!security_pki.empty()) isac::dds::set_security_dir(security_pki + "/twin");
+    // The twin's DDS settings from the environment, with the PKI's twin identity.
+    dds_settings = isac::cli::dds_settings_from_environment(security_pki.empty() ? "" : security_pki + "/twin");
     if (!policy.ends_with(".pt") && !isac::scripted::is_scripted_policy(policy))
       throw isac::cli::UsageError("--policy \"" + policy + "\": expected " +
                                   isac::scripted::scripted_policy_list("a checkpoint file (.pt)"));

@@ -47,6 +47,7 @@ void Agent::Impl::open_participant() {
   po.name = "isac-agent[" + compact_id_list(options.uav_ids) + "]";
   agent_name = po.name + " pid " + std::to_string(::getpid());
   po.statistics = options.statistics;
+  po.settings = options.dds;
   auto p = std::make_unique<dds::Participant>(po);
   fdds::DataWriter* mw = p->writer(dds::Channel::kMessage, &message_listener);
   fdds::DataWriter* aw = p->writer(dds::Channel::kAction, &action_listener);

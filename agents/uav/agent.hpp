@@ -21,6 +21,7 @@
 
 #include "agents/uav/policy_backend.hpp"
 #include "agents/uav/uav_ids.hpp"
+#include "services/dds/settings.hpp"
 
 namespace isac::uav {
 
@@ -40,6 +41,9 @@ struct AgentOptions {
   bool once = false;
   // Fast DDS's shared-memory transport beside UDP (dds::ParticipantOptions::shared_memory).
   bool shared_memory = false;
+  // The deployment's DDS settings (transports, heartbeat, discovery servers, security), which
+  // the program's main fills (services/cli/dds_environment); the defaults stay on loopback.
+  dds::DdsSettings dds{};
 };
 
 // What an agent has done so far.

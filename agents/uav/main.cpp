@@ -10,10 +10,10 @@
 #include "agents/scripted/scripted.hpp"
 #include "agents/uav/agent.hpp"
 #include "services/cli/args.hpp"
+#include "services/cli/dds_environment.hpp"
 #include "services/cli/validated_config.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/participant.hpp"
-#include "services/dds/security.hpp"
 #include "services/dds/stop_signal.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/json_reader.hpp"
@@ -46,8 +46,9 @@ int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forwa
   const bool verbose = args.has("--verbose");
   const std::string security = args.text_or("--security", "");
   args.finish();
-  // DDS Security from the identity folder (or $ISAC_DDS_SECURITY); a missing file is named.
-  if (!security.empty()) isac::dds::set_security_dir(security);
+  // The deployment's DDS settings (ISAC_DDS_*, ROS_DISCOVERY_SERVER) and DDS Security from the
+  // identity folder (or $ISAC_DDS_SECURITY); a bad value or a missing file is named.
+  o.dds = isac::cli::dds_settings_from_environment(security);
   if (o.backend.policy.empty() == o.backend.checkpoint.empty()) {
     throw isac::cli::UsageError("give exactly one of --policy and --checkpoint");
   }

@@ -1,14 +1,11 @@
 #include "services/dds/participant.hpp"
 
-#include <cstdlib>
 #include <cstring>
 #include <memory>
-#include <sstream>
 #include <stdexcept>
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
-#include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 
@@ -61,9 +58,8 @@ fdds::TypeSupport type_of(Channel channel) {
   throw std::logic_error("type_of: unknown channel");
 }
 
-// With DDS Security on, the likely reason an endpoint is refused.
-std::string denied_hint() {
-  const std::string dir = security_dir();
+// With DDS Security on (identity folder `dir`), the likely reason an endpoint is refused.
+std::string denied_hint(const std::string& dir) {
   return dir.empty() ? "" : " (DDS Security: the permissions of " + dir + " do not allow it?)";
 }
 
@@ -85,9 +81,12 @@ void add_shared_memory(fdds::DomainParticipantQos& qos, uint32_t segment_bytes) 
   qos.transport().user_transports.push_back(shm);
 }
 
-bool network_allowed() {
-  const char* v = std::getenv("ISAC_DDS_ALLOW_NETWORK");
-  return v != nullptr && std::string(v) == "1";
+// Throws naming `heartbeat_ms` unless it is 0 or in [kMinHeartbeatMs, kMaxHeartbeatMs].
+void check_heartbeat(int heartbeat_ms) {
+  if (heartbeat_ms == 0 || (heartbeat_ms >= kMinHeartbeatMs && heartbeat_ms <= kMaxHeartbeatMs)) return;
+  throw std::runtime_error("heartbeat_ms = " + std::to_string(heartbeat_ms) +
+                           ": expected 0 (the profiles' period) or milliseconds in [" +
+                           std::to_string(kMinHeartbeatMs) + ", " + std::to_string(kMaxHeartbeatMs) + "]");
 }
 
 }  // namespace
@@ -125,7 +124,7 @@ bool is_loopback_only(const fdds::DomainParticipantQos& qos, std::string* why) {
   return true;
 }
 
-fdds::DomainParticipantQos participant_qos(const std::string& name, bool statistics) {
+fdds::DomainParticipantQos participant_qos(const std::string& name, bool statistics, const DdsSettings& settings) {
   fdds::DomainParticipantQos qos;
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   // Fast DDS 2.9.1 reads FASTRTPS_DEFAULT_PROFILES_FILE lazily, in the first create_participant;
@@ -134,7 +133,7 @@ fdds::DomainParticipantQos participant_qos(const std::string& name, bool statist
   factory->load_profiles();
   if (factory->get_participant_qos_from_profile("isac_participant", qos) == RC::RETCODE_OK) {
     std::string why;
-    if (!is_loopback_only(qos, &why) && !network_allowed()) {
+    if (!is_loopback_only(qos, &why) && !settings.allow_network) {
       log_line("refusing the XML participant profile: " + why +
                "; using the loopback-only default (set ISAC_DDS_ALLOW_NETWORK=1 to allow it)");
       qos = default_participant_qos(name);
@@ -146,40 +145,11 @@ fdds::DomainParticipantQos participant_qos(const std::string& name, bool statist
   if (statistics) {
     qos.properties().properties().emplace_back("fastdds.statistics", kStatisticsTopics);
   }
-  apply_transport_choice(qos, transport_choice());
-  heartbeat_choice_ms();  // a bad ISAC_DDS_HEARTBEAT_MS is refused before the participant joins
-  apply_discovery_server(qos);
-  if (const std::string dir = security_dir(); !dir.empty()) apply_security(qos, dir);
+  apply_transport_choice(qos, settings.transport);
+  check_heartbeat(settings.heartbeat_ms);  // refused before the participant joins
+  apply_discovery_server(qos, settings.discovery_servers);
+  if (!settings.security_dir.empty()) apply_security(qos, settings.security_dir);
   return qos;
-}
-
-TransportChoice transport_choice() {
-  const char* env = std::getenv("ISAC_DDS_TRANSPORT");
-  const std::string text = env ? env : "";
-  TransportChoice c;
-  if (text.empty() || text == "loopback") return c;
-  const auto fail = [&] {
-    throw std::runtime_error("ISAC_DDS_TRANSPORT = " + text +
-                             ": expected loopback, udp, or udp:ADDRESS[,ADDRESS...] (IPv4 addresses of this host)");
-  };
-  if (text == "udp") {
-    c.kind = TransportChoice::Kind::kUdp;
-    return c;
-  }
-  if (text.rfind("udp:", 0) != 0 || text.size() == 4 || text.back() == ',') fail();
-  c.kind = TransportChoice::Kind::kUdp;
-  std::stringstream list(text.substr(4));
-  for (std::string a; std::getline(list, a, ',');) {
-    int parts = 0;
-    std::stringstream octets(a);
-    for (std::string o; std::getline(octets, o, '.'); ++parts) {
-      if (o.empty() || o.size() > 3 || o.find_first_not_of("0123456789") != std::string::npos || std::stoi(o) > 255)
-        fail();
-    }
-    if (parts != 4) fail();
-    c.whitelist.push_back(a);
-  }
-  return c;
 }
 
 void apply_transport_choice(fdds::DomainParticipantQos& qos, const TransportChoice& choice) {
@@ -191,19 +161,25 @@ void apply_transport_choice(fdds::DomainParticipantQos& qos, const TransportChoi
   qos.transport().user_transports.push_back(udp);
 }
 
-void apply_discovery_server(fdds::DomainParticipantQos& qos) {
-  const char* env = std::getenv(frtps::DEFAULT_ROS2_MASTER_URI);
-  const std::string text = env ? env : "";
+frtps::RemoteServerList_t discovery_server_list(const std::string& servers) {
+  frtps::RemoteServerList_t list;
+  if (!frtps::load_environment_server_info(servers, list) || list.empty()) {
+    throw std::invalid_argument(
+        "expected ADDRESS:PORT[;ADDRESS:PORT...] (the discovery servers, the i-th started with `fastdds discovery -i "
+        "i`)");
+  }
+  return list;
+}
+
+void apply_discovery_server(fdds::DomainParticipantQos& qos, const std::string& servers) {
   auto& discovery = qos.wire_protocol().builtin.discovery_config;
-  if (text.empty() || discovery.discoveryProtocol != eprosima::fastrtps::rtps::DiscoveryProtocol::SIMPLE) return;
-  frtps::RemoteServerList_t servers;
-  if (!frtps::load_environment_server_info(text, servers) || servers.empty()) {
-    throw std::runtime_error(std::string(frtps::DEFAULT_ROS2_MASTER_URI) + " = " + text +
-                             ": expected ADDRESS:PORT[;ADDRESS:PORT...] (the discovery servers, the i-th started "
-                             "with `fastdds discovery -i i`)");
+  if (servers.empty() || discovery.discoveryProtocol != eprosima::fastrtps::rtps::DiscoveryProtocol::SIMPLE) return;
+  try {
+    discovery.m_DiscoveryServers = discovery_server_list(servers);
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error("discovery servers = " + servers + ": " + e.what());
   }
   discovery.discoveryProtocol = eprosima::fastrtps::rtps::DiscoveryProtocol::CLIENT;
-  discovery.m_DiscoveryServers = servers;
 }
 
 Participant::Participant(const ParticipantOptions& options) {
@@ -214,7 +190,9 @@ Participant::Participant(const ParticipantOptions& options) {
   // TypeObjects of the types, for DDS-SQL content filters and introspection tools.
   registerisacTypes();
   auto* factory = fdds::DomainParticipantFactory::get_instance();
-  auto qos = participant_qos(options.name, options.statistics);
+  auto qos = participant_qos(options.name, options.statistics, options.settings);
+  heartbeat_ms_ = options.settings.heartbeat_ms;
+  security_dir_ = options.settings.security_dir;
   if (options.shared_memory) add_shared_memory(qos, options.shm_segment_bytes);
   discovery_client_ = qos.wire_protocol().builtin.discovery_config.discoveryProtocol ==
                       eprosima::fastrtps::rtps::DiscoveryProtocol::CLIENT;
@@ -291,9 +269,11 @@ fdds::Subscriber* Participant::subscriber_for(const std::vector<std::string>& pa
 fdds::DataWriter* Participant::writer(Channel channel, fdds::DataWriterListener* listener,
                                       const std::vector<std::string>& partitions) {
   fdds::Publisher* pub = publisher_for(partitions);
-  fdds::DataWriter* w =
-      pub->create_datawriter(topic(channel), writer_qos(*pub, channel), listener, fdds::StatusMask::all());
-  if (!w) throw std::runtime_error(std::string("cannot create a writer on ") + topic_name(channel) + denied_hint());
+  fdds::DataWriter* w = pub->create_datawriter(topic(channel), writer_qos(*pub, channel, heartbeat_ms_), listener,
+                                               fdds::StatusMask::all());
+  if (!w)
+    throw std::runtime_error(std::string("cannot create a writer on ") + topic_name(channel) +
+                             denied_hint(security_dir_));
   return w;
 }
 
@@ -302,8 +282,10 @@ fdds::DataReader* Participant::reader(Channel channel, fdds::DataReaderListener*
   fdds::Subscriber* sub = subscriber_for(partitions);
   fdds::TopicDescription* description = filtered ? filtered : static_cast<fdds::TopicDescription*>(topic(channel));
   fdds::DataReader* r =
-      sub->create_datareader(description, reader_qos(*sub, channel), listener, fdds::StatusMask::all());
-  if (!r) throw std::runtime_error(std::string("cannot create a reader on ") + topic_name(channel) + denied_hint());
+      sub->create_datareader(description, reader_qos(*sub, channel, heartbeat_ms_), listener, fdds::StatusMask::all());
+  if (!r)
+    throw std::runtime_error(std::string("cannot create a reader on ") + topic_name(channel) +
+                             denied_hint(security_dir_));
   return r;
 }
 

@@ -4,7 +4,9 @@
 // here in code and identically in config/qos/isac.xml (profile "isac_participant"), with a
 // 3 s participant lease so that a killed peer is dropped quickly (see there). A loaded
 // profile that would open other interfaces is refused (the loopback default is used instead)
-// unless ISAC_DDS_ALLOW_NETWORK=1. Fast DDS statistics are switched on by the flag
+// unless DdsSettings::allow_network. The deployment's settings (settings.hpp: transports,
+// heartbeat, discovery servers, security) come in ParticipantOptions::settings; nothing here
+// reads the environment. Fast DDS statistics are switched on by the flag
 // (ParticipantOptions::statistics) or by Fast DDS's own FASTDDS_STATISTICS variable.
 #pragma once
 
@@ -24,8 +26,10 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/ContentFilteredTopic.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/rtps/attributes/ServerAttributes.h>
 
 #include "services/dds/qos.hpp"
+#include "services/dds/settings.hpp"
 
 namespace isac::dds {
 
@@ -43,39 +47,30 @@ eprosima::fastdds::dds::DomainParticipantQos default_participant_qos(const std::
 bool is_loopback_only(const eprosima::fastdds::dds::DomainParticipantQos& qos, std::string* why);
 
 // The participant QoS to use: the XML profile "isac_participant" when a profiles file is
-// loaded and it is loopback-only (or ISAC_DDS_ALLOW_NETWORK=1), else the code default. Loads
-// the default profiles file (FASTRTPS_DEFAULT_PROFILES_FILE) first, so the profile holds from
-// a process's first participant on.
-eprosima::fastdds::dds::DomainParticipantQos participant_qos(const std::string& name, bool statistics);
-
-// The transports a deployment chose with ISAC_DDS_TRANSPORT: `loopback` (the default: UDPv4 on
-// 127.0.0.1 and shared memory, or the loaded XML profile's), `udp` (UDPv4 on every interface,
-// no shared memory: containers, several hosts) or `udp:ADDR[,ADDR...]` (UDPv4 on those
-// interfaces only). Discovery is then multicast on those interfaces, or a Fast DDS discovery
-// server when ROS_DISCOVERY_SERVER is set (Fast DDS reads it itself).
-struct TransportChoice {
-  enum class Kind { kLoopback, kUdp };
-  Kind kind = Kind::kLoopback;
-  // kUdp: the interface addresses (empty = every interface).
-  std::vector<std::string> whitelist;
-};
-
-// ISAC_DDS_TRANSPORT parsed; throws std::runtime_error naming the variable for anything else.
-TransportChoice transport_choice();
+// loaded and it is loopback-only (or settings.allow_network), else the code default; then
+// `settings`' transports, discovery servers and security. Loads the default profiles file
+// (FASTRTPS_DEFAULT_PROFILES_FILE, read by Fast DDS itself) first, so the profile holds from a
+// process's first participant on. Throws std::runtime_error naming a bad setting.
+eprosima::fastdds::dds::DomainParticipantQos participant_qos(const std::string& name, bool statistics,
+                                                             const DdsSettings& settings);
 
 // Replaces the transports of `qos` by `choice`'s (nothing for kLoopback).
 void apply_transport_choice(eprosima::fastdds::dds::DomainParticipantQos& qos, const TransportChoice& choice);
 
-// Fast DDS's ROS_DISCOVERY_SERVER ("ADDR:PORT[;ADDR:PORT...]", the i-th entry the server of
-// `fastdds discovery -i i`). Fast DDS 2.9.1 reads it itself for participants with simple
-// discovery; it is applied here explicitly so that a bad value is refused naming the variable
-// and a Participant knows it is a client. When set and `qos` uses simple discovery, `qos`
-// becomes a discovery CLIENT of those servers (no multicast discovery; `isac monitor` is such
-// a client too); unset or empty: nothing changes. A client's topics announce no TypeObject /
-// TypeInformation: Debian's fast-discovery-server 2.9.1 crashes (SIGSEGV in
-// TypeObjectFactory, building a dynamic type of a sequence) on the first endpoint of ours that
-// carries them (measured); local DDS-SQL filters still have the types.
-void apply_discovery_server(eprosima::fastdds::dds::DomainParticipantQos& qos);
+// The discovery servers of `servers` ("ADDR:PORT[;ADDR:PORT...]", the i-th entry the server
+// of `fastdds discovery -i i`); throws std::invalid_argument saying what is expected when it
+// does not parse or lists none.
+eprosima::fastdds::rtps::RemoteServerList_t discovery_server_list(const std::string& servers);
+
+// When `servers` is not empty and `qos` uses simple discovery, `qos` becomes a discovery
+// CLIENT of those servers (no multicast discovery; `isac monitor` is such a client too);
+// empty: nothing changes. Throws std::runtime_error naming the value when it does not parse.
+// A client's topics announce no TypeObject / TypeInformation: Debian's fast-discovery-server
+// 2.9.1 crashes (SIGSEGV in TypeObjectFactory, building a dynamic type of a sequence) on the
+// first endpoint of ours that carries them (measured); local DDS-SQL filters still have the
+// types. (Fast DDS 2.9.1 also reads ROS_DISCOVERY_SERVER itself for participants with simple
+// discovery; the programs pass it here, so that a Participant knows it is a client.)
+void apply_discovery_server(eprosima::fastdds::dds::DomainParticipantQos& qos, const std::string& servers);
 
 // How to create a Participant.
 struct ParticipantOptions {
@@ -94,6 +89,9 @@ struct ParticipantOptions {
   // With shared_memory: the segment this participant's samples are written into, at least
   // (bytes; 0 = the transport's, Fast DDS's 512 KiB).
   uint32_t shm_segment_bytes = 0;
+  // The deployment's transports, heartbeat, discovery servers, security and profile rule
+  // (filled by a program's main; the defaults: loopback, profiles' heartbeat, no security).
+  DdsSettings settings{};
 };
 
 // A participant's GUID prefix (12 bytes) as text, "01.0f.a2...." (how logs name agents).
@@ -134,6 +132,10 @@ class Participant {
   std::map<int, eprosima::fastdds::dds::Topic*> topics_;
   // A discovery-server client (apply_discovery_server): its topics announce no type objects.
   bool discovery_client_ = false;
+  // The reliable writers' heartbeat (ms; 0 = the profiles'), from ParticipantOptions::settings.
+  int heartbeat_ms_ = 0;
+  // The DDS Security identity folder ("" = off), named when an endpoint is refused.
+  std::string security_dir_;
   std::map<std::string, eprosima::fastdds::dds::Publisher*> partitioned_publishers_;
   std::map<std::string, eprosima::fastdds::dds::Subscriber*> partitioned_subscribers_;
 

@@ -1,8 +1,6 @@
 #include "services/dds/qos.hpp"
 
-#include <cstdlib>
 #include <limits>
-#include <stdexcept>
 #include <string>
 
 namespace isac::dds {
@@ -70,19 +68,6 @@ fdds::DataReaderQos default_reader_qos(Channel channel) {
   return qos;
 }
 
-int heartbeat_choice_ms() {
-  const char* env = std::getenv("ISAC_DDS_HEARTBEAT_MS");
-  const std::string text = env ? env : "";
-  if (text.empty()) return 0;
-  const bool digits = text.size() <= 5 && text.find_first_not_of("0123456789") == std::string::npos;
-  const int value = digits ? std::stoi(text) : -1;
-  if (value < kMinHeartbeatMs || value > kMaxHeartbeatMs) {
-    throw std::runtime_error("ISAC_DDS_HEARTBEAT_MS = " + text + ": expected an integer number of milliseconds in [" +
-                             std::to_string(kMinHeartbeatMs) + ", " + std::to_string(kMaxHeartbeatMs) + "]");
-  }
-  return value;
-}
-
 void apply_heartbeat(fdds::DataWriterQos& qos, int period_ms) {
   if (qos.reliability().kind != fdds::RELIABLE_RELIABILITY_QOS) return;
   auto& times = qos.reliable_writer_qos().times;
@@ -97,7 +82,7 @@ void apply_heartbeat(fdds::DataReaderQos& qos) {
   qos.reliable_reader_qos().times.heartbeatResponseDelay = eprosima::fastrtps::Duration_t(0, 0u);
 }
 
-fdds::DataWriterQos writer_qos(fdds::Publisher& publisher, Channel channel) {
+fdds::DataWriterQos writer_qos(fdds::Publisher& publisher, Channel channel, int heartbeat_ms) {
   fdds::DataWriterQos qos;
   if (publisher.get_datawriter_qos_from_profile(writer_profile_name(channel), qos) !=
       eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
@@ -106,17 +91,17 @@ fdds::DataWriterQos writer_qos(fdds::Publisher& publisher, Channel channel) {
   // Writer-side content filtering for any number of filtered readers (tools may use DDS-SQL).
   qos.writer_resource_limits().reader_filters_allocation =
       eprosima::fastrtps::ResourceLimitedContainerConfig(0u, std::numeric_limits<size_t>::max(), 1u);
-  if (const int heartbeat_ms = heartbeat_choice_ms(); heartbeat_ms > 0) apply_heartbeat(qos, heartbeat_ms);
+  if (heartbeat_ms > 0) apply_heartbeat(qos, heartbeat_ms);
   return qos;
 }
 
-fdds::DataReaderQos reader_qos(fdds::Subscriber& subscriber, Channel channel) {
+fdds::DataReaderQos reader_qos(fdds::Subscriber& subscriber, Channel channel, int heartbeat_ms) {
   fdds::DataReaderQos qos;
   if (subscriber.get_datareader_qos_from_profile(reader_profile_name(channel), qos) !=
       eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
     qos = default_reader_qos(channel);
   }
-  if (heartbeat_choice_ms() > 0) apply_heartbeat(qos);
+  if (heartbeat_ms > 0) apply_heartbeat(qos);
   return qos;
 }
 

@@ -1,8 +1,8 @@
 // QoS: the topics of the isac DDS contract and the QoS of their writers and readers. The code
 // defaults here are the profiles of config/qos/isac.xml, value for value; when a profiles file
 // is loaded (FASTRTPS_DEFAULT_PROFILES_FILE) its profile of the same name wins. For lossy
-// links ISAC_DDS_HEARTBEAT_MS sets every reliable writer's heartbeat period (and zero repair
-// delays) over both.
+// links a heartbeat period given by the program (DdsSettings::heartbeat_ms, from
+// ISAC_DDS_HEARTBEAT_MS) sets every reliable writer's period (and zero repair delays) over both.
 #pragma once
 
 #include <string>
@@ -65,13 +65,8 @@ inline const char* topic_name(Channel channel) { return channel_spec(channel).to
 // NACK/heartbeat response delays are zero, so a lost sample is repaired within about a period.
 inline constexpr int kHeartbeatPeriodMs = 100;
 
-// The range ISAC_DDS_HEARTBEAT_MS accepts (ms).
+// The range of a chosen heartbeat period (DdsSettings::heartbeat_ms, ISAC_DDS_HEARTBEAT_MS; ms).
 inline constexpr int kMinHeartbeatMs = 1, kMaxHeartbeatMs = 10000;
-
-// The heartbeat period a deployment chose with ISAC_DDS_HEARTBEAT_MS (an integer in
-// [kMinHeartbeatMs, kMaxHeartbeatMs]), 0 when unset or empty (the profiles' period holds);
-// throws std::runtime_error naming the variable and the range for anything else.
-int heartbeat_choice_ms();
 
 // Sets a reliable writer's heartbeat period to `period_ms` and its NACK response and NACK
 // suppression delays to zero (a lost sample is repaired about one period after it was sent).
@@ -98,8 +93,10 @@ eprosima::fastdds::dds::DataReaderQos default_reader_qos(Channel channel);
 
 // The QoS to use: the loaded XML profile when there is one, else the code default; then the
 // settings XML cannot express (unlimited writer-side content filters), and for reliable
-// endpoints the heartbeat of ISAC_DDS_HEARTBEAT_MS when set (apply_heartbeat).
-eprosima::fastdds::dds::DataWriterQos writer_qos(eprosima::fastdds::dds::Publisher& publisher, Channel channel);
-eprosima::fastdds::dds::DataReaderQos reader_qos(eprosima::fastdds::dds::Subscriber& subscriber, Channel channel);
+// endpoints the heartbeat `heartbeat_ms` when it is not 0 (apply_heartbeat; 0 = the profiles').
+eprosima::fastdds::dds::DataWriterQos writer_qos(eprosima::fastdds::dds::Publisher& publisher, Channel channel,
+                                                 int heartbeat_ms);
+eprosima::fastdds::dds::DataReaderQos reader_qos(eprosima::fastdds::dds::Subscriber& subscriber, Channel channel,
+                                                 int heartbeat_ms);
 
 }  // namespace isac::dds

@@ -1,29 +1,12 @@
 #include "services/dds/security.hpp"
 
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <mutex>
 #include <stdexcept>
 
 namespace isac::dds {
 
 namespace {
-
-std::mutex security_mu;
-std::string security_folder;
-bool security_set = false;
-
-// Throws naming the first identity file of `dir` that cannot be read.
-void check_folder(const std::string& dir) {
-  for (const std::string& name : security_files()) {
-    const std::filesystem::path file = std::filesystem::path(dir) / name;
-    if (!std::ifstream(file)) {
-      throw std::runtime_error("--security " + dir + ": " + file.string() +
-                               " is missing or unreadable (scripts/make-dds-pki writes an identity folder)");
-    }
-  }
-}
 
 // "file:///abs/path" of a file in `dir`.
 std::string file_uri(const std::string& dir, const std::string& name) {
@@ -38,22 +21,22 @@ const std::vector<std::string>& security_files() {
   return kFiles;
 }
 
-void set_security_dir(const std::string& dir) {
-  if (!dir.empty()) check_folder(dir);
-  std::lock_guard<std::mutex> lock(security_mu);
-  security_folder = dir;
-  security_set = !dir.empty();
-}
-
-std::string security_dir() {
-  std::lock_guard<std::mutex> lock(security_mu);
-  if (security_set) return security_folder;
-  const char* env = std::getenv("ISAC_DDS_SECURITY");
-  return env ? std::string(env) : std::string();
+void check_security_dir(const std::string& dir) {
+  for (const std::string& name : security_files()) {
+    const std::filesystem::path file = std::filesystem::path(dir) / name;
+    if (!std::ifstream(file)) {
+      throw std::runtime_error(file.string() +
+                               " is missing or unreadable (scripts/make-dds-pki writes an identity folder)");
+    }
+  }
 }
 
 void apply_security(eprosima::fastdds::dds::DomainParticipantQos& qos, const std::string& dir) {
-  check_folder(dir);
+  try {
+    check_security_dir(dir);
+  } catch (const std::runtime_error& e) {
+    throw std::runtime_error("DDS Security folder " + dir + ": " + e.what());
+  }
   auto& p = qos.properties().properties();
   p.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
   p.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_ca", file_uri(dir, "identity_ca.pem"));

@@ -19,11 +19,11 @@
 #include "services/api/server.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
+#include "services/cli/dds_environment.hpp"
 #include "services/cli/validated_config.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/json.hpp"
 #include "services/dds/participant.hpp"
-#include "services/dds/security.hpp"
 #include "services/dds/stop_signal.hpp"
 #include "services/jobs/job_runner.hpp"
 #include "services/sim/config.hpp"
@@ -88,7 +88,7 @@ isac::api::ApiOptions http_options(const std::string& text) {
 // Everything the command line says: the twin's options and the program's own.
 struct ProgramOptions {
   isac::twin::TwinOptions twin;
-  std::string config_path, http, token_file, data_dir, models_arg, security, web_arg;
+  std::string config_path, http, token_file, data_dir, models_arg, web_arg;
   bool data_given = false, verbose = false;
 };
 
@@ -124,9 +124,12 @@ ProgramOptions parse_options(int argc, char** argv) {
   p.data_given = !data_arg.empty();
   p.data_dir = p.data_given ? data_arg : kDefaultDataDir;
   p.models_arg = args.text_or("--models", "");
-  p.security = args.text_or("--security", "");
+  const std::string security = args.text_or("--security", "");
   p.web_arg = args.text_or("--web", "");
   args.finish();
+  // The deployment's DDS settings (ISAC_DDS_*, ROS_DISCOVERY_SERVER) and DDS Security from the
+  // identity folder (or $ISAC_DDS_SECURITY); a bad value or a missing file is named.
+  o.dds = isac::cli::dds_settings_from_environment(security);
   if (p.http.empty() && (o.start_paused || !p.token_file.empty())) {
     throw isac::cli::UsageError(std::string(o.start_paused ? "--paused" : "--api-token-file") +
                                 ": needs --http (nothing else can start or authorize the twin)");
@@ -288,8 +291,6 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
         isac::dds::StopForwarder<isac::twin::Twin>& forward) {
   ProgramOptions p = parse_options(argc, argv);
   isac::dds::set_log_identity("isac-twin", p.verbose);
-  // DDS Security from the identity folder (or $ISAC_DDS_SECURITY); a missing file is named.
-  if (!p.security.empty()) isac::dds::set_security_dir(p.security);
   const isac::sim::Config config = isac::cli::load_validated_config(p.config_path);
   // With --http the history is the store's (opened before anything plays); without, it is
   // kept in memory for nobody.

@@ -84,6 +84,7 @@ Twin::Impl::Impl(const sim::Model& m, const TwinOptions& o)
   po.statistics = options.statistics;
   po.shared_memory = options.shared_memory;
   if (options.shared_memory) po.shm_segment_bytes = shm_segment_bytes(model);
+  po.settings = options.dds;
   participant = std::make_unique<dds::Participant>(po);
   // First the readers of other twins' claims and scenarios: those of a twin already on the
   // domain (durable) arrive during run()'s discovery window.

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "isac_idl/isac.h"
+#include "services/dds/settings.hpp"
 #include "services/sim/episode_stats.hpp"
 #include "services/sim/world.hpp"
 #include "services/twin/histogram.hpp"
@@ -99,6 +100,9 @@ struct TwinOptions {
   std::string lock_dir;
   // Fast DDS's shared-memory transport beside UDP (dds::ParticipantOptions::shared_memory).
   bool shared_memory = false;
+  // The deployment's DDS settings (transports, heartbeat, discovery servers, security), which
+  // the program's main fills (services/cli/dds_environment); the defaults stay on loopback.
+  dds::DdsSettings dds{};
   // Start paused: the first step waits for a start, resume or step command.
   bool start_paused = false;
   // Keep a copy of every published state for snapshot() (the HTTP API's GET /api/v1/state).

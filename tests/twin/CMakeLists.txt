@@ -2,18 +2,19 @@
 # conversions and answer table (round trips), flat memory over a long run, and the
 # twin and agents as real processes on loopback (equivalence with the in-process runner,
 # faults, bad input, domain isolation), the XML profile as the programs apply it, two twins
-# on one domain, the answer counters, and agents that cannot serve. Each test picks random
-# domain ids.
+# on one domain, the answer counters, agents that cannot serve, and the DDS settings that
+# the programs' mains read from the environment. Each test picks random domain ids.
 add_executable(twin_tests
   validate_test.cpp qos_test.cpp wire_test.cpp twin_process_test.cpp profile_test.cpp
-  two_twins_test.cpp agent_faults_test.cpp answer_claim_test.cpp security_test.cpp)
+  two_twins_test.cpp agent_faults_test.cpp answer_claim_test.cpp security_test.cpp dds_environment_test.cpp)
 target_compile_definitions(twin_tests PRIVATE
   ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
   ISAC_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   ISAC_TWIN_EXE="$<TARGET_FILE:isac-twin>"
   ISAC_AGENT_EXE="$<TARGET_FILE:isac-agent>"
   ISAC_CLI_EXE="$<TARGET_FILE:isac>")
-target_link_libraries(twin_tests PRIVATE isac_twin_core isac_scripted isac_test_support GTest::gtest_main)
+target_link_libraries(twin_tests PRIVATE isac_twin_core isac_scripted isac_dds_environment isac_test_support
+  GTest::gtest_main)
 add_dependencies(twin_tests isac-twin isac-agent isac)
 if(TARGET isac_policy)
   # The learned-policy agent is built: test it over DDS too.

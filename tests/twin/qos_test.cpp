@@ -48,41 +48,35 @@ TEST(QosTest, BuiltinTransportsOrOtherInterfacesAreNotLoopbackOnly) {
   EXPECT_FALSE(is_loopback_only(none, &why));
 }
 
-// ISAC_DDS_TRANSPORT: loopback by default, UDP on every interface or on the given addresses
-// (no shared memory), and a bad value names the variable.
-TEST(QosTest, TransportChoiceFromTheEnvironment) {
+// DdsSettings::transport: loopback by default (nothing changes), UDP on every interface or
+// on the given addresses (no shared memory), applied to a participant QoS; the environment's
+// ISAC_DDS_TRANSPORT is parsed in dds_environment_test.cpp.
+TEST(QosTest, TransportChoiceIsApplied) {
   const auto udp_of = [](const fdds::DomainParticipantQos& qos) {
     EXPECT_FALSE(qos.transport().use_builtin_transports);
     EXPECT_EQ(qos.transport().user_transports.size(), 1u);
     return std::dynamic_pointer_cast<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(
         qos.transport().user_transports.front());
   };
-  ::unsetenv("ISAC_DDS_TRANSPORT");
-  EXPECT_EQ(transport_choice().kind, TransportChoice::Kind::kLoopback);
-  ::setenv("ISAC_DDS_TRANSPORT", "loopback", 1);
-  EXPECT_EQ(transport_choice().kind, TransportChoice::Kind::kLoopback);
-  ::setenv("ISAC_DDS_TRANSPORT", "udp", 1);
   fdds::DomainParticipantQos qos = default_participant_qos("t");
-  apply_transport_choice(qos, transport_choice());
+  apply_transport_choice(qos, TransportChoice{});
+  std::string why;
+  EXPECT_TRUE(is_loopback_only(qos, &why)) << why;
+  apply_transport_choice(qos, TransportChoice{TransportChoice::Kind::kUdp, {}});
   auto udp = udp_of(qos);
   ASSERT_TRUE(udp);
   EXPECT_TRUE(udp->interfaceWhiteList.empty());
-  ::setenv("ISAC_DDS_TRANSPORT", "udp:10.0.0.2,192.168.1.7", 1);
   qos = default_participant_qos("t");
-  apply_transport_choice(qos, transport_choice());
+  apply_transport_choice(qos, TransportChoice{TransportChoice::Kind::kUdp, {"10.0.0.2", "192.168.1.7"}});
   udp = udp_of(qos);
   ASSERT_TRUE(udp);
   EXPECT_EQ(udp->interfaceWhiteList, (std::vector<std::string>{"10.0.0.2", "192.168.1.7"}));
-  for (const char* bad : {"tcp", "udp:", "udp:10.0.0", "udp:10.0.0.256", "udp:a.b.c.d", "udp:10.0.0.1,"}) {
-    ::setenv("ISAC_DDS_TRANSPORT", bad, 1);
-    try {
-      transport_choice();
-      ADD_FAILURE() << bad << ": accepted";
-    } catch (const std::runtime_error& e) {
-      EXPECT_NE(std::string(e.what()).find("ISAC_DDS_TRANSPORT = " + std::string(bad)), std::string::npos) << e.what();
-    }
-  }
-  ::unsetenv("ISAC_DDS_TRANSPORT");
+  // participant_qos applies the settings' choice.
+  DdsSettings settings;
+  settings.transport = TransportChoice{TransportChoice::Kind::kUdp, {"10.0.0.2"}};
+  udp = udp_of(participant_qos("t", false, settings));
+  ASSERT_TRUE(udp);
+  EXPECT_EQ(udp->interfaceWhiteList, (std::vector<std::string>{"10.0.0.2"}));
 }
 
 TEST(QosTest, XmlParticipantProfileIsLoopbackOnlyAndMatchesTheCode) {
@@ -109,7 +103,7 @@ TEST(QosTest, XmlParticipantProfileIsLoopbackOnlyAndMatchesTheCode) {
   EXPECT_EQ(xd.leaseDuration_announcementperiod, cd.leaseDuration_announcementperiod);
   EXPECT_EQ(cd.leaseDuration.seconds, 3);
   // participant_qos() takes the loaded profile.
-  EXPECT_TRUE(is_loopback_only(participant_qos("x", true), &why)) << why;
+  EXPECT_TRUE(is_loopback_only(participant_qos("x", true, DdsSettings{}), &why)) << why;
 }
 
 // The parts of an endpoint QoS that the contract fixes.
@@ -154,24 +148,24 @@ TEST(QosTest, XmlEndpointProfilesMatchTheCodeDefaults) {
   }
 }
 
-// ISAC_DDS_HEARTBEAT_MS: unset, the writers created keep the profiles' 100 ms heartbeat; set,
+// DdsSettings::heartbeat_ms: 0, the writers created keep the profiles' 100 ms heartbeat; set,
 // every reliable writer a Participant creates (twin, agents and monitor all use it) has that
 // period and zero NACK delays, every reliable reader a zero heartbeat response delay, also
-// over a loaded XML profile; best-effort endpoints are untouched; bad values are refused.
-TEST(QosTest, HeartbeatChoiceFromTheEnvironmentIsAppliedToReliableEndpoints) {
+// over a loaded XML profile; best-effort endpoints are untouched; out-of-range values are
+// refused naming the field (the environment's ISAC_DDS_HEARTBEAT_MS: dds_environment_test.cpp).
+TEST(QosTest, HeartbeatSettingIsAppliedToReliableEndpoints) {
   load_profiles();
   const auto ms = [](const eprosima::fastrtps::Duration_t& d) { return d.seconds * 1000.0 + d.nanosec / 1e6; };
-  ::unsetenv("ISAC_DDS_HEARTBEAT_MS");
-  EXPECT_EQ(heartbeat_choice_ms(), 0);
-  Participant p(ParticipantOptions{isac::twin::testing::random_domain(), "isac-heartbeat-test", false});
   for (const int period_ms : {0, 10, 2500}) {
-    if (period_ms > 0) ::setenv("ISAC_DDS_HEARTBEAT_MS", std::to_string(period_ms).c_str(), 1);
+    ParticipantOptions options{isac::twin::testing::random_domain(), "isac-heartbeat-test", false};
+    options.settings.heartbeat_ms = period_ms;
+    Participant p(options);
     for (const Channel c : {Channel::kObservation, Channel::kAction, Channel::kState}) {
-      fdds::DataWriter* w = p.writer(c, nullptr, {uav_partition(period_ms)});
-      fdds::DataReader* r = p.reader(c, nullptr, {uav_partition(period_ms)});
+      fdds::DataWriter* w = p.writer(c, nullptr);
+      fdds::DataReader* r = p.reader(c, nullptr);
       const fdds::DataWriterQos wq = w->get_qos();
       const fdds::DataReaderQos rq = r->get_qos();
-      const std::string what = std::string(topic_name(c)) + " with ISAC_DDS_HEARTBEAT_MS " + std::to_string(period_ms);
+      const std::string what = std::string(topic_name(c)) + " with heartbeat_ms " + std::to_string(period_ms);
       if (!channel_spec(c).reliable) {
         EXPECT_EQ(wq.reliability().kind, fdds::BEST_EFFORT_RELIABILITY_QOS) << what;
         EXPECT_EQ(wq.reliable_writer_qos().times, default_writer_qos(c).reliable_writer_qos().times) << what;
@@ -185,34 +179,32 @@ TEST(QosTest, HeartbeatChoiceFromTheEnvironmentIsAppliedToReliableEndpoints) {
       EXPECT_DOUBLE_EQ(ms(rq.reliable_reader_qos().times.heartbeatResponseDelay), 0.0) << what;
     }
   }
-  for (const char* bad : {"0", "10001", "-5", "10ms", "1e3", " 10", "999999999999"}) {
-    ::setenv("ISAC_DDS_HEARTBEAT_MS", bad, 1);
+  for (const int bad : {-5, 10001}) {
+    DdsSettings settings;
+    settings.heartbeat_ms = bad;
     try {
-      heartbeat_choice_ms();
+      participant_qos("t", false, settings);
       ADD_FAILURE() << bad << ": accepted";
     } catch (const std::runtime_error& e) {
-      EXPECT_NE(std::string(e.what()).find("ISAC_DDS_HEARTBEAT_MS = " + std::string(bad) + ": expected"),
-                std::string::npos)
+      EXPECT_NE(std::string(e.what()).find("heartbeat_ms = " + std::to_string(bad) + ": expected"), std::string::npos)
           << e.what();
       EXPECT_NE(std::string(e.what()).find("[1, 10000]"), std::string::npos) << e.what();
     }
-    EXPECT_THROW(participant_qos("t", false), std::runtime_error) << bad;
   }
-  ::unsetenv("ISAC_DDS_HEARTBEAT_MS");
 }
 
-// ROS_DISCOVERY_SERVER: unset, simple discovery; set, the participant QoS is a discovery
-// CLIENT of the listed servers (the i-th entry with server id i's GUID prefix); a value that
-// does not parse is refused naming the variable.
-TEST(QosTest, DiscoveryServerFromTheEnvironmentMakesAClient) {
+// DdsSettings::discovery_servers: empty, simple discovery; set, the participant QoS is a
+// discovery CLIENT of the listed servers (the i-th entry with server id i's GUID prefix); a
+// list that does not parse is refused naming the value (the environment's
+// ROS_DISCOVERY_SERVER: dds_environment_test.cpp).
+TEST(QosTest, DiscoveryServersSettingMakesAClient) {
   using eprosima::fastrtps::rtps::DiscoveryProtocol;
-  ::unsetenv("ROS_DISCOVERY_SERVER");
   fdds::DomainParticipantQos qos = default_participant_qos("t");
-  apply_discovery_server(qos);
+  apply_discovery_server(qos, "");
   EXPECT_EQ(qos.wire_protocol().builtin.discovery_config.discoveryProtocol, DiscoveryProtocol::SIMPLE);
-  ::setenv("ROS_DISCOVERY_SERVER", "10.0.0.1:11811;10.0.0.2:11900", 1);
-  qos = default_participant_qos("t");
-  apply_discovery_server(qos);
+  DdsSettings settings;
+  settings.discovery_servers = "10.0.0.1:11811;10.0.0.2:11900";
+  qos = participant_qos("t", false, settings);
   const auto& discovery = qos.wire_protocol().builtin.discovery_config;
   EXPECT_EQ(discovery.discoveryProtocol, DiscoveryProtocol::CLIENT);
   ASSERT_EQ(discovery.m_DiscoveryServers.size(), 2u);
@@ -222,16 +214,16 @@ TEST(QosTest, DiscoveryServerFromTheEnvironmentMakesAClient) {
   eprosima::fastrtps::rtps::GuidPrefix_t server0;
   ASSERT_TRUE(eprosima::fastrtps::rtps::get_server_client_default_guidPrefix(0, server0));
   EXPECT_EQ(first.guidPrefix, server0);
-  ::setenv("ROS_DISCOVERY_SERVER", "not an address:port", 1);
   qos = default_participant_qos("t");
   try {
-    apply_discovery_server(qos);
-    ADD_FAILURE() << "a bad ROS_DISCOVERY_SERVER was accepted";
+    apply_discovery_server(qos, "not an address:port");
+    ADD_FAILURE() << "a bad server list was accepted";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("ROS_DISCOVERY_SERVER = not an address:port: expected"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("discovery servers = not an address:port: expected ADDRESS:PORT"),
+              std::string::npos)
         << e.what();
   }
-  ::unsetenv("ROS_DISCOVERY_SERVER");
+  EXPECT_THROW(discovery_server_list(""), std::invalid_argument);
 }
 
 TEST(QosTest, TheStateIsBestEffortAndObservationsReliableKeepLastOne) {

@@ -1,12 +1,15 @@
 // DDS Security end to end with the PKI of scripts/make-dds-pki: a twin and an agent with valid
-// identities fly and their episodes equal the in-process runner's; an agent without an
+// identities (from --security, or ISAC_DDS_SECURITY, which the flag overrides) fly and their
+// episodes equal the in-process runner's; an agent without an
 // identity, and one whose identity comes from another CA, exchange nothing with a secured
 // twin (it counts no answer from them, they answer no step); an agent with the read-only
 // `viewer` identity cannot create its writers (exit 1 naming the topic), while a monitor with
 // it reads isac/state. No wall-clock time is asserted.
 #include <algorithm>
 #include <chrono>
+#include <memory>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -28,14 +31,23 @@ std::string make_pki(const std::string& stem) {
   return dir;
 }
 
+// The agent takes its identity from ISAC_DDS_SECURITY (its main reads it); the twin's
+// --security flag wins over a variable naming a folder that does not exist.
 TEST(SecurityTest, TwinAndAgentWithValidIdentitiesFlyAsInProcess) {
   const std::string pki = make_pki("pki");
   const std::string config = testing::write_config({{"episode", {{"max_steps", 20}}}});
   const std::string domain = std::to_string(testing::random_domain());
-  auto agent = start_agent(
-      {"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain, "--once", "--security", pki + "/agent"});
-  auto twin = start_twin({"--config", config, "--domain", domain, "--episodes", "2", "--seed", "4", "--security",
-                          pki + "/twin", "--deadline-ms", "10000", "--join-timeout-ms", "60000"});
+  auto agent = std::make_unique<Process>(
+      "/usr/bin/env",
+      std::vector<std::string>{"ISAC_DDS_SECURITY=" + pki + "/agent", ISAC_AGENT_EXE, "--policy", "greedy", "--uav",
+                               "0,1,2,3,4", "--domain", domain, "--once"},
+      "agent");
+  auto twin = std::make_unique<Process>(
+      "/usr/bin/env",
+      std::vector<std::string>{"ISAC_DDS_SECURITY=" + pki + "/no-such-identity", ISAC_TWIN_EXE, "--config", config,
+                               "--domain", domain, "--episodes", "2", "--seed", "4", "--security", pki + "/twin",
+                               "--deadline-ms", "10000", "--join-timeout-ms", "60000"},
+      "twin");
   ASSERT_EQ(twin->wait(120s), 0) << twin->err();
   EXPECT_EQ(agent->wait(30s), 0) << agent->err();
   EXPECT_EQ(testing::twin_summary(twin->out()), testing::in_process(config, "greedy", 2, 4));

@@ -16,10 +16,10 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
 #include "services/cli/args.hpp"
+#include "services/cli/dds_environment.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/json.hpp"
 #include "services/dds/participant.hpp"
-#include "services/dds/security.hpp"
 #include "services/dds/stop_signal.hpp"
 #include "tools/isac/commands.hpp"
 
@@ -166,8 +166,9 @@ int run_monitor(int argc, char** argv, int first) {
   const std::string security = args.text_or("--security", "");
   args.finish();
   dds::set_log_identity("isac monitor", verbose);
-  // DDS Security from the identity folder (or $ISAC_DDS_SECURITY); a missing file is named.
-  if (!security.empty()) dds::set_security_dir(security);
+  // The deployment's DDS settings (ISAC_DDS_*, ROS_DISCOVERY_SERVER) and DDS Security from the
+  // identity folder (or $ISAC_DDS_SECURITY); a bad value or a missing file is named.
+  po.settings = dds_settings_from_environment(security);
   Printer printer(uav, field, count);
   dds::DdsHealth health;
   dds::CountingReaderListener state_listener(health, "isac/state reader",
