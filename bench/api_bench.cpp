@@ -58,13 +58,13 @@
 
 namespace {
 
-using nlohmann::json;
 using isac::bench::cpu_ms;
 using isac::bench::parse_wrk;
 using isac::bench::proc_cpu_ms;
 using isac::bench::read_file;
 using isac::bench::StreamLoad;
 using isac::bench::WrkResult;
+using nlohmann::json;
 
 // What handing one state to an EventHub costs the twin's loop (us per publish_lazy, mean
 // over `publishes`), with `readers` threads reading the hub meanwhile.
@@ -247,8 +247,8 @@ std::vector<Phase> make_phases(const Settings& s) {
   if (s.stream_phases) {
     phases.push_back({std::to_string(s.streams) + " streams", "", s.streams});
     phases.push_back({"unloaded", "", 0});
-    phases.push_back({"wrk " + s.paths.front() + " + " + std::to_string(s.streams) + " streams", s.paths.front(),
-                      s.streams});
+    phases.push_back(
+        {"wrk " + s.paths.front() + " + " + std::to_string(s.streams) + " streams", s.paths.front(), s.streams});
     phases.push_back({"unloaded", "", 0});
   }
   return phases;
@@ -322,8 +322,8 @@ json serialize_row(const isac::twin::Twin& twin, const Settings& s) {
     const auto us = [](auto d) { return std::chrono::duration<double, std::micro>(d).count() / kRepeats; };
     row = {{"state_bytes", bytes}, {"tree_dump_us", us(t1 - t0)}, {"state_json_text_us", us(t2 - t1)}};
     if (!s.as_json) {
-      std::printf("state JSON: %zu bytes; dds::to_json + dump %.1f us, state_json_text %.1f us\n\n", bytes,
-                  us(t1 - t0), us(t2 - t1));
+      std::printf("state JSON: %zu bytes; dds::to_json + dump %.1f us, state_json_text %.1f us\n\n", bytes, us(t1 - t0),
+                  us(t2 - t1));
     }
   }
   row["hub_publish_us"] = hub_publish_us(0, 2000);
@@ -353,11 +353,11 @@ const char* const kUsage =
 
 // The settings from the command line; throws UsageError.
 Settings parse_settings(int argc, char** argv) {
-  isac::cli::Args args(argc, argv, 1,
-                       {"--config", "--agents", "--phase-s", "--streams", "--wrk-threads", "--wrk-connections", "--wrk",
-                        "--paths", "--policy", "--stream-min-interval-ms", "--wrk-nice", "--api-threads", "--api-nice",
-                        "--api-policy"},
-                       {"--json", "--stream-phases"});
+  isac::cli::Args args(
+      argc, argv, 1,
+      {"--config", "--agents", "--phase-s", "--streams", "--wrk-threads", "--wrk-connections", "--wrk", "--paths",
+       "--policy", "--stream-min-interval-ms", "--wrk-nice", "--api-threads", "--api-nice", "--api-policy"},
+      {"--json", "--stream-phases"});
   Settings s;
   s.config_path = args.text_or("--config", isac::cli::default_config_path());
   s.agents = static_cast<int>(args.integer_or("--agents", 5, 1, 100));
@@ -480,9 +480,8 @@ int main(int argc, char** argv) {
     o.on_state = [&api, &cost](const std::shared_ptr<const isac::msg::ScenarioState>& st) {
       const auto t0 = std::chrono::steady_clock::now();
       api.publish_state(st);
-      cost.ns += static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                           std::chrono::steady_clock::now() - t0)
-                                           .count());
+      cost.ns += static_cast<uint64_t>(
+          std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count());
       ++cost.calls;
     };
     isac::twin::Twin twin(model, o);

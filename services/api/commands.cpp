@@ -1,12 +1,11 @@
 // The control commands and token file of the API: mode and command names, the parsing of a
 // POST /api/v1/control body, and the bearer token read from --api-token-file (server.hpp).
-#include "services/api/server.hpp"
-
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
 #include "services/api/http_util.hpp"
+#include "services/api/server.hpp"
 #include "services/sim/config.hpp"
 
 namespace isac::api {

@@ -25,8 +25,7 @@ uint64_t unsigned_field_text(const std::string& text, const std::string& name, u
 
 void answer_problem(httplib::Response& res, const Problem& problem) {
   res.status = problem.status;
-  res.set_content(to_json(problem).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
-                  kProblemContentType);
+  res.set_content(to_json(problem).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace), kProblemContentType);
 }
 
 void answer_json(httplib::Response& res, const nlohmann::json& body, int status) {
@@ -81,6 +80,5 @@ void only_keys(const nlohmann::json& body, const std::vector<std::string>& known
     throw sim::ConfigError(prefix + key + ": unknown key (expected one of " + list + ")");
   }
 }
-
 
 }  // namespace isac::api

@@ -22,8 +22,7 @@ namespace isac::api {
 // "invalid path parameter") rather than "invalid request body".
 class ParameterError : public sim::ConfigError {
  public:
-  ParameterError(const std::string& message, std::string title)
-      : sim::ConfigError(message), title_(std::move(title)) {}
+  ParameterError(const std::string& message, std::string title) : sim::ConfigError(message), title_(std::move(title)) {}
   // The problem's title.
   const std::string& title() const { return title_; }
 

@@ -38,6 +38,7 @@ std::string metrics_text(const TwinMetrics& metrics, const RequestCounts& reques
 std::string metrics_json_text(const TwinMetricsText& twin, const RequestCounts& requests,
                               const JobMetrics* jobs = nullptr);
 // The same as a JSON tree.
-nlohmann::json metrics_json(const TwinMetrics& metrics, const RequestCounts& requests, const JobMetrics* jobs = nullptr);
+nlohmann::json metrics_json(const TwinMetrics& metrics, const RequestCounts& requests,
+                            const JobMetrics* jobs = nullptr);
 
 }  // namespace isac::api

@@ -1,11 +1,12 @@
 #include "services/api/request_checks.hpp"
 
+#include <ifaddrs.h>
+
 #include <algorithm>
 #include <cctype>
 #include <map>
 
 #include <arpa/inet.h>
-#include <ifaddrs.h>
 #include <netinet/in.h>
 
 namespace isac::api {
@@ -138,7 +139,8 @@ std::optional<Problem> bad_query(const httplib::Request& req, const std::vector<
   const std::string title = "invalid query parameter";
   std::map<std::string, int> seen;
   for (const auto& [name, value] : req.params) {
-    if (const auto what = bad_bytes(name)) return Problem{400, title, "a query parameter's name holds " + *what, "", ""};
+    if (const auto what = bad_bytes(name))
+      return Problem{400, title, "a query parameter's name holds " + *what, "", ""};
     if (const auto what = bad_bytes(value)) {
       return Problem{400, title, name + ": the value holds " + *what, name, ""};
     }
@@ -171,10 +173,10 @@ std::optional<Problem> refused_origin(const httplib::Request& req, const Request
   std::string origin = lower(req.get_header_value("Origin"));
   if (has_host && origin == "http://" + lower(host)) return std::nullopt;
   if (holds(gate.origins, origin)) return std::nullopt;
-  return Problem{403, "origin not allowed",
-                 "Origin " + origin.substr(0, 100) +
-                     " is neither this twin's own origin nor one given with --allow-origin",
-                 "", ""};
+  return Problem{
+      403, "origin not allowed",
+      "Origin " + origin.substr(0, 100) + " is neither this twin's own origin nor one given with --allow-origin", "",
+      ""};
 }
 
 bool allowed_cross_origin(const httplib::Request& req, const RequestGate& gate) {

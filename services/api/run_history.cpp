@@ -78,12 +78,16 @@ nlohmann::json to_json(const RunRecord& r) {
           {"config", r.config},
           {"started_at", r.started_at},
           {"ended_at", r.ended_at.empty() ? nlohmann::json(nullptr) : nlohmann::json(r.ended_at)},
-          {"status", r.ended_at.empty() ? "running" : r.aborted ? "aborted" : "ended"},
+          {"status", r.ended_at.empty() ? "running"
+                     : r.aborted        ? "aborted"
+                                        : "ended"},
           {"episodes", r.episodes}};
 }
 
 nlohmann::json to_json(const StoreHealth& h) {
-  return {{"status", h.disk_full ? "disk full" : h.queued_writes > 0 ? "retrying" : "ok"},
+  return {{"status", h.disk_full           ? "disk full"
+                     : h.queued_writes > 0 ? "retrying"
+                                           : "ok"},
           {"failed_writes", h.failed_writes},
           {"queued_writes", h.queued_writes},
           {"dropped_writes", h.dropped_writes},

@@ -1,13 +1,14 @@
 #include "services/api/worker_pool.hpp"
 
 #include <sched.h>
-#include <sys/resource.h>
-#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
+
+#include <sys/resource.h>
+#include <sys/syscall.h>
 
 namespace isac::api {
 

@@ -7,6 +7,8 @@
 // product; the API is best-effort (docs/api.md has the measurements).
 #pragma once
 
+#include <httplib.h>
+
 #include <atomic>
 #include <condition_variable>
 #include <cstddef>
@@ -16,8 +18,6 @@
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <httplib.h>
 
 namespace isac::api {
 

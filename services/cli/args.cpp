@@ -78,7 +78,8 @@ long Args::integer_or(const std::string& flag, long fallback, long min, long max
 
 std::vector<std::string> Args::texts(const std::string& flag) {
   check_declared(flag, false);
-  if (!repeatable_.count(flag)) throw std::logic_error("Args: " + flag + " asked for as repeatable but not declared so");
+  if (!repeatable_.count(flag))
+    throw std::logic_error("Args: " + flag + " asked for as repeatable but not declared so");
   return repeated_.count(flag) ? repeated_.at(flag) : std::vector<std::string>{};
 }
 

@@ -67,7 +67,8 @@ std::string resolve_checkpoint_reference(const std::string& reference, const std
                            ")");
   }
   std::error_code ec;
-  if (!fs::is_regular_file(real, ec)) throw sim::ConfigError(quoted + expected + " (no such file: " + real.string() + ")");
+  if (!fs::is_regular_file(real, ec))
+    throw sim::ConfigError(quoted + expected + " (no such file: " + real.string() + ")");
   return real.string();
 }
 

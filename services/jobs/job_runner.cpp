@@ -52,8 +52,8 @@ auto store_write(Write&& write) {
 
 // Why a job was refused with `queued` of its kind waiting.
 std::string queue_full_message(const std::string& kind, int64_t queued) {
-  return std::to_string(queued) + " " + kind + " are queued, the limit (isac-twin --max-queued-jobs): wait for one to " +
-         "start or cancel one";
+  return std::to_string(queued) + " " + kind +
+         " are queued, the limit (isac-twin --max-queued-jobs): wait for one to " + "start or cancel one";
 }
 
 // A double of a log line's field (0 when missing or not a number).

@@ -74,9 +74,9 @@ uint64_t u64_from_text(const std::string& text, const std::string& name) {
 }
 
 void to_json(json& j, const Run& r) {
-  j = json{{"id", u64_text(r.id)},  {"seed", u64_text(r.seed)},   {"label", r.label},
-           {"config", r.config},    {"started_at", r.started_at}, {"ended_at", optional_json(r.ended_at)},
-           {"episodes", r.episodes},  {"aborted", r.aborted}};
+  j = json{{"id", u64_text(r.id)},   {"seed", u64_text(r.seed)},   {"label", r.label},
+           {"config", r.config},     {"started_at", r.started_at}, {"ended_at", optional_json(r.ended_at)},
+           {"episodes", r.episodes}, {"aborted", r.aborted}};
 }
 
 void from_json(const json& j, Run& r) {

@@ -10,9 +10,8 @@
 #include <system_error>
 #include <utility>
 
-#include <sqlite3.h>
-
 #include <nlohmann/json.hpp>
+#include <sqlite3.h>
 
 #include "services/sim/json_reader.hpp"
 #include "services/store/store.hpp"

@@ -171,7 +171,6 @@ void migrate(sqlite3* db, const std::string& file) {
   tx.commit();
 }
 
-
 // The columns every run read selects, in Run's order (with the episode count last).
 constexpr const char* kRunColumns =
     "r.id, r.seed, r.label, r.config, r.started_at, r.ended_at, "
@@ -217,7 +216,6 @@ Episode read_episode(const Statement& s) {
   e.finished_at = s.text(15);
   return e;
 }
-
 
 }  // namespace
 

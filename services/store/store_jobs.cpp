@@ -1,10 +1,9 @@
 // The store's training jobs (with their curves) and evaluations: create, state changes
 // checked against the allowed transitions, reads. Each mutating call is one transaction.
-#include "services/store/store.hpp"
-
 #include <stdexcept>
 
 #include "services/store/sql.hpp"
+#include "services/store/store.hpp"
 
 namespace isac::store {
 

@@ -22,17 +22,18 @@ double twin_run_bytes(const sim::Model& model) {
 
 void check_twin_run_fits(const sim::Model& model) {
   if (state_bytes(model) > kMaxStateBytes) {
-    throw api::ScenarioTooLarge("targets.count = " + std::to_string(model.num_targets) + ": every state would be about " +
-                                sim::format_bytes(state_bytes(model)) + ", over the " +
-                                sim::format_bytes(kMaxStateBytes) + " one answer or stream event may carry");
+    throw api::ScenarioTooLarge("targets.count = " + std::to_string(model.num_targets) +
+                                ": every state would be about " + sim::format_bytes(state_bytes(model)) +
+                                ", over the " + sim::format_bytes(kMaxStateBytes) +
+                                " one answer or stream event may carry");
   }
   const double need = twin_run_bytes(model);
   const sim::MemoryLimit limit = sim::memory_limit();
   if (need <= limit.bytes) return;
   throw api::ScenarioTooLarge("uav.count = " + std::to_string(model.num_uavs) + ": a twin run needs about " +
-                    sim::format_bytes(need) + " (DDS endpoints, samples and histories of " +
-                    std::to_string(model.num_uavs) + " UAVs, and the world's arrays); this process may use " +
-                    sim::format_bytes(limit.bytes) + " (" + limit.source + ")");
+                              sim::format_bytes(need) + " (DDS endpoints, samples and histories of " +
+                              std::to_string(model.num_uavs) + " UAVs, and the world's arrays); this process may use " +
+                              sim::format_bytes(limit.bytes) + " (" + limit.source + ")");
 }
 
 }  // namespace isac::twin

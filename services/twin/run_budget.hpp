@@ -26,9 +26,9 @@ inline constexpr double kMaxStateBytes = 16.0 * 1024 * 1024;
 double state_bytes(const sim::Model& model);
 
 // Throws api::ScenarioTooLarge naming targets.count when state_bytes(model) exceeds
-// kMaxStateBytes (q = 10^6 made every state 179 MB), else when twin_run_bytes(model) exceeds sim::memory_limit(): "uav.count = 1000:
-// a twin run needs about 4.3 GiB (DDS endpoints, samples and histories of 1000 UAVs, and the
-// world's arrays); this process may use 2.0 GiB (RLIMIT_AS)".
+// kMaxStateBytes (q = 10^6 made every state 179 MB), else when twin_run_bytes(model) exceeds sim::memory_limit():
+// "uav.count = 1000: a twin run needs about 4.3 GiB (DDS endpoints, samples and histories of 1000 UAVs, and the world's
+// arrays); this process may use 2.0 GiB (RLIMIT_AS)".
 void check_twin_run_fits(const sim::Model& model);
 
 }  // namespace isac::twin

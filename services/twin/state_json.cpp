@@ -95,8 +95,9 @@ const std::vector<const isac::dds::TwinCounterField*>& sorted_counter_fields() {
 
 std::string state_json_text(const isac::msg::ScenarioState& s) {
   std::string out;
-  out.reserve(256 + 130 * s.targets().size() + (220 + 60 * (s.uavs().empty() ? 0 : s.uavs()[0].sensed().size())) * s.uavs().size() + 70 * s.links().size() +
-              60 * s.base_stations().size());
+  out.reserve(256 + 130 * s.targets().size() +
+              (220 + 60 * (s.uavs().empty() ? 0 : s.uavs()[0].sensed().size())) * s.uavs().size() +
+              70 * s.links().size() + 60 * s.base_stations().size());
   Writer w(out);
   // Keys in sorted order, as nlohmann's objects (std::map) keep them.
   w.raw('{').key("base_stations");

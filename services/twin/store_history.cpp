@@ -1,10 +1,11 @@
 #include "services/twin/store_history.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
 
-#include <fcntl.h>
 #include <sys/file.h>
-#include <unistd.h>
 
 #include "services/sim/world.hpp"
 

@@ -199,8 +199,7 @@ void TwinApi::add_step_row(LoopMetrics& loop, const isac::msg::ScenarioState& st
                                 ? static_cast<double>(sm.decoded()) / static_cast<double>(sm.transmitted())
                                 : std::numeric_limits<double>::quiet_NaN());
   rows.reward.push_back(sm.reward());
-  if (state.done() || rows_each_step_ ||
-      std::chrono::steady_clock::now() - loop.rows_sent_at >= kStepsEventInterval) {
+  if (state.done() || rows_each_step_ || std::chrono::steady_clock::now() - loop.rows_sent_at >= kStepsEventInterval) {
     flush_step_rows(loop);
   }
 }

@@ -1,9 +1,9 @@
 // EventHub on its own: ids increase over every type and a read returns events in id order; a
 // slow reader gets the newest state only; a new reader gets the newest state at once but no
-// older ring events (unless a replay mark is set: then the ring from the mark); an overtaken reader is told how many ring events it lost; Last-Event-ID
-// resumes; a lazily published state is made once for many readers (and never by publish);
-// publishing never waits on a reader; close wakes waiting readers. No wall-clock asserts: a
-// wait that is not woken hangs until the test's timeout, which fails it.
+// older ring events (unless a replay mark is set: then the ring from the mark); an overtaken reader is told how many
+// ring events it lost; Last-Event-ID resumes; a lazily published state is made once for many readers (and never by
+// publish); publishing never waits on a reader; close wakes waiting readers. No wall-clock asserts: a wait that is not
+// woken hangs until the test's timeout, which fails it.
 #include "services/api/event_hub.hpp"
 
 #include <atomic>

@@ -4,6 +4,8 @@
 // error), bodies that are not application/json (415), a foreign Host (421) or Origin (403), the
 // CORS headers of an allowed origin, the bearer scheme in any case. After each refusal the fake
 // twin holds no command and the server still answers.
+#include "services/api/request_checks.hpp"
+
 #include <httplib.h>
 
 #include <filesystem>
@@ -12,7 +14,6 @@
 #include <gtest/gtest.h>
 
 #include "services/api/policy_control.hpp"
-#include "services/api/request_checks.hpp"
 #include "services/api/server.hpp"
 #include "services/sim/json_reader.hpp"
 
@@ -229,7 +230,8 @@ TEST_F(RequestChecksTest, ForeignHostIs421AndForeignOriginIs403OnEveryRoute) {
   expect_untouched();
   // The twin's own names and origin.
   const std::string port = std::to_string(server->port());
-  for (const std::string& host : {"127.0.0.1:" + port, "localhost:" + port, std::string("LOCALHOST"), "[::1]:" + port}) {
+  for (const std::string& host :
+       {"127.0.0.1:" + port, "localhost:" + port, std::string("LOCALHOST"), "[::1]:" + port}) {
     auto r = client->Get("/api/v1/status", {{"Host", host}});
     ASSERT_TRUE(r);
     EXPECT_EQ(r->status, 200) << host;

@@ -7,17 +7,16 @@
 // issue's target is 100 ms; the test checks answers, not times: bench and docs/api.md carry
 // the numbers).
 #include <httplib.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstring>
 
 #include <arpa/inet.h>
+#include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
-#include <unistd.h>
-
-#include <gtest/gtest.h>
 
 #include "services/api/server.hpp"
 #include "tests/support/eventually.hpp"
@@ -194,8 +193,8 @@ namespace {
 // none at all) are served: the Host check lets them through.
 TEST_F(SlowConnectionsTest, ContainerProbesWithAndWithoutHostAreServed) {
   start({});
-  for (const std::string& probe : {std::string("GET /livez HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n"),
-                                   std::string("GET /livez HTTP/1.0\r\n\r\n")}) {
+  for (const std::string& probe :
+       {std::string("GET /livez HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n"), std::string("GET /livez HTTP/1.0\r\n\r\n")}) {
     const int fd = connect_and_send(server->port(), probe);
     ASSERT_GE(fd, 0);
     held.push_back(fd);

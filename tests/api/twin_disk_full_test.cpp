@@ -6,7 +6,6 @@
 // paused, the store holds every episode the twin finished, and every episode listed before the
 // disk filled. No wall-clock time is asserted: waits only bound a hang.
 #include <httplib.h>
-#include <sys/mount.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -14,6 +13,7 @@
 #include <fstream>
 
 #include <gtest/gtest.h>
+#include <sys/mount.h>
 
 #include "tests/api/twin_http_util.hpp"
 
@@ -60,9 +60,9 @@ TEST(TwinDiskFullTest, TheTwinStepsAndServesOnAFullDiskAndWritesTheEpisodesOnceS
   const std::string domain = std::to_string(isac::twin::testing::random_domain());
   const std::string config = isac::twin::testing::write_config({{"episode", {{"max_steps", 5}}}});
   auto agent = isac::twin::testing::start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain});
-  auto twin = isac::twin::testing::start_twin({"--config", config, "--domain", domain, "--http", "127.0.0.1:0",
-                                               "--deadline-ms", "10000", "--join-timeout-ms", "60000", "--data",
-                                               disk.dir() + "/data"});
+  auto twin =
+      isac::twin::testing::start_twin({"--config", config, "--domain", domain, "--http", "127.0.0.1:0", "--deadline-ms",
+                                       "10000", "--join-timeout-ms", "60000", "--data", disk.dir() + "/data"});
   const int port = isac::twin::testing::wait_for_http_port(*twin);
   ASSERT_GT(port, 0) << twin->err();
   httplib::Client client("127.0.0.1", port);
@@ -77,7 +77,8 @@ TEST(TwinDiskFullTest, TheTwinStepsAndServesOnAFullDiskAndWritesTheEpisodesOnceS
         return m.is_object() && m["store"]["status"] == "disk full";
       },
       120s))
-      << m.dump().substr(0, 2000) << "\n" << twin->err().substr(0, 2000);
+      << m.dump().substr(0, 2000) << "\n"
+      << twin->err().substr(0, 2000);
   EXPECT_GT(m["store"]["failed_writes"].get<int64_t>(), 0);
   // Still stepping and serving.
   const int64_t steps = m["steps"];
@@ -117,7 +118,8 @@ TEST(TwinDiskFullTest, TheTwinStepsAndServesOnAFullDiskAndWritesTheEpisodesOnceS
   EXPECT_EQ(m["store"]["dropped_writes"], 0);
   for (const json& e : before) {
     bool found = false;
-    for (const json& got : after["episodes"]) found = found || (got["run_id"] == e["run_id"] && got["episode"] == e["episode"]);
+    for (const json& got : after["episodes"])
+      found = found || (got["run_id"] == e["run_id"] && got["episode"] == e["episode"]);
     EXPECT_TRUE(found) << e.dump();
   }
   auto stop = client.Post("/api/v1/control", R"({"command": "stop"})", "application/json");

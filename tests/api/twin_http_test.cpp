@@ -176,7 +176,8 @@ TEST(TwinHttpTest, KilledTwinKeepsAcknowledgedEpisodesAndScenarioInItsStore) {
       EXPECT_EQ(got["status"], "aborted") << got.dump();
       std::string last_episode_at;
       for (const json& e : found) {
-        if (e["run_id"] == want["run_id"]) last_episode_at = std::max(last_episode_at, e["finished_at"].get<std::string>());
+        if (e["run_id"] == want["run_id"])
+          last_episode_at = std::max(last_episode_at, e["finished_at"].get<std::string>());
       }
       EXPECT_EQ(got["ended_at"], last_episode_at.empty() ? got["started_at"] : json(last_episode_at)) << got.dump();
     }

@@ -42,26 +42,31 @@ std::vector<Probe> probes() {
     const std::string kind = deep == &deep_arrays ? " (arrays)" : " (objects)";
     list.push_back({"control body" + kind, "POST", "/api/v1/control", *deep, j, {}, 400});
     list.push_back({"scenario PUT" + kind, "PUT", "/api/v1/scenario", *deep, j, {}, 400});
-    list.push_back({"training config" + kind, "POST", "/api/v1/training", "{\"epochs\":1,\"config\":" + *deep + "}",
-                    j, {}, 400});
-    list.push_back({"policy checkpoint" + kind, "POST", "/api/v1/policy", "{\"checkpoint\":" + *deep + "}", j, {},
-                    400});
+    list.push_back(
+        {"training config" + kind, "POST", "/api/v1/training", "{\"epochs\":1,\"config\":" + *deep + "}", j, {}, 400});
+    list.push_back(
+        {"policy checkpoint" + kind, "POST", "/api/v1/policy", "{\"checkpoint\":" + *deep + "}", j, {}, 400});
     list.push_back({"evaluation" + kind, "POST", "/api/v1/evaluations", "{\"policy\":" + *deep + "}", j, {}, 400});
   }
   list.push_back({"invalid UTF-8 body", "POST", "/api/v1/control", "{\"command\":\"\xC3\x28\"}", j, {}, 400});
   list.push_back({"invalid UTF-8 header", "GET", "/api/v1/status", "", "", {{"X-Probe", "\xC3\x28"}}, 400});
   list.push_back({"invalid UTF-8 query", "GET", "/api/v1/episodes?format=%C3%28", "", "", {}, 400});
   list.push_back({"invalid UTF-8 path", "GET", "/api/v1/%C3%28", "", "", {}, 400});
-  list.push_back({"NUL in a policy id", "POST", "/api/v1/policy", R"({"checkpoint":"models/paper.pt\u0000.txt"})", j,
-                  {}, 400});
+  list.push_back(
+      {"NUL in a policy id", "POST", "/api/v1/policy", R"({"checkpoint":"models/paper.pt\u0000.txt"})", j, {}, 400});
   list.push_back({"NUL in a static path", "GET", "/index.html%00.txt", "", "", {}, 400});
   list.push_back({"duplicate query parameter", "GET", "/api/v1/episodes?limit=1&limit=2", "", "", {}, 400});
   list.push_back({"foreign Host", "GET", "/api/v1/status", "", "", {{"Host", "evil.example"}}, 421});
-  list.push_back({"foreign Origin", "POST", "/api/v1/control", R"({"command":"pause"})", j,
-                  {{"Origin", "http://evil.example"}}, 403});
+  list.push_back({"foreign Origin",
+                  "POST",
+                  "/api/v1/control",
+                  R"({"command":"pause"})",
+                  j,
+                  {{"Origin", "http://evil.example"}},
+                  403});
   list.push_back({"text/plain body", "POST", "/api/v1/control", R"({"command":"pause"})", "text/plain", {}, 415});
-  list.push_back({"form body", "POST", "/api/v1/control", "command=pause", "application/x-www-form-urlencoded", {},
-                  415});
+  list.push_back(
+      {"form body", "POST", "/api/v1/control", "command=pause", "application/x-www-form-urlencoded", {}, 415});
   return list;
 }
 
@@ -74,10 +79,9 @@ int64_t steps_of(httplib::Client& client) {
 TEST(TwinProbeTest, NoHostileRequestStopsTheLoopOrTheApi) {
   const std::string domain = std::to_string(isac::twin::testing::random_domain());
   auto agent = isac::twin::testing::start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain});
-  auto twin = isac::twin::testing::start_twin(
-      {"--config", isac::twin::testing::paper_config_path(), "--domain", domain, "--http", "127.0.0.1:0",
-       "--deadline-ms", "10000", "--join-timeout-ms", "60000", "--data",
-       isac::twin::testing::temp_path("probe-data")});
+  auto twin = isac::twin::testing::start_twin({"--config", isac::twin::testing::paper_config_path(), "--domain", domain,
+                                               "--http", "127.0.0.1:0", "--deadline-ms", "10000", "--join-timeout-ms",
+                                               "60000", "--data", isac::twin::testing::temp_path("probe-data")});
   const int port = isac::twin::testing::wait_for_http_port(*twin);
   ASSERT_GT(port, 0) << twin->err();
   httplib::Client client("127.0.0.1", port);

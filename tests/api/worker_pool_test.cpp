@@ -5,9 +5,8 @@
 // nice 19 by default) and accepts on one too.
 #include "services/api/worker_pool.hpp"
 
+#include <httplib.h>
 #include <sched.h>
-#include <sys/resource.h>
-#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -18,7 +17,8 @@
 #include <thread>
 
 #include <gtest/gtest.h>
-#include <httplib.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
 
 #include "services/api/run_history.hpp"
 #include "services/api/server.hpp"

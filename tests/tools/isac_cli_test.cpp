@@ -1,4 +1,6 @@
 // Runs the real `isac` binary and checks what a user's script would rely on.
+#include <unistd.h>
+
 #include <array>
 #include <cstdio>
 #include <filesystem>
@@ -9,7 +11,6 @@
 #include <nlohmann/json.hpp>
 #include <sys/mount.h>
 #include <sys/wait.h>
-#include <unistd.h>
 
 namespace {
 
@@ -134,8 +135,8 @@ TEST(IsacCli, TrainOnAFullDiskExits1NamingTheFileAndLeavesNoTmp) {
   nlohmann::json config;
   std::ifstream(std::string(ISAC_CONFIG_DIR) + "/paper.json") >> config;
   config["episode"]["max_steps"] = 10;
-  const CliRun r = run("train --config " + write_temp("full-disk.json", config.dump()) + " --out " + dir +
-                       "/run --epochs 1");
+  const CliRun r =
+      run("train --config " + write_temp("full-disk.json", config.dump()) + " --out " + dir + "/run --epochs 1");
   const bool tmp_left = std::filesystem::exists(dir + "/run/checkpoint.pt.tmp");
   ::umount2(dir.c_str(), MNT_DETACH);
   std::filesystem::remove_all(dir);
