@@ -83,8 +83,9 @@ def test_status_state_control_and_stream(twin):
     assert eventually(lambda: client.status()["step"] == 3)
     state = client.state()
     assert state["step"] == 3 and state["episode"] == 0
-    events = client.stream(limit=1, timeout_s=30)
-    first = next(events)
+    # The stream also sends `steps` events (every step's metrics, for the dashboard's chart).
+    events = client.stream(limit=50, timeout_s=30)
+    first = next(e for e in events if e["event"] == "state")
     assert first["event"] == "state" and first["data"]["step"] == 3 and int(first["id"]) > 0
     events.close()
     client.reset(seed=11)
