@@ -26,6 +26,7 @@
 #include <sys/wait.h>
 
 #include "agents/scripted/scripted.hpp"
+#include "bench/proc_stat.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
 #include "services/cli/dds_environment.hpp"
@@ -57,23 +58,6 @@ pid_t spawn_agent(std::vector<std::string> args, const std::string& log) {
   return isac::test_support::spawn_process(ISAC_AGENT_EXE, args, "/dev/null", log, /*append=*/true);
 }
 
-// CPU time (user + system) of process `pid` so far from /proc, in ms (0 when unreadable).
-double proc_cpu_ms(pid_t pid) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const auto close = text.rfind(')');
-  if (close == std::string::npos) return 0;
-  std::stringstream fields(text.substr(close + 2));
-  std::string f;
-  double utime = 0, stime = 0;
-  // After "pid (comm) ": state is field 3; utime and stime are fields 14 and 15.
-  for (int i = 3; i <= 15 && fields >> f; ++i) {
-    if (i == 14) utime = std::stod(f);
-    if (i == 15) stime = std::stod(f);
-  }
-  return (utime + stime) * 1e3 / static_cast<double>(sysconf(_SC_CLK_TCK));
-}
-
 // CPU of the twin (this process) and of all agents at one moment, with the step count and
 // the twin's timings then.
 struct CpuMark {
@@ -86,8 +70,8 @@ CpuMark mark(const isac::twin::Twin& twin, const std::vector<pid_t>& agents) {
   CpuMark m;
   m.timings = twin.timings();
   m.steps = twin.counters().steps();
-  m.twin_ms = proc_cpu_ms(getpid());
-  for (pid_t p : agents) m.agents_ms += proc_cpu_ms(p);
+  m.twin_ms = isac::bench::proc_cpu_ms(getpid());
+  for (pid_t p : agents) m.agents_ms += isac::bench::proc_cpu_ms(p);
   return m;
 }
 
