@@ -8,18 +8,14 @@
 // and stepping, no pending scenario, no job, no evaluation, the same policy. Then the same
 // page from an origin given with --allow-origin gets its JSON POST through (the CORS path
 // works). Run by tests/web/run_in_chromium.sh (CTest WebCrossOrigin.InChromium).
-import { spawn } from 'node:child_process';
 import { createServer } from 'node:http';
 import { mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import { chromium } from 'playwright-core';
 
-const env = (name) => {
-  const v = process.env[name];
-  if (!v) throw new Error(`${name} is not set (run through tests/web/run_in_chromium.sh)`);
-  return v;
-};
+import { check, env, eventually as poll, failures, sleep, start as startChild, stopChildren } from './harness.mjs';
+
 const sourceDir = env('ISAC_SOURCE_DIR');
 const twinExe = env('ISAC_TWIN_EXE');
 const agentExe = env('ISAC_AGENT_EXE');
@@ -27,38 +23,10 @@ const domain = env('ISAC_DDS_DOMAIN');
 const chromiumPath = env('ISAC_CHROMIUM');
 const tmp = mkdtempSync(join(tmpdir(), 'isac-cross-origin-'));
 
-const failures = [];
-const check = (ok, what) => {
-  console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}`);
-  if (!ok) failures.push(what);
-};
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
-// Polls `probe` until it returns a truthy value (or `timeoutMs` passes: then the last value).
-async function eventually(probe, timeoutMs = 30000, everyMs = 100) {
-  const end = Date.now() + timeoutMs;
-  let v;
-  while (Date.now() < end) {
-    try {
-      v = await probe();
-      if (v) return v;
-    } catch {
-      v = undefined;
-    }
-    await sleep(everyMs);
-  }
-  return v;
-}
-
-const children = [];
-// Starts `exe args`, keeping its stderr; killed at the end.
-function start(exe, args) {
-  const child = spawn(exe, args, { cwd: sourceDir, stdio: ['ignore', 'pipe', 'pipe'] });
-  child.err = '';
-  child.stderr.on('data', (d) => (child.err += d.toString()));
-  child.stdout.on('data', () => {});
-  children.push(child);
-  return child;
-}
+// The harness's poll, with this test's longer default wait (30 s), and its children started
+// in the source folder.
+const eventually = (probe, timeoutMs = 30000, everyMs = 100) => poll(probe, timeoutMs, everyMs);
+const start = (exe, args) => startChild(exe, args, sourceDir);
 
 // The mutating routes a hostile page tries, each with a body that would be accepted.
 const paper = JSON.parse(readFileSync(join(sourceDir, 'config', 'paper.json'), 'utf8'));
@@ -212,9 +180,7 @@ try {
   failures.push(String(e));
 } finally {
   await browser.close();
-  for (const c of children) if (c.exitCode === null) c.kill('SIGTERM');
-  await sleep(300);
-  for (const c of children) if (c.exitCode === null) c.kill('SIGKILL');
+  await stopChildren(300);
   rmSync(tmp, { recursive: true, force: true });
 }
 if (failures.length) {
