@@ -74,16 +74,21 @@ try {
   await post({ command: 'step', steps: 2 });
   const stepped = await eventually(async () => {
     const v = await page.evaluate(() => ({ n: window.__isac.episodeSteps.rows.size, step: window.__isac.app.lastState.step, episode: window.__isac.app.lastState.episode }));
-    return v.step !== view.stateStep || v.episode !== view.stateEpisode ? v : null;
+    // Both steps' states in (or a new episode): the steps events may come before their state.
+    return v.step >= view.stateStep + 2 || v.episode !== view.stateEpisode ? v : null;
   });
   check(!!stepped && (stepped.episode !== view.stateEpisode || stepped.n === stepped.step + 1), `after step 2 the chart still has every step (${JSON.stringify(stepped)})`);
 
-  // The map draws the state's own sensed links.
-  const drawn = await page.evaluate(() => {
-    const m = window.__isac.map, st = m.state;
-    const published = st.uavs.flatMap((u) => (u.sensed || []).map((l) => ({ uav: u.id, bs: l.bs, target: l.target, snr_db: l.snr_db })));
-    return { drawn: JSON.stringify(m.bistatic), published: JSON.stringify(published), n: published.length, keys: st.uavs.every((u) => Array.isArray(u.sensed)) };
-  });
+  // The map draws the state's own sensed links (once it has drawn the state it holds: it
+  // computes its links at the next animation frame).
+  const drawn = await eventually(async () => {
+    const d = await page.evaluate(() => {
+      const m = window.__isac.map, st = m.state;
+      const published = st.uavs.flatMap((u) => (u.sensed || []).map((l) => ({ uav: u.id, bs: l.bs, target: l.target, snr_db: l.snr_db })));
+      return { current: m.bistaticFor === st, drawn: JSON.stringify(m.bistatic), published: JSON.stringify(published), n: published.length, keys: st.uavs.every((u) => Array.isArray(u.sensed)) };
+    });
+    return d.current ? d : null;
+  }) || { keys: false, n: 'none drawn' };
   check(drawn.keys && drawn.drawn === drawn.published, `the map's bistatic links are the state's sensed links (${drawn.n} of them)`);
 
   // The reward modes are the API's.
