@@ -9,7 +9,8 @@ each round's ratio (the two runs of a round see about the same load on a shared 
 target is a ratio of at least 0.8. It also gives both per CPU second of the stepping thread
 (`isac bench sim`'s `cpu_seconds`, Python's time.thread_time()), which a loaded machine does not
 skew: wall-clock rates there depend on each process's share of the cores. `--threads N` adds VectorEnv at N threads and its speed-up
-over one thread (target: 2 threads at least 1.8 x). `--json` prints one object. Run from the
+over one thread (target: 2 threads at least 1.8 x), with the actions drawn each step and, to
+time the stepping alone, drawn before the timed loop. `--json` prints one object. Run from the
 checkout with PYTHONPATH=build/python.
 """
 
@@ -26,16 +27,23 @@ import numpy as np
 import isac_twin
 
 
-def python_rate(config, envs, uavs, targets, steps, threads, seed=1):
+def python_rate(config, envs, uavs, targets, steps, threads, seed=1, predrawn=False):
+    """VectorEnv.step rate with random actions: drawn each step by NumPy, or (`predrawn`) drawn
+    before the timed loop as 16 sets used in turn, which times the stepping alone."""
     env = isac_twin.VectorEnv(config=config, num_envs=envs, seed=seed, num_threads=threads,
                               overrides={"uav.count": uavs, "targets.count": targets})
     rng = np.random.default_rng(seed)
     e, m, s, p = env.num_envs, env.num_uavs, env.message_size, env.num_powers
     message = np.empty((e, m, s), dtype=np.float32)
+    sets = [(rng.integers(0, 8, (e, m), dtype=np.int32), rng.integers(0, p, (e, m), dtype=np.int32),
+             rng.random((e, m, s), dtype=np.float32) * 2 - 1) for _ in range(16)] if predrawn else []
     env.reset()
     cpu_start = time.thread_time() if threads == 1 else time.process_time()
     start = time.perf_counter()
-    for _ in range(steps):
+    for i in range(steps):
+        if predrawn:
+            env.step(*sets[i % 16])
+            continue
         move = rng.integers(0, 8, (e, m), dtype=np.int32)
         power = rng.integers(0, p, (e, m), dtype=np.int32)
         rng.random(out=message, dtype=np.float32)  # uniform in [-1, 1), drawn in place
@@ -70,7 +78,7 @@ def main():
     parser.add_argument("--threads", type=int, default=0, help="also time VectorEnv at this many threads")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    py, cc, mt, py_cpu, cc_cpu = [], [], [], [], []
+    py, cc, mt, py_cpu, cc_cpu, one_alone, mt_alone = [], [], [], [], [], [], []
     for _ in range(args.rounds):
         wall, cpu = isac_rate(args.isac, args.config, args.envs, args.uavs, args.targets, args.steps)
         cc.append(wall)
@@ -80,6 +88,9 @@ def main():
         py_cpu.append(cpu)
         if args.threads > 1:
             mt.append(python_rate(args.config, args.envs, args.uavs, args.targets, args.steps, args.threads))
+            one_alone.append(python_rate(args.config, args.envs, args.uavs, args.targets, args.steps, 1, predrawn=True)[0])
+            mt_alone.append(python_rate(args.config, args.envs, args.uavs, args.targets, args.steps, args.threads,
+                                        predrawn=True)[0])
     out = {
         "envs": args.envs, "uavs": args.uavs, "targets": args.targets, "steps": args.steps, "rounds": args.rounds,
         "isac_bench_sim_env_steps_per_s": statistics.median(cc),
@@ -101,7 +112,12 @@ def main():
         overhead = statistics.median(py_cpu) / statistics.median([c for _, c in mt])
         out.update({"threads": args.threads, "python_threads_env_steps_per_s": statistics.median(wall),
                     "thread_speedup": statistics.median(wall) / statistics.median(py), "python_threads_runs": wall,
-                    "threads_cpu_per_env_step_over_one_thread": overhead})
+                    "threads_cpu_per_env_step_over_one_thread": overhead,
+                    # The same with the actions drawn before the timed loop: the stepping alone,
+                    # without NumPy's drawing (serial, in the calling thread) in the loop.
+                    "step_alone_env_steps_per_s": statistics.median(one_alone),
+                    "step_alone_threads_env_steps_per_s": statistics.median(mt_alone),
+                    "step_alone_thread_speedup": statistics.median(mt_alone) / statistics.median(one_alone)})
     if args.json:
         print(json.dumps(out))
         return 0
@@ -116,6 +132,9 @@ def main():
         print(f"  VectorEnv.step ({args.threads} threads):          {out['python_threads_env_steps_per_s']:12.0f} "
               f"env-steps/s, {out['thread_speedup']:.2f} x one thread (target >= 1.8 at 2); CPU per env-step "
               f"{out['threads_cpu_per_env_step_over_one_thread']:.2f} x one thread's")
+        print(f"  the stepping alone (actions drawn before): 1 thread {out['step_alone_env_steps_per_s']:.0f}, "
+              f"{args.threads} threads {out['step_alone_threads_env_steps_per_s']:.0f} env-steps/s, "
+              f"{out['step_alone_thread_speedup']:.2f} x")
     return 0
 
 

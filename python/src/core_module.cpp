@@ -111,10 +111,10 @@ py::tuple step(PyVectorEnv& self, py::handle move, py::handle power, py::handle 
   py::array_t<float, py::array::c_style> msg;
   if (!message.is_none()) msg = checked_array<float>(message, "message", {E, M, m.message_size}, "fiu");
   BusyGuard guard(self);
-  env.set_actions(mv.data(), pw.data(), message.is_none() ? nullptr : msg.data());
+  env.check_actions(mv.data(), pw.data());  // raises with the GIL held
   {
     py::gil_scoped_release release;
-    env.step();
+    env.step(mv.data(), pw.data(), message.is_none() ? nullptr : msg.data());
   }
   return py::make_tuple(maybe_copy(self.obs, copy), maybe_copy(self.msgs, copy), maybe_copy(self.reward, copy),
                         maybe_copy(self.done, copy), info_of(self, copy));

@@ -21,25 +21,51 @@ StepPool::~StepPool() {
   for (auto& t : workers_) t.join();
 }
 
-void StepPool::chunk(int index, int& first, int& last) const {
-  first = static_cast<int>(static_cast<long>(count_) * index / num_threads_);
-  last = static_cast<int>(static_cast<long>(count_) * (index + 1) / num_threads_);
+namespace {
+
+// How many times a thread polls an atomic before it sleeps on it: about 20-50 us, longer than
+// the caller's usual gap between two steps (the Python side), so that a worker catches the
+// next step without a futex wake-up, and short enough not to burn a core when nobody steps.
+constexpr int kSpinPolls = 4000;
+
+// Waits until `value` differs from `old`: polls kSpinPolls times, then sleeps on it.
+template <typename T>
+T wait_for_change(const std::atomic<T>& value, T old) {
+  for (int i = 0; i < kSpinPolls; ++i) {
+    const T now = value.load(std::memory_order_acquire);
+    if (now != old) return now;
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+  }
+  value.wait(old);
+  return value.load(std::memory_order_acquire);
 }
+
+}  // namespace
 
 void StepPool::work(int index) {
   uint64_t seen = 0;
   while (true) {
-    generation_.wait(seen);
-    seen = generation_.load();
+    seen = wait_for_change(generation_, seen);
     if (stop_.load()) return;
-    int first = 0, last = 0;
-    chunk(index, first, last);
-    try {
-      if (first < last) (*task_)(first, last);
-    } catch (...) {
-      errors_[index] = std::current_exception();
-    }
+    take_blocks(index);
     if (pending_.fetch_sub(1) == 1) pending_.notify_one();
+  }
+}
+
+void StepPool::take_blocks(int index) {
+  // Thread `index` always steps the same block: its environments stay in its core's caches
+  // (whichever-thread-is-free measured 1.65 x one thread at 2 threads against 1.72 x, and
+  // blocks of an eighth of a share 1.2 x, 64 envs, M = 5: neighbouring environments share
+  // cache lines of the batch's buffers).
+  const int first = static_cast<int>(static_cast<long>(count_) * index / num_threads_);
+  const int last = static_cast<int>(static_cast<long>(count_) * (index + 1) / num_threads_);
+  if (first >= last) return;
+  try {
+    (*task_)(first, last);
+  } catch (...) {
+    errors_[index] = {std::current_exception(), first};
   }
 }
 
@@ -50,20 +76,16 @@ void StepPool::run(int count, const std::function<void(int, int)>& task) {
   }
   task_ = &task;
   count_ = count;
-  std::fill(errors_.begin(), errors_.end(), nullptr);
+  std::fill(errors_.begin(), errors_.end(), ThreadError{});
   pending_.store(num_threads_ - 1);
   generation_.fetch_add(1);
   generation_.notify_all();
-  int first = 0, last = 0;
-  chunk(0, first, last);
-  try {
-    if (first < last) task(first, last);
-  } catch (...) {
-    errors_[0] = std::current_exception();
-  }
-  for (int p = pending_.load(); p != 0; p = pending_.load()) pending_.wait(p);
+  take_blocks(0);
+  for (int p = pending_.load(); p != 0;) p = wait_for_change(pending_, p);
+  const ThreadError* first_error = nullptr;
   for (const auto& e : errors_)
-    if (e) std::rethrow_exception(e);
+    if (e.what && (first_error == nullptr || e.first_env < first_error->first_env)) first_error = &e;
+  if (first_error != nullptr) std::rethrow_exception(first_error->what);
 }
 
 namespace {
@@ -106,11 +128,12 @@ void VectorEnv::reset(uint64_t new_seed, int64_t first_episode) {
   size_info(info_, n);
 }
 
-void VectorEnv::set_actions(const int32_t* move, const int32_t* power, const float* message) {
+void VectorEnv::check_actions(const int32_t* move, const int32_t* power) const {
   const int n = state_.num_envs, M = model_.num_uavs, P = model_.num_powers;
   for (int e = 0; e < n; ++e) {
     for (int m = 0; m < M; ++m) {
       const size_t row = static_cast<size_t>(e) * M + m;
+      if (move[row] >= 0 && move[row] <= sim::kHoverMove && power[row] >= sim::kSilentPower && power[row] < P) continue;
       const std::string where = "env " + std::to_string(e) + " uav " + std::to_string(m);
       if (move[row] < 0 || move[row] > sim::kHoverMove) {
         throw std::invalid_argument("step: " + where + ": move " + std::to_string(move[row]) +
@@ -122,17 +145,17 @@ void VectorEnv::set_actions(const int32_t* move, const int32_t* power, const flo
       }
     }
   }
-  const size_t rows = static_cast<size_t>(n) * M;
-  std::copy(move, move + rows, actions_.move.begin());
-  std::copy(power, power + rows, actions_.power.begin());
-  if (message != nullptr) {
-    std::copy(message, message + rows * model_.message_size, actions_.message.begin());
-  } else {
-    std::fill(actions_.message.begin(), actions_.message.end(), 0.0f);
-  }
 }
 
-void VectorEnv::step_range(int first, int last) {
+void VectorEnv::step_range(int first, int last, const int32_t* move, const int32_t* power, const float* message) {
+  const size_t M = model_.num_uavs, s = model_.message_size;
+  std::copy(move + first * M, move + last * M, actions_.move.begin() + first * M);
+  std::copy(power + first * M, power + last * M, actions_.power.begin() + first * M);
+  if (message != nullptr) {
+    std::copy(message + first * M * s, message + last * M * s, actions_.message.begin() + first * M * s);
+  } else {
+    std::fill(actions_.message.begin() + first * M * s, actions_.message.begin() + last * M * s, 0.0f);
+  }
   for (int e = first; e < last; ++e) {
     if (state_.done[e]) continue;  // only without autoreset: stays done until reset()
     sim::step_env(model_, state_, actions_, e);
@@ -158,8 +181,10 @@ void VectorEnv::step_range(int first, int last) {
   }
 }
 
-void VectorEnv::step() {
-  pool_.run(state_.num_envs, [this](int first, int last) { step_range(first, last); });
+void VectorEnv::step(const int32_t* move, const int32_t* power, const float* message) {
+  check_actions(move, power);
+  pool_.run(state_.num_envs,
+            [&](int first, int last) { step_range(first, last, move, power, message); });
 }
 
 }  // namespace isac::python

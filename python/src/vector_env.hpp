@@ -22,7 +22,11 @@
 namespace isac::python {
 
 // A fixed set of threads that run one function over a range of environments, split in
-// contiguous chunks (the calling thread takes the first); 1 thread runs everything inline.
+// contiguous blocks, the same block to the same thread every run (the calling thread takes the
+// first); 1 thread runs everything inline. Waits
+// spin for a few tens of microseconds before sleeping, so that back-to-back steps pass no
+// futex wake-up. Each environment is stepped by one thread, whichever: results do not depend
+// on the split.
 class StepPool {
  public:
   explicit StepPool(int num_threads);
@@ -31,15 +35,20 @@ class StepPool {
   StepPool& operator=(const StepPool&) = delete;
   // Threads that share the work (the caller included).
   int num_threads() const { return num_threads_; }
-  // Calls task(first, last) on each chunk of [0, count) and returns when all are done;
-  // rethrows the first exception a chunk threw.
+  // Calls task(first, last) on blocks covering [0, count) and returns when all are done;
+  // rethrows the exception of the lowest environment's block that threw.
   void run(int count, const std::function<void(int, int)>& task);
 
  private:
-  // What worker `index` does: wait for a generation, run its chunk, report.
+  // The first exception one thread met in a run, and the first environment of its block.
+  struct ThreadError {
+    std::exception_ptr what;
+    int first_env = 0;
+  };
+  // What worker `index` does: wait for a generation, take blocks, report.
   void work(int index);
-  // The chunk [first, last) of `index` among num_threads_ over count_.
-  void chunk(int index, int& first, int& last) const;
+  // Runs thread `index`'s block of the run in progress (its exception kept).
+  void take_blocks(int index);
 
   // Threads sharing the work, and the workers (num_threads_ - 1 of them).
   int num_threads_;
@@ -52,8 +61,8 @@ class StepPool {
   std::atomic<int> pending_{0};
   // Set by the destructor; the workers leave at the next generation.
   std::atomic<bool> stop_{false};
-  // What each chunk of the last run threw.
-  std::vector<std::exception_ptr> errors_;
+  // What each thread threw in the last run.
+  std::vector<ThreadError> errors_;
 };
 
 // Per-environment results of the last step, one array per sim::StepMetrics field.
@@ -88,12 +97,14 @@ class VectorEnv {
   // The same with the run's seed kept.
   void reset(int64_t first_episode = 0) { reset(seed_, first_episode); }
   // Checks a whole action set (moves in [0, 8], 8 = hover; power indices in [-1, P - 1],
-  // -1 = silent) and copies it in; throws std::invalid_argument naming the env, UAV and range
-  // before anything is changed. `message` (N x M x s floats) may be null: zero messages.
-  void set_actions(const int32_t* move, const int32_t* power, const float* message);
-  // Steps every environment with the actions set, records StepInfo and resets those whose
-  // episode ended. Safe to call without the GIL.
-  void step();
+  // -1 = silent); throws std::invalid_argument naming the env, UAV and range before anything
+  // is changed. `message` (N x M x s floats) may be null: zero messages.
+  void check_actions(const int32_t* move, const int32_t* power) const;
+  // Checks the actions, then steps every environment with them (each thread copies its own
+  // environments' rows in, so that no batch buffer line moves between cores), records
+  // StepInfo and resets those whose episode ended. Safe to call without the GIL; the arrays
+  // must stay valid until it returns.
+  void step(const int32_t* move, const int32_t* power, const float* message);
   // Buffers the bindings expose.
   const sim::BatchState& state() const { return state_; }
   const StepInfo& info() const { return info_; }
@@ -101,8 +112,8 @@ class VectorEnv {
   const std::vector<int64_t>& episodes() const { return episodes_; }
 
  private:
-  // Steps environments [first, last) (one chunk of the pool).
-  void step_range(int first, int last);
+  // Copies environments [first, last)'s actions in and steps them (one block of the pool).
+  void step_range(int first, int last, const int32_t* move, const int32_t* power, const float* message);
 
   // The scenario, the batch, and the actions of the next step.
   sim::Model model_;
