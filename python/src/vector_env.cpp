@@ -183,8 +183,7 @@ void VectorEnv::step_range(int first, int last, const int32_t* move, const int32
 
 void VectorEnv::step(const int32_t* move, const int32_t* power, const float* message) {
   check_actions(move, power);
-  pool_.run(state_.num_envs,
-            [&](int first, int last) { step_range(first, last, move, power, message); });
+  pool_.run(state_.num_envs, [&](int first, int last) { step_range(first, last, move, power, message); });
 }
 
 }  // namespace isac::python

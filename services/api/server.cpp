@@ -253,19 +253,21 @@ struct ApiServer::Handlers {
   }
 
   static nlohmann::json status_json(const TwinStatus& st) {
-    return {{"run_id", st.run_id},
-            {"seed", st.seed},
-            {"mode", mode_name(st.mode)},
-            {"episode", st.episode},
-            {"step", st.step},
-            {"num_uavs", st.num_uavs},
-            {"matched_uavs", st.matched_uavs},
-            {"policy", st.policy},
-            {"policy_sha256", st.policy_sha256.empty() ? nlohmann::json(nullptr) : nlohmann::json(st.policy_sha256)},
-            {"policy_from_episode",
-             st.policy_from_episode ? nlohmann::json(*st.policy_from_episode) : nlohmann::json(nullptr)},
-            {"policy_confirmed", st.policy_confirmed},
-            {"participant_up", st.participant_up}};
+    return {
+        {"run_id", st.run_id},
+        {"seed", st.seed},
+        {"mode", mode_name(st.mode)},
+        {"episode", st.episode},
+        {"step", st.step},
+        {"num_uavs", st.num_uavs},
+        {"matched_uavs", st.matched_uavs},
+        {"policy", st.policy},
+        {"policy_sha256", st.policy_sha256.empty() ? nlohmann::json(nullptr) : nlohmann::json(st.policy_sha256)},
+        {"policy_from_episode",
+         st.policy_from_episode ? nlohmann::json(*st.policy_from_episode) : nlohmann::json(nullptr)},
+        {"policy_confirmed", st.policy_confirmed},
+        {"participant_up", st.participant_up},
+        {"last_run_error", st.last_run_error.empty() ? nlohmann::json(nullptr) : nlohmann::json(st.last_run_error)}};
   }
 
   void readyz(const httplib::Request&, httplib::Response& res) {

@@ -49,6 +49,9 @@ struct TwinStatus {
   std::string policy_sha256;
   std::optional<uint32_t> policy_from_episode;
   bool policy_confirmed = false;
+  // Why the last scenario put over HTTP could not start its run ("" when none failed): the
+  // time, the scenario's size and the error; the twin went back to the scenario before it.
+  std::string last_run_error;
 };
 
 // One command of POST /api/v1/control.

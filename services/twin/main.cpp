@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "services/api/event_hub.hpp"
+#include "services/api/run_history.hpp"
 #include "services/api/server.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
@@ -28,7 +29,9 @@
 #include "services/jobs/job_runner.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/episode_stats.hpp"
+#include "services/sim/memory_budget.hpp"
 #include "services/store/store.hpp"
+#include "services/twin/run_budget.hpp"
 #include "services/twin/store_history.hpp"
 #include "services/twin/twin.hpp"
 #include "services/twin/twin_api.hpp"
@@ -278,42 +281,95 @@ void log_run_totals(const isac::twin::Twin& twin) {
                                             .dump());
 }
 
+// "uav.count = 300, targets.count = 100": the size of a scenario, for messages.
+std::string scenario_size(const isac::sim::Config& config) {
+  return "uav.count = " + std::to_string(config.uav.count) +
+         ", targets.count = " + std::to_string(config.targets.count);
+}
+
+// Notes (log, status's last_run_error) that the run of `failed` could not start or went out of
+// memory, and that the twin goes back to the scenario before it.
+void note_run_failure(isac::twin::TwinApi& api, const isac::sim::Config& failed, const std::string& what) {
+  const std::string message = isac::api::utc_now_rfc3339() + ": the run of the scenario put over HTTP (" +
+                              scenario_size(failed) + ") could not go on: " + what +
+                              "; playing the scenario before it again";
+  isac::dds::log_line("error: " + message);
+  api.note_run_failure(message);
+}
+
 // Plays runs until the last one ends: a scenario PUT over HTTP ends a run and starts the next
-// with that scenario; returns every finished episode.
+// with that scenario; returns every finished episode. A run that cannot be built (a failed
+// allocation, DDS refusing an endpoint) or runs out of memory ends with an error, and the twin
+// plays the scenario of the run before it again; the process ends only when there is none to
+// go back to (the first run) or going back fails too.
 std::vector<isac::sim::EpisodeResult> play_runs(isac::twin::TwinOptions o, isac::sim::Config config,
                                                 const isac::dds::StopSignal& signals,
                                                 isac::dds::StopForwarder<isac::twin::Twin>& forward,
                                                 isac::twin::TwinApi& api, HttpSide& h) {
-  nlohmann::json config_document = config.source;
+  // The scenarios of the last run that started and of the run before it.
+  std::optional<isac::sim::Config> last_started, before_last;
+  int failures_in_a_row = 0;
   std::vector<isac::sim::EpisodeResult> results;
   for (;;) {
-    const isac::sim::Model model = isac::sim::make_model(config);
     // A checkpoint activated over HTTP plays on in the runs that follow.
     o.policy = api.active_policy();
-    isac::twin::Twin twin(model, o);
-    api.attach(&twin, config_document, o.seed);
+    std::unique_ptr<isac::twin::Twin> twin;
+    try {
+      const isac::sim::Model model = isac::sim::make_model(config);
+      isac::twin::base_address_space_bytes();  // taken before the first run
+      const isac::twin::ProcessMemory held = isac::twin::process_memory();
+      if (isac::dds::log_verbose()) {
+        isac::dds::log_line("before the run: " + isac::sim::format_bytes(held.resident_bytes) + " resident, " +
+                            isac::sim::format_bytes(held.address_space_bytes) + " address space");
+      }
+      // Refused here rather than met half-built: Fast DDS terminates the process when it
+      // cannot create a thread.
+      isac::twin::check_twin_run_fits_now(model);
+      twin = std::make_unique<isac::twin::Twin>(model, o);
+    } catch (const std::exception& e) {
+      if (!last_started || failures_in_a_row > 0) throw;  // nothing (left) to go back to
+      note_run_failure(api, config, std::string("starting it failed: ") + e.what());
+      ++failures_in_a_row;
+      config = *last_started;
+      continue;
+    }
+    before_last = last_started;
+    last_started = config;
+    api.attach(twin.get(), config.source, o.seed);
     if (!h.http_line.empty()) {
       isac::dds::log_line(h.http_line);
       h.http_line.clear();
     }
     std::vector<isac::sim::EpisodeResult> played;
-    {
-      isac::dds::StopForwarder<isac::twin::Twin>::Live live(forward, twin);
-      played = twin.run();
+    bool out_of_memory = false;
+    try {
+      isac::dds::StopForwarder<isac::twin::Twin>::Live live(forward, *twin);
+      played = twin->run();
+      failures_in_a_row = 0;
+    } catch (const std::bad_alloc& e) {
+      // Its finished episodes are in the store already (on_episode); the run ends here.
+      if (!before_last || failures_in_a_row > 0) throw;
+      note_run_failure(api, config, std::string("it ran out of memory: ") + e.what());
+      ++failures_in_a_row;
+      out_of_memory = true;
     }
     api.detach();
     results.insert(results.end(), played.begin(), played.end());
-    log_run_totals(twin);
+    log_run_totals(*twin);
+    o.start_paused = twin->snapshot().paused;
+    twin.reset();
     if (!h.server || signals.stopped() || api.stop_requested()) break;
     if (o.episodes > 0 && static_cast<long>(played.size()) >= o.episodes) break;
     std::optional<nlohmann::json> pending = api.take_pending_scenario();
+    if (out_of_memory && !pending) {
+      config = *before_last;
+      continue;
+    }
     if (!pending) break;
     // Validated by the API when it was put; a new run plays it.
     config = isac::sim::parse_config(*pending);
-    config_document = *pending;
     o.seed = api.take_reset_seed().value_or(o.seed);
     if (o.episodes > 0) o.episodes -= static_cast<long>(played.size());
-    o.start_paused = twin.snapshot().paused;
     isac::dds::log_line("starting a new run with the scenario put over HTTP");
   }
   return results;
@@ -341,6 +397,8 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
     p.twin.on_episode = [&api](const isac::twin::FinishedEpisode& e) { api.record(e); };
     p.twin.on_state = [&api](const std::shared_ptr<const isac::msg::ScenarioState>& s) { api.publish_state(s); };
   }
+  // A start-up scenario whose states the API could not carry, or that does not fit, is refused at once.
+  if (h.store) isac::twin::check_twin_run_fits(isac::sim::make_model(config));
   const std::vector<isac::sim::EpisodeResult> results = play_runs(p.twin, config, signals, forward, api, h);
   // Streams end with the hub (a clean end of their bodies), then the server stops.
   if (h.events) h.events->close();

@@ -239,11 +239,17 @@ void TwinApi::note_stop() {
   stop_ = true;
 }
 
+void TwinApi::note_run_failure(std::string message) {
+  std::lock_guard<std::mutex> lock(mu_);
+  last_run_error_ = std::move(message);
+}
+
 api::TwinStatus TwinApi::status() const {
   std::lock_guard<std::mutex> lock(mu_);
   api::TwinStatus st;
   st.num_uavs = static_cast<int>(num_uavs_);
   st.policy = label_;
+  st.last_run_error = last_run_error_;
   if (!twin_) return st;
   const TwinSnapshot s = twin_->snapshot();
   st.run_id = s.run_id;

@@ -55,6 +55,8 @@ class TwinApi : public api::TwinControl {
   bool stop_requested() const;
   // Notes a stop from outside (a signal).
   void note_stop();
+  // Notes why a run could not start (status's last_run_error, until the next such failure).
+  void note_run_failure(std::string message);
   // Offers `checkpoint` to the live run's agents from its next episode (Twin::offer_policy)
   // and keeps it for later runs; the run and that episode, or none when no run is live.
   std::optional<std::pair<uint64_t, uint32_t>> offer_policy(std::shared_ptr<const PolicyCheckpoint> checkpoint);
@@ -97,6 +99,8 @@ class TwinApi : public api::TwinControl {
   uint64_t num_uavs_ = 0;
   std::optional<uint64_t> reset_seed_;
   bool stop_ = false;
+  // Why the last run could not start ("" none).
+  std::string last_run_error_;
   std::function<void(const nlohmann::json&)> scenario_recorder_;
   std::shared_ptr<const PolicyCheckpoint> policy_;
   // Where live events go (none: nowhere); set before the loop runs, read without the lock.

@@ -66,7 +66,8 @@ class FakeTwin : public isac::api::TwinControl {
   }
 
   mutable std::mutex mu;
-  isac::api::TwinStatus st{42, 7, isac::api::Mode::kRunning, 1, 5, 3, {0, 1, 2}, "dds", true, "", std::nullopt, false};
+  isac::api::TwinStatus st{42,    7, isac::api::Mode::kRunning, 1, 5, 3, {0, 1, 2}, "dds", true, "", std::nullopt,
+                           false, ""};
   std::optional<json> pending;
   json state = nullptr;
   std::vector<Command> commands;

@@ -44,7 +44,8 @@ class CountingTwin : public isac::api::TwinControl {
     return std::nullopt;
   }
   mutable std::mutex mu;
-  isac::api::TwinStatus st{1, 1, isac::api::Mode::kRunning, 0, 0, 5, {0, 2, 3}, "dds", true, "", std::nullopt, false};
+  isac::api::TwinStatus st{1,     1, isac::api::Mode::kRunning, 0, 0, 5, {0, 2, 3}, "dds", true, "", std::nullopt,
+                           false, ""};
   int commands = 0, puts = 0;
 };
 

@@ -30,7 +30,7 @@ using nlohmann::json;
 class StillTwin : public isac::api::TwinControl {
  public:
   isac::api::TwinStatus status() const override {
-    return {1, 1, isac::api::Mode::kRunning, 0, 0, 1, {0}, "dds", true, "", std::nullopt, false};
+    return {1, 1, isac::api::Mode::kRunning, 0, 0, 1, {0}, "dds", true, "", std::nullopt, false, ""};
   }
   json scenario() const override { return json::object(); }
   std::optional<json> pending_scenario() const override { return std::nullopt; }
