@@ -1,8 +1,11 @@
-// Store records: job state names, uint64 text and the JSON form of every record.
+// Store records: job state names, uint64 text and the JSON form of every record (an episode's
+// from the table kEpisodeFields).
 #include "services/store/records.hpp"
 
 #include <charconv>
 #include <stdexcept>
+
+#include "services/store/episode_fields.hpp"
 
 namespace isac::store {
 
@@ -91,43 +94,47 @@ void from_json(const json& j, Run& r) {
 }
 
 void to_json(json& j, const Episode& e) {
-  const sim::EpisodeResult& r = e.result;
-  j = json{{"run_id", u64_text(e.run_id)},
-           {"episode", e.episode},
-           {"seed", u64_text(e.seed)},
-           {"coverage", r.coverage},
-           {"instant_coverage_mean", r.instant_coverage_mean},
-           {"discounted_reward", r.discounted_reward},
-           {"total_reward", r.total_reward},
-           {"total_reward_db_sum", r.total_reward_db_sum},
-           {"efficiency", r.efficiency},
-           {"transmitted", r.transmitted},
-           {"decoded", r.decoded},
-           {"detected", r.detected},
-           {"lost", r.lost},
-           {"steps", r.steps},
-           {"missed_actions", e.missed_actions},
-           {"finished_at", e.finished_at}};
+  j = json::object();
+  for (const EpisodeField& f : kEpisodeFields) {
+    const FieldValue v = f.get(e);
+    switch (f.kind) {
+      case FieldKind::kU64Text:
+        j[f.name] = u64_text(std::get<uint64_t>(v));
+        break;
+      case FieldKind::kInteger:
+        j[f.name] = std::get<int64_t>(v);
+        break;
+      case FieldKind::kReal:
+        j[f.name] = std::get<double>(v);
+        break;
+      case FieldKind::kText:
+        j[f.name] = std::get<std::string>(v);
+        break;
+    }
+  }
 }
 
 void from_json(const json& j, Episode& e) {
-  sim::EpisodeResult& r = e.result;
-  e.run_id = u64_field(j, "run_id");
-  e.episode = j.at("episode").get<int64_t>();
-  e.seed = u64_field(j, "seed");
-  r.coverage = j.at("coverage").get<double>();
-  r.instant_coverage_mean = j.at("instant_coverage_mean").get<double>();
-  r.discounted_reward = j.at("discounted_reward").get<double>();
-  r.total_reward = j.at("total_reward").get<double>();
-  r.total_reward_db_sum = j.at("total_reward_db_sum").get<double>();
-  r.efficiency = j.at("efficiency").get<double>();
-  r.transmitted = j.at("transmitted").get<long>();
-  r.decoded = j.at("decoded").get<long>();
-  r.detected = j.at("detected").get<long>();
-  r.lost = j.at("lost").get<long>();
-  r.steps = j.at("steps").get<int>();
-  e.missed_actions = j.value("missed_actions", int64_t{0});
-  e.finished_at = j.value("finished_at", std::string());
+  for (const EpisodeField& f : kEpisodeFields) {
+    if (f.optional_in_json && !j.contains(f.name)) {
+      f.set(e, zero_value(f.kind));
+      continue;
+    }
+    switch (f.kind) {
+      case FieldKind::kU64Text:
+        f.set(e, u64_field(j, f.name));
+        break;
+      case FieldKind::kInteger:
+        f.set(e, j.at(f.name).get<int64_t>());
+        break;
+      case FieldKind::kReal:
+        f.set(e, j.at(f.name).get<double>());
+        break;
+      case FieldKind::kText:
+        f.set(e, j.at(f.name).get<std::string>());
+        break;
+    }
+  }
 }
 
 void to_json(json& j, const TrainingJob& t) {

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <charconv>
+#include <cstring>
 #include <optional>
 #include <string>
 #include <system_error>
@@ -43,7 +44,8 @@ inline void exec(sqlite3* db, const std::string& file, const std::string& op, co
   }
 }
 
-// One prepared statement: bind by 1-based index, step, read columns by 0-based index.
+// One prepared statement: bind by 1-based index, step, read columns by 0-based index (or find
+// one by name).
 class Statement {
  public:
   Statement(sqlite3* db, const std::string& file, std::string op, const std::string& sql)
@@ -77,6 +79,15 @@ class Statement {
   void run() {
     while (step()) {
     }
+  }
+
+  // The index of the result column named `name` (its AS name); throws StoreError when the
+  // statement has none.
+  int column(const char* name) const {
+    for (int col = 0, n = sqlite3_column_count(stmt_); col < n; ++col) {
+      if (std::strcmp(sqlite3_column_name(stmt_, col), name) == 0) return col;
+    }
+    throw StoreError(failure(file_, op_, std::string("no result column ") + name));
   }
 
   // Reads a column of the current row.

@@ -6,10 +6,13 @@
 #include <array>
 #include <charconv>
 #include <system_error>
+#include <type_traits>
 #include <utility>
+#include <variant>
 
 #include <sqlite3.h>
 
+#include "services/store/episode_fields.hpp"
 #include "services/store/sql.hpp"
 
 namespace isac::store {
@@ -189,32 +192,86 @@ Run read_run(const Statement& s) {
   return r;
 }
 
-// The columns every episode read selects, in Episode's order.
-constexpr const char* kEpisodeColumns =
-    "e.run_id, e.episode, e.seed, e.coverage, e.instant_coverage_mean, e.discounted_reward, e.total_reward, "
-    "e.total_reward_db_sum, e.efficiency, e.transmitted, e.decoded, e.detected, e.lost, e.steps, "
-    "e.missed_actions, e.finished_at";
+// The columns every episode read selects, from kEpisodeFields: "e.run_id AS run_id, ...".
+const std::string& episode_columns() {
+  static const std::string columns = [] {
+    std::string list;
+    for (const EpisodeField& f : kEpisodeFields) {
+      list += std::string(list.empty() ? "" : ", ") + "e." + f.name + " AS " + f.name;
+    }
+    return list;
+  }();
+  return columns;
+}
 
+// The INSERT of an episode: every field's column, its value a parameter (bound in the table's
+// order) or, for a field the store sets, the time now.
+const std::string& episode_insert() {
+  static const std::string insert = [] {
+    std::string names, values;
+    for (const EpisodeField& f : kEpisodeFields) {
+      const char* sep = names.empty() ? "" : ", ";
+      names += std::string(sep) + f.name;
+      values += std::string(sep) + (f.set_by_store ? kNowSql : "?");
+    }
+    return "INSERT INTO episodes (" + names + ") VALUES (" + values + ")";
+  }();
+  return insert;
+}
+
+// Binds parameter `index` to a field's value (a uint64 as decimal text).
+void bind_field(Statement& s, int index, const FieldValue& value) {
+  std::visit(
+      [&](const auto& v) {
+        if constexpr (std::is_same_v<std::decay_t<decltype(v)>, uint64_t>) {
+          s.bind(index, u64_text(v));
+        } else {
+          s.bind(index, v);
+        }
+      },
+      value);
+}
+
+// The episode of the current row of a statement that selects episode_columns(), each field
+// read from the column of its name.
 Episode read_episode(const Statement& s) {
   Episode e;
-  sim::EpisodeResult& r = e.result;
-  e.run_id = s.u64(0);
-  e.episode = s.int64(1);
-  e.seed = s.u64(2);
-  r.coverage = s.real(3);
-  r.instant_coverage_mean = s.real(4);
-  r.discounted_reward = s.real(5);
-  r.total_reward = s.real(6);
-  r.total_reward_db_sum = s.real(7);
-  r.efficiency = s.real(8);
-  r.transmitted = static_cast<long>(s.int64(9));
-  r.decoded = static_cast<long>(s.int64(10));
-  r.detected = static_cast<long>(s.int64(11));
-  r.lost = static_cast<long>(s.int64(12));
-  r.steps = static_cast<int>(s.int64(13));
-  e.missed_actions = s.int64(14);
-  e.finished_at = s.text(15);
+  for (const EpisodeField& f : kEpisodeFields) {
+    const int col = s.column(f.name);
+    switch (f.kind) {
+      case FieldKind::kU64Text:
+        f.set(e, s.u64(col));
+        break;
+      case FieldKind::kInteger:
+        f.set(e, s.int64(col));
+        break;
+      case FieldKind::kReal:
+        f.set(e, s.real(col));
+        break;
+      case FieldKind::kText:
+        f.set(e, s.text(col));
+        break;
+    }
+  }
   return e;
+}
+
+// A field's value as CSV text: decimal integers, shortest round-trip doubles, text as is.
+std::string csv_text(const FieldValue& value) {
+  return std::visit(
+      [](const auto& v) -> std::string {
+        using T = std::decay_t<decltype(v)>;
+        if constexpr (std::is_same_v<T, uint64_t>) {
+          return u64_text(v);
+        } else if constexpr (std::is_same_v<T, int64_t>) {
+          return std::to_string(v);
+        } else if constexpr (std::is_same_v<T, double>) {
+          return double_text(v);
+        } else {
+          return v;
+        }
+      },
+      value);
 }
 
 }  // namespace
@@ -349,20 +406,14 @@ Episode Store::add_episode(const Episode& episode) {
       throw StoreConflict(failure(file, op, "run " + run_id + " has episode " + std::to_string(episode.episode)));
     }
   }
-  const sim::EpisodeResult& r = episode.result;
-  Statement insert(db_, file, op,
-                   std::string("INSERT INTO episodes (run_id, episode, seed, coverage, instant_coverage_mean, "
-                               "discounted_reward, total_reward, total_reward_db_sum, efficiency, transmitted, "
-                               "decoded, detected, lost, steps, missed_actions, finished_at) VALUES "
-                               "(?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ") +
-                       kNowSql + ")");
-  insert.bind(1, run_id).bind(2, episode.episode).bind(3, u64_text(episode.seed));
-  insert.bind(4, r.coverage).bind(5, r.instant_coverage_mean).bind(6, r.discounted_reward);
-  insert.bind(7, r.total_reward).bind(8, r.total_reward_db_sum).bind(9, r.efficiency);
-  insert.bind(10, int64_t{r.transmitted}).bind(11, int64_t{r.decoded}).bind(12, int64_t{r.detected});
-  insert.bind(13, int64_t{r.lost}).bind(14, int64_t{r.steps}).bind(15, episode.missed_actions).run();
+  Statement insert(db_, file, op, episode_insert());
+  int index = 1;
+  for (const EpisodeField& f : kEpisodeFields) {
+    if (!f.set_by_store) bind_field(insert, index++, f.get(episode));
+  }
+  insert.run();
   Statement read(db_, file, op,
-                 std::string("SELECT ") + kEpisodeColumns + " FROM episodes e WHERE e.run_id = ? AND e.episode = ?");
+                 "SELECT " + episode_columns() + " FROM episodes e WHERE e.run_id = ? AND e.episode = ?");
   read.bind(1, run_id).bind(2, episode.episode).step();
   Episode stored = read_episode(read);
   tx.commit();
@@ -378,7 +429,7 @@ EpisodePage Store::list_episodes(const EpisodeQuery& query) {
   try {
     const std::string where = query.run_id ? " WHERE e.run_id = ?" : "";
     Statement s(db_, file, op,
-                std::string("SELECT ") + kEpisodeColumns + " FROM episodes e JOIN runs r ON r.id = e.run_id" + where +
+                "SELECT " + episode_columns() + " FROM episodes e JOIN runs r ON r.id = e.run_id" + where +
                     " ORDER BY r.seq DESC, e.episode LIMIT ? OFFSET ?");
     Statement count(db_, file, op, "SELECT COUNT(*) FROM episodes e" + where);
     int next = 1;
@@ -402,18 +453,18 @@ std::string Store::episodes_csv(std::optional<uint64_t> run_id) {
   EpisodeQuery query;
   query.run_id = run_id;
   EpisodePage page = list_episodes(query);
-  std::string csv =
-      "run_id,episode,seed,coverage,instant_coverage_mean,discounted_reward,total_reward,total_reward_db_sum,"
-      "efficiency,transmitted,decoded,detected,lost,steps,missed_actions,finished_at\n";
+  std::string csv;
+  for (const EpisodeField& f : kEpisodeFields) {
+    if (!csv.empty()) csv += ',';
+    csv += f.name;
+  }
+  csv += '\n';
   for (const Episode& e : page.episodes) {
-    const sim::EpisodeResult& r = e.result;
-    csv += u64_text(e.run_id) + "," + std::to_string(e.episode) + "," + u64_text(e.seed) + ",";
-    for (double v : {r.coverage, r.instant_coverage_mean, r.discounted_reward, r.total_reward, r.total_reward_db_sum,
-                     r.efficiency}) {
-      csv += double_text(v) + ",";
+    for (size_t i = 0; i < kEpisodeFields.size(); ++i) {
+      if (i > 0) csv += ',';
+      csv += csv_text(kEpisodeFields[i].get(e));
     }
-    for (long v : {r.transmitted, r.decoded, r.detected, r.lost}) csv += std::to_string(v) + ",";
-    csv += std::to_string(r.steps) + "," + std::to_string(e.missed_actions) + "," + e.finished_at + "\n";
+    csv += '\n';
   }
   return csv;
 }
