@@ -1,17 +1,13 @@
-// The Torch translation unit of isac_train: rollouts, the batched A2C update, checkpoints
-// of a run and the throughput benchmark.
+// The Torch translation unit of isac_train: the network and its optimiser, the batched A2C /
+// PPO update over a rollout (services/train/rollout.cpp plays it, without Torch), the
+// gradient and stats reductions of a data-parallel run, and a run's checkpoints.
 #include "services/train/trainer.hpp"
 
 #include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
-#include <cstring>
-#include <exception>
 #include <limits>
-#include <mutex>
-#include <stdexcept>
-#include <thread>
 
 #include "agents/policy/checkpoint.hpp"
 #include "agents/policy/network.hpp"
@@ -19,8 +15,7 @@
 #include "services/sim/episode_stats.hpp"
 #include "services/sim/world.hpp"
 #include "services/train/returns.hpp"
-#include "services/train/reward_shaping.hpp"
-#include "services/train/teacher.hpp"
+#include "services/train/rollout.hpp"
 
 namespace isac::train {
 
@@ -68,160 +63,17 @@ struct Trainer::Impl {
         E(local_episodes(tc, collective)),
         M(model.num_uavs),
         T(cfg.episode.max_steps),
-        state(sim::make_batch_state(model, E)),
-        actions(sim::make_batch_actions(model, E)),
-        parts(std::clamp(tc.rollout_threads, 1, E)),
-        shaper(cfg, model, tc, E) {
-    for (int p = 0; p < parts; ++p) {
-      const int e0 = part_begin(p), n = part_begin(p + 1) - e0;
-      actors.push_back(std::make_unique<policy::BatchActor>(policy, model, n, tc.comm));
-      sensed_by_parts.emplace_back(model.num_targets, 0);
-    }
+        rollout(cfg, model, tc, policy, E, first_episode) {
     optimizer = std::make_unique<torch::optim::RMSprop>(
         net->parameters(), torch::optim::RMSpropOptions(tc.learning_rate).alpha(tc.rmsprop_alpha).eps(tc.rmsprop_eps));
-    const size_t R = static_cast<size_t>(E) * M;
-    obs_buf.assign(static_cast<size_t>(T) * R * policy.config().input_size(), 0.0f);
-    adapted_buf.assign(static_cast<size_t>(T) * R * model.num_message_slots * model.adapted_size, 0.0f);
-    move_buf.assign(static_cast<size_t>(T) * R, 0);
-    power_buf.assign(static_cast<size_t>(T) * R, 0);
-    reward_buf.assign(static_cast<size_t>(T) * R, 0.0f);
-    return_buf.assign(static_cast<size_t>(T) * R, 0.0f);
-    step_rewards.assign(R, 0.0f);
-    comm_buf.assign(static_cast<size_t>(T) * R, 0.0f);
-    covered_before.assign(state.covered.size(), 0);
-    if (tc.imitation != Imitation::kNone) teacher = std::make_unique<Teacher>(tc, model, E, T);
+    return_buf.assign(static_cast<size_t>(T) * rows(), 0.0f);
   }
 
-  // Whether the teacher's term applies this epoch (from the epoch counter: resume-safe).
-  bool imitating() const { return tc.imitation != Imitation::kNone && epoch < tc.imitation_epochs; }
-
-  // Whether the teacher's moves are flown this epoch (behaviour cloning).
-  bool teacher_flies() const { return imitating() && epoch < tc.imitation_teacher_epochs; }
-
-  // The weight of the policy-gradient term this epoch: 0 while the teacher flies (the taken
-  // moves are not the policy's), imitation_rl_weight in the DAgger epochs, else 1.
-  double policy_term_weight() const {
-    if (teacher_flies()) return 0;
-    return imitating() ? tc.imitation_rl_weight : 1;
-  }
-
-  // The communication bonus in force this epoch (0 before train.comm_bonus_start_epoch; from
-  // the epoch counter, so a resumed run gets the same).
-  double comm_bonus_now() const { return epoch >= tc.comm_bonus_start_epoch ? tc.comm_bonus : 0.0; }
-
-  // First environment of rollout part p (p = parts: one past the last environment).
-  int part_begin(int p) const { return static_cast<int>(static_cast<int64_t>(E) * p / parts); }
-
-  // Plays the episodes of environments e0 .. e1 - 1 with `actor` (sized e1 - e0), writing
-  // their rows of the rollout buffers. Disjoint ranges touch disjoint rows, environments and
-  // generators, so they may run concurrently. The reward hook runs each step only when the
-  // range is the whole batch.
-  void roll(int e0, int e1, policy::BatchActor& actor, std::vector<int>& sensed_by,
-            std::vector<sim::EpisodeAccumulator>& acc) {
-    const bool call_hook = e0 == 0 && e1 == E;
-    for (int e = e0; e < e1; ++e) {
-      const uint64_t episode = episodes_done + first_episode + e;  // the index in the whole batch
-      sim::reset_env(model, state, e, sim::episode_world_seed(seed, episode));
-      actor.reset_env(e - e0, seed, episode);
-      shaper.reset_env(e, state);
-      if (imitating()) teacher->reset_env(e, seed, episode);
-    }
-    const double comm_bonus = comm_bonus_now();
-    for (int t = 0; t < T; ++t) {
-      record_inputs(t, e0, e1);
-      const size_t r0 = static_cast<size_t>(e0) * M, r1 = static_cast<size_t>(e1) * M;
-      // The teacher's labels on the swarm's state (DAgger's, or behaviour cloning's).
-      if (imitating()) teacher->label(t, r0, r1, state);
-      actor.act(state, actions, e0);
-      if (teacher_flies()) {
-        // Behaviour cloning: the teacher's moves are flown (and recorded as the moves taken).
-        teacher->fly(t, r0, r1, actions);
-        for (size_t r = r0; r < r1; ++r) actor.set_previous_move(static_cast<int>(r - r0), actions.move[r]);
-      }
-      record_actions(t, e0, e1, actor);
-      if (shaper.needs_covered_before()) {
-        const int q = model.num_targets;
-        std::copy(state.covered.begin() + static_cast<std::ptrdiff_t>(e0) * q,
-                  state.covered.begin() + static_cast<std::ptrdiff_t>(e1) * q,
-                  covered_before.begin() + static_cast<std::ptrdiff_t>(e0) * q);
-      }
-      for (int e = e0; e < e1; ++e) sim::step_env(model, state, actions, e);
-      for (int e = e0; e < e1; ++e) {
-        acc[e].add(state.metrics[e]);
-        const size_t row = static_cast<size_t>(e) * M;
-        float* comm_row = comm_bonus > 0 && tc.comm_bonus_power_only ? &comm_buf[t * rows() + row] : nullptr;
-        shaper.shape(e, state, &covered_before[static_cast<size_t>(e) * model.num_targets], comm_bonus, sensed_by,
-                     &step_rewards[row], comm_row);
-      }
-      if (call_hook && reward_override) reward_override(t, state, actions, step_rewards);
-      for (size_t r = static_cast<size_t>(e0) * M; r < static_cast<size_t>(e1) * M; ++r) {
-        reward_buf[t * rows() + r] = static_cast<float>(step_rewards[r] * tc.reward_scale);
-      }
-    }
-  }
+  // The curriculum of this epoch.
+  Curriculum plan() const { return Curriculum{tc, epoch}; }
 
   // Rows of the rollout buffers per step (one per environment and UAV).
-  size_t rows() const { return static_cast<size_t>(E) * M; }
-
-  // Records the network inputs of step t of environments e0 .. e1 - 1 (with the previous move).
-  void record_inputs(int t, int e0, int e1) {
-    const policy::PolicyConfig& pc = policy.config();
-    const size_t R = rows(), in = pc.input_size();
-    for (size_t r = static_cast<size_t>(e0) * M; r < static_cast<size_t>(e1) * M; ++r) {
-      const policy::InputContext context{t > 0 ? static_cast<int>(move_buf[(t - 1) * R + r]) : -1, t,
-                                         static_cast<int>(r % M)};
-      policy::write_input_row(pc, &state.obs[r * model.obs_size], context, &obs_buf[(t * R + r) * in]);
-    }
-  }
-
-  // Records the adapted messages the actor saw at step t and the actions it took.
-  void record_actions(int t, int e0, int e1, const policy::BatchActor& actor) {
-    const size_t R = rows(), r0 = static_cast<size_t>(e0) * M, r1 = static_cast<size_t>(e1) * M;
-    const size_t per_row_adapted = static_cast<size_t>(model.num_message_slots) * model.adapted_size;
-    std::memcpy(&adapted_buf[(t * R + r0) * per_row_adapted], actor.last_adapted().data(),
-                sizeof(float) * (r1 - r0) * per_row_adapted);
-    for (size_t r = r0; r < r1; ++r) {
-      move_buf[t * R + r] = actions.move[r];
-      power_buf[t * R + r] = actions.power[r];
-    }
-  }
-
-  // Plays the batch's episodes, in rollout parts on their own threads unless the reward hook
-  // needs the whole batch each step; returns the episodes' metrics.
-  std::vector<sim::EpisodeAccumulator> play_batch() {
-    std::vector<sim::EpisodeAccumulator> acc(E, sim::EpisodeAccumulator(config.reward.discount));
-    // The comm curriculum depends only on the epoch counter, so a resumed run hears the same.
-    const policy::CommMode hears = epoch < tc.comm_perfect_epochs ? policy::CommMode::kPerfect : tc.comm;
-    for (auto& a : actors) a->set_comm(hears);
-    if (parts == 1 || reward_override) {
-      if (parts > 1 && !whole_actor) whole_actor = std::make_unique<policy::BatchActor>(policy, model, E, tc.comm);
-      policy::BatchActor& actor = parts == 1 ? *actors[0] : *whole_actor;
-      actor.set_comm(hears);
-      roll(0, E, actor, sensed_by_parts[0], acc);
-    } else {
-      // Part 0 on this thread, the others on their own; the first failure is rethrown here.
-      std::exception_ptr failure;
-      std::mutex failure_mu;
-      const auto roll_part = [&](int p) {
-        try {
-          roll(part_begin(p), part_begin(p + 1), *actors[p], sensed_by_parts[p], acc);
-        } catch (...) {
-          std::lock_guard<std::mutex> lock(failure_mu);
-          if (!failure) failure = std::current_exception();
-        }
-      };
-      std::vector<std::thread> workers;
-      for (int p = 1; p < parts; ++p) workers.emplace_back(roll_part, p);
-      roll_part(0);
-      for (auto& w : workers) w.join();
-      if (failure) std::rethrow_exception(failure);
-    }
-    episodes_done += B;
-    return acc;
-  }
-
-  // Whether the comm bonus of this epoch trains the power head apart (comm_buf).
-  bool split_comm() const { return comm_bonus_now() > 0 && tc.comm_bonus_power_only; }
+  size_t rows() const { return rollout.rows(); }
 
   // The loss terms of one recomputation of the whole rollout with autograd (imitation:
   // undefined without a teacher this epoch).
@@ -267,11 +119,13 @@ struct Trainer::Impl {
     const double gamma = config.reward.discount;
     const int64_t R = static_cast<int64_t>(rows()), P = model.num_powers, TR = T * R;
     const int64_t in = static_cast<int64_t>(policy.config().input_size());
-    const torch::Tensor obs = torch::from_blob(obs_buf.data(), {T, R, in});
+    RolloutBuffers& buf = rollout.buffers();
+    const Curriculum now = plan();
+    const torch::Tensor obs = torch::from_blob(buf.obs.data(), {T, R, in});
     const torch::Tensor adapted =
-        torch::from_blob(adapted_buf.data(), {T, R, model.num_message_slots, model.adapted_size});
-    const torch::Tensor moves = torch::from_blob(move_buf.data(), {TR, 1}, torch::kLong);
-    const torch::Tensor powers = torch::from_blob(power_buf.data(), {TR, 1}, torch::kLong);
+        torch::from_blob(buf.adapted.data(), {T, R, model.num_message_slots, model.adapted_size});
+    const torch::Tensor moves = torch::from_blob(buf.move.data(), {TR, 1}, torch::kLong);
+    const torch::Tensor powers = torch::from_blob(buf.power.data(), {TR, 1}, torch::kLong);
     torch::Tensor returns = torch::from_blob(return_buf.data(), {TR});
     const policy::NetOutput out = net->sequence(obs, adapted);
     const torch::Tensor logp_mov = torch::log_softmax(out.logits.narrow(1, 0, kMoves), 1);
@@ -287,7 +141,7 @@ struct Trainer::Impl {
       // GAE over the detached values; the value target becomes A_t + V_t.
       const torch::Tensor v = value.detach().contiguous();
       gae = torch::empty({TR});
-      gae_advantages(reward_buf.data(), v.data_ptr<float>(), T, rows(), gamma, tc.gae_lambda, gae.data_ptr<float>());
+      gae_advantages(buf.reward.data(), v.data_ptr<float>(), T, rows(), gamma, tc.gae_lambda, gae.data_ptr<float>());
       returns = gae + v;
     }
     const torch::Tensor advantage = returns - value;
@@ -296,8 +150,8 @@ struct Trainer::Impl {
     if (first_pass) {
       weight = gae.defined() ? gae : advantage.detach();
       if (tc.normalize_advantage) weight = (weight - batch_mean(weight)) / (batch_std(weight) + 1e-8);
-      if (split_comm()) {
-        w_pow = torch::from_blob(comm_buf.data(), {TR}).clone();
+      if (now.split_comm()) {
+        w_pow = torch::from_blob(buf.comm.data(), {TR}).clone();
         w_pow = w_pow - batch_mean(w_pow);
         if (tc.normalize_advantage) w_pow = w_pow / (batch_std(w_pow) + 1e-8);
       }
@@ -314,18 +168,18 @@ struct Trainer::Impl {
       ppo->returns = returns.detach().clone();
     }
     l.policy = policy_term(logp_mov_a, logp_pow_a, weight, w_pow, ppo);
-    if (const double w = policy_term_weight(); w != 1) l.policy = l.policy * w;
+    if (const double w = now.policy_term_weight(); w != 1) l.policy = l.policy * w;
     l.value = advantage.pow(2).mean() * agents;
     l.entropy = -((logp_mov.exp() * logp_mov).sum(1) + (logp_pow.exp() * logp_pow).sum(1)).mean();
     l.total = l.policy + tc.value_coef * l.value;
     if (tc.entropy_coef != 0) l.total = l.total - tc.entropy_coef * agents * l.entropy;
-    if (imitating()) {
+    if (now.imitating()) {
       // from_blob takes a mutable pointer; the labels are only read.
-      auto& labels = const_cast<std::vector<int64_t>&>(teacher->moves());
+      auto& labels = const_cast<std::vector<int64_t>&>(rollout.teacher()->moves());
       l.imitation = -logp_mov.gather(1, torch::from_blob(labels.data(), {TR, 1}, torch::kLong)).mean();
       l.total = l.total + tc.imitation_coef * agents * l.imitation;
       if (tc.imitation_power) {
-        auto& power_labels = const_cast<std::vector<int64_t>&>(teacher->powers());
+        auto& power_labels = const_cast<std::vector<int64_t>&>(rollout.teacher()->powers());
         const torch::Tensor power = torch::from_blob(power_labels.data(), {TR, 1}, torch::kLong);
         l.total = l.total - tc.imitation_coef * agents * logp_pow.gather(1, power).mean();
       }
@@ -406,7 +260,7 @@ struct Trainer::Impl {
     st.total_loss = l.total.item<double>();
     if (l.imitation.defined()) {
       st.imitation_loss = l.imitation.item<double>();
-      st.teacher_agreement = teacher->agreement(move_buf);
+      st.teacher_agreement = rollout.teacher()->agreement(rollout.buffers().move);
     }
     for (const auto& a : acc) {
       const sim::EpisodeResult r = a.result();
@@ -437,22 +291,19 @@ struct Trainer::Impl {
     st.allreduce_wait_ms = allreduce_wait_ms;
   }
 
-  // The learning rate of this epoch (train.imitation_learning_rate while imitating).
-  double learning_rate_now() const {
-    return imitating() && tc.imitation_learning_rate > 0 ? tc.imitation_learning_rate : tc.learning_rate;
-  }
-
   // One batch: rollout without autograd, returns, then one batched forward + backward + step.
   EpochStats update() {
     const auto t0 = Clock::now();
     for (auto& group : optimizer->param_groups()) {
-      static_cast<torch::optim::RMSpropOptions&>(group.options()).lr(learning_rate_now());
+      static_cast<torch::optim::RMSpropOptions&>(group.options()).lr(plan().learning_rate());
     }
-    const std::vector<sim::EpisodeAccumulator> acc = play_batch();
+    const std::vector<sim::EpisodeAccumulator> acc = rollout.play(epoch, episodes_done, seed);
+    episodes_done += B;
+    RolloutBuffers& buf = rollout.buffers();
     const double gamma = config.reward.discount;
-    discounted_returns(reward_buf.data(), T, rows(), gamma, 1.0, return_buf.data());
+    discounted_returns(buf.reward.data(), T, rows(), gamma, 1.0, return_buf.data());
     // The (scaled) communication bonus' returns, in place.
-    if (split_comm()) discounted_returns(comm_buf.data(), T, rows(), gamma, tc.reward_scale, comm_buf.data());
+    if (plan().split_comm()) discounted_returns(buf.comm.data(), T, rows(), gamma, tc.reward_scale, buf.comm.data());
     const auto t1 = Clock::now();
     double grad_norm = 0;
     Losses l;
@@ -513,25 +364,10 @@ struct Trainer::Impl {
   int E, M, T;
   // Milliseconds of the last gradient all-reduce, and of waiting for every rank before it.
   double allreduce_ms = 0, allreduce_wait_ms = 0;
-  sim::BatchState state;
-  sim::BatchActions actions;
-  // Rollout parts (threads), their actors and scratch; a whole-batch actor for the reward hook.
-  int parts;
-  // Credit and bonuses of each step's reward.
-  RewardShaper shaper;
-  std::vector<std::unique_ptr<policy::BatchActor>> actors;
-  std::vector<std::vector<int>> sensed_by_parts;
-  std::unique_ptr<policy::BatchActor> whole_actor;
-  // Per (step, env, uav) scaled rewards and returns; the unscaled rewards of one step.
-  std::vector<float> obs_buf, adapted_buf, reward_buf, return_buf, step_rewards;
-  // Communication bonus per (step, env, uav), then its returns (comm_bonus_power_only).
-  std::vector<float> comm_buf;
-  // Coverage before the step (agent credit of new targets).
-  std::vector<uint8_t> covered_before;
-  RewardOverride reward_override;
-  std::vector<int64_t> move_buf, power_buf;
-  // The scripted teacher and its labels (train.imitation; null without one).
-  std::unique_ptr<Teacher> teacher;
+  // This rank's environments, played without autograd, and what they recorded.
+  Rollout rollout;
+  // The returns of the rollout's rewards per (step, env, uav).
+  std::vector<float> return_buf;
 };
 
 Trainer::Trainer(const sim::Config& config, uint64_t seed, Collective* collective)
@@ -601,7 +437,7 @@ const TrainConfig& Trainer::train_config() const { return impl_->tc; }
 const sim::Config& Trainer::config() const { return impl_->config; }
 const policy::Policy& Trainer::policy() const { return impl_->policy; }
 
-void Trainer::set_reward_override(RewardOverride f) { impl_->reward_override = std::move(f); }
+void Trainer::set_reward_override(RewardOverride f) { impl_->rollout.set_reward_override(std::move(f)); }
 
 std::vector<float> Trainer::flat_parameters() const {
   std::vector<float> out;
@@ -610,40 +446,6 @@ std::vector<float> Trainer::flat_parameters() const {
     out.insert(out.end(), c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
   }
   return out;
-}
-
-TrainBench bench_training(sim::Config config, int envs, int updates, uint64_t seed) {
-  config.train["batch_episodes"] = envs;
-  config.train["episodes_per_epoch"] = envs;
-  Trainer trainer(config, seed);
-  trainer.run_update();  // warm-up
-  TrainBench b;
-  b.envs = envs;
-  b.updates = updates;
-  b.threads = trainer.train_config().threads;
-  b.rollout_threads = std::clamp(trainer.train_config().rollout_threads, 1, envs);
-  b.parameters = trainer.policy().num_parameters();
-  const auto t0 = Clock::now();
-  for (int u = 0; u < updates; ++u) {
-    const EpochStats s = trainer.run_update();
-    b.env_steps += s.env_steps;
-    b.rollout_seconds += s.rollout_seconds;
-    b.update_seconds += s.update_seconds;
-  }
-  b.seconds = seconds_since(t0);
-  b.env_steps_per_s = b.seconds > 0 ? b.env_steps / b.seconds : 0;
-  // One UAV's decision at batch 1.
-  const sim::Model model = sim::make_model(config);
-  policy::UavActor uav(trainer.policy(), model.num_uavs, policy::PowerMode::kLearned, model.num_message_slots);
-  sim::BatchState state = sim::make_batch_state(model, 1);
-  sim::reset_env(model, state, 0, sim::episode_world_seed(seed, 0));
-  uav.reset(seed, 0, 0);
-  const int reps = 2000;
-  for (int i = 0; i < 100; ++i) uav.act(state.obs.data(), state.adapted.data());
-  const auto t1 = Clock::now();
-  for (int i = 0; i < reps; ++i) uav.act(state.obs.data(), state.adapted.data());
-  b.uav_decision_us = 1e6 * seconds_since(t1) / reps;
-  return b;
 }
 
 }  // namespace isac::train
