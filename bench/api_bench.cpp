@@ -46,15 +46,15 @@
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
 #include "services/cli/dds_environment.hpp"
-#include "services/cli/validated_config.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/json.hpp"
 #include "services/dds/stop_signal.hpp"
+#include "services/process/spawn.hpp"
+#include "services/scenario/validated_config.hpp"
 #include "services/sim/config.hpp"
 #include "services/twin/state_json.hpp"
 #include "services/twin/twin.hpp"
 #include "services/twin/twin_api.hpp"
-#include "tests/support/spawn.hpp"
 
 namespace {
 
@@ -135,7 +135,7 @@ WrkResult run_wrk(const Settings& s, const std::string& url, int seconds) {
     argv.insert(argv.begin(), {"-n", std::to_string(s.wrk_nice), s.wrk});
     exe = "/usr/bin/nice";
   }
-  const pid_t pid = isac::test_support::spawn_process(exe, argv, out, out + ".err", /*append=*/false);
+  const pid_t pid = isac::process::spawn_process(exe, argv, out, out + ".err", /*append=*/false);
   int status = 0;
   struct rusage usage {};
   wait4(pid, &status, 0, &usage);
@@ -397,7 +397,7 @@ std::vector<pid_t> spawn_agents(const Settings& s, int domain) {
   const std::string log = "/tmp/api_bench_agents_" + std::to_string(getpid()) + ".log";
   std::vector<pid_t> agents;
   for (int m = 0; m < s.agents; ++m) {
-    agents.push_back(isac::test_support::spawn_process(
+    agents.push_back(isac::process::spawn_process(
         ISAC_AGENT_EXE,
         {"--policy", s.policy, "--uav", std::to_string(m), "--domain", std::to_string(domain), "--once"}, "/dev/null",
         log, /*append=*/true));
@@ -448,7 +448,7 @@ int main(int argc, char** argv) {
   return isac::cli::run_with_exit_codes("api_bench", kUsage, [&] {
     const Settings s = parse_settings(argc, argv);
     isac::dds::set_log_identity("api_bench", false);
-    json doc = isac::cli::load_validated_config(s.config_path).source;
+    json doc = isac::scenario::load_validated_config(s.config_path).source;
     doc["uav"]["count"] = s.agents;
     const isac::sim::Model model = isac::sim::make_model(isac::sim::parse_config(doc));
 
@@ -465,7 +465,7 @@ int main(int argc, char** argv) {
     ao.stream_clients = std::min(ao.stream_clients, s.api_threads - 1);
     ao.worker_priority = s.api_priority;
     isac::api::ApiServer server(api, history, ao, parts);
-    const int domain = isac::test_support::reserve_dds_domain(1, 200);
+    const int domain = isac::process::reserve_dds_domain(1, 200);
     OnStateCost cost;
     isac::twin::TwinOptions o;
     o.domain = domain;

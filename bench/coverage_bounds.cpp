@@ -25,6 +25,7 @@
 #include "agents/scripted/scripted.hpp"
 #include "agents/scripted/swarm_runner.hpp"
 #include "services/sim/config.hpp"
+#include "services/sim/runner.hpp"
 #include "services/sim/world.hpp"
 
 namespace {
@@ -50,7 +51,7 @@ struct Route {
 };
 
 // The centralised sweep (row 2) or the base-station hover (row 3), for a batch of envs.
-class ReferenceSwarm : public scripted::BatchController {
+class ReferenceSwarm : public sim::BatchController {
  public:
   ReferenceSwarm(const sim::Model& model, int num_envs, bool hover)
       : model_(model),
@@ -151,7 +152,7 @@ int main(int argc, char** argv) {
     for (const bool hover : {false, true}) {
       const auto make = [&](int n) { return std::make_unique<ReferenceSwarm>(model, n, hover); };
       print_row(hover ? "base-station hover" : "centralised sweep (strips by start x)",
-                scripted::run_batched_episodes(model, make, episodes, seed));
+                sim::run_batched_episodes(model, make, episodes, seed));
     }
     const double strip_m = config.area.width_m / model.num_uavs;
     for (const bool nearest : {false, true}) {

@@ -11,7 +11,7 @@
 # BUILD (default build/) holds the binaries; FASTRTPS_DEFAULT_PROFILES_FILE is honoured.
 set -u
 mode=${1:-twin}; rounds=${2:-15}; domain=${3:-$((100 + RANDOM % 100))}
-# Hold the domain's lock, as the twin tests do (tests/twin/twin_test_util.hpp), so a test run
+# Hold the domain's lock, as the tests do (services/process/spawn.hpp), so a test run
 # beside this soak never shares its domain.
 exec 9> "/tmp/isac-dds-domain-$domain.lock"
 flock -n 9 || { echo "restart_soak: domain $domain is held by another process (a test?)" >&2; exit 2; }

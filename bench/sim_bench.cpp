@@ -4,7 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include "services/cli/config_path.hpp"
-#include "services/cli/validated_config.hpp"
+#include "services/scenario/validated_config.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/throughput.hpp"
 #include "services/sim/world.hpp"
@@ -12,7 +12,7 @@
 namespace {
 
 void BM_WorldStep(benchmark::State& bm) {
-  isac::sim::Config config = isac::cli::load_validated_config(isac::cli::default_config_path());
+  isac::sim::Config config = isac::scenario::load_validated_config(isac::cli::default_config_path());
   const int envs = static_cast<int>(bm.range(0));
   config.uav.count = static_cast<int>(bm.range(1));
   config.targets.count = static_cast<int>(bm.range(2));

@@ -18,7 +18,7 @@
 
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
-#include "services/cli/validated_config.hpp"
+#include "services/scenario/validated_config.hpp"
 #include "services/sim/json_reader.hpp"
 #include "services/sim/memory_budget.hpp"
 #include "services/sim/throughput.hpp"
@@ -122,7 +122,7 @@ int main(int argc, char** argv) {
     const int envs = static_cast<int>(args.integer_or("--envs", 1, 1, 100000));
     const double cell_seconds = static_cast<double>(args.integer_or("--cell-ms", 3000, 1, 3600000)) / 1000.0;
     const isac::sim::Config config =
-        isac::cli::load_validated_config(args.text_or("--config", isac::cli::default_config_path()));
+        isac::scenario::load_validated_config(args.text_or("--config", isac::cli::default_config_path()));
     const bool json = args.has("--json");
     args.finish();
 

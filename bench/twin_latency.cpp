@@ -30,13 +30,13 @@
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
 #include "services/cli/dds_environment.hpp"
-#include "services/cli/validated_config.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/json.hpp"
 #include "services/dds/stop_signal.hpp"
+#include "services/process/spawn.hpp"
+#include "services/scenario/validated_config.hpp"
 #include "services/sim/config.hpp"
 #include "services/twin/twin.hpp"
-#include "tests/support/spawn.hpp"
 
 namespace {
 
@@ -55,7 +55,7 @@ pid_t spawn_agent(std::vector<std::string> args, const std::string& log) {
     args.push_back(security_pki + "/agent");
   }
   if (shared_memory) args.push_back("--shm");
-  return isac::test_support::spawn_process(ISAC_AGENT_EXE, args, "/dev/null", log, /*append=*/true);
+  return isac::process::spawn_process(ISAC_AGENT_EXE, args, "/dev/null", log, /*append=*/true);
 }
 
 // CPU of the twin (this process) and of all agents at one moment, with the step count and
@@ -235,7 +235,7 @@ int main(int argc, char** argv) {
       throw isac::cli::UsageError("--policy \"" + policy + "\": expected " +
                                   isac::scripted::scripted_policy_list("a checkpoint file (.pt)"));
     isac::dds::set_log_identity("twin_latency", false);
-    const nlohmann::json base = isac::cli::load_validated_config(config_path).source;
+    const nlohmann::json base = isac::scenario::load_validated_config(config_path).source;
     const std::vector<int> counts = positive_list("--agents", list);
     // --uavs: M UAVs split over each --agents process count; otherwise --agents UAV-serving
     // processes of --uavs-per-agent UAVs each.
@@ -262,7 +262,7 @@ int main(int argc, char** argv) {
     nlohmann::json rows = nlohmann::json::array();
     for (const auto& [uavs, agents] : cells) {
       if (signals.stopped()) break;
-      const int domain = isac::test_support::reserve_dds_domain(1, 200);
+      const int domain = isac::process::reserve_dds_domain(1, 200);
       const std::string cell_log = log + "." + std::to_string(rows.size());
       std::remove(cell_log.c_str());
       const auto row = measure(base, agents, uavs, steps, policy, batched, domain, cell_log, forward);

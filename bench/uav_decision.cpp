@@ -16,7 +16,7 @@
 #include "agents/policy/policy.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
-#include "services/cli/validated_config.hpp"
+#include "services/scenario/validated_config.hpp"
 #include "services/sim/config.hpp"
 
 namespace {
@@ -101,7 +101,7 @@ int main(int argc, char** argv) {
     const int steps = static_cast<int>(args.integer_or("--steps", 50, 1, 100000));
     const int repeats = static_cast<int>(args.integer_or("--repeats", 3, 1, 100));
     args.finish();
-    const nlohmann::json base = isac::cli::load_validated_config(config_path).source;
+    const nlohmann::json base = isac::scenario::load_validated_config(config_path).source;
     const isac::policy::Policy policy = isac::policy::Policy::load(checkpoint);
     std::printf("   M  kept  B UAVs  per-UAV forwards us/UAV  one forward over B us/UAV  speed-up\n");
     for (int m : counts) {

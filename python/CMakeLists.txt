@@ -10,7 +10,7 @@ set(ISAC_PYTHON_PACKAGE_DIR "${ISAC_PYTHON_DIR}/isac_twin")
 # The extensions are shared objects: the static libraries they link must be position
 # independent. -fno-semantic-interposition keeps GCC inlining their exported functions as it
 # does without -fPIC (the same code, so `isac bench sim` and VectorEnv run the same machine code).
-set(isac_python_libraries isac_sim isac_scripted isac_cli isac_policy_config isac_train_config)
+set(isac_python_libraries isac_sim isac_scripted isac_cli isac_scenario isac_policy_config isac_train_config)
 if(TARGET isac_policy)
   list(APPEND isac_python_libraries isac_policy)
 endif()
@@ -22,7 +22,7 @@ endforeach()
 # What both extensions share: the stepping pool, the controllers, the config overrides.
 add_library(isac_python_common STATIC src/vector_env.cpp src/controllers.cpp src/overrides.cpp)
 set_target_properties(isac_python_common PROPERTIES POSITION_INDEPENDENT_CODE ON)
-target_link_libraries(isac_python_common PUBLIC isac_cli isac_scripted isac_sim Threads::Threads)
+target_link_libraries(isac_python_common PUBLIC isac_cli isac_scenario isac_scripted isac_sim Threads::Threads)
 isac_project_target(isac_python_common)
 
 pybind11_add_module(isac_py_core MODULE src/core_module.cpp)

@@ -16,5 +16,5 @@ add_library(isac_policy kernels.cpp network.cpp checkpoint.cpp actors.cpp episod
                         gemm.cpp gemm_avx2.cpp)
 # The AVX2 + FMA kernels; gemm.cpp calls them only on CPUs that have both.
 set_source_files_properties(gemm_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
-target_link_libraries(isac_policy PUBLIC isac_policy_config isac_sim isac_scripted PRIVATE torch Eigen3::Eigen)
+target_link_libraries(isac_policy PUBLIC isac_policy_config isac_sim PRIVATE torch Eigen3::Eigen)
 isac_project_target(isac_policy)

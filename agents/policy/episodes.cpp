@@ -1,16 +1,16 @@
-// Whole episodes of the learned swarm on the one batched runner (agents/scripted's), the
+// Whole episodes of the learned swarm on the one batched runner (services/sim/runner.hpp), the
 // BatchActor as its controller. No Torch.
 #include <memory>
 
 #include "agents/policy/policy.hpp"
-#include "agents/scripted/swarm_runner.hpp"
+#include "services/sim/runner.hpp"
 
 namespace isac::policy {
 
 namespace {
 
 // A BatchActor as the runner's controller of the whole batch.
-class LearnedBatch : public scripted::BatchController {
+class LearnedBatch : public sim::BatchController {
  public:
   LearnedBatch(const Policy& policy, const sim::Model& model, int num_envs, CommMode comm, PowerMode power,
                ActionMode actions)
@@ -29,7 +29,7 @@ class LearnedBatch : public scripted::BatchController {
 std::vector<sim::EpisodeResult> run_policy_episodes(const sim::Model& model, const Policy& policy, CommMode comm,
                                                     PowerMode power, int episodes, uint64_t seed, int max_envs,
                                                     const EpisodeCallback& on_episode, ActionMode actions) {
-  return scripted::run_batched_episodes(
+  return sim::run_batched_episodes(
       model,
       [&](int num_envs) { return std::make_unique<LearnedBatch>(policy, model, num_envs, comm, power, actions); },
       episodes, seed, max_envs, on_episode);

@@ -182,7 +182,7 @@ class UavGroupActor {
 using EpisodeCallback = std::function<void(int, const sim::EpisodeResult&)>;
 
 // Plays `episodes` episodes of the learned swarm, up to `max_envs` at a time, on
-// scripted::run_batched_episodes; episode e uses the world seed episode_world_seed(seed, e)
+// sim::run_batched_episodes (services/sim/runner.hpp); episode e uses the world seed episode_world_seed(seed, e)
 // and agent seeds agent_seed(seed, e, m).
 std::vector<sim::EpisodeResult> run_policy_episodes(const sim::Model& model, const Policy& policy, CommMode comm,
                                                     PowerMode power, int episodes, uint64_t seed, int max_envs = 16,

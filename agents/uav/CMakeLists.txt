@@ -12,5 +12,5 @@ if(TARGET isac_policy)
 endif()
 
 add_executable(isac-agent main.cpp)
-target_link_libraries(isac-agent PRIVATE isac_uav_core isac_cli isac_dds_environment)
+target_link_libraries(isac-agent PRIVATE isac_uav_core isac_cli isac_scenario isac_dds_environment)
 isac_project_target(isac-agent)

@@ -11,10 +11,10 @@
 #include "agents/uav/agent.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/dds_environment.hpp"
-#include "services/cli/validated_config.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/participant.hpp"
 #include "services/dds/stop_signal.hpp"
+#include "services/scenario/validated_config.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/json_reader.hpp"
 
@@ -69,7 +69,7 @@ int run(int argc, char** argv, isac::dds::StopForwarder<isac::uav::Agent>& forwa
     throw isac::cli::UsageError(std::string("--uav ") + e.what());
   }
   // The whole --config file (policy and train sections too), before any DDS endpoint exists.
-  if (!o.config_path.empty()) isac::cli::load_validated_config(o.config_path);
+  if (!o.config_path.empty()) isac::scenario::load_validated_config(o.config_path);
   isac::dds::set_log_identity("isac-agent[" + uavs + "]", verbose);
   isac::uav::Agent agent(o);
   {

@@ -2,7 +2,7 @@
 
 #include <cctype>
 
-#include "services/cli/validated_config.hpp"
+#include "services/scenario/validated_config.hpp"
 #include "services/sim/json_reader.hpp"
 
 namespace isac::python {

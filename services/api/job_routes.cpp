@@ -6,10 +6,11 @@ namespace isac::api {
 
 namespace {
 
-constexpr const char* kTrainingPath = "/api/v1/training";
-constexpr const char* kTrainingPrefix = "/api/v1/training/";
-constexpr const char* kEvaluationsPath = "/api/v1/evaluations";
-constexpr const char* kEvaluationsPrefix = "/api/v1/evaluations/";
+using jobs::kEvaluationsPath;
+using jobs::kTrainingPath;
+// A job's and an evaluation's path up to the id ("/api/v1/training/").
+const std::string kTrainingPrefix = std::string(kTrainingPath) + "/";
+const std::string kEvaluationsPrefix = std::string(kEvaluationsPath) + "/";
 
 // `value` as a string of `choices` (a list like "channel, none, perfect"), named `field`.
 std::string text_field(const nlohmann::json& value, const std::string& field, const std::string& expected) {
@@ -19,69 +20,16 @@ std::string text_field(const nlohmann::json& value, const std::string& field, co
   return value.get<std::string>();
 }
 
-// An optional JSON text as JSON (null when unset).
-template <class T>
-nlohmann::json optional_json(const std::optional<T>& value) {
-  return value ? nlohmann::json(*value) : nlohmann::json(nullptr);
-}
-
 }  // namespace
-
-std::string training_url(int64_t id) { return kTrainingPrefix + std::to_string(id); }
-
-std::string evaluation_url(int64_t id) { return kEvaluationsPrefix + std::to_string(id); }
-
-nlohmann::json to_json(const TrainingView& v, bool with_curve) {
-  nlohmann::json j = {{"id", v.id},
-                      {"url", training_url(v.id)},
-                      {"state", v.state},
-                      {"epoch", v.epoch},
-                      {"epochs", v.epochs},
-                      {"seed", v.seed},
-                      {"eta_s", optional_json(v.eta_s)},
-                      {"config", v.config_overrides},
-                      {"checkpoint", optional_json(v.checkpoint)},
-                      {"error", optional_json(v.error)},
-                      {"created_at", v.created_at},
-                      {"started_at", optional_json(v.started_at)},
-                      {"ended_at", optional_json(v.ended_at)}};
-  if (with_curve) {
-    nlohmann::json curve = nlohmann::json::array();
-    for (const CurvePoint& p : v.curve) {
-      curve.push_back({{"epoch", p.epoch},
-                       {"coverage", p.coverage},
-                       {"discounted_reward", p.discounted_reward},
-                       {"efficiency", p.efficiency}});
-    }
-    j["curve"] = curve;
-  }
-  return j;
-}
-
-nlohmann::json to_json(const EvaluationView& v) {
-  return {{"id", v.id},
-          {"url", evaluation_url(v.id)},
-          {"state", v.state},
-          {"policy", v.request.policy},
-          {"episodes", v.request.episodes},
-          {"seed", v.request.seed},
-          {"comm", v.request.comm},
-          {"power", v.request.power},
-          {"result", optional_json(v.result)},
-          {"error", optional_json(v.error)},
-          {"created_at", v.created_at},
-          {"started_at", optional_json(v.started_at)},
-          {"ended_at", optional_json(v.ended_at)}};
-}
 
 bool is_job_route(const std::string& path) {
   return path == kTrainingPath || path.rfind(kTrainingPrefix, 0) == 0 || path == kEvaluationsPath ||
          path.rfind(kEvaluationsPrefix, 0) == 0;
 }
 
-TrainingRequest parse_training_request(const nlohmann::json& body) {
+jobs::TrainingRequest parse_training_request(const nlohmann::json& body) {
   only_keys(body, {"config", "epochs", "seed"});
-  TrainingRequest r;
+  jobs::TrainingRequest r;
   if (body.contains("config")) {
     if (!body.at("config").is_object()) {
       throw sim::ConfigError("config = " + body.at("config").dump().substr(0, 60) +
@@ -90,23 +38,24 @@ TrainingRequest parse_training_request(const nlohmann::json& body) {
     r.config_overrides = body.at("config");
   }
   if (!body.contains("epochs")) {
-    throw sim::ConfigError("epochs: missing, expected an integer in [1, " + std::to_string(kMaxTrainingEpochs) + "]");
+    throw sim::ConfigError("epochs: missing, expected an integer in [1, " + std::to_string(jobs::kMaxTrainingEpochs) +
+                           "]");
   }
-  r.epochs = unsigned_field(body.at("epochs"), "epochs", 1, kMaxTrainingEpochs);
-  if (body.contains("seed")) r.seed = unsigned_field(body.at("seed"), "seed", 0, kMaxJobSeed);
+  r.epochs = unsigned_field(body.at("epochs"), "epochs", 1, jobs::kMaxTrainingEpochs);
+  if (body.contains("seed")) r.seed = unsigned_field(body.at("seed"), "seed", 0, jobs::kMaxJobSeed);
   return r;
 }
 
-EvaluationRequest parse_evaluation_request(const nlohmann::json& body) {
+jobs::EvaluationRequest parse_evaluation_request(const nlohmann::json& body) {
   only_keys(body, {"policy", "episodes", "seed", "comm", "power"});
   const std::string policies = "one of random, greedy, lawnmower, or a checkpoint path in models/ or the data folder";
-  EvaluationRequest r;
+  jobs::EvaluationRequest r;
   if (!body.contains("policy")) throw sim::ConfigError("policy: missing, expected " + policies);
   r.policy = text_field(body.at("policy"), "policy", policies);
   if (body.contains("episodes")) {
-    r.episodes = unsigned_field(body.at("episodes"), "episodes", 1, kMaxEvaluationEpisodes);
+    r.episodes = unsigned_field(body.at("episodes"), "episodes", 1, jobs::kMaxEvaluationEpisodes);
   }
-  if (body.contains("seed")) r.seed = unsigned_field(body.at("seed"), "seed", 0, kMaxJobSeed);
+  if (body.contains("seed")) r.seed = unsigned_field(body.at("seed"), "seed", 0, jobs::kMaxJobSeed);
   const std::string comms = "one of channel, none, perfect", powers = "one of learned, max";
   if (body.contains("comm")) r.comm = text_field(body.at("comm"), "comm", comms);
   if (r.comm != "channel" && r.comm != "none" && r.comm != "perfect") {
@@ -119,8 +68,8 @@ EvaluationRequest parse_evaluation_request(const nlohmann::json& body) {
   return r;
 }
 
-void serve_job_route(JobControl* jobs, const std::string& path, const std::string& method, const httplib::Request& req,
-                     httplib::Response& res) {
+void serve_job_route(jobs::JobControl* jobs, const std::string& path, const std::string& method,
+                     const httplib::Request& req, httplib::Response& res) {
   if (!jobs) {
     return answer_problem(res, {503, "", "this twin runs no training or evaluation jobs", "", ""});
   }
@@ -129,7 +78,7 @@ void serve_job_route(JobControl* jobs, const std::string& path, const std::strin
       if (method == "POST")
         return answer_json(res, to_json(jobs->create_training(parse_training_request(json_body(req)))), 202);
       nlohmann::json list = nlohmann::json::array();
-      for (const TrainingView& v : jobs->list_training()) list.push_back(to_json(v, false));
+      for (const jobs::TrainingView& v : jobs->list_training()) list.push_back(to_json(v, false));
       return answer_json(res, {{"jobs", list}});
     }
     if (path.rfind(kTrainingPrefix, 0) == 0) {
@@ -142,11 +91,11 @@ void serve_job_route(JobControl* jobs, const std::string& path, const std::strin
     }
     const int64_t id = path_id(path, kEvaluationsPrefix, "id");
     return answer_json(res, to_json(jobs->evaluation(id)));
-  } catch (const JobNotFound& e) {
+  } catch (const jobs::JobNotFound& e) {
     answer_problem(res, {404, "", e.what(), "", ""});
-  } catch (const JobConflict& e) {
+  } catch (const jobs::JobConflict& e) {
     answer_problem(res, {409, "job state conflict", e.what(), "", ""});
-  } catch (const JobQueueFull& e) {
+  } catch (const jobs::JobQueueFull& e) {
     res.set_header("Retry-After", "60");
     answer_problem(res, {429, "job queue full", e.what(), "", ""});
   }

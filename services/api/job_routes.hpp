@@ -10,7 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "services/api/http_util.hpp"
-#include "services/api/job_control.hpp"
+#include "services/jobs/job_control.hpp"
 
 namespace isac::api {
 
@@ -19,14 +19,14 @@ bool is_job_route(const std::string& path);
 
 // Serves one request of a job route (`method` is GET for HEAD); `jobs` null answers 503.
 // Throws sim::ConfigError for bad input (the server answers it as a 400 problem).
-void serve_job_route(JobControl* jobs, const std::string& path, const std::string& method, const httplib::Request& req,
-                     httplib::Response& res);
+void serve_job_route(jobs::JobControl* jobs, const std::string& path, const std::string& method,
+                     const httplib::Request& req, httplib::Response& res);
 
 // Parses a POST /api/v1/training body (already JSON); throws sim::ConfigError naming the field.
-TrainingRequest parse_training_request(const nlohmann::json& body);
+jobs::TrainingRequest parse_training_request(const nlohmann::json& body);
 
 // Parses a POST /api/v1/evaluations body (already JSON); throws sim::ConfigError naming the
 // field (policy's path confinement is the runner's check).
-EvaluationRequest parse_evaluation_request(const nlohmann::json& body);
+jobs::EvaluationRequest parse_evaluation_request(const nlohmann::json& body);
 
 }  // namespace isac::api

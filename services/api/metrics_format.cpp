@@ -2,7 +2,7 @@
 
 #include <charconv>
 
-#include "services/api/job_control.hpp"
+#include "services/jobs/job_control.hpp"
 
 namespace isac::api {
 
@@ -47,7 +47,7 @@ std::string requests_prometheus(const RequestCounts& requests) {
 }
 
 // The training jobs' lines.
-std::string jobs_prometheus(const JobMetrics& jobs) {
+std::string jobs_prometheus(const jobs::JobMetrics& jobs) {
   std::string out = "# HELP isac_training_jobs Training jobs, by state.\n# TYPE isac_training_jobs gauge\n";
   for (const auto& [state, count] : jobs.training_by_state) {
     out.append("isac_training_jobs{state=\"").append(state).append("\"} ");
@@ -71,7 +71,7 @@ nlohmann::json requests_json(const RequestCounts& requests) {
 }
 
 // The training jobs as JSON.
-nlohmann::json jobs_json(const JobMetrics& jobs) {
+nlohmann::json jobs_json(const jobs::JobMetrics& jobs) {
   nlohmann::json by_state = nlohmann::json::object();
   for (const auto& [state, count] : jobs.training_by_state) by_state[state] = count;
   return {{"jobs", by_state},
@@ -162,7 +162,7 @@ std::shared_ptr<const TwinMetricsText> make_twin_metrics_text(TwinMetrics metric
                                                  [shared] { return twin_metrics_object(*shared).dump(); });
 }
 
-std::string metrics_text(const TwinMetricsText& twin, const RequestCounts& requests, const JobMetrics* jobs) {
+std::string metrics_text(const TwinMetricsText& twin, const RequestCounts& requests, const jobs::JobMetrics* jobs) {
   const std::string& head = twin.prometheus.text();
   std::string out;
   out.reserve(head.size() + 128 * requests.size() + 1024);
@@ -172,11 +172,12 @@ std::string metrics_text(const TwinMetricsText& twin, const RequestCounts& reque
   return out;
 }
 
-std::string metrics_text(const TwinMetrics& metrics, const RequestCounts& requests, const JobMetrics* jobs) {
+std::string metrics_text(const TwinMetrics& metrics, const RequestCounts& requests, const jobs::JobMetrics* jobs) {
   return metrics_text(*make_twin_metrics_text(metrics), requests, jobs);
 }
 
-std::string metrics_json_text(const TwinMetricsText& twin, const RequestCounts& requests, const JobMetrics* jobs) {
+std::string metrics_json_text(const TwinMetricsText& twin, const RequestCounts& requests,
+                              const jobs::JobMetrics* jobs) {
   // The twin's object without its closing brace, then the parts of this request.
   const std::string& object = twin.json.text();
   std::string out(object, 0, object.empty() ? 0 : object.size() - 1);
@@ -190,7 +191,7 @@ std::string metrics_json_text(const TwinMetricsText& twin, const RequestCounts& 
   return out;
 }
 
-nlohmann::json metrics_json(const TwinMetrics& metrics, const RequestCounts& requests, const JobMetrics* jobs) {
+nlohmann::json metrics_json(const TwinMetrics& metrics, const RequestCounts& requests, const jobs::JobMetrics* jobs) {
   nlohmann::json j = twin_metrics_object(metrics);
   j["http_requests"] = requests_json(requests);
   if (jobs) j["training"] = jobs_json(*jobs);

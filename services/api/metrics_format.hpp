@@ -13,9 +13,12 @@
 
 #include "services/api/twin_control.hpp"
 
-namespace isac::api {
-
+namespace isac::jobs {
+// services/jobs/job_control.hpp
 struct JobMetrics;
+}  // namespace isac::jobs
+
+namespace isac::api {
 
 // Requests answered, by (route, status).
 using RequestCounts = std::map<std::pair<std::string, int>, uint64_t>;
@@ -31,14 +34,16 @@ std::shared_ptr<const TwinMetricsText> make_twin_metrics_text(TwinMetrics metric
 
 // The metrics in the Prometheus text format 0.0.4 (GET /metrics); `jobs` adds the training
 // jobs' (when the twin runs jobs).
-std::string metrics_text(const TwinMetricsText& twin, const RequestCounts& requests, const JobMetrics* jobs = nullptr);
-std::string metrics_text(const TwinMetrics& metrics, const RequestCounts& requests, const JobMetrics* jobs = nullptr);
+std::string metrics_text(const TwinMetricsText& twin, const RequestCounts& requests,
+                         const jobs::JobMetrics* jobs = nullptr);
+std::string metrics_text(const TwinMetrics& metrics, const RequestCounts& requests,
+                         const jobs::JobMetrics* jobs = nullptr);
 // The metrics as JSON text (GET /api/v1/metrics): the twin's object with http_requests and
 // (when the twin runs jobs) training added.
 std::string metrics_json_text(const TwinMetricsText& twin, const RequestCounts& requests,
-                              const JobMetrics* jobs = nullptr);
+                              const jobs::JobMetrics* jobs = nullptr);
 // The same as a JSON tree.
 nlohmann::json metrics_json(const TwinMetrics& metrics, const RequestCounts& requests,
-                            const JobMetrics* jobs = nullptr);
+                            const jobs::JobMetrics* jobs = nullptr);
 
 }  // namespace isac::api

@@ -13,6 +13,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "services/jobs/job_control.hpp"
+
 namespace isac::api {
 
 // One finished episode and its results.
@@ -59,11 +61,9 @@ struct EpisodePage {
   uint64_t total = 0;
 };
 
-// A write the store cannot take now because its disk is full: the API answers 507.
-class StorageFull : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+// A write the store cannot take now because its disk is full: the API answers 507. One type
+// with the jobs' refusal (services/jobs/job_control.hpp), which the job runner throws too.
+using StorageFull = jobs::StorageFull;
 
 // How the history's store is doing (GET /readyz, the metrics).
 struct StoreHealth {

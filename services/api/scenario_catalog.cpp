@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "services/cli/config_path.hpp"
-#include "services/cli/validated_config.hpp"
+#include "services/scenario/validated_config.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/config_params.hpp"
 #include "services/sim/json_reader.hpp"
@@ -30,7 +30,7 @@ nlohmann::json scenario_catalog(const std::string& dir) {
         {"name", file.stem().string()}, {"file", file.filename().string()}, {"config", nullptr}, {"error", nullptr}};
     try {
       nlohmann::json document = sim::read_json_file(file.string());
-      cli::validate_whole_config(sim::parse_config(document), file.string());
+      scenario::validate_whole_config(sim::parse_config(document), file.string());
       entry["config"] = std::move(document);
     } catch (const std::exception& e) {
       const std::string what = e.what();

@@ -10,7 +10,6 @@
 #include "services/api/connection_gate.hpp"
 #include "services/api/event_hub.hpp"
 #include "services/api/http_util.hpp"
-#include "services/api/job_control.hpp"
 #include "services/api/job_routes.hpp"
 #include "services/api/metrics_format.hpp"
 #include "services/api/policy_routes.hpp"
@@ -19,7 +18,8 @@
 #include "services/api/scenario_catalog.hpp"
 #include "services/api/static_files.hpp"
 #include "services/api/stream_routes.hpp"
-#include "services/cli/validated_config.hpp"
+#include "services/jobs/job_control.hpp"
+#include "services/scenario/validated_config.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/json_reader.hpp"
 
@@ -179,7 +179,7 @@ struct ApiServer::Handlers {
   void livez(const httplib::Request&, httplib::Response& res) { answer_json(res, {{"status", "alive"}}); }
 
   void prometheus(const httplib::Request&, httplib::Response& res) {
-    const std::optional<JobMetrics> jobs = job_metrics();
+    const std::optional<jobs::JobMetrics> jobs = job_metrics();
     // The twin's part is serialized once per step (TwinControl::metrics_text), for every reader.
     res.set_content(metrics_text(*s.twin_.metrics_text(), s.request_counts(), jobs ? &*jobs : nullptr) +
                         to_prometheus(s.history_.store_health()),
@@ -211,7 +211,7 @@ struct ApiServer::Handlers {
   }
 
   void metrics(const httplib::Request&, httplib::Response& res) {
-    const std::optional<JobMetrics> jobs = job_metrics();
+    const std::optional<jobs::JobMetrics> jobs = job_metrics();
     // The twin's part is serialized once per step; the store's health joins the object.
     std::string text = metrics_json_text(*s.twin_.metrics_text(), s.request_counts(), jobs ? &*jobs : nullptr);
     if (!text.empty() && text.back() == '}') {
@@ -247,7 +247,7 @@ struct ApiServer::Handlers {
   }
 
   // The jobs' metrics when the twin runs jobs.
-  std::optional<JobMetrics> job_metrics() const {
+  std::optional<jobs::JobMetrics> job_metrics() const {
     if (!s.parts_.jobs) return std::nullopt;
     return s.parts_.jobs->job_metrics();
   }
@@ -301,7 +301,7 @@ struct ApiServer::Handlers {
     const nlohmann::json body = json_body(req);
     // The same validation as a config file: the scenario, the policy and train sections, memory.
     const sim::Config config = sim::parse_config(body);
-    cli::validate_whole_config(config, "request body");
+    scenario::validate_whole_config(config, "request body");
     std::optional<Refusal> refusal;
     try {
       refusal = s.twin_.put_scenario(body);

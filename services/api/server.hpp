@@ -29,6 +29,11 @@ struct Request;
 struct Response;
 }  // namespace httplib
 
+namespace isac::jobs {
+// The job interface (services/jobs/job_control.hpp).
+class JobControl;
+}  // namespace isac::jobs
+
 namespace isac::api {
 
 // One route the server has: its path and methods (GET also answers HEAD).
@@ -90,15 +95,13 @@ struct ApiOptions {
 const nlohmann::json& openapi_document();
 
 // The API's optional parts, each declared in its own header and owned by the program.
-class JobControl;
-struct JobMetrics;
 class EventHub;
 class PolicyControl;
 
 // The optional parts an ApiServer serves; a route of an absent part answers 503 problem+json.
 struct ApiParts {
   // Training and evaluation jobs: /api/v1/training..., /api/v1/evaluations...
-  JobControl* jobs = nullptr;
+  jobs::JobControl* jobs = nullptr;
   // The live event stream: /api/v1/stream.
   EventHub* events = nullptr;
   // Checkpoints and the live swarm's policy: /api/v1/checkpoints, /api/v1/policy.

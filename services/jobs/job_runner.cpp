@@ -12,11 +12,10 @@
 #include <stdexcept>
 
 #include "agents/scripted/scripted.hpp"
-#include "services/api/run_history.hpp"
-#include "services/cli/validated_config.hpp"
 #include "services/jobs/checkpoint_reference.hpp"
 #include "services/jobs/child_process.hpp"
 #include "services/jobs/job_files.hpp"
+#include "services/scenario/validated_config.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/json_reader.hpp"
 
@@ -39,13 +38,13 @@ std::string config_field_message(const std::string& message) {
   return key ? "config." + rest : "config: " + rest;
 }
 
-// Runs `write` on the store; a full disk becomes the API's StorageFull (507).
+// Runs `write` on the store; a full disk becomes StorageFull (the API answers 507).
 template <class Write>
 auto store_write(Write&& write) {
   try {
     return write();
   } catch (const store::StoreError& e) {
-    if (store::is_disk_full(e)) throw api::StorageFull(e.what());
+    if (store::is_disk_full(e)) throw StorageFull(e.what());
     throw;
   }
 }
@@ -402,7 +401,7 @@ void JobRunner::notify(const std::vector<int64_t>& ids, const std::vector<std::p
       const bool newest = std::none_of(epochs.begin() + static_cast<std::ptrdiff_t>(i) + 1, epochs.end(),
                                        [id = id](const auto& later) { return later.first == id; });
       if (newest && std::find(once.begin(), once.end(), id) != once.end()) continue;
-      json at = api::to_json(training(id));
+      json at = to_json(training(id));
       at["epoch"] = epoch;
       at["state"] = "running";
       json curve = json::array();
@@ -412,14 +411,14 @@ void JobRunner::notify(const std::vector<int64_t>& ids, const std::vector<std::p
       at["curve"] = curve;
       listener(at);
     }
-    for (int64_t id : once) listener(api::to_json(training(id)));
+    for (int64_t id : once) listener(to_json(training(id)));
   } catch (const std::exception&) {
     // A listener's (or a view's) failure is its own; the jobs go on.
   }
 }
 
-api::TrainingView JobRunner::view(const store::TrainingJob& job) {
-  api::TrainingView v;
+TrainingView JobRunner::view(const store::TrainingJob& job) {
+  TrainingView v;
   v.id = job.id;
   v.state = store::job_state_name(job.state);
   v.epochs = job.epochs;
@@ -446,8 +445,8 @@ api::TrainingView JobRunner::view(const store::TrainingJob& job) {
   return v;
 }
 
-api::EvaluationView JobRunner::view(const store::Evaluation& e) const {
-  api::EvaluationView v;
+EvaluationView JobRunner::view(const store::Evaluation& e) const {
+  EvaluationView v;
   v.id = e.id;
   v.state = store::job_state_name(e.state);
   v.request.policy = e.request.value("policy", std::string());
@@ -463,13 +462,13 @@ api::EvaluationView JobRunner::view(const store::Evaluation& e) const {
   return v;
 }
 
-api::TrainingView JobRunner::create_training(const api::TrainingRequest& request) {
+TrainingView JobRunner::create_training(const TrainingRequest& request) {
   if (!request.config_overrides.is_object()) throw sim::ConfigError("config: expected a JSON object");
   json document = options_.scenario ? options_.scenario() : json::object();
   document.merge_patch(request.config_overrides);
   try {
     const sim::Config config = sim::parse_config(document);
-    cli::validate_whole_config(config, "config");
+    scenario::validate_whole_config(config, "config");
   } catch (const sim::ConfigError& e) {
     throw sim::ConfigError(config_field_message(e.what()));
   }
@@ -478,7 +477,7 @@ api::TrainingView JobRunner::create_training(const api::TrainingRequest& request
     std::lock_guard lock(mu_);
     int64_t queued = 0;
     for (const store::TrainingJob& j : store_.list_jobs()) queued += j.state == store::JobState::kQueued ? 1 : 0;
-    if (queued >= options_.max_queued) throw api::JobQueueFull(queue_full_message("training jobs", queued));
+    if (queued >= options_.max_queued) throw JobQueueFull(queue_full_message("training jobs", queued));
     job = store_write([&] {
       return store_.create_job({request.config_overrides, static_cast<int64_t>(request.epochs), request.seed,
                                 (options_.data_dir / "jobs").string()});
@@ -496,26 +495,26 @@ api::TrainingView JobRunner::create_training(const api::TrainingRequest& request
   return training(job.id);
 }
 
-std::vector<api::TrainingView> JobRunner::list_training() {
-  std::vector<api::TrainingView> views;
+std::vector<TrainingView> JobRunner::list_training() {
+  std::vector<TrainingView> views;
   for (const store::TrainingJob& job : store_.list_jobs()) views.push_back(view(job));
   return views;
 }
 
-api::TrainingView JobRunner::training(int64_t id) {
+TrainingView JobRunner::training(int64_t id) {
   const std::optional<store::TrainingJob> job = store_.get_job(id);
-  if (!job) throw api::JobNotFound("no training job " + std::to_string(id));
+  if (!job) throw JobNotFound("no training job " + std::to_string(id));
   return view(*job);
 }
 
-api::TrainingView JobRunner::cancel_training(int64_t id) {
+TrainingView JobRunner::cancel_training(int64_t id) {
   {
     std::lock_guard lock(mu_);
     const std::optional<store::TrainingJob> job = store_.get_job(id);
-    if (!job) throw api::JobNotFound("no training job " + std::to_string(id));
+    if (!job) throw JobNotFound("no training job " + std::to_string(id));
     if (store::job_state_is_terminal(job->state)) {
-      throw api::JobConflict("training job " + std::to_string(id) + " is " + store::job_state_name(job->state) +
-                             ": only a queued or running job can be cancelled");
+      throw JobConflict("training job " + std::to_string(id) + " is " + store::job_state_name(job->state) +
+                        ": only a queued or running job can be cancelled");
     }
     const bool running = training_ && training_->id == id;
     // Its last progress first: that may record the job's checkpoint, an update of a running job
@@ -524,7 +523,7 @@ api::TrainingView JobRunner::cancel_training(int64_t id) {
     try {
       store_.update_job_state(id, {store::JobState::kCancelled, std::nullopt, std::nullopt, std::nullopt});
     } catch (const store::StoreConflict& e) {
-      throw api::JobConflict(e.what());
+      throw JobConflict(e.what());
     }
     resume_jobs_.erase(id);
     if (running) {
@@ -538,8 +537,8 @@ api::TrainingView JobRunner::cancel_training(int64_t id) {
   return training(id);
 }
 
-api::EvaluationView JobRunner::create_evaluation(const api::EvaluationRequest& request) {
-  api::EvaluationRequest r = request;
+EvaluationView JobRunner::create_evaluation(const EvaluationRequest& request) {
+  EvaluationRequest r = request;
   if (scripted::is_scripted_policy(r.policy)) {
     if (r.comm != "channel") throw sim::ConfigError("comm = \"" + r.comm + "\": expected channel (a scripted policy)");
     if (r.power != "learned")
@@ -555,21 +554,21 @@ api::EvaluationView JobRunner::create_evaluation(const api::EvaluationRequest& r
     std::lock_guard lock(mu_);
     int64_t queued = 0;
     for (const store::Evaluation& q : store_.list_evaluations()) queued += q.state == store::JobState::kQueued ? 1 : 0;
-    if (queued >= options_.max_queued) throw api::JobQueueFull(queue_full_message("evaluations", queued));
+    if (queued >= options_.max_queued) throw JobQueueFull(queue_full_message("evaluations", queued));
     e = store_write([&] { return store_.create_evaluation({stored, document}); });
   }
   wake_worker();
   return view(e);
 }
 
-api::EvaluationView JobRunner::evaluation(int64_t id) {
+EvaluationView JobRunner::evaluation(int64_t id) {
   const std::optional<store::Evaluation> e = store_.get_evaluation(id);
-  if (!e) throw api::JobNotFound("no evaluation " + std::to_string(id));
+  if (!e) throw JobNotFound("no evaluation " + std::to_string(id));
   return view(*e);
 }
 
-api::JobMetrics JobRunner::job_metrics() {
-  api::JobMetrics m;
+JobMetrics JobRunner::job_metrics() {
+  JobMetrics m;
   const std::vector<store::JobState> states = {store::JobState::kQueued, store::JobState::kRunning,
                                                store::JobState::kFinished, store::JobState::kFailed,
                                                store::JobState::kCancelled};

@@ -1,4 +1,4 @@
-// JobRunner: the twin's training and evaluation jobs (api::JobControl) as child processes.
+// JobRunner: the twin's training and evaluation jobs (JobControl) as child processes.
 // A training job is `isac train --config DATA/jobs/<id>/config.json --out DATA/jobs/<id>/run
 // --epochs n --seed s`, the config being the twin's scenario with the job's overrides merged in
 // (validated like a config file before the job is accepted); an evaluation is `isac eval ...
@@ -27,7 +27,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "services/api/job_control.hpp"
+#include "services/jobs/job_control.hpp"
 #include "services/store/store.hpp"
 
 namespace isac::jobs {
@@ -58,7 +58,7 @@ struct JobRunnerOptions {
 // `isac` beside it, else `isac` on PATH.
 std::string default_isac_program();
 
-class JobRunner : public api::JobControl {
+class JobRunner : public JobControl {
  public:
   // Uses `store` (outlives the runner); starts nothing before start().
   JobRunner(store::Store& store, JobRunnerOptions options);
@@ -77,13 +77,13 @@ class JobRunner : public api::JobControl {
   // of a training job with its JSON as GET /api/v1/training/{id} answers it. Set before start().
   void set_progress_listener(std::function<void(const nlohmann::json&)> listener);
 
-  api::TrainingView create_training(const api::TrainingRequest& request) override;
-  std::vector<api::TrainingView> list_training() override;
-  api::TrainingView training(int64_t id) override;
-  api::TrainingView cancel_training(int64_t id) override;
-  api::EvaluationView create_evaluation(const api::EvaluationRequest& request) override;
-  api::EvaluationView evaluation(int64_t id) override;
-  api::JobMetrics job_metrics() override;
+  TrainingView create_training(const TrainingRequest& request) override;
+  std::vector<TrainingView> list_training() override;
+  TrainingView training(int64_t id) override;
+  TrainingView cancel_training(int64_t id) override;
+  EvaluationView create_evaluation(const EvaluationRequest& request) override;
+  EvaluationView evaluation(int64_t id) override;
+  JobMetrics job_metrics() override;
 
   // A job's folder, its run folder (`isac train --out`) and its log; an evaluation's folder.
   std::filesystem::path job_dir(int64_t id) const;
@@ -138,8 +138,8 @@ class JobRunner : public api::JobControl {
   // epoch in `epochs` (job, epoch) that the job's JSON does not carry itself.
   void notify(const std::vector<int64_t>& ids, const std::vector<std::pair<int64_t, int64_t>>& epochs);
   // A stored job or evaluation as the API sees it.
-  api::TrainingView view(const store::TrainingJob& job);
-  api::EvaluationView view(const store::Evaluation& evaluation) const;
+  TrainingView view(const store::TrainingJob& job);
+  EvaluationView view(const store::Evaluation& evaluation) const;
 
   store::Store& store_;
   const JobRunnerOptions options_;

@@ -54,15 +54,8 @@ if(ISAC_WITH_DDS)
     isac_project_target(api_twin_jobs_tests)
     gtest_discover_tests(api_twin_jobs_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 240)
   endif()
-  # GET /api/v1/checkpoints' listing against links out of the folders (no process).
-  add_executable(api_checkpoint_listing_tests checkpoint_listing_test.cpp)
-  target_link_libraries(api_checkpoint_listing_tests PRIVATE isac_twin_api GTest::gtest_main)
-  isac_project_target(api_checkpoint_listing_tests)
-  gtest_discover_tests(api_checkpoint_listing_tests DISCOVERY_TIMEOUT 60)
-
-  # A real isac-twin --http under 64 stream clients, readers and control commands; the state's
-  # JSON text against dds::to_json.
-  add_executable(api_twin_stream_tests twin_stream_test.cpp state_json_test.cpp twin_metrics_test.cpp)
+  # A real isac-twin --http under 64 stream clients, readers and control commands.
+  add_executable(api_twin_stream_tests twin_stream_test.cpp)
   target_compile_definitions(api_twin_stream_tests PRIVATE
     ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
     ISAC_TWIN_EXE="$<TARGET_FILE:isac-twin>"

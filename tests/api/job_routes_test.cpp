@@ -16,8 +16,8 @@
 
 #include <gtest/gtest.h>
 
-#include "services/api/job_control.hpp"
 #include "services/api/server.hpp"
+#include "services/jobs/job_control.hpp"
 #include "services/jobs/job_runner.hpp"
 #include "services/sim/json_reader.hpp"
 #include "tests/jobs/fake_isac.hpp"

@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/support/eventually.hpp"
-#include "tests/twin/twin_test_util.hpp"
+#include "tests/support/twin_test_util.hpp"
 
 namespace isac::twin::testing {
 

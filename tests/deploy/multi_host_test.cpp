@@ -25,7 +25,7 @@
 
 #include <gtest/gtest.h>
 
-#include "tests/twin/twin_test_util.hpp"
+#include "tests/support/twin_test_util.hpp"
 
 namespace isac::twin {
 namespace {

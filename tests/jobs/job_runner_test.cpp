@@ -86,8 +86,8 @@ class JobRunnerTest : public ::testing::Test {
   }
 
   // Waits until job `id` is in `state`; returns its view.
-  api::TrainingView wait_state(int64_t id, const std::string& state, std::chrono::milliseconds limit = 30s) {
-    api::TrainingView v;
+  jobs::TrainingView wait_state(int64_t id, const std::string& state, std::chrono::milliseconds limit = 30s) {
+    jobs::TrainingView v;
     EXPECT_TRUE(eventually(
         [&] {
           v = runner->training(id);
@@ -110,7 +110,7 @@ class JobRunnerTest : public ::testing::Test {
   }
 
   // The ConfigError message of create_evaluation(request).
-  std::string evaluation_error(const api::EvaluationRequest& request) {
+  std::string evaluation_error(const jobs::EvaluationRequest& request) {
     try {
       runner->create_evaluation(request);
     } catch (const sim::ConfigError& e) {
@@ -129,8 +129,8 @@ class JobRunnerTest : public ::testing::Test {
 TEST_F(JobRunnerTest, RunsQueuedJobsOneAtATimeWithCurveAndCheckpoint) {
   JobRunner& r = start();
   const json overrides = {{"train", {{"learning_rate", 0.0005}}}};
-  const api::TrainingView a = r.create_training({overrides, 3, 5});
-  const api::TrainingView b = r.create_training({json::object(), 2, 6});
+  const jobs::TrainingView a = r.create_training({overrides, 3, 5});
+  const jobs::TrainingView b = r.create_training({json::object(), 2, 6});
   EXPECT_EQ(b.state, "queued");
   bool both_running = false;
   ASSERT_TRUE(eventually([&] {
@@ -144,7 +144,7 @@ TEST_F(JobRunnerTest, RunsQueuedJobsOneAtATimeWithCurveAndCheckpoint) {
     return sa == "finished" && sb == "finished";
   })) << read_text(r.job_log(a.id));
   EXPECT_FALSE(both_running);
-  const api::TrainingView done = r.training(a.id);
+  const jobs::TrainingView done = r.training(a.id);
   EXPECT_EQ(done.epoch, 3);
   EXPECT_EQ(done.epochs, 3);
   EXPECT_EQ(done.seed, 5u);
@@ -181,7 +181,7 @@ TEST_F(JobRunnerTest, RunsQueuedJobsOneAtATimeWithCurveAndCheckpoint) {
   EXPECT_EQ((*last_a)["state"], "finished");
   EXPECT_EQ((*last_a)["url"], "/api/v1/training/" + std::to_string(a.id));
   EXPECT_EQ((*last_a)["curve"].size(), 3u);
-  EXPECT_EQ(*last_a, api::to_json(done));
+  EXPECT_EQ(*last_a, jobs::to_json(done));
 }
 
 // Epochs that land between two looks of the worker (a slow poll, instant epochs) are each sent
@@ -229,13 +229,13 @@ TEST_F(JobRunnerTest, EpochEtaAndMetricsWhileRunningThenCancel) {
   const int64_t id = r.create_training({json::object(), 6, 1}).id;
   const int64_t queued = r.create_training({json::object(), 2, 1}).id;
   ASSERT_TRUE(eventually([&] { return r.training(id).epoch == 2; })) << read_text(r.job_log(id));
-  api::TrainingView v = r.training(id);
+  jobs::TrainingView v = r.training(id);
   EXPECT_EQ(v.state, "running");
   ASSERT_TRUE(v.eta_s);
   EXPECT_DOUBLE_EQ(*v.eta_s, 0.5 * 4);  // mean epoch time so far x epochs left
   EXPECT_EQ(v.curve.size(), 2u);
   ASSERT_TRUE(eventually([&] { return r.job_metrics().running_epoch == 2; }));
-  const api::JobMetrics m = r.job_metrics();
+  const jobs::JobMetrics m = r.job_metrics();
   EXPECT_EQ(m.running_coverage, 0.2);
   ASSERT_EQ(m.training_by_state.size(), 5u);
   EXPECT_EQ(m.training_by_state[0], (std::pair<std::string, uint64_t>{"queued", 1}));
@@ -250,10 +250,10 @@ TEST_F(JobRunnerTest, EpochEtaAndMetricsWhileRunningThenCancel) {
   ASSERT_TRUE(eventually([&] { return read_text(r.job_log(id)).find("fake isac: terminated") != std::string::npos; }))
       << read_text(r.job_log(id));
   EXPECT_FALSE(r.training(id).eta_s);
-  EXPECT_THROW(r.cancel_training(id), api::JobConflict);
-  EXPECT_THROW(r.cancel_training(queued), api::JobConflict);
-  EXPECT_THROW(r.cancel_training(999), api::JobNotFound);
-  EXPECT_THROW(r.training(999), api::JobNotFound);
+  EXPECT_THROW(r.cancel_training(id), jobs::JobConflict);
+  EXPECT_THROW(r.cancel_training(queued), jobs::JobConflict);
+  EXPECT_THROW(r.cancel_training(999), jobs::JobNotFound);
+  EXPECT_THROW(r.training(999), jobs::JobNotFound);
   EXPECT_FALSE(fs::exists(r.run_dir(queued)));
   EXPECT_EQ(r.job_metrics().training_by_state[4], (std::pair<std::string, uint64_t>{"cancelled", 2}));
 }
@@ -276,7 +276,7 @@ TEST_F(JobRunnerTest, CancelRightAfterACheckpointAppearedCancelsAndKeepsTheCheck
       << read_text(r.job_log(id)) << "\n"
       << read_text(progress);
   EXPECT_FALSE(store->get_job(id)->checkpoint);  // not seen by a tick yet
-  const api::TrainingView v = r.cancel_training(id);
+  const jobs::TrainingView v = r.cancel_training(id);
   EXPECT_EQ(v.state, "cancelled");
   EXPECT_EQ(v.epoch, 2);
   EXPECT_EQ(store->get_job(id)->state, store::JobState::kCancelled);
@@ -289,7 +289,7 @@ TEST_F(JobRunnerTest, AFailingChildFailsTheJobWithItsLogTail) {
   f.fail_at = 2;
   JobRunner& r = start(f);
   const int64_t id = r.create_training({json::object(), 4, 1}).id;
-  const api::TrainingView v = wait_state(id, "failed");
+  const jobs::TrainingView v = wait_state(id, "failed");
   ASSERT_TRUE(v.error);
   EXPECT_NE(v.error->find("isac train exited with status 3"), std::string::npos) << *v.error;
   EXPECT_NE(v.error->find("fake isac: boom at epoch 2"), std::string::npos) << *v.error;
@@ -310,8 +310,8 @@ TEST_F(JobRunnerTest, ARestartResumesTheRunningJobFromItsCheckpointAndStartsTheQ
   EXPECT_NE(read_text(first.job_log(a)).find("fake isac: terminated"), std::string::npos);
 
   JobRunner& again = start(f);
-  const api::TrainingView va = wait_state(a, "finished");
-  const api::TrainingView vb = wait_state(b, "finished");
+  const jobs::TrainingView va = wait_state(a, "finished");
+  const jobs::TrainingView vb = wait_state(b, "finished");
   const std::string log = read_text(again.job_log(a));
   EXPECT_NE(log.find("isac-twin: resuming job " + std::to_string(a) + ": "), std::string::npos) << log;
   EXPECT_NE(log.find("train --resume " + again.run_dir(a).string() + " --epochs 4"), std::string::npos) << log;
@@ -347,7 +347,7 @@ TEST_F(JobRunnerTest, AChildLeftRunningByAKilledTwinIsEndedBeforeTheResume) {
   std::thread reaper([orphan] { ::waitpid(orphan, nullptr, 0); });  // the orphan is our child here
   JobRunner& again = start();
   reaper.join();  // ended by start()
-  const api::TrainingView v = wait_state(id, "finished");
+  const jobs::TrainingView v = wait_state(id, "finished");
   EXPECT_EQ(v.curve.size(), 2u);
   EXPECT_NE(read_text(again.job_log(id)).find("isac-twin: starting job"), std::string::npos);
 }
@@ -369,12 +369,12 @@ TEST_F(JobRunnerTest, OverridesAreValidatedNamingTheDottedField) {
 
 TEST_F(JobRunnerTest, EvaluationsRunAsIsacEvalAndSurviveARestart) {
   JobRunner& r = start();
-  api::EvaluationRequest request;
+  jobs::EvaluationRequest request;
   request.policy = "greedy";
   request.episodes = 3;
   request.seed = 9;
   const int64_t id = r.create_evaluation(request).id;
-  api::EvaluationView v;
+  jobs::EvaluationView v;
   ASSERT_TRUE(eventually([&] {
     v = r.evaluation(id);
     return v.state == "finished" || v.state == "failed";
@@ -393,11 +393,11 @@ TEST_F(JobRunnerTest, EvaluationsRunAsIsacEvalAndSurviveARestart) {
   // A checkpoint in models/ runs with its comm and power; a failing eval fails with its log.
   std::ofstream(root / "models" / "a.pt") << "weights";
   std::ofstream(root / "models" / "bad.pt") << "weights";
-  api::EvaluationRequest learned;
+  jobs::EvaluationRequest learned;
   learned.policy = (root / "models" / "a.pt").string();
   learned.comm = "none";
   learned.power = "max";
-  const api::EvaluationView accepted = r.create_evaluation(learned);
+  const jobs::EvaluationView accepted = r.create_evaluation(learned);
   EXPECT_EQ(accepted.request.policy, fs::canonical(root / "models" / "a.pt").string());
   learned.policy = (root / "models" / "bad.pt").string();
   const int64_t bad = r.create_evaluation(learned).id;
@@ -411,17 +411,17 @@ TEST_F(JobRunnerTest, EvaluationsRunAsIsacEvalAndSurviveARestart) {
   JobRunner& again = start();
   EXPECT_EQ(again.evaluation(id).result, v.result);
   EXPECT_EQ(again.evaluation(bad).state, "failed");
-  EXPECT_THROW(again.evaluation(99), api::JobNotFound);
+  EXPECT_THROW(again.evaluation(99), jobs::JobNotFound);
 }
 
 TEST_F(JobRunnerTest, EvaluationPoliciesOutsideModelsAndTheDataFolderAreRefused) {
   start();
-  const auto field = [&](const api::EvaluationRequest& request) {
+  const auto field = [&](const jobs::EvaluationRequest& request) {
     const std::string message = evaluation_error(request);
     EXPECT_NE(message, "");
     return api::bad_field_problem(message).field;
   };
-  api::EvaluationRequest r;
+  jobs::EvaluationRequest r;
   for (const std::string& policy :
        {std::string("../x.pt"), std::string("/etc/passwd"), (root / "models" / ".." / "data" / "x.pt").string(),
         (root / "models" / "missing.pt").string(), (root / "elsewhere.pt").string()}) {

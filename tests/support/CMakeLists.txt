@@ -1,5 +1,5 @@
-# isac_test_support: what the tests and benchmarks that run the programs share: a process
-# spawner and the per-id lock that keeps two test runs off one DDS domain.
-add_library(isac_test_support STATIC spawn.cpp)
-target_link_libraries(isac_test_support PUBLIC isac_sim)
-isac_project_target(isac_test_support)
+# isac_test_support: the tests' own helpers (eventually.hpp's bounded waits, json_schema.hpp),
+# header-only, and the process spawner and domain lock they share with the benchmarks
+# (services/process).
+add_library(isac_test_support INTERFACE)
+target_link_libraries(isac_test_support INTERFACE isac_process)

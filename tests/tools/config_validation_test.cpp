@@ -1,4 +1,4 @@
-// Every program validates the whole config on load (services/cli/validated_config.hpp): a
+// Every program validates the whole config on load (services/scenario/validated_config.hpp): a
 // bad train or policy section, which only `isac train` used to reject, and a scenario whose
 // world arrays would not fit in memory exit 1 with the file and the field named.
 #include <unistd.h>

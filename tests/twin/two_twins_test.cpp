@@ -15,7 +15,7 @@
 #include "agents/scripted/swarm_runner.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/episode_stats.hpp"
-#include "tests/twin/twin_test_util.hpp"
+#include "tests/support/twin_test_util.hpp"
 
 namespace isac::twin {
 namespace {

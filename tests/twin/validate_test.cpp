@@ -9,7 +9,7 @@
 
 #include "services/sim/config.hpp"
 #include "services/twin/twin.hpp"
-#include "tests/twin/twin_test_util.hpp"
+#include "tests/support/twin_test_util.hpp"
 
 namespace isac::twin {
 namespace {

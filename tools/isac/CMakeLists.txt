@@ -1,7 +1,7 @@
 # isac: the command line (snapshot, eval, bench; train and figures with LibTorch; monitor
 # with Fast DDS).
 add_executable(isac main.cpp cmd_snapshot.cpp cmd_eval.cpp cmd_bench.cpp)
-target_link_libraries(isac PRIVATE isac_sim isac_scripted isac_cli)
+target_link_libraries(isac PRIVATE isac_sim isac_scripted isac_cli isac_scenario)
 isac_project_target(isac)
 # The learning subcommands (train, bench train, eval --policy CHECKPOINT) when LibTorch is built.
 if(TARGET isac_train)

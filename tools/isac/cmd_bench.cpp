@@ -5,7 +5,7 @@
 
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
-#include "services/cli/validated_config.hpp"
+#include "services/scenario/validated_config.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/throughput.hpp"
 #include "tools/isac/commands.hpp"
@@ -26,7 +26,7 @@ int run_bench(int argc, char** argv, int first) {
   }
   Args args(argc, argv, first + 1, {"--config", "--envs", "--uavs", "--targets", "--steps"}, {"--json"});
   const std::string config_path = args.text_or("--config", default_config_path());
-  sim::Config config = load_validated_config(config_path);
+  sim::Config config = scenario::load_validated_config(config_path);
   const int envs = static_cast<int>(args.integer_or("--envs", 1, 1, 100000));
   config.uav.count = static_cast<int>(args.integer_or("--uavs", config.uav.count, 1, 1000));
   config.targets.count = static_cast<int>(args.integer_or("--targets", config.targets.count, 1, 1000000));

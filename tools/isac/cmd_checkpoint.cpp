@@ -7,8 +7,8 @@
 
 #include "agents/policy/policy.hpp"
 #include "services/cli/args.hpp"
-#include "services/cli/validated_config.hpp"
 #include "services/digest/sha256.hpp"
+#include "services/scenario/validated_config.hpp"
 #include "tools/isac/commands.hpp"
 
 namespace isac::cli {
@@ -36,7 +36,7 @@ int run_checkpoint(int argc, char** argv, int first) {
                           {"step_fraction_steps", c.step_fraction_steps},
                           {"uav_index", c.uav_index}}}};
   if (!config_path.empty()) {
-    const sim::Model model = sim::make_model(load_validated_config(config_path));
+    const sim::Model model = sim::make_model(scenario::load_validated_config(config_path));
     nlohmann::json misfit = nlohmann::json::array();
     const auto compare = [&](const char* field, int stored, int scenario) {
       if (stored != scenario) misfit.push_back({{"field", field}, {"checkpoint", stored}, {"scenario", scenario}});

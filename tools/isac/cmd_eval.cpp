@@ -8,7 +8,7 @@
 #include "agents/scripted/swarm_runner.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
-#include "services/cli/validated_config.hpp"
+#include "services/scenario/validated_config.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/episode_stats.hpp"
 #include "tools/isac/commands.hpp"
@@ -48,7 +48,7 @@ int run_eval(int argc, char** argv, int first) {
         100 * r.efficiency);
     std::fflush(stdout);
   };
-  const sim::Model model = sim::make_model(load_validated_config(config_path));
+  const sim::Model model = sim::make_model(scenario::load_validated_config(config_path));
   std::vector<sim::EpisodeResult> results;
   std::string name = policy;
   if (known) {

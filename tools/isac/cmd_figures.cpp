@@ -8,7 +8,7 @@
 #include "agents/policy/process_settings.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
-#include "services/cli/validated_config.hpp"
+#include "services/scenario/validated_config.hpp"
 #include "services/train/figures.hpp"
 #include "services/train/trainer.hpp"
 #include "tools/isac/commands.hpp"
@@ -42,7 +42,7 @@ int run_figures(int argc, char** argv, int first) {
   };
   // The whole scenario, before any run folder is made; every run varies only M and q, so the
   // base config's threads are every run's.
-  const train::TrainConfig tc = train::parse_train_config(load_validated_config(o.config_path));
+  const train::TrainConfig tc = train::parse_train_config(scenario::load_validated_config(o.config_path));
   policy::apply_training_settings(tc.torch_threads, tc.threads);
   const auto summary = train::run_figures(o);
   std::printf(

@@ -5,7 +5,7 @@
 
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
-#include "services/cli/validated_config.hpp"
+#include "services/scenario/validated_config.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/snapshot.hpp"
 #include "tools/isac/commands.hpp"
@@ -17,7 +17,7 @@ int run_snapshot(int argc, char** argv, int first) {
   const std::string input_path = args.text("--input");
   const std::string config_path = args.text_or("--config", default_config_path());
   args.finish();
-  const sim::Config config = load_validated_config(config_path);
+  const sim::Config config = scenario::load_validated_config(config_path);
   const nlohmann::json input =
       input_path == "-" ? sim::parse_json_text(std::string(std::istreambuf_iterator<char>(std::cin), {}), "stdin")
                         : sim::read_json_file(input_path);

@@ -14,7 +14,7 @@
 #include "agents/policy/process_settings.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
-#include "services/cli/validated_config.hpp"
+#include "services/scenario/validated_config.hpp"
 #include "services/train/distributed.hpp"
 #include "services/train/trainer.hpp"
 #include "tools/isac/commands.hpp"
@@ -87,7 +87,7 @@ int run_train(int argc, char** argv, int first) {
     // fresh run's whole config is validated first.
     const sim::Config run_config =
         o.resume ? sim::parse_config(policy::Policy::load(train::checkpoint_path(out_dir)).trained_config())
-                 : load_validated_config(config_path);
+                 : scenario::load_validated_config(config_path);
     apply_settings(run_config);
   } catch (const std::exception& e) {
     if (collective) train::refuse_run(*collective, e.what());
@@ -120,7 +120,7 @@ int run_bench_train(int argc, char** argv, int first) {
   const long rollout_threads = args.integer_or("--rollout-threads", cores, 1, 256);
   const bool json = args.has("--json");
   args.finish();
-  sim::Config config = load_validated_config(config_path);
+  sim::Config config = scenario::load_validated_config(config_path);
   config.train["threads"] = threads;
   config.train["rollout_threads"] = rollout_threads;
   const train::TrainConfig tc = train::parse_train_config(config, config_path);  // errors name the file

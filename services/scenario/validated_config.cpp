@@ -1,11 +1,11 @@
-#include "services/cli/validated_config.hpp"
+#include "services/scenario/validated_config.hpp"
 
 #include "agents/policy/policy_config.hpp"
 #include "services/sim/memory_budget.hpp"
 #include "services/sim/world.hpp"
 #include "services/train/train_config.hpp"
 
-namespace isac::cli {
+namespace isac::scenario {
 
 void validate_whole_config(const sim::Config& config, const std::string& origin) {
   try {
@@ -23,4 +23,4 @@ sim::Config load_validated_config(const std::string& path) {
   return config;
 }
 
-}  // namespace isac::cli
+}  // namespace isac::scenario

@@ -1,6 +1,6 @@
 // Spawn: starts a child program with its output in files, and reserves a DDS domain id for
-// it, for the tools and tests that run isac-twin and isac-agent as real processes
-// (bench/twin_latency, tests/twin).
+// it, for the benchmarks and tests that run isac-twin and isac-agent as real processes
+// (bench/twin_latency, bench/api_bench, tests/twin, tests/api ...). POSIX only: no DDS, no sim.
 #pragma once
 
 #include <string>
@@ -8,7 +8,7 @@
 
 #include <sys/types.h>
 
-namespace isac::test_support {
+namespace isac::process {
 
 // Starts `exe` with `args` (argv[0] is `exe`), stdout and stderr written to the given files
 // (appended to with `append`, else truncated), every signal unblocked in the child. Returns
@@ -23,4 +23,4 @@ pid_t spawn_process(const std::string& exe, const std::vector<std::string>& args
 // another run's twin. Throws std::runtime_error when every id in the range is held.
 int reserve_dds_domain(int first = 1, int last = 200);
 
-}  // namespace isac::test_support
+}  // namespace isac::process

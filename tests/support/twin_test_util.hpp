@@ -29,9 +29,9 @@
 #include "isac_idl/isac.h"
 #include "services/dds/health.hpp"
 #include "services/dds/participant.hpp"
+#include "services/process/spawn.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/episode_stats.hpp"
-#include "tests/support/spawn.hpp"
 
 namespace isac::twin::testing {
 
@@ -39,8 +39,8 @@ namespace isac::twin::testing {
 inline std::string paper_config_path() { return std::string(ISAC_CONFIG_DIR) + "/paper.json"; }
 
 // A DDS domain id that no other process on this machine holds (reserved until this test
-// process exits; see isac::test_support::reserve_dds_domain).
-inline int random_domain() { return test_support::reserve_dds_domain(1, 200); }
+// process exits; see isac::process::reserve_dds_domain).
+inline int random_domain() { return process::reserve_dds_domain(1, 200); }
 
 // Two distinct random domains.
 inline std::pair<int, int> two_random_domains() { return {random_domain(), random_domain()}; }
@@ -83,7 +83,7 @@ class Process {
  public:
   Process(const std::string& exe, const std::vector<std::string>& args, const std::string& name)
       : out_path_(temp_path(name) + ".out"), err_path_(out_path_ + ".err") {
-    pid_ = test_support::spawn_process(exe, args, out_path_, err_path_, /*append=*/false);
+    pid_ = process::spawn_process(exe, args, out_path_, err_path_, /*append=*/false);
   }
   ~Process() {
     if (pid_ > 0 && !exited_) {

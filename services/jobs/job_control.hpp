@@ -1,10 +1,10 @@
-// JobControl: the interface between the HTTP API and the twin's training and evaluation jobs
-// (routes /api/v1/training... and /api/v1/evaluations..., docs/api.md). Plain requests in
+// JobControl: the interface of the twin's training and evaluation jobs, which the HTTP API
+// serves (routes /api/v1/training... and /api/v1/evaluations..., docs/api.md). Plain requests in
 // (the routes have parsed and range-checked the body), JSON-able views out. Refusals are
 // exceptions the routes map to problem+json: sim::ConfigError (400, naming the dotted field
-// and what it may be), JobNotFound (404), JobConflict (409), JobQueueFull (429). services/jobs implements it
-// (JobRunner: `isac train` / `isac eval` child processes); the API's tests implement fakes.
-// No httplib, no Torch, no DDS here.
+// and what it may be), JobNotFound (404), JobConflict (409), JobQueueFull (429), StorageFull
+// (507). JobRunner (job_runner.hpp: `isac train` / `isac eval` child processes) implements it;
+// the API's tests implement fakes. The jobs know no HTTP: no httplib, no Torch, no DDS here.
 #pragma once
 
 #include <cstdint>
@@ -16,7 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
-namespace isac::api {
+namespace isac::jobs {
 
 // Most epochs one training job may ask for (isac train --epochs' limit).
 inline constexpr uint64_t kMaxTrainingEpochs = 1000000;
@@ -24,6 +24,13 @@ inline constexpr uint64_t kMaxTrainingEpochs = 1000000;
 inline constexpr uint64_t kMaxEvaluationEpisodes = 1000000;
 // Largest seed a job takes (the command line's limit, 2^63 - 1).
 inline constexpr uint64_t kMaxJobSeed = 9223372036854775807ULL;
+
+// A write the store cannot take now because its disk is full (507); the twin's run history
+// throws it too (api::StorageFull names this type).
+class StorageFull : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 // A job or evaluation id that is not stored (404).
 class JobNotFound : public std::runtime_error {
@@ -118,6 +125,10 @@ struct JobMetrics {
   std::optional<double> running_coverage;
 };
 
+// The API's paths of the training jobs and of the evaluations (their lists).
+inline constexpr const char* kTrainingPath = "/api/v1/training";
+inline constexpr const char* kEvaluationsPath = "/api/v1/evaluations";
+
 // The URL paths of a job and an evaluation ("/api/v1/training/3").
 std::string training_url(int64_t id);
 std::string evaluation_url(int64_t id);
@@ -151,4 +162,4 @@ class JobControl {
   virtual JobMetrics job_metrics() = 0;
 };
 
-}  // namespace isac::api
+}  // namespace isac::jobs

@@ -1,4 +1,4 @@
-#include "tests/support/spawn.hpp"
+#include "services/process/spawn.hpp"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -13,7 +13,7 @@
 
 extern char** environ;
 
-namespace isac::test_support {
+namespace isac::process {
 
 pid_t spawn_process(const std::string& exe, const std::vector<std::string>& args, const std::string& stdout_path,
                     const std::string& stderr_path, bool append) {
@@ -57,4 +57,4 @@ int reserve_dds_domain(int first, int last) {
                            "]: every one is locked by another process (/tmp/isac-dds-domain-*.lock)");
 }
 
-}  // namespace isac::test_support
+}  // namespace isac::process

@@ -10,7 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "services/dds/participant.hpp"
-#include "tests/twin/twin_test_util.hpp"
+#include "tests/support/twin_test_util.hpp"
 
 namespace isac::dds {
 namespace {

@@ -23,8 +23,8 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
-#include "tests/support/spawn.hpp"
-#include "tests/twin/twin_test_util.hpp"
+#include "services/process/spawn.hpp"
+#include "tests/support/twin_test_util.hpp"
 
 namespace isac::twin {
 namespace {

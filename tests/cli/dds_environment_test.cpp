@@ -18,7 +18,7 @@
 
 #include "services/dds/participant.hpp"
 #include "services/dds/security.hpp"
-#include "tests/twin/twin_test_util.hpp"
+#include "tests/support/twin_test_util.hpp"
 
 namespace isac::cli {
 namespace {
