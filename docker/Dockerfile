@@ -1,17 +1,20 @@
 # The isac-twin image: one image for the twin (isac-twin), the UAV agents (isac-agent) and the
 # CLI (isac), chosen by the command (docker/entrypoint). Multi-stage: the builder installs the
 # build packages through scripts/setup --build-only (so image and README cannot drift) and
-# builds with scripts/build (Release, no tests or benchmarks); the runtime stage holds only the
-# Debian packages the built programs link against (found with ldd by docker/stage-runtime),
-# fastdds-tools (the `fastdds discovery` server), the programs, config/, models/ and the
-# dashboard bundle, and runs as the non-root user `isac`. docs/deploy.md, "Containers".
+# builds with scripts/build (Release, no tests or benchmarks); the runtime stage installs no
+# packages: it holds the shared libraries the programs load (their ldd closure, staged by
+# docker/stage-runtime, less what the base image has in the same bytes), Fast DDS's
+# fast-discovery-server, the programs, config/, models/ and the dashboard bundle, and runs as
+# the non-root user `isac`. docs/deploy.md, "Containers".
 #
-#   podman --runtime runc build -f docker/Dockerfile -t localhost/isac-twin .
-#   docker build -f docker/Dockerfile --build-arg BASE_IMAGE=debian:bookworm -t isac-twin .
+#   docker build -f docker/Dockerfile -t isac-twin .        (a registry gives debian:bookworm)
+#   podman --runtime runc build -f docker/Dockerfile --build-arg BASE_IMAGE=localhost/bookworm-base \
+#     -t localhost/isac-twin .                              (no registry: scripts/test-containers)
 #
-# BASE_IMAGE: a Debian bookworm image; localhost/bookworm-base is the debootstrapped one that
-# scripts/test-containers imports where no registry is reachable. BUILD_JOBS: compile jobs.
-ARG BASE_IMAGE=localhost/bookworm-base
+# BASE_IMAGE: a Debian bookworm image, by default the public debian:bookworm; where no registry
+# is reachable, scripts/test-containers debootstraps localhost/bookworm-base and passes it.
+# BUILD_JOBS: compile jobs.
+ARG BASE_IMAGE=debian:bookworm
 
 FROM ${BASE_IMAGE} AS builder
 ARG BUILD_JOBS=2
@@ -40,20 +43,15 @@ COPY docker/stage-runtime docker/entrypoint /src/docker/
 RUN docker/stage-runtime /stage
 
 FROM ${BASE_IMAGE} AS runtime
-COPY --from=builder /stage/runtime-packages.txt /opt/isac/runtime-packages.txt
-# Documentation, manuals and translations are not installed (a smaller image; nothing runs them).
-RUN printf '%s\n' 'path-exclude=/usr/share/doc/*' 'path-exclude=/usr/share/man/*' \
-       'path-exclude=/usr/share/info/*' 'path-exclude=/usr/share/locale/*' \
-       > /etc/dpkg/dpkg.cfg.d/isac-no-docs \
-    && apt-get update -q \
-    && DEBIAN_FRONTEND=noninteractive xargs -a /opt/isac/runtime-packages.txt \
-       apt-get install -y -q --no-install-recommends \
-    && apt-get clean && rm -rf /var/lib/apt/lists/* /var/cache/apt/* /var/log/apt /var/log/dpkg.log \
-    && useradd --create-home --home-dir /home/isac --uid 10001 --shell /usr/sbin/nologin isac
 COPY --from=builder /stage/opt/isac /opt/isac
-# The programs run in /opt/isac, so config/paper.json and models/paper.pt read as in a checkout;
-# runs/ (the twin's store, runs/twin by default) is the one folder the user isac writes.
-RUN chown isac:isac /opt/isac/runs
+# One layer: the staged libraries the base image lacks go to /opt/isac/lib, searched first by
+# the loader (docker/stage-runtime --install checks that every program loads the staged bytes);
+# the user isac. The programs run in /opt/isac, so config/paper.json and models/paper.pt read
+# as in a checkout; runs/ (the twin's store, runs/twin by default) is the one folder isac writes.
+RUN --mount=type=bind,from=builder,source=/stage,target=/stage \
+    /stage/stage-runtime --install /stage \
+    && useradd --create-home --home-dir /home/isac --uid 10001 --shell /usr/sbin/nologin isac \
+    && chown isac:isac /opt/isac/runs
 ENV PATH=/opt/isac/bin:$PATH \
     ISAC_CONFIG_DIR=/opt/isac/config \
     ISAC_DDS_TRANSPORT=udp

@@ -1,6 +1,6 @@
 # The container files' cheap checks (docker/, docs/deploy.md "Containers"); the full container
 # test is scripts/test-containers, a separate command. Exit 77 = skipped.
-foreach(check copy-sources compose entrypoint runtime)
+foreach(check copy-sources base-image compose entrypoint runtime)
   string(REPLACE "-" "_" name "${check}")
   add_test(NAME ContainerFiles.${name}
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_container_files.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR} ${check})

@@ -3,13 +3,17 @@
 # full one). CHECK is one of:
 #   copy-sources   every COPY source of docker/Dockerfile (not --from a stage) exists in the
 #                  checkout and is not excluded by .dockerignore
+#   base-image     docker/Dockerfile's default BASE_IMAGE is the public debian:bookworm, and
+#                  scripts/test-containers passes its local base (localhost/bookworm-base)
 #   compose        docker/compose.yaml and compose.discovery.yaml validate (docker-compose
 #                  config -q) and hold the expected services; exit 77 (skipped) without
 #                  docker-compose
 #   entrypoint     docker/entrypoint's help names every command; readyz refuses a bad port and
 #                  fails on a closed one
-#   runtime        docker/stage-runtime lays out the image's files from this build and finds a
-#                  Debian package for every library the programs load; exit 77 without a build
+#   runtime        docker/stage-runtime lays out the image's files from this build: the programs
+#                  find every library they load in its lib/ (but libc6's), run from there as
+#                  from the build (isac eval prints the same bytes), and every library's Debian
+#                  package is listed with its copyright file; exit 77 without a build
 #   check_container_files.sh SOURCE_DIR BUILD_DIR CHECK
 set -uo pipefail
 source_dir="$1" build_dir="$2" check="$3"
@@ -29,6 +33,14 @@ case "$check" in
     done
     echo "checked COPY sources:" $sources
     ;;
+  base-image)
+    default="$(awk -F= '/^ARG BASE_IMAGE=/ { print $2; exit }' docker/Dockerfile)"
+    [ "$default" = debian:bookworm ] || fail "docker/Dockerfile: default BASE_IMAGE = '$default', expected debian:bookworm"
+    grep -q -F -e '--build-arg "BASE_IMAGE=$base"' scripts/test-containers \
+      || fail "scripts/test-containers does not pass --build-arg BASE_IMAGE=\$base"
+    grep -q -x -F 'base=localhost/bookworm-base' scripts/test-containers \
+      || fail "scripts/test-containers: its base is not localhost/bookworm-base"
+    ;;
   compose)
     command -v docker-compose > /dev/null || { echo "docker-compose missing (apt-get install docker-compose): compose files not validated"; exit 77; }
     docker-compose -f docker/compose.yaml config -q || fail "docker/compose.yaml does not validate"
@@ -44,7 +56,7 @@ case "$check" in
     ;;
   entrypoint)
     help="$(docker/entrypoint help)" || fail "docker/entrypoint help exits non-zero"
-    for word in twin agent isac readyz livez; do
+    for word in twin agent isac readyz livez "fastdds discovery"; do
       grep -q "^  $word" <<< "$help" || fail "docker/entrypoint help does not name $word"
     done
     docker/entrypoint readyz 99999x > /dev/null 2>&1
@@ -54,6 +66,8 @@ case "$check" in
     # Port 1 on loopback: nothing listens there.
     docker/entrypoint readyz 1 > /dev/null 2>&1
     [ $? = 1 ] || fail "docker/entrypoint readyz 1 (closed port): expected exit 1"
+    docker/entrypoint fastdds shm clean > /dev/null 2>&1
+    [ $? = 2 ] || fail "docker/entrypoint fastdds shm clean: expected exit 2 (only the discovery verb)"
     [ "$(docker/entrypoint echo passed through)" = "passed through" ] || fail "docker/entrypoint does not pass other commands through"
     ;;
   runtime)
@@ -63,14 +77,34 @@ case "$check" in
     trap 'rm -rf "$stage"' EXIT
     docker/stage-runtime "$stage" > "$stage.log" 2>&1 || { cat "$stage.log" >&2; fail "docker/stage-runtime failed"; }
     rm -f "$stage.log"
-    for f in bin/isac-twin bin/isac-agent bin/isac bin/entrypoint config/paper.json models/paper.pt web/index.html; do
-      [ -e "$stage/opt/isac/$f" ] || fail "docker/stage-runtime did not stage opt/isac/$f"
+    root="$stage/opt/isac"
+    for f in bin/isac-twin bin/isac-agent bin/isac bin/entrypoint bin/fast-discovery-server config/paper.json \
+      models/paper.pt web/index.html share/packages.txt; do
+      [ -e "$root/$f" ] || fail "docker/stage-runtime did not stage opt/isac/$f"
     done
+    [ -x "$stage/stage-runtime" ] || fail "docker/stage-runtime did not stage itself (for --install)"
+    # With only the staged libraries (and libc6's), every program resolves every library there.
+    for p in isac-twin isac-agent isac fast-discovery-server; do
+      while read -r name path; do
+        case "$path" in
+          "$stage/lib/$name") ;;
+          *) real="$(readlink -f "$path")"
+             { dpkg-query -S "$path" "$real" "${real#/usr}" 2> /dev/null || true; } | grep -q '^libc6:' \
+               || fail "$p loads $name from $path, not from the staged lib/" ;;
+        esac
+      done < <(LD_LIBRARY_PATH="$stage/lib" ldd "$root/bin/$p" | awk '$2 == "=>" { print $1, $3 }')
+    done
+    expected="$("$build_dir/tools/isac/isac" eval --policy greedy --episodes 2 --json)"
+    staged="$(cd "$root" && LD_LIBRARY_PATH="$stage/lib" bin/isac eval --policy greedy --episodes 2 --json)"
+    [ -n "$expected" ] && [ "$staged" = "$expected" ] || fail "the staged isac eval printed other bytes than the build's"
     for p in libtorch1.13 libfastrtps2.9 libcpp-httplib0.11 libsqlite3-0 fastdds-tools; do
-      grep -q -x "$p" "$stage/runtime-packages.txt" || fail "runtime-packages.txt lacks $p"
+      grep -q "^$p " "$root/share/packages.txt" || fail "share/packages.txt lacks $p"
     done
-    echo "$(wc -l < "$stage/runtime-packages.txt") runtime packages"
+    while read -r p version; do
+      [ -s "$root/share/copyright/$p" ] || fail "no copyright file staged for $p"
+    done < "$root/share/packages.txt"
+    echo "$(ls "$stage/lib" | wc -l) libraries, $(du -sm "$stage/lib" | cut -f1) MB, from $(wc -l < "$root/share/packages.txt") packages"
     ;;
-  *) echo "check_container_files.sh: CHECK = $check: expected copy-sources, compose, entrypoint or runtime" >&2; exit 2 ;;
+  *) echo "check_container_files.sh: CHECK = $check: expected copy-sources, base-image, compose, entrypoint or runtime" >&2; exit 2 ;;
 esac
 [ "$failures" = 0 ]
