@@ -38,7 +38,7 @@ WORKDIR /src
 # trusted for this step only and never stored in the image.
 RUN --mount=type=secret,id=extra_ca \
     if [ -s /run/secrets/extra_ca ]; then export NODE_EXTRA_CA_CERTS=/run/secrets/extra_ca; fi \
-    && ISAC_BUILD_JOBS=${BUILD_JOBS} scripts/build -DISAC_BUILD_TESTS=OFF -DISAC_BUILD_BENCH=OFF
+    && ISAC_BUILD_JOBS=${BUILD_JOBS} scripts/build -DISAC_BUILD_TESTS=OFF -DISAC_BUILD_BENCH=OFF -DISAC_WITH_PYTHON=OFF
 COPY docker/stage-runtime docker/entrypoint /src/docker/
 RUN docker/stage-runtime /stage
 

@@ -9,10 +9,14 @@
 #   docker-compose -f docker/compose.yaml -f docker/compose.discovery.yaml up -d
 #                                                    (a Fast DDS discovery server, no multicast)
 #
+# The twin answers Host names it knows (against DNS rebinding): its own addresses (it binds
+# 0.0.0.0), localhost, `twin` (other containers on this network) and ${ISAC_ALLOW_HOST}, a
+# name the host is reached by (e.g. behind a proxy); others get 421.
 # The twin's health check is GET /readyz: healthy once every UAV's agent answers the steps.
 # The agents therefore wait for the twin to start, not to be healthy (it cannot be healthy
 # before they join); DDS discovery lets either side come first.
-# Variables: ISAC_IMAGE, ISAC_PORT, ISAC_DOMAIN, ISAC_SEED, ISAC_CONFIG, ISAC_CHECKPOINT.
+# Variables: ISAC_IMAGE, ISAC_PORT, ISAC_DOMAIN, ISAC_SEED, ISAC_CONFIG, ISAC_CHECKPOINT,
+# ISAC_ALLOW_HOST.
 
 # What every service shares: the image, lowered limits (podman on these machines needs them),
 # the DDS transport.
@@ -47,6 +51,10 @@ services:
       - --realtime
       - --http
       - 0.0.0.0:8080
+      - --allow-host
+      - twin
+      - --allow-host
+      - ${ISAC_ALLOW_HOST:-localhost}
       - --label
       - marl (${ISAC_CHECKPOINT:-models/paper.pt}, in containers)
     ports:

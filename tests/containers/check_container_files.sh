@@ -6,7 +6,8 @@
 #   base-image     docker/Dockerfile's default BASE_IMAGE is the public debian:bookworm, and
 #                  scripts/test-containers passes its local base (localhost/bookworm-base)
 #   compose        docker/compose.yaml and compose.discovery.yaml validate (docker-compose
-#                  config -q) and hold the expected services; exit 77 (skipped) without
+#                  config -q) and hold the expected services; the twin is given
+#                  --allow-host twin and $ISAC_ALLOW_HOST; exit 77 (skipped) without
 #                  docker-compose
 #   entrypoint     docker/entrypoint's help names every command; readyz refuses a bad port and
 #                  fails on a closed one
@@ -53,6 +54,11 @@ case "$check" in
     [ "$(grep -c 'ROS_DISCOVERY_SERVER: 172.29.42.2:11811' <<< "$merged")" = 6 ] \
       || fail "the discovery variant: ROS_DISCOVERY_SERVER is not set for the twin and the five agents"
     grep -q -e '- readyz' <<< "$(docker-compose -f docker/compose.yaml config)" || fail "docker/compose.yaml: the twin's health check is not entrypoint readyz"
+    # The twin answers the name other containers reach it by (its Host check).
+    grep -A1 -e '- --allow-host' <<< "$(docker-compose -f docker/compose.yaml config)" | grep -q -x -e ' *- twin' \
+      || fail "docker/compose.yaml: the twin is not given --allow-host twin"
+    ISAC_ALLOW_HOST=twin.example docker-compose -f docker/compose.yaml config | grep -q -x -e ' *- twin.example' \
+      || fail "docker/compose.yaml: ISAC_ALLOW_HOST does not reach the twin's --allow-host"
     ;;
   entrypoint)
     help="$(docker/entrypoint help)" || fail "docker/entrypoint help exits non-zero"
