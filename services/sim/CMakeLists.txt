@@ -1,6 +1,6 @@
 # isac_sim: the world model. No Torch, no DDS, no HTTP.
 add_library(isac_sim
-  json_reader.cpp config.cpp config_params.cpp rng.cpp fast_math.cpp fast_math_avx512.cpp sensing.cpp sensing_avx512.cpp radio.cpp radio_avx512.cpp world.cpp observe.cpp snapshot.cpp episode_stats.cpp
+  json_reader.cpp config.cpp config_params.cpp rng.cpp fast_math.cpp fast_math_avx512.cpp sensing.cpp sensing_avx512.cpp radio.cpp radio_avx512.cpp world.cpp targets.cpp observe.cpp snapshot.cpp episode_stats.cpp
   throughput.cpp memory_budget.cpp)
 target_link_libraries(isac_sim PUBLIC nlohmann_json::nlohmann_json)
 isac_project_target(isac_sim)

@@ -55,6 +55,81 @@ void check_target_area(const Config& c) {
   throw ConfigError(out.str());
 }
 
+// The target area as "[x_min, y_min, x_max, y_max]" for messages.
+std::string area_text(const TargetArea& a) {
+  std::ostringstream out;
+  out << "[" << a.x_min_m << ", " << a.y_min_m << ", " << a.x_max_m << ", " << a.y_max_m << "]";
+  return out.str();
+}
+
+// True when (x, y) lies in the target area.
+bool in_area(const TargetArea& a, double x_m, double y_m) {
+  return a.x_min_m <= x_m && x_m <= a.x_max_m && a.y_min_m <= y_m && y_m <= a.y_max_m;
+}
+
+// Refuses a list `key` whose length is not a multiple of `group` entries (named `form`).
+void check_groups(const std::string& key, const std::vector<double>& list, size_t group, const std::string& form) {
+  if (list.size() % group == 0) return;
+  throw ConfigError(key + ": expected " + form + " per entry (a multiple of " + std::to_string(group) +
+                    " numbers), got " + std::to_string(list.size()));
+}
+
+// Refuses clusters, lanes and loops that do not fit the target area or the motion chosen:
+// fixed centres (one per cluster) and lane ends inside the target area, lanes of positive
+// length, loops of positive radius inside it, lanes for corridors, loops for patrol.
+void check_target_structure(const Config& c) {
+  const TargetsConfig& t = c.targets;
+  const TargetArea a = target_area(c);
+  const std::string where = " inside the target area " + area_text(a);
+  if (t.placement == TargetPlacement::kClusters &&
+      (t.motion == TargetMotion::kCorridors || t.motion == TargetMotion::kPatrol)) {
+    throw ConfigError(
+        "targets.placement: \"clusters\" needs targets.motion \"static\" or \"random_waypoint\" (corridors and "
+        "patrol place targets on their lanes and loops)");
+  }
+  const auto& centres = t.cluster_centers_m;
+  if (!centres.empty()) {
+    check_groups("targets.cluster_centers_m", centres, 2, "[x, y]");
+    if (centres.size() != 2 * static_cast<size_t>(t.cluster_count)) {
+      throw ConfigError("targets.cluster_centers_m: expected targets.cluster_count (" +
+                        std::to_string(t.cluster_count) + ") centres [x, y], got " +
+                        std::to_string(centres.size() / 2));
+    }
+    for (size_t i = 0; i < centres.size(); i += 2) {
+      if (!in_area(a, centres[i], centres[i + 1])) {
+        throw ConfigError("targets.cluster_centers_m: centre " + std::to_string(i / 2) + " is not" + where);
+      }
+    }
+  }
+  const auto& lanes = t.corridor_lanes_m;
+  check_groups("targets.corridor_lanes_m", lanes, 4, "[x_entry, y_entry, x_exit, y_exit]");
+  for (size_t i = 0; i < lanes.size(); i += 4) {
+    const bool ends_inside = in_area(a, lanes[i], lanes[i + 1]) && in_area(a, lanes[i + 2], lanes[i + 3]);
+    const bool has_length = lanes[i] != lanes[i + 2] || lanes[i + 1] != lanes[i + 3];
+    if (!ends_inside || !has_length) {
+      throw ConfigError("targets.corridor_lanes_m: lane " + std::to_string(i / 4) +
+                        " needs an entry and a different exit" + where);
+    }
+  }
+  const auto& loops = t.patrol_loops_m;
+  check_groups("targets.patrol_loops_m", loops, 3, "[x_centre, y_centre, radius]");
+  for (size_t i = 0; i < loops.size(); i += 3) {
+    const double x = loops[i], y = loops[i + 1], r = loops[i + 2];
+    if (!(r > 0) || !in_area(a, x - r, y - r) || !in_area(a, x + r, y + r)) {
+      throw ConfigError("targets.patrol_loops_m: loop " + std::to_string(i / 3) +
+                        " needs a radius above 0 and the whole circle" + where);
+    }
+  }
+  if (t.motion == TargetMotion::kCorridors && lanes.empty()) {
+    throw ConfigError("targets.corridor_lanes_m: required for targets.motion \"corridors\" (1 to " +
+                      std::to_string(kMaxCorridorLanes) + " lanes)");
+  }
+  if (t.motion == TargetMotion::kPatrol && loops.empty()) {
+    throw ConfigError("targets.patrol_loops_m: required for targets.motion \"patrol\" (1 to " +
+                      std::to_string(kMaxPatrolLoops) + " loops)");
+  }
+}
+
 }  // namespace
 
 TargetArea target_area(const Config& config) {
@@ -99,6 +174,7 @@ Config parse_config(const nlohmann::json& document) {
   }
   read_section(root, "targets", c, [&](JsonReader& r) { read_target_models(r, c); });
   check_target_area(c);
+  check_target_structure(c);
   read_section(root, "comm", c);
   for (const char* optional : {"observation", "reward", "baselines"}) {
     if (root.has(optional)) read_section(root, optional, c);

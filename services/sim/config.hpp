@@ -51,8 +51,16 @@ enum class RewardMode {
 // How UAVs are placed at episode start.
 enum class StartMode { kRandom, kCenter };
 
-// How targets move.
-enum class TargetMotion { kStatic, kRandomWaypoint };
+// How targets move: not at all, random waypoint, along corridor lanes, or round patrol loops.
+enum class TargetMotion { kStatic, kRandomWaypoint, kCorridors, kPatrol };
+
+// How targets are placed at episode start: uniformly, or in Gaussian clusters.
+enum class TargetPlacement { kUniform, kClusters };
+
+// Most clusters (targets.cluster_count), corridor lanes and patrol loops a config may give.
+inline constexpr int kMaxTargetClusters = 64;
+inline constexpr int kMaxCorridorLanes = 64;
+inline constexpr int kMaxPatrolLoops = 64;
 
 struct AreaConfig {
   double width_m = 1000, height_m = 1000;
@@ -100,6 +108,18 @@ struct TargetsConfig {
   // Where targets are placed and move, [x_min, y_min, x_max, y_max] (m), inside the scenario's
   // area; empty means the whole area.
   std::vector<double> area_m;
+  // How targets are placed at episode start (targets.placement).
+  TargetPlacement placement = TargetPlacement::kUniform;
+  // Clusters: their number, the standard deviation of each axis around a centre (m), and
+  // fixed centres [x1, y1, x2, y2, ...] (m); empty means centres drawn per episode.
+  int cluster_count = 3;
+  double cluster_spread_m = 50;
+  std::vector<double> cluster_centers_m;
+  // Corridors: the lanes [x_entry, y_entry, x_exit, y_exit, ...] (m) and their full width (m).
+  std::vector<double> corridor_lanes_m;
+  double corridor_width_m = 20;
+  // Patrol: the circular loops [x_centre, y_centre, radius, ...] (m).
+  std::vector<double> patrol_loops_m;
   std::vector<TargetModel> models;
 };
 

@@ -113,7 +113,7 @@ std::vector<ConfigParam> make_table() {
           [](Config& c) -> double& { return c.targets.altitude_min_m; },
           [](Config& c) -> double& { return c.targets.altitude_max_m; }),
       choice(
-          "targets.motion", {"static", "random_waypoint"},
+          "targets.motion", {"static", "random_waypoint", "corridors", "patrol"},
           [](Config& c, int i) { c.targets.motion = static_cast<TargetMotion>(i); }, kOptional),
       pair_or_number(
           "targets.speed_mps", 1e-3, 1000, [](Config& c) -> double& { return c.targets.speed_min_mps; },
@@ -125,6 +125,27 @@ std::vector<ConfigParam> make_table() {
       number_list(
           "targets.area_m", 0, 1e6, 4, 4, [](Config& c) -> std::vector<double>& { return c.targets.area_m; },
           kOptional),
+      choice(
+          "targets.placement", {"uniform", "clusters"},
+          [](Config& c, int i) { c.targets.placement = static_cast<TargetPlacement>(i); }, kOptional),
+      integer(
+          "targets.cluster_count", 1, kMaxTargetClusters, [](Config& c) -> int& { return c.targets.cluster_count; },
+          kOptional),
+      number(
+          "targets.cluster_spread_m", 1e-3, 1e6, [](Config& c) -> double& { return c.targets.cluster_spread_m; },
+          kOptional),
+      number_list(
+          "targets.cluster_centers_m", 0, 1e6, 2, 2 * kMaxTargetClusters,
+          [](Config& c) -> std::vector<double>& { return c.targets.cluster_centers_m; }, kOptional),
+      number_list(
+          "targets.corridor_lanes_m", 0, 1e6, 4, 4 * kMaxCorridorLanes,
+          [](Config& c) -> std::vector<double>& { return c.targets.corridor_lanes_m; }, kOptional),
+      number(
+          "targets.corridor_width_m", 0, 1e4, [](Config& c) -> double& { return c.targets.corridor_width_m; },
+          kOptional),
+      number_list(
+          "targets.patrol_loops_m", 0, 1e6, 3, 3 * kMaxPatrolLoops,
+          [](Config& c) -> std::vector<double>& { return c.targets.patrol_loops_m; }, kOptional),
       number("comm.carrier_hz", 1e6, 1e13, [](Config& c) -> double& { return c.comm.carrier_hz; }),
       number("comm.bandwidth_hz", 0, 1e12, [](Config& c) -> double& { return c.comm.bandwidth_hz; }),
       number("comm.noise_dbm", -250, 50, [](Config& c) -> double& { return c.comm.noise_dbm; }),

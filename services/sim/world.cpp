@@ -13,6 +13,7 @@
 #include "services/sim/normal_fill.hpp"
 #include "services/sim/observe.hpp"
 #include "services/sim/sensing.hpp"
+#include "services/sim/targets.hpp"
 
 namespace isac::sim {
 
@@ -93,10 +94,14 @@ void advance_target(const Model& model, BatchState& s, size_t i, double step_s) 
 }
 
 // Moves every target of one environment one step (episode.step_s) along its random waypoints,
-// then recomputes the environment's (BS, target) gains.
+// corridor lanes or patrol loops (targets.hpp), then recomputes the environment's (BS, target) gains.
 void move_targets(const Model& model, BatchState& s, int env) {
   const int q = model.num_targets;
-  for (int i = 0; i < q; ++i) advance_target(model, s, idx(env, q, i), model.config.episode.step_s);
+  if (model.config.targets.motion == TargetMotion::kRandomWaypoint) {
+    for (int i = 0; i < q; ++i) advance_target(model, s, idx(env, q, i), model.config.episode.step_s);
+  } else {
+    for (int i = 0; i < q; ++i) advance_structured_motion(model, s, idx(env, q, i), i, model.config.episode.step_s);
+  }
   update_bs_target_gain(model, s, env);
 }
 
@@ -259,7 +264,7 @@ Model make_model(const Config& config) {
   for (const auto& t : config.targets.models) m.model_cumulative_share.push_back(acc += t.share);
   m.model_cumulative_share.back() = 1.0;
   m.target_area = target_area(config);
-  m.targets_move = config.targets.motion == TargetMotion::kRandomWaypoint;
+  m.targets_move = config.targets.motion != TargetMotion::kStatic;
   return m;
 }
 
@@ -318,10 +323,15 @@ void reset_env(const Model& model, BatchState& s, int env, uint64_t episode_seed
   s.step[env] = 0;
   s.done[env] = 0;
   const TargetArea& area = model.target_area;
+  const ClusterCentres centres = episode_cluster_centres(model, rng);
   for (int i = 0; i < q; ++i) {
     double* p = &s.target_xyz[idx(env, q, i) * 3];
-    p[0] = rng.uniform(area.x_min_m, area.x_max_m);
-    p[1] = rng.uniform(area.y_min_m, area.y_max_m);
+    if (centres.count > 0) {
+      place_in_cluster(model, centres, rng, p);
+    } else {
+      p[0] = rng.uniform(area.x_min_m, area.x_max_m);
+      p[1] = rng.uniform(area.y_min_m, area.y_max_m);
+    }
     p[2] = rng.uniform(c.targets.altitude_min_m, c.targets.altitude_max_m);
     const double u = rng.uniform();
     int tm = 0;
@@ -333,7 +343,11 @@ void reset_env(const Model& model, BatchState& s, int env, uint64_t episode_seed
     rng.uniform();
     if (model.targets_move) {
       s.target_rng[idx(env, q, i)].reseed(target_motion_seed(episode_seed, i));
-      start_leg(model, s, idx(env, q, i));
+      if (c.targets.motion == TargetMotion::kRandomWaypoint) {
+        start_leg(model, s, idx(env, q, i));
+      } else {
+        start_structured_motion(model, s, idx(env, q, i), i);
+      }
     }
   }
   for (int m = 0; m < M; ++m) {
