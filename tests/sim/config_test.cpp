@@ -172,9 +172,17 @@ TEST(ConfigParams, EachKeySetsItsOwnMember) {
     if (p.kind == ParamKind::kNumber || p.kind == ParamKind::kInteger) {
       expected = {paper.at(p.key)[0] == mid ? p.min : mid};
       value = expected[0];
-    } else if (p.key == "targets.area_m") {
-      // Four values, a rectangle inside the paper's 1000 m x 1000 m area.
+    } else if (p.key == "targets.area_m" || p.key == "targets.corridor_lanes_m") {
+      // Four values, a rectangle (or a lane's two ends) inside the paper's 1000 m x 1000 m area.
       expected = {100, 200, 300, 400};
+      value = expected;
+    } else if (p.key == "targets.cluster_centers_m") {
+      // targets.cluster_count (3) centres inside the area.
+      expected = {100, 200, 300, 400, 500, 600};
+      value = expected;
+    } else if (p.key == "targets.patrol_loops_m") {
+      // One loop [x_centre, y_centre, radius] inside the area.
+      expected = {500, 500, 100};
       value = expected;
     } else {
       expected = {p.min, p.max};
