@@ -37,15 +37,9 @@ void advance_corridor(const Model& model, BatchState& s, size_t flat, double ste
   double* p = &s.target_xyz[flat * 3];
   double left_s = step_s;
   for (int lanes = 0; left_s > 0 && lanes < kMaxLanesPerStep; ++lanes) {
-    const double* w = &s.target_waypoint_xy[flat * 2];
     const double speed_mps = s.target_speed_mps[flat];
-    const double dx = w[0] - p[0], dy = w[1] - p[1];
-    const double d_m = std::sqrt(dx * dx + dy * dy), reach_m = speed_mps * left_s;
-    if (d_m > reach_m) {
-      p[0] += dx / d_m * reach_m;
-      p[1] += dy / d_m * reach_m;
-      return;
-    }
+    double d_m = 0;
+    if (!fly_toward(p, &s.target_waypoint_xy[flat * 2], speed_mps * left_s, d_m)) return;
     left_s -= d_m / speed_mps;
     enter_lane(model, s, flat, 0.0);
   }

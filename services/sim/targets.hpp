@@ -7,12 +7,29 @@
 // corridor target's exit point), target_speed_mps (its speed) and target_rng.
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 
 #include "services/sim/rng.hpp"
 #include "services/sim/world.hpp"
 
 namespace isac::sim {
+
+// Moves the point `p` ([x, y], m) straight toward `w` by `reach_m`, or onto `w` when that is no
+// farther (then true); `d_m` gets the distance from `p` to `w` before the move. Random waypoint
+// and corridor legs both fly this way.
+inline bool fly_toward(double* p, const double* w, double reach_m, double& d_m) {
+  const double dx = w[0] - p[0], dy = w[1] - p[1];
+  d_m = std::sqrt(dx * dx + dy * dy);
+  if (d_m > reach_m) {
+    p[0] += dx / d_m * reach_m;
+    p[1] += dy / d_m * reach_m;
+    return false;
+  }
+  p[0] = w[0];
+  p[1] = w[1];
+  return true;
+}
 
 // The cluster centres of one episode (m): count of them, [x, y] each.
 struct ClusterCentres {

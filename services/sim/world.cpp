@@ -78,15 +78,8 @@ void advance_target(const Model& model, BatchState& s, size_t i, double step_s) 
       continue;
     }
     const double speed_mps = s.target_speed_mps[i];
-    const double dx = w[0] - p[0], dy = w[1] - p[1];
-    const double d_m = std::sqrt(dx * dx + dy * dy), reach_m = speed_mps * left_s;
-    if (d_m > reach_m) {
-      p[0] += dx / d_m * reach_m;
-      p[1] += dy / d_m * reach_m;
-      return;
-    }
-    p[0] = w[0];
-    p[1] = w[1];
+    double d_m = 0;
+    if (!fly_toward(p, w, speed_mps * left_s, d_m)) return;
     left_s -= d_m / speed_mps;
     pause_s = s.target_rng[i].uniform(tc.pause_min_s, tc.pause_max_s);
     if (!(pause_s > 0)) start_leg(model, s, i);

@@ -18,14 +18,7 @@ using nlohmann::json;
 
 json paper_json() { return testing::paper_config().source; }
 
-std::string error_of(const json& doc) {
-  try {
-    parse_config(doc);
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  return "";
-}
+std::string error_of(const json& doc) { return testing::config_error_of(doc); }
 
 TEST(Config, PaperConfigHasTableOneValues) {
   const Config c = testing::paper_config();

@@ -20,14 +20,7 @@ namespace {
 using nlohmann::json;
 
 // The message parse_config throws for `doc`, or "" when it is valid.
-std::string error_of(const json& doc) {
-  try {
-    parse_config(doc);
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  return "";
-}
+std::string error_of(const json& doc) { return testing::config_error_of(doc); }
 
 // The paper's document with targets.`key` = `value` (and targets.motion = `motion` when given).
 json paper_with(const std::string& key, const json& value, const std::string& motion = "") {
