@@ -33,7 +33,8 @@ json paper_with(const std::string& key, const json& value, const std::string& mo
 // Expects the error of `doc` to contain `part`.
 void expect_error(const json& doc, const std::string& part) {
   const std::string error = error_of(doc);
-  EXPECT_NE(error.find(part), std::string::npos) << "error: \"" << error << "\", expected to contain \"" << part << "\"";
+  EXPECT_NE(error.find(part), std::string::npos)
+      << "error: \"" << error << "\", expected to contain \"" << part << "\"";
 }
 
 TEST(TargetStructureConfig, BadValuesNameTheKeyAndTheRange) {
@@ -51,8 +52,10 @@ TEST(TargetStructureConfig, BadValuesNameTheKeyAndTheRange) {
                "targets.cluster_centers_m: centre 2 is not inside the target area [0, 0, 1000, 1000]");
   expect_error(paper_with("cluster_centers_m", json{100, 200, 300, 400, -5, 600}),
                "targets.cluster_centers_m[4] = -5 is out of range [0, 1e+06]");
-  expect_error(paper_with("corridor_width_m", -1, "corridors"), "targets.corridor_width_m = -1 is out of range [0, 10000]");
-  expect_error(paper_with("corridor_lanes_m", json{0, 0, 100}, "corridors"), "targets.corridor_lanes_m: expected 4 to 256");
+  expect_error(paper_with("corridor_width_m", -1, "corridors"),
+               "targets.corridor_width_m = -1 is out of range [0, 10000]");
+  expect_error(paper_with("corridor_lanes_m", json{0, 0, 100}, "corridors"),
+               "targets.corridor_lanes_m: expected 4 to 256");
   expect_error(paper_with("corridor_lanes_m", json{0, 0, 100, 100, 5}, "corridors"),
                "targets.corridor_lanes_m: expected [x_entry, y_entry, x_exit, y_exit] per entry");
   expect_error(paper_with("corridor_lanes_m", json{10, 10, 10, 10}, "corridors"),
@@ -66,7 +69,8 @@ TEST(TargetStructureConfig, BadValuesNameTheKeyAndTheRange) {
   expect_error(paper_with("patrol_loops_m", json{50, 500, 100}, "patrol"),
                "targets.patrol_loops_m: loop 0 needs a radius above 0");
   // Lanes and loops are required by their motions; clusters do not combine with them.
-  expect_error(paper_with("motion", "corridors"), "targets.corridor_lanes_m: required for targets.motion \"corridors\"");
+  expect_error(paper_with("motion", "corridors"),
+               "targets.corridor_lanes_m: required for targets.motion \"corridors\"");
   expect_error(paper_with("motion", "patrol"), "targets.patrol_loops_m: required for targets.motion \"patrol\"");
   json both = paper_with("corridor_lanes_m", json{0, 0, 100, 100}, "corridors");
   both["targets"]["placement"] = "clusters";
@@ -88,7 +92,8 @@ double mean_distance_to_nearest(const BatchState& s, int q, const std::vector<st
   double sum = 0;
   for (int i = 0; i < q; ++i) {
     double best = 1e300;
-    for (const auto& c : centres) best = std::min(best, std::hypot(s.target_xyz[3 * i] - c[0], s.target_xyz[3 * i + 1] - c[1]));
+    for (const auto& c : centres)
+      best = std::min(best, std::hypot(s.target_xyz[3 * i] - c[0], s.target_xyz[3 * i + 1] - c[1]));
     sum += best;
   }
   return sum / q;
@@ -187,7 +192,8 @@ TEST(TargetCorridors, TargetsStayWithinTheirLaneAndReEnterAfterTheExit) {
     for (int t = 0; t <= steps; ++t) {
       const double x = path[t][3 * i], y = path[t][3 * i + 1];
       double lane_d = 1e300;
-      for (size_t l = 0; l < L.size(); l += 4) lane_d = std::min(lane_d, distance_to_segment(x, y, L[l], L[l + 1], L[l + 2], L[l + 3]));
+      for (size_t l = 0; l < L.size(); l += 4)
+        lane_d = std::min(lane_d, distance_to_segment(x, y, L[l], L[l + 1], L[l + 2], L[l + 3]));
       ASSERT_LE(lane_d, half_w + 1e-9) << "target " << i << " step " << t;
       EXPECT_EQ(path[t][3 * i + 2], path[0][3 * i + 2]);
       if (t == 0) continue;
