@@ -1,4 +1,4 @@
-// Follows make_batch_state and make_batch_actions (world.cpp) array by array.
+// Counts the arrays of make_batch_state and make_batch_actions from their table (batch_buffers.hpp).
 #include "services/sim/memory_budget.hpp"
 
 #include <unistd.h>
@@ -8,6 +8,7 @@
 
 #include <sys/resource.h>
 
+#include "services/sim/batch_buffers.hpp"
 #include "services/sim/json_reader.hpp"
 #include "services/sim/world.hpp"
 
@@ -32,29 +33,15 @@ double cgroup_limit_bytes(const char* path) {
 }  // namespace
 
 double batch_state_bytes(const Model& model, int num_envs) {
-  const double N = num_envs, M = model.num_uavs, K = model.num_bs, q = model.num_targets, qm = model.q_max;
-  const BatchState s;
-  const BatchActions a;
-  double per_env = element_bytes(s.step) + element_bytes(s.done) + element_bytes(s.rng);
-  per_env += M * 3 * element_bytes(s.uav_xyz);
-  per_env += q * 3 * element_bytes(s.target_xyz) + q * 2 * element_bytes(s.target_waypoint_xy);
-  if (model.targets_move) {
-    per_env += q * (element_bytes(s.target_speed_mps) + element_bytes(s.target_pause_s) + element_bytes(s.target_rng));
-  }
-  per_env += q * (element_bytes(s.target_model) + element_bytes(s.target_rcs_dbsm) + element_bytes(s.covered) +
-                  element_bytes(s.target_sensed_now));
-  per_env += K * q * element_bytes(s.bs_target_gain);
-  per_env += M * qm * (element_bytes(s.sensed_link) + element_bytes(s.sensed_snr_db));
-  per_env += M * (element_bytes(s.sensed_count) + element_bytes(s.tx_power_dbm) + element_bytes(s.transmits));
-  per_env += M * M * (element_bytes(s.sinr_db) + element_bytes(s.shadowing_db) + element_bytes(s.link_status));
-  per_env += static_cast<double>(radio_scratch_doubles(model.num_uavs)) * element_bytes(s.scratch_rx_mw);
-  per_env += M * model.obs_size * element_bytes(s.obs);
-  per_env += M * model.num_message_slots * model.adapted_size * element_bytes(s.adapted);
-  if (model.num_message_slots < model.num_uavs - 1) per_env += M * element_bytes(s.scratch_senders);
-  per_env += element_bytes(s.metrics);
-  per_env += (K * q + 5 * q) * element_bytes(s.scratch_snr);
-  per_env += M * (element_bytes(a.move) + element_bytes(a.power) + model.message_size * element_bytes(a.message));
-  return N * per_env;
+  double per_env = 0;
+  const auto count = [&per_env](const char*, const auto& buffer, size_t per_env_count, const auto&) {
+    per_env += static_cast<double>(per_env_count) * element_bytes(buffer);
+  };
+  const BatchState state;
+  const BatchActions actions;
+  for_each_batch_buffer(model, state, count);
+  for_each_action_buffer(model, actions, count);
+  return static_cast<double>(num_envs) * per_env;
 }
 
 MemoryLimit memory_limit() {

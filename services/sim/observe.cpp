@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <vector>
 
 #include "services/sim/normal_fill.hpp"
 #include "services/sim/sensing.hpp"
@@ -12,18 +11,6 @@ namespace isac::sim::detail {
 namespace {
 
 size_t idx(int a, int n, int b) { return static_cast<size_t>(a) * n + b; }
-
-// The step's per-thread scratch buffers, kept between calls.
-enum class Scratch {
-  kObservationTargets,  // build_observations: a UAV's links' targets (q_max ints)
-  kListedTargets,       // build_observations: per target, whether it has an entry (all 0 between calls)
-  kMessageNoise,        // build_adapted_messages: one step's noise (small M)
-};
-template <typename T, Scratch kWhich>
-std::vector<T>& thread_scratch() {
-  thread_local std::vector<T> scratch;
-  return scratch;
-}
 
 // Noise drawn beforehand, handed out in order (fill's interface, as NormalFiller).
 struct DrawnNoise {
@@ -73,13 +60,9 @@ void build_observations(const Model& model, BatchState& s, int env) {
   const double thr = model.config.sensing.threshold_db;
   const double inv_scale = 1.0 / model.config.observation.snr_scale_db;
   const double* t = &s.target_xyz[idx(env, q, 0) * 3];
-  std::vector<int>& scratch = thread_scratch<int, Scratch::kObservationTargets>();
-  if (static_cast<int>(scratch.size()) < qm) scratch.resize(qm);
-  int* scratch_targets = scratch.data();
+  int* scratch_targets = &s.scratch_obs_targets[idx(env, qm, 0)];
   // Whether a target has an entry already, per target: all 0 between UAVs (each clears its own).
-  std::vector<uint8_t>& listed = thread_scratch<uint8_t, Scratch::kListedTargets>();
-  if (static_cast<int>(listed.size()) < q) listed.resize(q, 0);
-  uint8_t* listed_targets = listed.data();
+  uint8_t* listed_targets = &s.scratch_listed_targets[idx(env, q, 0)];
   const LinkSplitter split(model.num_bs, q);
   for (int m = 0; m < M; ++m) {
     float* o = &s.obs[idx(env, M, m) * model.obs_size];
@@ -119,19 +102,17 @@ void build_adapted_messages(const Model& model, BatchState& s, int env, const fl
   const int M = model.num_uavs, as = model.adapted_size, slots = model.num_message_slots;
   const LinkStatus* status = &s.link_status[idx(env, M * M, 0)];
   const int sz = model.message_size;
-  // With every sender in the slots and at most kNoiseBatch noise values a step (M (M - 1) s,
-  // M up to about 50 at s = 24), the step's noise is one fill_normal, the same draws in the
-  // same order as message by message.
-  constexpr int64_t kNoiseBatch = 1 << 16;
-  if (slots == M - 1 && static_cast<int64_t>(M) * (M - 1) * sz <= kNoiseBatch) {
+  // With every sender in the slots and at most kMessageNoiseBatch noise values a step, the
+  // step's noise is one fill_normal into the environment's scratch, the same draws in the same
+  // order as message by message.
+  if (message_noise_in_one_fill(model)) {
     int noise_messages = 0;
     for (int j = 0; j < M; ++j) {
       for (int m = 0; m < M; ++m) noise_messages += m != j && !(status[m * M + j] == LinkStatus::kDecoded && messages);
     }
-    std::vector<float>& drawn = thread_scratch<float, Scratch::kMessageNoise>();
-    if (drawn.size() < static_cast<size_t>(noise_messages) * sz) drawn.resize(static_cast<size_t>(noise_messages) * sz);
-    fill_normal(s.rng[env], drawn.data(), noise_messages * sz);
-    DrawnNoise noise{drawn.data()};
+    float* drawn = s.scratch_message_noise.data() + static_cast<size_t>(env) * message_noise_floats(model);
+    fill_normal(s.rng[env], drawn, noise_messages * sz);
+    DrawnNoise noise{drawn};
     write_all_senders(model, s, env, messages, noise);
     return;
   }

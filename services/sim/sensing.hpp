@@ -3,6 +3,7 @@
 // gamma = P_tx + G_tx + G_r - P_n + 10 log10(c^2 / ((4 pi)^3 f_c^2)) + sigma_i - 20 log10(d_ki d_im).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 
 #include "services/sim/config.hpp"
@@ -67,6 +68,40 @@ void scale_gains_by_target(const double* bs_target_gain, const double* rcs_lin, 
 // x[i], y[i], z[i] = xyz[3i], xyz[3i + 1], xyz[3i + 2] for i < n (points by axis, for
 // sense_uav_links); with AVX-512 eight points at a time.
 void split_coordinates(const double* xyz, int n, double* x, double* y, double* z);
+
+// Where one environment's sensing scratch (BatchState::scratch_snr) keeps each part, in doubles
+// from its start, for num_bs = K base stations and num_targets = q targets.
+struct SensingScratchLayout {
+  // [K q] gain x RCS by target (scale_gains_by_target's gain_by_target, i * K + k).
+  size_t gain_by_target = 0;
+  // [q] each target's best BS factor (best_bs_target).
+  size_t best_bs_target = 0;
+  // [q] the linear RCS until the UAV loop, then 1 / d^2 (sense_uav_links's leg).
+  size_t inv_d2 = 0;
+  // [q] each the targets' x, y and z (split_coordinates).
+  size_t target_x = 0, target_y = 0, target_z = 0;
+  // Doubles in all: K q + 5 q.
+  size_t doubles = 0;
+};
+
+// The layout of the sensing scratch of one environment.
+constexpr SensingScratchLayout sensing_scratch_layout(int num_bs, int num_targets) {
+  const size_t K = static_cast<size_t>(num_bs), q = static_cast<size_t>(num_targets);
+  SensingScratchLayout layout;
+  layout.gain_by_target = 0;
+  layout.best_bs_target = layout.gain_by_target + K * q;
+  layout.inv_d2 = layout.best_bs_target + q;
+  layout.target_x = layout.inv_d2 + q;
+  layout.target_y = layout.target_x + q;
+  layout.target_z = layout.target_y + q;
+  layout.doubles = layout.target_z + q;
+  return layout;
+}
+
+// Doubles of sensing scratch per environment: K q + 5 q (sensing_scratch_layout).
+constexpr size_t sensing_scratch_doubles(int num_bs, int num_targets) {
+  return sensing_scratch_layout(num_bs, num_targets).doubles;
+}
 
 // One UAV's sensed links: select_sensed_links_ranked on leg[i] = 1 / max(|u - t_i|^2, min_d2),
 // with dx = u_x - x_i etc. and |.|^2 = (dx dx + dy dy) + dz dz; target coordinates by axis.

@@ -6,8 +6,10 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
+#include "services/sim/batch_buffers.hpp"
 #include "services/sim/fast_math.hpp"
 #include "services/sim/memory_budget.hpp"
 #include "services/sim/normal_fill.hpp"
@@ -109,14 +111,14 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
   double* rcs = &s.target_rcs_dbsm[idx(env, q, 0)];
   const int* tmodel = &s.target_model[idx(env, q, 0)];
   const double* g = &s.bs_target_gain[idx(env, K * q, 0)];
-  // scratch layout: [K*q] gain x rcs (by target), [q] best BS of each target, [q] 1/d^2,
-  // [3q] the targets' x, then y, then z
-  double* gs = &s.scratch_snr[static_cast<size_t>(env) * (K * q + 5 * q)];
-  double* best = gs + K * q;
-  double* inv_d2 = best + q;
-  double* target_x = inv_d2 + q;
-  double* target_y = target_x + q;
-  double* target_z = target_y + q;
+  const SensingScratchLayout layout = sensing_scratch_layout(K, q);
+  double* scratch = &s.scratch_snr[static_cast<size_t>(env) * layout.doubles];
+  double* gs = scratch + layout.gain_by_target;
+  double* best = scratch + layout.best_bs_target;
+  double* inv_d2 = scratch + layout.inv_d2;
+  double* target_x = scratch + layout.target_x;
+  double* target_y = scratch + layout.target_y;
+  double* target_z = scratch + layout.target_z;
   fill_normal(rng, rcs, q);  // the q RCS draws, in target order
   double* rcs_lin = inv_d2;  // inv_d2 holds the linear RCS until the UAV loop
   for (int i = 0; i < q; ++i) {
@@ -200,6 +202,15 @@ void sense(const Model& model, BatchState& s, int env, StepMetrics& metrics) {
   metrics.episode_coverage = static_cast<double>(covered_count) / q;
 }
 
+// A visitor of the buffer tables (batch_buffers.hpp) that sizes each buffer for `num_envs`
+// environments, every element its initial value.
+auto allocate_for(int num_envs) {
+  return [envs = static_cast<size_t>(num_envs)](const char*, auto& buffer, size_t per_env, const auto& initial) {
+    using Element = typename std::decay_t<decltype(buffer)>::value_type;
+    buffer.assign(envs * per_env, Element(initial));
+  };
+}
+
 void check_actions(const Model& model, const BatchActions& a, int num_envs) {
   const size_t n = static_cast<size_t>(num_envs) * model.num_uavs;
   if (a.move.size() < n || a.power.size() < n || a.message.size() < n * model.message_size) {
@@ -266,47 +277,15 @@ Model make_model(const Config& config) {
 BatchState make_batch_state(const Model& model, int num_envs) {
   if (num_envs < 1) throw std::invalid_argument("make_batch_state: num_envs must be >= 1");
   check_batch_state_fits(model, num_envs);  // refused with the memory it needs, before any allocation
-  const size_t N = num_envs, M = model.num_uavs, K = model.num_bs, q = model.num_targets, qm = model.q_max;
   BatchState s;
   s.num_envs = num_envs;
-  s.step.assign(N, 0);
-  s.done.assign(N, 0);
-  s.rng.resize(N);
-  s.uav_xyz.assign(N * M * 3, 0);
-  s.target_xyz.assign(N * q * 3, 0);
-  s.target_waypoint_xy.assign(N * q * 2, 0);
-  const size_t moving = model.targets_move ? N * q : 0;
-  s.target_speed_mps.assign(moving, 0);
-  s.target_pause_s.assign(moving, 0);
-  s.target_rng.resize(moving);
-  s.target_model.assign(N * q, 0);
-  s.target_rcs_dbsm.assign(N * q, 0);
-  s.bs_target_gain.assign(N * K * q, 0);
-  s.covered.assign(N * q, 0);
-  s.sensed_link.assign(N * M * qm, -1);
-  s.sensed_snr_db.assign(N * M * qm, 0);
-  s.sensed_count.assign(N * M, 0);
-  s.target_sensed_now.assign(N * q, 0);
-  s.tx_power_dbm.assign(N * M, 0);
-  s.transmits.assign(N * M, 0);
-  s.sinr_db.assign(N * M * M, -std::numeric_limits<double>::infinity());
-  s.shadowing_db.assign(N * M * M, 0);
-  s.link_status.assign(N * M * M, LinkStatus::kLost);
-  s.obs.assign(N * M * model.obs_size, 0.0f);
-  s.adapted.assign(N * M * model.num_message_slots * model.adapted_size, 0.0f);
-  s.metrics.assign(N, StepMetrics{});
-  s.scratch_snr.assign(N * (K * q + 5 * q), 0);
-  s.scratch_rx_mw.assign(N * radio_scratch_doubles(model.num_uavs), 0);
-  s.scratch_senders.assign(static_cast<int>(model.num_message_slots) < model.num_uavs - 1 ? N * M : 0, 0);
+  for_each_batch_buffer(model, s, allocate_for(num_envs));
   return s;
 }
 
 BatchActions make_batch_actions(const Model& model, int num_envs) {
   BatchActions a;
-  const size_t n = static_cast<size_t>(num_envs) * model.num_uavs;
-  a.move.assign(n, kHoverMove);
-  a.power.assign(n, kSilentPower);
-  a.message.assign(n * model.message_size, 0.0f);
+  for_each_action_buffer(model, a, allocate_for(num_envs));
   return a;
 }
 

@@ -163,15 +163,25 @@ struct BatchState {
   // Metrics of the last step (or of the reset) per environment.
   std::vector<StepMetrics> metrics;
 
-  // Scratch, per environment (so that step_env may run on several environments at once).
+  // Scratch, per environment, so that step_env may run on several environments at once and
+  // threads stepping different environments share nothing. Sensing [env][K q + 5 q]
+  // (sensing_scratch_layout) and radio [env][radio_scratch_doubles(M)].
   std::vector<double> scratch_snr;
   std::vector<double> scratch_rx_mw;
   // Senders ranked by SINR at one receiver [env][M] (only with comm.max_received_messages).
   std::vector<int> scratch_senders;
+  // Observations [env][q_max]: the target of each of one UAV's links.
+  std::vector<int> scratch_obs_targets;
+  // Observations [env][target]: whether the UAV being observed has an entry for the target
+  // yet; all 0 between calls.
+  std::vector<uint8_t> scratch_listed_targets;
+  // Adapted messages [env][detail::message_noise_floats]: one step's noise, drawn in one fill.
+  std::vector<float> scratch_message_noise;
 };
 
-// Allocates every buffer of a batch of `num_envs` environments; first refuses (ConfigError,
-// memory_budget.hpp) a batch whose arrays would not fit in the memory this process may use.
+// Allocates every buffer of a batch of `num_envs` environments, as the table of
+// batch_buffers.hpp lists them; first refuses (ConfigError, memory_budget.hpp) a batch whose
+// arrays would not fit in the memory this process may use.
 BatchState make_batch_state(const Model& model, int num_envs);
 
 // Actions of a batch, [env][uav]: move in [0, 8] (8 = hover), power index in [-1, P) (-1 =
