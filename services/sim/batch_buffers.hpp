@@ -16,7 +16,6 @@
 #include <cstddef>
 #include <limits>
 
-#include "services/sim/observe.hpp"
 #include "services/sim/radio.hpp"
 #include "services/sim/sensing.hpp"
 #include "services/sim/world.hpp"
@@ -65,7 +64,6 @@ void for_each_batch_buffer(const Model& model, State& state, Visit&& visit) {
   visit("scratch_senders", s.scratch_senders, ranked, 0);
   visit("scratch_obs_targets", s.scratch_obs_targets, qm, 0);
   visit("scratch_listed_targets", s.scratch_listed_targets, q, 0);
-  visit("scratch_message_noise", s.scratch_message_noise, detail::message_noise_floats(model), 0.0f);
 }
 
 // The same for every vector of `actions` (a BatchActions): all hover, silent, zero messages.

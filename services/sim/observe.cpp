@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstring>
 
 #include "services/sim/normal_fill.hpp"
 #include "services/sim/sensing.hpp"
@@ -12,17 +13,8 @@ namespace {
 
 size_t idx(int a, int n, int b) { return static_cast<size_t>(a) * n + b; }
 
-// Noise drawn beforehand, handed out in order (fill's interface, as NormalFiller).
-struct DrawnNoise {
-  const float* next;
-  void fill(float* out, int n) {
-    std::copy(next, next + n, out);
-    next += n;
-  }
-};
-
 // Writes one adapted message: the sender's message when decoded, else the next noise of
-// `noise` (a NormalFiller or DrawnNoise); its status and sender.
+// `noise` (a NormalFiller); its status and sender.
 template <typename Noise>
 void write_adapted(const Model& model, Noise& noise, const float* messages, int env, int sender, LinkStatus st,
                    float* a) {
@@ -48,6 +40,33 @@ void write_all_senders(const Model& model, BatchState& s, int env, const float* 
       if (m == j) continue;
       write_adapted(model, noise, messages, env, m, status[m * M + j],
                     &s.adapted[(idx(env, M, j) * slots + slot++) * as]);
+    }
+  }
+}
+
+// Writes every receiver's M - 1 adapted messages, senders in order, when the step's
+// `noise_messages` noise messages (s values each) were drawn in one fill at the front of the
+// environment's adapted messages: from the back, each noise message moves to its slot. The
+// k-th noise message lands in a slot p >= k of s + 2 values, so it only moves forward; when slot
+// p is written, the noise still to move, [0, k s) with k <= p, ends before the slot begins.
+void spread_noise_from_back(const Model& model, BatchState& s, int env, const float* messages, int noise_messages) {
+  const int M = model.num_uavs, as = model.adapted_size, slots = model.num_message_slots, sz = model.message_size;
+  const LinkStatus* status = &s.link_status[idx(env, M * M, 0)];
+  float* adapted = s.adapted.data() + idx(env, M, 0) * slots * as;
+  size_t noise_end = static_cast<size_t>(noise_messages) * sz;  // the noise not yet moved: [0, noise_end)
+  for (int j = M - 1; j >= 0; --j) {
+    for (int m = M - 1; m >= 0; --m) {
+      if (m == j) continue;
+      float* a = adapted + (static_cast<size_t>(j) * slots + (m < j ? m : m - 1)) * as;
+      const LinkStatus st = status[m * M + j];
+      if (st == LinkStatus::kDecoded && messages != nullptr) {
+        std::copy(messages + idx(env, M, m) * sz, messages + idx(env, M, m) * sz + sz, a);
+      } else {
+        noise_end -= sz;
+        std::memmove(a, adapted + noise_end, sizeof(float) * sz);
+      }
+      a[adapted_status_offset(sz)] = static_cast<float>(static_cast<int>(st));
+      a[adapted_sender_offset(sz)] = static_cast<float>(m);
     }
   }
 }
@@ -103,17 +122,15 @@ void build_adapted_messages(const Model& model, BatchState& s, int env, const fl
   const LinkStatus* status = &s.link_status[idx(env, M * M, 0)];
   const int sz = model.message_size;
   // With every sender in the slots and at most kMessageNoiseBatch noise values a step, the
-  // step's noise is one fill_normal into the environment's scratch, the same draws in the same
-  // order as message by message.
+  // step's noise is one fill_normal at the front of the environment's adapted messages (no
+  // scratch), the same draws in the same order as message by message.
   if (message_noise_in_one_fill(model)) {
     int noise_messages = 0;
     for (int j = 0; j < M; ++j) {
       for (int m = 0; m < M; ++m) noise_messages += m != j && !(status[m * M + j] == LinkStatus::kDecoded && messages);
     }
-    float* drawn = s.scratch_message_noise.data() + static_cast<size_t>(env) * message_noise_floats(model);
-    fill_normal(s.rng[env], drawn, noise_messages * sz);
-    DrawnNoise noise{drawn};
-    write_all_senders(model, s, env, messages, noise);
+    fill_normal(s.rng[env], s.adapted.data() + idx(env, M, 0) * slots * as, noise_messages * sz);
+    spread_noise_from_back(model, s, env, messages, noise_messages);
     return;
   }
   NormalFiller noise(s.rng[env]);  // the environment's generator, in registers until finish()

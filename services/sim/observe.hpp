@@ -4,7 +4,6 @@
 // world model: world.cpp calls these from reset_env and each step.
 #pragma once
 
-#include <cstddef>
 #include <cstdint>
 
 #include "services/sim/world.hpp"
@@ -12,7 +11,8 @@
 namespace isac::sim::detail {
 
 // Most noise values build_adapted_messages draws in one fill a step (M (M - 1) s, M up to
-// about 50 at s = 24); beyond it the noise is drawn message by message.
+// about 50 at s = 24), into the front of the environment's adapted messages; beyond it the
+// noise is drawn message by message.
 inline constexpr int64_t kMessageNoiseBatch = 1 << 16;
 
 // Whether build_adapted_messages draws a step's noise in one fill: every sender has a slot and
@@ -20,13 +20,6 @@ inline constexpr int64_t kMessageNoiseBatch = 1 << 16;
 inline bool message_noise_in_one_fill(const Model& model) {
   const int64_t M = model.num_uavs;
   return model.num_message_slots == M - 1 && M * (M - 1) * model.message_size <= kMessageNoiseBatch;
-}
-
-// Floats of message noise scratch per environment (BatchState::scratch_message_noise):
-// M (M - 1) s when the noise is drawn in one fill, else 0.
-inline size_t message_noise_floats(const Model& model) {
-  const size_t M = model.num_uavs;
-  return message_noise_in_one_fill(model) ? M * (M - 1) * static_cast<size_t>(model.message_size) : 0;
 }
 
 // Writes the observation of every UAV of one environment.

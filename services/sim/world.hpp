@@ -175,8 +175,6 @@ struct BatchState {
   // Observations [env][target]: whether the UAV being observed has an entry for the target
   // yet; all 0 between calls.
   std::vector<uint8_t> scratch_listed_targets;
-  // Adapted messages [env][detail::message_noise_floats]: one step's noise, drawn in one fill.
-  std::vector<float> scratch_message_noise;
 };
 
 // Allocates every buffer of a batch of `num_envs` environments, as the table of

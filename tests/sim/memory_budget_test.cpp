@@ -64,8 +64,8 @@ TEST(MemoryBudget, TheTablesListEveryVectorOfTheStructs) {
 }
 
 // Models for the budget's checks: all M - 1 messages per receiver (the step's noise in one
-// fill), the 2 strongest (ranking scratch, no noise scratch), M - 1 given explicitly, and a
-// swarm whose noise exceeds one fill (drawn message by message, no noise scratch); static
+// fill), the 2 strongest (ranking scratch), M - 1 given explicitly, and a swarm whose noise
+// exceeds one fill (drawn message by message); static
 // targets and moving ones (their leg state and generators).
 std::vector<Model> budget_models() {
   Config config = testing::paper_config();
@@ -107,7 +107,6 @@ TEST(MemoryBudget, ScratchFollowsTheModel) {
     SCOPED_TRACE("M " + std::to_string(M) + ", slots " + std::to_string(model.num_message_slots));
     EXPECT_EQ(s.scratch_snr.size(), N * (K * q + 5 * q));
     EXPECT_EQ(s.scratch_senders.size(), all_slots ? 0 : N * M);
-    EXPECT_EQ(s.scratch_message_noise.size(), all_slots && M * (M - 1) * 5 <= 65536 ? N * M * (M - 1) * 5 : 0);
     EXPECT_EQ(s.scratch_obs_targets.size(), N * model.q_max);
     EXPECT_EQ(s.scratch_listed_targets.size(), N * q);
     EXPECT_EQ(s.target_rng.size(), model.targets_move ? N * q : 0);
