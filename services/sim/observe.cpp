@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <cstdint>
-#include <vector>
+#include <cstring>
 
 #include "services/sim/normal_fill.hpp"
 #include "services/sim/sensing.hpp"
@@ -13,29 +13,8 @@ namespace {
 
 size_t idx(int a, int n, int b) { return static_cast<size_t>(a) * n + b; }
 
-// The step's per-thread scratch buffers, kept between calls.
-enum class Scratch {
-  kObservationTargets,  // build_observations: a UAV's links' targets (q_max ints)
-  kListedTargets,       // build_observations: per target, whether it has an entry (all 0 between calls)
-  kMessageNoise,        // build_adapted_messages: one step's noise (small M)
-};
-template <typename T, Scratch kWhich>
-std::vector<T>& thread_scratch() {
-  thread_local std::vector<T> scratch;
-  return scratch;
-}
-
-// Noise drawn beforehand, handed out in order (fill's interface, as NormalFiller).
-struct DrawnNoise {
-  const float* next;
-  void fill(float* out, int n) {
-    std::copy(next, next + n, out);
-    next += n;
-  }
-};
-
 // Writes one adapted message: the sender's message when decoded, else the next noise of
-// `noise` (a NormalFiller or DrawnNoise); its status and sender.
+// `noise` (a NormalFiller); its status and sender.
 template <typename Noise>
 void write_adapted(const Model& model, Noise& noise, const float* messages, int env, int sender, LinkStatus st,
                    float* a) {
@@ -65,6 +44,33 @@ void write_all_senders(const Model& model, BatchState& s, int env, const float* 
   }
 }
 
+// Writes every receiver's M - 1 adapted messages, senders in order, when the step's
+// `noise_messages` noise messages (s values each) were drawn in one fill at the front of the
+// environment's adapted messages: from the back, each noise message moves to its slot. The
+// k-th noise message lands in a slot p >= k of s + 2 values, so it only moves forward; when slot
+// p is written, the noise still to move, [0, k s) with k <= p, ends before the slot begins.
+void spread_noise_from_back(const Model& model, BatchState& s, int env, const float* messages, int noise_messages) {
+  const int M = model.num_uavs, as = model.adapted_size, slots = model.num_message_slots, sz = model.message_size;
+  const LinkStatus* status = &s.link_status[idx(env, M * M, 0)];
+  float* adapted = s.adapted.data() + idx(env, M, 0) * slots * as;
+  size_t noise_end = static_cast<size_t>(noise_messages) * sz;  // the noise not yet moved: [0, noise_end)
+  for (int j = M - 1; j >= 0; --j) {
+    for (int m = M - 1; m >= 0; --m) {
+      if (m == j) continue;
+      float* a = adapted + (static_cast<size_t>(j) * slots + (m < j ? m : m - 1)) * as;
+      const LinkStatus st = status[m * M + j];
+      if (st == LinkStatus::kDecoded && messages != nullptr) {
+        std::copy(messages + idx(env, M, m) * sz, messages + idx(env, M, m) * sz + sz, a);
+      } else {
+        noise_end -= sz;
+        std::memmove(a, adapted + noise_end, sizeof(float) * sz);
+      }
+      a[adapted_status_offset(sz)] = static_cast<float>(static_cast<int>(st));
+      a[adapted_sender_offset(sz)] = static_cast<float>(m);
+    }
+  }
+}
+
 }  // namespace
 
 void build_observations(const Model& model, BatchState& s, int env) {
@@ -73,13 +79,9 @@ void build_observations(const Model& model, BatchState& s, int env) {
   const double thr = model.config.sensing.threshold_db;
   const double inv_scale = 1.0 / model.config.observation.snr_scale_db;
   const double* t = &s.target_xyz[idx(env, q, 0) * 3];
-  std::vector<int>& scratch = thread_scratch<int, Scratch::kObservationTargets>();
-  if (static_cast<int>(scratch.size()) < qm) scratch.resize(qm);
-  int* scratch_targets = scratch.data();
+  int* scratch_targets = &s.scratch_obs_targets[idx(env, qm, 0)];
   // Whether a target has an entry already, per target: all 0 between UAVs (each clears its own).
-  std::vector<uint8_t>& listed = thread_scratch<uint8_t, Scratch::kListedTargets>();
-  if (static_cast<int>(listed.size()) < q) listed.resize(q, 0);
-  uint8_t* listed_targets = listed.data();
+  uint8_t* listed_targets = &s.scratch_listed_targets[idx(env, q, 0)];
   const LinkSplitter split(model.num_bs, q);
   for (int m = 0; m < M; ++m) {
     float* o = &s.obs[idx(env, M, m) * model.obs_size];
@@ -119,20 +121,16 @@ void build_adapted_messages(const Model& model, BatchState& s, int env, const fl
   const int M = model.num_uavs, as = model.adapted_size, slots = model.num_message_slots;
   const LinkStatus* status = &s.link_status[idx(env, M * M, 0)];
   const int sz = model.message_size;
-  // With every sender in the slots and at most kNoiseBatch noise values a step (M (M - 1) s,
-  // M up to about 50 at s = 24), the step's noise is one fill_normal, the same draws in the
-  // same order as message by message.
-  constexpr int64_t kNoiseBatch = 1 << 16;
-  if (slots == M - 1 && static_cast<int64_t>(M) * (M - 1) * sz <= kNoiseBatch) {
+  // With every sender in the slots and at most kMessageNoiseBatch noise values a step, the
+  // step's noise is one fill_normal at the front of the environment's adapted messages (no
+  // scratch), the same draws in the same order as message by message.
+  if (message_noise_in_one_fill(model)) {
     int noise_messages = 0;
     for (int j = 0; j < M; ++j) {
       for (int m = 0; m < M; ++m) noise_messages += m != j && !(status[m * M + j] == LinkStatus::kDecoded && messages);
     }
-    std::vector<float>& drawn = thread_scratch<float, Scratch::kMessageNoise>();
-    if (drawn.size() < static_cast<size_t>(noise_messages) * sz) drawn.resize(static_cast<size_t>(noise_messages) * sz);
-    fill_normal(s.rng[env], drawn.data(), noise_messages * sz);
-    DrawnNoise noise{drawn.data()};
-    write_all_senders(model, s, env, messages, noise);
+    fill_normal(s.rng[env], s.adapted.data() + idx(env, M, 0) * slots * as, noise_messages * sz);
+    spread_noise_from_back(model, s, env, messages, noise_messages);
     return;
   }
   NormalFiller noise(s.rng[env]);  // the environment's generator, in registers until finish()
