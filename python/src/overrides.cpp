@@ -92,7 +92,7 @@ sim::Config parse_config_with_overrides(nlohmann::json document, const std::stri
   } catch (const sim::ConfigError& e) {
     throw sim::ConfigError(origin + ": " + e.what());
   }
-  cli::validate_whole_config(config, origin);
+  scenario::validate_whole_config(config, origin);
   return config;
 }
 

@@ -22,12 +22,3 @@ sim::Config load_validated_config(const std::string& path);
 void validate_whole_config(const sim::Config& config, const std::string& origin);
 
 }  // namespace isac::scenario
-
-// The names of before the move, for the two callers edited elsewhere today
-// (services/twin/main.cpp, python/src/overrides.cpp); they go once those name isac::scenario.
-namespace isac::cli {
-// isac::scenario::load_validated_config under its old name.
-using scenario::load_validated_config;
-// isac::scenario::validate_whole_config under its old name.
-using scenario::validate_whole_config;
-}  // namespace isac::cli

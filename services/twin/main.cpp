@@ -379,7 +379,7 @@ int run(int argc, char** argv, const isac::dds::StopSignal& signals,
         isac::dds::StopForwarder<isac::twin::Twin>& forward) {
   ProgramOptions p = parse_options(argc, argv);
   isac::dds::set_log_identity("isac-twin", p.verbose);
-  const isac::sim::Config config = isac::cli::load_validated_config(p.config_path);
+  const isac::sim::Config config = isac::scenario::load_validated_config(p.config_path);
   // With --http the history is the store's (opened before anything plays); without, it is
   // kept in memory for nobody.
   HttpSide h;
