@@ -1,6 +1,6 @@
 // Overrides: the one config load of the Python package. A scenario file (or a JSON document)
 // with dotted-key overrides ("uav.count": 8, "targets.models[0].share": 0.5) merged into the
-// document before it is validated exactly as `isac` validates a file (cli::validate_whole_config),
+// document before it is validated exactly as `isac` validates a file (scenario::validate_whole_config),
 // so a bad key or value fails with the message `isac` prints for that file.
 #pragma once
 
