@@ -139,6 +139,20 @@ void BatchActor::act(const sim::BatchState& state, sim::BatchActions& actions, i
 
 void BatchActor::set_previous_move(int row, int move) { core_->previous_move.at(row) = move; }
 
+void BatchActor::copy_lstm_states(float* obs_h, float* obs_c, float* msg_h, float* msg_c) const {
+  const LstmStates& st = core_->states;
+  const auto copy = [](const torch::Tensor& from, float* to) {
+    const float* p = from.data_ptr<float>();
+    std::copy(p, p + from.numel(), to);
+  };
+  copy(st.obs_h, obs_h);
+  copy(st.obs_c, obs_c);
+  if (slots_ > 0) {
+    copy(st.msg_h, msg_h);
+    copy(st.msg_c, msg_c);
+  }
+}
+
 UavActor::UavActor(const Policy& policy, int num_uavs, PowerMode power, int num_slots)
     : num_powers_(policy.config().num_powers), message_size_(policy.config().message_size), power_(power) {
   core_ = std::make_unique<Core>(policy.impl()->network, 1, num_slots >= 0 ? num_slots : num_uavs - 1);

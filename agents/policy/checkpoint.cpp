@@ -56,18 +56,22 @@ void save_checkpoint(const std::string& path, const nlohmann::json& meta, Networ
     archive.write("optimizer", opt_archive);
   }
   if (init_generator != nullptr) archive.write("init_rng", init_generator->get_state(), /*is_buffer=*/true);
-  const std::filesystem::path final_path(path);
-  if (final_path.has_parent_path()) std::filesystem::create_directories(final_path.parent_path());
   // Serialized in memory, then written here: a write that fails (a full disk) inside Torch's
   // file writer threw again from its destructor and aborted the program; this way it is an
   // error naming the file, and no .tmp is left behind.
   std::ostringstream bytes;
   archive.save_to(bytes);
-  const std::string tmp = path + ".tmp", data = bytes.str();
+  write_file_atomically(path, bytes.str(), "the checkpoint");
+}
+
+void write_file_atomically(const std::string& path, const std::string& data, const std::string& what) {
+  const std::filesystem::path final_path(path);
+  if (final_path.has_parent_path()) std::filesystem::create_directories(final_path.parent_path());
+  const std::string tmp = path + ".tmp";
   const auto fail = [&](const std::string& why) {
     std::error_code ec;
     std::filesystem::remove(tmp, ec);
-    throw std::runtime_error(path + ": cannot write the checkpoint (" + why + ")");
+    throw std::runtime_error(path + ": cannot write " + what + " (" + why + ")");
   };
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);

@@ -31,6 +31,10 @@ uint64_t checkpoint_integer(const nlohmann::json& object, const std::string& fil
 void save_checkpoint(const std::string& path, const nlohmann::json& meta, Network& network,
                      torch::optim::Optimizer* optimizer, const at::Generator* init_generator = nullptr);
 
+// Writes `data` to `path` through `path`.tmp and a rename (parent folders created); on failure
+// removes the .tmp and throws std::runtime_error "PATH: cannot write WHAT (why)".
+void write_file_atomically(const std::string& path, const std::string& data, const std::string& what);
+
 // An opened checkpoint.
 class CheckpointReader {
  public:

@@ -87,16 +87,19 @@ namespace {
 // weight gradient is one product over all T * B rows.
 struct LstmSequence : public torch::autograd::Function<LstmSequence> {
   static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& x_proj,
-                               const torch::Tensor& w_hh) {
+                               const torch::Tensor& w_hh, const torch::Tensor& h0, const torch::Tensor& c0) {
     const int t_len = static_cast<int>(x_proj.size(0)), b = static_cast<int>(x_proj.size(1));
     const int s = static_cast<int>(w_hh.size(1));
     torch::Tensor act = x_proj.contiguous().clone();
     torch::Tensor c = torch::empty({t_len, b, s}), tc = torch::empty({t_len, b, s}), h = torch::empty({t_len, b, s});
-    const torch::Tensor zeros = torch::zeros({b, s}), w = w_hh.contiguous();
+    const bool from_zero = h0.numel() == 0;  // lstm_sequence passes empty tensors for zero states
+    const torch::Tensor h_start = from_zero ? torch::zeros({b, s}) : h0.detach().contiguous();
+    const torch::Tensor c_start = from_zero ? torch::zeros({b, s}) : c0.detach().contiguous();
+    const torch::Tensor w = w_hh.contiguous();
     const size_t gate_step = static_cast<size_t>(b) * 4 * s, step = static_cast<size_t>(b) * s;
     for (int t = 0; t < t_len; ++t) {
-      const float* h_prev = t > 0 ? h.data_ptr<float>() + (t - 1) * step : zeros.data_ptr<float>();
-      const float* c_prev = t > 0 ? c.data_ptr<float>() + (t - 1) * step : zeros.data_ptr<float>();
+      const float* h_prev = t > 0 ? h.data_ptr<float>() + (t - 1) * step : h_start.data_ptr<float>();
+      const float* c_prev = t > 0 ? c.data_ptr<float>() + (t - 1) * step : c_start.data_ptr<float>();
       lstm_step_raw(act.data_ptr<float>() + t * gate_step, w.data_ptr<float>(), h_prev, c_prev,
                     c.data_ptr<float>() + t * step, tc.data_ptr<float>() + t * step, h.data_ptr<float>() + t * step, b,
                     s);
@@ -106,6 +109,10 @@ struct LstmSequence : public torch::autograd::Function<LstmSequence> {
     ctx->saved_data["tc"] = tc;
     ctx->saved_data["h"] = h.clone();
     ctx->saved_data["w"] = w;
+    if (!from_zero) {
+      ctx->saved_data["h0"] = h_start;
+      ctx->saved_data["c0"] = c_start;
+    }
     return h;
   }
 
@@ -114,6 +121,9 @@ struct LstmSequence : public torch::autograd::Function<LstmSequence> {
     const torch::Tensor act = ctx->saved_data["act"].toTensor(), c = ctx->saved_data["c"].toTensor();
     const torch::Tensor tc = ctx->saved_data["tc"].toTensor(), h = ctx->saved_data["h"].toTensor();
     const torch::Tensor w = ctx->saved_data["w"].toTensor();
+    const bool from_zero = ctx->saved_data.find("h0") == ctx->saved_data.end();
+    const torch::Tensor h0 = from_zero ? torch::Tensor() : ctx->saved_data["h0"].toTensor();
+    const torch::Tensor c0 = from_zero ? torch::Tensor() : ctx->saved_data["c0"].toTensor();
     const int t_len = static_cast<int>(act.size(0)), b = static_cast<int>(act.size(1)), s = static_cast<int>(w.size(1));
     const torch::Tensor dh_out = grads[0].defined() ? grads[0].contiguous() : torch::zeros({t_len, b, s});
     torch::Tensor dgates = torch::empty({t_len, b, 4 * s});
@@ -124,7 +134,7 @@ struct LstmSequence : public torch::autograd::Function<LstmSequence> {
     for (int t = t_len - 1; t >= 0; --t) {
       const float* a = act.data_ptr<float>() + t * gate_step;
       const float* tcv = tc.data_ptr<float>() + t * step;
-      const float* cp = t > 0 ? c.data_ptr<float>() + (t - 1) * step : nullptr;
+      const float* cp = t > 0 ? c.data_ptr<float>() + (t - 1) * step : (from_zero ? nullptr : c0.data_ptr<float>());
       const float* dh_t = dh_out.data_ptr<float>() + t * step;
       float* dg = dgates.data_ptr<float>() + t * gate_step;
       for (int r = 0; r < b; ++r) {
@@ -145,20 +155,30 @@ struct LstmSequence : public torch::autograd::Function<LstmSequence> {
       }
       if (t > 0) gemm_ab(dg, w.data_ptr<float>(), dhn, b, s, 4 * s);
     }
-    // dW = sum_t dgates_t^T h_{t-1}, h_{-1} = 0: one product over the rows of steps 1..T-1.
+    // dW = sum_t dgates_t^T h_{t-1}: one product over the rows of steps 1..T-1, and the first
+    // step's against the initial states when they are not zero.
     torch::Tensor dw = torch::zeros({4 * s, s});
     if (t_len > 1) {
       gemm_atb(dgates.data_ptr<float>() + gate_step, h.data_ptr<float>(), dw.data_ptr<float>(), 4 * s, s,
                (t_len - 1) * b);
     }
-    return {dgates, dw};
+    if (!from_zero) {
+      torch::Tensor first = torch::empty({4 * s, s});
+      gemm_atb(dgates.data_ptr<float>(), h0.data_ptr<float>(), first.data_ptr<float>(), 4 * s, s, b);
+      dw += first;
+    }
+    // The initial states are data (the rollout's): no gradient flows into them.
+    return {dgates, dw, torch::Tensor(), torch::Tensor()};
   }
 };
 
 }  // namespace
 
-torch::Tensor lstm_sequence(const torch::Tensor& x_proj, const torch::Tensor& w_hh) {
-  return LstmSequence::apply(x_proj, w_hh);
+torch::Tensor lstm_sequence(const torch::Tensor& x_proj, const torch::Tensor& w_hh, const torch::Tensor& h0,
+                            const torch::Tensor& c0) {
+  // Autograd records every tensor input, so zero states travel as empty (defined) tensors.
+  if (!h0.defined()) return LstmSequence::apply(x_proj, w_hh, torch::empty({0}), torch::empty({0}));
+  return LstmSequence::apply(x_proj, w_hh, h0, c0);
 }
 
 torch::Tensor fast_linear(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b) {

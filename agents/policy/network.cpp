@@ -63,6 +63,38 @@ void NetworkImpl::init_weights(at::Generator& generator) {
   heads_->bias.zero_();
 }
 
+void fill_orthogonal(torch::Tensor w, double gain, at::Generator& generator) {
+  const int64_t rows = w.size(0), cols = w.size(1);
+  torch::Tensor a = torch::empty({rows, cols});
+  a.normal_(0, 1, generator);
+  const bool wide = rows < cols;
+  if (wide) a = a.t();
+  auto [q, r] = torch::linalg_qr(a);
+  q = q * torch::sign(torch::diagonal(r));
+  if (wide) q = q.t();
+  w.copy_(q * gain);
+}
+
+void NetworkImpl::init_weights_orthogonal(at::Generator& generator) {
+  torch::NoGradGuard no_grad;
+  const double relu_gain = std::sqrt(2.0);
+  const std::pair<torch::nn::Linear*, double> layers[] = {
+      {&obs_fc_, relu_gain}, {&obs_ih_, 1.0}, {&msg_fc_, relu_gain}, {&msg_ih_, 1.0}, {&attn_q_, 1.0},
+      {&attn_k_, 1.0},       {&attn_v_, 1.0}, {&attn_out_, 1.0},     {&dec1_, relu_gain}, {&dec2_, 1.0}};
+  for (const auto& [l, gain] : layers) {
+    fill_orthogonal((*l)->weight, gain, generator);
+    (*l)->bias.zero_();
+  }
+  fill_orthogonal(obs_hh_, 1.0, generator);
+  fill_orthogonal(msg_hh_, 1.0, generator);
+  // The fused heads: the move and power rows are the policy's outputs (gain 0.01), the last
+  // row the value (gain 1).
+  fill_orthogonal(heads_->weight, 1.0, generator);
+  const int64_t value_row = value_column(config_);
+  heads_->weight.narrow(0, 0, value_row).mul_(0.01);
+  heads_->bias.zero_();
+}
+
 LstmStates NetworkImpl::zero_states(int64_t rows, int64_t slots) const {
   const int64_t s = config_.message_size;
   return {torch::zeros({rows, s}), torch::zeros({rows, s}), torch::zeros({rows * slots, s}),
@@ -204,22 +236,24 @@ void NetworkImpl::step_raw(const float* obs, const float* adapted, int rows, int
   lin(heads_, message, rows, logits);
 }
 
-NetOutput NetworkImpl::sequence(const torch::Tensor& obs, const torch::Tensor& adapted) {
+NetOutput NetworkImpl::sequence(const torch::Tensor& obs, const torch::Tensor& adapted, const LstmStates* init) {
   const int64_t t_len = obs.size(0), rows = obs.size(1), slots = adapted.size(2), s = config_.message_size;
   // Everything that does not depend on the recurrence runs once over all T * R rows.
-  const auto unroll = [&](const torch::Tensor& x_proj, const torch::Tensor& w_hh, int64_t batch) {
-    return lstm_sequence(x_proj.view({t_len, batch, 4 * s}), w_hh);  // [T, batch, s]
+  const auto unroll = [&](const torch::Tensor& x_proj, const torch::Tensor& w_hh, int64_t batch,
+                          const torch::Tensor& h0, const torch::Tensor& c0) {
+    return lstm_sequence(x_proj.view({t_len, batch, 4 * s}), w_hh, h0, c0);  // [T, batch, s]
   };
+  const torch::Tensor none;
   const torch::Tensor obs_emb =
       unroll(layer(obs_ih_, torch::relu(layer(obs_fc_, obs.reshape({t_len * rows, config_.input_size()})))), obs_hh_,
-             rows)
+             rows, init ? init->obs_h : none, init ? init->obs_c : none)
           .view({t_len * rows, s});
   torch::Tensor msg_emb;
   if (slots > 0) {
     msg_emb =
         unroll(layer(msg_ih_,
                      torch::relu(layer(msg_fc_, adapted.reshape({t_len * rows * slots, sim::adapted_size_of(s)})))),
-               msg_hh_, rows * slots)
+               msg_hh_, rows * slots, init ? init->msg_h : none, init ? init->msg_c : none)
             .view({t_len * rows, slots, s});
   } else {
     msg_emb = torch::zeros({t_len * rows, 0, s});

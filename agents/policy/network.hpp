@@ -40,6 +40,10 @@ class NetworkImpl : public torch::nn::Module {
   // torch.nn.LSTM does (U(-1/sqrt(s), 1/sqrt(s))), then the heads scaled to near-uniform
   // policies and a value near zero.
   void init_weights(at::Generator& generator);
+  // MAPPO's initialisation instead: every weight matrix orthogonal (drawn from `generator`),
+  // with gain sqrt 2 before a ReLU, 1 for the LSTMs, attention and message, 0.01 for the move
+  // and power heads and 1 for the value; every bias zero.
+  void init_weights_orthogonal(at::Generator& generator);
 
   // Zero LSTM states for `rows` rows with `slots` message slots each.
   LstmStates zero_states(int64_t rows, int64_t slots) const;
@@ -53,9 +57,10 @@ class NetworkImpl : public torch::nn::Module {
   // and message [rows][s]. `scratch` is grown on first use and reused.
   void step_raw(const float* obs, const float* adapted, int rows, int slots, float* obs_h, float* obs_c, float* msg_h,
                 float* msg_c, float* logits, float* message, std::vector<float>& scratch) const;
-  // A whole rollout from zero states: obs [T, R, input_size], adapted [T, R, slots, s + 2];
-  // returns outputs for the T * R rows in time-major order.
-  NetOutput sequence(const torch::Tensor& obs, const torch::Tensor& adapted);
+  // A whole rollout: obs [T, R, input_size], adapted [T, R, slots, s + 2]; returns outputs for
+  // the T * R rows in time-major order. The LSTMs start from `init` (obs_h, obs_c [R, s];
+  // msg_h, msg_c [R * slots, s], taken as data) or from zero states when it is null.
+  NetOutput sequence(const torch::Tensor& obs, const torch::Tensor& adapted, const LstmStates* init = nullptr);
 
   // The sizes it was built with.
   const PolicyConfig& config() const { return config_; }
@@ -85,6 +90,11 @@ TORCH_MODULE(Network);
 
 // Column of the value inside the fused head output (see head_value_offset).
 inline int value_column(const PolicyConfig& c) { return head_value_offset(c.num_powers); }
+
+// Fills the matrix `w` [rows, cols] (under NoGradGuard) with gain x an orthogonal matrix
+// (orthonormal rows or columns, whichever are fewer) from normal draws of `generator`, as
+// torch.nn.init.orthogonal_ does with Torch's global generator.
+void fill_orthogonal(torch::Tensor w, double gain, at::Generator& generator);
 
 // A CPU generator for initial weights, seeded with `seed` (the same stream that
 // torch::manual_seed(seed) gives Torch's global generator).

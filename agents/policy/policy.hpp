@@ -81,6 +81,9 @@ class BatchActor {
   const std::vector<double>& last_move_probs() const { return move_probs_; }
   const std::vector<double>& last_power_probs() const { return power_probs_; }
   const std::vector<float>& last_values() const { return values_; }
+  // Copies the LSTM states of the N * M rows as they are now (before the next act()): obs_h,
+  // obs_c [row][s], msg_h, msg_c [row][slots][s] (what the trainer's recurrent chunks start from).
+  void copy_lstm_states(float* obs_h, float* obs_c, float* msg_h, float* msg_c) const;
 
  private:
   // The network and the LSTM states of the N * M rows.

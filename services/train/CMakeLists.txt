@@ -6,12 +6,14 @@ isac_project_target(isac_train_config)
 if(NOT ISAC_WITH_TORCH)
   return()
 endif()
-# isac_train: A2C training of the shared policy, its logs and checkpoints, and the training
-# runs of `isac figures`, and data-parallel training over c10d's Gloo (LibTorch in trainer.cpp:
-# the network, update and checkpoints, and distributed.cpp only, c10d in distributed.cpp only;
-# every other file, rollout.cpp and train_bench.cpp included, is Torch-free).
+# isac_train: A2C / PPO / MAPPO training of the shared policy, its logs and checkpoints, and the
+# training runs of `isac figures`, and data-parallel training over c10d's Gloo (LibTorch in
+# trainer.cpp: the network, update and checkpoints, mappo.cpp: MAPPO's critic and update, and
+# distributed.cpp only, c10d in distributed.cpp only; every other file, rollout.cpp,
+# global_state.cpp and train_bench.cpp included, is Torch-free).
 find_package(Torch REQUIRED)
 add_library(isac_train epoch_stats.cpp reward_shaping.cpp returns.cpp rollout.cpp run.cpp teacher.cpp trainer.cpp
+                       mappo.cpp global_state.cpp
                        train_bench.cpp figures.cpp dist_options.cpp distributed.cpp)
 # Debian's libtorch declares ProcessGroupGloo behind USE_C10D_GLOO; its header needs libgloo-dev's.
 find_path(ISAC_GLOO_INCLUDE_DIR gloo/rendezvous/store.h)

@@ -2,10 +2,13 @@
 #include "services/train/rollout.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <exception>
 #include <mutex>
 #include <thread>
+
+#include "services/train/global_state.hpp"
 
 namespace isac::train {
 
@@ -38,6 +41,28 @@ Rollout::Rollout(const sim::Config& config, const sim::Model& model, const Train
   step_rewards_.assign(R, 0.0f);
   covered_before_.assign(state_.covered.size(), 0);
   if (tc.imitation != Imitation::kNone) teacher_ = std::make_unique<Teacher>(tc, model, envs, steps_);
+  mappo_ = tc.algorithm == Algorithm::kMappo;
+  if (mappo_) {
+    chunks_ = chunk_layout(tc, steps_);
+    buffers_.logp_move.assign(T * R, 0.0f);
+    buffers_.logp_power.assign(T * R, 0.0f);
+    if (tc.critic == CriticInput::kCentralised) {
+      global_state_size_ = global_state_size(model, tc.critic_grid);
+      buffers_.global_state.assign(T * R * global_state_size_, 0.0f);
+    }
+    const size_t s = static_cast<size_t>(model.message_size), K = static_cast<size_t>(chunks_.count);
+    buffers_.chunk_obs_h.assign(K * R * s, 0.0f);
+    buffers_.chunk_obs_c.assign(K * R * s, 0.0f);
+    buffers_.chunk_msg_h.assign(K * R * model.num_message_slots * s, 0.0f);
+    buffers_.chunk_msg_c.assign(K * R * model.num_message_slots * s, 0.0f);
+  }
+}
+
+ChunkLayout chunk_layout(const TrainConfig& tc, int steps) {
+  ChunkLayout c;
+  c.length = tc.data_chunk_length > 0 && tc.data_chunk_length < steps ? tc.data_chunk_length : steps;
+  c.count = (steps + c.length - 1) / c.length;
+  return c;
 }
 
 Rollout::~Rollout() = default;
@@ -62,7 +87,9 @@ void Rollout::roll(const Curriculum& plan, uint64_t episodes_done, uint64_t seed
     const size_t r0 = static_cast<size_t>(e0) * M, r1 = static_cast<size_t>(e1) * M;
     // The teacher's labels on the swarm's state (DAgger's, or behaviour cloning's).
     if (imitating) teacher_->label(t, r0, r1, state_);
+    if (mappo_) record_critic_inputs(t, e0, e1, actor);
     actor.act(state_, actions_, e0);
+    if (mappo_) record_log_probs(t, e0, e1, actor);
     if (teacher_flies) {
       // Behaviour cloning: the teacher's moves are flown (and recorded as the moves taken).
       teacher_->fly(t, r0, r1, actions_);
@@ -109,6 +136,34 @@ void Rollout::record_actions(int t, int e0, int e1, const policy::BatchActor& ac
   for (size_t r = r0; r < r1; ++r) {
     buffers_.move[t * R + r] = actions_.move[r];
     buffers_.power[t * R + r] = actions_.power[r];
+  }
+}
+
+void Rollout::record_critic_inputs(int t, int e0, int e1, const policy::BatchActor& actor) {
+  const size_t R = rows(), M = static_cast<size_t>(num_uavs_);
+  if (global_state_size_ > 0) {
+    for (int e = e0; e < e1; ++e) {
+      write_global_state(model_, state_, e, t, steps_, tc_.critic_grid,
+                         &buffers_.global_state[(t * R + e * M) * global_state_size_]);
+    }
+  }
+  if (t % chunks_.length != 0) return;
+  const size_t k = static_cast<size_t>(t / chunks_.length), s = static_cast<size_t>(model_.message_size);
+  const size_t slots = static_cast<size_t>(model_.num_message_slots), r0 = static_cast<size_t>(e0) * M;
+  actor.copy_lstm_states(&buffers_.chunk_obs_h[(k * R + r0) * s], &buffers_.chunk_obs_c[(k * R + r0) * s],
+                         &buffers_.chunk_msg_h[(k * R + r0) * slots * s],
+                         &buffers_.chunk_msg_c[(k * R + r0) * slots * s]);
+}
+
+void Rollout::record_log_probs(int t, int e0, int e1, const policy::BatchActor& actor) {
+  const size_t R = rows(), r0 = static_cast<size_t>(e0) * num_uavs_, r1 = static_cast<size_t>(e1) * num_uavs_;
+  const size_t P = static_cast<size_t>(model_.num_powers);
+  const std::vector<double>& move_probs = actor.last_move_probs();
+  const std::vector<double>& power_probs = actor.last_power_probs();
+  for (size_t r = r0; r < r1; ++r) {
+    const size_t local = r - r0;
+    buffers_.logp_move[t * R + r] = static_cast<float>(std::log(move_probs[local * sim::kNumMoves + actions_.move[r]]));
+    buffers_.logp_power[t * R + r] = static_cast<float>(std::log(power_probs[local * P + actions_.power[r]]));
   }
 }
 

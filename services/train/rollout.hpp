@@ -61,7 +61,23 @@ struct RolloutBuffers {
   std::vector<float> reward;
   // The communication bonus [row] (comm_bonus_power_only; unscaled).
   std::vector<float> comm;
+  // MAPPO only (empty otherwise): the log-probabilities of the move and power taken under the
+  // acting policy [row]; the centralised critic's input [row][global_state_size]; and the
+  // actor's LSTM states at the start of each chunk of train.data_chunk_length steps (chunk
+  // k starts at step k L): observation LSTM [k][env * M + uav][s], message LSTM
+  // [k][(env * M + uav) * slots + slot][s].
+  std::vector<float> logp_move, logp_power, global_state;
+  std::vector<float> chunk_obs_h, chunk_obs_c, chunk_msg_h, chunk_msg_c;
 };
+
+// The chunks of a rollout of `steps` steps for the update: their length (train.data_chunk_length,
+// or the whole episode when that is 0 or longer) and count (the last may be shorter).
+struct ChunkLayout {
+  int length = 0, count = 0;
+  // Steps of chunk k.
+  int steps_of(int k, int steps) const { return k + 1 < count ? length : steps - length * (count - 1); }
+};
+ChunkLayout chunk_layout(const TrainConfig& tc, int steps);
 
 // Replaces the reward of a rollout (tests): called after every step with the step index, the
 // state, the actions taken and the per-UAV reward row [env][uav] to overwrite (it holds the
@@ -107,6 +123,11 @@ class Rollout {
   void record_inputs(int t, int e0, int e1);
   // Records the adapted messages the actor heard at step t and the actions it took.
   void record_actions(int t, int e0, int e1, const policy::BatchActor& actor);
+  // MAPPO: records the global state before step t and, at a chunk's first step, the actor's
+  // LSTM states (before it acts).
+  void record_critic_inputs(int t, int e0, int e1, const policy::BatchActor& actor);
+  // MAPPO: records the log-probabilities of the actions the actor took at step t.
+  void record_log_probs(int t, int e0, int e1, const policy::BatchActor& actor);
 
   const sim::Model& model_;
   const TrainConfig& tc_;
@@ -133,6 +154,11 @@ class Rollout {
   RewardOverride reward_override_;
   // The scripted teacher (train.imitation; null without one).
   std::unique_ptr<Teacher> teacher_;
+  // MAPPO: whether the rollout records for it, the chunks, and the global state's size (0
+  // without a centralised critic).
+  bool mappo_ = false;
+  ChunkLayout chunks_;
+  size_t global_state_size_ = 0;
 };
 
 }  // namespace isac::train

@@ -2,6 +2,7 @@
 // JSON of logs and checkpoints and the docs table.
 #include "services/train/train_config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -12,10 +13,19 @@ namespace isac::train {
 namespace {
 
 // Config names of the optimisers, credit modes and the comm modes heard while training.
-const std::vector<std::pair<Optimizer, std::string>> kOptimizerNames{{Optimizer::kRmsprop, "rmsprop"}};
+const std::vector<std::pair<Optimizer, std::string>> kOptimizerNames{{Optimizer::kRmsprop, "rmsprop"},
+                                                                     {Optimizer::kAdam, "adam"}};
 const std::vector<std::pair<Credit, std::string>> kCreditNames{{Credit::kTeam, "team"}, {Credit::kAgent, "agent"}};
-const std::vector<std::pair<Algorithm, std::string>> kAlgorithmNames{{Algorithm::kA2c, "a2c"},
-                                                                     {Algorithm::kPpo, "ppo"}};
+const std::vector<std::pair<Algorithm, std::string>> kAlgorithmNames{
+    {Algorithm::kA2c, "a2c"}, {Algorithm::kPpo, "ppo"}, {Algorithm::kMappo, "mappo"}};
+const std::vector<std::pair<CriticInput, std::string>> kCriticNames{{CriticInput::kShared, "shared"},
+                                                                    {CriticInput::kCentralised, "centralised"}};
+const std::vector<std::pair<ValueLoss, std::string>> kValueLossNames{{ValueLoss::kMse, "mse"},
+                                                                     {ValueLoss::kHuber, "huber"}};
+// Keys that only MAPPO reads: a section with another algorithm that sets one is rejected.
+const std::vector<std::string> kMappoOnlyKeys{"critic",     "critic_grid", "critic_hidden",   "critic_learning_rate",
+                                              "value_norm", "value_norm_beta", "value_loss",  "huber_delta",
+                                              "value_clip", "orthogonal_init", "data_chunk_length", "minibatches"};
 const std::vector<std::pair<Imitation, std::string>> kImitationNames{
     {Imitation::kNone, "none"},
     {Imitation::kLawnmower, "lawnmower"},
@@ -182,17 +192,38 @@ std::string optimizer_name(Optimizer optimizer) { return name_of(kOptimizerNames
 std::string credit_name(Credit credit) { return name_of(kCreditNames, credit); }
 std::string algorithm_name(Algorithm algorithm) { return name_of(kAlgorithmNames, algorithm); }
 std::string imitation_name(Imitation imitation) { return name_of(kImitationNames, imitation); }
+std::string critic_input_name(CriticInput critic) { return name_of(kCriticNames, critic); }
+std::string value_loss_name(ValueLoss loss) { return name_of(kValueLossNames, loss); }
+
+bool is_mappo_only_option(const std::string& key) {
+  return std::find(kMappoOnlyKeys.begin(), kMappoOnlyKeys.end(), key) != kMappoOnlyKeys.end();
+}
+
+const std::vector<std::pair<std::string, nlohmann::json>>& mappo_defaults() {
+  // marlbenchmark/on-policy's config.py and the paper's MPE settings: Adam (lr 5e-4, eps 1e-5),
+  // 10 epochs of 1 minibatch, clip 0.2, entropy 0.01, value loss weight 1, Huber 10, value
+  // normalisation, clipped values, gradient norm 10, GAE 0.95, orthogonal init, chunks of 10.
+  static const std::vector<std::pair<std::string, nlohmann::json>> defaults{
+      {"optimizer", "adam"},      {"learning_rate", 5e-4},     {"adam_eps", 1e-5},        {"ppo_epochs", 10},
+      {"ppo_clip", 0.2},          {"minibatches", 1},          {"entropy_coef", 0.01},    {"value_coef", 1.0},
+      {"value_loss", "huber"},    {"huber_delta", 10.0},       {"value_norm", true},      {"value_clip", 0.2},
+      {"grad_clip_norm", 10.0},   {"gae_lambda", 0.95},        {"normalize_advantage", true},
+      {"orthogonal_init", true},  {"data_chunk_length", 10},   {"critic", "centralised"}};
+  return defaults;
+}
 
 const std::vector<TrainOption>& train_options() {
   using C = TrainConfig;
   static const std::vector<TrainOption> options{
-      choice("optimizer", &C::optimizer, kOptimizerNames, "only RMSProp (the paper's)"),
+      choice("optimizer", &C::optimizer, kOptimizerNames,
+             "`\"rmsprop\"` (the paper's) or `\"adam\"` (MAPPO's; β = 0.9, 0.999, no weight decay)"),
       number("learning_rate", &C::learning_rate, 1e-8, 1, "", "Table I"),
       number("value_coef", &C::value_coef, 0, 1e6, "", "β, the weight of the value loss (Table I)"),
       number("entropy_coef", &C::entropy_coef, 0, 1e3, "", "entropy bonus weight (0: the paper's loss)"),
       number("grad_clip_norm", &C::grad_clip_norm, 0, 1e9, "", "gradient-norm clipping threshold, 0 = off"),
       number("rmsprop_alpha", &C::rmsprop_alpha, 0, 0.999999, "", "RMSProp smoothing constant"),
       number("rmsprop_eps", &C::rmsprop_eps, 1e-12, 1, "", "RMSProp epsilon"),
+      number("adam_eps", &C::adam_eps, 1e-12, 1, "", "Adam epsilon"),
       integer("batch_episodes", &C::batch_episodes, 1, 4096, "episodes",
               "episodes per update, played side by side (Table I batch size)"),
       integer("episodes_per_epoch", &C::episodes_per_epoch, 1, 100000000, "episodes",
@@ -205,6 +236,9 @@ const std::vector<TrainOption>& train_options() {
       choice("credit", &C::credit, kCreditNames,
              "`\"team\"`: every UAV gets the team reward (the paper); `\"agent\"`: each UAV gets its own share "
              "of it (above)"),
+      number("gamma", &C::gamma, 0, 1, "",
+             "discount of the returns the learner forms (0: the scenario's `reward.discount`, the paper's 0.9; the "
+             "reported discounted reward always uses `reward.discount`)"),
       number("gae_lambda", &C::gae_lambda, 0, 1, "",
              "1 = Monte-Carlo returns; < 1 = GAE(λ) advantages with the value target A + V"),
       number("novelty_bonus", &C::novelty_bonus, 0, 1e9, "reward",
@@ -242,9 +276,32 @@ const std::vector<TrainOption>& train_options() {
               "23.7–25.0k env-steps/s)"),
       choice("algorithm", &C::algorithm, kAlgorithmNames,
              "`\"a2c\"`: one gradient step per batch (the paper); `\"ppo\"`: the clipped surrogate, "
-             "`ppo_epochs` steps per batch with the advantages of the first"),
-      integer("ppo_epochs", &C::ppo_epochs, 1, 100, "passes", "PPO: optimiser steps over each batch"),
+             "`ppo_epochs` steps per batch with the advantages of the first; `\"mappo\"`: Yu et al. 2022 (see "
+             "\"MAPPO\"; the keys it leaves out take MAPPO's defaults)"),
+      integer("ppo_epochs", &C::ppo_epochs, 1, 100, "passes", "PPO, MAPPO: passes over each batch"),
       number("ppo_clip", &C::ppo_clip, 0.01, 1, "", "PPO: the probability ratio is clipped to [1 − ε, 1 + ε]"),
+      choice("critic", &C::critic, kCriticNames,
+             "MAPPO: `\"centralised\"`, a critic network on the global state (every UAV's position and power, "
+             "a coverage grid, the step fraction); `\"shared\"`: the actor's own value head (independent PPO)"),
+      integer("critic_grid", &C::critic_grid, 1, 64, "cells", "MAPPO: cells per side of the critic's coverage grid"),
+      integer("critic_hidden", &C::critic_hidden, 4, 4096, "units", "MAPPO: width of the critic's two hidden layers"),
+      number("critic_learning_rate", &C::critic_learning_rate, 0, 1, "",
+             "MAPPO: learning rate of the centralised critic (0: `learning_rate`)"),
+      flag("value_norm", &C::value_norm,
+           "MAPPO: the critic predicts returns normalised by their running mean and std (debiased EMA)"),
+      number("value_norm_beta", &C::value_norm_beta, 0, 0.9999999, "", "MAPPO: the EMA weight of value_norm"),
+      choice("value_loss", &C::value_loss, kValueLossNames, "MAPPO: squared error or Huber loss of the value"),
+      number("huber_delta", &C::huber_delta, 1e-6, 1e6, "", "MAPPO: where the Huber loss turns linear"),
+      number("value_clip", &C::value_clip, 0, 1e6, "",
+             "MAPPO: the value's change from the rollout's is clipped to ±value_clip in the loss (0: off)"),
+      flag("orthogonal_init", &C::orthogonal_init,
+           "MAPPO: orthogonal initial weights (gain √2 for hidden layers, 0.01 for the policy heads, 1 for the "
+           "value), zero biases"),
+      integer("data_chunk_length", &C::data_chunk_length, 0, 100000, "steps",
+              "MAPPO: the update replays the LSTMs over chunks of this many steps, each from the states the "
+              "rollout had at its start (truncated BPTT; 0: whole episodes from zero states)"),
+      integer("minibatches", &C::minibatches, 1, 4096, "",
+              "MAPPO: minibatches per pass, of the batch's chunks in a seeded random order"),
       choice("imitation", &C::imitation, kImitationNames,
              "a scripted teacher whose move on the policy's own state (DAgger) is added as a cross-entropy term; "
              "`\"none\"`: the paper's loss; `\"replanning_lawnmower\"`: the lawnmower's sweep, a waypoint also "
@@ -274,11 +331,41 @@ const std::vector<TrainOption>& train_options() {
   return options;
 }
 
+namespace {
+
+// The train section as read: with algorithm mappo, MAPPO's defaults for the keys it leaves
+// out; with another algorithm, an error for a key that only MAPPO reads.
+nlohmann::json effective_train_section(const nlohmann::json& section) {
+  if (!section.is_object()) return section;
+  const auto algorithm = section.find("algorithm");
+  if (algorithm != section.end() && *algorithm == "mappo") {
+    nlohmann::json with_defaults = section;
+    for (const auto& [key, value] : mappo_defaults()) {
+      if (!with_defaults.contains(key)) with_defaults[key] = value;
+    }
+    return with_defaults;
+  }
+  for (const std::string& key : kMappoOnlyKeys) {
+    if (!section.contains(key)) continue;
+    std::string message = "train." + key + " = " + section.at(key).dump() + ": applies to train.algorithm \"mappo\" only";
+    message += " (this section's is " + (algorithm != section.end() ? algorithm->dump() : std::string("\"a2c\"")) + ")";
+    throw sim::ConfigError(message);
+  }
+  return section;
+}
+
+}  // namespace
+
 TrainConfig parse_train_section(const sim::Config& config) {
   TrainConfig t;
-  sim::JsonReader r(config.train, "train");
+  const nlohmann::json section = effective_train_section(config.train);
+  sim::JsonReader r(section, "train");
   for (const TrainOption& option : train_options()) option.read(r, t);
   r.finish();
+  if (t.algorithm == Algorithm::kMappo && t.imitation != Imitation::kNone) {
+    throw sim::ConfigError("train.imitation = \"" + imitation_name(t.imitation) +
+                           "\": expected \"none\" with train.algorithm \"mappo\" (MAPPO learns without a teacher)");
+  }
   if (t.episodes_per_epoch % t.batch_episodes != 0) {
     std::string message = "train.episodes_per_epoch = ";  // appended piecewise: GCC 12 -Wrestrict
     message += std::to_string(t.episodes_per_epoch);
@@ -310,7 +397,10 @@ TrainConfig parse_train_config(const sim::Config& config, const std::string& fil
 
 nlohmann::json train_config_json(const TrainConfig& t) {
   nlohmann::json j = nlohmann::json::object();
-  for (const TrainOption& option : train_options()) j[option.key] = option.json(t);
+  for (const TrainOption& option : train_options()) {
+    if (is_mappo_only_option(option.key) && t.algorithm != Algorithm::kMappo) continue;  // read back as a section, it must parse
+    j[option.key] = option.json(t);
+  }
   return j;
 }
 

@@ -7,6 +7,7 @@
 
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -17,15 +18,24 @@
 
 namespace isac::train {
 
-// The optimiser (only the paper's).
-enum class Optimizer { kRmsprop };
+// The optimiser: the paper's RMSProp, or Adam (MAPPO's).
+enum class Optimizer { kRmsprop, kAdam };
 
 // Who is credited with the world's reward (see train_options() "credit").
 enum class Credit { kTeam, kAgent };
 
-// The policy-gradient objective: the paper's A2C, or PPO's clipped surrogate over several
-// passes of each batch (Schulman et al. 2017).
-enum class Algorithm { kA2c, kPpo };
+// The policy-gradient objective: the paper's A2C, PPO's clipped surrogate over several
+// passes of each batch (Schulman et al. 2017), or MAPPO (Yu et al. 2022): PPO with a
+// centralised critic on the global state, value normalisation, Huber value loss, minibatches
+// and recurrent chunks (services/train/mappo.hpp).
+enum class Algorithm { kA2c, kPpo, kMappo };
+
+// What the value of a row is computed from: the actor network's own value head (the paper),
+// or MAPPO's centralised critic, a separate network on the global state (global_state.hpp).
+enum class CriticInput { kShared, kCentralised };
+
+// The value loss: squared error, or Huber's (quadratic within huber_delta, linear beyond).
+enum class ValueLoss { kMse, kHuber };
 
 // The scripted teacher whose moves the policy is also trained to imitate (a cross-entropy
 // term on the policy's own states, as in DAgger), or none (the paper).
@@ -37,6 +47,8 @@ std::string optimizer_name(Optimizer optimizer);
 std::string credit_name(Credit credit);
 std::string algorithm_name(Algorithm algorithm);
 std::string imitation_name(Imitation imitation);
+std::string critic_input_name(CriticInput critic);
+std::string value_loss_name(ValueLoss loss);
 
 // The validated "train" section; every field is described in train_options().
 struct TrainConfig {
@@ -115,6 +127,34 @@ struct TrainConfig {
   bool imitation_power = false;
   // Lane spacing of the lawnmower teachers' sweep (m); 0: baselines.lawnmower_lane_spacing_m.
   double imitation_lane_spacing_m = 0;
+  // The discount of the returns the learner forms (0: reward.discount, the paper's).
+  double gamma = 0;
+  // The discount in force: gamma, or the scenario's reward.discount when gamma is 0.
+  double discount(double reward_discount) const { return gamma > 0 ? gamma : reward_discount; }
+  // Adam's epsilon (optimizer adam).
+  double adam_eps = 1e-5;
+  // MAPPO (algorithm mappo only): the critic's input, its coverage grid (cells per side),
+  // hidden width and learning rate (0: learning_rate).
+  CriticInput critic = CriticInput::kCentralised;
+  int critic_grid = 8;
+  int critic_hidden = 64;
+  double critic_learning_rate = 0;
+  // MAPPO: value normalisation (running mean and std of the returns, debiased EMA with
+  // weight value_norm_beta per update).
+  bool value_norm = false;
+  double value_norm_beta = 0.99999;
+  // MAPPO: the value loss, Huber's delta, and the clip of the value's change against the
+  // rollout's (0: off).
+  ValueLoss value_loss = ValueLoss::kMse;
+  double huber_delta = 10;
+  double value_clip = 0;
+  // MAPPO: orthogonal initial weights (gain sqrt 2 hidden, 0.01 policy heads, 1 value).
+  bool orthogonal_init = false;
+  // MAPPO: the update recomputes the actor over chunks of this many steps, each started from
+  // the LSTM states the rollout had (0: whole episodes from zero states).
+  int data_chunk_length = 0;
+  // MAPPO: minibatches per pass (of the batch's chunks, in a seeded random order).
+  int minibatches = 1;
 };
 
 // One option of the train section: everything the parser, the JSON writer and the docs know.
@@ -136,6 +176,13 @@ struct TrainOption {
 
 // Every option of the train section, in the order of the docs table.
 const std::vector<TrainOption>& train_options();
+
+// The values that `algorithm: "mappo"` gives the keys a train section leaves out: the
+// defaults of Yu et al. 2022 and marlbenchmark/on-policy (key, value).
+const std::vector<std::pair<std::string, nlohmann::json>>& mappo_defaults();
+// Whether only algorithm mappo reads the option `key` (another algorithm's section that sets
+// it is rejected, and its JSON leaves it out).
+bool is_mappo_only_option(const std::string& key);
 
 // Reads and validates config.train alone; unknown keys are rejected (sim::ConfigError naming
 // the key, its value and what was expected). Every program's config load runs this.

@@ -14,6 +14,7 @@
 #include "agents/policy/policy_impl.hpp"
 #include "services/sim/episode_stats.hpp"
 #include "services/sim/world.hpp"
+#include "services/train/mappo.hpp"
 #include "services/train/returns.hpp"
 #include "services/train/rollout.hpp"
 
@@ -45,6 +46,16 @@ int local_episodes(const TrainConfig& tc, const Collective* collective) {
   return shard_begin(tc.batch_episodes, r + 1, ranks) - shard_begin(tc.batch_episodes, r, ranks);
 }
 
+// The optimiser of `parameters` that `tc` names.
+std::unique_ptr<torch::optim::Optimizer> make_optimizer(const TrainConfig& tc, std::vector<torch::Tensor> parameters) {
+  if (tc.optimizer == Optimizer::kAdam) {
+    return std::make_unique<torch::optim::Adam>(std::move(parameters),
+                                                torch::optim::AdamOptions(tc.learning_rate).eps(tc.adam_eps));
+  }
+  return std::make_unique<torch::optim::RMSprop>(
+      std::move(parameters), torch::optim::RMSpropOptions(tc.learning_rate).alpha(tc.rmsprop_alpha).eps(tc.rmsprop_eps));
+}
+
 }  // namespace
 
 struct Trainer::Impl {
@@ -64,9 +75,16 @@ struct Trainer::Impl {
         M(model.num_uavs),
         T(cfg.episode.max_steps),
         rollout(cfg, model, tc, policy, E, first_episode) {
-    optimizer = std::make_unique<torch::optim::RMSprop>(
-        net->parameters(), torch::optim::RMSpropOptions(tc.learning_rate).alpha(tc.rmsprop_alpha).eps(tc.rmsprop_eps));
+    if (tc.orthogonal_init) net->init_weights_orthogonal(init_generator);
+    optimizer = make_optimizer(tc, net->parameters());
     return_buf.assign(static_cast<size_t>(T) * rows(), 0.0f);
+    if (tc.algorithm == Algorithm::kMappo) {
+      if (collective) {
+        throw sim::ConfigError("train.algorithm = \"mappo\": data-parallel runs are not supported (run it in one "
+                               "process, or use \"a2c\" or \"ppo\")");
+      }
+      mappo = std::make_unique<Mappo>(tc, model, T, rows(), init_generator);
+    }
   }
 
   // The curriculum of this epoch.
@@ -116,7 +134,7 @@ struct Trainer::Impl {
   // (1/T') sum over agents and steps, i.e. a mean over rows times M. With PPO, `ppo` holds
   // the batch's first pass: empty on the first call, which fills it.
   Losses losses(PpoBatch* ppo = nullptr) {
-    const double gamma = config.reward.discount;
+    const double gamma = tc.discount(config.reward.discount);
     const int64_t R = static_cast<int64_t>(rows()), P = model.num_powers, TR = T * R;
     const int64_t in = static_cast<int64_t>(policy.config().input_size());
     RolloutBuffers& buf = rollout.buffers();
@@ -250,10 +268,7 @@ struct Trainer::Impl {
 
   // The stats of one update: its losses and the means over its episodes.
   EpochStats update_stats(const Losses& l, const std::vector<sim::EpisodeAccumulator>& acc) const {
-    EpochStats st;
-    st.episodes = E;
-    st.updates = 1;
-    st.env_steps = static_cast<long>(E) * T;
+    EpochStats st = episode_stats(acc);
     st.policy_loss = l.policy.item<double>();
     st.value_loss = l.value.item<double>();
     st.entropy = l.entropy.item<double>();
@@ -262,6 +277,15 @@ struct Trainer::Impl {
       st.imitation_loss = l.imitation.item<double>();
       st.teacher_agreement = rollout.teacher()->agreement(rollout.buffers().move);
     }
+    return st;
+  }
+
+  // The counts of one update and the means over its episodes.
+  EpochStats episode_stats(const std::vector<sim::EpisodeAccumulator>& acc) const {
+    EpochStats st;
+    st.episodes = E;
+    st.updates = 1;
+    st.env_steps = static_cast<long>(E) * T;
     for (const auto& a : acc) {
       const sim::EpisodeResult r = a.result();
       st.coverage += r.coverage / E;
@@ -294,19 +318,31 @@ struct Trainer::Impl {
   // One batch: rollout without autograd, returns, then one batched forward + backward + step.
   EpochStats update() {
     const auto t0 = Clock::now();
-    for (auto& group : optimizer->param_groups()) {
-      static_cast<torch::optim::RMSpropOptions&>(group.options()).lr(plan().learning_rate());
-    }
+    for (auto& group : optimizer->param_groups()) group.options().set_lr(plan().learning_rate());
     const std::vector<sim::EpisodeAccumulator> acc = rollout.play(epoch, episodes_done, seed);
     episodes_done += B;
     RolloutBuffers& buf = rollout.buffers();
-    const double gamma = config.reward.discount;
+    const double gamma = tc.discount(config.reward.discount);
     discounted_returns(buf.reward.data(), T, rows(), gamma, 1.0, return_buf.data());
     // The (scaled) communication bonus' returns, in place.
     if (plan().split_comm()) discounted_returns(buf.comm.data(), T, rows(), gamma, tc.reward_scale, buf.comm.data());
     const auto t1 = Clock::now();
     double grad_norm = 0;
     Losses l;
+    if (mappo) {
+      // Seeded by the run and the episode count: a resumed run draws the same minibatches.
+      const MappoLosses m = mappo->update(net, *optimizer, buf, plan(), gamma, sim::derive_seed(seed, episodes_done, 0, 0x3A770));
+      EpochStats st = episode_stats(acc);
+      st.policy_loss = m.policy;
+      st.value_loss = m.value;
+      st.entropy = m.entropy;
+      st.total_loss = m.total;
+      st.grad_norm = m.grad_norm;
+      st.rollout_seconds = std::chrono::duration<double>(t1 - t0).count();
+      st.update_seconds = seconds_since(t1);
+      st.seconds = seconds_since(t0);
+      return st;
+    }
     if (tc.algorithm == Algorithm::kPpo) {
       // The first pass keeps the rollout policy's log-probabilities and the advantages; the
       // stats are of that pass (the same loss A2C would report).
@@ -355,7 +391,9 @@ struct Trainer::Impl {
   at::Generator init_generator;
   policy::Policy policy;
   policy::Network net;
-  std::unique_ptr<torch::optim::RMSprop> optimizer;
+  std::unique_ptr<torch::optim::Optimizer> optimizer;
+  // MAPPO's critic, its optimiser and value normaliser (null for the other algorithms).
+  std::unique_ptr<Mappo> mappo;
   // The ranks of a data-parallel run (nullptr in one process, or with one rank).
   Collective* collective;
   // The whole batch's episodes per update, and this rank's first of them.
@@ -398,6 +436,7 @@ std::unique_ptr<Trainer> Trainer::resume(const std::string& path, Collective* co
   }
   reader.load_optimizer(*impl->optimizer);
   reader.load_init_generator(impl->init_generator);
+  if (impl->mappo) impl->mappo->load(path, epoch);
   impl->epoch = epoch;
   impl->episodes_done = episodes_done;
   if (meta.contains("target_epochs")) {
@@ -425,7 +464,12 @@ EpochStats Trainer::run_epoch() {
 }
 
 void Trainer::save_checkpoint(const std::string& path) const {
+  // MAPPO's critic goes beside the checkpoint, written first: the checkpoint itself stays the
+  // policy that the twin and the agents load, and a crash between the two writes leaves the
+  // critic of the checkpoint's epoch in place.
+  if (impl_->mappo) impl_->mappo->save(path, impl_->epoch);
   policy::save_checkpoint(path, impl_->meta(), impl_->net, impl_->optimizer.get(), &impl_->init_generator);
+  if (impl_->mappo) Mappo::remove_other_states(path, impl_->epoch);
 }
 
 int Trainer::epoch() const { return impl_->epoch; }

@@ -40,8 +40,13 @@ TEST(TrainConfig, DocsTableIsTheOptionTable) {
 }
 
 TEST(TrainConfig, EveryOptionHasOneRowAndOneJsonKey) {
-  const nlohmann::json j = train_config_json(TrainConfig{});
+  // MAPPO's JSON has every key; another algorithm's leaves out the keys only MAPPO reads.
+  TrainConfig mappo;
+  mappo.algorithm = Algorithm::kMappo;
+  const nlohmann::json j = train_config_json(mappo);
   EXPECT_EQ(j.size(), train_options().size());
+  const nlohmann::json a2c = train_config_json(TrainConfig{});
+  for (const TrainOption& o : train_options()) EXPECT_EQ(a2c.contains(o.key), !is_mappo_only_option(o.key)) << o.key;
   const std::string table = train_options_markdown();
   for (const TrainOption& o : train_options()) {
     EXPECT_TRUE(j.contains(o.key)) << o.key;

@@ -572,7 +572,7 @@ TEST(TrainConfig, AlgorithmAndImitationOptionsAreValidated) {
     }
     return std::string("accepted");
   };
-  EXPECT_EQ(rejected("algorithm", "sac"), "train.algorithm = \"sac\": expected one of \"a2c\", \"ppo\"");
+  EXPECT_EQ(rejected("algorithm", "sac"), "train.algorithm = \"sac\": expected one of \"a2c\", \"ppo\", \"mappo\"");
   EXPECT_EQ(rejected("ppo_epochs", 0), "train.ppo_epochs = 0: expected an integer in [1, 100]");
   EXPECT_EQ(rejected("ppo_clip", 2), "train.ppo_clip = 2: expected a number in [0.01, 1]");
   EXPECT_EQ(rejected("imitation", "random"),
