@@ -19,6 +19,8 @@ if(NOT ISAC_GLOO_INCLUDE_DIR)
   message(FATAL_ERROR "gloo/rendezvous/store.h not found: install libgloo-dev (scripts/setup) for data-parallel training")
 endif()
 set_source_files_properties(distributed.cpp PROPERTIES COMPILE_DEFINITIONS USE_C10D_GLOO)
+# isac figures' figures and targets scenarios (Torch-free, beside figures.cpp).
+target_sources(isac_train PRIVATE figures_scenarios.cpp)
 target_link_libraries(isac_train PUBLIC isac_train_config isac_policy isac_sim isac_scripted PRIVATE isac_report torch
                                                                                                      Threads::Threads)
 isac_project_target(isac_train)

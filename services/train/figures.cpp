@@ -1,6 +1,8 @@
-// Torch-free orchestration of `isac figures`: the training runs (static and moving targets)
-// in worker threads through train::Trainer and the trained policies' evaluation episodes;
-// the figures, the baselines' reference levels and the comparison table come from isac_report.
+// Torch-free orchestration of `isac figures`: the training runs (base scenario and the moving,
+// clustered and corridor targets scenarios, as --only selects) in worker threads through
+// train::Trainer and the trained policies' evaluation episodes; the figures
+// (figures_scenarios.cpp), the baselines' reference levels and the comparison tables come from
+// isac_report.
 #include "services/train/figures.hpp"
 
 #include <algorithm>
@@ -13,6 +15,7 @@
 #include <map>
 #include <mutex>
 #include <sstream>
+#include <stdexcept>
 #include <thread>
 
 #include "agents/policy/policy.hpp"
@@ -21,75 +24,49 @@
 #include "services/sim/config.hpp"
 #include "services/sim/episode_stats.hpp"
 #include "services/sim/json_reader.hpp"
+#include "services/train/figures_runs.hpp"
 #include "services/train/trainer.hpp"
 
 namespace isac::train {
 
+namespace fs = std::filesystem;
+using namespace figures_detail;
+
 namespace {
 
-namespace fs = std::filesystem;
-
-// Evaluation seeds start far from the training seeds 1..seeds.
-constexpr uint64_t kFirstEvalSeed = kFiguresFirstEvalSeed;
-
-// The UAV count of Figure 1, of the moving-target figures and of the comparison.
-constexpr int kFigureUavs = 5;
-
-// What the coverage figures measure (summary.json's "measure"; the titles say it too).
-constexpr const char* kEpisodeCoverageMeasure =
-    "coverage: share of targets sensed at least once in the episode; curves: mean over training seeds of the "
-    "epoch's training episodes, band min-max over seeds; dashed: scripted baselines on the evaluation seeds";
-constexpr const char* kInstantCoverageMeasure =
-    "instant_coverage: share of targets sensed per step, averaged over the episode's steps; curves: mean over "
-    "training seeds of the epoch's training episodes, band min-max over seeds; dashed: scripted baselines on the "
-    "evaluation seeds";
-
-// The base scenario and, when asked for, the moving-target one (null otherwise).
-struct Scenarios {
-  nlohmann::json base, moving;
-};
-
-struct RunSpec {
-  int num_uavs = 5, num_targets = 100, seed = 1;
-  // On the moving-target scenario.
-  bool moving = false;
-  // The scenario's name: "M5_q100", or "moving_M5_q100".
-  std::string scenario() const {
-    std::string n = moving ? "moving_M" : "M";  // appended piecewise: GCC 12 warns (-Wrestrict) on "M" + ..
-    n += std::to_string(num_uavs);
-    n += "_q";
-    n += std::to_string(num_targets);
-    return n;
-  }
-  // The run's name: the scenario's and the seed, "M5_q100_s1".
-  std::string name() const {
-    std::string n = scenario();
-    n += "_s";
-    n += std::to_string(seed);
-    return n;
-  }
-};
-
-struct RunResult {
-  std::vector<EpochStats> epochs;
-  std::string checkpoint;
-};
-
 nlohmann::json run_document(const Scenarios& scenarios, const RunSpec& r, const FiguresOptions& o) {
-  return figures_run_document(r.moving ? scenarios.moving : scenarios.base, r.num_uavs, r.num_targets, o);
+  return figures_run_document(scenarios.of(r.kind), r.num_uavs, r.num_targets, o);
 }
 
 sim::Config run_config(const Scenarios& scenarios, const RunSpec& r, const FiguresOptions& o) {
   return sim::parse_config(run_document(scenarios, r, o));
 }
 
-// The target count of the moving-target runs: the moving targets section's count, else 100.
-int moving_target_count(const Scenarios& scenarios) {
-  const nlohmann::json& t = scenarios.moving["targets"];
-  return t.contains("count") && t["count"].is_number_integer() ? t["count"].get<int>() : 100;
+// The runs on targets scenario `info`: M = 5, q = its targets section's count, seed 1.
+RunSpec targets_spec(const Scenarios& scenarios, const TargetsScenarioInfo& info) {
+  return {kFigureUavs, scenarios.target_count(info.kind), 1, info.kind};
 }
 
 }  // namespace
+
+FiguresGroups figures_groups_from_list(const std::string& list) {
+  const std::string allowed = "expected a comma list of paper, moving, clusters, corridors";
+  FiguresGroups groups{false, false, false, false};
+  size_t begin = 0;
+  while (true) {
+    const size_t end = list.find(',', begin);
+    const std::string name = list.substr(begin, end == std::string::npos ? std::string::npos : end - begin);
+    bool FiguresGroups::*group = name == "paper"       ? &FiguresGroups::paper
+                                 : name == "moving"    ? &FiguresGroups::moving
+                                 : name == "clusters"  ? &FiguresGroups::clusters
+                                 : name == "corridors" ? &FiguresGroups::corridors
+                                                       : nullptr;
+    if (!group) throw std::invalid_argument("unknown group \"" + name + "\" in \"" + list + "\": " + allowed);
+    groups.*group = true;
+    if (end == std::string::npos) return groups;
+    begin = end + 1;
+  }
+}
 
 nlohmann::json figures_run_document(const nlohmann::json& base, int num_uavs, int num_targets,
                                     const FiguresOptions& o) {
@@ -113,50 +90,47 @@ nlohmann::json figures_run_document(const nlohmann::json& base, int num_uavs, in
   return doc;
 }
 
-nlohmann::json moving_scenario_document(const nlohmann::json& base, const std::string& moving_config_path) {
-  const nlohmann::json moving = sim::read_json_file(moving_config_path);
-  if (!moving.is_object() || !moving.contains("targets") || !moving["targets"].is_object()) {
-    throw sim::ConfigError(moving_config_path +
-                           ": targets: expected an object (the moving-target scenario's targets section)");
+nlohmann::json targets_scenario_document(const nlohmann::json& base, const std::string& targets_config_path,
+                                         const std::string& what) {
+  const nlohmann::json targets = sim::read_json_file(targets_config_path);
+  if (!targets.is_object() || !targets.contains("targets") || !targets["targets"].is_object()) {
+    throw sim::ConfigError(targets_config_path + ": targets: expected an object (" + what + "'s targets section)");
   }
   nlohmann::json doc = base;
-  doc["targets"] = moving["targets"];
+  doc["targets"] = targets["targets"];
   try {
     sim::parse_config(doc);
   } catch (const sim::ConfigError& e) {
-    throw sim::ConfigError(moving_config_path + " (its targets on the base scenario): " + e.what());
+    throw sim::ConfigError(targets_config_path + " (its targets on the base scenario): " + e.what());
   }
   return doc;
 }
 
-namespace {
-
-// Per run, the values of one statistic per epoch, times `scale`.
-std::vector<std::vector<double>> curves_of(const std::vector<const RunResult*>& runs, double EpochStats::*field,
-                                           double scale) {
-  std::vector<std::vector<double>> curves;
-  for (const auto* r : runs) {
-    curves.emplace_back();
-    for (const EpochStats& s : r->epochs) curves.back().push_back(s.*field * scale);
-  }
-  return curves;
+nlohmann::json moving_scenario_document(const nlohmann::json& base, const std::string& moving_config_path) {
+  return targets_scenario_document(base, moving_config_path, "the moving-target scenario");
 }
 
-// Every distinct (M, q, seed) of the figures: Figure 1's and Figure 2's curves share M = 5,
-// q = 100; the moving-target runs (Figures 4 and 5) come last.
+namespace {
+
+// Every distinct (M, q, seed) of the figures: with the paper group, Figure 1's and Figure 2's
+// curves (sharing M = 5, q = 100); then the targets scenarios' runs (moving, clusters, corridors).
 std::vector<RunSpec> run_specs(const Scenarios& scenarios, const FiguresOptions& o) {
   std::vector<RunSpec> specs;
-  auto add = [&](int M, int q, bool moving) {
+  auto add = [&](int M, int q, TargetsScenario kind) {
     for (int s = 1; s <= o.seeds; ++s) {
-      RunSpec r{M, q, s, moving};
+      RunSpec r{M, q, s, kind};
       bool seen = false;
       for (const auto& x : specs) seen = seen || x.name() == r.name();
       if (!seen) specs.push_back(r);
     }
   };
-  for (int q : o.q_values) add(kFigureUavs, q, false);
-  for (int M : o.m_values) add(M, 100, false);
-  if (!scenarios.moving.is_null()) add(kFigureUavs, moving_target_count(scenarios), true);
+  if (o.groups.paper) {
+    for (int q : o.q_values) add(kFigureUavs, q, TargetsScenario::kBase);
+    for (int M : o.m_values) add(M, 100, TargetsScenario::kBase);
+  }
+  for (const auto& info : targets_scenarios()) {
+    if (scenarios.has(info.kind)) add(kFigureUavs, scenarios.target_count(info.kind), info.kind);
+  }
   return specs;
 }
 
@@ -220,32 +194,17 @@ std::vector<RunResult> train_runs(const Scenarios& scenarios, const std::vector<
   return results;
 }
 
-// The finished runs, looked up by (M, q, moving).
-struct Runs {
-  const std::vector<RunSpec>& specs;
-  const std::vector<RunResult>& results;
-  // Every seed's run of M UAVs and q targets (on the moving-target scenario with `moving`).
-  std::vector<const RunResult*> of(int M, int q, bool moving = false) const {
-    std::vector<const RunResult*> out;
-    for (size_t i = 0; i < specs.size(); ++i) {
-      if (specs[i].num_uavs == M && specs[i].num_targets == q && specs[i].moving == moving) {
-        out.push_back(&results[i]);
-      }
-    }
-    return out;
-  }
-};
-
-// The scripted baselines' levels per scenario name (RunSpec::scenario()).
-using ReferenceLevels = std::map<std::string, std::vector<report::ScriptedLevel>>;
-
-// The levels of every scenario a coverage figure draws (Figure 1's q at M = 5, the moving
-// one), on the evaluation seeds; each scenario written to <out>/scenarios/<scenario>.json
-// and one progress line per scenario.
+// The levels of every scenario a coverage figure draws (Figure 1's q at M = 5 with the paper
+// group, each targets scenario that runs), on the evaluation seeds; each scenario written to
+// <out>/scenarios/<scenario>.json and one progress line per scenario.
 ReferenceLevels reference_levels(const Scenarios& scenarios, const FiguresOptions& o) {
   std::vector<RunSpec> scenario_specs;
-  for (int q : o.q_values) scenario_specs.push_back({kFigureUavs, q, 1, false});
-  if (!scenarios.moving.is_null()) scenario_specs.push_back({kFigureUavs, moving_target_count(scenarios), 1, true});
+  if (o.groups.paper) {
+    for (int q : o.q_values) scenario_specs.push_back({kFigureUavs, q, 1, TargetsScenario::kBase});
+  }
+  for (const auto& info : targets_scenarios()) {
+    if (scenarios.has(info.kind)) scenario_specs.push_back(targets_spec(scenarios, info));
+  }
   ReferenceLevels levels;
   fs::create_directories(fs::path(o.out_dir) / "scenarios");
   for (const RunSpec& r : scenario_specs) {
@@ -271,96 +230,6 @@ ReferenceLevels reference_levels(const Scenarios& scenarios, const FiguresOption
   return levels;
 }
 
-// The reference lines of curve `curve` (label prefix `label`) from one scenario's levels, in percent.
-void add_references(report::Figure& figure, const std::string& label, int curve,
-                    const std::vector<report::ScriptedLevel>& levels, double report::ScriptedLevel::*measure) {
-  int dash = 2;
-  for (const auto& l : levels) figure.references.push_back({label + "_" + l.policy, 100 * (l.*measure), curve, dash++});
-}
-
-// A figure with its texts and no curves yet.
-report::Figure empty_figure(const std::string& stem, const std::string& title, const std::string& ylabel,
-                            const std::string& measure) {
-  report::Figure f;
-  f.stem = stem;
-  f.title = title;
-  f.ylabel = ylabel;
-  f.measure = measure;
-  return f;
-}
-
-// The moving targets' motion: "random_waypoint, 5-15 m/s, pauses 0-10 s" (or "static") for
-// the summary; with `for_title`, "random waypoint 5-15 m/s" (gnuplot's enhanced text would
-// set the letter after an underscore as a subscript).
-std::string motion_text(const nlohmann::json& moving_scenario, bool for_title = false) {
-  const sim::Config c = sim::parse_config(moving_scenario);
-  if (c.targets.motion == sim::TargetMotion::kStatic) return "static";
-  char text[128];
-  if (for_title) {
-    std::snprintf(text, sizeof text, "random waypoint %g-%g m/s", c.targets.speed_min_mps, c.targets.speed_max_mps);
-  } else {
-    std::snprintf(text, sizeof text, "random_waypoint, %g-%g m/s, pauses %g-%g s", c.targets.speed_min_mps,
-                  c.targets.speed_max_mps, c.targets.pause_min_s, c.targets.pause_max_s);
-  }
-  return text;
-}
-
-// The figures; their summary entries go to summary["figure1" .. "figure5"] (4 and 5 with a
-// moving-target scenario).
-void write_figures(const Scenarios& scenarios, const Runs& runs, const ReferenceLevels& levels, const FiguresOptions& o,
-                   nlohmann::json& summary) {
-  const bool plot = report::gnuplot_available();
-  report::Figure coverage =
-      empty_figure("fig1_coverage", "Episode coverage vs epoch (M = 5); dashed: scripted baselines",
-                   "episode coverage (% of targets sensed at least once)", kEpisodeCoverageMeasure);
-  for (int q : o.q_values) {
-    coverage.labels.push_back("q");
-    coverage.labels.back() += std::to_string(q);
-    coverage.bands.push_back(report::band_of(curves_of(runs.of(kFigureUavs, q), &EpochStats::coverage, 100)));
-    const RunSpec scenario{kFigureUavs, q, 1, false};
-    add_references(coverage, coverage.labels.back(), static_cast<int>(coverage.labels.size()) - 1,
-                   levels.at(scenario.scenario()), &report::ScriptedLevel::coverage);
-  }
-  summary["figure1"] = report::write_figure(o.out_dir, coverage, plot);
-  report::Figure reward =
-      empty_figure("fig2_reward", "Discounted cumulative reward vs epoch (q = 100)", "discounted reward", "");
-  report::Figure efficiency =
-      empty_figure("fig3_efficiency", "Messages decoded (SINR >= Gamma_2) vs epoch (q = 100)", "efficiency (%)", "");
-  for (int M : o.m_values) {
-    reward.labels.push_back("M");
-    reward.labels.back() += std::to_string(M);
-    reward.bands.push_back(report::band_of(curves_of(runs.of(M, 100), &EpochStats::discounted_reward, 1)));
-    efficiency.bands.push_back(report::band_of(curves_of(runs.of(M, 100), &EpochStats::efficiency, 100)));
-  }
-  efficiency.labels = reward.labels;
-  summary["figure2"] = report::write_figure(o.out_dir, reward, plot);
-  summary["figure3"] = report::write_figure(o.out_dir, efficiency, plot);
-  if (scenarios.moving.is_null()) return;
-  const RunSpec moving{kFigureUavs, moving_target_count(scenarios), 1, true};
-  const auto moving_runs = runs.of(moving.num_uavs, moving.num_targets, true);
-  const std::string where = " vs epoch (M = " + std::to_string(moving.num_uavs) +
-                            ", q = " + std::to_string(moving.num_targets) + "; " + motion_text(scenarios.moving, true) +
-                            ")";
-  report::Figure moving_coverage =
-      empty_figure("fig4_moving_coverage", "Moving targets: episode coverage" + where,
-                   "episode coverage (% of targets sensed at least once)", kEpisodeCoverageMeasure);
-  report::Figure moving_instant =
-      empty_figure("fig5_moving_instant_coverage", "Moving targets: instant coverage" + where,
-                   "instant coverage (% sensed per step, averaged)", kInstantCoverageMeasure);
-  moving_coverage.labels = moving_instant.labels = {"moving"};
-  moving_coverage.bands.push_back(report::band_of(curves_of(moving_runs, &EpochStats::coverage, 100)));
-  moving_instant.bands.push_back(report::band_of(curves_of(moving_runs, &EpochStats::instant_coverage, 100)));
-  add_references(moving_coverage, "moving", 0, levels.at(moving.scenario()), &report::ScriptedLevel::coverage);
-  add_references(moving_instant, "moving", 0, levels.at(moving.scenario()), &report::ScriptedLevel::instant_coverage);
-  summary["figure4"] = report::write_figure(o.out_dir, moving_coverage, plot);
-  summary["figure5"] = report::write_figure(o.out_dir, moving_instant, plot);
-  summary["moving"] = {{"config", o.moving_config_path},
-                       {"scenario", moving.scenario()},
-                       {"motion", motion_text(scenarios.moving)},
-                       {"coverage", summary["figure4"]["curves"]["moving"]},
-                       {"instant_coverage", summary["figure5"]["curves"]["moving"]}};
-}
-
 // summary["reference_levels"]: the evaluation seeds and, per scenario and baseline, both
 // coverage measures (fractions in [0, 1]).
 nlohmann::json reference_levels_json(const ReferenceLevels& levels, const FiguresOptions& o) {
@@ -376,12 +245,12 @@ nlohmann::json reference_levels_json(const ReferenceLevels& levels, const Figure
           {"scenarios", scenarios}};
 }
 
-// The comparison on one scenario (`spec`'s M and q, static or moving): every trained seed's
+// The comparison on one scenario (`spec`'s M, q and scenario): every trained seed's
 // policy (with each ablation) and the scripted baselines, evaluated on unseen seeds;
 // <stem>.csv/.md under the heading `heading`, and summary[stem].
 void write_comparison(const Scenarios& scenarios, const Runs& runs, const RunSpec& spec, const std::string& stem,
                       const std::string& heading, const FiguresOptions& o, nlohmann::json& summary) {
-  const auto paper_runs = runs.of(spec.num_uavs, spec.num_targets, spec.moving);
+  const auto paper_runs = runs.of(spec.num_uavs, spec.num_targets, spec.kind);
   if (paper_runs.empty()) return;
   const sim::Model model = sim::make_model(run_config(scenarios, spec, o));
   std::vector<policy::Policy> policies;
@@ -421,37 +290,57 @@ void write_comparison(const Scenarios& scenarios, const Runs& runs, const RunSpe
                      {"policies", paper_runs.size()}};
 }
 
-}  // namespace
-
-nlohmann::json run_figures(const FiguresOptions& o) {
-  if (o.epochs < 1) throw sim::ConfigError("epochs = " + std::to_string(o.epochs) + ": expected at least 1");
-  if (o.seeds < 1) throw sim::ConfigError("seeds = " + std::to_string(o.seeds) + ": expected at least 1");
-  if (o.eval_seeds < 1) {
-    throw sim::ConfigError("eval_seeds = " + std::to_string(o.eval_seeds) + ": expected at least 1");
-  }
-  if (o.eval_episodes < 1) {
-    throw sim::ConfigError("eval_episodes = " + std::to_string(o.eval_episodes) + ": expected at least 1");
-  }
+// The scenarios of `o` (base, and each targets scenario selected with a config file), read
+// and validated; errors name the file.
+Scenarios read_scenarios(const FiguresOptions& o) {
   Scenarios scenarios;
   scenarios.base = sim::read_json_file(o.config_path);
-  // The scenarios and every run's train section are validated before any work; errors name the file.
   try {
     sim::parse_config(scenarios.base);
   } catch (const sim::ConfigError& e) {
     throw sim::ConfigError(o.config_path + ": " + e.what());
   }
-  if (!o.moving_config_path.empty()) {
-    scenarios.moving = moving_scenario_document(scenarios.base, o.moving_config_path);
+  for (const auto& info : targets_scenarios()) {
+    const std::string& path = o.*info.config_path;
+    if (o.groups.*info.group && !path.empty()) {
+      scenarios.targets[info.kind] = targets_scenario_document(scenarios.base, path, info.what);
+    }
   }
-  const std::vector<RunSpec> specs = run_specs(scenarios, o);
+  return scenarios;
+}
+
+// Every run's train section, validated before any work; errors name the file(s) and the run.
+void check_runs(const Scenarios& scenarios, const std::vector<RunSpec>& specs, const FiguresOptions& o) {
   for (const auto& r : specs) {
     try {
       parse_train_config(run_config(scenarios, r, o));
     } catch (const sim::ConfigError& e) {
-      throw sim::ConfigError((r.moving ? o.moving_config_path + " on " : std::string()) + o.config_path + " (run " +
-                             r.name() + "): " + e.what());
+      const std::string on =
+          r.kind == TargetsScenario::kBase ? std::string() : o.*targets_scenario(r.kind).config_path + " on ";
+      throw sim::ConfigError(on + o.config_path + " (run " + r.name() + "): " + e.what());
     }
   }
+}
+
+// Throws sim::ConfigError when a count option is below 1.
+void check_counts(const FiguresOptions& o) {
+  const std::pair<const char*, int> counts[] = {
+      {"epochs", o.epochs}, {"seeds", o.seeds}, {"eval_seeds", o.eval_seeds}, {"eval_episodes", o.eval_episodes}};
+  for (const auto& [name, value] : counts) {
+    if (value < 1) throw sim::ConfigError(std::string(name) + " = " + std::to_string(value) + ": expected at least 1");
+  }
+}
+
+}  // namespace
+
+nlohmann::json run_figures(const FiguresOptions& o) {
+  check_counts(o);
+  const Scenarios scenarios = read_scenarios(o);
+  const std::vector<RunSpec> specs = run_specs(scenarios, o);
+  if (specs.empty()) {
+    throw sim::ConfigError("nothing to run: the selected groups have no runs (a targets group needs its config file)");
+  }
+  check_runs(scenarios, specs, o);
   fs::create_directories(fs::path(o.out_dir) / "runs");
   const auto t0 = std::chrono::steady_clock::now();
   const ReferenceLevels levels = reference_levels(scenarios, o);
@@ -461,12 +350,18 @@ nlohmann::json run_figures(const FiguresOptions& o) {
                             {"seeds", o.seeds},
                             {"band", "mean over training seeds, band min-max over seeds"},
                             {"reference_levels", reference_levels_json(levels, o)}};
-  write_figures(scenarios, runs, levels, o, summary);
-  write_comparison(scenarios, runs, {kFigureUavs, 100, 1, false}, "comparison", "M = 5, q = 100", o, summary);
-  if (!scenarios.moving.is_null()) {
-    const RunSpec moving{kFigureUavs, moving_target_count(scenarios), 1, true};
-    write_comparison(scenarios, runs, moving, "comparison_moving",
-                     "moving targets, M = 5, q = " + std::to_string(moving.num_targets), o, summary);
+  const bool plot = report::gnuplot_available();
+  if (o.groups.paper) {
+    write_paper_figures(runs, levels, o, plot, summary);
+    write_comparison(scenarios, runs, {kFigureUavs, 100, 1, TargetsScenario::kBase}, "comparison", "M = 5, q = 100", o,
+                     summary);
+  }
+  for (const auto& info : targets_scenarios()) {
+    if (!scenarios.has(info.kind)) continue;
+    write_targets_figures(scenarios, info, runs, levels, o, plot, summary);
+    const RunSpec spec = targets_spec(scenarios, info);
+    write_comparison(scenarios, runs, spec, info.comparison_stem,
+                     std::string(info.heading) + ", M = 5, q = " + std::to_string(spec.num_targets), o, summary);
   }
   summary["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::ofstream(o.out_dir + "/summary.json") << summary.dump(2) << "\n";

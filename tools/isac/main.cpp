@@ -42,7 +42,8 @@ const Subcommand kSubcommands[] = {
      isac::cli::run_train},
     {"checkpoint", "isac checkpoint FILE [--config FILE] [--json]", isac::cli::run_checkpoint},
     {"figures",
-     "isac figures --out DIR [--config FILE] [--moving-config FILE] [--epochs N] [--seeds N]\n"
+     "isac figures --out DIR [--config FILE] [--moving-config FILE] [--clusters-config FILE]\n"
+     "             [--corridors-config FILE] [--only paper,moving,clusters,corridors] [--epochs N] [--seeds N]\n"
      "             [--episodes-per-epoch N] [--eval-seeds N] [--eval-episodes N] [--jobs N] [--quick]",
      isac::cli::run_figures},
 #endif
