@@ -1,9 +1,10 @@
 // Figures: the paper's three results reproduced by training runs, the same runs on the
 // moving-target (Figures 4 and 5), clustered-target (6 and 7) and corridor-target (8 and 9)
-// scenarios, and the comparison of the learned swarm against every baseline and ablation. Each curve is the mean over several training seeds with a
-// min-max band; every coverage figure draws the scripted baselines' levels (random, greedy,
-// lawnmower on the same scenario and evaluation seeds) as dashed reference lines; each figure
-// is a CSV and, when gnuplot is installed, a PNG. Backs `isac figures`. No Torch in this header.
+// scenarios, and the comparison of the learned swarm against every baseline and ablation.
+// Each curve is the mean over several training seeds with a min-max band; every coverage
+// figure draws the scripted baselines' levels (random, greedy, lawnmower on the same scenario
+// and evaluation seeds) as dashed reference lines; each figure is a CSV and, when gnuplot is
+// installed, a PNG. Backs `isac figures`. No Torch in this header.
 #pragma once
 
 #include <cstdint>

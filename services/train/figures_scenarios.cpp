@@ -42,8 +42,8 @@ std::string moving_text(const sim::TargetsConfig& t, bool for_title) {
       return "static";
     case sim::TargetMotion::kRandomWaypoint: {
       if (for_title) return "random waypoint " + speed;
-      const std::string pauses = t.pause_max_s > 0 ? "pauses " + range_text(t.pause_min_s, t.pause_max_s, "s")
-                                                   : std::string("no pauses");
+      const std::string pauses =
+          t.pause_max_s > 0 ? "pauses " + range_text(t.pause_min_s, t.pause_max_s, "s") : std::string("no pauses");
       return "random_waypoint, " + speed + ", " + pauses;
     }
     case sim::TargetMotion::kCorridors: {
@@ -83,9 +83,9 @@ const std::vector<TargetsScenarioInfo>& targets_scenarios() {
       {TargetsScenario::kClusters, "clusters", "the clustered-target scenario", "Clustered targets",
        "clustered targets", "fig6_clusters_coverage", "figure6", "fig7_clusters_instant_coverage", "figure7",
        "comparison_clusters", &FiguresOptions::clusters_config_path, &FiguresGroups::clusters},
-      {TargetsScenario::kCorridors, "corridors", "the corridor-target scenario", "Corridor targets",
-       "corridor targets", "fig8_corridors_coverage", "figure8", "fig9_corridors_instant_coverage", "figure9",
-       "comparison_corridors", &FiguresOptions::corridors_config_path, &FiguresGroups::corridors},
+      {TargetsScenario::kCorridors, "corridors", "the corridor-target scenario", "Corridor targets", "corridor targets",
+       "fig8_corridors_coverage", "figure8", "fig9_corridors_instant_coverage", "figure9", "comparison_corridors",
+       &FiguresOptions::corridors_config_path, &FiguresGroups::corridors},
   };
   return table;
 }
@@ -204,8 +204,9 @@ void write_targets_figures(const Scenarios& scenarios, const TargetsScenarioInfo
   const auto scenario_runs = runs.of(spec.num_uavs, spec.num_targets, info.kind);
   const std::string where = " vs epoch (M = " + std::to_string(spec.num_uavs) +
                             ", q = " + std::to_string(spec.num_targets) + "; " + motion_text(document, true) + ")";
-  report::Figure coverage = empty_figure(info.coverage_stem, std::string(info.title) + ": episode coverage" + where,
-                                         "episode coverage (% of targets sensed at least once)", kEpisodeCoverageMeasure);
+  report::Figure coverage =
+      empty_figure(info.coverage_stem, std::string(info.title) + ": episode coverage" + where,
+                   "episode coverage (% of targets sensed at least once)", kEpisodeCoverageMeasure);
   report::Figure instant = empty_figure(info.instant_stem, std::string(info.title) + ": instant coverage" + where,
                                         "instant coverage (% sensed per step, averaged)", kInstantCoverageMeasure);
   coverage.labels = instant.labels = {info.name};

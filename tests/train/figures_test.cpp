@@ -1,6 +1,7 @@
 // isac figures at toy size: every file it promises, with the documented columns and keys;
 // the moving-target figures and the scripted reference levels against a direct evaluation
-// of the same scenario and seeds (in process and by `isac eval`); bad --moving-config files.
+// of the same scenario and seeds (in process and by `isac eval`); bad --moving-config files;
+// the clustered and corridor scenarios alone (--only), motion_text's labels, --only's checks.
 #include "services/train/figures.hpp"
 
 #include <unistd.h>
@@ -275,12 +276,13 @@ TEST(Figures, TheMovingTargetScenarioHasItsFiguresAndTheBaselinesOfItsOwnTargets
   fs::remove_all(dir);
 }
 
-// run_figures with moving.json replaced by `moving_file`; expects a sim::ConfigError before
-// any training and returns its message.
-std::string moving_config_error(const std::string& moving_file) {
+// run_figures with moving.json (or the targets file `field`) replaced by `moving_file`;
+// expects a sim::ConfigError before any training and returns its message.
+std::string moving_config_error(const std::string& moving_file,
+                                std::string FiguresOptions::*field = &FiguresOptions::moving_config_path) {
   FiguresOptions o;
   o.config_path = std::string(ISAC_CONFIG_DIR) + "/paper.json";
-  o.moving_config_path = moving_file;
+  o.*field = moving_file;
   o.out_dir = ::testing::TempDir() + "/figures_bad_moving_" + std::to_string(::getpid());
   o.q_values = {25};
   o.m_values = {};
@@ -387,6 +389,191 @@ TEST(Figures, ABadTrainSectionNamesTheFileBeforeTraining) {
               config + " (run M5_q25_s1): train.learning_rate = -1: expected a number in [1e-8, 1]");
   }
   EXPECT_EQ(progress_lines, 0);
+  fs::remove_all(dir);
+}
+
+// The targets section of config/<name>.json.
+nlohmann::json targets_of(const std::string& name) {
+  return read_json(std::string(ISAC_CONFIG_DIR) + "/" + name + ".json")["targets"];
+}
+
+// One targets scenario of a run_figures summary: its two figures' CSVs (columns and rows), its
+// reference levels against a direct evaluation of paper.json with config/<name>.json's targets
+// (seeds from kFiguresFirstEvalSeed, `seeds` x `episodes`), its summary entry and comparison.
+void expect_targets_scenario(const fs::path& dir, const nlohmann::json& summary, const std::string& name,
+                             const std::string& coverage_csv, const std::string& instant_csv,
+                             const std::string& heading, int seeds, int episodes) {
+  for (const std::string& csv : {coverage_csv, instant_csv}) {
+    EXPECT_EQ(first_line(dir / csv), "epoch," + name + "_mean," + name + "_min," + name + "_max," + name + "_random," +
+                                         name + "_greedy," + name + "_lawnmower");
+    EXPECT_EQ(lines(dir / csv), 1 + 2) << csv;
+  }
+  const std::string scenario = name + "_M5_q100";
+  EXPECT_TRUE(fs::exists(dir / "runs" / (scenario + "_s1") / "checkpoint.pt")) << name;
+  EXPECT_EQ(read_json((dir / "scenarios" / (scenario + ".json")).string())["targets"], targets_of(name));
+  nlohmann::json doc = read_json(std::string(ISAC_CONFIG_DIR) + "/paper.json");
+  doc["targets"] = targets_of(name);
+  const sim::Model model = model_of(doc, 5, 100);
+  const auto& levels = summary["reference_levels"]["scenarios"][scenario];
+  for (const std::string& policy : scripted::scripted_policy_names()) {
+    const auto [coverage, instant] = direct_level(model, policy, kFiguresFirstEvalSeed, seeds, episodes);
+    EXPECT_NEAR(levels[policy]["coverage"].get<double>(), coverage, 1e-12) << name << " " << policy;
+    EXPECT_NEAR(levels[policy]["instant_coverage"].get<double>(), instant, 1e-12) << name << " " << policy;
+    for (double cell : csv_column(dir / coverage_csv, name + "_" + policy)) EXPECT_NEAR(cell, 100 * coverage, 1e-3);
+    for (double cell : csv_column(dir / instant_csv, name + "_" + policy)) EXPECT_NEAR(cell, 100 * instant, 1e-3);
+  }
+  const auto& entry = summary[name];
+  EXPECT_EQ(entry["config"], std::string(ISAC_CONFIG_DIR) + "/" + name + ".json");
+  EXPECT_EQ(entry["scenario"], scenario);
+  EXPECT_EQ(entry["motion"], motion_text(doc));
+  for (const char* measure : {"coverage", "instant_coverage"}) {
+    EXPECT_LE(entry[measure]["final_min"].get<double>(), entry[measure]["final_mean"].get<double>()) << measure;
+    EXPECT_GE(entry[measure]["final_max"].get<double>(), entry[measure]["final_mean"].get<double>()) << measure;
+    EXPECT_GT(entry[measure]["final_mean"].get<double>(), 0.0) << name << " " << measure;
+  }
+  const std::string comparison = "comparison_" + name;
+  EXPECT_EQ(lines(dir / (comparison + ".csv")), 1 + 7);
+  EXPECT_EQ(first_line(dir / (comparison + ".md")).rfind("| policy (" + heading + ", M = 5, q = 100) |", 0), 0u);
+  ASSERT_EQ(summary[comparison].size(), 7u) << name;
+  for (const auto& row : summary[comparison]) {
+    const std::string policy = row["policy"].get<std::string>();
+    if (!scripted::is_scripted_policy(policy)) continue;
+    EXPECT_NEAR(row["coverage_mean"].get<double>(), levels[policy]["coverage"].get<double>(), 1e-12) << policy;
+    EXPECT_NEAR(row["instant_coverage_mean"].get<double>(), levels[policy]["instant_coverage"].get<double>(), 1e-12);
+  }
+}
+
+TEST(Figures, OnlyTheClusteredAndCorridorScenariosRunTheirFiguresAndTables) {
+  FiguresOptions o;
+  o.config_path = std::string(ISAC_CONFIG_DIR) + "/paper.json";
+  o.moving_config_path = std::string(ISAC_CONFIG_DIR) + "/moving.json";
+  o.clusters_config_path = std::string(ISAC_CONFIG_DIR) + "/clusters.json";
+  o.corridors_config_path = std::string(ISAC_CONFIG_DIR) + "/corridors.json";
+  o.groups = figures_groups_from_list("clusters,corridors");
+  o.out_dir = ::testing::TempDir() + "/figures_clusters_" + std::to_string(::getpid());
+  o.epochs = 2;
+  o.seeds = 1;
+  o.episodes_per_epoch = 5;
+  o.q_values = {25, 100};
+  o.eval_seeds = 1;
+  o.eval_episodes = 2;
+  std::vector<std::string> progress;
+  o.progress = [&](const std::string& line) { progress.push_back(line); };
+  const auto summary = run_figures(o);
+  const fs::path dir(o.out_dir);
+  // Two runs (one seed, two epochs each) and two reference lines: nothing of the paper's
+  // figures or of the moving targets, though their settings are given.
+  EXPECT_EQ(progress.size(), 2u * 2u + 2u);
+  EXPECT_EQ(progress.front().rfind("reference clusters_M5_q100 ", 0), 0u) << progress.front();
+  for (const char* absent : {"fig1_coverage.csv", "fig4_moving_coverage.csv", "comparison.csv", "comparison_moving.csv",
+                             "runs/M5_q100_s1", "scenarios/M5_q25.json"}) {
+    EXPECT_FALSE(fs::exists(dir / absent)) << absent;
+  }
+  for (const char* key : {"figure1", "figure2", "figure4", "moving", "comparison", "comparison_moving"}) {
+    EXPECT_FALSE(summary.contains(key)) << key;
+  }
+  EXPECT_EQ(summary["reference_levels"]["scenarios"].size(), 2u);
+  expect_targets_scenario(dir, summary, "clusters", "fig6_clusters_coverage.csv", "fig7_clusters_instant_coverage.csv",
+                          "clustered targets", 1, 2);
+  expect_targets_scenario(dir, summary, "corridors", "fig8_corridors_coverage.csv",
+                          "fig9_corridors_instant_coverage.csv", "corridor targets", 1, 2);
+  EXPECT_EQ(summary["clusters"]["coverage"], summary["figure6"]["curves"]["clusters"]);
+  EXPECT_EQ(summary["corridors"]["instant_coverage"], summary["figure9"]["curves"]["corridors"]);
+  EXPECT_NE(summary["figure7"]["measure"].get<std::string>().find("instant_coverage: share"), std::string::npos);
+  if (std::system("command -v gnuplot >/dev/null 2>&1") == 0) {
+    for (const char* png : {"fig6_clusters_coverage.png", "fig7_clusters_instant_coverage.png",
+                            "fig8_corridors_coverage.png", "fig9_corridors_instant_coverage.png"}) {
+      EXPECT_GT(fs::file_size(dir / png), 1000u) << png;
+    }
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Figures, MotionTextNamesEachPlacementAndMotion) {
+  const nlohmann::json paper = read_json(std::string(ISAC_CONFIG_DIR) + "/paper.json");
+  auto with = [&](const nlohmann::json& targets) {
+    nlohmann::json doc = paper;
+    doc["targets"] = targets;
+    return doc;
+  };
+  EXPECT_EQ(motion_text(paper), "static");
+  EXPECT_EQ(motion_text(with(targets_of("moving"))), "random_waypoint, 5-15 m/s, pauses 0-10 s");
+  EXPECT_EQ(motion_text(with(targets_of("moving")), true), "random waypoint 5-15 m/s");
+  EXPECT_EQ(motion_text(with(targets_of("corridors"))), "corridors, 3 lanes 40 m wide, 5-15 m/s");
+  EXPECT_EQ(motion_text(with(targets_of("corridors")), true), "3 corridors 40 m wide, 5-15 m/s");
+  EXPECT_EQ(motion_text(with(targets_of("clusters"))), "4 clusters, spread 60 m, centres drawn per episode; static");
+  EXPECT_EQ(motion_text(with(targets_of("clusters")), true),
+            "4 clusters of spread 60 m, centres drawn per episode, static");
+  nlohmann::json patrol = paper["targets"];
+  patrol["motion"] = "patrol";
+  patrol["speed_mps"] = 8;
+  patrol["patrol_loops_m"] = {300, 300, 100, 700, 700, 150};
+  EXPECT_EQ(motion_text(with(patrol)), "patrol, 2 loops, 8 m/s");
+  EXPECT_EQ(motion_text(with(patrol), true), "2 patrol loops, 8 m/s");
+  patrol["patrol_loops_m"] = {500, 500, 200};
+  EXPECT_EQ(motion_text(with(patrol), true), "1 patrol loop, 8 m/s");
+  nlohmann::json fixed = paper["targets"];
+  fixed["placement"] = "clusters";
+  fixed["cluster_count"] = 2;
+  fixed["cluster_spread_m"] = 30;
+  fixed["cluster_centers_m"] = {200, 200, 800, 800};
+  fixed["motion"] = "random_waypoint";
+  fixed["speed_mps"] = 5;
+  EXPECT_EQ(motion_text(with(fixed)), "2 clusters, spread 30 m, fixed centres; random_waypoint, 5 m/s, no pauses");
+  // Titles carry no underscore (gnuplot's enhanced text would make a subscript of it).
+  for (const auto& t : {targets_of("moving"), targets_of("corridors"), targets_of("clusters"), patrol, fixed}) {
+    EXPECT_EQ(motion_text(with(t), true).find('_'), std::string::npos) << motion_text(with(t), true);
+  }
+}
+
+TEST(Figures, OnlyTakesACommaListOfTheFourGroups) {
+  const FiguresGroups paper = figures_groups_from_list("paper");
+  EXPECT_TRUE(paper.paper && !paper.moving && !paper.clusters && !paper.corridors);
+  const FiguresGroups two = figures_groups_from_list("corridors,clusters");
+  EXPECT_TRUE(!two.paper && !two.moving && two.clusters && two.corridors);
+  const FiguresGroups all = figures_groups_from_list("paper,moving,clusters,corridors");
+  EXPECT_TRUE(all.paper && all.moving && all.clusters && all.corridors);
+  for (const std::string bad : {"bogus", "", "paper,", "clusters corridors", "Paper"}) {
+    try {
+      figures_groups_from_list(bad);
+      ADD_FAILURE() << "\"" << bad << "\" accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("expected a comma list of paper, moving, clusters, corridors"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  // isac figures names the flag, the bad name and the allowed ones (usage error, exit 2) before any work.
+  const std::string dir = ::testing::TempDir() + "/figures_cli_only_" + std::to_string(::getpid());
+  fs::create_directories(dir);
+  const auto [status, output] =
+      run_shell(std::string(ISAC_BINARY) + " figures --epochs 1 --seeds 1 --out " + dir + "/out --only clusters,bogus",
+                dir + "/figures.log");
+  EXPECT_EQ(status, 2) << output;
+  EXPECT_NE(output.find("--only: unknown group \"bogus\" in \"clusters,bogus\": expected a comma list of paper, "
+                        "moving, clusters, corridors"),
+            std::string::npos)
+      << output;
+  EXPECT_FALSE(fs::exists(dir + "/out"));
+  fs::remove_all(dir);
+  // A targets group without its file has no runs; nothing at all to run is an error.
+  FiguresOptions o;
+  o.config_path = std::string(ISAC_CONFIG_DIR) + "/paper.json";
+  o.out_dir = dir;
+  o.groups = figures_groups_from_list("moving,clusters");
+  EXPECT_THROW(run_figures(o), sim::ConfigError);
+  EXPECT_FALSE(fs::exists(dir));
+}
+
+TEST(Figures, AClustersOrCorridorsConfigWithoutTargetsNamesItsScenario) {
+  const std::string dir = ::testing::TempDir() + "/figures_targets_files_" + std::to_string(::getpid());
+  fs::create_directories(dir);
+  const std::string no_targets = dir + "/no_targets.json";
+  std::ofstream(no_targets) << R"({"area": {"width_m": 1000}})";
+  EXPECT_EQ(moving_config_error(no_targets, &FiguresOptions::clusters_config_path),
+            no_targets + ": targets: expected an object (the clustered-target scenario's targets section)");
+  EXPECT_EQ(moving_config_error(no_targets, &FiguresOptions::corridors_config_path),
+            no_targets + ": targets: expected an object (the corridor-target scenario's targets section)");
   fs::remove_all(dir);
 }
 
