@@ -88,7 +88,7 @@ nlohmann::json targets_scenario_document(const nlohmann::json& base, const std::
                                          const std::string& what);
 
 // How a scenario's targets are placed and move, for summary.json: "static",
-// "random_waypoint, 5-15 m/s, pauses 0-10 s", "corridors, 4 lanes 40 m wide, 5-15 m/s",
+// "random_waypoint, 5-15 m/s, pauses 0-10 s", "corridors, 3 lanes 40 m wide, 5-15 m/s",
 // "patrol, 2 loops, 5 m/s", with clustered placement first ("4 clusters, spread 60 m, centres
 // drawn per episode; static"). With `for_title`, the same without underscores (gnuplot's
 // enhanced text would set the letter after one as a subscript): "random waypoint 5-15 m/s".
