@@ -477,6 +477,8 @@ TEST(Figures, OnlyTheClusteredAndCorridorScenariosRunTheirFiguresAndTables) {
                           "clustered targets", 1, 2);
   expect_targets_scenario(dir, summary, "corridors", "fig8_corridors_coverage.csv",
                           "fig9_corridors_instant_coverage.csv", "corridor targets", 1, 2);
+  EXPECT_EQ(summary["clusters"]["motion"], "4 clusters, spread 60 m, centres drawn per episode; static");
+  EXPECT_EQ(summary["corridors"]["motion"], "corridors, 3 lanes 40 m wide, 5-15 m/s");
   EXPECT_EQ(summary["clusters"]["coverage"], summary["figure6"]["curves"]["clusters"]);
   EXPECT_EQ(summary["corridors"]["instant_coverage"], summary["figure9"]["curves"]["corridors"]);
   EXPECT_NE(summary["figure7"]["measure"].get<std::string>().find("instant_coverage: share"), std::string::npos);
