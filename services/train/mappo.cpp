@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "agents/policy/checkpoint.hpp"
+#include "agents/policy/kernels.hpp"
 #include "services/sim/rng.hpp"
 #include "services/train/global_state.hpp"
 #include "services/train/returns.hpp"
@@ -89,9 +90,14 @@ void CriticImpl::init_weights(at::Generator& generator, bool orthogonal) {
 }
 
 torch::Tensor CriticImpl::forward(const torch::Tensor& x) {
-  torch::Tensor h = norm1_(torch::relu(fc1_(input_norm_(x))));
-  h = norm2_(torch::relu(fc2_(h)));
-  return out_(h).squeeze(1);
+  // The layers on the network's Eigen kernels: Debian's LibTorch multiplies with the reference
+  // BLAS, which took two thirds of an update's time here.
+  const auto layer = [](const torch::nn::Linear& l, const torch::Tensor& in) {
+    return policy::fast_linear(in, l->weight, l->bias);
+  };
+  torch::Tensor h = norm1_(torch::relu(layer(fc1_, input_norm_(x))));
+  h = norm2_(torch::relu(layer(fc2_, h)));
+  return layer(out_, h).squeeze(1);
 }
 
 torch::Tensor huber_loss(const torch::Tensor& e, double delta) {

@@ -16,3 +16,12 @@ if(TARGET isac-twin AND TARGET isac-agent)
 endif()
 isac_project_target(isac_cli_tests)
 gtest_discover_tests(isac_cli_tests DISCOVERY_TIMEOUT 60)
+
+# scripts/compare-policies (Python 3 of Debian) against isac eval's per-episode results.
+add_executable(compare_policies_tests compare_policies_test.cpp)
+target_compile_definitions(compare_policies_tests PRIVATE
+  ISAC_BIN="$<TARGET_FILE:isac>" ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}" ISAC_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_link_libraries(compare_policies_tests PRIVATE nlohmann_json::nlohmann_json GTest::gtest_main)
+add_dependencies(compare_policies_tests isac)
+isac_project_target(compare_policies_tests)
+gtest_discover_tests(compare_policies_tests DISCOVERY_TIMEOUT 60)
