@@ -79,7 +79,7 @@ void NetworkImpl::init_weights_orthogonal(at::Generator& generator) {
   torch::NoGradGuard no_grad;
   const double relu_gain = std::sqrt(2.0);
   const std::pair<torch::nn::Linear*, double> layers[] = {
-      {&obs_fc_, relu_gain}, {&obs_ih_, 1.0}, {&msg_fc_, relu_gain}, {&msg_ih_, 1.0}, {&attn_q_, 1.0},
+      {&obs_fc_, relu_gain}, {&obs_ih_, 1.0}, {&msg_fc_, relu_gain}, {&msg_ih_, 1.0},     {&attn_q_, 1.0},
       {&attn_k_, 1.0},       {&attn_v_, 1.0}, {&attn_out_, 1.0},     {&dec1_, relu_gain}, {&dec2_, 1.0}};
   for (const auto& [l, gain] : layers) {
     fill_orthogonal((*l)->weight, gain, generator);

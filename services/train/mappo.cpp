@@ -75,7 +75,8 @@ CriticImpl::CriticImpl(int64_t input_size, int64_t hidden) {
 
 void CriticImpl::init_weights(at::Generator& generator, bool orthogonal) {
   torch::NoGradGuard no_grad;
-  const std::pair<torch::nn::Linear*, double> layers[] = {{&fc1_, std::sqrt(2.0)}, {&fc2_, std::sqrt(2.0)}, {&out_, 1.0}};
+  const std::pair<torch::nn::Linear*, double> layers[] = {
+      {&fc1_, std::sqrt(2.0)}, {&fc2_, std::sqrt(2.0)}, {&out_, 1.0}};
   for (const auto& [l, gain] : layers) {
     if (orthogonal) {
       policy::fill_orthogonal((*l)->weight, gain, generator);
@@ -163,12 +164,11 @@ struct Mappo::Impl {
     critic->init_weights(generator, config.orthogonal_init);
     const double lr = config.critic_learning_rate > 0 ? config.critic_learning_rate : config.learning_rate;
     if (config.optimizer == Optimizer::kAdam) {
-      critic_optimizer =
-          std::make_unique<torch::optim::Adam>(critic->parameters(), torch::optim::AdamOptions(lr).eps(config.adam_eps));
+      critic_optimizer = std::make_unique<torch::optim::Adam>(critic->parameters(),
+                                                              torch::optim::AdamOptions(lr).eps(config.adam_eps));
     } else {
       critic_optimizer = std::make_unique<torch::optim::RMSprop>(
-          critic->parameters(),
-          torch::optim::RMSpropOptions(lr).alpha(config.rmsprop_alpha).eps(config.rmsprop_eps));
+          critic->parameters(), torch::optim::RMSpropOptions(lr).alpha(config.rmsprop_alpha).eps(config.rmsprop_eps));
     }
   }
 
@@ -346,7 +346,8 @@ void Mappo::remove_other_states(const std::string& checkpoint_path, int epoch) {
   namespace fs = std::filesystem;
   const fs::path path(checkpoint_path);
   const fs::path folder = path.has_parent_path() ? path.parent_path() : fs::path(".");
-  const std::string prefix = path.filename().string() + ".mappo-", keep = fs::path(state_path(checkpoint_path, epoch)).filename().string();
+  const std::string prefix = path.filename().string() + ".mappo-",
+                    keep = fs::path(state_path(checkpoint_path, epoch)).filename().string();
   std::error_code ec;
   for (const auto& entry : fs::directory_iterator(folder, ec)) {
     const std::string name = entry.path().filename().string();

@@ -23,9 +23,9 @@ const std::vector<std::pair<CriticInput, std::string>> kCriticNames{{CriticInput
 const std::vector<std::pair<ValueLoss, std::string>> kValueLossNames{{ValueLoss::kMse, "mse"},
                                                                      {ValueLoss::kHuber, "huber"}};
 // Keys that only MAPPO reads: a section with another algorithm that sets one is rejected.
-const std::vector<std::string> kMappoOnlyKeys{"critic",     "critic_grid", "critic_hidden",   "critic_learning_rate",
-                                              "value_norm", "value_norm_beta", "value_loss",  "huber_delta",
-                                              "value_clip", "orthogonal_init", "data_chunk_length", "minibatches"};
+const std::vector<std::string> kMappoOnlyKeys{
+    "critic",     "critic_grid", "critic_hidden", "critic_learning_rate", "value_norm",        "value_norm_beta",
+    "value_loss", "huber_delta", "value_clip",    "orthogonal_init",      "data_chunk_length", "minibatches"};
 const std::vector<std::pair<Imitation, std::string>> kImitationNames{
     {Imitation::kNone, "none"},
     {Imitation::kLawnmower, "lawnmower"},
@@ -204,17 +204,21 @@ const std::vector<std::pair<std::string, nlohmann::json>>& mappo_defaults() {
   // 10 epochs of 1 minibatch, clip 0.2, entropy 0.01, value loss weight 1, Huber 10, value
   // normalisation, clipped values, gradient norm 10, GAE 0.95, orthogonal init, chunks of 10.
   static const std::vector<std::pair<std::string, nlohmann::json>> defaults{
-      {"optimizer", "adam"},      {"learning_rate", 5e-4},     {"adam_eps", 1e-5},        {"ppo_epochs", 10},
-      {"ppo_clip", 0.2},          {"minibatches", 1},          {"entropy_coef", 0.01},    {"value_coef", 1.0},
-      {"value_loss", "huber"},    {"huber_delta", 10.0},       {"value_norm", true},      {"value_clip", 0.2},
-      {"grad_clip_norm", 10.0},   {"gae_lambda", 0.95},        {"normalize_advantage", true},
-      {"orthogonal_init", true},  {"data_chunk_length", 10},   {"critic", "centralised"}};
+      {"optimizer", "adam"},     {"learning_rate", 5e-4},   {"adam_eps", 1e-5},
+      {"ppo_epochs", 10},        {"ppo_clip", 0.2},         {"minibatches", 1},
+      {"entropy_coef", 0.01},    {"value_coef", 1.0},       {"value_loss", "huber"},
+      {"huber_delta", 10.0},     {"value_norm", true},      {"value_clip", 0.2},
+      {"grad_clip_norm", 10.0},  {"gae_lambda", 0.95},      {"normalize_advantage", true},
+      {"orthogonal_init", true}, {"data_chunk_length", 10}, {"critic", "centralised"}};
   return defaults;
 }
 
-const std::vector<TrainOption>& train_options() {
+namespace {
+
+// The options of the paper's A2C and its shaping, curriculum and threads, in docs order.
+std::vector<TrainOption> a2c_options() {
   using C = TrainConfig;
-  static const std::vector<TrainOption> options{
+  return {
       choice("optimizer", &C::optimizer, kOptimizerNames,
              "`\"rmsprop\"` (the paper's) or `\"adam\"` (MAPPO's; β = 0.9, 0.999, no weight decay)"),
       number("learning_rate", &C::learning_rate, 1e-8, 1, "", "Table I"),
@@ -274,6 +278,13 @@ const std::vector<TrainOption>& train_options() {
       integer("torch_threads", &C::torch_threads, 1, 256, "threads",
               "Torch intra-op threads (its element-wise operators; 2 made the loop slower here: 20.5–22.1k vs "
               "23.7–25.0k env-steps/s)"),
+  };
+}
+
+// The options of the other algorithms (PPO, MAPPO) and of imitation, in docs order.
+std::vector<TrainOption> algorithm_options() {
+  using C = TrainConfig;
+  return {
       choice("algorithm", &C::algorithm, kAlgorithmNames,
              "`\"a2c\"`: one gradient step per batch (the paper); `\"ppo\"`: the clipped surrogate, "
              "`ppo_epochs` steps per batch with the advantages of the first; `\"mappo\"`: Yu et al. 2022 (see "
@@ -328,6 +339,16 @@ const std::vector<TrainOption>& train_options() {
              "lane spacing of the sweep of `replanning_lawnmower` and `nearest_corner_lawnmower` (0: "
              "`baselines.lawnmower_lane_spacing_m`, the baseline's; the baseline itself never changes)"),
   };
+}
+
+}  // namespace
+
+const std::vector<TrainOption>& train_options() {
+  static const std::vector<TrainOption> options = [] {
+    std::vector<TrainOption> all = a2c_options();
+    for (TrainOption& o : algorithm_options()) all.push_back(std::move(o));
+    return all;
+  }();
   return options;
 }
 
@@ -347,7 +368,8 @@ nlohmann::json effective_train_section(const nlohmann::json& section) {
   }
   for (const std::string& key : kMappoOnlyKeys) {
     if (!section.contains(key)) continue;
-    std::string message = "train." + key + " = " + section.at(key).dump() + ": applies to train.algorithm \"mappo\" only";
+    std::string message =
+        "train." + key + " = " + section.at(key).dump() + ": applies to train.algorithm \"mappo\" only";
     message += " (this section's is " + (algorithm != section.end() ? algorithm->dump() : std::string("\"a2c\"")) + ")";
     throw sim::ConfigError(message);
   }
@@ -398,7 +420,8 @@ TrainConfig parse_train_config(const sim::Config& config, const std::string& fil
 nlohmann::json train_config_json(const TrainConfig& t) {
   nlohmann::json j = nlohmann::json::object();
   for (const TrainOption& option : train_options()) {
-    if (is_mappo_only_option(option.key) && t.algorithm != Algorithm::kMappo) continue;  // read back as a section, it must parse
+    if (is_mappo_only_option(option.key) && t.algorithm != Algorithm::kMappo)
+      continue;  // read back as a section, it must parse
     j[option.key] = option.json(t);
   }
   return j;

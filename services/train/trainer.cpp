@@ -53,7 +53,8 @@ std::unique_ptr<torch::optim::Optimizer> make_optimizer(const TrainConfig& tc, s
                                                 torch::optim::AdamOptions(tc.learning_rate).eps(tc.adam_eps));
   }
   return std::make_unique<torch::optim::RMSprop>(
-      std::move(parameters), torch::optim::RMSpropOptions(tc.learning_rate).alpha(tc.rmsprop_alpha).eps(tc.rmsprop_eps));
+      std::move(parameters),
+      torch::optim::RMSpropOptions(tc.learning_rate).alpha(tc.rmsprop_alpha).eps(tc.rmsprop_eps));
 }
 
 }  // namespace
@@ -80,8 +81,9 @@ struct Trainer::Impl {
     return_buf.assign(static_cast<size_t>(T) * rows(), 0.0f);
     if (tc.algorithm == Algorithm::kMappo) {
       if (collective) {
-        throw sim::ConfigError("train.algorithm = \"mappo\": data-parallel runs are not supported (run it in one "
-                               "process, or use \"a2c\" or \"ppo\")");
+        throw sim::ConfigError(
+            "train.algorithm = \"mappo\": data-parallel runs are not supported (run it in one "
+            "process, or use \"a2c\" or \"ppo\")");
       }
       mappo = std::make_unique<Mappo>(tc, model, T, rows(), init_generator);
     }
@@ -331,7 +333,8 @@ struct Trainer::Impl {
     Losses l;
     if (mappo) {
       // Seeded by the run and the episode count: a resumed run draws the same minibatches.
-      const MappoLosses m = mappo->update(net, *optimizer, buf, plan(), gamma, sim::derive_seed(seed, episodes_done, 0, 0x3A770));
+      const MappoLosses m =
+          mappo->update(net, *optimizer, buf, plan(), gamma, sim::derive_seed(seed, episodes_done, 0, 0x3A770));
       EpochStats st = episode_stats(acc);
       st.policy_loss = m.policy;
       st.value_loss = m.value;

@@ -39,8 +39,9 @@ std::string compare(const std::string& args) {
 }
 
 std::vector<double> eval_coverage(const std::string& policy) {
-  const CommandRun r = run(std::string(ISAC_BIN) + " eval --policy " + policy + " --config " + kConfig +
-                    " --episodes 6 --seed 41 --json", true);
+  const CommandRun r = run(
+      std::string(ISAC_BIN) + " eval --policy " + policy + " --config " + kConfig + " --episodes 6 --seed 41 --json",
+      true);
   EXPECT_EQ(r.exit_code, 0) << r.out;
   std::vector<double> out;
   const nlohmann::json doc = nlohmann::json::parse(r.out);
@@ -51,7 +52,7 @@ std::vector<double> eval_coverage(const std::string& policy) {
 TEST(ComparePolicies, PairedDifferencesAreThoseOfTheSameEpisodes) {
   const std::string json_path = ::testing::TempDir() + "/compare.json";
   const CommandRun r = run(compare("--episodes 6 --seed 41 --baseline mower --json " + json_path +
-                            " mower=lawnmower rnd=random both=random+greedy"));
+                                   " mower=lawnmower rnd=random both=random+greedy"));
   ASSERT_EQ(r.exit_code, 0) << r.out;
   EXPECT_NE(r.out.find("| rnd | "), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("| both/2 | "), std::string::npos) << r.out;

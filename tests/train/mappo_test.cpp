@@ -3,6 +3,8 @@
 // orthogonal weights, chunks replayed from the rollout's LSTM states, the global state), its
 // defaults and validation, and tiny runs that learn and resume exactly; the checkpoint stays a
 // policy without the critic.
+#include "services/train/mappo.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -15,7 +17,6 @@
 #include "agents/policy/network.hpp"
 #include "agents/policy/policy_impl.hpp"
 #include "services/train/global_state.hpp"
-#include "services/train/mappo.hpp"
 #include "services/train/rollout.hpp"
 #include "services/train/trainer.hpp"
 #include "tests/policy/policy_test_util.hpp"
@@ -73,7 +74,8 @@ TEST(Mappo, AlgorithmMappoTakesThePapersDefaults) {
 TEST(Mappo, OptionsAreValidatedAndOnlyMappoReadsItsOwn) {
   nlohmann::json d = toy_document();
   d["train"]["value_norm"] = true;
-  EXPECT_EQ(train_error(d), "train.value_norm = true: applies to train.algorithm \"mappo\" only (this section's is \"a2c\")");
+  EXPECT_EQ(train_error(d),
+            "train.value_norm = true: applies to train.algorithm \"mappo\" only (this section's is \"a2c\")");
   d = mappo_document();
   d["train"]["data_chunk_length"] = -1;
   EXPECT_EQ(train_error(d), "train.data_chunk_length = -1: expected an integer in [0, 1e5]");
@@ -215,9 +217,9 @@ void expect_replay_reproduces_rollout(int chunk_length) {
 }
 
 TEST(Mappo, ChunksReplayFromTheRolloutsLstmStates) {
-  expect_replay_reproduces_rollout(0);   // whole episodes from zero states
-  expect_replay_reproduces_rollout(5);   // 4 chunks of 5 steps
-  expect_replay_reproduces_rollout(6);   // 3 of 6 and a last one of 2
+  expect_replay_reproduces_rollout(0);  // whole episodes from zero states
+  expect_replay_reproduces_rollout(5);  // 4 chunks of 5 steps
+  expect_replay_reproduces_rollout(6);  // 3 of 6 and a last one of 2
   // Zero states at every chunk start would not reproduce it: the recorded states matter.
   nlohmann::json d = mappo_document();
   d["train"]["data_chunk_length"] = 5;

@@ -204,11 +204,17 @@ TEST(TwinEquivalenceTest, MappoCheckpointOverDdsEqualsIsacEval) {
   // A MAPPO run's checkpoint is the actor alone (its critic lies beside it, never sent to an
   // agent): the agents fly it as any other, with the episodes of `isac eval`.
   const std::string run_dir = testing::temp_path("mappo_run");
-  const std::string config = testing::write_config(
-      {{"train",
-        {{"algorithm", "mappo"}, {"batch_episodes", 5}, {"episodes_per_epoch", 5}, {"ppo_epochs", 2}, {"optimizer", nullptr},
-         {"learning_rate", nullptr}, {"value_coef", nullptr}, {"entropy_coef", nullptr}, {"grad_clip_norm", nullptr}}},
-       {"policy", {{"uav_index", true}, {"step_fraction", true}}}});
+  const std::string config = testing::write_config({{"train",
+                                                     {{"algorithm", "mappo"},
+                                                      {"batch_episodes", 5},
+                                                      {"episodes_per_epoch", 5},
+                                                      {"ppo_epochs", 2},
+                                                      {"optimizer", nullptr},
+                                                      {"learning_rate", nullptr},
+                                                      {"value_coef", nullptr},
+                                                      {"entropy_coef", nullptr},
+                                                      {"grad_clip_norm", nullptr}}},
+                                                    {"policy", {{"uav_index", true}, {"step_fraction", true}}}});
   Process train(ISAC_CLI_EXE, {"train", "--config", config, "--out", run_dir, "--epochs", "1", "--seed", "3"}, "train");
   ASSERT_EQ(train.wait(300s), 0) << train.err();
   ASSERT_TRUE(std::filesystem::exists(run_dir + "/checkpoint.pt.mappo-1")) << "the critic's state beside it";
