@@ -5,6 +5,8 @@
 #include <optional>
 #include <stdexcept>
 
+#include "agents/scripted/structured.hpp"
+
 namespace isac::scripted {
 
 namespace {
@@ -161,6 +163,8 @@ const std::vector<RegistryEntry>& registry() {
       {"greedy", [](const Model& m) -> std::unique_ptr<ScriptedPolicy> { return std::make_unique<GreedyPolicy>(m); }},
       {"lawnmower",
        [](const Model& m) -> std::unique_ptr<ScriptedPolicy> { return std::make_unique<LawnmowerPolicy>(m); }},
+      {"lanes", [](const Model& m) { return make_lanes_policy(m); }},
+      {"cluster_hunter", [](const Model& m) { return make_cluster_hunter_policy(m); }},
   };
   return entries;
 }

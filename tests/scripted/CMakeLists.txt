@@ -1,4 +1,4 @@
-add_executable(scripted_tests scripted_test.cpp)
+add_executable(scripted_tests scripted_test.cpp structured_test.cpp)
 target_compile_definitions(scripted_tests PRIVATE ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}")
 target_link_libraries(scripted_tests PRIVATE isac_scripted GTest::gtest_main)
 isac_project_target(scripted_tests)

@@ -29,17 +29,20 @@ TEST(Scripted, UnknownNameIsRejected) {
   try {
     make_scripted_policy("smart", m);
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("\"smart\" (expected random, greedy or lawnmower)"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("\"smart\" (expected random, greedy, lawnmower, lanes or cluster_hunter)"),
+              std::string::npos)
         << e.what();
   }
 }
 
 TEST(Scripted, RegistryNamesEveryPolicyOnce) {
   const auto m = paper_model();
-  EXPECT_EQ(scripted_policy_names(), (std::vector<std::string>{"random", "greedy", "lawnmower"}));
+  const sim::Model corridors = sim::make_model(sim::load_config(std::string(ISAC_CONFIG_DIR) + "/corridors.json"));
+  EXPECT_EQ(scripted_policy_names(),
+            (std::vector<std::string>{"random", "greedy", "lawnmower", "lanes", "cluster_hunter"}));
   for (const auto& name : scripted_policy_names()) {
     EXPECT_TRUE(is_scripted_policy(name)) << name;
-    EXPECT_NE(make_scripted_policy(name, m), nullptr) << name;
+    EXPECT_NE(make_scripted_policy(name, name == "lanes" ? corridors : m), nullptr) << name;
   }
   EXPECT_FALSE(is_scripted_policy("smart"));
   EXPECT_FALSE(is_scripted_policy(""));
@@ -47,14 +50,17 @@ TEST(Scripted, RegistryNamesEveryPolicyOnce) {
 }
 
 TEST(Scripted, RegistryFormatsTheListForMessagesAndUsage) {
-  EXPECT_EQ(scripted_policy_list(), "random, greedy or lawnmower");
-  EXPECT_EQ(scripted_policy_list("a checkpoint file"), "random, greedy, lawnmower or a checkpoint file");
-  EXPECT_EQ(scripted_policy_choices(), "random|greedy|lawnmower");
+  EXPECT_EQ(scripted_policy_list(), "random, greedy, lawnmower, lanes or cluster_hunter");
+  EXPECT_EQ(scripted_policy_list("a checkpoint file"),
+            "random, greedy, lawnmower, lanes, cluster_hunter or a checkpoint file");
+  EXPECT_EQ(scripted_policy_choices(), "random|greedy|lawnmower|lanes|cluster_hunter");
 }
 
 TEST(Scripted, RunsAreDeterministic) {
-  const auto m = paper_model();
+  const auto paper = paper_model();
+  const sim::Model corridors = sim::make_model(sim::load_config(std::string(ISAC_CONFIG_DIR) + "/corridors.json"));
   for (const auto& name : scripted_policy_names()) {
+    const sim::Model& m = name == "lanes" ? corridors : paper;
     const auto a = run_scripted_episodes(m, name, 3, 17), b = run_scripted_episodes(m, name, 3, 17);
     for (int e = 0; e < 3; ++e) {
       EXPECT_EQ(a[e].discounted_reward, b[e].discounted_reward) << name;
