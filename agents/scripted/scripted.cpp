@@ -150,21 +150,25 @@ class LawnmowerPolicy : public ScriptedPolicy {
   bool started_ = false;
 };
 
-// One registered scripted policy: its name and its factory.
+// One registered scripted policy: its name, its factory, and whether it is a baseline (flies
+// any scenario; the reference levels of the figures and comparison tables).
 struct RegistryEntry {
   const char* name;
   std::unique_ptr<ScriptedPolicy> (*make)(const Model& model);
+  bool baseline;
 };
 
 // Every scripted policy, in listing order: the single place a name is spelled.
 const std::vector<RegistryEntry>& registry() {
   static const std::vector<RegistryEntry> entries{
-      {"random", [](const Model& m) -> std::unique_ptr<ScriptedPolicy> { return std::make_unique<RandomPolicy>(m); }},
-      {"greedy", [](const Model& m) -> std::unique_ptr<ScriptedPolicy> { return std::make_unique<GreedyPolicy>(m); }},
+      {"random", [](const Model& m) -> std::unique_ptr<ScriptedPolicy> { return std::make_unique<RandomPolicy>(m); },
+       true},
+      {"greedy", [](const Model& m) -> std::unique_ptr<ScriptedPolicy> { return std::make_unique<GreedyPolicy>(m); },
+       true},
       {"lawnmower",
-       [](const Model& m) -> std::unique_ptr<ScriptedPolicy> { return std::make_unique<LawnmowerPolicy>(m); }},
-      {"lanes", [](const Model& m) { return make_lanes_policy(m); }},
-      {"cluster_hunter", [](const Model& m) { return make_cluster_hunter_policy(m); }},
+       [](const Model& m) -> std::unique_ptr<ScriptedPolicy> { return std::make_unique<LawnmowerPolicy>(m); }, true},
+      {"lanes", [](const Model& m) { return make_lanes_policy(m); }, false},
+      {"cluster_hunter", [](const Model& m) { return make_cluster_hunter_policy(m); }, false},
   };
   return entries;
 }
@@ -175,6 +179,16 @@ const std::vector<std::string>& scripted_policy_names() {
   static const std::vector<std::string> names = [] {
     std::vector<std::string> out;
     for (const auto& entry : registry()) out.push_back(entry.name);
+    return out;
+  }();
+  return names;
+}
+
+const std::vector<std::string>& scripted_baseline_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> out;
+    for (const auto& entry : registry())
+      if (entry.baseline) out.push_back(entry.name);
     return out;
   }();
   return names;

@@ -2,7 +2,8 @@
 // UAV from its own observation only (as a decentralised agent must), with its own seeded
 // generator: "random" (uniform move and power), "greedy" (toward the strongest sensed
 // target not yet visited, else a straight-line exploration that turns at the border) and
-// "lawnmower" (a boustrophedon sweep of its own vertical strip of the area).
+// "lawnmower" (a boustrophedon sweep of its own vertical strip of the area); and, for the
+// structured scenarios, "lanes" (corridors) and "cluster_hunter" (clusters), in structured.hpp.
 #pragma once
 
 #include <array>
@@ -38,14 +39,20 @@ class ScriptedPolicy {
 // line and message uses.
 const std::vector<std::string>& scripted_policy_names();
 
+// The baselines among them, in listing order: "random", "greedy", "lawnmower", which fly any
+// scenario unchanged and are the reference levels of `isac figures` and its comparison tables.
+// The others are made for one kind of scenario (agents/scripted/structured.hpp).
+const std::vector<std::string>& scripted_baseline_names();
+
 // True when `name` is a scripted policy (one of scripted_policy_names()).
 bool is_scripted_policy(const std::string& name);
 
-// The names for a message, "random, greedy or lawnmower"; with `alternative` (e.g. "a
-// checkpoint file") it comes last: "random, greedy, lawnmower or a checkpoint file".
+// The names for a message, "random, greedy, lawnmower, lanes or cluster_hunter"; with
+// `alternative` (e.g. "a checkpoint file") it comes last: "random, ..., cluster_hunter or a
+// checkpoint file".
 std::string scripted_policy_list(const std::string& alternative = "");
 
-// The names for a usage line, joined by '|': "random|greedy|lawnmower".
+// The names for a usage line, joined by '|': "random|greedy|lawnmower|lanes|cluster_hunter".
 std::string scripted_policy_choices();
 
 // Builds one of scripted_policy_names(); throws std::invalid_argument naming the allowed ones otherwise.

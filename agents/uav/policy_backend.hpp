@@ -48,7 +48,7 @@ class PolicyBackend {
 
 // Which backend to build.
 struct BackendSpec {
-  // Scripted policy: "random", "greedy" or "lawnmower" (when no checkpoint is given).
+  // Scripted policy: a name of scripted::scripted_policy_names() (when no checkpoint is given).
   std::string policy;
   // Checkpoint of the learned policy; needs the policy library (see make_policy_backend).
   std::string checkpoint;

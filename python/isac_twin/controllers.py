@@ -17,12 +17,12 @@ from . import _core
 
 
 def scripted_policy_names():
-    """The scripted baselines' names: random, greedy, lawnmower."""
+    """The scripted swarms' names (the C++ registry): random, greedy, lawnmower, lanes, cluster_hunter."""
     return list(_core.scripted_policy_names())
 
 
 class Scripted:
-    """A scripted baseline ("random", "greedy" or "lawnmower") for every UAV of a VectorEnv."""
+    """A scripted swarm (one of scripted_policy_names()) for every UAV of a VectorEnv."""
 
     def __init__(self, name):
         if name not in _core.scripted_policy_names():
@@ -52,7 +52,7 @@ class Scripted:
 
 
 def scripted(name):
-    """The scripted baseline `name` ("random", "greedy" or "lawnmower") as a controller."""
+    """The scripted swarm `name` (one of scripted_policy_names()) as a controller."""
     return Scripted(name)
 
 

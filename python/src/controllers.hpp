@@ -31,7 +31,7 @@ class EpisodeTracker {
   std::vector<uint8_t> started_;
 };
 
-// A scripted swarm ("random", "greedy" or "lawnmower") for N environments of a model.
+// A scripted swarm (a name of scripted::scripted_policy_names()) for N environments of a model.
 class ScriptedSwarm {
  public:
   // The baseline `name` for every UAV of `num_envs` environments of `model`.

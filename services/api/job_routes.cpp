@@ -48,7 +48,8 @@ jobs::TrainingRequest parse_training_request(const nlohmann::json& body) {
 
 jobs::EvaluationRequest parse_evaluation_request(const nlohmann::json& body) {
   only_keys(body, {"policy", "episodes", "seed", "comm", "power"});
-  const std::string policies = "one of random, greedy, lawnmower, or a checkpoint path in models/ or the data folder";
+  const std::string policies =
+      "one of random, greedy, lawnmower, lanes, cluster_hunter, or a checkpoint path in models/ or the data folder";
   jobs::EvaluationRequest r;
   if (!body.contains("policy")) throw sim::ConfigError("policy: missing, expected " + policies);
   r.policy = text_field(body.at("policy"), "policy", policies);

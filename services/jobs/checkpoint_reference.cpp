@@ -35,8 +35,8 @@ bool below(const fs::path& path, const fs::path& root) {
 std::string resolve_checkpoint_reference(const std::string& reference, const std::vector<fs::path>& model_folders,
                                          const fs::path& data_dir) {
   const std::string expected =
-      ": expected one of random, greedy, lawnmower, a checkpoint id of GET /api/v1/checkpoints (jobs/<id>, "
-      "models/<file>, data/<file>) or a checkpoint file in the models or the data folder";
+      ": expected one of random, greedy, lawnmower, lanes, cluster_hunter, a checkpoint id of GET /api/v1/checkpoints "
+      "(jobs/<id>, models/<file>, data/<file>) or a checkpoint file in the models or the data folder";
   const std::string quoted = "policy = \"" + reference.substr(0, 200) + "\"";
   if (reference.find('\0') != std::string::npos) throw sim::ConfigError("policy = (a text with a NUL byte)" + expected);
   for (const fs::path& part : fs::path(reference)) {

@@ -91,7 +91,7 @@ struct TrainingView {
 
 // POST /api/v1/evaluations: the options of `isac eval`.
 struct EvaluationRequest {
-  // random, greedy, lawnmower, or a checkpoint path inside models/ or the store's folder.
+  // random, greedy, lawnmower, lanes, cluster_hunter, or a checkpoint path inside models/ or the store's folder.
   std::string policy;
   // Episodes in [1, kMaxEvaluationEpisodes], and the seed, in [0, kMaxJobSeed].
   uint64_t episodes = 5;

@@ -42,7 +42,7 @@ ComparisonRow evaluate_row(const std::string& policy, uint64_t first_seed, int e
 std::vector<ComparisonRow> scripted_rows(const sim::Model& model, uint64_t first_seed, int eval_seeds,
                                          int eval_episodes) {
   std::vector<ComparisonRow> rows;
-  for (const std::string& name : scripted::scripted_policy_names()) {
+  for (const std::string& name : scripted::scripted_baseline_names()) {
     rows.push_back(evaluate_row(name, first_seed, eval_seeds, [&](uint64_t seed) {
       return scripted::run_scripted_episodes(model, name, eval_episodes, seed);
     }));
@@ -53,7 +53,7 @@ std::vector<ComparisonRow> scripted_rows(const sim::Model& model, uint64_t first
 std::vector<ScriptedLevel> scripted_levels(const sim::Model& model, uint64_t first_seed, int eval_seeds,
                                            int eval_episodes) {
   std::vector<ScriptedLevel> levels;
-  for (const std::string& name : scripted::scripted_policy_names()) {
+  for (const std::string& name : scripted::scripted_baseline_names()) {
     std::vector<double> coverage, instant;
     for (int s = 0; s < eval_seeds; ++s) {
       const auto results =

@@ -45,21 +45,22 @@ using PlayEpisodes = std::function<std::vector<sim::EpisodeResult>(uint64_t seed
 
 // The row of `policy`: play(first_seed + s) for s < eval_seeds.
 ComparisonRow evaluate_row(const std::string& policy, uint64_t first_seed, int eval_seeds, const PlayEpisodes& play);
-// The rows of the scripted baselines (random, greedy, lawnmower), eval_episodes per seed.
+// The rows of the scripted baselines (scripted::scripted_baseline_names(): random, greedy,
+// lawnmower), eval_episodes per seed.
 std::vector<ComparisonRow> scripted_rows(const sim::Model& model, uint64_t first_seed, int eval_seeds,
                                          int eval_episodes);
 
 // A scripted baseline's coverage levels on one scenario: per evaluation seed the mean over its
 // episodes, then the mean over seeds (as in evaluate_row), of both coverage measures.
 struct ScriptedLevel {
-  // A name of scripted::scripted_policy_names().
+  // A name of scripted::scripted_baseline_names().
   std::string policy;
   // Episode coverage (share of targets sensed at least once) and instant coverage (share
   // sensed per step, averaged over the episode), both in [0, 1].
   double coverage = 0, instant_coverage = 0;
 };
 
-// The levels of every scripted baseline (registry order) over seeds first_seed ..
+// The levels of every scripted baseline (scripted::scripted_baseline_names(), registry order) over seeds first_seed ..
 // first_seed + eval_seeds - 1, eval_episodes each, played by scripted::run_scripted_episodes
 // (the code path of `isac eval --policy random|greedy|lawnmower --seed S`).
 std::vector<ScriptedLevel> scripted_levels(const sim::Model& model, uint64_t first_seed, int eval_seeds,

@@ -24,6 +24,21 @@ def test_scripted_evaluation_equals_isac_eval(name, episodes, seed):
     assert ours["policy"] == name and ours["episodes"] == episodes and len(ours["per_episode"]) == episodes
 
 
+@pytest.mark.parametrize("name,scenario", [("lanes", "corridors"), ("cluster_hunter", "clusters")])
+def test_structured_scripted_evaluation_equals_isac_eval(name, scenario):
+    config = PAPER.replace("paper.json", scenario + ".json")
+    ours = isac_twin.evaluate(isac_twin.scripted(name), config=config, episodes=3, seed=5)
+    assert ours == isac_eval(name, 3, 5, config=config)
+    assert ours["policy"] == name
+
+
+def test_lanes_refuses_a_scenario_without_corridors():
+    env = isac_twin.VectorEnv(config=PAPER, num_envs=1, seed=0)
+    obs, msgs = env.reset()
+    with pytest.raises(ValueError, match="targets.corridor_lanes_m"):
+        isac_twin.scripted("lanes").act(obs, msgs, env)
+
+
 def test_checkpoint_evaluation_equals_isac_eval():
     policy = isac_twin.Policy(PAPER_PT)
     # 18 episodes: a full wave of 16 environments and a partial one, as `isac eval` batches them.

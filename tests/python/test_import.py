@@ -43,4 +43,4 @@ def test_package_is_importable_with_its_public_names():
 
     for name in ("VectorEnv", "parallel_env", "scripted", "evaluate", "episode_world_seed", "client", "Policy"):
         assert hasattr(isac_twin, name), name
-    assert isac_twin.scripted_policy_names() == ["random", "greedy", "lawnmower"]
+    assert isac_twin.scripted_policy_names() == ["random", "greedy", "lawnmower", "lanes", "cluster_hunter"]

@@ -80,9 +80,9 @@ TEST(Comparison, ScriptedLevelsAreTheMeanOverSeedsOfEachSeedsEpisodeMean) {
   d["episode"]["max_steps"] = 10;
   const sim::Model model = sim::make_model(sim::parse_config(d));
   const std::vector<ScriptedLevel> levels = scripted_levels(model, 100001, 2, 3);
-  ASSERT_EQ(levels.size(), scripted::scripted_policy_names().size());
+  ASSERT_EQ(levels.size(), scripted::scripted_baseline_names().size());
   for (size_t k = 0; k < levels.size(); ++k) {
-    const std::string& name = scripted::scripted_policy_names()[k];
+    const std::string& name = scripted::scripted_baseline_names()[k];
     EXPECT_EQ(levels[k].policy, name);
     double coverage = 0, instant = 0;
     for (uint64_t seed : {100001u, 100002u}) {

@@ -44,6 +44,7 @@ TEST(Scripted, RegistryNamesEveryPolicyOnce) {
     EXPECT_TRUE(is_scripted_policy(name)) << name;
     EXPECT_NE(make_scripted_policy(name, name == "lanes" ? corridors : m), nullptr) << name;
   }
+  EXPECT_EQ(scripted_baseline_names(), (std::vector<std::string>{"random", "greedy", "lawnmower"}));
   EXPECT_FALSE(is_scripted_policy("smart"));
   EXPECT_FALSE(is_scripted_policy(""));
   EXPECT_FALSE(is_scripted_policy("Greedy"));

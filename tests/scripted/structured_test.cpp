@@ -79,12 +79,14 @@ TEST(LanesSwarm, EachUavReachesItsStretchAndStaysOnIt) {
     LanesOptions options;
     options.patrol_fraction = patrol;
     for (uint64_t seed : {3u, 4u}) {
-      fly(m, seed, [&] { return make_lanes_policy(m, options); }, [&](int t, const sim::BatchState& s) {
-        if (t < 72) return;
-        for (int u = 0; u < m.num_uavs; ++u)
-          EXPECT_LE(distance_to(lane_segment(m, u), s.uav_xyz[3 * u], s.uav_xyz[3 * u + 1]), 21.0)
-              << "uav " << u << " step " << t << " patrol " << patrol;
-      });
+      fly(
+          m, seed, [&] { return make_lanes_policy(m, options); },
+          [&](int t, const sim::BatchState& s) {
+            if (t < 72) return;
+            for (int u = 0; u < m.num_uavs; ++u)
+              EXPECT_LE(distance_to(lane_segment(m, u), s.uav_xyz[3 * u], s.uav_xyz[3 * u + 1]), 21.0)
+                  << "uav " << u << " step " << t << " patrol " << patrol;
+          });
     }
   }
 }
@@ -92,11 +94,13 @@ TEST(LanesSwarm, EachUavReachesItsStretchAndStaysOnIt) {
 TEST(LanesSwarm, HoldsAQuarterAlongItsStretchByDefault) {
   // UAV 2's stretch is lane 2 whole, (1000, 750) -> (0, 850): the default holds at (750, 775).
   const auto m = scenario("corridors");
-  fly(m, 5, [&] { return make_lanes_policy(m); }, [&](int t, const sim::BatchState& s) {
-    if (t >= 80) {
-      EXPECT_LE(std::hypot(s.uav_xyz[6] - 750, s.uav_xyz[7] - 775), 21.0) << t;
-    }
-  });
+  fly(
+      m, 5, [&] { return make_lanes_policy(m); },
+      [&](int t, const sim::BatchState& s) {
+        if (t >= 80) {
+          EXPECT_LE(std::hypot(s.uav_xyz[6] - 750, s.uav_xyz[7] - 775), 21.0) << t;
+        }
+      });
 }
 
 TEST(LanesSwarm, PatrollingUavTravelsItsWholeSpan) {
@@ -109,10 +113,12 @@ TEST(LanesSwarm, PatrollingUavTravelsItsWholeSpan) {
   LanesOptions options;
   options.patrol_fraction = 1.0;
   double lo = 1e9, hi = -1e9;
-  fly(m, 6, [&] { return make_lanes_policy(m, options); }, [&](int, const sim::BatchState& s) {
-    lo = std::min(lo, s.uav_xyz[6]);
-    hi = std::max(hi, s.uav_xyz[6]);
-  });
+  fly(
+      m, 6, [&] { return make_lanes_policy(m, options); },
+      [&](int, const sim::BatchState& s) {
+        lo = std::min(lo, s.uav_xyz[6]);
+        hi = std::max(hi, s.uav_xyz[6]);
+      });
   EXPECT_GT(hi - lo, 900);
 }
 
@@ -154,9 +160,9 @@ int steps_at_the_big_cluster(const std::string& policy) {
   c.targets.cluster_centers_m = {100, 300, 100, 300, 100, 300, 100, 800};
   const auto m = sim::make_model(c);
   int steps = 0;
-  fly(m, 7, [&] { return make_scripted_policy(policy, m); }, [&](int, const sim::BatchState& s) {
-    steps += std::hypot(s.uav_xyz[0] - 100, s.uav_xyz[1] - 300) <= 80;
-  });
+  fly(
+      m, 7, [&] { return make_scripted_policy(policy, m); },
+      [&](int, const sim::BatchState& s) { steps += std::hypot(s.uav_xyz[0] - 100, s.uav_xyz[1] - 300) <= 80; });
   return steps;
 }
 

@@ -144,7 +144,7 @@ TEST(Figures, WritesTheFiguresTheTableAndTheSummary) {
     const sim::Model model = model_of(paper, 5, q);
     // Built piecewise: GCC 12 warns (-Wrestrict) on "literal" + std::to_string(..).
     const std::string q_text = std::to_string(q), scenario = std::string("M5_q") + q_text;
-    for (const std::string& policy : scripted::scripted_policy_names()) {
+    for (const std::string& policy : scripted::scripted_baseline_names()) {
       const auto [coverage, instant] = direct_level(model, policy, kFiguresFirstEvalSeed, 2, 1);
       const auto& level = summary["reference_levels"]["scenarios"][scenario][policy];
       EXPECT_NEAR(level["coverage"].get<double>(), coverage, 1e-12) << scenario << " " << policy;
@@ -220,7 +220,7 @@ TEST(Figures, TheMovingTargetScenarioHasItsFiguresAndTheBaselinesOfItsOwnTargets
   moving_doc["targets"] = moving_targets;
   const sim::Model moving_model = model_of(moving_doc, 5, 100);
   const auto& levels = summary["reference_levels"]["scenarios"];
-  for (const std::string& policy : scripted::scripted_policy_names()) {
+  for (const std::string& policy : scripted::scripted_baseline_names()) {
     const auto [coverage, instant] = direct_level(moving_model, policy, kFiguresFirstEvalSeed, 2, 2);
     const auto& level = levels["moving_M5_q100"][policy];
     EXPECT_NEAR(level["coverage"].get<double>(), coverage, 1e-12) << policy;
@@ -415,7 +415,7 @@ void expect_targets_scenario(const fs::path& dir, const nlohmann::json& summary,
   doc["targets"] = targets_of(name);
   const sim::Model model = model_of(doc, 5, 100);
   const auto& levels = summary["reference_levels"]["scenarios"][scenario];
-  for (const std::string& policy : scripted::scripted_policy_names()) {
+  for (const std::string& policy : scripted::scripted_baseline_names()) {
     const auto [coverage, instant] = direct_level(model, policy, kFiguresFirstEvalSeed, seeds, episodes);
     EXPECT_NEAR(levels[policy]["coverage"].get<double>(), coverage, 1e-12) << name << " " << policy;
     EXPECT_NEAR(levels[policy]["instant_coverage"].get<double>(), instant, 1e-12) << name << " " << policy;
