@@ -40,19 +40,11 @@ class GreedyPolicy : public ScriptedPolicy {
   Decision act(const float* o) override {
     const double w = model_.config.area.width_m, h = model_.config.area.height_m;
     const double x = o[sim::kObsOwnX] * w, y = o[sim::kObsOwnY] * h;
-    const double radius = model_.config.baselines.greedy_visit_radius_m;
     Decision d;
     d.power = model_.num_powers - 1;
-    for (int e = 0; e < model_.q_max; ++e) {
-      const float* entry = o + sim::obs_entry_offset(e);
-      if (entry[sim::kEntryValid] == 0.0f) break;
-      const double tx = entry[sim::kEntryTargetX] * w, ty = entry[sim::kEntryTargetY] * h;
-      if (is_visited(tx, ty)) continue;
-      if (std::hypot(tx - x, ty - y) <= radius) {
-        visited_.push_back({tx, ty});
-        continue;
-      }
-      d.move = move_toward(model_, tx - x, ty - y);
+    if (const auto target =
+            strongest_unvisited_target(model_, o, x, y, model_.config.baselines.greedy_visit_radius_m, visited_)) {
+      d.move = move_toward(model_, (*target)[0] - x, (*target)[1] - y);
       return d;
     }
     // Explore: keep the heading until the next move would leave the area.
@@ -67,11 +59,6 @@ class GreedyPolicy : public ScriptedPolicy {
   }
 
  private:
-  bool is_visited(double tx, double ty) const {
-    for (const auto& v : visited_)
-      if (std::hypot(v[0] - tx, v[1] - ty) <= 1.0) return true;
-    return false;
-  }
   const Model& model_;
   sim::Rng rng_;
   std::vector<std::array<double, 2>> visited_;

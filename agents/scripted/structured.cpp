@@ -96,22 +96,16 @@ class ClusterHunterPolicy : public ScriptedPolicy {
     visited_.clear();
   }
   Decision act(const float* o) override {
-    const double w = model_.config.area.width_m, h = model_.config.area.height_m;
-    const double x = o[sim::kObsOwnX] * w, y = o[sim::kObsOwnY] * h;
+    const double x = o[sim::kObsOwnX] * model_.config.area.width_m, y = o[sim::kObsOwnY] * model_.config.area.height_m;
     Decision d;
     d.power = model_.num_powers - 1;
     // Hunt: the strongest sensed target in the widened strip not yet flown over.
-    for (int e = 0; e < model_.q_max; ++e) {
-      const float* entry = o + sim::obs_entry_offset(e);
-      if (entry[sim::kEntryValid] == 0.0f) break;
-      const double tx = entry[sim::kEntryTargetX] * w, ty = entry[sim::kEntryTargetY] * h;
-      if (tx < strip_lo_m_ - options_.strip_margin_m || tx > strip_hi_m_ + options_.strip_margin_m) continue;
-      if (is_visited(tx, ty)) continue;
-      if (std::hypot(tx - x, ty - y) <= options_.visit_radius_m) {
-        visited_.push_back({tx, ty});
-        continue;
-      }
-      d.move = move_toward(model_, tx - x, ty - y);
+    const auto target =
+        strongest_unvisited_target(model_, o, x, y, options_.visit_radius_m, visited_, [&](double tx, double) {
+          return tx >= strip_lo_m_ - options_.strip_margin_m && tx <= strip_hi_m_ + options_.strip_margin_m;
+        });
+    if (target) {
+      d.move = move_toward(model_, (*target)[0] - x, (*target)[1] - y);
       return d;
     }
     // Search: the sweep of the strip, back and forth.
@@ -127,11 +121,6 @@ class ClusterHunterPolicy : public ScriptedPolicy {
   }
 
  private:
-  // Whether (tx, ty) is within 1 m of a target flown over.
-  bool is_visited(double tx, double ty) const {
-    return std::any_of(visited_.begin(), visited_.end(),
-                       [&](const auto& v) { return std::hypot(v[0] - tx, v[1] - ty) <= 1.0; });
-  }
   const Model& model_;
   ClusterHunterOptions options_;
   // The UAV's own vertical strip (m), its sweep, the waypoint flown to and the sweep direction.
@@ -143,6 +132,28 @@ class ClusterHunterPolicy : public ScriptedPolicy {
 };
 
 }  // namespace
+
+std::optional<std::array<double, 2>> strongest_unvisited_target(const Model& model, const float* o, double x_m,
+                                                                double y_m, double visit_radius_m,
+                                                                std::vector<std::array<double, 2>>& visited,
+                                                                const std::function<bool(double, double)>& wanted) {
+  const double w = model.config.area.width_m, h = model.config.area.height_m;
+  for (int e = 0; e < model.q_max; ++e) {
+    const float* entry = o + sim::obs_entry_offset(e);
+    if (entry[sim::kEntryValid] == 0.0f) break;
+    const double tx = entry[sim::kEntryTargetX] * w, ty = entry[sim::kEntryTargetY] * h;
+    if (wanted && !wanted(tx, ty)) continue;
+    const bool known = std::any_of(visited.begin(), visited.end(),
+                                   [&](const auto& v) { return std::hypot(v[0] - tx, v[1] - ty) <= 1.0; });
+    if (known) continue;
+    if (std::hypot(tx - x_m, ty - y_m) <= visit_radius_m) {
+      visited.push_back({tx, ty});
+      continue;
+    }
+    return std::array<double, 2>{tx, ty};
+  }
+  return std::nullopt;
+}
 
 LaneSegment lane_segment(const Model& model, int uav_id) {
   const auto& lanes = model.config.targets.corridor_lanes_m;

@@ -6,12 +6,25 @@
 // cluster it finds holds it. Both decide from the UAV's own observation only; no Torch.
 #pragma once
 
+#include <array>
+#include <functional>
 #include <memory>
+#include <optional>
+#include <vector>
 
 #include "agents/scripted/scripted.hpp"
 #include "services/sim/world.hpp"
 
 namespace isac::scripted {
+
+// The strongest target that observation `o` lists (its [x, y], m) that is not within 1 m of one
+// in `visited` and that `wanted(x, y)` accepts (all, without it); a target on the way that lies
+// within `visit_radius_m` of the UAV at (x_m, y_m) is added to `visited` and passed over. None
+// when no such target is left. The greedy baseline and cluster_hunter hunt with it.
+std::optional<std::array<double, 2>> strongest_unvisited_target(const sim::Model& model, const float* o, double x_m,
+                                                                double y_m, double visit_radius_m,
+                                                                std::vector<std::array<double, 2>>& visited,
+                                                                const std::function<bool(double, double)>& wanted = {});
 
 // A stretch of a corridor lane (m): from (x0_m, y0_m) to (x1_m, y1_m), in the lane's direction.
 struct LaneSegment {

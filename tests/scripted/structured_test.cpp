@@ -50,6 +50,14 @@ void fly(const sim::Model& m, uint64_t seed, Make make, Check check) {
   }
 }
 
+// The mean instantaneous coverage of 40 episodes of `policy` on `m`, seed 11.
+double mean_instant_coverage(const sim::Model& m, const std::string& policy) {
+  double mean = 0;
+  const auto episodes = run_scripted_episodes(m, policy, 40, 11);
+  for (const auto& e : episodes) mean += e.instant_coverage_mean / episodes.size();
+  return mean;
+}
+
 TEST(LanesSwarm, SplitsEachLaneAmongItsUavsRoundRobin) {
   // Three lanes, five UAVs: lane 0 has UAVs 0 and 3 (halves), lane 1 has 1 and 4, lane 2 has 2.
   const auto m = scenario("corridors");
@@ -140,13 +148,7 @@ TEST(LanesSwarm, WatchesMoreCorridorTrafficThanTheLawnmower) {
   // Instantaneous coverage on config/corridors.json (measured over 500 episodes: 0.30 vs 0.25);
   // 40 episodes are enough to tell them apart.
   const auto m = scenario("corridors");
-  double lanes = 0, sweep = 0;
-  const auto a = run_scripted_episodes(m, "lanes", 40, 11), b = run_scripted_episodes(m, "lawnmower", 40, 11);
-  for (size_t e = 0; e < a.size(); ++e) {
-    lanes += a[e].instant_coverage_mean / a.size();
-    sweep += b[e].instant_coverage_mean / a.size();
-  }
-  EXPECT_GT(lanes, sweep + 0.02);
+  EXPECT_GT(mean_instant_coverage(m, "lanes"), mean_instant_coverage(m, "lawnmower") + 0.02);
 }
 
 // Steps that UAV 0 of `policy` spends within 80 m of (100, 300) on a scenario with a 20 m
@@ -177,13 +179,7 @@ TEST(ClusterHunter, WatchesMoreClusteredTargetsThanTheLawnmower) {
   // Instantaneous coverage on config/clusters.json (500 episodes: 0.23 vs 0.19); 40 episodes
   // are enough to tell them apart.
   const auto m = scenario("clusters");
-  double hunt = 0, sweep = 0;
-  const auto a = run_scripted_episodes(m, "cluster_hunter", 40, 11), b = run_scripted_episodes(m, "lawnmower", 40, 11);
-  for (size_t e = 0; e < a.size(); ++e) {
-    hunt += a[e].instant_coverage_mean / a.size();
-    sweep += b[e].instant_coverage_mean / a.size();
-  }
-  EXPECT_GT(hunt, sweep + 0.02);
+  EXPECT_GT(mean_instant_coverage(m, "cluster_hunter"), mean_instant_coverage(m, "lawnmower") + 0.02);
 }
 
 TEST(ClusterHunter, RefusesANonPositiveLaneSpacing) {
