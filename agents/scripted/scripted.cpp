@@ -5,6 +5,8 @@
 #include <optional>
 #include <stdexcept>
 
+#include "agents/scripted/structured.hpp"
+
 namespace isac::scripted {
 
 namespace {
@@ -38,19 +40,11 @@ class GreedyPolicy : public ScriptedPolicy {
   Decision act(const float* o) override {
     const double w = model_.config.area.width_m, h = model_.config.area.height_m;
     const double x = o[sim::kObsOwnX] * w, y = o[sim::kObsOwnY] * h;
-    const double radius = model_.config.baselines.greedy_visit_radius_m;
     Decision d;
     d.power = model_.num_powers - 1;
-    for (int e = 0; e < model_.q_max; ++e) {
-      const float* entry = o + sim::obs_entry_offset(e);
-      if (entry[sim::kEntryValid] == 0.0f) break;
-      const double tx = entry[sim::kEntryTargetX] * w, ty = entry[sim::kEntryTargetY] * h;
-      if (is_visited(tx, ty)) continue;
-      if (std::hypot(tx - x, ty - y) <= radius) {
-        visited_.push_back({tx, ty});
-        continue;
-      }
-      d.move = move_toward(model_, tx - x, ty - y);
+    if (const auto target =
+            strongest_unvisited_target(model_, o, x, y, model_.config.baselines.greedy_visit_radius_m, visited_)) {
+      d.move = move_toward(model_, (*target)[0] - x, (*target)[1] - y);
       return d;
     }
     // Explore: keep the heading until the next move would leave the area.
@@ -65,11 +59,6 @@ class GreedyPolicy : public ScriptedPolicy {
   }
 
  private:
-  bool is_visited(double tx, double ty) const {
-    for (const auto& v : visited_)
-      if (std::hypot(v[0] - tx, v[1] - ty) <= 1.0) return true;
-    return false;
-  }
   const Model& model_;
   sim::Rng rng_;
   std::vector<std::array<double, 2>> visited_;
@@ -148,19 +137,25 @@ class LawnmowerPolicy : public ScriptedPolicy {
   bool started_ = false;
 };
 
-// One registered scripted policy: its name and its factory.
+// One registered scripted policy: its name, its factory, and whether it is a baseline (flies
+// any scenario; the reference levels of the figures and comparison tables).
 struct RegistryEntry {
   const char* name;
   std::unique_ptr<ScriptedPolicy> (*make)(const Model& model);
+  bool baseline;
 };
 
 // Every scripted policy, in listing order: the single place a name is spelled.
 const std::vector<RegistryEntry>& registry() {
   static const std::vector<RegistryEntry> entries{
-      {"random", [](const Model& m) -> std::unique_ptr<ScriptedPolicy> { return std::make_unique<RandomPolicy>(m); }},
-      {"greedy", [](const Model& m) -> std::unique_ptr<ScriptedPolicy> { return std::make_unique<GreedyPolicy>(m); }},
+      {"random", [](const Model& m) -> std::unique_ptr<ScriptedPolicy> { return std::make_unique<RandomPolicy>(m); },
+       true},
+      {"greedy", [](const Model& m) -> std::unique_ptr<ScriptedPolicy> { return std::make_unique<GreedyPolicy>(m); },
+       true},
       {"lawnmower",
-       [](const Model& m) -> std::unique_ptr<ScriptedPolicy> { return std::make_unique<LawnmowerPolicy>(m); }},
+       [](const Model& m) -> std::unique_ptr<ScriptedPolicy> { return std::make_unique<LawnmowerPolicy>(m); }, true},
+      {"lanes", [](const Model& m) { return make_lanes_policy(m); }, false},
+      {"cluster_hunter", [](const Model& m) { return make_cluster_hunter_policy(m); }, false},
   };
   return entries;
 }
@@ -171,6 +166,16 @@ const std::vector<std::string>& scripted_policy_names() {
   static const std::vector<std::string> names = [] {
     std::vector<std::string> out;
     for (const auto& entry : registry()) out.push_back(entry.name);
+    return out;
+  }();
+  return names;
+}
+
+const std::vector<std::string>& scripted_baseline_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> out;
+    for (const auto& entry : registry())
+      if (entry.baseline) out.push_back(entry.name);
     return out;
   }();
   return names;
