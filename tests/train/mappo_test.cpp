@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -317,6 +318,30 @@ TEST(Mappo, ResumedRunEqualsUninterruptedAndTheCheckpointIsAPolicy) {
     EXPECT_NE(std::string(e.what()).find(Mappo::state_path(path, 2)), std::string::npos) << e.what();
   }
   fs::remove_all(dir);
+}
+
+TEST(Mappo, TheShippedModelIsTheRecipesRunWithoutATeacherAndCoversMoreThanA2c) {
+  // models/mappo.pt: `isac train --config config/mappo.json --seed 1` (run as 150 epochs, then
+  // resumed to 300). On 40 episodes never used in training it covers more than the A2C model
+  // (0.961 vs 0.902 over 500 in docs/results.md).
+  const std::string models = std::string(ISAC_DOCS_DIR) + "/../models";
+  nlohmann::json recipe;
+  std::ifstream(std::string(ISAC_CONFIG_DIR) + "/mappo.json") >> recipe;
+  const policy::Policy mappo = policy::Policy::load(models + "/mappo.pt");
+  EXPECT_EQ(mappo.trained_config()["train"], recipe["train"]);
+  EXPECT_EQ(mappo.trained_config()["policy"], recipe["policy"]);
+  EXPECT_EQ(parse_train_config(sim::parse_config(recipe)).imitation, Imitation::kNone);
+  const policy::Policy a2c = policy::Policy::load(models + "/paper.pt");
+  const sim::Model model = sim::make_model(sim::load_config(std::string(ISAC_CONFIG_DIR) + "/paper_tuned.json"));
+  const auto coverage = [&](const policy::Policy& p) {
+    double sum = 0;
+    const auto results =
+        policy::run_policy_episodes(model, p, policy::CommMode::kChannel, policy::PowerMode::kLearned, 40, 2001);
+    for (const auto& r : results) sum += r.coverage / results.size();
+    return sum;
+  };
+  const double a = coverage(mappo), b = coverage(a2c);
+  EXPECT_GT(a, b + 0.02) << "mappo " << a << ", a2c " << b;
 }
 
 }  // namespace

@@ -226,16 +226,18 @@ TEST(TwinEquivalenceTest, OneAgentServingEveryUavWithTheShippedCheckpointEqualsI
   // comm.max_received_messages = 2 (the network takes any slot count), and with
   // deterministic actions (--actions argmax on both sides).
   // And the imitation swarms, whose inputs include each UAV's step fraction and index (the
-  // moving one on moving targets).
+  // moving one on moving targets), and the MAPPO swarm (its critic stays out of the checkpoint).
   const std::string paper = std::string(ISAC_SOURCE_DIR) + "/models/paper.pt";
   const std::string imitation = std::string(ISAC_SOURCE_DIR) + "/models/paper_imitation.pt";
   const std::string moving = std::string(ISAC_SOURCE_DIR) + "/models/moving_imitation.pt";
+  const std::string mappo = std::string(ISAC_SOURCE_DIR) + "/models/mappo.pt";
   const std::vector<std::array<std::string, 3>> cases{
       {paper, testing::paper_config_path(), "sampled"},
       {paper, testing::write_config({{"comm", {{"max_received_messages", 2}}}}), "sampled"},
       {paper, testing::paper_config_path(), "argmax"},
       {imitation, testing::paper_config_path(), "sampled"},
-      {moving, std::string(ISAC_CONFIG_DIR) + "/moving.json", "sampled"}};
+      {moving, std::string(ISAC_CONFIG_DIR) + "/moving.json", "sampled"},
+      {mappo, std::string(ISAC_CONFIG_DIR) + "/mappo.json", "sampled"}};
   for (const auto& [checkpoint, config, actions] : cases) {
     Process eval(ISAC_CLI_EXE,
                  {"eval", "--policy", checkpoint, "--config", config, "--episodes", "2", "--seed", "13", "--actions",
