@@ -1,9 +1,11 @@
 // Helpers of the policy and trainer tests: the shipped scenario and a small toy variant
-// built through the JSON document (so Config::source describes it, as checkpoints need).
+// built through the JSON document (so Config::source describes it, as checkpoints need), and
+// a policy's mean coverage on evaluation episodes.
 #pragma once
 
 #include <string>
 
+#include "agents/policy/policy.hpp"
 #include "services/sim/config.hpp"
 
 namespace isac::policy::testing {
@@ -29,5 +31,14 @@ inline nlohmann::json toy_document() {
 
 // The toy scenario parsed.
 inline sim::Config toy_config() { return sim::parse_config(toy_document()); }
+
+// Mean episode coverage of `policy` on `episodes` episodes of `model` from run seed `seed`
+// (channel messages, learned power, sampled actions: what `isac eval` plays).
+inline double mean_coverage(const sim::Model& model, const Policy& policy, int episodes, uint64_t seed) {
+  double sum = 0;
+  const auto results = run_policy_episodes(model, policy, CommMode::kChannel, PowerMode::kLearned, episodes, seed);
+  for (const auto& r : results) sum += r.coverage / results.size();
+  return sum;
+}
 
 }  // namespace isac::policy::testing

@@ -333,13 +333,7 @@ TEST(Mappo, TheShippedModelIsTheRecipesRunWithoutATeacherAndCoversMoreThanA2c) {
   EXPECT_EQ(parse_train_config(sim::parse_config(recipe)).imitation, Imitation::kNone);
   const policy::Policy a2c = policy::Policy::load(models + "/paper.pt");
   const sim::Model model = sim::make_model(sim::load_config(std::string(ISAC_CONFIG_DIR) + "/paper_tuned.json"));
-  const auto coverage = [&](const policy::Policy& p) {
-    double sum = 0;
-    const auto results =
-        policy::run_policy_episodes(model, p, policy::CommMode::kChannel, policy::PowerMode::kLearned, 40, 2001);
-    for (const auto& r : results) sum += r.coverage / results.size();
-    return sum;
-  };
+  const auto coverage = [&](const policy::Policy& p) { return policy::testing::mean_coverage(model, p, 40, 2001); };
   const double a = coverage(mappo), b = coverage(a2c);
   EXPECT_GT(a, b + 0.02) << "mappo " << a << ", a2c " << b;
 }

@@ -184,13 +184,7 @@ TEST(TrainConfig, TheShippedImitationModelIsThatRecipesRunAndCoversMoreThanThePa
   EXPECT_EQ(imitation.trained_config()["policy"], recipe["policy"]);
   const policy::Policy paper = policy::Policy::load(models + "/paper.pt");
   const sim::Model model = sim::make_model(sim::load_config(std::string(ISAC_CONFIG_DIR) + "/paper_tuned.json"));
-  const auto coverage = [&](const policy::Policy& p) {
-    double sum = 0;
-    const auto results =
-        policy::run_policy_episodes(model, p, policy::CommMode::kChannel, policy::PowerMode::kLearned, 40, 2001);
-    for (const auto& r : results) sum += r.coverage / results.size();
-    return sum;
-  };
+  const auto coverage = [&](const policy::Policy& p) { return policy::testing::mean_coverage(model, p, 40, 2001); };
   const double a = coverage(imitation), b = coverage(paper);
   EXPECT_GT(a, b + 0.02) << "imitation " << a << ", paper " << b;
 }
