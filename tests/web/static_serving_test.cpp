@@ -203,8 +203,8 @@ TEST(ScenarioCatalog, DefaultFolderHasTheShippedScenarios) {
     names.push_back(s["name"]);
     EXPECT_TRUE(s["error"].is_null()) << s["error"];
   }
-  EXPECT_EQ(names, (std::vector<std::string>{"clusters", "corridors", "moving", "moving_imitation", "paper",
-                                             "paper_imitation", "paper_tuned"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"clusters", "corridors", "mappo", "mappo_structured", "moving",
+                                             "moving_imitation", "paper", "paper_imitation", "paper_tuned"}));
   // A folder that does not exist lists nothing.
   EXPECT_TRUE(isac::api::scenario_catalog("/nonexistent-isac-folder")["scenarios"].empty());
 }
