@@ -106,14 +106,21 @@ TEST(TwinDiskFullTest, TheTwinStepsAndServesOnAFullDiskAndWritesTheEpisodesOnceS
   auto pause = client.Post("/api/v1/control", R"({"command": "pause"})", "application/json");
   ASSERT_TRUE(pause);
   EXPECT_EQ(pause->status, 202);
+  // The mode first, then the metrics: once paused no episode ends, so the metrics read after
+  // it stay true (read before it, an episode could end in between). Then every finished
+  // episode must reach the store; one that never does fails the wait.
+  json after;
   ASSERT_TRUE(eventually(
       [&] {
+        if (get_json(client, "/api/v1/status")["mode"] != "paused") return false;
         m = get_json(client, "/api/v1/metrics");
-        return m.is_object() && m["store"]["status"] == "ok" && get_json(client, "/api/v1/status")["mode"] == "paused";
+        if (!m.is_object() || m["store"]["status"] != "ok") return false;
+        after = get_json(client, "/api/v1/episodes?limit=10000");
+        return after.is_object() && after["total"] == m["episodes"];
       },
       60s))
-      << m.dump().substr(0, 2000);
-  const json after = get_json(client, "/api/v1/episodes?limit=10000");
+      << m.dump().substr(0, 2000) << "\n"
+      << after.dump().substr(0, 500);
   EXPECT_EQ(after["total"].get<int64_t>(), m["episodes"].get<int64_t>()) << "every finished episode is stored";
   EXPECT_EQ(m["store"]["dropped_writes"], 0);
   for (const json& e : before) {
