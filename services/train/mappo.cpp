@@ -388,11 +388,4 @@ Mappo::Mappo(const TrainConfig& tc, const sim::Model& model, int steps, size_t r
     : impl_(std::make_unique<Impl>(tc, model, steps, rows, generator)) {}
 Mappo::~Mappo() = default;
 
-const ValueNormalizer& Mappo::value_normalizer() const { return impl_->value_norm; }
-
-torch::Tensor Mappo::critic_values(const torch::Tensor& global_states) {
-  torch::NoGradGuard no_grad;
-  return impl_->critic(global_states);
-}
-
 }  // namespace isac::train

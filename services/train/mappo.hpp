@@ -102,10 +102,6 @@ class Mappo {
   static void remove_other_states(const std::string& checkpoint_path, int epoch);
   // Reads the state of epoch `epoch`; throws std::runtime_error naming the file.
   void load(const std::string& checkpoint_path, int epoch);
-  // The value normaliser (tests).
-  const ValueNormalizer& value_normalizer() const;
-  // The critic's values of global states [N, size] (tests; no autograd).
-  torch::Tensor critic_values(const torch::Tensor& global_states);
 
  private:
   struct Impl;
