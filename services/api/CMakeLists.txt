@@ -12,5 +12,5 @@ add_library(isac_api STATIC server.cpp commands.cpp connection_gate.cpp request_
   http_util.cpp job_routes.cpp policy_routes.cpp stream_routes.cpp event_hub.cpp problem.cpp run_history.cpp
   scenario_catalog.cpp static_files.cpp "${CMAKE_CURRENT_BINARY_DIR}/openapi_document.cpp")
 target_link_libraries(isac_api PUBLIC nlohmann_json::nlohmann_json PkgConfig::HTTPLIB isac_job_control isac_cli isac_scenario isac_sim
-                                      Threads::Threads)
+                                      isac_process Threads::Threads)
 isac_project_target(isac_api)

@@ -18,6 +18,7 @@
 #include <mutex>
 #include <string>
 #include <thread>
+#include <unordered_map>
 #include <vector>
 
 #include "services/api/worker_pool.hpp"
@@ -60,28 +61,44 @@ class GatedServer : public httplib::Server {
 
  private:
   struct Connection;
+  using Clock = std::chrono::steady_clock;
   // Called by httplib's accept loop (through an inline task queue): hands `sock` to the gate.
   bool process_and_close_socket(socket_t sock) override;
-  // The gate thread: reads heads, dispatches, times out, evicts.
+  // The gate thread: waits on epoll for bytes of held connections, reads heads, dispatches,
+  // times out.
   void gate_loop();
-  // Takes the connections handed over since the last turn, under the caps.
-  void admit(std::vector<std::shared_ptr<Connection>>& waiting);
+  // Holds the connections accepted since the last turn (gate thread).
+  void admit();
+  // Holds `c` until its next head arrives, under the caps (the oldest held connection of its
+  // client, or of all, makes room), and arms its socket in the epoll set (`registered`: it is
+  // in the set already, disarmed). Called by the gate and by pool threads after a request.
+  void hold(const std::shared_ptr<Connection>& c, bool registered);
+  // Takes `it` out of held_ (mu_ held); the caller drops it outside the lock.
+  std::shared_ptr<Connection> release_locked(std::unordered_map<int, std::shared_ptr<Connection>>::iterator it);
+  // Closes the held connections whose deadline has passed (when the earliest one has).
+  void sweep(Clock::time_point now);
   // Reads what `c` sent; true when it is done with the gate (dispatched or closed).
   bool read_head(const std::shared_ptr<Connection>& c);
   // Gives `c` (a complete head) to the health pool or the main pool.
   void dispatch(const std::shared_ptr<Connection>& c);
-  // Serves one request of `c` on a pool thread, then gives it back to the gate or closes it.
+  // Serves one request of `c` on a pool thread, then holds it again or closes it.
   void serve(const std::shared_ptr<Connection>& c);
-  // Queues `c` for the gate thread and wakes it.
-  void hand_to_gate(const std::shared_ptr<Connection>& c);
 
   const GateOptions options_;
   std::unique_ptr<httplib::TaskQueue> pool_, health_pool_;
+  // Wakes the gate (new connections, closing); the epoll set of it and the held sockets.
   int wake_fd_ = -1;
+  int epoll_fd_ = -1;
   std::atomic<bool> closing_{false};
   mutable std::mutex mu_;
-  // Handed to the gate thread (guarded by mu_).
+  // Accepted and not yet held (guarded by mu_).
   std::vector<std::shared_ptr<Connection>> incoming_;
+  // Connections waiting for a request head, by socket, how many per client address, how many
+  // were ever held, and the earliest deadline among them (guarded by mu_).
+  std::unordered_map<int, std::shared_ptr<Connection>> held_;
+  std::unordered_map<std::string, int> per_client_;
+  uint64_t hold_count_ = 0;
+  Clock::time_point next_sweep_ = Clock::time_point::max();
   std::thread gate_;
 };
 

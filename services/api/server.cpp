@@ -450,6 +450,7 @@ ApiServer::ApiServer(TwinControl& twin, const RunHistory& history, const ApiOpti
                              ": cannot set the listen backlog to " + std::to_string(kListenBacklog));
   }
   thread_ = std::thread([this] {
+    pthread_setname_np(pthread_self(), "api-accept");
     lower_this_thread(options_.worker_priority);
     server_->listen_after_bind();
   });

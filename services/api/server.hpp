@@ -75,7 +75,7 @@ struct ApiOptions {
   // The priority the request threads (and the accepting one) run at: below the twin's loop, its
   // DDS threads and the agents, so a client reading hard takes only the CPU they leave. The
   // two /livez and /readyz threads and the gate thread keep the process's priority.
-  WorkerPriority worker_priority = {19, WorkerPolicy::kOther};
+  WorkerPriority worker_priority = {19, WorkerPolicy::kOther, {}};
   // Shortest time between two writes to one stream client (ms): a twin stepping faster sends
   // each client the newest state of each interval (at most 50 a second by default).
   int stream_min_interval_ms = 20;

@@ -1,5 +1,6 @@
 #include "services/api/worker_pool.hpp"
 
+#include <pthread.h>
 #include <sched.h>
 #include <unistd.h>
 
@@ -9,6 +10,8 @@
 
 #include <sys/resource.h>
 #include <sys/syscall.h>
+
+#include "services/process/cpu_set.hpp"
 
 namespace isac::api {
 
@@ -32,6 +35,7 @@ WorkerPolicy parse_worker_policy(const std::string& name) {
 }
 
 std::string lower_this_thread(const WorkerPriority& priority) {
+  if (std::string why = process::pin_this_thread(priority.cpus); !why.empty()) return why;
   if (priority.policy != WorkerPolicy::kOther) {
     sched_param param{};
     param.sched_priority = 0;
@@ -88,6 +92,7 @@ size_t WorkerPool::waiting() const {
 }
 
 void WorkerPool::serve(const WorkerPriority& priority) {
+  pthread_setname_np(pthread_self(), "api-worker");  // as top -H and /proc name it
   if (!lower_this_thread(priority).empty()) ++unlowered_;
   for (;;) {
     std::function<void()> job;

@@ -41,10 +41,12 @@ struct WorkerPriority {
   // Nice value each thread sets for itself, 0..19 (0 = the process's own priority).
   int nice = 0;
   WorkerPolicy policy = WorkerPolicy::kOther;
+  // CPUs the threads are pinned to (empty: wherever the process runs; --api-cpus).
+  std::vector<int> cpus;
 };
 
-// Lowers the calling thread's priority to `priority`; "" when done, else why not (the
-// thread then keeps running at its old priority).
+// Lowers the calling thread's priority to `priority` and pins it to its CPUs; "" when done, else
+// why not (the thread then keeps running at its old priority, or where it was).
 std::string lower_this_thread(const WorkerPriority& priority);
 
 class WorkerPool : public httplib::TaskQueue {

@@ -1,6 +1,7 @@
 #include "services/jobs/child_process.hpp"
 
 #include <fcntl.h>
+#include <sched.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -38,6 +39,10 @@ pid_t start_child(const ChildSpec& spec) {
   errno = 0;
   const int current_nice = ::getpriority(PRIO_PROCESS, 0);
   const int target_nice = std::min(19, (errno == 0 ? current_nice : 0) + std::max(0, spec.nice_increment));
+  cpu_set_t cpus;
+  CPU_ZERO(&cpus);
+  for (int id : spec.cpus)
+    if (id >= 0 && id < CPU_SETSIZE) CPU_SET(id, &cpus);
   const pid_t parent = ::getpid();
   const std::string exec_failed = "isac-twin: cannot execute " + spec.program + ": ";
   const pid_t pid = ::fork();
@@ -47,6 +52,7 @@ pid_t start_child(const ChildSpec& spec) {
     ::prctl(PR_SET_PDEATHSIG, SIGTERM);
     if (::getppid() != parent) ::_exit(143);  // the parent died before prctl took effect
     ::setpriority(PRIO_PROCESS, 0, target_nice);
+    if (!spec.cpus.empty()) ::sched_setaffinity(0, sizeof cpus, &cpus);  // refused: where the twin runs
     const int flags = O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC;
     const int out = ::open(spec.stdout_path.c_str(), flags, 0644);
     const int err = spec.stderr_path == spec.stdout_path ? out : ::open(spec.stderr_path.c_str(), flags, 0644);

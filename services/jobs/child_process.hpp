@@ -24,6 +24,8 @@ struct ChildSpec {
   std::string stdout_path, stderr_path;
   // Raises the child's nice value by this much (clamped to 19).
   int nice_increment = 10;
+  // CPUs the child runs on (empty: those of the thread that starts it); the twin's --api-cpus.
+  std::vector<int> cpus;
 };
 
 // Starts the child; returns its pid. Throws std::runtime_error naming the program when it

@@ -261,6 +261,7 @@ void JobRunner::start_next_training_locked(std::vector<int64_t>& changed) {
   spec.program = options_.isac_program;
   spec.stdout_path = spec.stderr_path = job_log(id).string();
   spec.nice_increment = options_.nice_increment;
+  spec.cpus = options_.cpus;
   if (resume) {
     spec.args = {"train", "--resume", run_dir(id).string(), "--epochs", std::to_string(next->epochs)};
   } else {
@@ -354,6 +355,7 @@ void JobRunner::start_next_evaluation_locked() {
   spec.stdout_path = (dir / "result.json").string();
   spec.stderr_path = (dir / "log.txt").string();
   spec.nice_increment = options_.nice_increment;
+  spec.cpus = options_.cpus;
   const json& r = next->request;
   spec.args = {"eval",
                "--policy",

@@ -47,6 +47,8 @@ struct JobRunnerOptions {
   int max_queued = 32;
   // Nice increment of the children (lower CPU priority than the twin's loop).
   int nice_increment = 10;
+  // CPUs the children run on (empty: where the twin runs); the twin's --api-cpus.
+  std::vector<int> cpus;
   // SIGTERM -> SIGKILL grace of a cancelled or stopped child.
   std::chrono::milliseconds kill_grace{5000};
   // How often the worker looks at the children and their logs.

@@ -14,5 +14,5 @@ target_link_libraries(isac_twin_api PUBLIC isac_twin_core isac_api isac_store PR
 isac_project_target(isac_twin_api)
 
 add_executable(isac-twin main.cpp)
-target_link_libraries(isac-twin PRIVATE isac_twin_api isac_jobs isac_cli isac_scenario isac_dds_environment)
+target_link_libraries(isac-twin PRIVATE isac_twin_api isac_jobs isac_cli isac_scenario isac_dds_environment isac_process)
 isac_project_target(isac-twin)

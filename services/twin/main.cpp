@@ -26,6 +26,7 @@
 #include "services/dds/participant.hpp"
 #include "services/dds/stop_signal.hpp"
 #include "services/jobs/job_runner.hpp"
+#include "services/process/cpu_set.hpp"
 #include "services/scenario/validated_config.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/episode_stats.hpp"
@@ -73,7 +74,10 @@ std::string usage() {
          ")]\n"
          "          [--models DIR (models)] [--web DIR] [--paused] [--security DIR] [--verbose]\n"
          "          [--allow-origin ORIGIN]... [--allow-host NAME]... [--max-queued-jobs N (" +
-         n(kDefaultMaxQueuedJobs) + ")]\n" + isac::cli::kDefaultConfigHelp + ".";
+         n(kDefaultMaxQueuedJobs) +
+         ")]\n"
+         "          [--api-cpus LIST] [--loop-cpus LIST (the CPUs not in --api-cpus)]\n" +
+         isac::cli::kDefaultConfigHelp + ".";
 }
 
 // Splits "HOST:PORT" (port 0 = a free one); throws a UsageError naming the option.
@@ -100,14 +104,31 @@ struct ProgramOptions {
   // Origins and Host names the API serves besides its own (docs/api.md), and the job queue's cap.
   std::vector<std::string> allow_origins, allow_hosts;
   int max_queued_jobs = kDefaultMaxQueuedJobs;
+  // CPUs of the API's threads and its jobs, and of everything else (the loop, DDS); empty: not
+  // pinned (docs/twin.md, "CPUs").
+  isac::process::CpuList api_cpus, loop_cpus;
 };
+
+// The CPU list of option `name` (empty when not given), each CPU one this process may run on;
+// throws a UsageError naming the option.
+isac::process::CpuList cpu_option(isac::cli::Args& args, const std::string& name) {
+  const std::string text = args.text_or(name, "");
+  if (text.empty()) return {};
+  try {
+    isac::process::CpuList cpus = isac::process::parse_cpu_list(text);
+    isac::process::check_cpus_allowed(cpus);
+    return cpus;
+  } catch (const std::invalid_argument& e) {
+    throw isac::cli::UsageError(name + " = " + text + ": " + e.what());
+  }
+}
 
 // Reads the command line (defaults from TwinOptions); throws a UsageError naming a bad option.
 ProgramOptions parse_options(int argc, char** argv) {
   isac::cli::Args args(argc, argv, 1,
                        {"--config", "--domain", "--seed", "--episodes", "--deadline-ms", "--join-timeout-ms",
                         "--resend-ms", "--label", "--discovery-ms", "--http", "--api-token-file", "--data", "--models",
-                        "--security", "--web", "--lock-dir", "--max-queued-jobs"},
+                        "--security", "--web", "--lock-dir", "--max-queued-jobs", "--api-cpus", "--loop-cpus"},
                        {"--realtime", "--statistics", "--verbose", "--paused", "--batched", "--shm"},
                        {"--allow-origin", "--allow-host"});
   ProgramOptions p;
@@ -140,6 +161,8 @@ ProgramOptions parse_options(int argc, char** argv) {
   p.allow_origins = args.texts("--allow-origin");
   p.allow_hosts = args.texts("--allow-host");
   p.max_queued_jobs = static_cast<int>(args.integer_or("--max-queued-jobs", kDefaultMaxQueuedJobs, 1, 100000));
+  p.api_cpus = cpu_option(args, "--api-cpus");
+  p.loop_cpus = cpu_option(args, "--loop-cpus");
   args.finish();
   // The deployment's DDS settings (ISAC_DDS_*, ROS_DISCOVERY_SERVER) and DDS Security from the
   // identity folder (or $ISAC_DDS_SECURITY); a bad value or a missing file is named.
@@ -153,6 +176,10 @@ ProgramOptions parse_options(int argc, char** argv) {
   }
   if (p.http.empty() && !p.web_arg.empty()) {
     throw isac::cli::UsageError("--web = " + p.web_arg + ": needs --http (the dashboard is served by the API)");
+  }
+  if (p.http.empty() && !p.api_cpus.empty()) {
+    throw isac::cli::UsageError("--api-cpus = " + isac::process::cpu_list_text(p.api_cpus) +
+                                ": needs --http (it places the HTTP API's threads)");
   }
   if (p.http.empty() && p.data_given) {
     throw isac::cli::UsageError("--data = " + p.data_dir + ": needs --http (only the API's history is stored)");
@@ -231,6 +258,7 @@ void start_http(const ProgramOptions& p, const nlohmann::json& first_scenario, i
   jo.isac_program = isac::jobs::default_isac_program();
   jo.checkpoint_folders = {p.models_arg.empty() ? "models" : p.models_arg};
   jo.max_queued = p.max_queued_jobs;
+  jo.cpus = p.api_cpus;
   // The twin's scenario now; before the first run attaches, the one it starts with.
   jo.scenario = [&api, first = first_scenario] {
     nlohmann::json now = api.scenario();
@@ -242,6 +270,7 @@ void start_http(const ProgramOptions& p, const nlohmann::json& first_scenario, i
   ao.web_dir = p.web_arg.empty() ? kDefaultWebDir : p.web_arg;
   ao.allowed_origins = p.allow_origins;
   ao.allowed_hosts = p.allow_hosts;
+  ao.worker_priority.cpus = p.api_cpus;
   const bool loopback = ao.host == "127.0.0.1" || ao.host == "localhost" || ao.host == "::1";
   if (!loopback && ao.token.empty()) {
     isac::dds::log_line("warning: --http " + ao.host +
@@ -375,10 +404,25 @@ std::vector<isac::sim::EpisodeResult> play_runs(isac::twin::TwinOptions o, isac:
   return results;
 }
 
+// Pins this thread, and so every thread and DDS participant made after it, to --loop-cpus (by
+// default the CPUs --api-cpus leaves); the API's threads and jobs pin themselves to --api-cpus.
+void place_threads(ProgramOptions& p) {
+  if (p.loop_cpus.empty() && !p.api_cpus.empty()) p.loop_cpus = isac::process::cpus_other_than(p.api_cpus);
+  if (const std::string why = isac::process::pin_this_thread(p.loop_cpus); !why.empty()) {
+    throw isac::cli::UsageError("--loop-cpus = " + isac::process::cpu_list_text(p.loop_cpus) + ": " + why);
+  }
+  if (p.loop_cpus.empty() && p.api_cpus.empty()) return;
+  const auto where = [](const isac::process::CpuList& cpus) {
+    return cpus.empty() ? std::string("every CPU of the process") : "CPU " + isac::process::cpu_list_text(cpus);
+  };
+  isac::dds::log_line("loop and DDS on " + where(p.loop_cpus) + "; HTTP API and jobs on " + where(p.api_cpus));
+}
+
 int run(int argc, char** argv, const isac::dds::StopSignal& signals,
         isac::dds::StopForwarder<isac::twin::Twin>& forward) {
   ProgramOptions p = parse_options(argc, argv);
   isac::dds::set_log_identity("isac-twin", p.verbose);
+  place_threads(p);
   const isac::sim::Config config = isac::scenario::load_validated_config(p.config_path);
   // With --http the history is the store's (opened before anything plays); without, it is
   // kept in memory for nobody.

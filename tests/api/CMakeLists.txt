@@ -18,12 +18,13 @@ gtest_discover_tests(api_job_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 if(ISAC_WITH_DDS)
   # End to end: a real isac-twin --http with a scripted isac-agent on a reserved DDS domain.
   add_executable(api_twin_tests twin_http_test.cpp twin_probe_test.cpp twin_disk_full_test.cpp
-                                twin_memory_refusal_test.cpp)
+                                twin_memory_refusal_test.cpp twin_cpus_test.cpp)
   target_compile_definitions(api_twin_tests PRIVATE
     ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}"
     ISAC_TWIN_EXE="$<TARGET_FILE:isac-twin>"
     ISAC_AGENT_EXE="$<TARGET_FILE:isac-agent>")
-  target_link_libraries(api_twin_tests PRIVATE isac_api isac_store isac_dds isac_scripted isac_test_support GTest::gtest_main)
+  target_link_libraries(api_twin_tests PRIVATE isac_api isac_store isac_dds isac_scripted isac_test_support isac_process
+                                       GTest::gtest_main)
   add_dependencies(api_twin_tests isac-twin isac-agent)
   isac_project_target(api_twin_tests)
   gtest_discover_tests(api_twin_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 240)

@@ -2,7 +2,8 @@
 // and the policy they are given (read back with getpriority and sched_getscheduler on the
 // thread itself), every queued connection is served, and waiting() counts what waits for a
 // thread; an ApiServer answers its requests on such threads (ApiOptions::worker_priority,
-// nice 19 by default) and accepts on one too.
+// nice 19 by default) and accepts connections and reads request heads on such threads too;
+// with a CPU list (ApiOptions::worker_priority.cpus, --api-cpus) all of them run there.
 #include "services/api/worker_pool.hpp"
 
 #include <httplib.h>
@@ -13,7 +14,11 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <filesystem>
+#include <fstream>
 #include <mutex>
+#include <optional>
+#include <string>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -22,6 +27,7 @@
 
 #include "services/api/run_history.hpp"
 #include "services/api/server.hpp"
+#include "services/process/cpu_set.hpp"
 
 namespace {
 
@@ -34,13 +40,32 @@ using isac::api::WorkerPriority;
 struct ThreadPriority {
   int nice = 0;
   int policy = -1;
+  isac::process::CpuList cpus;
 };
 
 ThreadPriority this_thread_priority() {
   ThreadPriority p;
   p.nice = getpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)));
   p.policy = sched_getscheduler(0);
+  p.cpus = isac::process::thread_cpus();
   return p;
+}
+
+// The priority of this process's thread named `name` (pthread_setname_np), read from /proc;
+// nullopt when there is none.
+std::optional<ThreadPriority> named_thread_priority(const std::string& name) {
+  for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
+    std::ifstream comm(task.path() / "comm");
+    std::string line;
+    if (!std::getline(comm, line) || line != name) continue;
+    const pid_t tid = std::stoi(task.path().filename().string());
+    ThreadPriority p;
+    p.nice = getpriority(PRIO_PROCESS, static_cast<id_t>(tid));
+    p.policy = sched_getscheduler(tid);
+    p.cpus = isac::process::thread_cpus(tid);
+    return p;
+  }
+  return std::nullopt;
 }
 
 // Runs one job on a pool of two threads with `priority`; the priority the job ran at.
@@ -65,21 +90,30 @@ ThreadPriority priority_in_pool(const WorkerPriority& priority) {
 
 TEST(WorkerPoolTest, ThreadsTakeTheNiceValueAndPolicyGiven) {
   const ThreadPriority mine = this_thread_priority();
-  const ThreadPriority niced = priority_in_pool({19, WorkerPolicy::kOther});
+  const ThreadPriority niced = priority_in_pool({19, WorkerPolicy::kOther, {}});
   EXPECT_EQ(niced.nice, 19);
   EXPECT_EQ(niced.policy, SCHED_OTHER);
-  const ThreadPriority batch = priority_in_pool({7, WorkerPolicy::kBatch});
+  const ThreadPriority batch = priority_in_pool({7, WorkerPolicy::kBatch, {}});
   // A thread already nicer than asked stays so (a nice value is only ever raised).
   EXPECT_EQ(batch.nice, std::max(7, mine.nice));
   EXPECT_EQ(batch.policy, SCHED_BATCH);
-  EXPECT_EQ(priority_in_pool({0, WorkerPolicy::kIdle}).policy, SCHED_IDLE);
+  EXPECT_EQ(priority_in_pool({0, WorkerPolicy::kIdle, {}}).policy, SCHED_IDLE);
   // The creating thread keeps its own priority.
   EXPECT_EQ(this_thread_priority().policy, mine.policy);
   EXPECT_EQ(this_thread_priority().nice, mine.nice);
 }
 
+TEST(WorkerPoolTest, ThreadsRunOnTheCpusGiven) {
+  const isac::process::CpuList mine = isac::process::thread_cpus();
+  ASSERT_FALSE(mine.empty());
+  const isac::process::CpuList last{mine.back()};
+  EXPECT_EQ(priority_in_pool({19, WorkerPolicy::kOther, last}).cpus, last);
+  EXPECT_EQ(priority_in_pool({19, WorkerPolicy::kOther, {}}).cpus, mine) << "no list: where the process runs";
+  EXPECT_EQ(isac::process::thread_cpus(), mine) << "the creating thread stays where it was";
+}
+
 TEST(WorkerPoolTest, ServesEveryJobAndCountsThoseWaitingForAThread) {
-  WorkerPool pool(2, {19, WorkerPolicy::kOther});
+  WorkerPool pool(2, {19, WorkerPolicy::kOther, {}});
   std::mutex mu;
   std::condition_variable cv;
   bool release = false;
@@ -142,7 +176,10 @@ TEST(WorkerPoolTest, TheServerAnswersOnThreadsBelowTheLoop) {
   isac::api::MemoryRunHistory history;
   const isac::api::ApiOptions defaults;
   EXPECT_EQ(defaults.worker_priority.nice, 19) << "below the loop by default";
-  for (const WorkerPriority& priority : {defaults.worker_priority, WorkerPriority{0, WorkerPolicy::kIdle}}) {
+  const isac::process::CpuList mine = isac::process::thread_cpus();
+  const isac::process::CpuList last{mine.back()};
+  for (const WorkerPriority& priority :
+       {defaults.worker_priority, WorkerPriority{0, WorkerPolicy::kIdle, {}}, WorkerPriority{19, WorkerPolicy::kOther, last}}) {
     isac::api::ApiOptions o;
     o.worker_priority = priority;
     o.threads = 4;
@@ -157,6 +194,18 @@ TEST(WorkerPoolTest, TheServerAnswersOnThreadsBelowTheLoop) {
     } else {
       EXPECT_EQ(twin.seen().policy, SCHED_OTHER);
       EXPECT_EQ(twin.seen().nice, 19);
+    }
+    const isac::process::CpuList expected_cpus = priority.cpus.empty() ? mine : priority.cpus;
+    EXPECT_EQ(twin.seen().cpus, expected_cpus);
+    // The threads that accept connections and read request heads run there too.
+    for (const char* name : {"api-gate", "api-accept"}) {
+      const std::optional<ThreadPriority> other = named_thread_priority(name);
+      ASSERT_TRUE(other) << name;
+      EXPECT_EQ(other->policy, priority.policy == WorkerPolicy::kIdle ? SCHED_IDLE : SCHED_OTHER) << name;
+      if (priority.policy != WorkerPolicy::kIdle) {
+        EXPECT_EQ(other->nice, 19) << name;
+      }
+      EXPECT_EQ(other->cpus, expected_cpus) << name;
     }
   }
 }

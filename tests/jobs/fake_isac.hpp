@@ -1,8 +1,8 @@
 // A fake `isac` for the job tests: a small POSIX shell script, written by the test, that acts
 // like `isac train` (writes log.csv, log.jsonl and a checkpoint holding the epoch, one epoch per
 // `sleep_s`, honours SIGTERM and --resume) and `isac eval --json` (prints a JSON summary), with
-// knobs for stalling, failing and the logged epoch time. It prints its arguments and its nice
-// value to stderr, so a test sees how it was started.
+// knobs for stalling, failing and the logged epoch time. It prints its arguments, its nice
+// value and its CPUs to stderr, so a test sees how it was started.
 #pragma once
 
 #include <fstream>
@@ -31,6 +31,7 @@ inline std::string write_fake_isac(const std::string& path, const FakeIsac& f) {
       << R"sh(cmd=$1; shift
 echo "fake isac $cmd $*" >&2
 awk '{print "nice " $19}' /proc/$$/stat >&2
+grep Cpus_allowed_list /proc/$$/status >&2
 trap 'echo "fake isac: terminated" >&2; exit 143' TERM
 if [ "$cmd" = eval ]; then
   policy=; episodes=; seed=; config=

@@ -21,6 +21,7 @@
 #include <sys/resource.h>
 
 #include "services/api/problem.hpp"
+#include "services/process/cpu_set.hpp"
 #include "services/sim/config.hpp"
 #include "services/sim/json_reader.hpp"
 #include "tests/jobs/fake_isac.hpp"
@@ -67,9 +68,11 @@ class JobRunnerTest : public ::testing::Test {
   }
 
   // A runner with the fake `f` (started).
-  JobRunner& start(const testing::FakeIsac& f = {}, std::chrono::milliseconds poll_interval = 10ms) {
+  JobRunner& start(const testing::FakeIsac& f = {}, std::chrono::milliseconds poll_interval = 10ms,
+                   const std::vector<int>& cpus = {}) {
     runner.reset();
     JobRunnerOptions o;
+    o.cpus = cpus;
     o.data_dir = data;
     o.isac_program = testing::write_fake_isac((root / "isac").string(), f);
     o.scenario = [] { return sim::read_json_file(std::string(ISAC_CONFIG_DIR) + "/paper.json"); };
@@ -186,6 +189,19 @@ TEST_F(JobRunnerTest, RunsQueuedJobsOneAtATimeWithCurveAndCheckpoint) {
 
 // Epochs that land between two looks of the worker (a slow poll, instant epochs) are each sent
 // once, in order, and `finished` once.
+TEST_F(JobRunnerTest, JobsRunOnTheCpusGivenAndElseWhereTheTwinRuns) {
+  const std::vector<int> mine = process::thread_cpus();
+  ASSERT_FALSE(mine.empty());
+  for (const std::vector<int>& cpus : {std::vector<int>{mine.back()}, std::vector<int>{}}) {
+    JobRunner& r = start({}, 10ms, cpus);
+    const jobs::TrainingView a = r.create_training({json::object(), 1, 1});
+    wait_state(a.id, "finished");
+    const std::string log = read_text(r.job_log(a.id));
+    const std::string expected = process::cpu_list_text(cpus.empty() ? mine : cpus);
+    EXPECT_NE(log.find("Cpus_allowed_list:\t" + expected + "\n"), std::string::npos) << log;
+  }
+}
+
 TEST_F(JobRunnerTest, ProgressCarriesEveryEpochOnceAndFinishedOnce) {
   testing::FakeIsac f;
   f.sleep_s = 0.01;
