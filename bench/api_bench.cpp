@@ -13,7 +13,10 @@
 // process, the agents and wrk, and wrk's requests per second (the target: at least 10,000),
 // errors and latency; first, what a state costs to serialize and what handing it to the hub
 // costs the loop. --wrk-nice N runs wrk at a lower priority (a load generator that yields the
-// CPU to the twin, as clients on other machines would). Needs wrk (Debian's wrk 4.1.0:
+// CPU to the twin, as clients on other machines would). --api-cpus LIST puts the API's threads
+// on those CPUs and, as isac-twin --api-cpus does, the twin's other threads (and the agents
+// spawned here) on the rest (--loop-cpus LIST names them); --wrk-cpus LIST runs wrk and the
+// stream clients there (taskset). Needs wrk (Debian's wrk 4.1.0:
 // `scripts/setup --bench` or `apt-get install wrk`). Speed only: never part of the test
 // suite. docs/api.md has the figures.
 #include <httplib.h>
@@ -49,6 +52,7 @@
 #include "services/dds/health.hpp"
 #include "services/dds/json.hpp"
 #include "services/dds/stop_signal.hpp"
+#include "services/process/cpu_set.hpp"
 #include "services/process/spawn.hpp"
 #include "services/scenario/validated_config.hpp"
 #include "services/sim/config.hpp"
@@ -121,6 +125,10 @@ struct Settings {
   int stream_min_interval_ms = isac::api::ApiOptions{}.stream_min_interval_ms;
   int api_threads = isac::api::ApiOptions{}.threads;
   isac::api::WorkerPriority api_priority = isac::api::ApiOptions{}.worker_priority;
+  // Where the loop (this process's twin and DDS threads, and the agents it spawns) and the load
+  // (wrk, the stream clients) run, as isac-twin --loop-cpus and taskset place them; empty:
+  // anywhere. The API's CPUs are api_priority.cpus (--api-cpus).
+  isac::process::CpuList loop_cpus, wrk_cpus;
   bool as_json = false;
 };
 
@@ -132,8 +140,13 @@ WrkResult run_wrk(const Settings& s, const std::string& url, int seconds) {
   std::string exe = s.wrk;
   if (s.wrk_nice > 0) {
     // nice -n N wrk ...: the load generator yields the CPU to the twin and its agents.
-    argv.insert(argv.begin(), {"-n", std::to_string(s.wrk_nice), s.wrk});
+    argv.insert(argv.begin(), {"-n", std::to_string(s.wrk_nice), exe});
     exe = "/usr/bin/nice";
+  }
+  if (!s.wrk_cpus.empty()) {
+    // taskset -c LIST ...: the load generator runs on those CPUs only.
+    argv.insert(argv.begin(), {"-c", isac::process::cpu_list_text(s.wrk_cpus), exe});
+    exe = "/usr/bin/taskset";
   }
   const pid_t pid = isac::process::spawn_process(exe, argv, out, out + ".err", /*append=*/false);
   int status = 0;
@@ -166,9 +179,9 @@ struct Rig {
 };
 
 // Starts `clients` stream clients and waits until they all stream (bounded); null for none.
-std::unique_ptr<StreamLoad> start_streams(int port, int clients) {
+std::unique_ptr<StreamLoad> start_streams(int port, int clients, const isac::process::CpuList& cpus) {
   if (clients == 0) return nullptr;
-  auto streams = std::make_unique<StreamLoad>(port, clients);
+  auto streams = std::make_unique<StreamLoad>(port, clients, cpus);
   // Let every client connect and get going before measuring.
   for (int i = 0; i < 1500 && streams->streaming() < clients; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -193,7 +206,7 @@ json streams_row(const StreamLoad& streams, const std::vector<uint64_t>& before,
 
 // Runs one phase while the twin steps; its row.
 json run_phase(const Phase& phase, const Settings& s, const Rig& rig) {
-  std::unique_ptr<StreamLoad> streams = start_streams(rig.port, phase.streams);
+  std::unique_ptr<StreamLoad> streams = start_streams(rig.port, phase.streams, s.wrk_cpus);
   const auto before = rig.twin.timings();
   const uint64_t steps_before = rig.twin.counters().steps();
   const uint64_t calls_before = rig.on_state.calls, ns_before = rig.on_state.ns;
@@ -349,15 +362,29 @@ const char* const kUsage =
     "api_bench [--agents M] [--phase-s S] [--paths /api/v1/state,/metrics] [--wrk-threads T] [--wrk-connections C]\n"
     "          [--wrk PATH] [--wrk-nice N] [--policy NAME] [--stream-phases] [--streams N]\n"
     "          [--stream-min-interval-ms T] [--api-threads N] [--api-nice N] [--api-policy other|batch|idle]\n"
+    "          [--api-cpus LIST] [--loop-cpus LIST (the CPUs not in --api-cpus)] [--wrk-cpus LIST]\n"
     "          [--config FILE] [--json]";
+
+// The CPU list of option `name` (empty when not given); throws a UsageError naming it.
+isac::process::CpuList cpu_option(isac::cli::Args& args, const std::string& name) {
+  const std::string text = args.text_or(name, "");
+  if (text.empty()) return {};
+  try {
+    isac::process::CpuList cpus = isac::process::parse_cpu_list(text);
+    isac::process::check_cpus_allowed(cpus);
+    return cpus;
+  } catch (const std::invalid_argument& e) {
+    throw isac::cli::UsageError(name + " = " + text + ": " + e.what());
+  }
+}
 
 // The settings from the command line; throws UsageError.
 Settings parse_settings(int argc, char** argv) {
-  isac::cli::Args args(
-      argc, argv, 1,
-      {"--config", "--agents", "--phase-s", "--streams", "--wrk-threads", "--wrk-connections", "--wrk", "--paths",
-       "--policy", "--stream-min-interval-ms", "--wrk-nice", "--api-threads", "--api-nice", "--api-policy"},
-      {"--json", "--stream-phases"});
+  isac::cli::Args args(argc, argv, 1,
+                       {"--config", "--agents", "--phase-s", "--streams", "--wrk-threads", "--wrk-connections", "--wrk",
+                        "--paths", "--policy", "--stream-min-interval-ms", "--wrk-nice", "--api-threads", "--api-nice",
+                        "--api-policy", "--api-cpus", "--loop-cpus", "--wrk-cpus"},
+                       {"--json", "--stream-phases"});
   Settings s;
   s.config_path = args.text_or("--config", isac::cli::default_config_path());
   s.agents = static_cast<int>(args.integer_or("--agents", 5, 1, 100));
@@ -375,6 +402,11 @@ Settings parse_settings(int argc, char** argv) {
   s.api_threads = static_cast<int>(args.integer_or("--api-threads", s.api_threads, 2, 1000));
   s.api_priority.nice = static_cast<int>(args.integer_or("--api-nice", s.api_priority.nice, 0, 19));
   const std::string api_policy = args.text_or("--api-policy", isac::api::worker_policy_name(s.api_priority.policy));
+  s.api_priority.cpus = cpu_option(args, "--api-cpus");
+  s.loop_cpus = cpu_option(args, "--loop-cpus");
+  s.wrk_cpus = cpu_option(args, "--wrk-cpus");
+  if (s.loop_cpus.empty() && !s.api_priority.cpus.empty())
+    s.loop_cpus = isac::process::cpus_other_than(s.api_priority.cpus);
   s.as_json = args.has("--json");
   args.finish();
   try {
@@ -435,6 +467,9 @@ json measure(isac::twin::Twin& twin, const Rig& rig, const Settings& s, const is
           {"api_threads", s.api_threads},
           {"api_nice", s.api_priority.nice},
           {"api_policy", isac::api::worker_policy_name(s.api_priority.policy)},
+          {"api_cpus", isac::process::cpu_list_text(s.api_priority.cpus)},
+          {"loop_cpus", isac::process::cpu_list_text(s.loop_cpus)},
+          {"wrk_cpus", isac::process::cpu_list_text(s.wrk_cpus)},
           {"stream_min_interval_ms", s.stream_min_interval_ms},
           {"serialize", serialize},
           {"phases", rows}};
@@ -448,6 +483,11 @@ int main(int argc, char** argv) {
   return isac::cli::run_with_exit_codes("api_bench", kUsage, [&] {
     const Settings s = parse_settings(argc, argv);
     isac::dds::set_log_identity("api_bench", false);
+    // The twin's threads, its DDS participant and the agents spawned below inherit this set
+    // (isac-twin --loop-cpus does the same); the API's threads pin themselves to --api-cpus.
+    if (const std::string why = isac::process::pin_this_thread(s.loop_cpus); !why.empty()) {
+      throw isac::cli::UsageError("--loop-cpus: " + why);
+    }
     json doc = isac::scenario::load_validated_config(s.config_path).source;
     doc["uav"]["count"] = s.agents;
     const isac::sim::Model model = isac::sim::make_model(isac::sim::parse_config(doc));

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "bench/proc_stat.hpp"
+#include "services/process/cpu_set.hpp"
 
 namespace isac::bench {
 
@@ -30,14 +31,16 @@ inline double cpu_ms(const std::vector<pid_t>& pids) {
   return ms;
 }
 
-// Stream clients reading GET /api/v1/stream on threads of their own, counting state events.
+// Stream clients reading GET /api/v1/stream on threads of their own (on `cpus`, where the load
+// generator runs; empty: anywhere), counting state events.
 class StreamLoad {
  public:
-  StreamLoad(int port, int clients) {
+  StreamLoad(int port, int clients, const process::CpuList& cpus = {}) {
     for (int i = 0; i < clients; ++i) {
       auto c = std::make_unique<Client>(port);
       Client* raw = c.get();
-      raw->thread = std::thread([raw] {
+      raw->thread = std::thread([raw, cpus] {
+        process::pin_this_thread(cpus);
         raw->http.set_read_timeout(std::chrono::seconds(300));
         // Like an EventSource: a 503 (the slots of the previous phase's clients not yet
         // freed) is retried after a second, until the stream is served or the load stops.

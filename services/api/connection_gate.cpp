@@ -105,8 +105,15 @@ class GatedStream : public httplib::Stream {
   GatedStream(std::string& buffer, size_t& consumed, int fd, std::chrono::milliseconds read_timeout,
               std::chrono::milliseconds write_timeout, const std::string& peer_ip, int peer_port,
               const std::string& local_ip, int local_port)
-      : buffer_(buffer), consumed_(consumed), fd_(fd), read_timeout_(read_timeout), write_timeout_(write_timeout),
-        peer_ip_(peer_ip), local_ip_(local_ip), peer_port_(peer_port), local_port_(local_port) {}
+      : buffer_(buffer),
+        consumed_(consumed),
+        fd_(fd),
+        read_timeout_(read_timeout),
+        write_timeout_(write_timeout),
+        peer_ip_(peer_ip),
+        local_ip_(local_ip),
+        peer_port_(peer_port),
+        local_port_(local_port) {}
 
   bool is_readable() const override { return consumed_ < buffer_.size() || wait_for(fd_, POLLIN, read_timeout_); }
   // Writable, and the peer has not closed its end (what a stream asks before it writes).
@@ -211,17 +218,17 @@ class GatedStream : public httplib::Stream {
 // The address and port of `fd`'s peer (`peer`) or of its own end.
 void socket_address(int fd, bool peer, std::string& ip, int& port) {
   sockaddr_storage addr{};
-    socklen_t len = sizeof addr;
-    const int r = peer ? getpeername(fd, reinterpret_cast<sockaddr*>(&addr), &len)
-                       : getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
-    if (r != 0) return;
-    char text[INET6_ADDRSTRLEN] = {};
-    const void* where = addr.ss_family == AF_INET6
-                            ? static_cast<const void*>(&reinterpret_cast<sockaddr_in6*>(&addr)->sin6_addr)
-                            : static_cast<const void*>(&reinterpret_cast<sockaddr_in*>(&addr)->sin_addr);
-    inet_ntop(addr.ss_family, where, text, sizeof text);
-    ip = text;
-    port = port_of(addr);
+  socklen_t len = sizeof addr;
+  const int r = peer ? getpeername(fd, reinterpret_cast<sockaddr*>(&addr), &len)
+                     : getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+  if (r != 0) return;
+  char text[INET6_ADDRSTRLEN] = {};
+  const void* where = addr.ss_family == AF_INET6
+                          ? static_cast<const void*>(&reinterpret_cast<sockaddr_in6*>(&addr)->sin6_addr)
+                          : static_cast<const void*>(&reinterpret_cast<sockaddr_in*>(&addr)->sin_addr);
+  inet_ntop(addr.ss_family, where, text, sizeof text);
+  ip = text;
+  port = port_of(addr);
 }
 
 }  // namespace

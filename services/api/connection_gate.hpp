@@ -1,13 +1,16 @@
 // GatedServer: an httplib::Server whose pool threads only ever serve connections whose request
 // head has arrived, so clients that send their headers slowly (or idle kept-alive connections)
 // cannot starve the API. One gate thread holds every connection that is waiting for a request
-// head: accepted ones and kept-alive ones between requests. It reads what they send (poll, no
-// thread per connection), hands a connection with a complete head to the pool (GET or HEAD of
-// /livez and /readyz to a small pool of their own: a free path for health checks), closes one
-// whose head does not arrive in time or grows too large, and caps the connections it holds in
-// all and per client address (the oldest waiting one of that client, or of all, makes room for
-// a new one). After a request the pool thread gives a kept-alive connection back to the gate.
-// Internal to services/api (it includes httplib.h).
+// head: accepted ones and kept-alive ones between requests. It waits on an epoll set of their
+// sockets (one-shot: a connection is armed only while the gate holds it), reads what they send
+// (no thread per connection), hands a connection with a complete head to the pool (GET or HEAD
+// of /livez and /readyz to a small pool of their own: a free path for health checks), closes
+// one whose head does not arrive in time or grows too large, and caps the connections it holds
+// in all and per client address (the oldest held one of that client, or of all, makes room for
+// a new one). After a request the pool thread holds a kept-alive connection again itself (it
+// re-arms the socket; the gate is not woken). The gate and accepting threads run at the pool's
+// priority and CPUs (below the loop); the health threads keep the process's. An answer's head
+// and body leave in one send. Internal to services/api (it includes httplib.h).
 #pragma once
 
 #include <httplib.h>
@@ -42,8 +45,8 @@ struct GateOptions {
   size_t max_head_bytes = 16384;
   // Requests one kept-alive connection may carry.
   size_t keep_alive_max_requests = 100000;
-  // The priority of the request threads (WorkerPool: below the twin's loop); the health
-  // threads and the gate thread keep the process's.
+  // The priority and CPUs of the request threads (WorkerPool: below the twin's loop) and of
+  // the gate thread; the health threads keep the process's.
   WorkerPriority worker_priority;
 };
 

@@ -81,8 +81,8 @@ void check_cpus_allowed(const CpuList& cpus) {
   for (int id : cpus)
     if (!std::binary_search(allowed.begin(), allowed.end(), id)) outside.push_back(id);
   if (!outside.empty()) {
-    throw std::invalid_argument("CPU " + cpu_list_text(outside) + " is not one this process may run on (allowed: " +
-                                cpu_list_text(allowed) + ")");
+    throw std::invalid_argument("CPU " + cpu_list_text(outside) +
+                                " is not one this process may run on (allowed: " + cpu_list_text(allowed) + ")");
   }
 }
 

@@ -1,6 +1,6 @@
 // CpuSet: which CPUs a thread may run on, as Linux's taskset and cpusets write them ("0",
 // "0,2", "1-3,6"). The twin puts its HTTP API, the API's threads and its training jobs on one
-// set and the lockstep loop on another (--api-cpus, --loop-cpus: docs/twin.md), so that on a
+// set and the lockstep loop on another (--api-cpus, --loop-cpus: docs/api.md), so that on a
 // small machine a client that reads the API hard takes CPU time only where the loop is not.
 // A thread's set is inherited by the threads and processes it starts afterwards.
 #pragma once

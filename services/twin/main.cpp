@@ -105,7 +105,7 @@ struct ProgramOptions {
   std::vector<std::string> allow_origins, allow_hosts;
   int max_queued_jobs = kDefaultMaxQueuedJobs;
   // CPUs of the API's threads and its jobs, and of everything else (the loop, DDS); empty: not
-  // pinned (docs/twin.md, "CPUs").
+  // pinned (docs/api.md, "Options of isac-twin" and "Benchmark").
   isac::process::CpuList api_cpus, loop_cpus;
 };
 

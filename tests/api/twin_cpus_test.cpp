@@ -1,4 +1,4 @@
-// isac-twin --api-cpus puts the HTTP API where the loop is not (docs/twin.md, "CPUs"): a real
+// isac-twin --api-cpus puts the HTTP API where the loop is not (docs/api.md, "Options of isac-twin"): a real
 // isac-twin --http with a scripted agent, --api-cpus naming the last CPU this process may run on.
 // Its API threads (api-worker, api-gate, api-accept, as /proc names them) run on that CPU, its
 // main thread (the loop; the DDS threads inherit its set) on the others, the log says so, and
@@ -48,12 +48,12 @@ TEST(TwinCpusTest, TheApiRunsOnApiCpusAndTheLoopOnTheOthers) {
   if (loop.empty()) loop = mine;  // one CPU: nothing is left for the loop to be kept to
   const std::string domain = std::to_string(isac::twin::testing::random_domain());
   auto agent = isac::twin::testing::start_agent({"--policy", "greedy", "--uav", "0,1,2,3,4", "--domain", domain});
-  isac::twin::testing::Process twin(ISAC_TWIN_EXE,
-                                    {"--config", isac::twin::testing::paper_config_path(), "--domain", domain,
-                                     "--http", "127.0.0.1:0", "--deadline-ms", "10000", "--join-timeout-ms", "60000",
-                                     "--data", isac::twin::testing::temp_path("cpus-data"), "--api-cpus",
-                                     isac::process::cpu_list_text(api)},
-                                    "twin-cpus");
+  isac::twin::testing::Process twin(
+      ISAC_TWIN_EXE,
+      {"--config", isac::twin::testing::paper_config_path(), "--domain", domain, "--http", "127.0.0.1:0",
+       "--deadline-ms", "10000", "--join-timeout-ms", "60000", "--data", isac::twin::testing::temp_path("cpus-data"),
+       "--api-cpus", isac::process::cpu_list_text(api)},
+      "twin-cpus");
   const int port = isac::twin::testing::wait_for_http_port(twin);
   ASSERT_GT(port, 0) << twin.err();
   httplib::Client client("127.0.0.1", port);
@@ -76,11 +76,12 @@ TEST(TwinCpusTest, TheApiRunsOnApiCpusAndTheLoopOnTheOthers) {
 
 TEST(TwinCpusTest, CpuListsOutsideTheProcessOrWithoutHttpAreRefusedByName) {
   const std::string allowed = isac::process::cpu_list_text(isac::process::thread_cpus());
-  isac::twin::testing::Process outside(ISAC_TWIN_EXE, {"--http", "127.0.0.1:0", "--api-cpus", "1023"}, "twin-cpus-1023");
+  isac::twin::testing::Process outside(ISAC_TWIN_EXE, {"--http", "127.0.0.1:0", "--api-cpus", "1023"},
+                                       "twin-cpus-1023");
   EXPECT_EQ(outside.wait(60s), 2);
-  EXPECT_NE(outside.err().find("--api-cpus = 1023: CPU 1023 is not one this process may run on (allowed: " + allowed +
-                               ")"),
-            std::string::npos)
+  EXPECT_NE(
+      outside.err().find("--api-cpus = 1023: CPU 1023 is not one this process may run on (allowed: " + allowed + ")"),
+      std::string::npos)
       << outside.err();
   isac::twin::testing::Process bad(ISAC_TWIN_EXE, {"--http", "127.0.0.1:0", "--loop-cpus", "0-x"}, "twin-cpus-bad");
   EXPECT_EQ(bad.wait(60s), 2);

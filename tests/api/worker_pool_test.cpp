@@ -178,8 +178,8 @@ TEST(WorkerPoolTest, TheServerAnswersOnThreadsBelowTheLoop) {
   EXPECT_EQ(defaults.worker_priority.nice, 19) << "below the loop by default";
   const isac::process::CpuList mine = isac::process::thread_cpus();
   const isac::process::CpuList last{mine.back()};
-  for (const WorkerPriority& priority :
-       {defaults.worker_priority, WorkerPriority{0, WorkerPolicy::kIdle, {}}, WorkerPriority{19, WorkerPolicy::kOther, last}}) {
+  for (const WorkerPriority& priority : {defaults.worker_priority, WorkerPriority{0, WorkerPolicy::kIdle, {}},
+                                         WorkerPriority{19, WorkerPolicy::kOther, last}}) {
     isac::api::ApiOptions o;
     o.worker_priority = priority;
     o.threads = 4;

@@ -1,11 +1,11 @@
 // CPU lists as taskset writes them, and pinning a thread to one (services/process/cpu_set.hpp).
 #include "services/process/cpu_set.hpp"
 
-#include <gtest/gtest.h>
-
 #include <stdexcept>
 #include <string>
 #include <thread>
+
+#include <gtest/gtest.h>
 
 namespace {
 
@@ -64,8 +64,8 @@ TEST(CpuSet, CpusOutsideTheAllowedSetAreNamedWithTheAllowedOnes) {
   const CpuList allowed = isac::process::thread_cpus();
   EXPECT_EQ(refusal([&] { isac::process::check_cpus_allowed(allowed); }), "");
   const std::string message = refusal([] { isac::process::check_cpus_allowed({1023}); });
-  EXPECT_EQ(message, "CPU 1023 is not one this process may run on (allowed: " +
-                         isac::process::cpu_list_text(allowed) + ")");
+  EXPECT_EQ(message,
+            "CPU 1023 is not one this process may run on (allowed: " + isac::process::cpu_list_text(allowed) + ")");
   EXPECT_EQ(isac::process::cpus_other_than(allowed), CpuList{});
   EXPECT_EQ(isac::process::cpus_other_than({}), allowed);
   if (allowed.size() >= 2) {
