@@ -10,7 +10,9 @@ target is a ratio of at least 0.8. It also gives both per CPU second of the step
 (`isac bench sim`'s `cpu_seconds`, Python's time.thread_time()), which a loaded machine does not
 skew: wall-clock rates there depend on each process's share of the cores. `--threads N` adds VectorEnv at N threads and its speed-up
 over one thread (target: 2 threads at least 1.8 x), with the actions drawn each step and, to
-time the stepping alone, drawn before the timed loop. `--json` prints one object. Run from the
+time the stepping alone, drawn before the timed loop, and what the cores themselves give in the
+same rounds: two `isac bench sim` processes of half the environments at once over one alone (on
+a virtual machine whose neighbours load the host this ceiling moves between runs). `--json` prints one object. Run from the
 checkout with PYTHONPATH=build/python.
 """
 
@@ -64,6 +66,17 @@ def isac_rate(isac, config, envs, uavs, targets, steps):
     return result["env_steps_per_s"], result["env_steps_per_cpu_s"]
 
 
+def isac_pair_rate(isac, config, envs, uavs, targets, steps):
+    """Two `isac bench sim` processes of `envs` environments each, started together: the sum of
+    their rates. Against one such process alone it is what the two cores give two independent
+    streams of the same work, the ceiling for any thread pool on this machine at this moment."""
+    argv = [isac, "bench", "sim", "--config", config, "--envs", str(envs), "--uavs", str(uavs), "--targets",
+            str(targets), "--steps", str(steps), "--json"]
+    procs = [subprocess.Popen(argv, stdout=subprocess.PIPE, text=True) for _ in range(2)]
+    rates = [json.loads(p.communicate()[0])["env_steps_per_s"] for p in procs]
+    return sum(rates)
+
+
 def main():
     here = os.path.dirname(os.path.abspath(__file__))
     root = os.path.dirname(here)
@@ -78,7 +91,7 @@ def main():
     parser.add_argument("--threads", type=int, default=0, help="also time VectorEnv at this many threads")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    py, cc, mt, py_cpu, cc_cpu, one_alone, mt_alone = [], [], [], [], [], [], []
+    py, cc, mt, py_cpu, cc_cpu, one_alone, mt_alone, half, pair = [], [], [], [], [], [], [], [], []
     for _ in range(args.rounds):
         wall, cpu = isac_rate(args.isac, args.config, args.envs, args.uavs, args.targets, args.steps)
         cc.append(wall)
@@ -91,6 +104,9 @@ def main():
             one_alone.append(python_rate(args.config, args.envs, args.uavs, args.targets, args.steps, 1, predrawn=True)[0])
             mt_alone.append(python_rate(args.config, args.envs, args.uavs, args.targets, args.steps, args.threads,
                                         predrawn=True)[0])
+            # The cores' own scaling now: one process of half the environments, then two at once.
+            half.append(isac_rate(args.isac, args.config, args.envs // 2, args.uavs, args.targets, 2 * args.steps)[0])
+            pair.append(isac_pair_rate(args.isac, args.config, args.envs // 2, args.uavs, args.targets, 2 * args.steps))
     out = {
         "envs": args.envs, "uavs": args.uavs, "targets": args.targets, "steps": args.steps, "rounds": args.rounds,
         "isac_bench_sim_env_steps_per_s": statistics.median(cc),
@@ -117,7 +133,11 @@ def main():
                     # without NumPy's drawing (serial, in the calling thread) in the loop.
                     "step_alone_env_steps_per_s": statistics.median(one_alone),
                     "step_alone_threads_env_steps_per_s": statistics.median(mt_alone),
-                    "step_alone_thread_speedup": statistics.median(mt_alone) / statistics.median(one_alone)})
+                    "step_alone_thread_speedup": statistics.median(mt_alone) / statistics.median(one_alone),
+                    # Two `isac bench sim` processes of envs / 2 each at once over one alone: the
+                    # machine's own 2-core scaling in this run (the ceiling of the speed-up above).
+                    "two_processes_speedup": statistics.median(p / h for p, h in zip(pair, half)),
+                    "two_processes_runs": [p / h for p, h in zip(pair, half)]})
     if args.json:
         print(json.dumps(out))
         return 0
@@ -135,6 +155,8 @@ def main():
         print(f"  the stepping alone (actions drawn before): 1 thread {out['step_alone_env_steps_per_s']:.0f}, "
               f"{args.threads} threads {out['step_alone_threads_env_steps_per_s']:.0f} env-steps/s, "
               f"{out['step_alone_thread_speedup']:.2f} x")
+        print(f"  the cores themselves: two isac bench sim processes of {args.envs // 2} envs at once give "
+              f"{out['two_processes_speedup']:.2f} x one alone (the ceiling of the speed-ups above)")
     return 0
 
 

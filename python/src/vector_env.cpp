@@ -11,6 +11,7 @@ StepPool::StepPool(int num_threads) : num_threads_(num_threads) {
     throw std::invalid_argument("num_threads = " + std::to_string(num_threads) + ": expected an integer in [1, 256]");
   }
   errors_.resize(num_threads);
+  blocks_ = std::vector<Block>(num_threads);
   for (int i = 1; i < num_threads; ++i) workers_.emplace_back([this, i] { work(i); });
 }
 
@@ -38,8 +39,17 @@ T wait_for_change(const std::atomic<T>& value, T old) {
     __builtin_ia32_pause();
 #endif
   }
-  value.wait(old);
+  value.wait(old, std::memory_order_acquire);
   return value.load(std::memory_order_acquire);
+}
+
+// A block's word: the generation's low 24 bits, then next and end (20 bits each).
+constexpr int kBoundBits = 20;
+constexpr uint64_t kBoundMask = (uint64_t{1} << kBoundBits) - 1;
+constexpr uint64_t kGenerationMask = (uint64_t{1} << (64 - 2 * kBoundBits)) - 1;
+
+uint64_t block_word(uint64_t generation, uint64_t next, uint64_t end) {
+  return ((generation & kGenerationMask) << (2 * kBoundBits)) | (next << kBoundBits) | end;
 }
 
 }  // namespace
@@ -49,42 +59,69 @@ void StepPool::work(int index) {
   while (true) {
     seen = wait_for_change(generation_, seen);
     if (stop_.load()) return;
-    take_blocks(index);
-    if (pending_.fetch_sub(1) == 1) pending_.notify_one();
+    take_blocks(index, seen);
   }
 }
 
-void StepPool::take_blocks(int index) {
-  // Thread `index` always steps the same block: its environments stay in its core's caches
-  // (whichever-thread-is-free measured 1.65 x one thread at 2 threads against 1.72 x, and
-  // blocks of an eighth of a share 1.2 x, 64 envs, M = 5: neighbouring environments share
-  // cache lines of the batch's buffers).
-  const int first = static_cast<int>(static_cast<long>(count_) * index / num_threads_);
-  const int last = static_cast<int>(static_cast<long>(count_) * (index + 1) / num_threads_);
-  if (first >= last) return;
-  try {
-    (*task_)(first, last);
-  } catch (...) {
-    errors_[index] = {std::current_exception(), first};
+int StepPool::claim(int b, uint64_t generation, bool front) {
+  std::atomic<uint64_t>& word = blocks_[b].word;
+  uint64_t now = word.load(std::memory_order_acquire);
+  for (;;) {
+    const uint64_t next = (now >> kBoundBits) & kBoundMask, end = now & kBoundMask;
+    if ((now >> (2 * kBoundBits)) != (generation & kGenerationMask) || next >= end) return -1;
+    const uint64_t after = front ? block_word(generation, next + 1, end) : block_word(generation, next, end - 1);
+    if (word.compare_exchange_weak(now, after, std::memory_order_acq_rel, std::memory_order_acquire)) {
+      return static_cast<int>(front ? next : end - 1);
+    }
   }
+}
+
+void StepPool::run_one(int index, int env) {
+  try {
+    (*task_)(env, env + 1);
+  } catch (...) {
+    if (!errors_[index].what || env < errors_[index].env) errors_[index] = {std::current_exception(), env};
+  }
+}
+
+void StepPool::take_blocks(int index, uint64_t generation) {
+  // Its own block first, from the front: the same environments as last run (its caches).
+  int done = 0;
+  for (int env; (env = claim(index, generation, true)) >= 0; ++done) run_one(index, env);
+  // Then what the others have not started, from the back of their blocks.
+  for (int k = 1; k < num_threads_; ++k) {
+    const int victim = (index + k) % num_threads_;
+    for (int env; (env = claim(victim, generation, false)) >= 0; ++done) run_one(index, env);
+  }
+  if (done > 0 && remaining_.fetch_sub(done, std::memory_order_acq_rel) == done) remaining_.notify_one();
 }
 
 void StepPool::run(int count, const std::function<void(int, int)>& task) {
+  if (count < 0 || count > kMaxCount) {
+    throw std::invalid_argument("StepPool: " + std::to_string(count) + " environments: expected [0, " +
+                                std::to_string(kMaxCount) + "]");
+  }
   if (num_threads_ == 1) {
     task(0, count);
     return;
   }
   task_ = &task;
-  count_ = count;
   std::fill(errors_.begin(), errors_.end(), ThreadError{});
-  pending_.store(num_threads_ - 1);
-  generation_.fetch_add(1);
+  remaining_.store(count, std::memory_order_relaxed);
+  // Every block is set for this run's generation before the workers see it (release).
+  const uint64_t generation = generation_.load(std::memory_order_relaxed) + 1;
+  for (int b = 0; b < num_threads_; ++b) {
+    const uint64_t first = static_cast<uint64_t>(static_cast<long>(count) * b / num_threads_);
+    const uint64_t last = static_cast<uint64_t>(static_cast<long>(count) * (b + 1) / num_threads_);
+    blocks_[b].word.store(block_word(generation, first, last), std::memory_order_relaxed);
+  }
+  generation_.store(generation, std::memory_order_release);
   generation_.notify_all();
-  take_blocks(0);
-  for (int p = pending_.load(); p != 0;) p = wait_for_change(pending_, p);
+  take_blocks(0, generation);
+  for (int left = remaining_.load(std::memory_order_acquire); left != 0;) left = wait_for_change(remaining_, left);
   const ThreadError* first_error = nullptr;
   for (const auto& e : errors_)
-    if (e.what && (first_error == nullptr || e.first_env < first_error->first_env)) first_error = &e;
+    if (e.what && (first_error == nullptr || e.env < first_error->env)) first_error = &e;
   if (first_error != nullptr) std::rethrow_exception(first_error->what);
 }
 
@@ -173,7 +210,8 @@ void VectorEnv::step_range(int first, int last, const int32_t* move, const int32
     info_.new_targets[e] = m.new_targets;
     info_.episode[e] = episodes_[e];
     info_.step[e] = state_.step[e];
-    info_.done[e] = state_.done[e];
+    // Written when it changes only (64 environments' flags share a cache line: see step_env).
+    if (info_.done[e] != state_.done[e]) info_.done[e] = state_.done[e];
     if (state_.done[e] && autoreset_) {
       episodes_[e] += state_.num_envs;
       sim::reset_env(model_, state_, e, sim::episode_world_seed(seed_, static_cast<uint64_t>(episodes_[e])));

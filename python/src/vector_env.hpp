@@ -21,12 +21,15 @@
 
 namespace isac::python {
 
-// A fixed set of threads that run one function over a range of environments, split in
-// contiguous blocks, the same block to the same thread every run (the calling thread takes the
-// first); 1 thread runs everything inline. Waits
-// spin for a few tens of microseconds before sleeping, so that back-to-back steps pass no
-// futex wake-up. Each environment is stepped by one thread, whichever: results do not depend
-// on the split.
+// A fixed set of threads that run one function over a range of environments. Each thread owns
+// a contiguous block, the same block every run (the calling thread takes the first), and takes
+// its environments from the front one at a time; a thread whose block is done takes the
+// environments still untouched from the back of the others' blocks. So a thread slowed down (a
+// busy neighbour on the host, a preemption) costs the step only what it has started, and
+// otherwise each environment stays with its own core's caches. 1 thread runs everything inline.
+// Waits spin for a few tens of microseconds before sleeping, so that back-to-back steps pass no
+// futex wake-up. Each environment is stepped by one thread, whichever: results do not depend on
+// the split.
 class StepPool {
  public:
   explicit StepPool(int num_threads);
@@ -35,33 +38,47 @@ class StepPool {
   StepPool& operator=(const StepPool&) = delete;
   // Threads that share the work (the caller included).
   int num_threads() const { return num_threads_; }
-  // Calls task(first, last) on blocks covering [0, count) and returns when all are done;
-  // rethrows the exception of the lowest environment's block that threw.
+  // Most environments one run may split (the width of a block's bounds).
+  static constexpr int kMaxCount = 1 << 20;
+  // Calls task(e, e + 1) for every e in [0, count) and returns when all are done; rethrows the
+  // exception of the lowest environment that threw. Throws std::invalid_argument for a count
+  // outside [0, kMaxCount].
   void run(int count, const std::function<void(int, int)>& task);
 
  private:
-  // The first exception one thread met in a run, and the first environment of its block.
+  // The first exception one thread met in a run, and its environment.
   struct ThreadError {
     std::exception_ptr what;
-    int first_env = 0;
+    int env = 0;
   };
-  // What worker `index` does: wait for a generation, take blocks, report.
+  // One thread's block: the run's generation and the untouched environments [next, end), in
+  // one word so that the owner (front) and a thief (back) claim with one compare-and-swap, and
+  // a claim meant for an earlier run fails. On a cache line of its own.
+  struct alignas(64) Block {
+    std::atomic<uint64_t> word{0};
+  };
+  // What worker `index` does: wait for a generation, take environments, report.
   void work(int index);
-  // Runs thread `index`'s block of the run in progress (its exception kept).
-  void take_blocks(int index);
+  // Runs thread `index`'s share of generation `generation`: its own block, then others'.
+  void take_blocks(int index, uint64_t generation);
+  // Claims one environment of block `b` for generation `generation`, from the front (owner) or
+  // the back; -1 when it has none left (or another run started).
+  int claim(int b, uint64_t generation, bool front);
+  // Runs the task on environment `env` for thread `index` (its exception kept).
+  void run_one(int index, int env);
 
   // Threads sharing the work, and the workers (num_threads_ - 1 of them).
   int num_threads_;
   std::vector<std::thread> workers_;
-  // The run in progress: its task and the count it splits.
+  // The run in progress: its task, read only after a claim of its generation succeeded.
   const std::function<void(int, int)>* task_ = nullptr;
-  int count_ = 0;
-  // Bumped once per run; workers wait on it. `pending_` counts workers still running.
+  // Bumped once per run; workers wait on it. `remaining_` counts environments not yet done.
   std::atomic<uint64_t> generation_{0};
-  std::atomic<int> pending_{0};
+  std::atomic<int> remaining_{0};
   // Set by the destructor; the workers leave at the next generation.
   std::atomic<bool> stop_{false};
-  // What each thread threw in the last run.
+  // Each thread's block, and what each thread threw in the last run.
+  std::vector<Block> blocks_;
   std::vector<ThreadError> errors_;
 };
 

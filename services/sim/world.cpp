@@ -466,7 +466,10 @@ void step_env_parts(const Model& model, BatchState& s, const BatchActions& actio
   timer.lap(observations_s);
   if constexpr (kTimed) ++profile->env_steps;
   s.metrics[env] = metrics;
-  s.done[env] = ++s.step[env] >= c.episode.max_steps;
+  // done is 0 here (a done environment returned above). It is written only when the episode
+  // ends: the flags of 64 environments share one cache line, which threads stepping
+  // neighbouring environments would otherwise take from each other at every step.
+  if (++s.step[env] >= c.episode.max_steps) s.done[env] = 1;
 }
 
 }  // namespace

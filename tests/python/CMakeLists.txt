@@ -22,3 +22,9 @@ endforeach()
 if(NOT TARGET isac_py_policy)
   set_tests_properties(Python.test_evaluate Python.test_examples Python.test_import PROPERTIES DISABLED ON)
 endif()
+
+# The C++ side of the package: the stepping pool of VectorEnv (GoogleTest).
+add_executable(python_src_tests step_pool_test.cpp)
+target_link_libraries(python_src_tests PRIVATE isac_python_common GTest::gtest_main)
+isac_project_target(python_src_tests)
+gtest_discover_tests(python_src_tests DISCOVERY_TIMEOUT 60)
