@@ -48,6 +48,7 @@
 #include "services/api/server.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
+#include "services/cli/cpu_option.hpp"
 #include "services/cli/dds_environment.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/json.hpp"
@@ -365,19 +366,6 @@ const char* const kUsage =
     "          [--api-cpus LIST] [--loop-cpus LIST (the CPUs not in --api-cpus)] [--wrk-cpus LIST]\n"
     "          [--config FILE] [--json]";
 
-// The CPU list of option `name` (empty when not given); throws a UsageError naming it.
-isac::process::CpuList cpu_option(isac::cli::Args& args, const std::string& name) {
-  const std::string text = args.text_or(name, "");
-  if (text.empty()) return {};
-  try {
-    isac::process::CpuList cpus = isac::process::parse_cpu_list(text);
-    isac::process::check_cpus_allowed(cpus);
-    return cpus;
-  } catch (const std::invalid_argument& e) {
-    throw isac::cli::UsageError(name + " = " + text + ": " + e.what());
-  }
-}
-
 // The settings from the command line; throws UsageError.
 Settings parse_settings(int argc, char** argv) {
   isac::cli::Args args(argc, argv, 1,
@@ -402,9 +390,9 @@ Settings parse_settings(int argc, char** argv) {
   s.api_threads = static_cast<int>(args.integer_or("--api-threads", s.api_threads, 2, 1000));
   s.api_priority.nice = static_cast<int>(args.integer_or("--api-nice", s.api_priority.nice, 0, 19));
   const std::string api_policy = args.text_or("--api-policy", isac::api::worker_policy_name(s.api_priority.policy));
-  s.api_priority.cpus = cpu_option(args, "--api-cpus");
-  s.loop_cpus = cpu_option(args, "--loop-cpus");
-  s.wrk_cpus = cpu_option(args, "--wrk-cpus");
+  s.api_priority.cpus = isac::cli::cpu_option(args, "--api-cpus");
+  s.loop_cpus = isac::cli::cpu_option(args, "--loop-cpus");
+  s.wrk_cpus = isac::cli::cpu_option(args, "--wrk-cpus");
   if (s.loop_cpus.empty() && !s.api_priority.cpus.empty())
     s.loop_cpus = isac::process::cpus_other_than(s.api_priority.cpus);
   s.as_json = args.has("--json");

@@ -20,6 +20,7 @@
 #include "services/api/server.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
+#include "services/cli/cpu_option.hpp"
 #include "services/cli/dds_environment.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/json.hpp"
@@ -109,20 +110,6 @@ struct ProgramOptions {
   isac::process::CpuList api_cpus, loop_cpus;
 };
 
-// The CPU list of option `name` (empty when not given), each CPU one this process may run on;
-// throws a UsageError naming the option.
-isac::process::CpuList cpu_option(isac::cli::Args& args, const std::string& name) {
-  const std::string text = args.text_or(name, "");
-  if (text.empty()) return {};
-  try {
-    isac::process::CpuList cpus = isac::process::parse_cpu_list(text);
-    isac::process::check_cpus_allowed(cpus);
-    return cpus;
-  } catch (const std::invalid_argument& e) {
-    throw isac::cli::UsageError(name + " = " + text + ": " + e.what());
-  }
-}
-
 // Reads the command line (defaults from TwinOptions); throws a UsageError naming a bad option.
 ProgramOptions parse_options(int argc, char** argv) {
   isac::cli::Args args(argc, argv, 1,
@@ -161,8 +148,8 @@ ProgramOptions parse_options(int argc, char** argv) {
   p.allow_origins = args.texts("--allow-origin");
   p.allow_hosts = args.texts("--allow-host");
   p.max_queued_jobs = static_cast<int>(args.integer_or("--max-queued-jobs", kDefaultMaxQueuedJobs, 1, 100000));
-  p.api_cpus = cpu_option(args, "--api-cpus");
-  p.loop_cpus = cpu_option(args, "--loop-cpus");
+  p.api_cpus = isac::cli::cpu_option(args, "--api-cpus");
+  p.loop_cpus = isac::cli::cpu_option(args, "--loop-cpus");
   args.finish();
   // The deployment's DDS settings (ISAC_DDS_*, ROS_DISCOVERY_SERVER) and DDS Security from the
   // identity folder (or $ISAC_DDS_SECURITY); a bad value or a missing file is named.
