@@ -48,7 +48,6 @@
 #include "services/api/server.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
-#include "services/cli/cpu_option.hpp"
 #include "services/cli/dds_environment.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/json.hpp"
@@ -390,9 +389,10 @@ Settings parse_settings(int argc, char** argv) {
   s.api_threads = static_cast<int>(args.integer_or("--api-threads", s.api_threads, 2, 1000));
   s.api_priority.nice = static_cast<int>(args.integer_or("--api-nice", s.api_priority.nice, 0, 19));
   const std::string api_policy = args.text_or("--api-policy", isac::api::worker_policy_name(s.api_priority.policy));
-  s.api_priority.cpus = isac::cli::cpu_option(args, "--api-cpus");
-  s.loop_cpus = isac::cli::cpu_option(args, "--loop-cpus");
-  s.wrk_cpus = isac::cli::cpu_option(args, "--wrk-cpus");
+  s.api_priority.cpus =
+      isac::cli::parsed_or(args, "--api-cpus", isac::process::CpuList{}, isac::process::allowed_cpu_list);
+  s.loop_cpus = isac::cli::parsed_or(args, "--loop-cpus", isac::process::CpuList{}, isac::process::allowed_cpu_list);
+  s.wrk_cpus = isac::cli::parsed_or(args, "--wrk-cpus", isac::process::CpuList{}, isac::process::allowed_cpu_list);
   if (s.loop_cpus.empty() && !s.api_priority.cpus.empty())
     s.loop_cpus = isac::process::cpus_other_than(s.api_priority.cpus);
   s.as_json = args.has("--json");

@@ -10,7 +10,7 @@ set(ISAC_PYTHON_PACKAGE_DIR "${ISAC_PYTHON_DIR}/isac_twin")
 # The extensions are shared objects: the static libraries they link must be position
 # independent. -fno-semantic-interposition keeps GCC inlining their exported functions as it
 # does without -fPIC (the same code, so `isac bench sim` and VectorEnv run the same machine code).
-set(isac_python_libraries isac_sim isac_scripted isac_cli isac_process isac_scenario isac_policy_config isac_train_config)
+set(isac_python_libraries isac_sim isac_scripted isac_cli isac_scenario isac_policy_config isac_train_config)
 if(TARGET isac_policy)
   list(APPEND isac_python_libraries isac_policy)
 endif()

@@ -1,8 +1,8 @@
 # isac_cli: what every executable's command line shares: the strict option parser, the
-# exit-code mapping, where the default config is found, the CPU-list options. Below every executable: it knows no
+# exit-code mapping, where the default config is found. Below every executable: it knows no
 # section of the scenario but sim's errors (whole-config validation is services/scenario's).
-add_library(isac_cli STATIC args.cpp config_path.cpp cpu_option.cpp)
-target_link_libraries(isac_cli PUBLIC isac_sim isac_process)
+add_library(isac_cli STATIC args.cpp config_path.cpp)
+target_link_libraries(isac_cli PUBLIC isac_sim)
 isac_project_target(isac_cli)
 
 # isac_dds_environment: the DDS settings of a deployment read from the environment

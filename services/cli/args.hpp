@@ -14,6 +14,7 @@
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace isac::cli {
@@ -61,6 +62,21 @@ class Args {
   std::map<std::string, std::vector<std::string>> repeated_;
   std::vector<std::string> positional_;
 };
+
+// The value of optional option `flag` passed through `parse` (a function of the text that
+// throws std::invalid_argument saying what is wrong), or `fallback` when it is absent; a bad
+// value is a UsageError "FLAG = VALUE: reason" (isac-twin --api-cpus: process::allowed_cpu_list).
+template <typename Parse>
+auto parsed_or(Args& args, const std::string& flag, decltype(std::declval<Parse&>()(std::string())) fallback,
+               Parse&& parse) -> decltype(fallback) {
+  const std::string text = args.text_or(flag, "");
+  if (text.empty()) return fallback;
+  try {
+    return parse(text);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(flag + " = " + text + ": " + e.what());
+  }
+}
 
 // Runs a program's body and maps what it throws to the project's exit codes, printing the
 // reason after `program`: HelpRequested -> 0 (usage on stdout), UsageError -> 2 (with

@@ -86,6 +86,12 @@ void check_cpus_allowed(const CpuList& cpus) {
   }
 }
 
+CpuList allowed_cpu_list(const std::string& text) {
+  CpuList cpus = parse_cpu_list(text);
+  check_cpus_allowed(cpus);
+  return cpus;
+}
+
 std::string pin_this_thread(const CpuList& cpus) {
   if (cpus.empty()) return "";
   cpu_set_t set;

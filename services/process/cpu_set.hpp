@@ -29,6 +29,10 @@ CpuList thread_cpus(pid_t tid = 0);
 // std::invalid_argument naming the CPUs that are not and the allowed ones.
 void check_cpus_allowed(const CpuList& cpus);
 
+// parse_cpu_list, then check_cpus_allowed: a list of CPUs this process may run on (the
+// --api-cpus and --loop-cpus options).
+CpuList allowed_cpu_list(const std::string& text);
+
 // Restricts the calling thread (and what it starts from now on) to `cpus`; "" when done, else
 // why not. An empty list changes nothing.
 std::string pin_this_thread(const CpuList& cpus);

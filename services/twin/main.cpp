@@ -20,7 +20,6 @@
 #include "services/api/server.hpp"
 #include "services/cli/args.hpp"
 #include "services/cli/config_path.hpp"
-#include "services/cli/cpu_option.hpp"
 #include "services/cli/dds_environment.hpp"
 #include "services/dds/health.hpp"
 #include "services/dds/json.hpp"
@@ -148,8 +147,8 @@ ProgramOptions parse_options(int argc, char** argv) {
   p.allow_origins = args.texts("--allow-origin");
   p.allow_hosts = args.texts("--allow-host");
   p.max_queued_jobs = static_cast<int>(args.integer_or("--max-queued-jobs", kDefaultMaxQueuedJobs, 1, 100000));
-  p.api_cpus = isac::cli::cpu_option(args, "--api-cpus");
-  p.loop_cpus = isac::cli::cpu_option(args, "--loop-cpus");
+  p.api_cpus = isac::cli::parsed_or(args, "--api-cpus", isac::process::CpuList{}, isac::process::allowed_cpu_list);
+  p.loop_cpus = isac::cli::parsed_or(args, "--loop-cpus", isac::process::CpuList{}, isac::process::allowed_cpu_list);
   args.finish();
   // The deployment's DDS settings (ISAC_DDS_*, ROS_DISCOVERY_SERVER) and DDS Security from the
   // identity folder (or $ISAC_DDS_SECURITY); a bad value or a missing file is named.

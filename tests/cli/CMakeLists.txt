@@ -1,6 +1,6 @@
 # Unit tests of services/cli: the strict option parser, the exit-code mapping and where the
-# default config is found, and the CPU-list options.
-add_executable(cli_tests args_test.cpp config_path_test.cpp cpu_option_test.cpp)
+# default config is found.
+add_executable(cli_tests args_test.cpp config_path_test.cpp)
 target_compile_definitions(cli_tests PRIVATE ISAC_CONFIG_DIR="${ISAC_CONFIG_DIR}")
 target_link_libraries(cli_tests PRIVATE isac_cli GTest::gtest_main)
 isac_project_target(cli_tests)

@@ -219,4 +219,23 @@ TEST(RunWithExitCodes, MapsEachOutcomeToItsExitCode) {
   EXPECT_EQ(o.err, "prog: error: disk full\n");
 }
 
+TEST(Args, ParsedOrPassesTheValueThroughTheParserAndNamesABadOne) {
+  const auto even = [](const std::string& text) {
+    const int n = std::stoi(text);
+    if (n % 2 != 0) throw std::invalid_argument(text + " is odd");
+    return n;
+  };
+  Args absent = parse({});
+  EXPECT_EQ(isac::cli::parsed_or(absent, "--episodes", -1, even), -1);
+  Args given = parse({"--episodes", "4"});
+  EXPECT_EQ(isac::cli::parsed_or(given, "--episodes", -1, even), 4);
+  Args odd = parse({"--episodes=3"});
+  try {
+    isac::cli::parsed_or(odd, "--episodes", -1, even);
+    ADD_FAILURE() << "no UsageError";
+  } catch (const UsageError& e) {
+    EXPECT_STREQ(e.what(), "--episodes = 3: 3 is odd");
+  }
+}
+
 }  // namespace

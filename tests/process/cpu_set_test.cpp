@@ -66,6 +66,9 @@ TEST(CpuSet, CpusOutsideTheAllowedSetAreNamedWithTheAllowedOnes) {
   const std::string message = refusal([] { isac::process::check_cpus_allowed({1023}); });
   EXPECT_EQ(message,
             "CPU 1023 is not one this process may run on (allowed: " + isac::process::cpu_list_text(allowed) + ")");
+  EXPECT_EQ(isac::process::allowed_cpu_list(isac::process::cpu_list_text(allowed)), allowed);
+  EXPECT_EQ(refusal([] { isac::process::allowed_cpu_list("1023"); }), message);
+  EXPECT_NE(refusal([] { isac::process::allowed_cpu_list("x"); }).find("\"x\" is not a CPU id"), std::string::npos);
   EXPECT_EQ(isac::process::cpus_other_than(allowed), CpuList{});
   EXPECT_EQ(isac::process::cpus_other_than({}), allowed);
   if (allowed.size() >= 2) {
