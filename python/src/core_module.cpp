@@ -54,6 +54,11 @@ PyVectorEnv make_env(py::object config, int num_envs, uint64_t seed, py::object 
   if (num_threads < 1 || num_threads > 256) {
     throw py::value_error("num_threads = " + std::to_string(num_threads) + ": expected an integer in [1, 256]");
   }
+  if (num_threads > 1 && num_envs > StepPool::kMaxCount) {
+    throw py::value_error("num_envs = " + std::to_string(num_envs) +
+                          " with num_threads = " + std::to_string(num_threads) + ": expected at most " +
+                          std::to_string(StepPool::kMaxCount) + " environments on several threads");
+  }
   PyVectorEnv out;
   if (config.is_none()) config = py::str(cli::default_config_path());
   nlohmann::json document = config_document(config, out.origin);

@@ -1,6 +1,7 @@
 #include "python/src/vector_env.hpp"
 
 #include <algorithm>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -97,9 +98,10 @@ void StepPool::take_blocks(int index, uint64_t generation) {
 }
 
 void StepPool::run(int count, const std::function<void(int, int)>& task) {
-  if (count < 0 || count > kMaxCount) {
-    throw std::invalid_argument("StepPool: " + std::to_string(count) + " environments: expected [0, " +
-                                std::to_string(kMaxCount) + "]");
+  if (count < 0 || (num_threads_ > 1 && count > kMaxCount)) {
+    throw std::invalid_argument("StepPool: " + std::to_string(count) + " environments on " +
+                                std::to_string(num_threads_) + " threads: expected [0, " +
+                                std::to_string(num_threads_ > 1 ? kMaxCount : std::numeric_limits<int>::max()) + "]");
   }
   if (num_threads_ == 1) {
     task(0, count);

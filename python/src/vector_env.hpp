@@ -38,11 +38,11 @@ class StepPool {
   StepPool& operator=(const StepPool&) = delete;
   // Threads that share the work (the caller included).
   int num_threads() const { return num_threads_; }
-  // Most environments one run may split (the width of a block's bounds).
+  // Most environments a run on several threads may split (the width of a block's bounds).
   static constexpr int kMaxCount = 1 << 20;
-  // Calls task(e, e + 1) for every e in [0, count) and returns when all are done; rethrows the
-  // exception of the lowest environment that threw. Throws std::invalid_argument for a count
-  // outside [0, kMaxCount].
+  // Calls task(e, e + 1) for every e in [0, count) (one thread: task(0, count) once) and
+  // returns when all are done; rethrows the exception of the lowest environment that threw.
+  // Throws std::invalid_argument for a negative count, or one above kMaxCount on several threads.
   void run(int count, const std::function<void(int, int)>& task);
 
  private:

@@ -81,6 +81,15 @@ TEST(StepPool, BadThreadCountsAndCountsAreRefused) {
   StepPool pool(2);
   EXPECT_THROW(pool.run(-1, [](int, int) {}), std::invalid_argument);
   EXPECT_THROW(pool.run(StepPool::kMaxCount + 1, [](int, int) {}), std::invalid_argument);
+  // One thread splits nothing: any count, in one call.
+  StepPool one(1);
+  int calls = 0, last = 0;
+  one.run(StepPool::kMaxCount + 1, [&](int, int end) {
+    ++calls;
+    last = end;
+  });
+  EXPECT_EQ(calls, 1);
+  EXPECT_EQ(last, StepPool::kMaxCount + 1);
 }
 
 }  // namespace

@@ -190,6 +190,8 @@ def test_threads_step_bit_for_bit_like_one_thread():
                 assert np.array_equal(x, y)
     env = isac_twin.VectorEnv(config=PAPER, num_envs=2, num_threads=3)
     assert env.num_threads == 3
+    with pytest.raises(ValueError, match=r"num_envs = 1048577 with num_threads = 2: expected at most 1048576"):
+        isac_twin.VectorEnv(config=PAPER, num_envs=2**20 + 1, num_threads=2)
 
 
 def test_two_python_threads_step_two_environments_at_once():
