@@ -307,7 +307,7 @@ constexpr std::chrono::milliseconds kMaxGateWait{1000};
 }  // namespace
 
 void GatedServer::hold(const std::shared_ptr<Connection>& c, bool registered) {
-  std::shared_ptr<Connection> evicted;
+  std::shared_ptr<Connection> evicted, unwatched;
   {
     std::lock_guard<std::mutex> lock(mu_);
     // Room under the caps: the oldest held connection of this client, else of all, goes.
@@ -321,18 +321,29 @@ void GatedServer::hold(const std::shared_ptr<Connection>& c, bool registered) {
       if (oldest != held_.end()) evicted = release_locked(oldest);
     }
     c->held_since = ++hold_count_;
-    held_[c->fd] = c;
-    ++per_client_[c->client];
-    next_sweep_ = std::min(next_sweep_, c->deadline);
-    // Armed after it is in held_, so that the gate finds it when its bytes come.
-    epoll_event e{};
-    e.events = EPOLLIN | EPOLLRDHUP | EPOLLONESHOT;
-    e.data.fd = c->fd;
-    if (::epoll_ctl(epoll_fd_, registered ? EPOLL_CTL_MOD : EPOLL_CTL_ADD, c->fd, &e) != 0) {
-      evicted = release_locked(held_.find(c->fd));  // cannot be watched: closed
-    }
+    unwatched = arm_locked(c, registered ? EPOLL_CTL_MOD : EPOLL_CTL_ADD);
   }
-  // `evicted` closes here, outside the lock, when it was its last owner.
+  // `evicted` and `unwatched` close here, outside the lock, when this was their last owner.
+}
+
+void GatedServer::hold_again(const std::shared_ptr<Connection>& c) {
+  std::shared_ptr<Connection> unwatched;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    unwatched = arm_locked(c, EPOLL_CTL_MOD);
+  }
+}
+
+std::shared_ptr<GatedServer::Connection> GatedServer::arm_locked(const std::shared_ptr<Connection>& c, int op) {
+  held_[c->fd] = c;
+  ++per_client_[c->client];
+  next_sweep_ = std::min(next_sweep_, c->deadline);
+  // Armed after it is in held_, so that the gate finds it when its bytes come.
+  epoll_event e{};
+  e.events = EPOLLIN | EPOLLRDHUP | EPOLLONESHOT;
+  e.data.fd = c->fd;
+  if (::epoll_ctl(epoll_fd_, op, c->fd, &e) == 0) return nullptr;
+  return release_locked(held_.find(c->fd));  // cannot be watched: closed
 }
 
 std::shared_ptr<GatedServer::Connection> GatedServer::release_locked(
@@ -402,8 +413,8 @@ void GatedServer::gate_loop() {
         if (it == held_.end()) continue;  // evicted or timed out since
         c = release_locked(it);
       }
-      // Dispatched or closed; else still waiting for the rest of its head.
-      if (!read_head(c)) hold(c, true);
+      // Dispatched or closed; else still waiting for the rest of its head, as old as it was.
+      if (!read_head(c)) hold_again(c);
     }
   }
 }

@@ -72,10 +72,17 @@ class GatedServer : public httplib::Server {
   void gate_loop();
   // Holds the connections accepted since the last turn (gate thread).
   void admit();
-  // Holds `c` until its next head arrives, under the caps (the oldest held connection of its
-  // client, or of all, makes room), and arms its socket in the epoll set (`registered`: it is
-  // in the set already, disarmed). Called by the gate and by pool threads after a request.
+  // Holds `c` until its next head arrives, as the newest held connection, under the caps (the
+  // oldest held connection of its client, or of all, makes room), and arms its socket in the
+  // epoll set (`registered`: it is in the set already, disarmed). Called by the gate for new
+  // connections and by pool threads after a request.
   void hold(const std::shared_ptr<Connection>& c, bool registered);
+  // Holds `c` again after part of its head came: no cap applies (it was held a moment ago) and
+  // it keeps its age, so a client that trickles its head stays the oldest.
+  void hold_again(const std::shared_ptr<Connection>& c);
+  // Puts `c` into held_ and arms its socket with epoll_ctl `op` (mu_ held); when the socket cannot
+  // be watched, takes `c` out again and returns it for the caller to drop outside the lock.
+  std::shared_ptr<Connection> arm_locked(const std::shared_ptr<Connection>& c, int op);
   // Takes `it` out of held_ (mu_ held); the caller drops it outside the lock.
   std::shared_ptr<Connection> release_locked(std::unordered_map<int, std::shared_ptr<Connection>>::iterator it);
   // Closes the held connections whose deadline has passed (when the earliest one has).

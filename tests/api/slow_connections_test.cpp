@@ -2,16 +2,18 @@
 // on 127.0.0.1 with a fake twin: while 500 connections send their request heads slowly (never
 // finishing them) and 100 kept-alive ones sit idle, 100 new requests, /livez and /readyz are all
 // answered, and the held connections are still open (a held one that finishes its head is
-// answered too); beyond the per-client cap the oldest waiting connections are closed; a head
-// that does not arrive within the header timeout is closed. The latencies are printed (the
-// issue's target is 100 ms; the test checks answers, not times: bench and docs/api.md carry
-// the numbers).
+// answered too); beyond the per-client cap the oldest waiting connections are closed (one that
+// trickles its head stays the oldest); a head that does not arrive within the header timeout is
+// closed. The latencies are printed (the target is 100 ms; the test checks answers, not
+// times: bench and docs/api.md carry the numbers).
 #include <httplib.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstring>
+#include <string>
+#include <thread>
 
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
@@ -159,6 +161,33 @@ TEST_F(SlowConnectionsTest, BeyondThePerClientCapTheOldestWaitingConnectionsAreC
       30s, 10ms))
       << closed << " of the 30 oldest were closed";
   EXPECT_FALSE(closed_by_server(held.back())) << "the newest waiting connection stays";
+}
+
+TEST_F(SlowConnectionsTest, AClientTricklingItsHeadStaysTheOldestUnderTheCap) {
+  isac::api::ApiOptions o;
+  o.header_timeout_ms = 120000;
+  o.max_connections_per_client = 3;
+  start(o);
+  for (int i = 0; i < 3; ++i) {
+    const int fd = connect_and_send(server->port(), kSlowHead);
+    ASSERT_GE(fd, 0);
+    held.push_back(fd);
+  }
+  // The oldest sends a little more of its head (the gate reads it and holds it again), then a
+  // fourth connection comes: the one to make room is still the first, not the second. The
+  // pauses let the gate read each part on its own; no time is asserted.
+  std::this_thread::sleep_for(200ms);
+  const std::string more = "\r\nX-More: 1";
+  ASSERT_EQ(::send(held[0], more.data(), more.size(), MSG_NOSIGNAL), static_cast<ssize_t>(more.size()));
+  std::this_thread::sleep_for(200ms);
+  const int fourth = connect_and_send(server->port(), kSlowHead);
+  ASSERT_GE(fourth, 0);
+  held.push_back(fourth);
+  EXPECT_TRUE(isac::test_support::eventually([&] { return closed_by_server(held[0]); }, 30s, 10ms))
+      << "the oldest connection was not closed";
+  EXPECT_FALSE(closed_by_server(held[1]));
+  EXPECT_FALSE(closed_by_server(held[2]));
+  EXPECT_FALSE(closed_by_server(held[3]));
 }
 
 TEST_F(SlowConnectionsTest, AHeadThatDoesNotArriveInTimeIsClosed) {
